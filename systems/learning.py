@@ -1,0 +1,484 @@
+"""Task-level learners of AI Memo 1006 (Aboaf, Atkeson & Reinkensmeyer 1987), Sec. 2.
+
+Pure numpy, reusable on any task with m commands and m performance variables.
+Names follow the paper: command c, performance p, desired performance p_d,
+performance error e = p - p_d (Eq. 18), fixed-model error correction Delta (Δ),
+system Jacobian J = dS/dc and model Jacobian J_hat (Ĵ = dŜ/dc). c, p, e and Delta
+are 1-D float arrays of length m (m = 1 for a scalar task such as ball throwing);
+J and J_hat are m×m. SI units throughout.
+
+* `FixedModelLearner` -- Eq. 8-9: Delta_{n+1} = Delta_n - e_n, c_{n+1} = Ŝ⁻¹(p_d + Delta_{n+1}).
+* `RefinedModelLearner` -- Eq. 19-21: a secant (local linear) model from the last
+  m+1 measured attempts, c_{n+1} = c_n - ΔC ΔE⁻¹ e_n, with optional safeguards.
+* `run_session` -- throws until the error is within tolerance, keeping a history.
+
+Learner API: ``first_command()`` gives c_0; ``observe(c, e)`` feeds one measured
+attempt (finite arrays only); ``next_command()`` proposes the next command (it may
+be called repeatedly without changing state; it raises ValueError when the model
+cannot reach the aim). After each proposal ``last_rule`` says which rule produced
+it ("model", "fixed", "secant", "bracket", "fallback"), ``last_clipped`` whether
+``max_step`` shortened it, and ``delta`` gives the fixed-model correction Delta
+behind it (None when the command did not come from the fixed-model rule).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any, Callable, Optional, Protocol, Sequence
+
+import numpy as np
+
+__all__ = [
+    "TaskModel", "LinearModel", "ScalarModel", "Outcome", "as_outcome",
+    "FixedModelLearner", "RefinedModelLearner", "ThrowRecord", "SessionResult",
+    "run_session", "fixed_model_eigenvalues", "error_ratios", "error_norm",
+]
+
+
+def _vec(x: Any) -> np.ndarray:
+    """A copy of x as a 1-D float array."""
+    return np.array(x, dtype=float).reshape(-1)
+
+
+def error_norm(e: np.ndarray) -> float:
+    """The size of an error used for stopping: the max-abs (infinity) norm."""
+    return float(np.max(np.abs(e)))
+
+
+# ---------------------------------------------------------------------------
+# The model Ŝ
+# ---------------------------------------------------------------------------
+class TaskModel(Protocol):
+    """The learner's model Ŝ of the task (c and p are 1-D arrays of length m)."""
+
+    def S_hat(self, c: np.ndarray) -> np.ndarray:
+        """Forward model, p = Ŝ(c)."""
+        ...
+
+    def S_hat_inv(self, p: np.ndarray) -> np.ndarray:
+        """Inverse model, c = Ŝ⁻¹(p); may raise ValueError if p is unreachable."""
+        ...
+
+    def J_hat(self, c: np.ndarray) -> np.ndarray:
+        """m×m model Jacobian dp/dc at c."""
+        ...
+
+
+@dataclasses.dataclass
+class LinearModel:
+    """Ŝ(c) = J_hat c + b_hat (useful for tests and linear analysis)."""
+
+    J: np.ndarray
+    b: np.ndarray
+
+    def __post_init__(self) -> None:
+        self.J = np.atleast_2d(np.asarray(self.J, dtype=float))
+        self.b = _vec(self.b)
+
+    def S_hat(self, c: np.ndarray) -> np.ndarray:
+        return self.J @ _vec(c) + self.b
+
+    def S_hat_inv(self, p: np.ndarray) -> np.ndarray:
+        return np.linalg.solve(self.J, _vec(p) - self.b)
+
+    def J_hat(self, c: np.ndarray) -> np.ndarray:
+        return self.J.copy()
+
+
+@dataclasses.dataclass(frozen=True)
+class ScalarModel:
+    """Adapts three scalar functions (Ŝ, Ŝ⁻¹, dŜ/dc) to the vector `TaskModel` (m = 1)."""
+
+    f: Callable[[float], float]
+    f_inv: Callable[[float], float]
+    df: Callable[[float], float]
+
+    def S_hat(self, c: np.ndarray) -> np.ndarray:
+        return np.array([float(self.f(float(_vec(c)[0])))])
+
+    def S_hat_inv(self, p: np.ndarray) -> np.ndarray:
+        return np.array([float(self.f_inv(float(_vec(p)[0])))])
+
+    def J_hat(self, c: np.ndarray) -> np.ndarray:
+        return np.array([[float(self.df(float(_vec(c)[0])))]])
+
+
+# ---------------------------------------------------------------------------
+# What the system S returns
+# ---------------------------------------------------------------------------
+@dataclasses.dataclass(frozen=True)
+class Outcome:
+    """One attempt: performance p (None if nothing was measured) and a status word."""
+
+    p: Optional[np.ndarray]
+    status: str = "ok"
+
+    @property
+    def measured(self) -> bool:
+        return self.p is not None
+
+
+def as_outcome(result: Any) -> Outcome:
+    """Normalise what S returned: a plain array/number p, or an object with `p` and `status`.
+
+    A p that is None or not all finite becomes Outcome(None, status); a non-finite p
+    from an "ok" result gets the status "invalid_measurement".
+    """
+    if hasattr(result, "p") and hasattr(result, "status"):
+        p, status = result.p, str(result.status)
+    else:
+        p, status = result, "ok"
+    if p is None:
+        return Outcome(None, status)
+    p = _vec(p)
+    if p.size == 0 or not np.all(np.isfinite(p)):
+        return Outcome(None, "invalid_measurement" if status in ("ok", "hit") else status)
+    return Outcome(p, status)
+
+
+# ---------------------------------------------------------------------------
+# Learners
+# ---------------------------------------------------------------------------
+def _check_finite(c: np.ndarray, e: np.ndarray) -> None:
+    if not (np.all(np.isfinite(c)) and np.all(np.isfinite(e))):
+        raise ValueError(f"learners only take finite data, got c={c}, e={e}")
+
+
+class FixedModelLearner:
+    """Fixed-model learning, Eq. 8-9.
+
+    Delta_0 = 0, c_0 = Ŝ⁻¹(p_d); after each measured attempt Delta_{n+1} = Delta_n - e_n
+    and c_{n+1} = Ŝ⁻¹(p_d + Delta_{n+1}). p_d + Delta is the "aim".
+
+    If `observe` is given a command other than the one this learner last proposed (e.g.
+    a session's retreat after a failed attempt), Delta is first re-synchronised to the
+    aim that command corresponds to, Delta = Ŝ(c) - p_d, so the update stays
+    c_{n+1} = Ŝ⁻¹(Ŝ(c_n) - e_n). For the learner's own commands nothing changes.
+    """
+
+    name = "fixed-model"
+
+    def __init__(self, model: TaskModel, p_d: Any) -> None:
+        self.model = model
+        self.p_d = _vec(p_d)
+        self.m = self.p_d.size
+        self._delta = np.zeros(self.m)
+        self._proposed: Optional[np.ndarray] = None
+        self.last_rule = "model"
+        self.last_clipped = False
+
+    @property
+    def delta(self) -> np.ndarray:
+        """The correction Delta behind the last proposed command (a copy)."""
+        return self._delta.copy()
+
+    def first_command(self) -> np.ndarray:
+        self._delta = np.zeros(self.m)
+        self._proposed = _vec(self.model.S_hat_inv(self.p_d))
+        self.last_rule = "model"
+        return self._proposed.copy()
+
+    def observe(self, c: Any, e: Any) -> None:
+        c, e = _vec(c), _vec(e)
+        _check_finite(c, e)
+        if self._proposed is None or not np.array_equal(c, self._proposed):
+            self._delta = _vec(self.model.S_hat(c)) - self.p_d
+        self._delta = self._delta - e  # Eq. 8
+        self._proposed = None
+
+    def next_command(self) -> np.ndarray:
+        if self._proposed is None:
+            self._proposed = _vec(self.model.S_hat_inv(self.p_d + self._delta))  # Eq. 9
+        self.last_rule = "fixed"
+        return self._proposed.copy()
+
+
+def _condition(M: np.ndarray) -> float:
+    s = np.linalg.svd(M, compute_uv=False)
+    if not np.all(np.isfinite(s)) or s[-1] == 0.0:
+        return float("inf")
+    return float(s[0] / s[-1])
+
+
+class RefinedModelLearner:
+    """Refined-model (secant) learning, Eq. 19-21.
+
+    Until m+1 attempts have been measured it takes fixed-model steps (Eq. 8-9, so the
+    first m+1 commands equal `FixedModelLearner`'s). Then, with the last m+1 measured
+    attempts (c_i, e_i) and the newest one (c_n, e_n),
+    ΔC = [c_i - c_n], ΔE = [e_i - e_n] (m×m) and c_{n+1} = c_n - ΔC ΔE⁻¹ e_n.
+
+    Safeguards (keyword-only; all but the singularity guard off by default):
+
+    * ``max_step``: secant and fallback steps with ‖c_{n+1} - c_n‖₂ > max_step are
+      scaled down to length max_step (command units); ``last_clipped`` reports it.
+    * ``bracket`` (m = 1 only): once errors of both signs have been seen, the tightest
+      pair (c_a, e_a > 0), (c_b, e_b < 0) (closest in c) becomes a bracket and
+      commands are false-position interpolations c = c_b - e_b (c_a - c_b)/(e_a - e_b)
+      inside it. A new measurement inside the bracket replaces the end with the same
+      error sign; if the same end survives twice in a row its stored error is halved
+      (the Illinois modification, which stops one end from sticking). Measurements
+      outside the bracket (e.g. retreats) do not change it. Not clipped.
+    * ``max_condition`` (default 1e8): if ΔE or ΔC is singular or its condition
+      number exceeds this, the secant model is not trusted and a fixed-model
+      Jacobian step c_{n+1} = c_n - Ĵ(c_n)⁻¹ e_n is taken instead (rule "fallback",
+      counted in ``fallbacks``). ΔC is checked too because with a noisy S a repeated
+      command gives ΔC singular but ΔE not, and the secant step would then stall.
+    """
+
+    name = "refined-model"
+
+    def __init__(self, model: TaskModel, p_d: Any, *, max_step: Optional[float] = None,
+                 bracket: bool = False, max_condition: float = 1e8) -> None:
+        self.model = model
+        self.p_d = _vec(p_d)
+        self.m = self.p_d.size
+        if bracket and self.m != 1:
+            raise ValueError("bracket=True is only defined for scalar tasks (m = 1)")
+        if max_step is not None and not max_step > 0:
+            raise ValueError("max_step must be positive")
+        self.max_step = max_step
+        self.bracket = bracket
+        self.max_condition = max_condition
+        self._fixed = FixedModelLearner(model, p_d)
+        self._cs: list[np.ndarray] = []
+        self._es: list[np.ndarray] = []
+        self._bracket: Optional[dict[str, list[float]]] = None  # {"pos": [c, e], "neg": [c, e]}
+        self._kept: Optional[str] = None
+        self.fallbacks = 0
+        self.last_rule = "model"
+        self.last_clipped = False
+        self._cached: Optional[tuple[np.ndarray, str, bool]] = None
+
+    @property
+    def delta(self) -> Optional[np.ndarray]:
+        return self._fixed.delta if self.last_rule in ("model", "fixed") else None
+
+    @property
+    def bracket_interval(self) -> Optional[tuple[float, float]]:
+        """(c of the e > 0 end, c of the e < 0 end) once bracketed, else None."""
+        if self._bracket is None:
+            return None
+        return self._bracket["pos"][0], self._bracket["neg"][0]
+
+    def first_command(self) -> np.ndarray:
+        self.last_rule, self.last_clipped = "model", False
+        return self._fixed.first_command()
+
+    def observe(self, c: Any, e: Any) -> None:
+        c, e = _vec(c), _vec(e)
+        _check_finite(c, e)
+        self._fixed.observe(c, e)
+        self._cs.append(c)
+        self._es.append(e)
+        self._cached = None
+        if self.bracket:
+            self._update_bracket(float(c[0]), float(e[0]))
+
+    def _update_bracket(self, c: float, e: float) -> None:
+        if self._bracket is None:
+            pos = [(ci[0], ei[0]) for ci, ei in zip(self._cs, self._es) if ei[0] > 0]
+            neg = [(ci[0], ei[0]) for ci, ei in zip(self._cs, self._es) if ei[0] < 0]
+            if pos and neg:
+                a, b = min(((a, b) for a in pos for b in neg), key=lambda ab: abs(ab[0][0] - ab[1][0]))
+                self._bracket = {"pos": list(a), "neg": list(b)}
+                self._kept = None
+            return
+        lo, hi = sorted((self._bracket["pos"][0], self._bracket["neg"][0]))
+        if e == 0.0 or not lo < c < hi:
+            return
+        side = "pos" if e > 0 else "neg"
+        kept = "neg" if side == "pos" else "pos"
+        self._bracket[side] = [c, e]
+        if self._kept == kept:
+            self._bracket[kept][1] *= 0.5  # Illinois
+        self._kept = kept
+
+    def next_command(self) -> np.ndarray:
+        if self._cached is None:
+            self._cached = self._propose()
+        c, self.last_rule, self.last_clipped = self._cached
+        return c.copy()
+
+    def _propose(self) -> tuple[np.ndarray, str, bool]:
+        if len(self._cs) < self.m + 1:
+            return self._fixed.next_command(), "fixed", False
+        c_n, e_n = self._cs[-1], self._es[-1]
+        if self._bracket is not None:
+            (ca, ea), (cb, eb) = self._bracket["pos"], self._bracket["neg"]
+            return np.array([cb - eb * (ca - cb) / (ea - eb)]), "bracket", False
+        dC = np.column_stack([ci - c_n for ci in self._cs[-self.m - 1:-1]])  # Eq. 19
+        dE = np.column_stack([ei - e_n for ei in self._es[-self.m - 1:-1]])  # Eq. 20
+        if max(_condition(dE), _condition(dC)) > self.max_condition:
+            self.fallbacks += 1
+            step = -np.linalg.solve(np.atleast_2d(self.model.J_hat(c_n)), e_n)
+            rule = "fallback"
+        else:
+            step = -dC @ np.linalg.solve(dE, e_n)  # Eq. 21
+            rule = "secant"
+        clipped = False
+        length = float(np.linalg.norm(step))
+        if self.max_step is not None and length > self.max_step:
+            step = step * (self.max_step / length)
+            clipped = True
+        return c_n + step, rule, clipped
+
+
+# ---------------------------------------------------------------------------
+# A learning session
+# ---------------------------------------------------------------------------
+def _plain(x: Optional[np.ndarray]) -> Optional[list[float]]:
+    return None if x is None else [float(v) for v in np.asarray(x).reshape(-1)]
+
+
+@dataclasses.dataclass(frozen=True)
+class ThrowRecord:
+    """One attempt. n is 0-based; p, e, error_norm are None for a failed attempt."""
+
+    n: int
+    c: np.ndarray
+    p: Optional[np.ndarray]
+    e: Optional[np.ndarray]
+    delta: Optional[np.ndarray]  # fixed-model Delta behind c, else None
+    status: str
+    rule: str  # "model", "fixed", "secant", "bracket", "fallback", "retreat"
+    error_norm: Optional[float]  # max |e_i|
+    clipped: bool = False
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"n": self.n, "c": _plain(self.c), "p": _plain(self.p), "e": _plain(self.e),
+                "delta": _plain(self.delta), "status": self.status, "rule": self.rule,
+                "error_norm": None if self.error_norm is None else float(self.error_norm),
+                "clipped": bool(self.clipped)}
+
+
+@dataclasses.dataclass
+class SessionResult:
+    method: str
+    tolerance: float
+    p_d: np.ndarray
+    converged_at: Optional[int]  # n of the first throw with error_norm <= tolerance
+    stop_reason: str  # "converged", "budget", "diverged", "failed_attempts", "unreachable"
+    history: list[ThrowRecord]
+    message: str = ""
+
+    @property
+    def converged(self) -> bool:
+        return self.converged_at is not None
+
+    @property
+    def errors(self) -> list[Optional[np.ndarray]]:
+        return [r.e for r in self.history]
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"method": self.method, "tolerance": float(self.tolerance),
+                "p_d": _plain(self.p_d), "converged_at": self.converged_at,
+                "stop_reason": self.stop_reason, "message": self.message,
+                "history": [r.to_dict() for r in self.history]}
+
+
+def _diverging(norms: Sequence[float], k: int) -> bool:
+    """|e| grew on each of the last k measured throws and now exceeds the first |e|."""
+    if k <= 0 or len(norms) < k + 1:
+        return False
+    tail = norms[-k - 1:]
+    return all(b > a for a, b in zip(tail, tail[1:])) and norms[-1] > norms[0]
+
+
+def run_session(S: Callable[[np.ndarray], Any], learner: Any, *, tolerance: float = 0.02,
+                max_throws: int = 20, on_throw: Optional[Callable[[ThrowRecord], None]] = None,
+                divergence_window: int = 3, max_failures: int = 3,
+                retreat_fraction: float = 0.5) -> SessionResult:
+    """Throw c_0, c_1, ... with S until max|e_i| <= tolerance or a stop rule fires.
+
+    S(c) gets a 1-D command array and returns p or an object with `p` and `status`
+    (see `as_outcome`). `on_throw(record)` is called right after each throw.
+
+    Stop rules, checked after each throw in this order:
+      "converged"       max-abs error <= tolerance (default 0.02 m: half the memo's
+                        4 cm noise range);
+      "diverged"        the error norm grew on each of the last `divergence_window`
+                        measured throws and exceeds the first error (0 disables);
+      "failed_attempts" an attempt gave no measurement and no earlier one did, or
+                        `max_failures` attempts in a row failed;
+      "unreachable"     the learner's model raised ValueError (aim out of reach);
+      "budget"          max_throws throws were made.
+    After a failed attempt the next command is a retreat from it toward the last
+    measured command, c_good + retreat_fraction (c_failed - c_good) (halfway by default;
+    repeated failures keep halving). Failed attempts are recorded but never observed
+    by the learner.
+    """
+    p_d = _vec(learner.p_d)
+    history: list[ThrowRecord] = []
+    norms: list[float] = []
+
+    def done(reason: str, converged_at: Optional[int] = None, message: str = "") -> SessionResult:
+        return SessionResult(learner.name, tolerance, p_d, converged_at, reason, history, message)
+
+    try:
+        c = _vec(learner.first_command())
+    except ValueError as exc:
+        return done("unreachable", message=str(exc))
+    rule, clipped, delta = learner.last_rule, learner.last_clipped, learner.delta
+    c_good: Optional[np.ndarray] = None
+    failures = 0
+    for n in range(max_throws):
+        out = as_outcome(S(c.copy()))
+        e = None if out.p is None else out.p - p_d
+        norm = None if e is None else error_norm(e)
+        record = ThrowRecord(n, c, out.p, e, None if delta is None else _vec(delta),
+                             out.status, rule, norm, clipped)
+        history.append(record)
+        if on_throw is not None:
+            on_throw(record)
+        if e is None:
+            failures += 1
+            if c_good is None:
+                return done("failed_attempts", message="no attempt has produced a measurement")
+            if failures >= max_failures:
+                return done("failed_attempts", message=f"{failures} failed attempts in a row")
+            c = c_good + retreat_fraction * (c - c_good)
+            rule, clipped, delta = "retreat", False, None
+            continue
+        failures = 0
+        c_good = c
+        norms.append(norm)
+        try:
+            learner.observe(c, e)
+        except ValueError as exc:
+            return done("unreachable", message=str(exc))
+        if norm <= tolerance:
+            return done("converged", converged_at=n)
+        if _diverging(norms, divergence_window):
+            return done("diverged", message=f"|e| grew for {divergence_window} throws in a row")
+        if n == max_throws - 1:
+            break
+        try:
+            c = _vec(learner.next_command())
+        except ValueError as exc:
+            return done("unreachable", message=str(exc))
+        rule, clipped, delta = learner.last_rule, learner.last_clipped, learner.delta
+    return done("budget")
+
+
+# ---------------------------------------------------------------------------
+# Analysis helpers
+# ---------------------------------------------------------------------------
+def fixed_model_eigenvalues(J: Any, J_hat: Any) -> np.ndarray:
+    """Eigenvalues of I - Ĵ⁻¹J (Eq. 15): fixed-model learning converges locally iff all |λ| < 1."""
+    J, J_hat = np.atleast_2d(np.asarray(J, dtype=float)), np.atleast_2d(np.asarray(J_hat, dtype=float))
+    return np.linalg.eigvals(np.eye(J.shape[0]) - np.linalg.solve(J_hat, J))
+
+
+def error_ratios(errors: Sequence[Any]) -> np.ndarray:
+    """Per-throw ratios e_{n+1}/e_n of a scalar task's errors (NaN where undefined).
+
+    Entries may be floats, length-1 arrays or None (failed attempt); a ratio with a
+    None or zero denominator is NaN. Returns an array of length len(errors) - 1.
+    """
+    vals = [np.nan if x is None else float(_vec(x)[0]) for x in errors]
+    out = np.full(max(len(vals) - 1, 0), np.nan)
+    for i, (a, b) in enumerate(zip(vals, vals[1:])):
+        if np.isfinite(a) and np.isfinite(b) and a != 0.0:
+            out[i] = b / a
+    return out
