@@ -1,0 +1,333 @@
+"""The throwing robot as a Drake Diagram, and the task that presents it as the memo's S(c).
+
+``build_diagram(scenario)`` wires the plant (arm, ball, plate) to the trajectory source, the
+servo, drag, the release detector and the plate monitor. ``ThrowTask`` builds it once and
+runs each throw from a fresh Context: p = S(c).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import pathlib
+
+import numpy as np
+from pydrake.common import RandomDistribution, RandomGenerator
+from pydrake.geometry import (AddContactMaterial, Meshcat, MeshcatVisualizer,
+                              MeshcatVisualizerParams, ProximityProperties, Role, RoleAssign)
+from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.multibody.math import SpatialVelocity
+from pydrake.multibody.parsing import Parser
+from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, CoulombFriction
+from pydrake.multibody.tree import RotationalInertia, SpatialInertia
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import LogVectorOutput, RandomSource
+
+from diagrams.scenario import Scenario
+from systems.ballistic_model import ThrowModel
+from systems.controller import PdFeedforwardController
+from systems.drag import QuadraticDrag
+from systems.plate_monitor import Impact, PlateImpactMonitor
+from systems.release_detector import Release, ReleaseDetector
+from systems.trajectory import QuinticTrajectory
+
+SDF_DIR = pathlib.Path(__file__).resolve().parent.parent / "sdf"
+BALL_RADIUS = 0.020
+START_ANGLE = math.radians(225.0)
+END_ANGLE = math.radians(45.0)
+
+
+def make_parser(plant) -> Parser:
+    """A strict Parser that knows package://throwing."""
+    parser = Parser(plant)
+    parser.package_map().AddPackageXml(str(SDF_DIR / "package.xml"))
+    parser.SetStrictParsing()
+    return parser
+
+
+def seat_in_link() -> np.ndarray:
+    """The ball's seated centre in the link frame (from sdf/make_arm.py's geometry)."""
+    import importlib.util
+    spec = importlib.util.spec_from_file_location("make_arm", SDF_DIR / "make_arm.py")
+    make_arm = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(make_arm)
+    return np.array(make_arm.rim_geometry()[1])
+
+
+def model_of(scenario: Scenario) -> ThrowModel:
+    """The model Ŝ that the scenario's robot believes in."""
+    return ThrowModel(link_length=scenario.model.link_length,
+                      release_angle_deg=scenario.model.release_angle_deg,
+                      start_angle_deg=math.degrees(START_ANGLE),
+                      end_angle_deg=math.degrees(END_ANGLE),
+                      plate_x=scenario.target.plate_x)
+
+
+def _set_contact(scene_graph, plant, geometry_id, *, friction, stiffness, dissipation):
+    inspector = scene_graph.model_inspector()
+    props = ProximityProperties(inspector.GetProximityProperties(geometry_id))
+    for name, value in [("coulomb_friction", CoulombFriction(friction, friction)),
+                        ("point_contact_stiffness", stiffness),
+                        ("hunt_crossley_dissipation", dissipation)]:
+        if props.HasProperty("material", name):
+            props.UpdateProperty("material", name, value)
+        else:
+            props.AddProperty("material", name, value)
+    scene_graph.AssignRole(plant.get_source_id(), geometry_id, props, RoleAssign.kReplace)
+
+
+@dataclasses.dataclass
+class Handles:
+    """The named parts of a built diagram that a throw reads and sets."""
+
+    plant: object
+    scene_graph: object
+    trajectory: QuinticTrajectory
+    controller: PdFeedforwardController
+    monitor: PlateImpactMonitor
+    release: ReleaseDetector
+    arm_log: object
+    desired_log: object
+    arm: object
+    ball: object
+    link_body: object
+    ball_body: object
+    meshcat_visualizer: object = None
+
+
+def build_diagram(scenario: Scenario, *, meshcat: Meshcat | None = None):
+    """Wires the throwing robot. Returns (diagram, Handles)."""
+    truth, sim = scenario.truth, scenario.simulation
+    builder = DiagramBuilder()
+    plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=sim.time_step)
+    plant.set_name("plant")
+    scene_graph.set_name("scene_graph")
+    parser = make_parser(plant)
+    (arm,) = parser.AddModelsFromUrl("package://throwing/arm.sdf")
+    (ball,) = parser.AddModelsFromUrl("package://throwing/ball.sdf")
+    (plate,) = parser.AddModelsFromUrl("package://throwing/plate.sdf")
+    link_body = plant.GetBodyByName("link", arm)
+    ball_body = plant.GetBodyByName("ball", ball)
+    plate_body = plant.GetBodyByName("plate", plate)
+    plant.WeldFrames(plant.world_frame(), plate_body.body_frame(),
+                     RigidTransform([scenario.target.plate_x, 0.0, 0.0]))
+    plant.GetJointActuatorByName("shoulder", arm).set_effort_limit(truth.torque_limit)
+    # The grip: ball and rim get the same material, so the pair's combined friction and
+    # dissipation are the scenario's, and its combined (series) stiffness is too.
+    grip = dict(friction=truth.grip_friction, stiffness=2 * truth.grip_stiffness,
+                dissipation=truth.grip_dissipation)
+    for body in (link_body, ball_body):
+        for gid in plant.GetCollisionGeometriesForBody(body):
+            _set_contact(scene_graph, plant, gid, **grip)
+    plant.Finalize()
+
+    trajectory = builder.AddNamedSystem(
+        "trajectory", QuinticTrajectory(start_angle=START_ANGLE, end_angle=END_ANGLE))
+    controller = builder.AddNamedSystem("controller", PdFeedforwardController(
+        kp=scenario.servo.kp, kv=scenario.servo.kv, inertia_hat=scenario.model.link_inertia,
+        period=scenario.servo.period))
+    builder.Connect(plant.get_state_output_port(arm), controller.arm_state_port)
+    builder.Connect(trajectory.desired_state_port, controller.desired_state_port)
+    builder.Connect(trajectory.desired_acceleration_port, controller.desired_acceleration_port)
+    builder.Connect(controller.torque_port, plant.get_actuation_input_port(arm))
+
+    if truth.drag:
+        drag = builder.AddNamedSystem("drag", QuadraticDrag(
+            body_index=ball_body.index(), air_density=truth.air_density,
+            drag_coefficient=truth.drag_coefficient, radius=BALL_RADIUS,
+            period=sim.sample_period))
+        builder.Connect(plant.get_state_output_port(ball), drag.ball_state_port)
+        builder.Connect(drag.spatial_forces_port, plant.get_applied_spatial_force_input_port())
+
+    release = builder.AddNamedSystem("release_detector", ReleaseDetector(
+        ball_body=ball_body.index(), link_body=link_body.index(), seat_in_link=seat_in_link(),
+        period=sim.sample_period))
+    builder.Connect(plant.get_contact_results_output_port(), release.contact_results_port)
+    builder.Connect(plant.get_state_output_port(arm), release.arm_state_port)
+    builder.Connect(plant.get_state_output_port(ball), release.ball_state_port)
+
+    # One unit Gaussian per throw: the interval is longer than any throw, and the seed of the
+    # diagram's random context picks the sample.
+    noise = builder.AddNamedSystem("camera_noise", RandomSource(
+        RandomDistribution.kGaussian, 1, 1e3))
+    monitor = builder.AddNamedSystem("plate_monitor", PlateImpactMonitor(
+        ball_body=ball_body.index(), plate_body=plate_body.index(),
+        plate_face_x=scenario.target.plate_x, ball_radius=BALL_RADIUS,
+        camera_sigma=truth.camera_noise_sigma, period=sim.sample_period))
+    builder.Connect(plant.get_contact_results_output_port(), monitor.contact_results_port)
+    builder.Connect(plant.get_state_output_port(ball), monitor.ball_state_port)
+    builder.Connect(noise.get_output_port(0), monitor.camera_noise_port)
+
+    arm_log = LogVectorOutput(plant.get_state_output_port(arm), builder, 1e-3)
+    arm_log.set_name("arm_log")
+    desired_log = LogVectorOutput(trajectory.desired_state_port, builder, 1e-3)
+    desired_log.set_name("desired_log")
+
+    visualizer = None
+    if meshcat is not None:
+        visualizer = MeshcatVisualizer.AddToBuilder(
+            builder, scene_graph, meshcat, MeshcatVisualizerParams(publish_period=1 / 120))
+    diagram = builder.Build()
+    diagram.set_name("ball_throwing_robot")
+    return diagram, Handles(plant=plant, scene_graph=scene_graph, trajectory=trajectory,
+                            controller=controller, monitor=monitor, release=release,
+                            arm_log=arm_log, desired_log=desired_log, arm=arm, ball=ball,
+                            link_body=link_body, ball_body=ball_body,
+                            meshcat_visualizer=visualizer)
+
+
+@dataclasses.dataclass
+class ThrowResult:
+    """One throw: the command and what the diagram measured (SI units)."""
+
+    command: float  # c, the throw's duration [s]
+    status: str  # "hit", "missed_plate", "never_released" or "arm_failure"
+    seed: int
+    target_height: float
+    hit_height: float | None = None  # the camera's reading, with noise [m]
+    hit_height_true: float | None = None  # where the ball really touched [m]
+    release_angle: float | None = None  # link angle θ at release [rad]
+    release_time: float | None = None  # after the swing began [s]
+    release_speed: float | None = None  # [m/s]
+    release_flight_angle: float | None = None  # the ball's direction above horizontal [rad]
+    flight_time: float | None = None  # release to impact [s]
+    message: str = ""
+
+    @property
+    def error(self) -> float | None:
+        """e = p − p_d (Eq. 16/18)."""
+        return None if self.hit_height is None else self.hit_height - self.target_height
+
+    @property
+    def p(self) -> np.ndarray | None:
+        """The performance p as the learners read it (None unless the ball hit)."""
+        return None if self.hit_height is None else np.array([self.hit_height])
+
+    def to_json(self) -> dict:
+        def deg(x):
+            return None if x is None else math.degrees(x)
+        return dict(command_ms=self.command * 1e3, status=self.status, seed=self.seed,
+                    hit_height_m=self.hit_height, hit_height_true_m=self.hit_height_true,
+                    target_height_m=self.target_height, error_m=self.error,
+                    release_angle_deg=deg(self.release_angle),
+                    release_time_ms=None if self.release_time is None else self.release_time * 1e3,
+                    release_speed_mps=self.release_speed,
+                    release_flight_angle_deg=deg(self.release_flight_angle),
+                    flight_time_s=self.flight_time, message=self.message)
+
+
+def _finite(x) -> float | None:
+    return float(x) if x is not None and np.isfinite(x) else None
+
+
+class ThrowTask:
+    """The whole robot as the memo's system S(c): command in, measured hit height out.
+
+    The diagram is built once; each throw clones a prepared default Context (the truth's
+    masses and inertias, the arm at 225°, the ball seated in its hole), sets the command c
+    and the random seed in it, and simulates until the plate monitor or the release
+    detector ends the throw, or the flight times out.
+    """
+
+    def __init__(self, scenario: Scenario | None = None, *, meshcat: Meshcat | None = None):
+        self.scenario = scenario or Scenario()
+        self.model = model_of(self.scenario)
+        self.meshcat = meshcat
+        self.diagram, self.handles = build_diagram(self.scenario, meshcat=meshcat)
+        self._default_context = self.diagram.CreateDefaultContext()
+        self._prepare(self._default_context)
+        self.last_context = None
+
+    def _prepare(self, context) -> None:
+        h, truth = self.handles, self.scenario.truth
+        plant_context = h.plant.GetMyMutableContextFromRoot(context)
+        # The truth's link inertia about the joint, keeping the SDF's mass and COM.
+        M = h.link_body.CalcSpatialInertiaInBodyFrame(plant_context)
+        com = M.get_com()
+        I_com = M.CalcRotationalInertia().ShiftToCenterOfMass(M.get_mass(), com)
+        moments = np.diag(I_com.CopyToFullMatrix3()).copy()
+        moments[1] = truth.link_inertia - M.get_mass() * (com[0] ** 2 + com[2] ** 2)
+        if moments[1] <= 0:
+            raise ValueError(f"truth.link_inertia {truth.link_inertia} kg m² is below what "
+                             "the link's mass and centre of mass give")
+        moments[2] = max(moments[2], moments[1])
+        h.link_body.SetSpatialInertiaInBodyFrame(plant_context, SpatialInertia.MakeFromCentralInertia(
+            M.get_mass(), com, RotationalInertia(*moments)))
+        h.ball_body.SetSpatialInertiaInBodyFrame(
+            plant_context, SpatialInertia.SolidSphereWithMass(truth.ball_mass, BALL_RADIUS))
+        # Initial state: the arm at rest at 225°, the ball at its seat.
+        joint = h.plant.GetJointByName("shoulder", h.arm)
+        joint.set_angle(plant_context, START_ANGLE)
+        seat = h.release.seat_in_world(START_ANGLE)
+        h.plant.SetFreeBodyPose(plant_context, h.ball_body, RigidTransform(seat))
+        h.plant.SetFreeBodySpatialVelocity(plant_context, h.ball_body, SpatialVelocity.Zero())
+
+    def throw(self, c: float, *, seed: int = 0) -> ThrowResult:
+        """Simulates one throw with duration c [s]."""
+        c = float(np.asarray(c).reshape(-1)[0])
+        if not (np.isfinite(c) and c > 0):
+            raise ValueError(f"the throw's duration must be a positive number, got {c}")
+        h, sim = self.handles, self.scenario.simulation
+        context = self._default_context.Clone()
+        self.diagram.SetRandomContext(context, RandomGenerator(int(seed)))
+        self._prepare(context)  # SetRandomContext resets the plant's state to its defaults
+        t0 = sim.settle_time
+        h.trajectory.set_command(h.trajectory.GetMyMutableContextFromRoot(context), c, t0)
+        h.release.set_deadline(h.release.GetMyMutableContextFromRoot(context), t0 + c + 0.5)
+        simulator = Simulator(self.diagram, context)
+        simulator.Initialize()
+        if self.meshcat is not None:
+            self.meshcat.StartRecording(frames_per_second=120)
+        message = ""
+        try:
+            status = simulator.AdvanceTo(t0 + c + sim.max_flight_time)
+            message = status.FormatMessage() if status.reason() != status.reason().kReachedBoundaryTime else ""
+        except RuntimeError as e:
+            self.last_context = context
+            return ThrowResult(command=c, status="arm_failure", seed=seed,
+                               target_height=self.scenario.target.height,
+                               message=str(e).splitlines()[0])
+        finally:
+            if self.meshcat is not None:
+                self.meshcat.StopRecording()
+                self.meshcat.PublishRecording()
+        self.last_context = context
+        return self._result(context, c, seed, t0, message)
+
+    __call__ = throw
+
+    def _result(self, context, c, seed, t0, message) -> ThrowResult:
+        h = self.handles
+        impact = h.monitor.read(h.monitor.GetMyContextFromRoot(context))
+        release = h.release.read(h.release.GetMyContextFromRoot(context))
+        q, _ = h.plant.get_state_output_port(h.arm).Eval(h.plant.GetMyContextFromRoot(context))
+        result = ThrowResult(command=c, status="hit", seed=seed,
+                             target_height=self.scenario.target.height, message=message)
+        if release["phase"] in (Release.LEAVING, Release.RELEASED):
+            result.release_angle = _finite(release["angle"])
+            result.release_time = _finite(release["t"] - t0)
+            result.release_speed = _finite(release["speed"])
+            result.release_flight_angle = _finite(release["flight_angle"])
+        if not np.isfinite(q):
+            result.status = "arm_failure"
+        elif impact["status"] == Impact.HIT:
+            result.hit_height = _finite(impact["z_measured"])
+            result.hit_height_true = _finite(impact["z_true"])
+            if result.release_time is not None:
+                result.flight_time = impact["t"] - t0 - result.release_time
+        elif release["phase"] == Release.NEVER or (
+                release["phase"] == Release.SEATED and impact["status"] == Impact.FLYING):
+            result.status = "never_released"
+        else:
+            result.status = "missed_plate"
+        return result
+
+    def arm_logs(self, context=None):
+        """(t, θ, θ̇) measured and (t, θd, θ̇d) desired, from the VectorLogSinks of a throw."""
+        context = context or self.last_context
+        h = self.handles
+        arm = h.arm_log.FindLog(context)
+        desired = h.desired_log.FindLog(context)
+        return ((arm.sample_times(), arm.data()[0], arm.data()[1]),
+                (desired.sample_times(), desired.data()[0], desired.data()[1]))

@@ -1,0 +1,91 @@
+"""The memo's model of the throwing task, Ŝ and Ŝ⁻¹ (AI Memo 1006, Sec. 2, Eq. 3–4).
+
+The model is what the robot *believes*: gravity-only ballistics from a release at the
+assumed link angle (135°, so the ball leaves 45° upward toward the target), the link
+kinematics (release speed v = L·θ̇), and the quintic trajectory's peak velocity
+(θ̇_peak = 15/8 · |θ_end − θ_start| / c, reached at mid-swing).
+
+Names follow the paper: command c (the throw's duration, s), performance p (the ball's
+height where it hits the plate, m, relative to the shoulder), model Jacobian J_hat (Ĵ).
+Commands and performances are 1-D arrays (m = 1 for ball throwing) so the learners in
+`systems.learning` can use this model through its vector interface.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+# Peak of the normalised quintic's derivative, d/ds (10s³ − 15s⁴ + 6s⁵) at s = 1/2.
+QUINTIC_PEAK_VELOCITY = 15.0 / 8.0
+
+
+@dataclasses.dataclass(frozen=True)
+class ThrowModel:
+    """Ŝ: command c (throw duration, s) -> performance p (hit height at the plate, m).
+
+    All lengths are in the shoulder frame: x toward the plate, z up.
+    """
+
+    link_length: float = 0.164  # shoulder to ball centre, as the model believes [m]
+    release_angle_deg: float = 135.0  # link angle at release, as assumed [deg]
+    start_angle_deg: float = 225.0
+    end_angle_deg: float = 45.0
+    plate_x: float = 5.75  # horizontal distance shoulder -> plate [m]
+    gravity: float = 9.81
+
+    # -- geometry of the assumed release --------------------------------------
+    @property
+    def release_point(self) -> tuple[float, float]:
+        th = np.radians(self.release_angle_deg)
+        return self.link_length * np.cos(th), self.link_length * np.sin(th)
+
+    @property
+    def flight_angle(self) -> float:
+        """Direction of the release velocity above the horizontal [rad] (45° at 135°)."""
+        # The link swings toward smaller angles, so the tip moves at θ − 90°.
+        return np.radians(self.release_angle_deg) - np.pi / 2
+
+    def _speed_factor(self) -> float:
+        """k such that the release speed is v = L·k / c."""
+        sweep = np.radians(abs(self.end_angle_deg - self.start_angle_deg))
+        return QUINTIC_PEAK_VELOCITY * sweep
+
+    def release_speed(self, c: float) -> float:
+        return self.link_length * self._speed_factor() / c
+
+    # -- Ŝ, Ŝ⁻¹, Ĵ --------------------------------------------------------------
+    def S_hat(self, c: np.ndarray) -> np.ndarray:
+        """Eq. 3–4: predicted hit height for throw duration c."""
+        c = np.atleast_1d(np.asarray(c, dtype=float))
+        if np.any(c <= 0):
+            raise ValueError(f"a throw duration must be positive, got {c}")
+        xr, zr = self.release_point
+        X = self.plate_x - xr
+        a = self.flight_angle
+        v = self.release_speed(c)
+        return zr + X * np.tan(a) - self.gravity * X**2 / (2 * v**2 * np.cos(a) ** 2)
+
+    def S_hat_inv(self, p: np.ndarray) -> np.ndarray:
+        """Eq. 2: the throw duration the model predicts will hit height p."""
+        p = np.atleast_1d(np.asarray(p, dtype=float))
+        xr, zr = self.release_point
+        X = self.plate_x - xr
+        a = self.flight_angle
+        rise = X * np.tan(a) - (p - zr)
+        if np.any(~np.isfinite(p)) or np.any(rise <= 0):
+            raise ValueError(
+                f"the model cannot reach a height of {p} m at {self.plate_x} m: a "
+                f"{np.degrees(a):.0f}° throw cannot hit above {zr + X * np.tan(a):.3f} m")
+        v = np.sqrt(self.gravity * X**2 / (2 * np.cos(a) ** 2 * rise))
+        return self.link_length * self._speed_factor() / v
+
+    def J_hat(self, c: np.ndarray) -> np.ndarray:
+        """Model Jacobian dp/dc at c, analytic (1×1)."""
+        c = np.atleast_1d(np.asarray(c, dtype=float))
+        xr, _ = self.release_point
+        X = self.plate_x - xr
+        a = self.flight_angle
+        Lk = self.link_length * self._speed_factor()
+        return np.atleast_2d(-self.gravity * X**2 * c / (np.cos(a) ** 2 * Lk**2))

@@ -1,0 +1,64 @@
+"""Quadratic aerodynamic drag on the ball, through the plant's applied-spatial-force input."""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.multibody.math import SpatialForce
+from pydrake.multibody.plant import ExternallyAppliedSpatialForce
+from pydrake.systems.framework import LeafSystem
+
+
+def drag_force(v: np.ndarray, *, air_density: float, drag_coefficient: float,
+               radius: float) -> np.ndarray:
+    """F = −½·ρ·Cd·A·|v|·v, with A = π r² the ball's frontal area [N]."""
+    area = np.pi * radius**2
+    return -0.5 * air_density * drag_coefficient * area * np.linalg.norm(v) * np.asarray(v)
+
+
+class QuadraticDrag(LeafSystem):
+    """Air drag on the ball, F = −½ρ·Cd·A·|v|·v at its centre of mass.
+
+    The force is recomputed every ``period`` seconds from the ball's velocity and held in
+    between. Over 1 ms the ball's speed changes by about 1 %, so the hold is far finer
+    than drag's effect on the flight (a few centimetres over 5.75 m).
+
+    .. pydrake_system::
+
+        name: QuadraticDrag
+        input_ports:
+        - ball_state
+        output_ports:
+        - spatial_forces
+
+    ``ball_state`` is the ball's free-body state [quaternion, position, ω, v] (13);
+    ``spatial_forces`` is a list of one ExternallyAppliedSpatialForce.
+    """
+
+    def __init__(self, *, body_index, air_density: float = 1.2, drag_coefficient: float = 0.47,
+                 radius: float = 0.02, period: float = 1e-3):
+        super().__init__()
+        self.ball_state_port = self.DeclareVectorInputPort("ball_state", 13)
+        self._forces = self.DeclareAbstractState(
+            AbstractValue.Make([self._applied(body_index, np.zeros(3))]))
+        self.spatial_forces_port = self.DeclareStateOutputPort("spatial_forces", self._forces)
+        self.DeclarePeriodicUnrestrictedUpdateEvent(period, 0.0, self._update)
+        self.body_index = body_index
+        self.coefficients = dict(air_density=air_density, drag_coefficient=drag_coefficient,
+                                 radius=radius)
+
+    @staticmethod
+    def _applied(body_index, force: np.ndarray) -> ExternallyAppliedSpatialForce:
+        applied = ExternallyAppliedSpatialForce()
+        applied.body_index = body_index
+        applied.p_BoBq_B = np.zeros(3)
+        applied.F_Bq_W = SpatialForce(np.zeros(3), force)
+        return applied
+
+    def calc_force(self, context) -> np.ndarray:
+        v = self.ball_state_port.Eval(context)[10:13]
+        return drag_force(v, **self.coefficients)
+
+    def _update(self, context, state):
+        state.get_mutable_abstract_state(int(self._forces)).set_value(
+            [self._applied(self.body_index, self.calc_force(context))])

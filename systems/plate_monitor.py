@@ -1,0 +1,113 @@
+"""The plate's impact monitor: the force sensor and camera of AI Memo 1006, Sec. 2."""
+
+from __future__ import annotations
+
+import enum
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.multibody.plant import ContactResults
+from pydrake.systems.framework import EventStatus, LeafSystem
+
+from systems.contacts import find_contact
+
+
+class Impact(enum.IntEnum):
+    FLYING = 0
+    HIT = 1
+    MISSED = 2
+
+
+class PlateImpactMonitor(LeafSystem):
+    """Detects the ball's first contact with the plate, records its height, and stops.
+
+    Every ``period`` seconds (the camera's frame interval) it samples the plant's contact
+    results and the ball's state. The force sensor's trigger is the first sample with a
+    ball–plate contact. The camera measures the height at which the ball reached the plate
+    by interpolating its last free-flight frame forward to the plane where the ball touches
+    the plate (x = face − r, under gravity, within one frame), so the reading does not jump
+    with the frame phase. The measurement adds camera noise σ·n, where n is a unit Gaussian
+    sample on the ``camera_noise`` input (a seeded RandomSource in the diagram). A ball that
+    passes the plate's plane without touching it, or falls below ``floor_z``, is a miss. On a
+    hit or a miss the monitor returns "reached termination", which ends the simulation.
+
+    .. pydrake_system::
+
+        name: PlateImpactMonitor
+        input_ports:
+        - contact_results
+        - ball_state
+        - camera_noise
+        output_ports:
+        - impact
+
+    ``impact`` is the state [status, t, z_true, z_measured, contact_z, ...]; use
+    ``read(context)`` for a dict.
+    """
+
+    # Layout of the discrete state.
+    STATUS, T_HIT, Z_TRUE, Z_MEASURED, CONTACT_Z, T_PREV, X_PREV, Z_PREV, VX_PREV, VZ_PREV = range(10)
+
+    def __init__(self, *, ball_body, plate_body, plate_face_x: float, ball_radius: float,
+                 camera_sigma: float, gravity: float = 9.81, period: float = 1e-3,
+                 floor_z: float = -3.0):
+        super().__init__()
+        self.contact_results_port = self.DeclareAbstractInputPort(
+            "contact_results", AbstractValue.Make(ContactResults()))
+        self.ball_state_port = self.DeclareVectorInputPort("ball_state", 13)
+        self.camera_noise_port = self.DeclareVectorInputPort("camera_noise", 1)
+        initial = np.full(10, np.nan)
+        initial[self.STATUS] = Impact.FLYING
+        self._state = self.DeclareDiscreteState(initial)
+        self.impact_port = self.DeclareStateOutputPort("impact", self._state)
+        self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
+        self._ball, self._plate = ball_body, plate_body
+        self.plate_face_x, self.ball_radius = plate_face_x, ball_radius
+        self.camera_sigma, self.gravity, self.floor_z = camera_sigma, gravity, floor_z
+
+    def touch_height(self, x: float, z: float, vx: float, vz: float) -> float:
+        """Height of the ball's centre where it first touches the plate, from a free-flight frame."""
+        if vx <= 0:
+            return np.nan
+        tau = (self.plate_face_x - self.ball_radius - x) / vx
+        return z + vz * tau - 0.5 * self.gravity * tau**2
+
+    def _update(self, context, discrete_state):
+        s = discrete_state.get_mutable_vector(self._state)
+        x = s.CopyToVector()
+        if x[self.STATUS] != Impact.FLYING:
+            return EventStatus.ReachedTermination(self, "the throw has ended")
+        ball = self.ball_state_port.Eval(context)
+        p, v = ball[4:7], ball[10:13]
+        t = context.get_time()
+        contact = find_contact(self.contact_results_port.Eval(context), self._ball, self._plate)
+        if contact is not None:
+            z_true = np.nan
+            if np.isfinite(x[self.T_PREV]):
+                z_true = self.touch_height(x[self.X_PREV], x[self.Z_PREV],
+                                           x[self.VX_PREV], x[self.VZ_PREV])
+            contact_z = contact.contact_point()[2]
+            if not np.isfinite(z_true):
+                z_true = contact_z
+            (n,) = self.camera_noise_port.Eval(context)
+            x[self.STATUS] = Impact.HIT
+            x[self.T_HIT] = t
+            x[self.Z_TRUE] = z_true
+            x[self.Z_MEASURED] = z_true + self.camera_sigma * n
+            x[self.CONTACT_Z] = contact_z
+            s.SetFromVector(x)
+            return EventStatus.ReachedTermination(self, "the ball hit the plate")
+        if p[0] > self.plate_face_x or p[2] < self.floor_z:
+            x[self.STATUS] = Impact.MISSED
+            x[self.T_HIT] = t
+            s.SetFromVector(x)
+            return EventStatus.ReachedTermination(self, "the ball missed the plate")
+        x[self.T_PREV], x[self.X_PREV], x[self.Z_PREV] = t, p[0], p[2]
+        x[self.VX_PREV], x[self.VZ_PREV] = v[0], v[2]
+        s.SetFromVector(x)
+        return EventStatus.Succeeded()
+
+    def read(self, context) -> dict:
+        x = context.get_discrete_state(self._state).CopyToVector()
+        return dict(status=Impact(int(x[self.STATUS])), t=x[self.T_HIT], z_true=x[self.Z_TRUE],
+                    z_measured=x[self.Z_MEASURED], contact_z=x[self.CONTACT_Z])

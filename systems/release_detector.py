@@ -1,0 +1,103 @@
+"""Detects when and how the ball leaves the arm's hole."""
+
+from __future__ import annotations
+
+import enum
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.multibody.plant import ContactResults
+from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem
+
+from systems.contacts import find_contact
+
+
+class Release(enum.IntEnum):
+    SEATED = 0
+    LEAVING = 1
+    RELEASED = 2
+    NEVER = 3
+
+
+class ReleaseDetector(LeafSystem):
+    """Measures the release that emerges from contact: its time, link angle and ball speed.
+
+    Every ``period`` seconds it samples the ball–link contact. The release is the first
+    sample without contact after the ball was last touched, and becomes final once the ball
+    is ``release_distance`` from its seat (a ball that bounces back into the rim clears the
+    candidate). At the release it records the time, the link angle θ, the ball's speed and
+    the direction of its velocity above the horizontal. If the ball has not left by the
+    ``deadline`` parameter it reports "never released" and ends the simulation.
+
+    .. pydrake_system::
+
+        name: ReleaseDetector
+        input_ports:
+        - contact_results
+        - arm_state
+        - ball_state
+        output_ports:
+        - release
+
+    ``release`` is the state [phase, t, θ, speed, flight angle, had contact]; use
+    ``read(context)`` for a dict.
+    """
+
+    PHASE, T, ANGLE, SPEED, FLIGHT_ANGLE, HAD_CONTACT = range(6)
+
+    def __init__(self, *, ball_body, link_body, seat_in_link: np.ndarray, period: float = 1e-3,
+                 release_distance: float = 0.05, deadline: float = 10.0):
+        super().__init__()
+        self.contact_results_port = self.DeclareAbstractInputPort(
+            "contact_results", AbstractValue.Make(ContactResults()))
+        self.arm_state_port = self.DeclareVectorInputPort("arm_state", 2)
+        self.ball_state_port = self.DeclareVectorInputPort("ball_state", 13)
+        initial = np.full(6, np.nan)
+        initial[self.PHASE], initial[self.HAD_CONTACT] = Release.SEATED, 0.0
+        self._state = self.DeclareDiscreteState(initial)
+        self.release_port = self.DeclareStateOutputPort("release", self._state)
+        self._deadline = self.DeclareNumericParameter(BasicVector([deadline]))
+        self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
+        self._ball, self._link = ball_body, link_body
+        self.seat_in_link = np.asarray(seat_in_link, dtype=float)
+        self.release_distance = release_distance
+
+    def set_deadline(self, context, deadline: float) -> None:
+        context.get_mutable_numeric_parameter(self._deadline).SetAtIndex(0, deadline)
+
+    def seat_in_world(self, q: float) -> np.ndarray:
+        """The seat's position for link angle q (the joint turns about −y)."""
+        x, y, z = self.seat_in_link
+        return np.array([np.cos(q) * x - np.sin(q) * z, y, np.sin(q) * x + np.cos(q) * z])
+
+    def _update(self, context, discrete_state):
+        s = discrete_state.get_mutable_vector(self._state)
+        x = s.CopyToVector()
+        if x[self.PHASE] in (Release.RELEASED, Release.NEVER):
+            return EventStatus.Succeeded()
+        q, _ = self.arm_state_port.Eval(context)
+        ball = self.ball_state_port.Eval(context)
+        touching = find_contact(self.contact_results_port.Eval(context), self._ball, self._link)
+        if touching is not None:
+            x[self.PHASE], x[self.HAD_CONTACT] = Release.SEATED, 1.0
+        elif x[self.HAD_CONTACT] and x[self.PHASE] == Release.SEATED:
+            v = ball[10:13]
+            x[self.PHASE] = Release.LEAVING
+            x[self.T], x[self.ANGLE] = context.get_time(), q
+            x[self.SPEED] = np.linalg.norm(v)
+            x[self.FLIGHT_ANGLE] = np.arctan2(v[2], v[0])
+        if (x[self.PHASE] == Release.LEAVING and
+                np.linalg.norm(ball[4:7] - self.seat_in_world(q)) > self.release_distance):
+            x[self.PHASE] = Release.RELEASED
+        status = EventStatus.Succeeded()
+        deadline = context.get_numeric_parameter(self._deadline).GetAtIndex(0)
+        if x[self.PHASE] != Release.RELEASED and context.get_time() > deadline:
+            x[self.PHASE] = Release.NEVER
+            status = EventStatus.ReachedTermination(self, "the ball never left the arm")
+        s.SetFromVector(x)
+        return status
+
+    def read(self, context) -> dict:
+        x = context.get_discrete_state(self._state).CopyToVector()
+        return dict(phase=Release(int(x[self.PHASE])), t=x[self.T], angle=x[self.ANGLE],
+                    speed=x[self.SPEED], flight_angle=x[self.FLIGHT_ANGLE])
