@@ -4,7 +4,6 @@ Scenarios are dataclasses that Drake's ``yaml_load_typed`` reads; ``Scenario()``
 default and needs no file. Units are SI throughout.
 """
 
-from __future__ import annotations
 
 import dataclasses
 import pathlib
@@ -22,7 +21,7 @@ class Truth:
     torque_limit: float = 40.0  # motor saturation [N m]
     ball_mass: float = 0.020  # [kg]
     grip_friction: float = 0.3  # ball–rim Coulomb friction
-    grip_stiffness: float = 1000.0  # ball–rim point-contact stiffness [N/m]
+    grip_stiffness: float = 3.0e4  # ball–rim point-contact stiffness [N/m]
     grip_dissipation: float = 2.0  # ball–rim Hunt–Crossley dissipation [s/m]
     drag: bool = True  # quadratic air drag on the ball
     drag_coefficient: float = 0.47  # a smooth sphere
@@ -56,7 +55,8 @@ class Target:
 
 @dataclasses.dataclass
 class Simulation:
-    time_step: float = 1e-4  # the plant's discrete step [s]
+    time_step: float = 5e-5  # the plant's discrete step [s]
+    contact_approximation: str = "lagged"  # MultibodyPlantConfig.discrete_contact_approximation
     sample_period: float = 1e-3  # the monitor's and release detector's sampling [s]
     settle_time: float = 0.05  # the ball settles in the hole before the throw starts [s]
     max_flight_time: float = 3.0  # after the swing; a throw still flying then is a miss [s]
@@ -100,6 +100,10 @@ def validate(scenario: Scenario) -> Scenario:
         "servo.kv": scenario.servo.kv,
         "simulation.settle_time": scenario.simulation.settle_time,
     }
+    approximations = ("tamsi", "sap", "similar", "lagged")
+    if scenario.simulation.contact_approximation not in approximations:
+        raise ScenarioError(f"simulation.contact_approximation must be one of {approximations}, "
+                            f"got {scenario.simulation.contact_approximation!r}")
     for name, value in positive.items():
         if not value > 0:
             raise ScenarioError(f"{name} must be positive, got {value}")

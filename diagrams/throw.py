@@ -7,9 +7,14 @@ runs each throw from a fresh Context: p = S(c).
 
 from __future__ import annotations
 
+import argparse
 import dataclasses
+import json
 import math
 import pathlib
+import shutil
+import subprocess
+import sys
 
 import numpy as np
 from pydrake.common import RandomDistribution, RandomGenerator
@@ -18,13 +23,13 @@ from pydrake.geometry import (AddContactMaterial, Meshcat, MeshcatVisualizer,
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.math import SpatialVelocity
 from pydrake.multibody.parsing import Parser
-from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, CoulombFriction
+from pydrake.multibody.plant import AddMultibodyPlant, CoulombFriction, MultibodyPlantConfig
 from pydrake.multibody.tree import RotationalInertia, SpatialInertia
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput, RandomSource
 
-from diagrams.scenario import Scenario
+from diagrams.scenario import Scenario, ScenarioError, load_scenario
 from systems.ballistic_model import ThrowModel
 from systems.controller import PdFeedforwardController
 from systems.drag import QuadraticDrag
@@ -36,6 +41,8 @@ SDF_DIR = pathlib.Path(__file__).resolve().parent.parent / "sdf"
 BALL_RADIUS = 0.020
 START_ANGLE = math.radians(225.0)
 END_ANGLE = math.radians(45.0)
+# A throw whose arm strays this far from its trajectory, and whose ball misses, is an arm failure.
+ARM_FAILURE_TRACKING_ERROR = math.radians(30.0)
 
 
 def make_parser(plant) -> Parser:
@@ -100,7 +107,9 @@ def build_diagram(scenario: Scenario, *, meshcat: Meshcat | None = None):
     """Wires the throwing robot. Returns (diagram, Handles)."""
     truth, sim = scenario.truth, scenario.simulation
     builder = DiagramBuilder()
-    plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=sim.time_step)
+    plant, scene_graph = AddMultibodyPlant(MultibodyPlantConfig(
+        time_step=sim.time_step, discrete_contact_approximation=sim.contact_approximation),
+        builder)
     plant.set_name("plant")
     scene_graph.set_name("scene_graph")
     parser = make_parser(plant)
@@ -309,19 +318,26 @@ class ThrowTask:
             result.release_time = _finite(release["t"] - t0)
             result.release_speed = _finite(release["speed"])
             result.release_flight_angle = _finite(release["flight_angle"])
-        if not np.isfinite(q):
-            result.status = "arm_failure"
-        elif impact["status"] == Impact.HIT:
+        if impact["status"] == Impact.HIT:
             result.hit_height = _finite(impact["z_measured"])
             result.hit_height_true = _finite(impact["z_true"])
             if result.release_time is not None:
                 result.flight_time = impact["t"] - t0 - result.release_time
+        elif not np.isfinite(q) or self.tracking_error(context) > ARM_FAILURE_TRACKING_ERROR:
+            result.status = "arm_failure"
+            result.message = (result.message or "") + (
+                f" the arm missed its trajectory by {math.degrees(self.tracking_error(context)):.0f}°")
         elif release["phase"] == Release.NEVER or (
                 release["phase"] == Release.SEATED and impact["status"] == Impact.FLYING):
             result.status = "never_released"
         else:
             result.status = "missed_plate"
         return result
+
+    def tracking_error(self, context=None) -> float:
+        """The largest |θ − θd| over the logged throw [rad]."""
+        (_, q, _), (_, qd, _) = self.arm_logs(context)
+        return float(np.max(np.abs(q - qd))) if len(q) else 0.0
 
     def arm_logs(self, context=None):
         """(t, θ, θ̇) measured and (t, θd, θ̇d) desired, from the VectorLogSinks of a throw."""
@@ -331,3 +347,194 @@ class ThrowTask:
         desired = h.desired_log.FindLog(context)
         return ((arm.sample_times(), arm.data()[0], arm.data()[1]),
                 (desired.sample_times(), desired.data()[0], desired.data()[1]))
+
+
+# ---------------------------------------------------------------------------------------
+# The program: python -m diagrams.throw
+# ---------------------------------------------------------------------------------------
+class UsageError(Exception):
+    """Bad input: reported as one line on stderr with exit code 2."""
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):
+        raise UsageError(message)
+
+
+def _positive_ms(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"must be a positive number of ms, got {text!r}")
+    return value
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
+    if value <= 0:
+        raise argparse.ArgumentTypeError(f"must be a positive integer, got {text!r}")
+    return value
+
+
+def _parse_args(argv):
+    parser = _Parser(prog="python -m diagrams.throw", description=(
+        "Throw the ball once with the inverse model's command (or --duration-ms), or learn "
+        "the task over several throws (--learn)."))
+    parser.add_argument("--duration-ms", type=_positive_ms, help="the command c, in ms")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the camera noise")
+    parser.add_argument("--scenario", help="a scenario YAML file (or a name in diagrams/scenarios/)")
+    parser.add_argument("--json", action="store_true", help="print one JSON object")
+    parser.add_argument("--graphviz", metavar="FILE.dot", help="write the diagram's graphviz")
+    parser.add_argument("--meshcat", action="store_true", help="show the throw in Meshcat")
+    parser.add_argument("--html", metavar="FILE.html", help="save a standalone Meshcat replay")
+    parser.add_argument("--learn", choices=["fixed", "refined"],
+                        help="learn the task: fixed-model (Eq. 6-9) or refined-model (Eq. 16-21)")
+    parser.add_argument("--throws", type=_positive_int, default=12,
+                        help="the throw budget of a learning session")
+    parser.add_argument("--tolerance-cm", type=_positive_ms, default=2.0,
+                        help="success when |e| is within this (default 2 cm)")
+    parser.add_argument("--log", metavar="FILE.jsonl", help="append each throw as a JSON line")
+    return parser.parse_args(argv)
+
+
+def write_graphviz(diagram, path: str) -> list[str]:
+    """Writes the diagram's graphviz to path, and an SVG beside it when `dot` exists."""
+    path = pathlib.Path(path)
+    path.write_text(diagram.GetGraphvizString(max_depth=1))
+    written = [str(path)]
+    if shutil.which("dot"):
+        svg = path.with_suffix(".svg")
+        subprocess.run(["dot", "-Tsvg", str(path), "-o", str(svg)], check=True)
+        written.append(str(svg))
+    return written
+
+
+def _first_command(task: ThrowTask, duration_ms: float | None) -> float:
+    if duration_ms is not None:
+        return duration_ms * 1e-3
+    try:
+        return float(task.model.S_hat_inv(task.scenario.target.height)[0])
+    except ValueError as e:
+        raise UsageError(f"target out of reach: {e}") from None
+
+
+def _print_throw(result: ThrowResult) -> None:
+    j = result.to_json()
+    print(f"command   {j['command_ms']:.1f} ms    status {result.status}")
+    if result.hit_height is not None:
+        print(f"hit       {result.hit_height:+.3f} m   (target {result.target_height:+.3f} m)")
+        print(f"error     {result.error * 100:+.1f} cm")
+    if result.release_angle is not None:
+        print(f"release   {j['release_angle_deg']:.1f} deg at {j['release_time_ms']:.1f} ms "
+              f"into the swing, {result.release_speed:.2f} m/s, "
+              f"{j['release_flight_angle_deg']:.1f} deg above horizontal")
+    if result.status != "hit" and result.message:
+        print(f"note      {result.message}")
+
+
+def _learn(task: ThrowTask, args) -> int:
+    from systems.learning import FixedModelLearner, RefinedModelLearner, run_session
+    p_d = np.array([task.scenario.target.height])
+    learner = (FixedModelLearner(task.model, p_d) if args.learn == "fixed"
+               else RefinedModelLearner(task.model, p_d))
+    log = open(args.log, "a", encoding="utf-8") if args.log else None
+    rows = []
+
+    def throw(c):
+        return task.throw(c, seed=args.seed + len(rows))
+
+    def on_throw(record):
+        result = task_results[-1]
+        row = dict(n=record.n, command_ms=float(record.c[0]) * 1e3,
+                   hit_height_m=result.hit_height, error_m=result.error,
+                   delta_m=None if record.delta is None else float(record.delta[0]),
+                   status=record.status, rule=record.rule, seed=result.seed,
+                   release_angle_deg=result.to_json()["release_angle_deg"])
+        rows.append(row)
+        if log is not None:
+            log.write(json.dumps(dict(method=args.learn, **row)) + "\n")
+            log.flush()
+        if not args.json:
+            err = "—" if row["error_m"] is None else f"{row['error_m'] * 100:+7.1f}"
+            dlt = "" if row["delta_m"] is None else f"{row['delta_m'] * 100:+7.1f}"
+            print(f"{row['n']:>3} {row['command_ms']:9.1f} {err:>9} {dlt:>9}  "
+                  f"{row['status']:<14} {row['rule']}", flush=True)
+
+    task_results: list[ThrowResult] = []
+
+    def S(c):
+        result = throw(c)
+        task_results.append(result)
+        return result
+
+    if not args.json:
+        print(f"{args.learn}-model learning, target {p_d[0]:+.3f} m, tolerance "
+              f"{args.tolerance_cm:.1f} cm, up to {args.throws} throws")
+        print("  n  c [ms]     e [cm]    Δ [cm]  status         rule")
+    interrupted = False
+    try:
+        session = run_session(S, learner, tolerance=args.tolerance_cm * 1e-2,
+                              max_throws=args.throws, on_throw=on_throw)
+        stop_reason, converged_at = session.stop_reason, session.converged_at
+    except KeyboardInterrupt:
+        interrupted, stop_reason = True, "interrupted"
+        converged_at = next((r["n"] for r in rows if r["error_m"] is not None
+                             and abs(r["error_m"]) <= args.tolerance_cm * 1e-2), None)
+    finally:
+        if log is not None:
+            log.close()
+    summary = dict(method=args.learn, tolerance_m=args.tolerance_cm * 1e-2,
+                   target_height_m=float(p_d[0]), converged_at=converged_at,
+                   stop_reason=stop_reason, seed=args.seed, throws=rows)
+    if args.json:
+        print(json.dumps(summary))
+    else:
+        print(f"stopped: {stop_reason}" + (f", within tolerance at throw {converged_at}"
+                                           if converged_at is not None else ""))
+    return 130 if interrupted else 0
+
+
+def main(argv=None) -> int:
+    try:
+        args = _parse_args(argv)
+        scenario = load_scenario(args.scenario)
+        meshcat = None
+        if args.meshcat or args.html:
+            meshcat = Meshcat()
+            if args.meshcat:
+                print(f"Meshcat: {meshcat.web_url()}", file=sys.stderr)
+        task = ThrowTask(scenario, meshcat=meshcat)
+        if args.graphviz:
+            for written in write_graphviz(task.diagram, args.graphviz):
+                print(f"wrote {written}", file=sys.stderr)
+        if args.learn:
+            return _learn(task, args)
+        c = _first_command(task, args.duration_ms)
+        result = task.throw(c, seed=args.seed)
+    except (UsageError, ScenarioError, OSError) as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        return 130
+    if args.json:
+        print(json.dumps(result.to_json()))
+    else:
+        _print_throw(result)
+    if args.html:
+        pathlib.Path(args.html).write_text(meshcat.StaticHtml())
+        print(f"wrote {args.html}", file=sys.stderr)
+    if args.meshcat and sys.stdin.isatty():
+        try:
+            input("Meshcat shows the throw (replay it from the Animations menu); press Enter to exit.")
+        except (KeyboardInterrupt, EOFError):
+            pass
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -50,7 +50,7 @@ class PlateImpactMonitor(LeafSystem):
 
     def __init__(self, *, ball_body, plate_body, plate_face_x: float, ball_radius: float,
                  camera_sigma: float, gravity: float = 9.81, period: float = 1e-3,
-                 floor_z: float = -3.0):
+                 floor_z: float = -4.5):
         super().__init__()
         self.contact_results_port = self.DeclareAbstractInputPort(
             "contact_results", AbstractValue.Make(ContactResults()))

@@ -1,0 +1,139 @@
+"""The whole diagram: real throws, the graphviz export and the program's interface."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from diagrams.scenario import Scenario
+from diagrams.throw import ThrowTask, main
+
+
+@pytest.fixture(scope="module")
+def task():
+    return ThrowTask()
+
+
+@pytest.fixture(scope="module")
+def first_throw(task):
+    c = float(task.model.S_hat_inv(task.scenario.target.height)[0])
+    return task.throw(c, seed=3)
+
+
+def test_inverse_model_command_is_near_the_memos_138_ms(task):
+    c = float(task.model.S_hat_inv(-0.9)[0])
+    assert abs(c - 0.138) < 1e-3
+
+
+def test_a_real_throw_hits_and_the_release_emerges_between_120_and_150_degrees(first_throw):
+    r = first_throw
+    assert r.status == "hit"
+    assert 120.0 <= math.degrees(r.release_angle) <= 150.0
+    # Released during the swing's second half (after mid-swing at c/2, before the end).
+    assert r.command / 2 * 0.8 < r.release_time < r.command
+    # The tip moves at L·θ̇ ≈ 7 m/s near mid-swing; the ball leaves at a similar speed.
+    assert 5.0 < r.release_speed < 10.0
+    assert r.flight_time is not None and 0.5 < r.flight_time < 2.0
+    assert np.isfinite(r.hit_height) and r.error == pytest.approx(r.hit_height + 0.9)
+
+
+def test_camera_noise_is_the_only_difference_between_measured_and_true_height(first_throw):
+    # σ = 1 cm: the seeded reading differs from the truth by a few σ at most.
+    assert 0 < abs(first_throw.hit_height - first_throw.hit_height_true) < 0.05
+
+
+def test_the_same_seed_gives_identical_results_and_another_seed_other_noise(task, first_throw):
+    again = task.throw(first_throw.command, seed=3)
+    assert again.to_json() == first_throw.to_json()
+    other = task.throw(first_throw.command, seed=4)
+    assert other.hit_height_true == first_throw.hit_height_true
+    assert other.hit_height != first_throw.hit_height
+
+
+def test_a_shorter_throw_goes_faster_and_hits_higher(task):
+    fast, slow = task.throw(0.140), task.throw(0.160)
+    assert fast.release_speed > slow.release_speed
+    assert fast.hit_height_true > slow.hit_height_true
+
+
+def test_a_slow_throw_that_falls_short_is_an_outcome_not_a_crash(task):
+    r = task.throw(0.400)
+    assert r.status == "missed_plate"
+    assert r.hit_height is None and r.error is None and r.p is None
+
+
+def test_an_arm_too_weak_to_follow_its_trajectory_is_an_arm_failure():
+    scenario = Scenario()
+    scenario.truth.torque_limit = 1.0  # N·m: the quintic needs about 19 N·m
+    r = ThrowTask(scenario).throw(0.150)
+    assert r.status == "arm_failure"
+    assert r.p is None and "trajectory" in r.message
+
+
+def test_velocity_logs_record_the_desired_and_actual_arm_motion(task, first_throw):
+    task.throw(first_throw.command, seed=3)
+    (t, q, v), (td, qd, vd) = task.arm_logs()
+    assert len(t) > 100 and len(td) == len(t)
+    # Peak desired speed is (15/8)·π/c (hand formula for the quintic).
+    assert np.max(np.abs(vd)) == pytest.approx(15 / 8 * math.pi / first_throw.command, rel=1e-2)
+    assert np.max(np.abs(v)) > 0.8 * np.max(np.abs(vd))
+
+
+def test_graphviz_names_the_systems(tmp_path, capsys):
+    dot = tmp_path / "throw.dot"
+    assert main(["--graphviz", str(dot), "--duration-ms", "150", "--json"]) == 0
+    text = dot.read_text()
+    for name in ["ball_throwing_robot", "trajectory", "controller", "plant", "drag",
+                 "plate_monitor", "release_detector", "camera_noise", "scene_graph"]:
+        assert name in text, name
+    out = json.loads(capsys.readouterr().out)
+    assert out["status"] == "hit"
+
+
+def test_json_output_has_the_documented_fields(capsys):
+    assert main(["--json", "--seed", "7"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    for field in ["command_ms", "hit_height_m", "target_height_m", "error_m",
+                  "release_angle_deg", "release_speed_mps", "status", "seed"]:
+        assert field in out, field
+    assert out["seed"] == 7
+    assert out["command_ms"] == pytest.approx(137.94, abs=0.05)
+    assert out["error_m"] == pytest.approx(out["hit_height_m"] - out["target_height_m"])
+
+
+def _bad(capsys, argv):
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1, err
+    assert "Traceback" not in err
+    return err
+
+
+@pytest.mark.parametrize("value", ["-3", "0", "abc", "nan", "inf"])
+def test_a_bad_duration_is_one_line_and_exit_2(capsys, value):
+    assert "duration" in _bad(capsys, ["--duration-ms", value])
+
+
+def test_an_unreadable_or_invalid_scenario_is_one_line_and_exit_2(capsys, tmp_path):
+    assert "not found" in _bad(capsys, ["--scenario", str(tmp_path / "missing.yaml")])
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("truth:\n  bogus_field: 1\n")
+    assert "bogus_field" in _bad(capsys, ["--scenario", str(bad)])
+    bad.write_text("truth: [\n")
+    assert "invalid scenario" in _bad(capsys, ["--scenario", str(bad)])
+    bad.write_text("truth:\n  ball_mass: -0.02\n")
+    assert "ball_mass" in _bad(capsys, ["--scenario", str(bad)])
+
+
+def test_an_unreachable_target_is_one_line_and_exit_2(capsys, tmp_path):
+    high = tmp_path / "high.yaml"
+    high.write_text("target:\n  height: 10.0\n")
+    assert "out of reach" in _bad(capsys, ["--scenario", str(high)])
+
+
+def test_the_example_scenario_file_is_the_default():
+    from diagrams.scenario import load_scenario
+    example = load_scenario("example")
+    example.name = "default"
+    assert example == Scenario()
