@@ -1,0 +1,71 @@
+"""Learning from the program: python -m diagrams.throw --learn fixed|refined."""
+
+import json
+
+import pytest
+
+import diagrams.throw as throw
+from diagrams.throw import main
+
+
+def _learn(capsys, method, *extra):
+    assert main(["--learn", method, "--throws", "8", "--json", *extra]) == 0
+    return json.loads(capsys.readouterr().out)
+
+
+def test_both_learners_reach_the_tolerance_and_refined_needs_fewer_throws(capsys, tmp_path):
+    log = tmp_path / "session.jsonl"
+    fixed = _learn(capsys, "fixed", "--log", str(log))
+    refined = _learn(capsys, "refined")
+    for session in (fixed, refined):
+        assert session["tolerance_m"] == pytest.approx(0.02)
+        assert session["converged_at"] is not None
+        last = session["throws"][session["converged_at"]]
+        assert abs(last["error_m"]) <= 0.02
+        for row in session["throws"]:
+            for field in ("n", "command_ms", "hit_height_m", "error_m", "status"):
+                assert field in row
+    assert fixed["method"] == "fixed" and refined["method"] == "refined"
+    assert refined["converged_at"] < fixed["converged_at"]
+    # The first throws are the same for both: the model's command, then a fixed-model step.
+    assert fixed["throws"][0]["command_ms"] == pytest.approx(refined["throws"][0]["command_ms"])
+    assert fixed["throws"][1]["command_ms"] == pytest.approx(refined["throws"][1]["command_ms"])
+    # Eq. 6: Δ_{n+1} = Δ_n − e_n, logged as each throw finished.
+    lines = [json.loads(line) for line in log.read_text().splitlines()]
+    assert len(lines) == len(fixed["throws"])
+    for a, b in zip(lines, lines[1:]):
+        assert b["delta_m"] == pytest.approx(a["delta_m"] - a["error_m"])
+
+
+def test_text_mode_prints_a_row_per_throw_in_ms_and_cm(capsys):
+    assert main(["--learn", "refined", "--throws", "3", "--tolerance-cm", "0.001"]) == 0
+    out = capsys.readouterr().out.splitlines()
+    rows = [line for line in out if line.strip()[:1].isdigit()]
+    assert len(rows) == 3
+    assert "c [ms]" in out[1] and "e [cm]" in out[1]
+    assert "budget" in out[-1]
+
+
+def test_ctrl_c_exits_cleanly_and_leaves_a_valid_log(capsys, tmp_path, monkeypatch):
+    real_throw = throw.ThrowTask.throw
+    calls = []
+
+    def interrupted(self, c, *, seed=0):
+        calls.append(c)
+        if len(calls) == 3:
+            raise KeyboardInterrupt
+        return real_throw(self, c, seed=seed)
+
+    monkeypatch.setattr(throw.ThrowTask, "throw", interrupted)
+    log = tmp_path / "cut.jsonl"
+    assert main(["--learn", "fixed", "--throws", "8", "--log", str(log),
+                 "--tolerance-cm", "0.001"]) == 130
+    lines = [json.loads(line) for line in log.read_text().splitlines()]
+    assert [line["n"] for line in lines] == [0, 1]
+    assert "interrupted" in capsys.readouterr().out
+
+
+def test_a_bad_throw_budget_is_one_line_and_exit_2(capsys):
+    assert main(["--learn", "fixed", "--throws", "0"]) == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and "throws" in err
