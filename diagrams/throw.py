@@ -405,6 +405,7 @@ def _parse_args(argv):
 def write_graphviz(diagram, path: str) -> list[str]:
     """Writes the diagram's graphviz to path, and an SVG beside it when `dot` exists."""
     path = pathlib.Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(diagram.GetGraphvizString(max_depth=1))
     written = [str(path)]
     if shutil.which("dot"):
@@ -442,7 +443,10 @@ def _learn(task: ThrowTask, args) -> int:
     p_d = np.array([task.scenario.target.height])
     learner = (FixedModelLearner(task.model, p_d) if args.learn == "fixed"
                else RefinedModelLearner(task.model, p_d))
-    log = open(args.log, "a", encoding="utf-8") if args.log else None
+    log = None
+    if args.log:
+        pathlib.Path(args.log).parent.mkdir(parents=True, exist_ok=True)
+        log = open(args.log, "a", encoding="utf-8")
     rows = []
 
     def throw(c):
@@ -526,6 +530,7 @@ def main(argv=None) -> int:
     else:
         _print_throw(result)
     if args.html:
+        pathlib.Path(args.html).parent.mkdir(parents=True, exist_ok=True)
         pathlib.Path(args.html).write_text(meshcat.StaticHtml())
         print(f"wrote {args.html}", file=sys.stderr)
     if args.meshcat and sys.stdin.isatty():
