@@ -6,6 +6,7 @@ default and needs no file. Units are SI throughout.
 
 
 import dataclasses
+import math
 import pathlib
 
 from pydrake.common.yaml import yaml_load_typed
@@ -18,7 +19,8 @@ class Truth:
     """The simulated robot: what really happens."""
 
     link_inertia: float = 0.020  # the link and rotor about the joint [kg m²]
-    torque_limit: float = 40.0  # motor saturation [N m]
+    torque_limit: float = 40.0  # the motor's stall torque, its saturation [N m]
+    motor_no_load_speed: float = math.inf  # back-EMF: no torque left at this speed [rad/s]
     ball_mass: float = 0.020  # [kg]
     grip_friction: float = 0.3  # ball–rim Coulomb friction
     grip_stiffness: float = 3.0e4  # ball–rim point-contact stiffness [N/m]
@@ -80,6 +82,7 @@ def validate(scenario: Scenario) -> Scenario:
     positive = {
         "truth.link_inertia": scenario.truth.link_inertia,
         "truth.torque_limit": scenario.truth.torque_limit,
+        "truth.motor_no_load_speed": scenario.truth.motor_no_load_speed,
         "truth.ball_mass": scenario.truth.ball_mass,
         "truth.grip_stiffness": scenario.truth.grip_stiffness,
         "model.link_inertia": scenario.model.link_inertia,

@@ -33,6 +33,7 @@ from diagrams.scenario import Scenario, ScenarioError, load_scenario
 from systems.ballistic_model import ThrowModel
 from systems.controller import PdFeedforwardController
 from systems.drag import QuadraticDrag
+from systems.motor import make_motor
 from systems.plate_monitor import Impact, PlateImpactMonitor
 from systems.release_detector import Release, ReleaseDetector
 from systems.trajectory import QuinticTrajectory
@@ -139,7 +140,11 @@ def build_diagram(scenario: Scenario, *, meshcat: Meshcat | None = None):
     builder.Connect(plant.get_state_output_port(arm), controller.arm_state_port)
     builder.Connect(trajectory.desired_state_port, controller.desired_state_port)
     builder.Connect(trajectory.desired_acceleration_port, controller.desired_acceleration_port)
-    builder.Connect(controller.torque_port, plant.get_actuation_input_port(arm))
+    motor = builder.AddSystem(make_motor(stall_torque=truth.torque_limit,
+                                         no_load_speed=truth.motor_no_load_speed))
+    builder.Connect(controller.torque_port, motor.GetInputPort("torque_command"))
+    builder.Connect(plant.get_state_output_port(arm), motor.GetInputPort("arm_state"))
+    builder.Connect(motor.GetOutputPort("torque"), plant.get_actuation_input_port(arm))
 
     if truth.drag:
         drag = builder.AddNamedSystem("drag", QuadraticDrag(

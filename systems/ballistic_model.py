@@ -56,11 +56,16 @@ class ThrowModel:
         return self.link_length * self._speed_factor() / c
 
     # -- Ŝ, Ŝ⁻¹, Ĵ --------------------------------------------------------------
+    @staticmethod
+    def _command(c) -> np.ndarray:
+        c = np.atleast_1d(np.asarray(c, dtype=float))
+        if not np.all(c > 0):
+            raise ValueError(f"a throw duration must be positive, got {c}")
+        return c
+
     def S_hat(self, c: np.ndarray) -> np.ndarray:
         """Eq. 3–4: predicted hit height for throw duration c."""
-        c = np.atleast_1d(np.asarray(c, dtype=float))
-        if np.any(c <= 0):
-            raise ValueError(f"a throw duration must be positive, got {c}")
+        c = self._command(c)
         xr, zr = self.release_point
         X = self.plate_x - xr
         a = self.flight_angle
@@ -83,7 +88,7 @@ class ThrowModel:
 
     def J_hat(self, c: np.ndarray) -> np.ndarray:
         """Model Jacobian dp/dc at c, analytic (1×1)."""
-        c = np.atleast_1d(np.asarray(c, dtype=float))
+        c = self._command(c)
         xr, _ = self.release_point
         X = self.plate_x - xr
         a = self.flight_angle

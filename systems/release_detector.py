@@ -91,7 +91,9 @@ class ReleaseDetector(LeafSystem):
             x[self.PHASE] = Release.RELEASED
         status = EventStatus.Succeeded()
         deadline = context.get_numeric_parameter(self._deadline).GetAtIndex(0)
-        if x[self.PHASE] != Release.RELEASED and context.get_time() > deadline:
+        if x[self.PHASE] == Release.LEAVING and context.get_time() > deadline:
+            x[self.PHASE] = Release.RELEASED  # out of contact, though still near its seat
+        if x[self.PHASE] == Release.SEATED and context.get_time() > deadline:
             x[self.PHASE] = Release.NEVER
             status = EventStatus.ReachedTermination(self, "the ball never left the arm")
         s.SetFromVector(x)

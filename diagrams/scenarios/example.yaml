@@ -3,7 +3,8 @@
 name: example
 truth:               # the simulated robot
   link_inertia: 0.020        # link + rotor about the joint [kg m^2]
-  torque_limit: 40.0         # motor saturation [N m]
+  torque_limit: 40.0         # motor stall torque, its saturation [N m]
+  motor_no_load_speed: .inf  # back-EMF: no torque left at this speed [rad/s]
   ball_mass: 0.020           # [kg]
   grip_friction: 0.3         # ball-rim Coulomb friction
   grip_stiffness: 3.0e4      # ball-rim point-contact stiffness [N/m]
