@@ -1,0 +1,340 @@
+"""How fast is one S(c)? The whole throwing diagram against its bare plant, in one run.
+
+``python -m analysis.benchmark [--json] [--repeats N] [--scenario FILE] [--duration-ms X]``
+
+Timed, interleaved (throw, bare, replay, throw, bare, replay, ...) so that the machine's
+noise falls on all alike, each the median over N repeats after one warm-up:
+
+* ``throw_wall_s``: one ``ThrowTask.throw(c)``. The task (and its diagram) is built once,
+  outside the timing.
+* ``bare_plant_wall_s``: the same plant alone (the same parser, SDFs, plate weld, grip
+  contact, effort limit, time step, contact approximation, masses and inertias, and
+  initial state: the arm at 225°, the ball in its seat) in a Diagram with nothing but its
+  SceneGraph, stepped by a Simulator under a constant torque (FixValue) that holds the arm
+  still against gravity, for the same simulated time as the throw (which ends early once
+  the ball hits the plate). Each repeat clones a fresh Context, as ``ThrowTask.throw``
+  does. ``ratio`` = throw_wall_s / bare_plant_wall_s.
+* ``replay_wall_s`` (a supplement): the same bare plant, but driven through a Drake
+  TrajectorySource by (nearly) the torque that the throw's servo applied, rebuilt from the
+  throw's arm and desired-state logs and held as the servo holds it. Open loop, the arm
+  drifts a few degrees from the throw's path during the swing (more after it), but the ball leaves the arm within a few ms
+  of the throw's release and flies free, so the plant does the throw's contact work;
+  ``replay_ratio`` = throw_wall_s / replay_wall_s is the cost of the project's Python
+  LeafSystems, loggers and event handling on top of the same physics. (With the arm held
+  still, the ball stays seated on the rim for the whole run, and a seated ball's contact
+  costs the plant far more per step than a ball in flight, so the constant-torque baseline
+  does more work than the throw and ``ratio`` understates the overhead.) The replay is
+  skipped (its fields are null) when the servo's samples are not among the logs' samples.
+
+``target_ratio`` is the goal the ratio is measured against. The figures are noisy: this
+program prints them, it does not judge them.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.metadata
+import json
+import math
+import statistics
+import sys
+import time
+
+import numpy as np
+
+TARGET_RATIO = 1.25
+DEFAULT_REPEATS = 5
+LOG_PERIOD = 1e-3  # build_diagram's LogVectorOutput publish period [s]
+
+
+def drake_version() -> str:
+    try:
+        return importlib.metadata.version("drake")
+    except importlib.metadata.PackageNotFoundError:
+        return "unknown"
+
+
+def servo_torque(task) -> tuple[np.ndarray, np.ndarray] | None:
+    """About the shoulder torque that the last throw's servo applied, as (breaks, torques)
+    of a zero-order hold: Eq. 5 at each servo sample t_k, from the logged arm and desired
+    states at t_k, acting from t_k + h (h the plant's step; before the first sample, zero).
+
+    Not exact: the servo turns out to read the arm's state one plant step after the state
+    the loggers record at t_k (e.g. T_1 = -0.0701 N m in the throw against -0.0665 N m from
+    the logs), so an open-loop replay drifts from the throw. Good enough for a timing
+    baseline; not for physics. None when a servo sample is not among the logs' samples.
+    """
+    scenario, h = task.scenario, task.handles
+    context = task.last_context
+    (t, q, v), (td, qd, vd) = task.arm_logs(context)
+    period, step = scenario.servo.period, scenario.simulation.time_step
+    if len(t) == 0 or len(t) != len(td) or not np.allclose(t, td):
+        return None
+    k = np.round(t / period)
+    on_servo = np.isclose(t, k * period, rtol=0, atol=1e-9)
+    expected = int(np.floor(t[-1] / period + 1e-9)) + 1
+    if on_servo.sum() != expected:
+        return None
+    c, t0 = h.trajectory.command(h.trajectory.GetMyContextFromRoot(context))
+    ad = np.array([h.trajectory.evaluate(ti, c, t0)[2] for ti in t[on_servo]])
+    servo = scenario.servo
+    torque = (scenario.model.link_inertia * ad - servo.kp * (q[on_servo] - qd[on_servo])
+              - servo.kv * (v[on_servo] - vd[on_servo]))
+    end = max(context.get_time(), t[-1] + step) + 1.0
+    breaks = np.concatenate([[0.0], t[on_servo] + step, [end]])
+    values = np.concatenate([[0.0], torque, [torque[-1]]])
+    return breaks, values
+
+
+class BarePlant:
+    """The throw's plant with none of the project's LeafSystems.
+
+    Under a constant torque that holds the arm still (``replay=None``), or driven by a
+    TrajectorySource holding ``replay`` = (breaks, torques).
+    """
+
+    def __init__(self, task, replay=None):
+        from pydrake.math import RigidTransform
+        from pydrake.multibody.math import SpatialVelocity
+        from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
+        from pydrake.systems.framework import DiagramBuilder
+
+        from diagrams.throw import START_ANGLE, _set_contact, make_parser
+
+        scenario, h = task.scenario, task.handles
+        truth = scenario.truth
+        builder = DiagramBuilder()
+        plant, scene_graph = AddMultibodyPlantSceneGraph(
+            builder, time_step=scenario.simulation.time_step)
+        # The throw's plant's contact model, whichever way build_diagram configures it.
+        plant.set_discrete_contact_approximation(h.plant.get_discrete_contact_approximation())
+        parser = make_parser(plant)
+        (arm,) = parser.AddModelsFromUrl("package://throwing/arm.sdf")
+        (ball,) = parser.AddModelsFromUrl("package://throwing/ball.sdf")
+        (plate,) = parser.AddModelsFromUrl("package://throwing/plate.sdf")
+        link_body = plant.GetBodyByName("link", arm)
+        ball_body = plant.GetBodyByName("ball", ball)
+        plate_body = plant.GetBodyByName("plate", plate)
+        plant.WeldFrames(plant.world_frame(), plate_body.body_frame(),
+                         RigidTransform([scenario.target.plate_x, 0.0, 0.0]))
+        plant.GetJointActuatorByName("shoulder", arm).set_effort_limit(truth.torque_limit)
+        grip = dict(friction=truth.grip_friction, stiffness=2 * truth.grip_stiffness,
+                    dissipation=truth.grip_dissipation)
+        for body in (link_body, ball_body):
+            for gid in plant.GetCollisionGeometriesForBody(body):
+                _set_contact(scene_graph, plant, gid, **grip)
+        plant.Finalize()
+        if replay is not None:
+            from pydrake.systems.primitives import TrajectorySource
+            from pydrake.trajectories import PiecewisePolynomial
+            breaks, torques = (np.asarray(x, dtype=float) for x in replay)
+            source = builder.AddSystem(TrajectorySource(
+                PiecewisePolynomial.ZeroOrderHold(breaks, torques.reshape(1, -1))))
+            builder.Connect(source.get_output_port(), plant.get_actuation_input_port(arm))
+        self.diagram = builder.Build()
+        self.plant = plant
+        if plant.time_step() != h.plant.time_step():
+            raise ValueError(f"the bare plant steps every {plant.time_step()} s, the throw's "
+                             f"every {h.plant.time_step()} s")
+
+        # The prepared Context, cloned for each run: the masses and inertias that the
+        # throw's plant has (copied from a throw's Context, so both are the same plant),
+        # the arm at rest at 225° and the ball at rest in its seat.
+        context = self.diagram.CreateDefaultContext()
+        plant_context = plant.GetMyMutableContextFromRoot(context)
+        reference = h.plant.GetMyContextFromRoot(task.last_context or
+                                                 task.diagram.CreateDefaultContext())
+        for mine, theirs in [(link_body, h.link_body), (ball_body, h.ball_body)]:
+            mine.SetSpatialInertiaInBodyFrame(
+                plant_context, theirs.CalcSpatialInertiaInBodyFrame(reference))
+        joint = plant.GetJointByName("shoulder", arm)
+        joint.set_angle(plant_context, START_ANGLE)
+        joint.set_angular_rate(plant_context, 0.0)
+        seat = h.release.seat_in_world(START_ANGLE)
+        plant.SetFreeBodyPose(plant_context, ball_body, RigidTransform(seat))
+        plant.SetFreeBodySpatialVelocity(plant_context, ball_body, SpatialVelocity.Zero())
+
+        # The torque that holds the arm still: minus the gravity torques about the joint,
+        # the link's own (from the plant) and the seated ball's. About the joint's axis −y,
+        # a weight m·g at horizontal position x exerts τ = −m·g·x.
+        tau_link = plant.CalcGravityGeneralizedForces(plant_context)[joint.velocity_start()]
+        g = -plant.gravity_field().gravity_vector()[2]
+        m_ball = ball_body.CalcSpatialInertiaInBodyFrame(plant_context).get_mass()
+        self.hold_torque = float(-(tau_link - m_ball * g * seat[0]))
+        if replay is None:
+            plant.get_actuation_input_port(arm).FixValue(plant_context, [self.hold_torque])
+        self._default_context = context
+        self._joint, self._ball_body = joint, ball_body
+
+    def run(self, duration: float):
+        """Simulates from a fresh Context for ``duration`` simulated seconds."""
+        from pydrake.systems.analysis import Simulator
+        context = self._default_context.Clone()
+        simulator = Simulator(self.diagram, context)
+        simulator.Initialize()
+        simulator.AdvanceTo(duration)
+        return context
+
+    def arm_angle(self, context) -> float:
+        return self._joint.get_angle(self.plant.GetMyContextFromRoot(context))
+
+    def ball_position(self, context) -> np.ndarray:
+        pose = self.plant.EvalBodyPoseInWorld(self.plant.GetMyContextFromRoot(context),
+                                              self._ball_body)
+        return pose.translation()
+
+
+def _timed(fn, times: list) -> None:
+    t = time.perf_counter()
+    fn()
+    times.append(time.perf_counter() - t)
+
+
+def measure(task, c: float, repeats: int) -> dict:
+    """Times ``task.throw(c)``, the held bare plant and the replayed bare plant, interleaved."""
+    result = task.throw(c)  # warm-up, and the simulated time the throw takes
+    sim_time = task.last_context.get_time()
+    if not (np.isfinite(sim_time) and sim_time > 0):
+        raise ValueError(f"the throw at c = {c * 1e3:.3f} ms simulated no time "
+                         f"({result.status}: {result.message})")
+    bare = BarePlant(task)
+    bare.run(sim_time)  # warm-up
+    torque = servo_torque(task)
+    replay = None
+    if torque is not None:
+        replay = BarePlant(task, replay=torque)
+        end = replay.run(sim_time)  # warm-up
+        replay_ball_x = float(replay.ball_position(end)[0])
+    throw_times, bare_times, replay_times = [], [], []
+    for _ in range(repeats):
+        _timed(lambda: task.throw(c), throw_times)
+        if task.last_context.get_time() != sim_time:
+            raise RuntimeError("the throw is not deterministic: it ended at "
+                               f"{sim_time} s, then at {task.last_context.get_time()} s")
+        _timed(lambda: bare.run(sim_time), bare_times)
+        if replay is not None:
+            _timed(lambda: replay.run(sim_time), replay_times)
+    time_step = task.scenario.simulation.time_step
+    steps = sim_time / time_step
+    if abs(steps - round(steps)) < 1e-6:
+        steps = round(steps)
+    throw_wall = statistics.median(throw_times)
+    bare_wall = statistics.median(bare_times)
+    replay_wall = statistics.median(replay_times) if replay_times else None
+    return dict(
+        throw_wall_s=throw_wall,
+        bare_plant_wall_s=bare_wall,
+        ratio=throw_wall / bare_wall,
+        target_ratio=TARGET_RATIO,
+        real_time_factor=sim_time / throw_wall,
+        sim_time_s=sim_time,
+        time_step_s=time_step,
+        steps=steps,
+        throw_us_per_step=throw_wall / steps * 1e6,
+        bare_us_per_step=bare_wall / steps * 1e6,
+        repeats=repeats,
+        command_ms=c * 1e3,
+        throw_status=result.status,
+        hold_torque_nm=bare.hold_torque,
+        replay_wall_s=replay_wall,
+        replay_ratio=None if replay_wall is None else throw_wall / replay_wall,
+        replay_us_per_step=None if replay_wall is None else replay_wall / steps * 1e6,
+        replay_ball_x_m=None if replay is None else replay_ball_x,
+        drake_version=drake_version(),
+    )
+
+
+def format_table(r: dict) -> str:
+    rows = [
+        ("command c", f"{r['command_ms']:.3f} ms ({r['throw_status']})"),
+        ("simulated", f"{r['sim_time_s']:.4f} s = {r['steps']:.0f} steps of "
+                      f"{r['time_step_s'] * 1e3:g} ms"),
+        ("throw", f"{r['throw_wall_s'] * 1e3:9.1f} ms  {r['throw_us_per_step']:7.1f} µs/step"),
+        ("bare plant, held", f"{r['bare_plant_wall_s'] * 1e3:9.1f} ms  "
+                             f"{r['bare_us_per_step']:7.1f} µs/step"),
+    ]
+    if r["replay_wall_s"] is not None:
+        rows.append(("bare plant, replayed", f"{r['replay_wall_s'] * 1e3:9.1f} ms  "
+                                             f"{r['replay_us_per_step']:7.1f} µs/step"))
+    rows += [
+        ("ratio (vs held)", f"{r['ratio']:.3f}  (target {r['target_ratio']:g})"),
+    ]
+    if r["replay_ratio"] is not None:
+        rows.append(("ratio (vs replayed)", f"{r['replay_ratio']:.3f}"))
+    rows += [
+        ("real-time factor", f"{r['real_time_factor']:.3f}"),
+        ("repeats (medians)", f"{r['repeats']}"),
+        ("drake", r["drake_version"]),
+    ]
+    width = max(len(name) for name, _ in rows)
+    return "\n".join(f"{name:<{width}}  {value}" for name, value in rows)
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse, but its errors are one line on stderr (exit code 2)."""
+
+    def error(self, message):
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a positive integer, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be a positive integer, got {text!r}")
+    return value
+
+
+def _positive_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a positive number, got {text!r}") from None
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"must be a positive number, got {text!r}")
+    return value
+
+
+def make_arg_parser() -> argparse.ArgumentParser:
+    p = _Parser(prog="python -m analysis.benchmark",
+                description="Times one S(c) (ThrowTask.throw) against the bare plant.")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--repeats", type=_positive_int, default=DEFAULT_REPEATS,
+                   help=f"timed repeats of each (default {DEFAULT_REPEATS})")
+    p.add_argument("--scenario", default=None,
+                   help="scenario YAML file, or a name in diagrams/scenarios/")
+    p.add_argument("--duration-ms", type=_positive_float, default=None,
+                   help="the command c in ms (default: the inverse model's Ŝ⁻¹(target))")
+    return p
+
+
+def main(argv=None) -> int:
+    parser = make_arg_parser()
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as e:  # argparse's errors (already printed, one line) and --help
+        return e.code if isinstance(e.code, int) else 2
+    from diagrams.scenario import ScenarioError, load_scenario
+    from diagrams.throw import ThrowTask
+    try:
+        scenario = load_scenario(args.scenario)
+        task = ThrowTask(scenario)
+        if args.duration_ms is not None:
+            c = args.duration_ms * 1e-3
+        else:
+            c = float(task.model.S_hat_inv(scenario.target.height)[0])
+        result = measure(task, c, args.repeats)
+    except (ScenarioError, ValueError) as e:
+        print(f"{parser.prog}: error: {e}", file=sys.stderr)
+        return 2
+    if args.json:
+        print(json.dumps(result))
+    else:
+        print(format_table(result))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
