@@ -444,21 +444,15 @@ def _print_throw(result: ThrowResult) -> None:
 
 
 def _learn(task: ThrowTask, args) -> int:
-    from systems.learning import FixedModelLearner, RefinedModelLearner, run_session
-    p_d = np.array([task.scenario.target.height])
-    learner = (FixedModelLearner(task.model, p_d) if args.learn == "fixed"
-               else RefinedModelLearner(task.model, p_d))
+    from diagrams.learn import learn
+    tolerance = args.tolerance_cm * 1e-2
     log = None
     if args.log:
         pathlib.Path(args.log).parent.mkdir(parents=True, exist_ok=True)
         log = open(args.log, "a", encoding="utf-8")
-    rows = []
+    rows: list[dict] = []
 
-    def throw(c):
-        return task.throw(c, seed=args.seed + len(rows))
-
-    def on_throw(record):
-        result = task_results[-1]
+    def on_throw(record, result: ThrowResult):
         row = dict(n=record.n, command_ms=float(record.c[0]) * 1e3,
                    hit_height_m=result.hit_height, error_m=result.error,
                    delta_m=None if record.delta is None else float(record.delta[0]),
@@ -474,31 +468,24 @@ def _learn(task: ThrowTask, args) -> int:
             print(f"{row['n']:>3} {row['command_ms']:9.1f} {err:>9} {dlt:>9}  "
                   f"{row['status']:<14} {row['rule']}", flush=True)
 
-    task_results: list[ThrowResult] = []
-
-    def S(c):
-        result = throw(c)
-        task_results.append(result)
-        return result
-
     if not args.json:
-        print(f"{args.learn}-model learning, target {p_d[0]:+.3f} m, tolerance "
-              f"{args.tolerance_cm:.1f} cm, up to {args.throws} throws")
+        print(f"{args.learn}-model learning, target {task.scenario.target.height:+.3f} m, "
+              f"tolerance {args.tolerance_cm:.1f} cm, up to {args.throws} throws")
         print("  n  c [ms]     e [cm]    Δ [cm]  status         rule")
     interrupted = False
     try:
-        session = run_session(S, learner, tolerance=args.tolerance_cm * 1e-2,
-                              max_throws=args.throws, on_throw=on_throw)
-        stop_reason, converged_at = session.stop_reason, session.converged_at
+        session = learn(task, args.learn, max_throws=args.throws, tolerance=tolerance,
+                        seed=args.seed, on_throw=on_throw)
+        stop_reason, converged_at = session.result.stop_reason, session.result.converged_at
     except KeyboardInterrupt:
         interrupted, stop_reason = True, "interrupted"
         converged_at = next((r["n"] for r in rows if r["error_m"] is not None
-                             and abs(r["error_m"]) <= args.tolerance_cm * 1e-2), None)
+                             and abs(r["error_m"]) <= tolerance), None)
     finally:
         if log is not None:
             log.close()
-    summary = dict(method=args.learn, tolerance_m=args.tolerance_cm * 1e-2,
-                   target_height_m=float(p_d[0]), converged_at=converged_at,
+    summary = dict(method=args.learn, tolerance_m=tolerance,
+                   target_height_m=task.scenario.target.height, converged_at=converged_at,
                    stop_reason=stop_reason, seed=args.seed, throws=rows)
     if args.json:
         print(json.dumps(summary))

@@ -1,0 +1,164 @@
+"""System identification: fit the simulated robot's physical parameters to the memo's numbers.
+
+    python -m analysis.calibrate --target paper          # writes diagrams/scenarios/paper.yaml
+    python -m analysis.calibrate --target paper-system   # writes diagrams/scenarios/paper-system.yaml
+
+The model's beliefs (Ŝ⁻¹, Î) stay as the memo states them; only the *truth* of the robot is
+fitted, by least squares (scipy.optimize.least_squares) over simulated, noise-free throws.
+Nothing is added to any result. The fitted parameters are
+
+- ``servo.kp``: the servo's position gain (a low-bandwidth servo lags a fast trajectory more);
+- ``truth.link_inertia``: the link's true inertia, which the feedforward Î underestimates;
+- ``truth.motor_no_load_speed``: the motor's back-EMF, fitted as 1/ω0 (0 = none).
+
+Targets (AI Memo 1006, Sec. 2.1–2.2), with c0 = Ŝ⁻¹(p_d) ≈ 138 ms:
+
+- ``paper``: the learning. e(c0) = +28 cm, and a slope over c0 … c0 + 10 ms of
+  0.31·Ĵ, so that the eigenvalue of I − Ĵ⁻¹J is 0.69.
+- ``paper-system``: the system. e(c0) = +28 cm and a linear-fit slope J = −1.70 cm/ms over
+  138 … 156 ms (the memo's Fig. 6), which puts zero error near 156 ms.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import datetime
+import json
+import math
+import sys
+
+import numpy as np
+from pydrake.common.yaml import yaml_dump_typed
+
+from analysis.convergence import linear_fit, true_heights
+from diagrams.scenario import SCENARIO_DIR, Scenario, ScenarioError, load_scenario
+from diagrams.throw import ThrowTask
+
+PAPER = dict(first_error=0.28, eigenvalue=0.69, J_system=-0.170)  # m, 1, m/s (−1.70 cm/ms)
+PARAMETERS = ("servo.kp", "truth.link_inertia", "truth.inverse_no_load_speed")
+LOWER = np.array([5.0, 0.020, 0.0])
+UPPER = np.array([200.0, 0.080, 1 / 30.0])
+
+
+def get(scenario: Scenario, name: str) -> float:
+    if name == "truth.inverse_no_load_speed":
+        w0 = scenario.truth.motor_no_load_speed
+        return 0.0 if math.isinf(w0) else 1.0 / w0
+    section, field = name.split(".")
+    return getattr(getattr(scenario, section), field)
+
+
+def with_parameters(base: Scenario, x) -> Scenario:
+    s = dataclasses.replace(base, truth=dataclasses.replace(base.truth),
+                            servo=dataclasses.replace(base.servo),
+                            simulation=dataclasses.replace(base.simulation))
+    kp, inertia, inv_w0 = (float(v) for v in x)
+    s.servo.kp = kp
+    s.truth.link_inertia = inertia
+    s.truth.motor_no_load_speed = math.inf if inv_w0 <= 1e-9 else 1.0 / inv_w0
+    s.truth.camera_noise_sigma = 0.0
+    return s
+
+
+@dataclasses.dataclass
+class Measured:
+    commands: list
+    heights: list
+    first_error: float
+    slope: float  # m/s
+    J_hat: float  # m/s, the model's slope at the middle of the slope's range
+
+
+def measure(scenario: Scenario, target: str) -> Measured:
+    task = ThrowTask(scenario)
+    c0 = float(task.model.S_hat_inv(scenario.target.height)[0])
+    if target == "paper":
+        commands = [c0, c0 + 0.010]
+    else:
+        commands = [0.138, 0.147, 0.156]
+    p = true_heights(task, commands)
+    first = true_heights(task, [c0])[0] if commands[0] != c0 else p[0]
+    slope = linear_fit(commands, p)[0] if np.all(np.isfinite(p)) else np.nan
+    J_hat = float(task.model.J_hat(np.mean(commands))[0, 0])
+    return Measured(commands=list(commands), heights=[float(v) for v in p],
+                    first_error=float(first - scenario.target.height), slope=float(slope),
+                    J_hat=J_hat)
+
+
+def residuals(m: Measured, target: str) -> np.ndarray:
+    """In cm and in cm/ms, so both weigh alike."""
+    if not (np.isfinite(m.first_error) and np.isfinite(m.slope)):
+        return np.array([1e3, 1e3])
+    r_first = (m.first_error - PAPER["first_error"]) * 100
+    if target == "paper":
+        r_slope = (m.slope - (1 - PAPER["eigenvalue"]) * m.J_hat) * 0.1 * 10
+    else:
+        r_slope = (m.slope - PAPER["J_system"]) * 0.1 * 10
+    return np.array([r_first, r_slope])
+
+
+def calibrate(base: Scenario, target: str, *, max_evaluations: int, log=print):
+    from scipy.optimize import least_squares
+    x0 = np.clip([get(base, n) for n in PARAMETERS], LOWER, UPPER)
+
+    def f(x):
+        m = measure(with_parameters(base, x), target)
+        r = residuals(m, target)
+        log(json.dumps(dict(x=[float(v) for v in x], first_error_cm=m.first_error * 100,
+                            slope_cm_per_ms=m.slope * 0.1, residuals=r.tolist())))
+        return r
+
+    fit = least_squares(f, x0, bounds=(LOWER, UPPER), x_scale=UPPER - LOWER, diff_step=0.02,
+                        max_nfev=max_evaluations, xtol=1e-3, ftol=1e-3)
+    return fit
+
+
+def write_scenario(base: Scenario, x, target: str, m: Measured, fit, path) -> None:
+    s = with_parameters(base, x)
+    s.truth.camera_noise_sigma = base.truth.camera_noise_sigma
+    s.name = target
+    header = [
+        f"# The `{target}` scenario, fitted by `python -m analysis.calibrate --target {target}`",
+        f"# on {datetime.date.today().isoformat()}: least squares over noise-free simulated throws",
+        f"# ({fit.nfev} evaluations, status {fit.status}: {fit.message}).",
+        f"# Fitted: servo.kp = {x[0]:.4g}, truth.link_inertia = {x[1]:.4g} kg m^2, "
+        f"truth.motor_no_load_speed = {s.truth.motor_no_load_speed:.4g} rad/s.",
+        f"# Measured at the fit: e(c0) = {m.first_error * 100:+.1f} cm, slope "
+        f"{m.slope * 0.1:.2f} cm/ms over {', '.join(f'{c * 1e3:.1f}' for c in m.commands)} ms,",
+        f"# model slope J_hat = {m.J_hat * 0.1:.2f} cm/ms there. Every other value is the default.",
+    ]
+    path.write_text("\n".join(header) + "\n" + yaml_dump_typed(s))
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m analysis.calibrate", description=__doc__.split("\n")[0])
+    parser.add_argument("--target", choices=["paper", "paper-system"], required=True)
+    parser.add_argument("--start", help="scenario to start from (default: the built-in default)")
+    parser.add_argument("--max-evaluations", type=int, default=40)
+    parser.add_argument("--out", help="where to write the fitted scenario")
+    parser.add_argument("--quick", action="store_true", help="a coarse step and two evaluations")
+    args = parser.parse_args(argv)
+    try:
+        base = load_scenario(args.start)
+    except ScenarioError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    if args.quick:
+        base.simulation.time_step = 1e-4
+        args.max_evaluations = 2
+    out = SCENARIO_DIR / f"{args.target}.yaml" if args.out is None else __import__("pathlib").Path(args.out)
+    fit = calibrate(base, args.target, max_evaluations=args.max_evaluations,
+                    log=lambda line: print(line, flush=True))
+    m = measure(with_parameters(base, fit.x), args.target)
+    if args.quick:
+        base.simulation.time_step = Scenario().simulation.time_step
+    write_scenario(base, fit.x, args.target, m, fit, out)
+    print(json.dumps(dict(target=args.target, x=fit.x.tolist(), parameters=PARAMETERS,
+                          first_error_cm=m.first_error * 100, slope_cm_per_ms=m.slope * 0.1,
+                          J_hat_cm_per_ms=m.J_hat * 0.1, written=str(out))))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
