@@ -35,7 +35,7 @@ from analysis.convergence import linear_fit, true_heights
 from diagrams.scenario import SCENARIO_DIR, Scenario, ScenarioError, load_scenario
 from diagrams.throw import ThrowTask
 
-PAPER = dict(first_error=0.28, eigenvalue=0.69, J_system=-0.170)  # m, 1, m/s (−1.70 cm/ms)
+PAPER = dict(first_error=0.28, eigenvalue=0.69, J_system=-17.0)  # m, 1, m/s (−1.70 cm/ms)
 PARAMETERS = ("servo.kp", "truth.link_inertia", "truth.inverse_no_load_speed")
 LOWER = np.array([5.0, 0.020, 0.0])
 UPPER = np.array([200.0, 0.080, 1 / 30.0])

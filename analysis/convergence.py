@@ -35,8 +35,12 @@ def linear_fit(c, p) -> tuple[float, float]:
     return float(slope), float(intercept)
 
 
-def estimate_J(task: ThrowTask, c: float, *, dc: float = 2e-3) -> float:
-    """dp/dc at c by a central difference of the noise-free S [m/s]."""
+def estimate_J(task: ThrowTask, c: float, *, dc: float = 4e-3) -> float:
+    """dp/dc at c by a central difference of the noise-free S [m/s].
+
+    The step is wide (±4 ms) because the simulated S is rough at the centimetre level
+    (contact release), which a narrow difference would amplify.
+    """
     lo, hi = true_heights(task, [c - dc, c + dc])
     return float((hi - lo) / (2 * dc))
 

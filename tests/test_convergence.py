@@ -1,0 +1,47 @@
+"""Convergence-analysis helpers and calibration residuals, on values worked out by hand."""
+
+import math
+
+import numpy as np
+import pytest
+
+from analysis.calibrate import Measured, get, residuals, with_parameters
+from analysis.convergence import linear_fit, observed_rate
+from diagrams.scenario import Scenario
+
+
+def test_linear_fit_recovers_a_line_and_skips_misses():
+    c = [0.130, 0.140, 0.150, 0.160]
+    p = [0.5, 0.2, np.nan, -0.4]  # p = 0.5 − 30 (c − 0.130), with a miss at 150 ms
+    slope, intercept = linear_fit(c, p)
+    assert slope == pytest.approx(-30.0)
+    assert intercept == pytest.approx(0.5 + 30 * 0.130)
+    with pytest.raises(ValueError):
+        linear_fit([0.1, 0.2], [np.nan, 1.0])
+
+
+def test_observed_rate_is_the_geometric_mean_ratio_above_the_floor():
+    # 0.28, 0.28·0.7, 0.28·0.49 and then a throw inside the 1 cm floor: the rate is 0.7.
+    e = [0.28, 0.196, 0.1372, 0.005, 0.0001]
+    assert observed_rate(e, floor=0.01) == pytest.approx(0.7)
+    # Alternating signs (λ < 0): ratios −0.5, −0.5.
+    assert observed_rate([0.4, -0.2, 0.1], floor=0.0) == pytest.approx(-0.5)
+    assert math.isnan(observed_rate([0.001], floor=0.01))
+
+
+def test_calibration_residuals_by_hand():
+    m = Measured(commands=[0.138, 0.148], heights=[-0.62, -0.95], first_error=0.30,
+                 slope=-33.0, J_hat=-100.0)
+    # paper: e0 is 2 cm high; the slope should be 0.31·Ĵ = −31 m/s, it is −33: −2 m/s.
+    assert residuals(m, "paper") == pytest.approx([2.0, -2.0])
+    # paper-system: the slope should be −1.70 cm/ms = −17 m/s: −33 + 17 = −16 m/s.
+    assert residuals(m, "paper-system") == pytest.approx([2.0, -16.0])
+
+
+def test_calibration_parameters_round_trip_through_a_scenario():
+    s = with_parameters(Scenario(), [25.0, 0.035, 1 / 60.0])
+    assert s.servo.kp == 25.0 and s.truth.link_inertia == 0.035
+    assert s.truth.motor_no_load_speed == pytest.approx(60.0)
+    assert get(s, "truth.inverse_no_load_speed") == pytest.approx(1 / 60.0)
+    assert math.isinf(with_parameters(Scenario(), [25.0, 0.035, 0.0]).truth.motor_no_load_speed)
+    assert Scenario().servo.kp != 25.0  # the base scenario is not modified
