@@ -98,7 +98,8 @@ def residuals(m: Measured, target: str) -> np.ndarray:
     return np.array([r_first, r_slope])
 
 
-def calibrate(base: Scenario, target: str, *, max_evaluations: int, log=print):
+def calibrate(base: Scenario, target: str, *, max_evaluations: int, xtol: float = 1e-3,
+              diff_step: float = 0.02, log=print):
     from scipy.optimize import least_squares
     x0 = np.clip([get(base, n) for n in PARAMETERS], LOWER, UPPER)
 
@@ -109,8 +110,8 @@ def calibrate(base: Scenario, target: str, *, max_evaluations: int, log=print):
                             slope_cm_per_ms=m.slope * 0.1, residuals=r.tolist())))
         return r
 
-    fit = least_squares(f, x0, bounds=(LOWER, UPPER), x_scale=UPPER - LOWER, diff_step=0.02,
-                        max_nfev=max_evaluations, xtol=1e-3, ftol=1e-3)
+    fit = least_squares(f, x0, bounds=(LOWER, UPPER), x_scale=UPPER - LOWER,
+                        diff_step=diff_step, max_nfev=max_evaluations, xtol=xtol, ftol=1e-3)
     return fit
 
 
@@ -137,6 +138,9 @@ def main(argv=None) -> int:
     parser.add_argument("--start", help="scenario to start from (default: the built-in default)")
     parser.add_argument("--max-evaluations", type=int, default=40)
     parser.add_argument("--out", help="where to write the fitted scenario")
+    parser.add_argument("--xtol", type=float, default=1e-3, help="least_squares' xtol")
+    parser.add_argument("--diff-step", type=float, default=0.02,
+                        help="relative finite-difference step (wide: S is rough at ~1 cm)")
     parser.add_argument("--quick", action="store_true", help="a coarse step and two evaluations")
     args = parser.parse_args(argv)
     try:
@@ -148,8 +152,8 @@ def main(argv=None) -> int:
         base.simulation.time_step = 1e-4
         args.max_evaluations = 2
     out = SCENARIO_DIR / f"{args.target}.yaml" if args.out is None else __import__("pathlib").Path(args.out)
-    fit = calibrate(base, args.target, max_evaluations=args.max_evaluations,
-                    log=lambda line: print(line, flush=True))
+    fit = calibrate(base, args.target, max_evaluations=args.max_evaluations, xtol=args.xtol,
+                    diff_step=args.diff_step, log=lambda line: print(line, flush=True))
     m = measure(with_parameters(base, fit.x), args.target)
     if args.quick:
         base.simulation.time_step = Scenario().simulation.time_step
