@@ -1,0 +1,159 @@
+"""Learning performance (AI Memo 1006, Fig. 5): e_n against n, fixed- and refined-model.
+
+    python -m analysis.figure5 [--out DIR] [--scenario NAME_OR_FILE] [--seed N] [--throws N] [--quick]
+
+Runs fixed-model learning (Eq. 6–9) and refined-model learning (Eq. 16–21) on the same
+simulated robot with the same camera seeds (throw n of each session uses seed + n), each until
+|e| is within the tolerance (±2 cm) or the throw budget is spent, and plots the performance
+error e_n = p_n − p_d [cm] of each throw: open squares for fixed-model, open triangles for
+refined-model learning, as in the memo. Writes DIR/figure5.png and DIR/figure5.json (every
+plotted number). Throw n = 0 is the inverse model's first command c_0 = Ŝ⁻¹(p_d).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import pathlib
+import sys
+
+from matplotlib.figure import Figure
+
+from analysis.sessions import Session, learn, scenario_for_analysis
+from diagrams.scenario import ScenarioError
+from diagrams.throw import ThrowTask
+
+PROG = "python -m analysis.figure5"
+TOLERANCE = 0.02  # the memo's success: within ±2 cm [m]
+THROWS, QUICK_THROWS = 12, 4
+STYLE = {"fixed": dict(marker="s", label="fixed-model"),
+         "refined": dict(marker="^", label="refined-model")}
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse, but its errors are one line on stderr (exit code 2)."""
+
+    def error(self, message):
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a positive integer, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be a positive integer, got {text!r}")
+    return value
+
+
+def make_arg_parser() -> argparse.ArgumentParser:
+    p = _Parser(prog=PROG, description="Memo Fig. 5: fixed- and refined-model learning, e_n vs n.")
+    p.add_argument("--out", default="out", help="output folder (default out/)")
+    p.add_argument("--scenario", default=None, help="scenario YAML file, or a name in diagrams/scenarios/")
+    p.add_argument("--seed", type=int, default=0, help="camera seed of the first throw")
+    p.add_argument("--throws", type=_positive_int, default=None,
+                   help=f"throw budget of each session (default {THROWS}; --quick {QUICK_THROWS})")
+    p.add_argument("--quick", action="store_true", help="a coarse time step and a small budget")
+    return p
+
+
+def _finite(x) -> float | None:
+    return float(x) if x is not None and math.isfinite(x) else None
+
+
+def session_json(s: Session) -> dict:
+    """One session's plotted numbers (cm, ms) and how it ended."""
+    return dict(
+        method=s.method, stop_reason=s.result.stop_reason, converged_at=s.result.converged_at,
+        throws_to_success=s.throws_to_success, message=s.result.message,
+        n=[r.n for r in s.result.history],
+        command_ms=[t.command * 1e3 for t in s.throws],
+        error_cm=[None if e is None else _finite(e * 100) for e in s.errors],
+        status=[t.status for t in s.throws],
+        rule=[r.rule for r in s.result.history],
+        delta_cm=[None if r.delta is None else float(r.delta[0]) * 100 for r in s.result.history],
+        seed=[t.seed for t in s.throws])
+
+
+def plot(data: dict, path: pathlib.Path) -> None:
+    """Left: every throw; right: the same throws near the target (±5 tolerances)."""
+    fig = Figure(figsize=(10, 4.4), layout="constrained")
+    axes = fig.subplots(1, 2)
+    tol = data["tolerance_cm"]
+    last_n = max((n for s in data["sessions"].values() for n in s["n"]), default=0)
+    for ax in axes:
+        ax.axhspan(-tol, tol, color="0.92", zorder=0)
+        for y in (-tol, tol):
+            ax.axhline(y, color="0.4", ls="--", lw=0.9, zorder=1)
+        ax.axhline(0, color="0.6", lw=0.6, zorder=1)
+        for method, s in data["sessions"].items():
+            pts = [(n, e) for n, e in zip(s["n"], s["error_cm"]) if e is not None]
+            k = s["throws_to_success"]
+            outcome = (f"within ±{tol:g} cm after {k} throw{'s' * (k != 1)}" if k is not None
+                       else f"not within ±{tol:g} cm in {len(s['n'])} throws ({s['stop_reason']})")
+            if pts:
+                ax.plot(*zip(*pts), ls=":", lw=0.8, color="k", marker=STYLE[method]["marker"],
+                        mfc="none", ms=8, mew=1.2, label=f"{STYLE[method]['label']}: {outcome}")
+            misses = [n for n, e in zip(s["n"], s["error_cm"]) if e is None]
+            if misses:
+                ax.plot(misses, [0] * len(misses), ls="none", marker="x", color="tab:red",
+                        label=f"{STYLE[method]['label']}: no hit measured")
+        ax.set_xlabel(r"throw $n$  ($n = 0$: the model's command $\hat{S}^{-1}(p_d)$)")
+        ax.set_xticks(range(0, last_n + 1))
+    axes[0].plot([], [], color="0.4", ls="--", lw=0.9, label=f"tolerance ±{tol:g} cm")
+    axes[0].set_ylabel(r"performance error $e_n = p_n - p_d$ [cm]")
+    axes[0].set_title("every throw")
+    axes[0].legend(fontsize=8)
+    axes[1].set_ylim(-5 * tol, 5 * tol)
+    axes[1].set_title(f"near the target (±{5 * tol:g} cm)")
+    fig.suptitle(f"Learning performance (memo Fig. 5): scenario {data['scenario']}, "
+                 f"seed {data['seed']}")
+    fig.savefig(path, dpi=110)
+
+
+def run(args) -> dict:
+    scenario = scenario_for_analysis(args.scenario, quick=args.quick)
+    budget = args.throws or (QUICK_THROWS if args.quick else THROWS)
+    task = ThrowTask(scenario)
+    sessions = {m: learn(task, m, max_throws=budget, tolerance=TOLERANCE, seed=args.seed)
+                for m in ("fixed", "refined")}
+    return dict(
+        figure="memo Fig. 5: learning performance", scenario=scenario.name,
+        scenario_arg=args.scenario, seed=args.seed, quick=args.quick,
+        time_step_s=scenario.simulation.time_step, throw_budget=budget,
+        target_height_m=scenario.target.height, tolerance_cm=TOLERANCE * 100,
+        camera_noise_sigma_cm=scenario.truth.camera_noise_sigma * 100,
+        sessions={m: session_json(s) for m, s in sessions.items()})
+
+
+def main(argv=None) -> int:
+    parser = make_arg_parser()
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as e:  # argparse's errors (already printed, one line) and --help
+        return e.code if isinstance(e.code, int) else 2
+    try:
+        data = run(args)
+        out = pathlib.Path(args.out)
+        out.mkdir(parents=True, exist_ok=True)
+        png, js = out / "figure5.png", out / "figure5.json"
+        plot(data, png)
+        js.write_text(json.dumps(data, indent=1, allow_nan=False) + "\n")
+    except (ScenarioError, ValueError, OSError) as e:
+        print(f"{PROG}: error: {e}", file=sys.stderr)
+        return 2
+    print(f"wrote {png}\nwrote {js}")
+    parts = []
+    for m, s in data["sessions"].items():
+        k = s["throws_to_success"]
+        errs = ", ".join("—" if e is None else f"{e:+.1f}" for e in s["error_cm"])
+        parts.append(f"{m}: {'success after ' + str(k) + ' throws' if k else s['stop_reason']}"
+                     f" (e = {errs} cm)")
+    print(f"figure 5 ({data['scenario']}, seed {data['seed']}): " + "; ".join(parts))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
