@@ -1,0 +1,171 @@
+"""Command–performance behaviour (AI Memo 1006, Fig. 6): p against c, system and model.
+
+    python -m analysis.figure6 [--out DIR] [--scenario NAME_OR_FILE] [--seed N] [--commands N] [--quick]
+
+Throws the simulated robot (the system S) once at each of N commands evenly spaced over
+130–170 ms (throw i uses camera seed seed + i) and plots the hit height p [m]: the noise-free
+height where the ball touched the plate (``hit_height_true``) as points, and the camera's
+noisy reading of the same throw as small dots. The model Ŝ (Eq. 3–4) is drawn as a line.
+Each is fitted by a straight line over the same commands, as the memo fits them; the slopes
+are J (from the noise-free heights) and Ĵ, in cm/ms. The target p_d is a horizontal line.
+Writes DIR/figure6.png and DIR/figure6.json (every plotted number).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import pathlib
+import sys
+
+import numpy as np
+from matplotlib.figure import Figure
+
+from analysis.convergence import linear_fit
+from analysis.sessions import scenario_for_analysis
+from diagrams.scenario import ScenarioError
+from diagrams.throw import ThrowTask
+
+PROG = "python -m analysis.figure6"
+C_RANGE = (0.130, 0.170)  # [s]
+COMMANDS, QUICK_COMMANDS = 9, 3
+MODEL_SAMPLES = 81  # points of the drawn Ŝ curve
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse, but its errors are one line on stderr (exit code 2)."""
+
+    def error(self, message):
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+def _count(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be an integer of at least 2, got {text!r}") from None
+    if value < 2:
+        raise argparse.ArgumentTypeError(f"must be an integer of at least 2, got {text!r}")
+    return value
+
+
+def make_arg_parser() -> argparse.ArgumentParser:
+    p = _Parser(prog=PROG, description="Memo Fig. 6: hit height against command, system and model.")
+    p.add_argument("--out", default="out", help="output folder (default out/)")
+    p.add_argument("--scenario", default=None, help="scenario YAML file, or a name in diagrams/scenarios/")
+    p.add_argument("--seed", type=int, default=0, help="camera seed of the first throw")
+    p.add_argument("--commands", type=_count, default=None,
+                   help=f"throws over 130–170 ms (default {COMMANDS}; --quick {QUICK_COMMANDS})")
+    p.add_argument("--quick", action="store_true", help="a coarse time step and fewer throws")
+    return p
+
+
+def _finite_or_none(x) -> float | None:
+    return float(x) if x is not None and math.isfinite(x) else None
+
+
+def measure(task: ThrowTask, commands, *, seed: int) -> dict:
+    """One throw per command; the model's Ŝ on the same commands and on a fine grid."""
+    throws = [task.throw(float(c), seed=seed + i) for i, c in enumerate(commands)]
+    true_m = [_finite_or_none(t.hit_height_true) for t in throws]
+    camera_m = [_finite_or_none(t.hit_height) for t in throws]
+    hits = [p for p in true_m if p is not None]
+    if len(hits) < 2:
+        raise ValueError(f"only {len(hits)} of {len(commands)} throws hit the plate: no fit")
+    model = task.model
+    model_m = [float(model.S_hat(c)[0]) for c in commands]
+    J, b = linear_fit(commands, [np.nan if p is None else p for p in true_m])
+    J_cam, b_cam = linear_fit(commands, [np.nan if p is None else p for p in camera_m])
+    J_hat, b_hat = linear_fit(commands, model_m)
+    grid = np.linspace(C_RANGE[0], C_RANGE[1], MODEL_SAMPLES)
+    p_d = task.scenario.target.height
+    return dict(
+        command_ms=[float(c) * 1e3 for c in commands],
+        status=[t.status for t in throws], throw_seed=[t.seed for t in throws],
+        hit_height_true_m=true_m, hit_height_camera_m=camera_m, model_height_m=model_m,
+        model_curve=dict(command_ms=(grid * 1e3).tolist(),
+                         height_m=[float(model.S_hat(c)[0]) for c in grid]),
+        target_height_m=p_d,
+        model_command_ms=float(model.S_hat_inv(p_d)[0]) * 1e3,
+        # Fits p ≈ slope·c + intercept, slopes in cm/ms (the memo's units), intercepts at c = 0.
+        fit_system=dict(slope_cm_per_ms=J * 0.1, intercept_m=b, of="hit_height_true_m"),
+        fit_system_camera=dict(slope_cm_per_ms=J_cam * 0.1, intercept_m=b_cam,
+                               of="hit_height_camera_m"),
+        fit_model=dict(slope_cm_per_ms=J_hat * 0.1, intercept_m=b_hat, of="model_height_m"),
+        eigenvalue_of_fits=1.0 - J / J_hat,  # 1 − Ĵ⁻¹J with the fitted slopes (Eq. 15)
+    )
+
+
+def plot(data: dict, path: pathlib.Path) -> None:
+    fig = Figure(figsize=(6.6, 4.8), layout="constrained")
+    ax = fig.subplots()
+    c = np.array(data["command_ms"])
+    span = np.array([c.min(), c.max()])
+    J, Jh = data["fit_system"], data["fit_model"]
+    curve = data["model_curve"]
+    ax.plot(curve["command_ms"], curve["height_m"], color="tab:blue", lw=1.8,
+            label=r"model $\hat{S}(c)$")
+    ax.plot(span, Jh["slope_cm_per_ms"] * 10 * span * 1e-3 + Jh["intercept_m"], color="tab:blue",
+            ls="--", lw=1, label=rf"model fit: $\hat{{J}}$ = {Jh['slope_cm_per_ms']:.2f} cm/ms")
+    pts = [(ci, p) for ci, p in zip(c, data["hit_height_true_m"]) if p is not None]
+    ax.plot(*zip(*pts), ls="none", marker="o", color="k", mfc="none", ms=7,
+            label="system $S(c)$: noise-free hit height")
+    cam = [(ci, p) for ci, p in zip(c, data["hit_height_camera_m"]) if p is not None]
+    ax.plot(*zip(*cam), ls="none", marker=".", color="tab:red", ms=4,
+            label=f"camera readings (σ = {data['camera_noise_sigma_cm']:g} cm)")
+    ax.plot(span, J["slope_cm_per_ms"] * 10 * span * 1e-3 + J["intercept_m"], color="k",
+            ls="--", lw=1, label=f"system fit: $J$ = {J['slope_cm_per_ms']:.2f} cm/ms")
+    misses = [ci for ci, p in zip(c, data["hit_height_true_m"]) if p is None]
+    if misses:
+        ax.plot(misses, [data["target_height_m"]] * len(misses), ls="none", marker="x",
+                color="tab:red", label="no hit")
+    ax.axhline(data["target_height_m"], color="tab:green", lw=1.2,
+               label=rf"target $p_d$ = {data['target_height_m']:+.2f} m")
+    ax.set_xlabel("command $c$: throw duration [ms]")
+    ax.set_ylabel("performance $p$: hit height [m]")
+    ax.set_title(f"Command–performance behaviour (memo Fig. 6): scenario {data['scenario']}")
+    ax.legend(fontsize=8)
+    fig.savefig(path, dpi=120)
+
+
+def run(args) -> dict:
+    scenario = scenario_for_analysis(args.scenario, quick=args.quick)
+    n = args.commands or (QUICK_COMMANDS if args.quick else COMMANDS)
+    task = ThrowTask(scenario)
+    data = measure(task, np.linspace(C_RANGE[0], C_RANGE[1], n), seed=args.seed)
+    return dict(figure="memo Fig. 6: command-performance behaviour", scenario=scenario.name,
+                scenario_arg=args.scenario, seed=args.seed, quick=args.quick,
+                time_step_s=scenario.simulation.time_step,
+                camera_noise_sigma_cm=scenario.truth.camera_noise_sigma * 100, **data)
+
+
+def main(argv=None) -> int:
+    parser = make_arg_parser()
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as e:  # argparse's errors (already printed, one line) and --help
+        return e.code if isinstance(e.code, int) else 2
+    try:
+        data = run(args)
+        out = pathlib.Path(args.out)
+        out.mkdir(parents=True, exist_ok=True)
+        png, js = out / "figure6.png", out / "figure6.json"
+        plot(data, png)
+        js.write_text(json.dumps(data, indent=1, allow_nan=False) + "\n")
+    except (ScenarioError, ValueError, OSError) as e:
+        print(f"{PROG}: error: {e}", file=sys.stderr)
+        return 2
+    print(f"wrote {png}\nwrote {js}")
+    hits = sum(p is not None for p in data["hit_height_true_m"])
+    print(f"figure 6 ({data['scenario']}): over {data['command_ms'][0]:.0f}–"
+          f"{data['command_ms'][-1]:.0f} ms ({hits}/{len(data['command_ms'])} hits), "
+          f"J = {data['fit_system']['slope_cm_per_ms']:.2f} cm/ms (camera: "
+          f"{data['fit_system_camera']['slope_cm_per_ms']:.2f}), "
+          f"Ĵ = {data['fit_model']['slope_cm_per_ms']:.2f} cm/ms, "
+          f"1 − J/Ĵ = {data['eigenvalue_of_fits']:.2f}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
