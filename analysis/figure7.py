@@ -1,0 +1,155 @@
+"""Convergence of fixed-model learning (AI Memo 1006, Fig. 7): observed |e_n| and |e_0|·|λ|^n.
+
+    python -m analysis.figure7 [--out DIR] [--scenario NAME_OR_FILE] [--seed N] [--throws N] [--quick]
+
+Predicts the geometric rate of fixed-model learning, the eigenvalue λ of I − Ĵ⁻¹J (Eq. 15),
+with J measured on the simulated robot by a central difference of the noise-free S at the
+zero-error command c* (``analysis.convergence.predict``) and Ĵ the model's at c*. Then runs a
+fixed-model session (Eq. 6–9, tolerance ±2 cm; throw n uses camera seed seed + n) and plots
+its observed |e_n| [cm] (open boxes) against the theoretical |e_0|·|λ|^n (small filled
+squares) from the same first error. The observed rate is the geometric mean of
+e_{n+1}/e_n over the errors above twice the camera's σ (``observed_rate``). Writes
+DIR/figure7.png and DIR/figure7.json (every plotted number).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import pathlib
+import sys
+
+from matplotlib.figure import Figure
+
+from analysis.convergence import observed_rate, predict
+from analysis.sessions import learn, scenario_for_analysis
+from diagrams.scenario import ScenarioError
+from diagrams.throw import ThrowTask
+
+PROG = "python -m analysis.figure7"
+TOLERANCE = 0.02  # [m]
+THROWS, QUICK_THROWS = 12, 4
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse, but its errors are one line on stderr (exit code 2)."""
+
+    def error(self, message):
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a positive integer, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be a positive integer, got {text!r}")
+    return value
+
+
+def make_arg_parser() -> argparse.ArgumentParser:
+    p = _Parser(prog=PROG, description="Memo Fig. 7: observed and predicted convergence of "
+                "fixed-model learning.")
+    p.add_argument("--out", default="out", help="output folder (default out/)")
+    p.add_argument("--scenario", default=None, help="scenario YAML file, or a name in diagrams/scenarios/")
+    p.add_argument("--seed", type=int, default=0, help="camera seed of the first throw")
+    p.add_argument("--throws", type=_positive_int, default=None,
+                   help=f"throw budget of the session (default {THROWS}; --quick {QUICK_THROWS})")
+    p.add_argument("--quick", action="store_true", help="a coarse time step and a small budget")
+    return p
+
+
+def _finite(x) -> float | None:
+    return float(x) if x is not None and math.isfinite(x) else None
+
+
+def plot(data: dict, path: pathlib.Path) -> None:
+    fig = Figure(figsize=(6.4, 4.6), layout="constrained")
+    ax = fig.subplots()
+    obs = [(n, abs(e)) for n, e in zip(data["n"], data["error_cm"]) if e is not None and e != 0]
+    lam = data["predicted"]["eigenvalue"]
+    ax.plot(data["n"], data["theory_abs_error_cm"], ls="none", marker="s", ms=4, color="k",
+            label=rf"theory $|e_0|\,|\lambda|^n$, $\lambda$ = {lam:.3f}")
+    if obs:
+        ax.plot(*zip(*obs), ls="none", marker="s", mfc="none", ms=10, mew=1.2, color="k",
+                label=f"observed $|e_n|$ (rate {data['observed_rate']:.3f})"
+                if data["observed_rate"] is not None else "observed $|e_n|$")
+    floor = data["rate_floor_cm"]
+    if floor > 0:
+        ax.axhline(floor, color="tab:red", ls=":", lw=1,
+                   label=f"2σ camera noise ({floor:g} cm): left out of the rate")
+    ax.axhline(data["tolerance_cm"], color="0.4", ls="--", lw=0.9,
+               label=f"tolerance {data['tolerance_cm']:g} cm")
+    ax.set_yscale("log")
+    ax.set_xlabel("throw $n$")
+    ax.set_ylabel("$|e_n|$ [cm]")
+    ax.set_xticks(data["n"])
+    ax.set_title(f"Convergence of fixed-model learning (memo Fig. 7): {data['scenario']}")
+    ax.legend(fontsize=8)
+    fig.savefig(path, dpi=120)
+
+
+def run(args) -> dict:
+    scenario = scenario_for_analysis(args.scenario, quick=args.quick)
+    budget = args.throws or (QUICK_THROWS if args.quick else THROWS)
+    task = ThrowTask(scenario)
+    conv = predict(task)
+    session = learn(task, "fixed", max_throws=budget, tolerance=TOLERANCE, seed=args.seed)
+    floor = 2 * scenario.truth.camera_noise_sigma
+    errors = session.errors
+    rate = observed_rate(errors, floor=floor)
+    e0 = errors[0]
+    n = [r.n for r in session.result.history]
+    theory = [None if e0 is None else abs(e0) * 100 * abs(conv.eigenvalue) ** k for k in n]
+    return dict(
+        figure="memo Fig. 7: convergence of fixed-model learning", scenario=scenario.name,
+        scenario_arg=args.scenario, seed=args.seed, quick=args.quick,
+        time_step_s=scenario.simulation.time_step, throw_budget=budget,
+        target_height_m=scenario.target.height, tolerance_cm=TOLERANCE * 100,
+        camera_noise_sigma_cm=scenario.truth.camera_noise_sigma * 100,
+        predicted=dict(**conv.to_json(),
+                       note="J: central difference (±2 ms) of the noise-free S at c*; "
+                            "J_hat: the model's at c*; eigenvalue of I − J_hat⁻¹J (Eq. 15)"),
+        n=n, command_ms=[t.command * 1e3 for t in session.throws],
+        error_cm=[None if e is None else _finite(e * 100) for e in errors],
+        status=[t.status for t in session.throws],
+        theory_abs_error_cm=theory,
+        rate_floor_cm=floor * 100,
+        observed_rate=_finite(rate),
+        observed_ratios=[None if a is None or b is None or a == 0 else b / a
+                         for a, b in zip(errors, errors[1:])],
+        stop_reason=session.result.stop_reason, converged_at=session.result.converged_at,
+        throws_to_success=session.throws_to_success)
+
+
+def main(argv=None) -> int:
+    parser = make_arg_parser()
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as e:  # argparse's errors (already printed, one line) and --help
+        return e.code if isinstance(e.code, int) else 2
+    try:
+        data = run(args)
+        out = pathlib.Path(args.out)
+        out.mkdir(parents=True, exist_ok=True)
+        png, js = out / "figure7.png", out / "figure7.json"
+        plot(data, png)
+        js.write_text(json.dumps(data, indent=1, allow_nan=False) + "\n")
+    except (ScenarioError, ValueError, OSError) as e:
+        print(f"{PROG}: error: {e}", file=sys.stderr)
+        return 2
+    print(f"wrote {png}\nwrote {js}")
+    pr = data["predicted"]
+    rate = data["observed_rate"]
+    print(f"figure 7 ({data['scenario']}): c* = {pr['c_star_ms']:.1f} ms, "
+          f"J = {pr['J_cm_per_ms']:.2f}, Ĵ = {pr['J_hat_cm_per_ms']:.2f} cm/ms, predicted "
+          f"λ = {pr['eigenvalue']:.3f}, observed rate "
+          f"{'n/a' if rate is None else f'{rate:.3f}'} (errors above {data['rate_floor_cm']:g} cm), "
+          f"{data['stop_reason']} after {len(data['n'])} throws")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
