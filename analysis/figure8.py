@@ -1,0 +1,182 @@
+"""Actual and desired arm trajectories for the final throw (AI Memo 1006, Fig. 8).
+
+    python -m analysis.figure8 [--out DIR] [--scenario NAME_OR_FILE] [--seed N] [--throws N] [--quick]
+
+Runs a fixed-model session (Eq. 6–9, tolerance ±2 cm; throw n uses camera seed seed + n),
+then throws its final command again with the same seed and reads that throw's
+VectorLogSinks (``ThrowTask.arm_logs``): the desired link speed −θ̇d from the quintic
+trajectory and the actual −θ̇ of the simulated arm, against time from the swing's start.
+(The link swings from 225° down to 45°, so θ̇ < 0; the plot shows the swing speed −θ̇.)
+The release the ReleaseDetector measured on that throw is marked. Writes DIR/figure8.png
+and DIR/figure8.json (every plotted number).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import pathlib
+import sys
+
+import numpy as np
+from matplotlib.figure import Figure
+
+from analysis.sessions import learn, scenario_for_analysis
+from diagrams.scenario import ScenarioError
+from diagrams.throw import ThrowTask
+
+PROG = "python -m analysis.figure8"
+TOLERANCE = 0.02  # [m]
+THROWS, QUICK_THROWS = 12, 3
+BEFORE, AFTER = 0.010, 0.060  # plotted before the swing starts and after it should end [s]
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse, but its errors are one line on stderr (exit code 2)."""
+
+    def error(self, message):
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a positive integer, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be a positive integer, got {text!r}")
+    return value
+
+
+def make_arg_parser() -> argparse.ArgumentParser:
+    p = _Parser(prog=PROG, description="Memo Fig. 8: desired and actual arm speed on the "
+                "final throw of a fixed-model session.")
+    p.add_argument("--out", default="out", help="output folder (default out/)")
+    p.add_argument("--scenario", default=None, help="scenario YAML file, or a name in diagrams/scenarios/")
+    p.add_argument("--seed", type=int, default=0, help="camera seed of the first throw")
+    p.add_argument("--throws", type=_positive_int, default=None,
+                   help=f"throw budget of the session (default {THROWS}; --quick {QUICK_THROWS})")
+    p.add_argument("--quick", action="store_true", help="a coarse time step and a small budget")
+    return p
+
+
+def _finite(x) -> float | None:
+    return float(x) if x is not None and math.isfinite(x) else None
+
+
+def _ms(x) -> float | None:
+    return None if x is None else float(x) * 1e3
+
+
+def plot(data: dict, path: pathlib.Path) -> None:
+    fig = Figure(figsize=(6.6, 5.6), layout="constrained")
+    ax, bx = fig.subplots(2, 1, sharex=True, height_ratios=[3, 1])
+    d, a = data["desired"], data["actual"]
+    ax.plot(d["t_ms"], d["speed_rad_s"], color="k", ls="--", lw=1.4,
+            label=rf"desired $-\dot\theta_d$ (peak {data['peak_desired_rad_s']:.1f} rad/s)")
+    ax.plot(a["t_ms"], a["speed_rad_s"], color="tab:blue", lw=1.6,
+            label=rf"actual $-\dot\theta$ (peak {data['peak_actual_rad_s']:.1f} rad/s)")
+    ax.axvline(0, color="0.6", lw=0.6)
+    ax.axvline(data["command_ms"], color="0.6", lw=0.6)
+    r = data["release"]
+    if r["time_ms"] is not None:
+        ax.axvline(r["time_ms"], color="tab:red", ls=":", lw=1.2)
+        ax.plot([r["time_ms"]], [r["actual_speed_rad_s"]], ls="none", marker="o",
+                color="tab:red", label=f"release measured at {r['time_ms']:.0f} ms, "
+                f"θ = {r['angle_deg']:.0f}°")
+    ax.axhline(0, color="0.6", lw=0.6)
+    ax.set_ylabel("link speed [rad/s]")
+    diff = data["actual_minus_desired"]
+    bx.plot(diff["t_ms"], diff["speed_rad_s"], color="tab:blue", lw=1.2)
+    bx.axhline(0, color="0.6", lw=0.6)
+    for x in (0, data["command_ms"]):
+        bx.axvline(x, color="0.6", lw=0.6)
+    if r["time_ms"] is not None:
+        bx.axvline(r["time_ms"], color="tab:red", ls=":", lw=1.2)
+    bx.set_ylabel("actual − desired\n[rad/s]", fontsize=9)
+    bx.set_xlabel(f"time from the swing's start [ms] (command c = {data['command_ms']:.1f} ms)")
+    e = data["final_throw"]["error_cm"]
+    ax.set_title(f"Arm trajectories for the final throw (memo Fig. 8): {data['scenario']}\n"
+                 f"throw {data['final_throw']['n']} of a fixed-model session, e = "
+                 + ("no hit" if e is None else f"{e:+.1f} cm"), fontsize=10)
+    ax.legend(fontsize=8, loc="upper right")
+    fig.savefig(path, dpi=120)
+
+
+def _window(t, v, t0, t_end):
+    keep = (t >= t0 - BEFORE - 1e-9) & (t <= t_end + 1e-9)
+    return dict(t_ms=((t[keep] - t0) * 1e3).tolist(), speed_rad_s=(-v[keep]).tolist())
+
+
+def run(args) -> dict:
+    scenario = scenario_for_analysis(args.scenario, quick=args.quick)
+    budget = args.throws or (QUICK_THROWS if args.quick else THROWS)
+    task = ThrowTask(scenario)
+    session = learn(task, "fixed", max_throws=budget, tolerance=TOLERANCE, seed=args.seed)
+    last = session.throws[-1]
+    again = task.throw(last.command, seed=last.seed)
+    (t, _, v), (td, _, vd) = task.arm_logs()
+    t0 = scenario.simulation.settle_time
+    t_end = t0 + again.command + AFTER
+    desired, actual = _window(td, vd, t0, t_end), _window(t, v, t0, t_end)
+    ia, idd = int(np.argmax(actual["speed_rad_s"])), int(np.argmax(desired["speed_rad_s"]))
+    release = dict(time_ms=_ms(again.release_time),
+                   angle_deg=None if again.release_angle is None else math.degrees(again.release_angle),
+                   ball_speed_m_s=_finite(again.release_speed), actual_speed_rad_s=None)
+    if again.release_time is not None:
+        release["actual_speed_rad_s"] = float(-np.interp(t0 + again.release_time, t, v))
+    return dict(
+        figure="memo Fig. 8: actual and desired arm trajectories for the final throw",
+        scenario=scenario.name, scenario_arg=args.scenario, seed=args.seed, quick=args.quick,
+        time_step_s=scenario.simulation.time_step, throw_budget=budget,
+        settle_time_ms=t0 * 1e3, log_period_ms=float(np.median(np.diff(t))) * 1e3,
+        session=dict(stop_reason=session.result.stop_reason,
+                     converged_at=session.result.converged_at,
+                     throws_to_success=session.throws_to_success,
+                     command_ms=[x.command * 1e3 for x in session.throws],
+                     error_cm=[None if x.error is None else x.error * 100 for x in session.throws]),
+        final_throw=dict(n=len(session.throws) - 1, seed=last.seed, status=again.status,
+                         error_cm=None if again.error is None else again.error * 100,
+                         hit_height_true_m=again.hit_height_true,
+                         reproduced=again.hit_height_true == last.hit_height_true),
+        command_ms=again.command * 1e3,
+        # Peaks over the plotted window.
+        peak_desired_rad_s=desired["speed_rad_s"][idd], peak_desired_time_ms=desired["t_ms"][idd],
+        peak_actual_rad_s=actual["speed_rad_s"][ia], peak_actual_time_ms=actual["t_ms"][ia],
+        release=release, desired=desired, actual=actual,
+        # −θ̇ − (−θ̇d) at the actual log's sample times (θ̇d interpolated there).
+        actual_minus_desired=dict(t_ms=actual["t_ms"], speed_rad_s=(
+            np.array(actual["speed_rad_s"]) - np.interp(actual["t_ms"], desired["t_ms"],
+                                                        desired["speed_rad_s"])).tolist()))
+
+
+def main(argv=None) -> int:
+    parser = make_arg_parser()
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as e:  # argparse's errors (already printed, one line) and --help
+        return e.code if isinstance(e.code, int) else 2
+    try:
+        data = run(args)
+        out = pathlib.Path(args.out)
+        out.mkdir(parents=True, exist_ok=True)
+        png, js = out / "figure8.png", out / "figure8.json"
+        plot(data, png)
+        js.write_text(json.dumps(data, indent=1, allow_nan=False) + "\n")
+    except (ScenarioError, ValueError, OSError) as e:
+        print(f"{PROG}: error: {e}", file=sys.stderr)
+        return 2
+    print(f"wrote {png}\nwrote {js}")
+    r, f = data["release"], data["final_throw"]
+    rel = ("no release" if r["time_ms"] is None else
+           f"release at {r['time_ms']:.0f} ms, {r['angle_deg']:.1f}°, arm {r['actual_speed_rad_s']:.1f} rad/s")
+    print(f"figure 8 ({data['scenario']}): final throw n = {f['n']}, c = {data['command_ms']:.1f} ms, "
+          f"e = {'—' if f['error_cm'] is None else format(f['error_cm'], '+.1f')} cm; peak speed "
+          f"desired {data['peak_desired_rad_s']:.2f} rad/s at {data['peak_desired_time_ms']:.0f} ms, "
+          f"actual {data['peak_actual_rad_s']:.2f} rad/s at {data['peak_actual_time_ms']:.0f} ms; {rel}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
