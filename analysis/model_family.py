@@ -1,0 +1,269 @@
+"""Predicted against observed convergence rate of fixed-model learning, over a family of models.
+
+    python -m analysis.model_family [--out DIR] [--scenario NAME_OR_FILE] [--seed N]
+                                    [--throws N] [--start {common,model}] [--quick]
+
+A figure the memo lacks: Eq. 15 says fixed-model learning shrinks the command error by
+λ = 1 − Ĵ⁻¹J per throw near c*. Here the *system* stays the same (the scenario's truth, with
+the camera's noise off) while the model's belief about the link length L varies: Ĵ ∝ 1/L²
+(systems/ballistic_model.py), so a family of L gives J/Ĵ from about 0.2 to 2.3, i.e.
+λ from 0.8 down to −1.3. J is measured once, at c* (``analysis.convergence.predict``,
+noise-free); each model's Ĵ is its own at c*. Each model learns in a fixed-model session
+(tolerance 0.1 mm, so it keeps going) and its observed rate is the geometric mean of
+e_{n+1}/e_n over the errors above 1 mm (``observed_rate``). The ones with |λ| > 1 must
+diverge, and the session's divergence detection should stop them ("diverged").
+
+The model's link length also moves its first command, Ŝ⁻¹(p_d) ∝ L (about 67 ms at
+J/Ĵ = 0.2 and 227 ms at 2.3 on the default scenario, where the ball hits far above the plate's
+usable range or misses it). So by default (``--start common``) every session starts from the
+same command c_0 = c* − 3 ms instead, with Δ_0 = Ŝ(c_0) − p_d so that Eq. 9 gives that c_0;
+``--start model`` uses each model's own Ŝ⁻¹(p_d) (Δ_0 = 0, as the memo does). Writes
+DIR/model_family.png and DIR/model_family.json (every plotted number).
+"""
+
+from __future__ import annotations
+
+import argparse
+import copy
+import json
+import math
+import pathlib
+import sys
+
+import numpy as np
+from matplotlib import colormaps
+from matplotlib.figure import Figure
+
+from analysis.convergence import observed_rate, predict
+from analysis.sessions import Session, scenario_for_analysis
+from diagrams.scenario import Scenario, ScenarioError
+from diagrams.throw import ThrowResult, ThrowTask, model_of
+from systems.learning import FixedModelLearner, fixed_model_eigenvalues, run_session
+
+PROG = "python -m analysis.model_family"
+RATIOS = (0.2, 0.5, 0.8, 1.1, 1.4, 1.7, 1.9, 2.3)  # J/Ĵ(c*) of the family
+QUICK_RATIOS = (0.5, 1.4, 2.3)
+THROWS, QUICK_THROWS = 8, 3
+TOLERANCE = 1e-4  # [m]: tiny, so that a session keeps going
+RATE_FLOOR = 1e-3  # [m]: errors within 1 mm say nothing about the rate
+START_OFFSET = -3e-3  # c_0 = c* + this in --start common [s]
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse, but its errors are one line on stderr (exit code 2)."""
+
+    def error(self, message):
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a positive integer, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be a positive integer, got {text!r}")
+    return value
+
+
+def make_arg_parser() -> argparse.ArgumentParser:
+    p = _Parser(prog=PROG, description="Predicted (Eq. 15) against observed convergence rate of "
+                "fixed-model learning, for models of different link length.")
+    p.add_argument("--out", default="out", help="output folder (default out/)")
+    p.add_argument("--scenario", default=None, help="scenario YAML file, or a name in diagrams/scenarios/")
+    p.add_argument("--seed", type=int, default=0, help="seed of the first throw (the camera is off)")
+    p.add_argument("--throws", type=_positive_int, default=None,
+                   help=f"throw budget of each session (default {THROWS}; --quick {QUICK_THROWS})")
+    p.add_argument("--start", choices=["common", "model"], default="common",
+                   help="first command: c* − 3 ms for every model (default), or each model's Ŝ⁻¹(p_d)")
+    p.add_argument("--quick", action="store_true", help="a coarse time step, 3 models, 3 throws")
+    return p
+
+
+class FixedModelFrom(FixedModelLearner):
+    """Fixed-model learning (Eq. 8–9) begun at a chosen c_0, with Δ_0 = Ŝ(c_0) − p_d.
+
+    Eq. 9 with that Δ_0 gives c_0 = Ŝ⁻¹(p_d + Δ_0); from there on the learner is the memo's.
+    """
+
+    def __init__(self, model, p_d, c_0: float) -> None:
+        super().__init__(model, p_d)
+        self.c_0 = np.array([float(c_0)])
+
+    def first_command(self) -> np.ndarray:
+        self._delta = np.asarray(self.model.S_hat(self.c_0), dtype=float) - self.p_d
+        self._proposed = self.c_0.copy()
+        self.last_rule = "model"
+        return self.c_0.copy()
+
+
+def link_length_for(scenario: Scenario, *, J: float, c_star: float, ratio: float) -> float:
+    """The model link length L whose Ĵ(c*) makes J/Ĵ = ratio (Ĵ ∝ 1/L², nearly)."""
+    s = copy.deepcopy(scenario)
+    L = s.model.link_length
+    for _ in range(50):
+        s.model.link_length = L
+        r = J / float(model_of(s).J_hat(c_star)[0, 0])
+        if not (math.isfinite(r) and r > 0):
+            raise ValueError(f"J/Ĵ = {r} at c* = {c_star * 1e3:.1f} ms: J and Ĵ must share a sign")
+        L_next = L * math.sqrt(ratio / r)
+        if abs(L_next - L) < 1e-12 * L:
+            break
+        L = L_next
+    return L
+
+
+def session_of(task: ThrowTask, learner, *, max_throws: int, seed: int) -> Session:
+    throws: list[ThrowResult] = []
+
+    def S(c):
+        result = task.throw(c, seed=seed + len(throws))
+        throws.append(result)
+        return result
+
+    result = run_session(S, learner, tolerance=TOLERANCE, max_throws=max_throws)
+    return Session(method="fixed", result=result, throws=throws)
+
+
+def measure_member(scenario: Scenario, *, J: float, c_star: float, ratio: float, start: str,
+                   max_throws: int, seed: int) -> dict:
+    s = copy.deepcopy(scenario)
+    s.model.link_length = link_length_for(scenario, J=J, c_star=c_star, ratio=ratio)
+    task = ThrowTask(s)
+    p_d = np.array([s.target.height])
+    J_hat = float(task.model.J_hat(c_star)[0, 0])
+    (lam,) = fixed_model_eigenvalues(J, J_hat)
+    try:
+        own_c0 = float(task.model.S_hat_inv(p_d)[0])
+    except ValueError:
+        own_c0 = None
+    if start == "common":
+        learner = FixedModelFrom(task.model, p_d, c_star + START_OFFSET)
+    else:
+        learner = FixedModelLearner(task.model, p_d)
+    session = session_of(task, learner, max_throws=max_throws, seed=seed)
+    rate = observed_rate(session.errors, floor=RATE_FLOOR)
+    return dict(
+        ratio_target=ratio, link_length_m=s.model.link_length, J_hat_cm_per_ms=J_hat * 0.1,
+        J_over_J_hat=J / J_hat, predicted_eigenvalue=float(np.real(lam)),
+        observed_rate=float(rate) if math.isfinite(rate) else None,
+        model_first_command_ms=None if own_c0 is None else own_c0 * 1e3,
+        start_command_ms=session.throws[0].command * 1e3 if session.throws else None,
+        stop_reason=session.result.stop_reason, message=session.result.message,
+        command_ms=[t.command * 1e3 for t in session.throws],
+        error_cm=[None if t.error is None else t.error * 100 for t in session.throws],
+        status=[t.status for t in session.throws],
+        rule=[r.rule for r in session.result.history])
+
+
+def plot(data: dict, path: pathlib.Path) -> None:
+    fig = Figure(figsize=(11, 4.8), layout="constrained")
+    ax, bx = fig.subplots(1, 2)
+    members = data["models"]
+    lams = [m["predicted_eigenvalue"] for m in members]
+    lo = min(-1.5, min(lams) - 0.2)
+    hi = max(1.2, max(lams) + 0.2)
+    for a, b in ((lo, -1.0), (1.0, hi)):
+        ax.axvspan(a, b, color="tab:red", alpha=0.08, lw=0)
+    ax.text(lo + 0.03, hi - 0.05, "|λ| > 1:\nshould diverge", color="tab:red", fontsize=8, va="top")
+    ax.plot([lo, hi], [lo, hi], color="0.5", ls="--", lw=1, label="observed = predicted")
+    ax.axhline(0, color="0.7", lw=0.6)
+    ax.axvline(0, color="0.7", lw=0.6)
+    labelled = set()
+    for m in members:
+        if m["observed_rate"] is None:
+            continue
+        diverged = m["stop_reason"] == "diverged"
+        key = "diverged" if diverged else m["stop_reason"]
+        label = "stopped: diverged" if diverged else f"session ended: {m['stop_reason']}"
+        ax.plot([m["predicted_eigenvalue"]], [m["observed_rate"]], ls="none",
+                marker="X" if diverged else "o", ms=9 if diverged else 7,
+                color="tab:red" if diverged else "k", mfc="tab:red" if diverged else "none",
+                label=None if key in labelled else label)
+        labelled.add(key)
+        ax.annotate(f"L = {m['link_length_m'] * 100:.1f} cm", (m["predicted_eigenvalue"],
+                    m["observed_rate"]), textcoords="offset points", xytext=(6, -10), fontsize=7)
+    ax.set_xlim(lo, hi)
+    ax.set_ylim(lo, hi)
+    ax.set_aspect("equal")
+    ax.set_xlabel(r"predicted $\lambda = 1 - J/\hat{J}$ at $c^*$ (Eq. 15)")
+    ax.set_ylabel(r"observed rate: geometric mean of $e_{n+1}/e_n$")
+    ax.set_title(f"J = {data['J_cm_per_ms']:.2f} cm/ms measured at c* = {data['c_star_ms']:.1f} ms",
+                 fontsize=9)
+    ax.legend(fontsize=8, loc="lower right")
+
+    cmap = colormaps["coolwarm"]
+    for m in members:
+        pts = [(n, abs(e)) for n, e in enumerate(m["error_cm"]) if e is not None and e != 0]
+        if not pts:
+            continue
+        lam = m["predicted_eigenvalue"]
+        color = cmap(0.5 + 0.5 * max(-1.0, min(1.0, -lam / 1.3)))
+        bx.plot(*zip(*pts), marker="X" if m["stop_reason"] == "diverged" else "o", ms=4,
+                color=color, lw=1, label=f"λ = {lam:+.2f} ({m['stop_reason']})")
+    bx.axhline(data["rate_floor_cm"], color="0.4", ls=":", lw=1,
+               label=f"{data['rate_floor_cm']:g} cm: left out of the rate")
+    bx.set_yscale("log")
+    bx.set_xticks(range(max((len(m["error_cm"]) for m in members), default=1)))
+    bx.set_xlabel("throw $n$")
+    bx.set_ylabel(r"$|e_n|$ [cm] (camera noise off)")
+    bx.set_title(f"each model's session (start: {data['start']})", fontsize=9)
+    bx.legend(fontsize=7, ncol=2)
+    fig.suptitle(f"Fixed-model learning over a family of models: scenario {data['scenario']}")
+    fig.savefig(path, dpi=110)
+
+
+def run(args) -> dict:
+    scenario = scenario_for_analysis(args.scenario, quick=args.quick)
+    scenario.truth.camera_noise_sigma = 0.0
+    budget = args.throws or (QUICK_THROWS if args.quick else THROWS)
+    ratios = QUICK_RATIOS if args.quick else RATIOS
+    conv = predict(ThrowTask(scenario))
+    members = [measure_member(scenario, J=conv.J, c_star=conv.c_star, ratio=r, start=args.start,
+                              max_throws=budget, seed=args.seed) for r in ratios]
+    return dict(
+        figure="predicted against observed convergence rate over a family of models",
+        scenario=scenario.name, scenario_arg=args.scenario, seed=args.seed, quick=args.quick,
+        time_step_s=scenario.simulation.time_step, camera_noise_sigma_cm=0.0,
+        throw_budget=budget, tolerance_cm=TOLERANCE * 100, rate_floor_cm=RATE_FLOOR * 100,
+        c_star_ms=conv.c_star * 1e3, J_cm_per_ms=conv.J * 0.1,
+        scenario_model=dict(link_length_m=scenario.model.link_length,
+                            J_hat_cm_per_ms=conv.J_hat * 0.1, eigenvalue=conv.eigenvalue),
+        start=args.start,
+        start_note=("every session starts at c_0 = c* − 3 ms (Δ_0 = Ŝ(c_0) − p_d)"
+                    if args.start == "common" else
+                    "each session starts at its model's own c_0 = Ŝ⁻¹(p_d) (Δ_0 = 0)"),
+        note=("Only the model's link length differs between members (the truth, and so J, is "
+              "the same). Changing the link length changes the model's first command "
+              "Ŝ⁻¹(p_d) too (model_first_command_ms), roughly in proportion to L."),
+        models=members)
+
+
+def main(argv=None) -> int:
+    parser = make_arg_parser()
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as e:  # argparse's errors (already printed, one line) and --help
+        return e.code if isinstance(e.code, int) else 2
+    try:
+        data = run(args)
+        out = pathlib.Path(args.out)
+        out.mkdir(parents=True, exist_ok=True)
+        png, js = out / "model_family.png", out / "model_family.json"
+        plot(data, png)
+        js.write_text(json.dumps(data, indent=1, allow_nan=False) + "\n")
+    except (ScenarioError, ValueError, OSError) as e:
+        print(f"{PROG}: error: {e}", file=sys.stderr)
+        return 2
+    print(f"wrote {png}\nwrote {js}")
+    rows = ", ".join(
+        f"λ {m['predicted_eigenvalue']:+.2f} → "
+        f"{'n/a' if m['observed_rate'] is None else format(m['observed_rate'], '+.2f')}"
+        + (" (diverged)" if m["stop_reason"] == "diverged" else "") for m in data["models"])
+    print(f"model family ({data['scenario']}, J = {data['J_cm_per_ms']:.2f} cm/ms at c* = "
+          f"{data['c_star_ms']:.1f} ms, start {data['start']}): predicted → observed: {rows}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
