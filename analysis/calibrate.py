@@ -115,12 +115,13 @@ def calibrate(base: Scenario, target: str, *, max_evaluations: int, xtol: float 
     return fit
 
 
-def write_scenario(base: Scenario, x, target: str, m: Measured, fit, path) -> None:
+def write_scenario(base: Scenario, x, target: str, m: Measured, fit, path, command: str) -> None:
     s = with_parameters(base, x)
     s.truth.camera_noise_sigma = base.truth.camera_noise_sigma
     s.name = target
     header = [
-        f"# The `{target}` scenario, fitted by `python -m analysis.calibrate --target {target}`",
+        f"# The `{target}` scenario, fitted by",
+        f"#   {command}",
         f"# on {datetime.date.today().isoformat()}: least squares over noise-free simulated throws",
         f"# ({fit.nfev} evaluations, status {fit.status}: {fit.message}).",
         f"# Fitted: servo.kp = {x[0]:.4g}, truth.link_inertia = {x[1]:.4g} kg m^2, "
@@ -157,7 +158,8 @@ def main(argv=None) -> int:
     m = measure(with_parameters(base, fit.x), args.target)
     if args.quick:
         base.simulation.time_step = Scenario().simulation.time_step
-    write_scenario(base, fit.x, args.target, m, fit, out)
+    command = " ".join(["python -m analysis.calibrate", *(sys.argv[1:] if argv is None else argv)])
+    write_scenario(base, fit.x, args.target, m, fit, out, command)
     print(json.dumps(dict(target=args.target, x=fit.x.tolist(), parameters=PARAMETERS,
                           first_error_cm=m.first_error * 100, slope_cm_per_ms=m.slope * 0.1,
                           J_hat_cm_per_ms=m.J_hat * 0.1, written=str(out))))

@@ -1,0 +1,37 @@
+# The `paper-system` scenario, fitted by
+#   python -m analysis.calibrate --target paper-system --start analysis/calibration/start-paper-system.yaml
+# on 2026-12-14: least squares over noise-free simulated throws
+# (3 evaluations, status 3: `xtol` termination condition is satisfied.).
+# Fitted: servo.kp = 19.77, truth.link_inertia = 0.0311 kg m^2, truth.motor_no_load_speed = 48.45 rad/s.
+# Measured at the fit: e(c0) = +27.9 cm, slope -1.74 cm/ms over 138.0, 147.0, 156.0 ms,
+# model slope J_hat = -10.63 cm/ms there. Every other value is the default.
+name: paper-system
+truth:
+  link_inertia: 0.031101541863177134
+  torque_limit: 40.0
+  motor_no_load_speed: 48.45316271664046
+  ball_mass: 0.02
+  grip_friction: 0.3
+  grip_stiffness: 30000.0
+  grip_dissipation: 2.0
+  drag: true
+  drag_coefficient: 0.47
+  air_density: 1.2
+  camera_noise_sigma: 0.01
+model:
+  link_inertia: 0.02
+  link_length: 0.164
+  release_angle_deg: 135.0
+servo:
+  kp: 19.771812008919262
+  kv: 1.0
+  period: 0.001
+target:
+  plate_x: 5.75
+  height: -0.9
+simulation:
+  time_step: 5.0e-05
+  contact_approximation: lagged
+  sample_period: 0.001
+  settle_time: 0.05
+  max_flight_time: 3.0
