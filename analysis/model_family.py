@@ -174,8 +174,9 @@ def plot(data: dict, path: pathlib.Path) -> None:
         if m["observed_rate"] is None:
             continue
         diverged = m["stop_reason"] == "diverged"
-        key = "diverged" if diverged else m["stop_reason"]
-        label = "stopped: diverged" if diverged else f"session ended: {m['stop_reason']}"
+        key = "diverged" if diverged else "other"
+        label = ("stopped: diverged" if diverged else
+                 f"not diverged (budget, or within {data['tolerance_cm']:g} cm)")
         ax.plot([m["predicted_eigenvalue"]], [m["observed_rate"]], ls="none",
                 marker="X" if diverged else "o", ms=9 if diverged else 7,
                 color="tab:red" if diverged else "k", mfc="tab:red" if diverged else "none",
@@ -208,7 +209,7 @@ def plot(data: dict, path: pathlib.Path) -> None:
     bx.set_xlabel("throw $n$")
     bx.set_ylabel(r"$|e_n|$ [cm] (camera noise off)")
     bx.set_title(f"each model's session (start: {data['start']})", fontsize=9)
-    bx.legend(fontsize=7, ncol=2)
+    bx.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     fig.suptitle(f"Fixed-model learning over a family of models: scenario {data['scenario']}")
     fig.savefig(path, dpi=110)
 
