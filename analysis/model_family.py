@@ -184,6 +184,12 @@ def plot(data: dict, path: pathlib.Path) -> None:
         labelled.add(key)
         ax.annotate(f"L = {m['link_length_m'] * 100:.1f} cm", (m["predicted_eigenvalue"],
                     m["observed_rate"]), textcoords="offset points", xytext=(6, -10), fontsize=7)
+    unrated = [f"λ = {m['predicted_eigenvalue']:+.2f} (L = {m['link_length_m'] * 100:.1f} cm): "
+               f"no rate, {m['stop_reason']} ({', '.join(m['status'])})"
+               for m in members if m["observed_rate"] is None]
+    if unrated:
+        ax.text(0.5 * (lo + hi) + 0.1, lo + 0.45, "\n".join(unrated), fontsize=7, color="tab:red",
+                ha="center", va="bottom", bbox=dict(fc="white", ec="none", alpha=0.85))
     ax.set_xlim(lo, hi)
     ax.set_ylim(lo, hi)
     ax.set_aspect("equal")
