@@ -1,7 +1,9 @@
 """A throwing scenario: the simulated robot's truth apart from the model's beliefs.
 
 Scenarios are dataclasses that Drake's ``yaml_load_typed`` reads; ``Scenario()`` is the
-default and needs no file. Units are SI throughout.
+default and needs no file. Its values are those of diagrams/scenarios/paper.yaml, which
+`analysis.calibrate` fitted to the memo's learning (the servo gains, the true link inertia
+and the motor's back-EMF; tests/test_scenarios.py checks that the two agree). Units are SI.
 """
 
 
@@ -18,9 +20,9 @@ SCENARIO_DIR = pathlib.Path(__file__).with_name("scenarios")
 class Truth:
     """The simulated robot: what really happens."""
 
-    link_inertia: float = 0.020  # the link and rotor about the joint [kg m²]
+    link_inertia: float = 0.0374806216535444  # the link and rotor about the joint [kg m²]
     torque_limit: float = 40.0  # the motor's stall torque, its saturation [N m]
-    motor_no_load_speed: float = math.inf  # back-EMF: no torque left at this speed [rad/s]
+    motor_no_load_speed: float = 57.18923602858479  # back-EMF: no torque at this speed [rad/s]
     ball_mass: float = 0.020  # [kg]
     grip_friction: float = 0.3  # ball–rim Coulomb friction
     grip_stiffness: float = 3.0e4  # ball–rim point-contact stiffness [N/m]
@@ -44,8 +46,8 @@ class Model:
 class Servo:
     """The PD + feedforward servo of Eq. 5."""
 
-    kp: float = 180.0  # [N m/rad]
-    kv: float = 3.8  # [N m s/rad]
+    kp: float = 15.32914495762032  # [N m/rad]
+    kv: float = 1.0  # [N m s/rad]
     period: float = 1e-3  # servo sample period [s]
 
 
@@ -66,7 +68,7 @@ class Simulation:
 
 @dataclasses.dataclass
 class Scenario:
-    name: str = "default"
+    name: str = "paper"
     truth: Truth = dataclasses.field(default_factory=Truth)
     model: Model = dataclasses.field(default_factory=Model)
     servo: Servo = dataclasses.field(default_factory=Servo)

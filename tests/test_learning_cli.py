@@ -9,7 +9,7 @@ from diagrams.throw import main
 
 
 def _learn(capsys, method, *extra):
-    assert main(["--learn", method, "--throws", "8", "--json", *extra]) == 0
+    assert main(["--learn", method, "--throws", "15", "--json", *extra]) == 0
     return json.loads(capsys.readouterr().out)
 
 

@@ -135,5 +135,5 @@ def test_an_unreachable_target_is_one_line_and_exit_2(capsys, tmp_path):
 def test_the_example_scenario_file_is_the_default():
     from diagrams.scenario import load_scenario
     example = load_scenario("example")
-    example.name = "default"
+    example.name = "paper"
     assert example == Scenario()

@@ -1,0 +1,40 @@
+# The `paper` scenario (the default), fitted in two rounds by
+#   python -m analysis.calibrate --target paper --start analysis/calibration/start-paper.yaml
+#   python -m analysis.calibrate --target paper --start <round 1> --xtol 1e-4 --diff-step 0.05 --max-evaluations 25
+# on 2026-12-14: least squares over noise-free simulated throws (round 1: 12 evaluations,
+# xtol reached, e(c0) = +29.8 cm, slope -2.66 cm/ms; round 2: 25 evaluations, the limit).
+# It matches the memo's learning: slope/J_hat = 0.309, so the eigenvalue of I - J_hat^-1 J
+# is 0.69 (the memo's 0.69). See analysis/calibrate.py for the targets.
+# Fitted: servo.kp = 15.33, truth.link_inertia = 0.03748 kg m^2, truth.motor_no_load_speed = 57.19 rad/s.
+# Measured at the fit: e(c0) = +28.0 cm, slope -3.20 cm/ms over 137.9, 147.9 ms,
+# model slope J_hat = -10.34 cm/ms there. Every other value is the default.
+name: paper
+truth:
+  link_inertia: 0.0374806216535444
+  torque_limit: 40.0
+  motor_no_load_speed: 57.18923602858479
+  ball_mass: 0.02
+  grip_friction: 0.3
+  grip_stiffness: 30000.0
+  grip_dissipation: 2.0
+  drag: true
+  drag_coefficient: 0.47
+  air_density: 1.2
+  camera_noise_sigma: 0.01
+model:
+  link_inertia: 0.02
+  link_length: 0.164
+  release_angle_deg: 135.0
+servo:
+  kp: 15.32914495762032
+  kv: 1.0
+  period: 0.001
+target:
+  plate_x: 5.75
+  height: -0.9
+simulation:
+  time_step: 5.0e-05
+  contact_approximation: lagged
+  sample_period: 0.001
+  settle_time: 0.05
+  max_flight_time: 3.0
