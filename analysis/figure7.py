@@ -97,6 +97,9 @@ def run(args) -> dict:
     task = ThrowTask(scenario)
     conv = predict(task)
     session = learn(task, "fixed", max_throws=budget, tolerance=TOLERANCE, seed=args.seed)
+    if not session.throws:
+        raise ValueError(f"the session made no throw ({session.result.stop_reason}: "
+                         f"{session.result.message})")
     floor = 2 * scenario.truth.camera_noise_sigma
     errors = session.errors
     rate = observed_rate(errors, floor=floor)

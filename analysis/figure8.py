@@ -114,6 +114,9 @@ def run(args) -> dict:
     budget = args.throws or (QUICK_THROWS if args.quick else THROWS)
     task = ThrowTask(scenario)
     session = learn(task, "fixed", max_throws=budget, tolerance=TOLERANCE, seed=args.seed)
+    if not session.throws:
+        raise ValueError(f"the session made no throw ({session.result.stop_reason}: "
+                         f"{session.result.message})")
     last = session.throws[-1]
     again = task.throw(last.command, seed=last.seed)
     (t, _, v), (td, _, vd) = task.arm_logs()
