@@ -18,7 +18,8 @@ not exist). Both columns use the same seed. What is measured, per scenario:
 - J and Ĵ as the memo estimated them (Fig. 6): slopes of least-squares lines through the
   noise-free S(c) and through the model Ŝ(c) over 138–160 ms, and the eigenvalue
   1 − J/Ĵ of I − Ĵ⁻¹J from those two slopes; beside it the local eigenvalue at the
-  zero-error command c* (``analysis.convergence.predict``);
+  zero-error command c* (``analysis.convergence.predict``, searching first within ±4 ms of
+  the sessions' best command);
 - the noise range: max − min of the camera's reading over 20 throws of one command (c*, or
   the model's c_0 when c* could not be found), seeds seed … seed + 19.
 
@@ -167,7 +168,7 @@ def measure(scenario: Scenario, *, seed: int = 0, budget: Budget = FULL,
     c_noise = float(task.model.S_hat_inv(scenario.target.height)[0])
     noise_from = "the model's c_0"
     try:
-        conv = predict(task)
+        conv = _predict_near(task, _best_command(fixed, refined))
     except ValueError as e:
         values["eigenvalue_c_star"] = None
         notes["eigenvalue_c_star"] = str(e)
@@ -186,6 +187,23 @@ def measure(scenario: Scenario, *, seed: int = 0, budget: Budget = FULL,
                             f"{seed + budget.noise_throws - 1}")
     return {"values": {k: (_finite(v) if isinstance(v, float) else v) for k, v in values.items()},
             "notes": notes}
+
+
+def _best_command(*sessions) -> float | None:
+    """The command of the sessions' throw with the smallest |e| (None if none hit)."""
+    hits = [(abs(t.error), t.command) for s in sessions for t in s.throws if t.error is not None]
+    return min(hits)[1] if hits else None
+
+
+def _predict_near(task: ThrowTask, c_best: float | None, *, half_width: float = 0.004):
+    """predict(task), searching c* first within ±half_width of the best measured command
+    (fewer throws than predict's default 130–175 ms bracket), then in that default bracket."""
+    if c_best is not None:
+        try:
+            return predict(task, c_lo=c_best - half_width, c_hi=c_best + half_width)
+        except ValueError:
+            pass
+    return predict(task)
 
 
 def _measure_job(job: tuple) -> dict:
