@@ -35,10 +35,10 @@ from matplotlib import colormaps
 from matplotlib.figure import Figure
 
 from analysis.convergence import observed_rate, predict
-from analysis.sessions import Session, scenario_for_analysis
+from analysis.sessions import learn, scenario_for_analysis
 from diagrams.scenario import Scenario, ScenarioError
-from diagrams.throw import ThrowResult, ThrowTask, model_of
-from systems.learning import FixedModelLearner, fixed_model_eigenvalues, run_session
+from diagrams.throw import ThrowTask, model_of
+from systems.learning import FixedModelLearner, fixed_model_eigenvalues
 
 PROG = "python -m analysis.model_family"
 RATIOS = (0.2, 0.5, 0.8, 1.1, 1.4, 1.7, 1.9, 2.3)  # J/Ĵ(c*) of the family
@@ -80,23 +80,6 @@ def make_arg_parser() -> argparse.ArgumentParser:
     return p
 
 
-class FixedModelFrom(FixedModelLearner):
-    """Fixed-model learning (Eq. 8–9) begun at a chosen c_0, with Δ_0 = Ŝ(c_0) − p_d.
-
-    Eq. 9 with that Δ_0 gives c_0 = Ŝ⁻¹(p_d + Δ_0); from there on the learner is the memo's.
-    """
-
-    def __init__(self, model, p_d, c_0: float) -> None:
-        super().__init__(model, p_d)
-        self.c_0 = np.array([float(c_0)])
-
-    def first_command(self) -> np.ndarray:
-        self._delta = np.asarray(self.model.S_hat(self.c_0), dtype=float) - self.p_d
-        self._proposed = self.c_0.copy()
-        self.last_rule = "model"
-        return self.c_0.copy()
-
-
 def link_length_for(scenario: Scenario, *, J: float, c_star: float, ratio: float) -> float:
     """The model link length L whose Ĵ(c*) makes J/Ĵ = ratio (Ĵ ∝ 1/L², nearly)."""
     s = copy.deepcopy(scenario)
@@ -113,18 +96,6 @@ def link_length_for(scenario: Scenario, *, J: float, c_star: float, ratio: float
     return L
 
 
-def session_of(task: ThrowTask, learner, *, max_throws: int, seed: int) -> Session:
-    throws: list[ThrowResult] = []
-
-    def S(c):
-        result = task.throw(c, seed=seed + len(throws))
-        throws.append(result)
-        return result
-
-    result = run_session(S, learner, tolerance=TOLERANCE, max_throws=max_throws)
-    return Session(method="fixed", result=result, throws=throws)
-
-
 def measure_member(scenario: Scenario, *, J: float, c_star: float, ratio: float, start: str,
                    max_throws: int, seed: int) -> dict:
     s = copy.deepcopy(scenario)
@@ -138,10 +109,12 @@ def measure_member(scenario: Scenario, *, J: float, c_star: float, ratio: float,
     except ValueError:
         own_c0 = None
     if start == "common":
-        learner = FixedModelFrom(task.model, p_d, c_star + START_OFFSET)
+        # Fixed-model learning (Eq. 8–9) begun at c* + START_OFFSET: Δ_0 = Ŝ(c_0) − p_d.
+        delta_0 = task.model.S_hat(c_star + START_OFFSET) - p_d
+        learner = FixedModelLearner(task.model, p_d, delta_0=delta_0)
     else:
         learner = FixedModelLearner(task.model, p_d)
-    session = session_of(task, learner, max_throws=max_throws, seed=seed)
+    session = learn(task, learner, max_throws=max_throws, tolerance=TOLERANCE, seed=seed)
     rate = observed_rate(session.errors, floor=RATE_FLOOR)
     return dict(
         ratio_target=ratio, link_length_m=s.model.link_length, J_hat_cm_per_ms=J_hat * 0.1,

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
-from diagrams.learn import METHODS, Session, learn  # noqa: F401 (re-exported)
+from diagrams.learn import METHODS, Session, learn
+
+__all__ = ["METHODS", "Session", "learn", "scenario_for_analysis"]
 from diagrams.scenario import Scenario, load_scenario
 
 

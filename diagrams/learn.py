@@ -33,19 +33,24 @@ class Session:
         return None if n is None else n + 1
 
 
-def learn(task: ThrowTask, method: str, *, max_throws: int = 12, tolerance: float = 0.02,
+def learn(task: ThrowTask, method, *, max_throws: int = 12, tolerance: float = 0.02,
           seed: int = 0,
           on_throw: Optional[Callable[[ThrowRecord, ThrowResult], None]] = None,
           throws: Optional[list] = None, **learner_options) -> Session:
     """Runs fixed- or refined-model learning on S(c); throw n uses camera seed `seed + n`.
 
-    ``on_throw(record, result)`` is called as each throw lands. ``throws`` may be a list
-    the caller owns, so the throws made so far survive a KeyboardInterrupt.
+    ``method`` is "fixed" or "refined" (the learner is built from the task's model with
+    ``learner_options``), or a learner object of one's own. ``on_throw(record, result)`` is
+    called as each throw lands. ``throws`` may be a list the caller owns, so the throws made
+    so far survive a KeyboardInterrupt.
     """
-    if method not in METHODS:
-        raise ValueError(f"unknown learning method {method!r}; use one of {sorted(METHODS)}")
-    p_d = np.array([task.scenario.target.height])
-    learner = METHODS[method](task.model, p_d, **learner_options)
+    if isinstance(method, str):
+        if method not in METHODS:
+            raise ValueError(f"unknown learning method {method!r}; use one of {sorted(METHODS)}")
+        p_d = np.array([task.scenario.target.height])
+        learner = METHODS[method](task.model, p_d, **learner_options)
+    else:
+        learner, method = method, getattr(method, "name", type(method).__name__)
     throws = [] if throws is None else throws
 
     def S(c):

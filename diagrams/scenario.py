@@ -8,7 +8,6 @@ and the motor's back-EMF; tests/test_scenarios.py checks that the two agree). Un
 
 
 import dataclasses
-import math
 import pathlib
 
 from pydrake.common.yaml import yaml_load_typed

@@ -18,9 +18,9 @@ import sys
 
 import numpy as np
 from pydrake.common import RandomDistribution, RandomGenerator
-from pydrake.geometry import (AddContactMaterial, Meshcat, MeshcatVisualizer,
-                              MeshcatVisualizerParams, ProximityProperties, Role, RoleAssign)
-from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.geometry import (Meshcat, MeshcatVisualizer,
+                              MeshcatVisualizerParams, ProximityProperties, RoleAssign)
+from pydrake.math import RigidTransform
 from pydrake.multibody.math import SpatialVelocity
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import AddMultibodyPlant, CoulombFriction, MultibodyPlantConfig

@@ -148,7 +148,8 @@ class FixedModelLearner:
     """Fixed-model learning, Eq. 8-9.
 
     Delta_0 = 0, c_0 = Ŝ⁻¹(p_d); after each measured attempt Delta_{n+1} = Delta_n - e_n
-    and c_{n+1} = Ŝ⁻¹(p_d + Delta_{n+1}). p_d + Delta is the "aim".
+    and c_{n+1} = Ŝ⁻¹(p_d + Delta_{n+1}). p_d + Delta is the "aim". ``delta_0`` starts the
+    learner from another aim (e.g. Ŝ(c) − p_d to begin at a chosen command c).
 
     If `observe` is given a command other than the one this learner last proposed (e.g.
     a session's retreat after a failed attempt), Delta is first re-synchronised to the
@@ -158,11 +159,15 @@ class FixedModelLearner:
 
     name = "fixed-model"
 
-    def __init__(self, model: TaskModel, p_d: Any) -> None:
+    def __init__(self, model: TaskModel, p_d: Any, *, delta_0: Any = None) -> None:
         self.model = model
         self.p_d = _vec(p_d)
         self.m = self.p_d.size
-        self._delta = np.zeros(self.m)
+        # The memo defines Delta_0 = 0; a non-zero Delta_0 starts from another aim.
+        self.delta_0 = np.zeros(self.m) if delta_0 is None else _vec(delta_0)
+        if self.delta_0.shape != self.p_d.shape:
+            raise ValueError(f"delta_0 must have the shape of p_d, {self.p_d.shape}")
+        self._delta = self.delta_0.copy()
         self._proposed: Optional[np.ndarray] = None
         self.last_rule = "model"
         self.last_clipped = False
@@ -173,8 +178,8 @@ class FixedModelLearner:
         return self._delta.copy()
 
     def first_command(self) -> np.ndarray:
-        self._delta = np.zeros(self.m)
-        self._proposed = _vec(self.model.S_hat_inv(self.p_d))
+        self._delta = self.delta_0.copy()
+        self._proposed = _vec(self.model.S_hat_inv(self.p_d + self._delta))
         self.last_rule = "model"
         return self._proposed.copy()
 

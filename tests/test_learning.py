@@ -359,3 +359,16 @@ def test_unreachable_aim_stops_session():
 def test_error_ratios_handles_none_and_zero():
     r = error_ratios([1.0, np.array([0.5]), None, 0.2, 0.0, 0.1])
     assert r[0] == 0.5 and np.isnan(r[1]) and np.isnan(r[2]) and r[3] == 0.0 and np.isnan(r[4])
+
+
+def test_fixed_model_learning_from_a_nonzero_delta_0():
+    # A linear model p = −10 c + 2 and p_d = 0.5: Δ_0 = −0.1 aims at 0.4, so
+    # c_0 = (2 − 0.4)/10 = 0.16 (instead of 0.15 for Δ_0 = 0); then Eq. 8 as usual.
+    model = LinearModel(np.array([[-10.0]]), np.array([2.0]))
+    learner = FixedModelLearner(model, [0.5], delta_0=[-0.1])
+    np.testing.assert_allclose(learner.first_command(), [0.16])
+    learner.observe([0.16], [0.05])
+    np.testing.assert_allclose(learner.delta, [-0.15])
+    np.testing.assert_allclose(learner.next_command(), [(2 - 0.35) / 10])
+    with pytest.raises(ValueError):
+        FixedModelLearner(model, [0.5], delta_0=[0.1, 0.2])

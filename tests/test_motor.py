@@ -2,7 +2,6 @@
 
 import math
 
-import numpy as np
 import pytest
 
 from systems.motor import make_motor, torque_limits
