@@ -404,6 +404,10 @@ def _parse_args(argv):
     parser.add_argument("--tolerance-cm", type=_positive_ms, default=2.0,
                         help="success when |e| is within this (default 2 cm)")
     parser.add_argument("--log", metavar="FILE.jsonl", help="append each throw as a JSON line")
+    parser.add_argument("--max-step-ms", type=_positive_ms,
+                        help="refined-model safeguard: believe an extrapolation this far at most")
+    parser.add_argument("--bracket", action="store_true",
+                        help="refined-model safeguard: interpolate once the target is bracketed")
     return parser.parse_args(argv)
 
 
@@ -474,8 +478,12 @@ def _learn(task: ThrowTask, args) -> int:
         print("  n  c [ms]     e [cm]    Δ [cm]  status         rule")
     interrupted = False
     try:
+        options = {}
+        if args.learn == "refined":
+            options = dict(bracket=args.bracket,
+                           max_step=None if args.max_step_ms is None else args.max_step_ms * 1e-3)
         session = learn(task, args.learn, max_throws=args.throws, tolerance=tolerance,
-                        seed=args.seed, on_throw=on_throw)
+                        seed=args.seed, on_throw=on_throw, **options)
         stop_reason, converged_at = session.result.stop_reason, session.result.converged_at
     except KeyboardInterrupt:
         interrupted, stop_reason = True, "interrupted"
@@ -509,6 +517,8 @@ def main(argv=None) -> int:
             for written in write_graphviz(task.diagram, args.graphviz):
                 print(f"wrote {written}", file=sys.stderr)
         if args.learn:
+            if args.learn == "fixed" and (args.bracket or args.max_step_ms is not None):
+                raise UsageError("--bracket and --max-step-ms are refined-model safeguards")
             return _learn(task, args)
         c = _first_command(task, args.duration_ms)
         result = task.throw(c, seed=args.seed)

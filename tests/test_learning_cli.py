@@ -69,3 +69,16 @@ def test_a_bad_throw_budget_is_one_line_and_exit_2(capsys):
     assert main(["--learn", "fixed", "--throws", "0"]) == 2
     err = capsys.readouterr().err
     assert len(err.strip().splitlines()) == 1 and "throws" in err
+
+
+def test_refined_model_safeguards_limit_the_extrapolation(capsys):
+    session = _learn(capsys, "refined", "--max-step-ms", "2", "--bracket")
+    rows = session["throws"]
+    for a, b in zip(rows, rows[1:]):
+        if b["rule"] == "secant":
+            assert abs(b["command_ms"] - a["command_ms"]) <= 2.0 + 1e-9
+
+
+def test_safeguards_are_refused_for_fixed_model_learning(capsys):
+    assert main(["--learn", "fixed", "--bracket"]) == 2
+    assert "refined-model" in capsys.readouterr().err
