@@ -35,12 +35,13 @@ from __future__ import annotations
 import argparse
 import importlib.metadata
 import json
-import math
 import statistics
 import sys
 import time
 
 import numpy as np
+
+from diagrams.cli import OneLineParser, UsageError, positive_float, positive_int
 
 TARGET_RATIO = 1.25
 DEFAULT_REPEATS = 5
@@ -96,34 +97,14 @@ class BarePlant:
     def __init__(self, task, replay=None):
         from pydrake.math import RigidTransform
         from pydrake.multibody.math import SpatialVelocity
-        from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
         from pydrake.systems.framework import DiagramBuilder
 
-        from diagrams.throw import START_ANGLE, _set_contact, make_parser
+        from diagrams.throw import START_ANGLE, add_robot_plant
 
         scenario, h = task.scenario, task.handles
-        truth = scenario.truth
         builder = DiagramBuilder()
-        plant, scene_graph = AddMultibodyPlantSceneGraph(
-            builder, time_step=scenario.simulation.time_step)
-        # The throw's plant's contact model, whichever way build_diagram configures it.
-        plant.set_discrete_contact_approximation(h.plant.get_discrete_contact_approximation())
-        parser = make_parser(plant)
-        (arm,) = parser.AddModelsFromUrl("package://throwing/arm.sdf")
-        (ball,) = parser.AddModelsFromUrl("package://throwing/ball.sdf")
-        (plate,) = parser.AddModelsFromUrl("package://throwing/plate.sdf")
-        link_body = plant.GetBodyByName("link", arm)
-        ball_body = plant.GetBodyByName("ball", ball)
-        plate_body = plant.GetBodyByName("plate", plate)
-        plant.WeldFrames(plant.world_frame(), plate_body.body_frame(),
-                         RigidTransform([scenario.target.plate_x, 0.0, 0.0]))
-        plant.GetJointActuatorByName("shoulder", arm).set_effort_limit(truth.torque_limit)
-        grip = dict(friction=truth.grip_friction, stiffness=2 * truth.grip_stiffness,
-                    dissipation=truth.grip_dissipation)
-        for body in (link_body, ball_body):
-            for gid in plant.GetCollisionGeometriesForBody(body):
-                _set_contact(scene_graph, plant, gid, **grip)
-        plant.Finalize()
+        robot = add_robot_plant(builder, scenario)
+        plant, arm, link_body, ball_body = robot.plant, robot.arm, robot.link_body, robot.ball_body
         if replay is not None:
             from pydrake.systems.primitives import TrajectorySource
             from pydrake.trajectories import PiecewisePolynomial
@@ -270,55 +251,25 @@ def format_table(r: dict) -> str:
     return "\n".join(f"{name:<{width}}  {value}" for name, value in rows)
 
 
-class _Parser(argparse.ArgumentParser):
-    """argparse, but its errors are one line on stderr (exit code 2)."""
-
-    def error(self, message):
-        self.exit(2, f"{self.prog}: error: {message}\n")
-
-
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be a positive integer, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be a positive integer, got {text!r}")
-    return value
-
-
-def _positive_float(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be a positive number, got {text!r}") from None
-    if not (math.isfinite(value) and value > 0):
-        raise argparse.ArgumentTypeError(f"must be a positive number, got {text!r}")
-    return value
-
-
 def make_arg_parser() -> argparse.ArgumentParser:
-    p = _Parser(prog="python -m analysis.benchmark",
+    p = OneLineParser(prog="python -m analysis.benchmark",
                 description="Times one S(c) (ThrowTask.throw) against the bare plant.")
     p.add_argument("--json", action="store_true", help="print one JSON object")
-    p.add_argument("--repeats", type=_positive_int, default=DEFAULT_REPEATS,
+    p.add_argument("--repeats", type=positive_int, default=DEFAULT_REPEATS,
                    help=f"timed repeats of each (default {DEFAULT_REPEATS})")
     p.add_argument("--scenario", default=None,
                    help="scenario YAML file, or a name in diagrams/scenarios/")
-    p.add_argument("--duration-ms", type=_positive_float, default=None,
+    p.add_argument("--duration-ms", type=positive_float, default=None,
                    help="the command c in ms (default: the inverse model's Ŝ⁻¹(target))")
     return p
 
 
 def main(argv=None) -> int:
     parser = make_arg_parser()
-    try:
-        args = parser.parse_args(argv)
-    except SystemExit as e:  # argparse's errors (already printed, one line) and --help
-        return e.code if isinstance(e.code, int) else 2
     from diagrams.scenario import ScenarioError, load_scenario
     from diagrams.throw import ThrowTask
     try:
+        args = parser.parse_args(argv)
         scenario = load_scenario(args.scenario)
         task = ThrowTask(scenario)
         if args.duration_ms is not None:
@@ -326,7 +277,7 @@ def main(argv=None) -> int:
         else:
             c = float(task.model.S_hat_inv(scenario.target.height)[0])
         result = measure(task, c, args.repeats)
-    except (ScenarioError, ValueError) as e:
+    except (UsageError, ScenarioError, ValueError) as e:
         print(f"{parser.prog}: error: {e}", file=sys.stderr)
         return 2
     if args.json:

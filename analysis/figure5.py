@@ -13,15 +13,13 @@ plotted number). Throw n = 0 is the inverse model's first command c_0 = Ŝ⁻¹(
 from __future__ import annotations
 
 import argparse
-import json
-import math
 import pathlib
 import sys
 
 from matplotlib.figure import Figure
 
+from analysis.figure_cli import figure_parser, finite_or_none, positive_int, run_figure
 from analysis.sessions import Session, learn, scenario_for_analysis
-from diagrams.scenario import ScenarioError
 from diagrams.throw import ThrowTask
 
 PROG = "python -m analysis.figure5"
@@ -31,36 +29,13 @@ STYLE = {"fixed": dict(marker="s", label="fixed-model"),
          "refined": dict(marker="^", label="refined-model")}
 
 
-class _Parser(argparse.ArgumentParser):
-    """argparse, but its errors are one line on stderr (exit code 2)."""
-
-    def error(self, message):
-        self.exit(2, f"{self.prog}: error: {message}\n")
-
-
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be a positive integer, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be a positive integer, got {text!r}")
-    return value
-
-
 def make_arg_parser() -> argparse.ArgumentParser:
-    p = _Parser(prog=PROG, description="Memo Fig. 5: fixed- and refined-model learning, e_n vs n.")
-    p.add_argument("--out", default="out", help="output folder (default out/)")
-    p.add_argument("--scenario", default=None, help="scenario YAML file, or a name in diagrams/scenarios/")
-    p.add_argument("--seed", type=int, default=0, help="camera seed of the first throw")
-    p.add_argument("--throws", type=_positive_int, default=None,
+    p = figure_parser(PROG, "Memo Fig. 5: fixed- and refined-model learning, e_n vs n.")
+    p.add_argument("--throws", type=positive_int, default=None,
                    help=f"throw budget of each session (default {THROWS}; --quick {QUICK_THROWS})")
-    p.add_argument("--quick", action="store_true", help="a coarse time step and a small budget")
     return p
 
 
-def _finite(x) -> float | None:
-    return float(x) if x is not None and math.isfinite(x) else None
 
 
 def session_json(s: Session) -> dict:
@@ -70,7 +45,7 @@ def session_json(s: Session) -> dict:
         throws_to_success=s.throws_to_success, message=s.result.message,
         n=[r.n for r in s.result.history],
         command_ms=[t.command * 1e3 for t in s.throws],
-        error_cm=[None if e is None else _finite(e * 100) for e in s.errors],
+        error_cm=[None if e is None else finite_or_none(e * 100) for e in s.errors],
         status=[t.status for t in s.throws],
         rule=[r.rule for r in s.result.history],
         delta_cm=[None if r.delta is None else float(r.delta[0]) * 100 for r in s.result.history],
@@ -128,31 +103,19 @@ def run(args) -> dict:
         sessions={m: session_json(s) for m, s in sessions.items()})
 
 
-def main(argv=None) -> int:
-    parser = make_arg_parser()
-    try:
-        args = parser.parse_args(argv)
-    except SystemExit as e:  # argparse's errors (already printed, one line) and --help
-        return e.code if isinstance(e.code, int) else 2
-    try:
-        data = run(args)
-        out = pathlib.Path(args.out)
-        out.mkdir(parents=True, exist_ok=True)
-        png, js = out / "figure5.png", out / "figure5.json"
-        plot(data, png)
-        js.write_text(json.dumps(data, indent=1, allow_nan=False) + "\n")
-    except (ScenarioError, ValueError, OSError) as e:
-        print(f"{PROG}: error: {e}", file=sys.stderr)
-        return 2
-    print(f"wrote {png}\nwrote {js}")
+def summary(data: dict) -> str:
     parts = []
     for m, s in data["sessions"].items():
         k = s["throws_to_success"]
         errs = ", ".join("—" if e is None else f"{e:+.1f}" for e in s["error_cm"])
         parts.append(f"{m}: {'success after ' + str(k) + ' throws' if k else s['stop_reason']}"
                      f" (e = {errs} cm)")
-    print(f"figure 5 ({data['scenario']}, seed {data['seed']}): " + "; ".join(parts))
-    return 0
+    return (f"figure 5 ({data['scenario']}, seed {data['seed']}): " + "; ".join(parts))
+
+
+def main(argv=None) -> int:
+    return run_figure(argv, prog=PROG, parser=make_arg_parser(), name="figure5", run=run,
+                      plot=plot, summary=summary)
 
 
 if __name__ == "__main__":

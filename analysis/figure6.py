@@ -14,30 +14,21 @@ Writes DIR/figure6.png and DIR/figure6.json (every plotted number).
 from __future__ import annotations
 
 import argparse
-import json
-import math
 import pathlib
 import sys
 
 import numpy as np
 from matplotlib.figure import Figure
 
+from analysis.figure_cli import figure_parser, finite_or_none, run_figure
 from analysis.convergence import linear_fit
 from analysis.sessions import scenario_for_analysis
-from diagrams.scenario import ScenarioError
 from diagrams.throw import ThrowTask
 
 PROG = "python -m analysis.figure6"
 C_RANGE = (0.130, 0.170)  # [s]
 COMMANDS, QUICK_COMMANDS = 9, 3
 MODEL_SAMPLES = 81  # points of the drawn Ŝ curve
-
-
-class _Parser(argparse.ArgumentParser):
-    """argparse, but its errors are one line on stderr (exit code 2)."""
-
-    def error(self, message):
-        self.exit(2, f"{self.prog}: error: {message}\n")
 
 
 def _count(text: str) -> int:
@@ -51,25 +42,19 @@ def _count(text: str) -> int:
 
 
 def make_arg_parser() -> argparse.ArgumentParser:
-    p = _Parser(prog=PROG, description="Memo Fig. 6: hit height against command, system and model.")
-    p.add_argument("--out", default="out", help="output folder (default out/)")
-    p.add_argument("--scenario", default=None, help="scenario YAML file, or a name in diagrams/scenarios/")
-    p.add_argument("--seed", type=int, default=0, help="camera seed of the first throw")
+    p = figure_parser(PROG, "Memo Fig. 6: hit height against command, system and model.")
     p.add_argument("--commands", type=_count, default=None,
                    help=f"throws over 130–170 ms (default {COMMANDS}; --quick {QUICK_COMMANDS})")
-    p.add_argument("--quick", action="store_true", help="a coarse time step and fewer throws")
     return p
 
 
-def _finite_or_none(x) -> float | None:
-    return float(x) if x is not None and math.isfinite(x) else None
 
 
 def measure(task: ThrowTask, commands, *, seed: int) -> dict:
     """One throw per command; the model's Ŝ on the same commands and on a fine grid."""
     throws = [task.throw(float(c), seed=seed + i) for i, c in enumerate(commands)]
-    true_m = [_finite_or_none(t.hit_height_true) for t in throws]
-    camera_m = [_finite_or_none(t.hit_height) for t in throws]
+    true_m = [finite_or_none(t.hit_height_true) for t in throws]
+    camera_m = [finite_or_none(t.hit_height) for t in throws]
     hits = [p for p in true_m if p is not None]
     if len(hits) < 2:
         raise ValueError(f"only {len(hits)} of {len(commands)} throws hit the plate: no fit")
@@ -140,31 +125,19 @@ def run(args) -> dict:
                 camera_noise_sigma_cm=scenario.truth.camera_noise_sigma * 100, **data)
 
 
-def main(argv=None) -> int:
-    parser = make_arg_parser()
-    try:
-        args = parser.parse_args(argv)
-    except SystemExit as e:  # argparse's errors (already printed, one line) and --help
-        return e.code if isinstance(e.code, int) else 2
-    try:
-        data = run(args)
-        out = pathlib.Path(args.out)
-        out.mkdir(parents=True, exist_ok=True)
-        png, js = out / "figure6.png", out / "figure6.json"
-        plot(data, png)
-        js.write_text(json.dumps(data, indent=1, allow_nan=False) + "\n")
-    except (ScenarioError, ValueError, OSError) as e:
-        print(f"{PROG}: error: {e}", file=sys.stderr)
-        return 2
-    print(f"wrote {png}\nwrote {js}")
+def summary(data: dict) -> str:
     hits = sum(p is not None for p in data["hit_height_true_m"])
-    print(f"figure 6 ({data['scenario']}): over {data['command_ms'][0]:.0f}–"
+    return (f"figure 6 ({data['scenario']}): over {data['command_ms'][0]:.0f}–"
           f"{data['command_ms'][-1]:.0f} ms ({hits}/{len(data['command_ms'])} hits), "
           f"J = {data['fit_system']['slope_cm_per_ms']:.2f} cm/ms (camera: "
           f"{data['fit_system_camera']['slope_cm_per_ms']:.2f}), "
           f"Ĵ = {data['fit_model']['slope_cm_per_ms']:.2f} cm/ms, "
           f"1 − J/Ĵ = {data['eigenvalue_of_fits']:.2f}")
-    return 0
+
+
+def main(argv=None) -> int:
+    return run_figure(argv, prog=PROG, parser=make_arg_parser(), name="figure6", run=run,
+                      plot=plot, summary=summary)
 
 
 if __name__ == "__main__":

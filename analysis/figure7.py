@@ -15,16 +15,14 @@ DIR/figure7.png and DIR/figure7.json (every plotted number).
 from __future__ import annotations
 
 import argparse
-import json
-import math
 import pathlib
 import sys
 
 from matplotlib.figure import Figure
 
+from analysis.figure_cli import figure_parser, finite_or_none, positive_int, run_figure
 from analysis.convergence import observed_rate, predict
 from analysis.sessions import learn, scenario_for_analysis
-from diagrams.scenario import ScenarioError
 from diagrams.throw import ThrowTask
 
 PROG = "python -m analysis.figure7"
@@ -32,37 +30,14 @@ TOLERANCE = 0.02  # [m]
 THROWS, QUICK_THROWS = 12, 4
 
 
-class _Parser(argparse.ArgumentParser):
-    """argparse, but its errors are one line on stderr (exit code 2)."""
-
-    def error(self, message):
-        self.exit(2, f"{self.prog}: error: {message}\n")
-
-
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be a positive integer, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be a positive integer, got {text!r}")
-    return value
-
-
 def make_arg_parser() -> argparse.ArgumentParser:
-    p = _Parser(prog=PROG, description="Memo Fig. 7: observed and predicted convergence of "
-                "fixed-model learning.")
-    p.add_argument("--out", default="out", help="output folder (default out/)")
-    p.add_argument("--scenario", default=None, help="scenario YAML file, or a name in diagrams/scenarios/")
-    p.add_argument("--seed", type=int, default=0, help="camera seed of the first throw")
-    p.add_argument("--throws", type=_positive_int, default=None,
+    p = figure_parser(PROG, "Memo Fig. 7: observed and predicted convergence of "
+                      "fixed-model learning.")
+    p.add_argument("--throws", type=positive_int, default=None,
                    help=f"throw budget of the session (default {THROWS}; --quick {QUICK_THROWS})")
-    p.add_argument("--quick", action="store_true", help="a coarse time step and a small budget")
     return p
 
 
-def _finite(x) -> float | None:
-    return float(x) if x is not None and math.isfinite(x) else None
 
 
 def plot(data: dict, path: pathlib.Path) -> None:
@@ -116,42 +91,30 @@ def run(args) -> dict:
                        note="J: central difference (±2 ms) of the noise-free S at c*; "
                             "J_hat: the model's at c*; eigenvalue of I − J_hat⁻¹J (Eq. 15)"),
         n=n, command_ms=[t.command * 1e3 for t in session.throws],
-        error_cm=[None if e is None else _finite(e * 100) for e in errors],
+        error_cm=[None if e is None else finite_or_none(e * 100) for e in errors],
         status=[t.status for t in session.throws],
         theory_abs_error_cm=theory,
         rate_floor_cm=floor * 100,
-        observed_rate=_finite(rate),
+        observed_rate=finite_or_none(rate),
         observed_ratios=[None if a is None or b is None or a == 0 else b / a
                          for a, b in zip(errors, errors[1:])],
         stop_reason=session.result.stop_reason, converged_at=session.result.converged_at,
         throws_to_success=session.throws_to_success)
 
 
-def main(argv=None) -> int:
-    parser = make_arg_parser()
-    try:
-        args = parser.parse_args(argv)
-    except SystemExit as e:  # argparse's errors (already printed, one line) and --help
-        return e.code if isinstance(e.code, int) else 2
-    try:
-        data = run(args)
-        out = pathlib.Path(args.out)
-        out.mkdir(parents=True, exist_ok=True)
-        png, js = out / "figure7.png", out / "figure7.json"
-        plot(data, png)
-        js.write_text(json.dumps(data, indent=1, allow_nan=False) + "\n")
-    except (ScenarioError, ValueError, OSError) as e:
-        print(f"{PROG}: error: {e}", file=sys.stderr)
-        return 2
-    print(f"wrote {png}\nwrote {js}")
+def summary(data: dict) -> str:
     pr = data["predicted"]
     rate = data["observed_rate"]
-    print(f"figure 7 ({data['scenario']}): c* = {pr['c_star_ms']:.1f} ms, "
+    return (f"figure 7 ({data['scenario']}): c* = {pr['c_star_ms']:.1f} ms, "
           f"J = {pr['J_cm_per_ms']:.2f}, Ĵ = {pr['J_hat_cm_per_ms']:.2f} cm/ms, predicted "
           f"λ = {pr['eigenvalue']:.3f}, observed rate "
           f"{'n/a' if rate is None else f'{rate:.3f}'} (errors above {data['rate_floor_cm']:g} cm), "
           f"{data['stop_reason']} after {len(data['n'])} throws")
-    return 0
+
+
+def main(argv=None) -> int:
+    return run_figure(argv, prog=PROG, parser=make_arg_parser(), name="figure7", run=run,
+                      plot=plot, summary=summary)
 
 
 if __name__ == "__main__":

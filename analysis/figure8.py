@@ -14,7 +14,6 @@ and DIR/figure8.json (every plotted number).
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import pathlib
 import sys
@@ -22,8 +21,8 @@ import sys
 import numpy as np
 from matplotlib.figure import Figure
 
+from analysis.figure_cli import figure_parser, finite_or_none, positive_int, run_figure
 from analysis.sessions import learn, scenario_for_analysis
-from diagrams.scenario import ScenarioError
 from diagrams.throw import ThrowTask
 
 PROG = "python -m analysis.figure8"
@@ -32,37 +31,14 @@ THROWS, QUICK_THROWS = 12, 3
 BEFORE, AFTER = 0.010, 0.060  # plotted before the swing starts and after it should end [s]
 
 
-class _Parser(argparse.ArgumentParser):
-    """argparse, but its errors are one line on stderr (exit code 2)."""
-
-    def error(self, message):
-        self.exit(2, f"{self.prog}: error: {message}\n")
-
-
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be a positive integer, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be a positive integer, got {text!r}")
-    return value
-
-
 def make_arg_parser() -> argparse.ArgumentParser:
-    p = _Parser(prog=PROG, description="Memo Fig. 8: desired and actual arm speed on the "
-                "final throw of a fixed-model session.")
-    p.add_argument("--out", default="out", help="output folder (default out/)")
-    p.add_argument("--scenario", default=None, help="scenario YAML file, or a name in diagrams/scenarios/")
-    p.add_argument("--seed", type=int, default=0, help="camera seed of the first throw")
-    p.add_argument("--throws", type=_positive_int, default=None,
+    p = figure_parser(PROG, "Memo Fig. 8: desired and actual arm speed on the "
+                      "final throw of a fixed-model session.")
+    p.add_argument("--throws", type=positive_int, default=None,
                    help=f"throw budget of the session (default {THROWS}; --quick {QUICK_THROWS})")
-    p.add_argument("--quick", action="store_true", help="a coarse time step and a small budget")
     return p
 
 
-def _finite(x) -> float | None:
-    return float(x) if x is not None and math.isfinite(x) else None
 
 
 def _ms(x) -> float | None:
@@ -126,7 +102,7 @@ def run(args) -> dict:
     ia, idd = int(np.argmax(actual["speed_rad_s"])), int(np.argmax(desired["speed_rad_s"]))
     release = dict(time_ms=_ms(again.release_time),
                    angle_deg=None if again.release_angle is None else math.degrees(again.release_angle),
-                   ball_speed_m_s=_finite(again.release_speed), actual_speed_rad_s=None)
+                   ball_speed_m_s=finite_or_none(again.release_speed), actual_speed_rad_s=None)
     if again.release_time is not None:
         release["actual_speed_rad_s"] = float(-np.interp(t0 + again.release_time, t, v))
     return dict(
@@ -154,31 +130,19 @@ def run(args) -> dict:
                                                         desired["speed_rad_s"])).tolist()))
 
 
-def main(argv=None) -> int:
-    parser = make_arg_parser()
-    try:
-        args = parser.parse_args(argv)
-    except SystemExit as e:  # argparse's errors (already printed, one line) and --help
-        return e.code if isinstance(e.code, int) else 2
-    try:
-        data = run(args)
-        out = pathlib.Path(args.out)
-        out.mkdir(parents=True, exist_ok=True)
-        png, js = out / "figure8.png", out / "figure8.json"
-        plot(data, png)
-        js.write_text(json.dumps(data, indent=1, allow_nan=False) + "\n")
-    except (ScenarioError, ValueError, OSError) as e:
-        print(f"{PROG}: error: {e}", file=sys.stderr)
-        return 2
-    print(f"wrote {png}\nwrote {js}")
+def summary(data: dict) -> str:
     r, f = data["release"], data["final_throw"]
     rel = ("no release" if r["time_ms"] is None else
            f"release at {r['time_ms']:.0f} ms, {r['angle_deg']:.1f}°, arm {r['actual_speed_rad_s']:.1f} rad/s")
-    print(f"figure 8 ({data['scenario']}): final throw n = {f['n']}, c = {data['command_ms']:.1f} ms, "
+    return (f"figure 8 ({data['scenario']}): final throw n = {f['n']}, c = {data['command_ms']:.1f} ms, "
           f"e = {'—' if f['error_cm'] is None else format(f['error_cm'], '+.1f')} cm; peak speed "
           f"desired {data['peak_desired_rad_s']:.2f} rad/s at {data['peak_desired_time_ms']:.0f} ms, "
           f"actual {data['peak_actual_rad_s']:.2f} rad/s at {data['peak_actual_time_ms']:.0f} ms; {rel}")
-    return 0
+
+
+def main(argv=None) -> int:
+    return run_figure(argv, prog=PROG, parser=make_arg_parser(), name="figure8", run=run,
+                      plot=plot, summary=summary)
 
 
 if __name__ == "__main__":

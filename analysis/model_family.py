@@ -25,7 +25,6 @@ from __future__ import annotations
 
 import argparse
 import copy
-import json
 import math
 import pathlib
 import sys
@@ -34,9 +33,10 @@ import numpy as np
 from matplotlib import colormaps
 from matplotlib.figure import Figure
 
+from analysis.figure_cli import figure_parser, positive_int, run_figure
 from analysis.convergence import observed_rate, predict
 from analysis.sessions import learn, scenario_for_analysis
-from diagrams.scenario import Scenario, ScenarioError
+from diagrams.scenario import Scenario
 from diagrams.throw import ThrowTask, model_of
 from systems.learning import FixedModelLearner, fixed_model_eigenvalues
 
@@ -49,34 +49,14 @@ RATE_FLOOR = 1e-3  # [m]: errors within 1 mm say nothing about the rate
 START_OFFSET = -3e-3  # c_0 = c* + this in --start common [s]
 
 
-class _Parser(argparse.ArgumentParser):
-    """argparse, but its errors are one line on stderr (exit code 2)."""
-
-    def error(self, message):
-        self.exit(2, f"{self.prog}: error: {message}\n")
-
-
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be a positive integer, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be a positive integer, got {text!r}")
-    return value
-
-
 def make_arg_parser() -> argparse.ArgumentParser:
-    p = _Parser(prog=PROG, description="Predicted (Eq. 15) against observed convergence rate of "
-                "fixed-model learning, for models of different link length.")
-    p.add_argument("--out", default="out", help="output folder (default out/)")
-    p.add_argument("--scenario", default=None, help="scenario YAML file, or a name in diagrams/scenarios/")
-    p.add_argument("--seed", type=int, default=0, help="seed of the first throw (the camera is off)")
-    p.add_argument("--throws", type=_positive_int, default=None,
+    p = figure_parser(PROG, "Predicted (Eq. 15) against observed convergence rate of "
+                      "fixed-model learning, for models of different link length.",
+                      seed_help="seed of the first throw (the camera is off)")
+    p.add_argument("--throws", type=positive_int, default=None,
                    help=f"throw budget of each session (default {THROWS}; --quick {QUICK_THROWS})")
     p.add_argument("--start", choices=["common", "model"], default="common",
                    help="first command: c* − 3 ms for every model (default), or each model's Ŝ⁻¹(p_d)")
-    p.add_argument("--quick", action="store_true", help="a coarse time step, 3 models, 3 throws")
     return p
 
 
@@ -219,30 +199,18 @@ def run(args) -> dict:
         models=members)
 
 
-def main(argv=None) -> int:
-    parser = make_arg_parser()
-    try:
-        args = parser.parse_args(argv)
-    except SystemExit as e:  # argparse's errors (already printed, one line) and --help
-        return e.code if isinstance(e.code, int) else 2
-    try:
-        data = run(args)
-        out = pathlib.Path(args.out)
-        out.mkdir(parents=True, exist_ok=True)
-        png, js = out / "model_family.png", out / "model_family.json"
-        plot(data, png)
-        js.write_text(json.dumps(data, indent=1, allow_nan=False) + "\n")
-    except (ScenarioError, ValueError, OSError) as e:
-        print(f"{PROG}: error: {e}", file=sys.stderr)
-        return 2
-    print(f"wrote {png}\nwrote {js}")
+def summary(data: dict) -> str:
     rows = ", ".join(
         f"λ {m['predicted_eigenvalue']:+.2f} → "
         f"{'n/a' if m['observed_rate'] is None else format(m['observed_rate'], '+.2f')}"
         + (" (diverged)" if m["stop_reason"] == "diverged" else "") for m in data["models"])
-    print(f"model family ({data['scenario']}, J = {data['J_cm_per_ms']:.2f} cm/ms at c* = "
+    return (f"model family ({data['scenario']}, J = {data['J_cm_per_ms']:.2f} cm/ms at c* = "
           f"{data['c_star_ms']:.1f} ms, start {data['start']}): predicted → observed: {rows}")
-    return 0
+
+
+def main(argv=None) -> int:
+    return run_figure(argv, prog=PROG, parser=make_arg_parser(), name="model_family", run=run,
+                      plot=plot, summary=summary)
 
 
 if __name__ == "__main__":

@@ -30,7 +30,6 @@ fits and four noise throws.
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
 import datetime
 import json
@@ -43,6 +42,7 @@ import numpy as np
 
 from analysis.convergence import linear_fit, predict, true_heights
 from analysis.sessions import learn, scenario_for_analysis
+from diagrams.cli import OneLineParser, UsageError, finite_or_none, positive_int
 from diagrams.scenario import SCENARIO_DIR, Scenario, ScenarioError
 from diagrams.throw import ThrowTask
 
@@ -104,8 +104,6 @@ MEMO = {q.key: q.memo for q in QUANTITIES}
 # ---------------------------------------------------------------------------------------
 # Measuring
 # ---------------------------------------------------------------------------------------
-def _finite(x) -> float | None:
-    return float(x) if x is not None and np.isfinite(x) else None
 
 
 def measure(scenario: Scenario, *, seed: int = 0, budget: Budget = FULL,
@@ -173,7 +171,7 @@ def measure(scenario: Scenario, *, seed: int = 0, budget: Budget = FULL,
         values["eigenvalue_c_star"] = None
         notes["eigenvalue_c_star"] = str(e)
     else:
-        values["eigenvalue_c_star"] = _finite(conv.eigenvalue)
+        values["eigenvalue_c_star"] = finite_or_none(conv.eigenvalue)
         notes["eigenvalue_c_star"] = (f"c* = {conv.c_star * 1e3:.1f} ms, J = {conv.J * 0.1:.2f}, "
                                       f"Ĵ = {conv.J_hat * 0.1:.2f} cm/ms")
         if np.isfinite(conv.c_star):
@@ -185,7 +183,7 @@ def measure(scenario: Scenario, *, seed: int = 0, budget: Budget = FULL,
     notes["noise_range"] = (f"{len(hits)} hits of {budget.noise_throws} throws of "
                             f"{noise_from} = {c_noise * 1e3:.1f} ms, seeds {seed}…"
                             f"{seed + budget.noise_throws - 1}")
-    return {"values": {k: (_finite(v) if isinstance(v, float) else v) for k, v in values.items()},
+    return {"values": {k: (finite_or_none(v) if isinstance(v, float) else v) for k, v in values.items()},
             "notes": notes}
 
 
@@ -342,27 +340,8 @@ def replace_block(text: str, block: str) -> str:
 # ---------------------------------------------------------------------------------------
 # The program
 # ---------------------------------------------------------------------------------------
-class UsageError(Exception):
-    """Bad input: reported as one line on stderr with exit code 2."""
-
-
-class _Parser(argparse.ArgumentParser):
-    def error(self, message):
-        raise UsageError(message)
-
-
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
-    if value <= 0:
-        raise argparse.ArgumentTypeError(f"must be a positive integer, got {text!r}")
-    return value
-
-
 def _parse_args(argv):
-    parser = _Parser(prog=PROG, description=__doc__.strip().splitlines()[0])
+    parser = OneLineParser(prog=PROG, description=__doc__.strip().splitlines()[0])
     parser.add_argument("--json", action="store_true", help="print one JSON list of rows")
     parser.add_argument("--markdown", metavar="FILE.md", help="also write the table as markdown")
     parser.add_argument("--readme", metavar="README.md", help=(
@@ -374,7 +353,7 @@ def _parse_args(argv):
     parser.add_argument("--scenario", help="the scenario of the `ours` column (default: built-in)")
     parser.add_argument("--system-scenario", default=DEFAULT_SYSTEM_SCENARIO,
                         help="the scenario of the `paper_system` column (default: paper-system)")
-    parser.add_argument("--max-throws", type=_positive_int,
+    parser.add_argument("--max-throws", type=positive_int,
                         help="the throw budget of each learning session (default 15; quick 10)")
     parser.add_argument("--jobs", type=int, choices=[1, 2], default=2,
                         help="measure the two scenarios in 1 process or 2 (default 2)")

@@ -7,7 +7,6 @@ runs each throw from a fresh Context: p = S(c).
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
 import json
 import math
@@ -29,6 +28,7 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput, RandomSource
 
+from diagrams.cli import OneLineParser, UsageError, finite_or_none, positive_float, positive_int
 from diagrams.scenario import Scenario, ScenarioError, load_scenario
 from systems.ballistic_model import ThrowModel
 from systems.controller import PdFeedforwardController
@@ -104,10 +104,22 @@ class Handles:
     meshcat_visualizer: object = None
 
 
-def build_diagram(scenario: Scenario, *, meshcat: Meshcat | None = None):
-    """Wires the throwing robot. Returns (diagram, Handles)."""
+@dataclasses.dataclass
+class RobotPlant:
+    """The finalized plant of the throwing robot and its named parts."""
+
+    plant: object
+    scene_graph: object
+    arm: object
+    ball: object
+    link_body: object
+    ball_body: object
+    plate_body: object
+
+
+def add_robot_plant(builder: DiagramBuilder, scenario: Scenario) -> RobotPlant:
+    """Adds the arm, ball and plate (with the scenario's truth) to builder, and finalizes."""
     truth, sim = scenario.truth, scenario.simulation
-    builder = DiagramBuilder()
     plant, scene_graph = AddMultibodyPlant(MultibodyPlantConfig(
         time_step=sim.time_step, discrete_contact_approximation=sim.contact_approximation),
         builder)
@@ -131,6 +143,17 @@ def build_diagram(scenario: Scenario, *, meshcat: Meshcat | None = None):
         for gid in plant.GetCollisionGeometriesForBody(body):
             _set_contact(scene_graph, plant, gid, **grip)
     plant.Finalize()
+    return RobotPlant(plant=plant, scene_graph=scene_graph, arm=arm, ball=ball,
+                      link_body=link_body, ball_body=ball_body, plate_body=plate_body)
+
+
+def build_diagram(scenario: Scenario, *, meshcat: Meshcat | None = None):
+    """Wires the throwing robot. Returns (diagram, Handles)."""
+    truth, sim = scenario.truth, scenario.simulation
+    builder = DiagramBuilder()
+    robot = add_robot_plant(builder, scenario)
+    plant, scene_graph, arm, ball = robot.plant, robot.scene_graph, robot.arm, robot.ball
+    link_body, ball_body, plate_body = robot.link_body, robot.ball_body, robot.plate_body
 
     trajectory = builder.AddNamedSystem(
         "trajectory", QuinticTrajectory(start_angle=START_ANGLE, end_angle=END_ANGLE))
@@ -231,10 +254,6 @@ class ThrowResult:
                     flight_time_s=self.flight_time, message=self.message)
 
 
-def _finite(x) -> float | None:
-    return float(x) if x is not None and np.isfinite(x) else None
-
-
 class ThrowTask:
     """The whole robot as the memo's system S(c): command in, measured hit height out.
 
@@ -319,13 +338,13 @@ class ThrowTask:
         result = ThrowResult(command=c, status="hit", seed=seed,
                              target_height=self.scenario.target.height, message=message)
         if release["phase"] in (Release.LEAVING, Release.RELEASED):
-            result.release_angle = _finite(release["angle"])
-            result.release_time = _finite(release["t"] - t0)
-            result.release_speed = _finite(release["speed"])
-            result.release_flight_angle = _finite(release["flight_angle"])
+            result.release_angle = finite_or_none(release["angle"])
+            result.release_time = finite_or_none(release["t"] - t0)
+            result.release_speed = finite_or_none(release["speed"])
+            result.release_flight_angle = finite_or_none(release["flight_angle"])
         if impact["status"] == Impact.HIT:
-            result.hit_height = _finite(impact["z_measured"])
-            result.hit_height_true = _finite(impact["z_true"])
+            result.hit_height = finite_or_none(impact["z_measured"])
+            result.hit_height_true = finite_or_none(impact["z_true"])
             if result.release_time is not None:
                 result.flight_time = impact["t"] - t0 - result.release_time
         elif not np.isfinite(q) or self.tracking_error(context) > ARM_FAILURE_TRACKING_ERROR:
@@ -357,40 +376,11 @@ class ThrowTask:
 # ---------------------------------------------------------------------------------------
 # The program: python -m diagrams.throw
 # ---------------------------------------------------------------------------------------
-class UsageError(Exception):
-    """Bad input: reported as one line on stderr with exit code 2."""
-
-
-class _Parser(argparse.ArgumentParser):
-    def error(self, message):
-        raise UsageError(message)
-
-
-def _positive_ms(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
-    if not (math.isfinite(value) and value > 0):
-        raise argparse.ArgumentTypeError(f"must be a positive number of ms, got {text!r}")
-    return value
-
-
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
-    if value <= 0:
-        raise argparse.ArgumentTypeError(f"must be a positive integer, got {text!r}")
-    return value
-
-
 def _parse_args(argv):
-    parser = _Parser(prog="python -m diagrams.throw", description=(
+    parser = OneLineParser(prog="python -m diagrams.throw", description=(
         "Throw the ball once with the inverse model's command (or --duration-ms), or learn "
         "the task over several throws (--learn)."))
-    parser.add_argument("--duration-ms", type=_positive_ms, help="the command c, in ms")
+    parser.add_argument("--duration-ms", type=positive_float, help="the command c, in ms")
     parser.add_argument("--seed", type=int, default=0, help="seed of the camera noise")
     parser.add_argument("--scenario", help="a scenario YAML file (or a name in diagrams/scenarios/)")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
@@ -399,12 +389,12 @@ def _parse_args(argv):
     parser.add_argument("--html", metavar="FILE.html", help="save a standalone Meshcat replay")
     parser.add_argument("--learn", choices=["fixed", "refined"],
                         help="learn the task: fixed-model (Eq. 6-9) or refined-model (Eq. 16-21)")
-    parser.add_argument("--throws", type=_positive_int, default=12,
+    parser.add_argument("--throws", type=positive_int, default=12,
                         help="the throw budget of a learning session")
-    parser.add_argument("--tolerance-cm", type=_positive_ms, default=2.0,
+    parser.add_argument("--tolerance-cm", type=positive_float, default=2.0,
                         help="success when |e| is within this (default 2 cm)")
     parser.add_argument("--log", metavar="FILE.jsonl", help="append each throw as a JSON line")
-    parser.add_argument("--max-step-ms", type=_positive_ms,
+    parser.add_argument("--max-step-ms", type=positive_float,
                         help="refined-model safeguard: believe an extrapolation this far at most")
     parser.add_argument("--bracket", action="store_true",
                         help="refined-model safeguard: interpolate once the target is bracketed")
