@@ -1,0 +1,22 @@
+"""The README's promises: its quick start, and its learner example runs as printed."""
+
+import pathlib
+import textwrap
+import re
+
+ROOT = pathlib.Path(__file__).resolve().parent.parent
+README = (ROOT / "README.md").read_text()
+
+
+def test_the_quick_start_is_exactly_two_commands_and_ci_runs_the_test_one():
+    block = README.split("## Quick start", 1)[1].split("```", 2)[1]
+    commands = [line.strip() for line in block.strip().splitlines() if line.strip()]
+    assert commands == ["make throw", "make test"]
+    assert "make test" in (ROOT / ".ci" / "run").read_text()
+
+
+def test_the_learner_example_runs_and_prints_what_the_readme_says(capsys):
+    code = textwrap.dedent(re.search(r"```python\n(.*?)```", README, re.S).group(1))
+    exec(compile(code, "README example", "exec"), {})
+    out = capsys.readouterr().out.splitlines()
+    assert out == ["fixed-model converged 7", "refined-model converged 3"]
