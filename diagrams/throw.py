@@ -343,6 +343,7 @@ class ThrowTask:
             result.release_speed = finite_or_none(release["speed"])
             result.release_flight_angle = finite_or_none(release["flight_angle"])
         if impact["status"] == Impact.HIT:
+            result.message = ""  # the monitor's termination is how every hit ends
             result.hit_height = finite_or_none(impact["z_measured"])
             result.hit_height_true = finite_or_none(impact["z_true"])
             if result.release_time is not None:

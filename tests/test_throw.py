@@ -137,3 +137,11 @@ def test_the_example_scenario_file_is_the_default():
     example = load_scenario("example")
     example.name = "paper"
     assert example == Scenario()
+
+
+def test_html_replay_is_a_standalone_file(tmp_path, capsys):
+    html = tmp_path / "replay" / "throw.html"
+    assert main(["--html", str(html), "--duration-ms", "150", "--json"]) == 0
+    text = html.read_text()
+    assert len(text) > 100_000 and "meshcat" in text.lower()
+    assert json.loads(capsys.readouterr().out)["status"] == "hit"
