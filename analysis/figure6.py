@@ -128,11 +128,11 @@ def run(args) -> dict:
 def summary(data: dict) -> str:
     hits = sum(p is not None for p in data["hit_height_true_m"])
     return (f"figure 6 ({data['scenario']}): over {data['command_ms'][0]:.0f}–"
-          f"{data['command_ms'][-1]:.0f} ms ({hits}/{len(data['command_ms'])} hits), "
-          f"J = {data['fit_system']['slope_cm_per_ms']:.2f} cm/ms (camera: "
-          f"{data['fit_system_camera']['slope_cm_per_ms']:.2f}), "
-          f"Ĵ = {data['fit_model']['slope_cm_per_ms']:.2f} cm/ms, "
-          f"1 − J/Ĵ = {data['eigenvalue_of_fits']:.2f}")
+            f"{data['command_ms'][-1]:.0f} ms ({hits}/{len(data['command_ms'])} hits), "
+            f"J = {data['fit_system']['slope_cm_per_ms']:.2f} cm/ms (camera: "
+            f"{data['fit_system_camera']['slope_cm_per_ms']:.2f}), "
+            f"Ĵ = {data['fit_model']['slope_cm_per_ms']:.2f} cm/ms, "
+            f"1 − J/Ĵ = {data['eigenvalue_of_fits']:.2f}")
 
 
 def main(argv=None) -> int:

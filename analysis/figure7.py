@@ -106,10 +106,10 @@ def summary(data: dict) -> str:
     pr = data["predicted"]
     rate = data["observed_rate"]
     return (f"figure 7 ({data['scenario']}): c* = {pr['c_star_ms']:.1f} ms, "
-          f"J = {pr['J_cm_per_ms']:.2f}, Ĵ = {pr['J_hat_cm_per_ms']:.2f} cm/ms, predicted "
-          f"λ = {pr['eigenvalue']:.3f}, observed rate "
-          f"{'n/a' if rate is None else f'{rate:.3f}'} (errors above {data['rate_floor_cm']:g} cm), "
-          f"{data['stop_reason']} after {len(data['n'])} throws")
+            f"J = {pr['J_cm_per_ms']:.2f}, Ĵ = {pr['J_hat_cm_per_ms']:.2f} cm/ms, predicted "
+            f"λ = {pr['eigenvalue']:.3f}, observed rate "
+            f"{'n/a' if rate is None else f'{rate:.3f}'} (errors above {data['rate_floor_cm']:g} cm), "
+            f"{data['stop_reason']} after {len(data['n'])} throws")
 
 
 def main(argv=None) -> int:

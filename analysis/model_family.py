@@ -205,7 +205,7 @@ def summary(data: dict) -> str:
         f"{'n/a' if m['observed_rate'] is None else format(m['observed_rate'], '+.2f')}"
         + (" (diverged)" if m["stop_reason"] == "diverged" else "") for m in data["models"])
     return (f"model family ({data['scenario']}, J = {data['J_cm_per_ms']:.2f} cm/ms at c* = "
-          f"{data['c_star_ms']:.1f} ms, start {data['start']}): predicted → observed: {rows}")
+            f"{data['c_star_ms']:.1f} ms, start {data['start']}): predicted → observed: {rows}")
 
 
 def main(argv=None) -> int:
