@@ -21,17 +21,18 @@ Targets (AI Memo 1006, Sec. 2.1–2.2), with c0 = Ŝ⁻¹(p_d) ≈ 138 ms:
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
 import datetime
 import json
 import math
+import pathlib
 import sys
 
 import numpy as np
 from pydrake.common.yaml import yaml_dump_typed
 
 from analysis.convergence import linear_fit, true_heights
+from diagrams.cli import OneLineParser, UsageError, positive_float, positive_int
 from diagrams.scenario import SCENARIO_DIR, Scenario, ScenarioError, load_scenario
 from diagrams.throw import ThrowTask
 
@@ -134,25 +135,25 @@ def write_scenario(base: Scenario, x, target: str, m: Measured, fit, path, comma
 
 
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m analysis.calibrate", description=__doc__.split("\n")[0])
+    parser = OneLineParser(prog="python -m analysis.calibrate", description=__doc__.split("\n")[0])
     parser.add_argument("--target", choices=["paper", "paper-system"], required=True)
     parser.add_argument("--start", help="scenario to start from (default: the built-in default)")
-    parser.add_argument("--max-evaluations", type=int, default=40)
+    parser.add_argument("--max-evaluations", type=positive_int, default=40)
     parser.add_argument("--out", help="where to write the fitted scenario")
-    parser.add_argument("--xtol", type=float, default=1e-3, help="least_squares' xtol")
-    parser.add_argument("--diff-step", type=float, default=0.02,
+    parser.add_argument("--xtol", type=positive_float, default=1e-3, help="least_squares' xtol")
+    parser.add_argument("--diff-step", type=positive_float, default=0.02,
                         help="relative finite-difference step (wide: S is rough at ~1 cm)")
     parser.add_argument("--quick", action="store_true", help="a coarse step and two evaluations")
-    args = parser.parse_args(argv)
     try:
+        args = parser.parse_args(argv)
         base = load_scenario(args.start)
-    except ScenarioError as e:
+    except (UsageError, ScenarioError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
     if args.quick:
         base.simulation.time_step = 1e-4
         args.max_evaluations = 2
-    out = SCENARIO_DIR / f"{args.target}.yaml" if args.out is None else __import__("pathlib").Path(args.out)
+    out = SCENARIO_DIR / f"{args.target}.yaml" if args.out is None else pathlib.Path(args.out)
     fit = calibrate(base, args.target, max_evaluations=args.max_evaluations, xtol=args.xtol,
                     diff_step=args.diff_step, log=lambda line: print(line, flush=True))
     m = measure(with_parameters(base, fit.x), args.target)

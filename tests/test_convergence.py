@@ -45,3 +45,41 @@ def test_calibration_parameters_round_trip_through_a_scenario():
     assert get(s, "truth.inverse_no_load_speed") == pytest.approx(1 / 60.0)
     assert math.isinf(with_parameters(Scenario(), [25.0, 0.035, 0.0]).truth.motor_no_load_speed)
     assert Scenario().servo.kp != 25.0  # the base scenario is not modified
+
+
+def test_the_calibration_script_fits_and_writes_a_loadable_scenario(tmp_path, capsys):
+    import json
+
+    from analysis.calibrate import main
+    from diagrams.scenario import load_scenario
+    out = tmp_path / "fitted.yaml"
+    assert main(["--target", "paper", "--quick", "--start",
+                 "analysis/calibration/start-paper.yaml", "--out", str(out)]) == 0
+    lines = capsys.readouterr().out.strip().splitlines()
+    summary = json.loads(lines[-1])
+    assert summary["written"] == str(out)
+    assert math.isfinite(summary["first_error_cm"]) and summary["slope_cm_per_ms"] < 0
+    evaluations = [json.loads(line) for line in lines[:-1]]
+    assert len(evaluations) >= 4  # a start point and a finite-difference Jacobian at least
+    text = out.read_text()
+    assert text.startswith("# The `paper` scenario, fitted by")
+    assert "--target paper --quick" in text
+    fitted = load_scenario(out)
+    assert fitted.name == "paper"
+    assert fitted.servo.kp == pytest.approx(summary["x"][0])
+    assert fitted.truth.link_inertia == pytest.approx(summary["x"][1])
+    assert fitted.simulation.time_step == Scenario().simulation.time_step  # not the quick step
+    assert fitted.truth.camera_noise_sigma == Scenario().truth.camera_noise_sigma
+
+
+def test_the_calibration_script_rejects_a_missing_start(capsys):
+    from analysis.calibrate import main
+    assert main(["--target", "paper", "--start", "/nonexistent.yaml"]) == 2
+    assert "not found" in capsys.readouterr().err
+
+
+def test_the_calibration_script_reports_bad_arguments_in_one_line(capsys):
+    from analysis.calibrate import main
+    assert main(["--target", "nonsense"]) == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and "target" in err

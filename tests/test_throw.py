@@ -2,6 +2,7 @@
 
 import json
 import math
+import shutil
 
 import numpy as np
 import pytest
@@ -89,6 +90,8 @@ def test_graphviz_names_the_systems(tmp_path, capsys):
         assert name in text, name
     out = json.loads(capsys.readouterr().out)
     assert out["status"] == "hit"
+    if shutil.which("dot"):  # CI installs graphviz; the SVG is written beside the .dot
+        assert "plate_monitor" in dot.with_suffix(".svg").read_text()
 
 
 def test_json_output_has_the_documented_fields(capsys):
