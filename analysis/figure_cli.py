@@ -1,7 +1,9 @@
 """What the figure scripts share: their common options, error handling and outputs.
 
 Each script writes NAME.png and NAME.json (every plotted number) into --out and prints the
-paths and a one-line summary of what it measured. Bad input is one line on stderr, exit 2.
+paths and a one-line summary of what it measured. Every throw it makes is appended, as it
+lands, to NAME.throws.jsonl (or --log), so nothing is lost if it is interrupted. Bad input
+is one line on stderr, exit 2.
 """
 
 from __future__ import annotations
@@ -13,6 +15,7 @@ from typing import Callable
 
 from diagrams.cli import OneLineParser, UsageError, finite_or_none, positive_int
 from diagrams.scenario import ScenarioError
+from diagrams.throw import throw_log
 
 __all__ = ["figure_parser", "finite_or_none", "positive_int", "run_figure"]
 
@@ -25,6 +28,8 @@ def figure_parser(prog: str, description: str, *, seed_help: str = "camera seed 
                    help="scenario YAML file, or a name in diagrams/scenarios/")
     p.add_argument("--seed", type=int, default=0, help=seed_help)
     p.add_argument("--quick", action="store_true", help="a coarse time step and fewer throws")
+    p.add_argument("--log", default=None,
+                   help="append every throw as a JSON line (default OUT/NAME.throws.jsonl)")
     return p
 
 
@@ -33,8 +38,9 @@ def run_figure(argv, *, prog: str, parser, name: str, run: Callable, plot: Calla
     """Parses argv, measures (run), plots and writes NAME.png and NAME.json, prints a summary."""
     try:
         args = parser.parse_args(argv)
-        data = run(args)
         out = pathlib.Path(args.out)
+        with throw_log(args.log or out / f"{name}.throws.jsonl"):
+            data = run(args)
         out.mkdir(parents=True, exist_ok=True)
         png, js = out / f"{name}.png", out / f"{name}.json"
         plot(data, png)

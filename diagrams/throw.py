@@ -7,6 +7,7 @@ runs each throw from a fresh Context: p = S(c).
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import json
 import math
@@ -254,6 +255,43 @@ class ThrowResult:
                     flight_time_s=self.flight_time, message=self.message)
 
 
+class _ThrowLog:
+    """A JSON-lines file opened at its first line (so a run that throws nothing writes nothing)."""
+
+    def __init__(self, path: pathlib.Path):
+        self.path, self._file = path, None
+
+    def write(self, record: dict) -> None:
+        if self._file is None:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            self._file = open(self.path, "a", encoding="utf-8")
+        self._file.write(json.dumps(record) + "\n")
+        self._file.flush()
+
+    def close(self) -> None:
+        if self._file is not None:
+            self._file.close()
+
+
+_THROW_LOGS: list[_ThrowLog] = []  # every throw appends to these (see throw_log)
+
+
+@contextlib.contextmanager
+def throw_log(path):
+    """Within this block every ThrowTask.throw appends its result to path, a JSON line each.
+
+    Each line is flushed as the throw lands, so an interrupted study keeps every throw it
+    made. The file is created at the first throw.
+    """
+    log = _ThrowLog(pathlib.Path(path))
+    _THROW_LOGS.append(log)
+    try:
+        yield log.path
+    finally:
+        _THROW_LOGS.remove(log)
+        log.close()
+
+
 class ThrowTask:
     """The whole robot as the memo's system S(c): command in, measured hit height out.
 
@@ -318,15 +356,23 @@ class ThrowTask:
             message = status.FormatMessage() if status.reason() != status.reason().kReachedBoundaryTime else ""
         except RuntimeError as e:
             self.last_context = context
-            return ThrowResult(command=c, status="arm_failure", seed=seed,
-                               target_height=self.scenario.target.height,
-                               message=str(e).splitlines()[0])
+            result = ThrowResult(command=c, status="arm_failure", seed=seed,
+                                 target_height=self.scenario.target.height,
+                                 message=str(e).splitlines()[0])
+            self._log(result)
+            return result
         finally:
             if self.meshcat is not None:
                 self.meshcat.StopRecording()
                 self.meshcat.PublishRecording()
         self.last_context = context
-        return self._result(context, c, seed, t0, message)
+        result = self._result(context, c, seed, t0, message)
+        self._log(result)
+        return result
+
+    def _log(self, result: ThrowResult) -> None:
+        for log in _THROW_LOGS:
+            log.write(dict(scenario=self.scenario.name, **result.to_json()))
 
     __call__ = throw
 

@@ -152,3 +152,12 @@ def test_bad_input_is_one_line_on_stderr_and_exit_code_2(capsys, tmp_path, name,
     assert len(captured.err.strip().splitlines()) == 1
     assert "Traceback" not in captured.err
     assert not list(tmp_path.iterdir())
+
+
+def test_figure5_logs_every_throw_as_a_json_line(run):
+    *_, out, data = run("figure5")
+    lines = [json.loads(line) for line in (out / "figure5.throws.jsonl").read_text().splitlines()]
+    sessions = data["sessions"].values()
+    assert len(lines) == sum(len(s["n"]) for s in sessions)
+    logged = [round(line["command_ms"], 9) for line in lines]
+    assert logged == [round(c, 9) for s in sessions for c in s["command_ms"]]

@@ -148,3 +148,16 @@ def test_html_replay_is_a_standalone_file(tmp_path, capsys):
     text = html.read_text()
     assert len(text) > 100_000 and "meshcat" in text.lower()
     assert json.loads(capsys.readouterr().out)["status"] == "hit"
+
+
+def test_throw_log_appends_each_throw_as_it_lands(task, tmp_path):
+    from diagrams.throw import throw_log
+    path = tmp_path / "logs" / "throws.jsonl"
+    with throw_log(path):
+        task.throw(0.150, seed=1)
+        assert len(path.read_text().splitlines()) == 1  # flushed as it landed
+        task.throw(0.400)
+    task.throw(0.150)  # outside the block: not logged
+    lines = [json.loads(line) for line in path.read_text().splitlines()]
+    assert [line["status"] for line in lines] == ["hit", "missed_plate"]
+    assert lines[0]["scenario"] == "paper" and lines[0]["seed"] == 1
