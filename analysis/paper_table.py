@@ -44,7 +44,7 @@ from analysis.convergence import linear_fit, predict, true_heights
 from analysis.sessions import learn, scenario_for_analysis
 from diagrams.cli import OneLineParser, UsageError, finite_or_none, positive_int
 from diagrams.scenario import SCENARIO_DIR, Scenario, ScenarioError
-from diagrams.throw import ThrowTask
+from diagrams.throw import ThrowTask, throw_log
 
 PROG = "python -m analysis.paper_table"
 DEFAULT_SYSTEM_SCENARIO = "paper-system"
@@ -206,8 +206,11 @@ def _predict_near(task: ThrowTask, c_best: float | None, *, half_width: float = 
 
 def _measure_job(job: tuple) -> dict:
     """One scenario's measurements, for a worker process (which builds its own ThrowTask)."""
-    scenario, seed, budget = job
-    return measure(scenario, seed=seed, budget=budget)
+    scenario, seed, budget, log = job
+    if log is None:
+        return measure(scenario, seed=seed, budget=budget)
+    with throw_log(log):
+        return measure(scenario, seed=seed, budget=budget)
 
 
 def rows_from(ours: dict, system: dict | None, *, system_note: str | None = None) -> list[dict]:
@@ -355,6 +358,8 @@ def _parse_args(argv):
                         help="the scenario of the `paper_system` column (default: paper-system)")
     parser.add_argument("--max-throws", type=positive_int,
                         help="the throw budget of each learning session (default 15; quick 10)")
+    parser.add_argument("--log", metavar="FILE.jsonl",
+                        help="append every throw, as it lands, as a JSON line (both scenarios)")
     parser.add_argument("--jobs", type=int, choices=[1, 2], default=2,
                         help="measure the two scenarios in 1 process or 2 (default 2)")
     return parser.parse_args(argv)
@@ -413,9 +418,9 @@ def main(argv=None) -> int:
         budget = dataclasses.replace(budget, max_throws=args.max_throws)
     ours_label = _label(args.scenario, ours_scenario)
     system_label = pathlib.Path(args.system_scenario).stem
-    jobs = [(ours_scenario, args.seed, budget)]
+    jobs = [(ours_scenario, args.seed, budget, args.log)]
     if system_scenario is not None:
-        jobs.append((system_scenario, args.seed, budget))
+        jobs.append((system_scenario, args.seed, budget, args.log))
     start = time.perf_counter()
     print(f"{PROG}: measuring {', '.join([ours_label] + [system_label] * (len(jobs) - 1))}"
           f"{' in 2 processes' if args.jobs == 2 and len(jobs) == 2 else ''}...",

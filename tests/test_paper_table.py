@@ -38,10 +38,18 @@ def run(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("paper_table")
     markdown, readme = tmp / "out" / "table.md", tmp / "README.md"
     readme.write_text(README)
+    log = tmp / "throws.jsonl"
     code, out, err = _run(["--quick", "--json", "--markdown", str(markdown),
-                           "--readme", str(readme)])
+                           "--readme", str(readme), "--log", str(log)])
     assert code == 0, err
-    return dict(rows=json.loads(out), markdown=markdown, readme=readme, err=err)
+    return dict(rows=json.loads(out), markdown=markdown, readme=readme, err=err, log=log)
+
+
+def test_every_throw_of_both_scenarios_is_logged(run):
+    lines = [json.loads(line) for line in run["log"].read_text().splitlines()]
+    assert {line["scenario"] for line in lines} == {"paper", "paper-system"}
+    assert all({"command_ms", "status", "seed"} <= set(line) for line in lines)
+    assert len(lines) > 20  # two sessions, the fits, c* and the noise throws, per scenario
 
 
 def _by_key(rows):
