@@ -96,6 +96,7 @@ class Handles:
     controller: PdFeedforwardController
     monitor: PlateImpactMonitor
     release: ReleaseDetector
+    camera_noise: object
     arm_log: object
     desired_log: object
     arm: object
@@ -210,8 +211,8 @@ def build_diagram(scenario: Scenario, *, meshcat: Meshcat | None = None):
     diagram.set_name("ball_throwing_robot")
     return diagram, Handles(plant=plant, scene_graph=scene_graph, trajectory=trajectory,
                             controller=controller, monitor=monitor, release=release,
-                            arm_log=arm_log, desired_log=desired_log, arm=arm, ball=ball,
-                            link_body=link_body, ball_body=ball_body,
+                            camera_noise=noise, arm_log=arm_log, desired_log=desired_log,
+                            arm=arm, ball=ball, link_body=link_body, ball_body=ball_body,
                             meshcat_visualizer=visualizer)
 
 
@@ -341,8 +342,10 @@ class ThrowTask:
             raise ValueError(f"the throw's duration must be a positive number, got {c}")
         h, sim = self.handles, self.scenario.simulation
         context = self._default_context.Clone()
-        self.diagram.SetRandomContext(context, RandomGenerator(int(seed)))
-        self._prepare(context)  # SetRandomContext resets the plant's state to its defaults
+        # The seed draws the camera's noise; only the noise source is randomized, so the
+        # prepared plant state stays as it is.
+        noise = self.handles.camera_noise
+        noise.SetRandomContext(noise.GetMyMutableContextFromRoot(context), RandomGenerator(int(seed)))
         t0 = sim.settle_time
         h.trajectory.set_command(h.trajectory.GetMyMutableContextFromRoot(context), c, t0)
         h.release.set_deadline(h.release.GetMyMutableContextFromRoot(context), t0 + c + 0.5)
