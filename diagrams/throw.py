@@ -321,8 +321,9 @@ class ThrowTask:
         moments = np.diag(I_com.CopyToFullMatrix3()).copy()
         moments[1] = truth.link_inertia - M.get_mass() * (com[0] ** 2 + com[2] ** 2)
         if moments[1] <= 0:
-            raise ValueError(f"truth.link_inertia {truth.link_inertia} kg m² is below what "
-                             "the link's mass and centre of mass give")
+            raise ScenarioError(f"truth.link_inertia {truth.link_inertia} kg m² is below "
+                                f"the {M.get_mass() * (com[0] ** 2 + com[2] ** 2):.4f} kg m² "
+                                "that the link's mass and centre of mass give")
         moments[2] = max(moments[2], moments[1])
         h.link_body.SetSpatialInertiaInBodyFrame(plant_context, SpatialInertia.MakeFromCentralInertia(
             M.get_mass(), com, RotationalInertia(*moments)))

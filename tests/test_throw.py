@@ -129,6 +129,12 @@ def test_an_unreadable_or_invalid_scenario_is_one_line_and_exit_2(capsys, tmp_pa
     assert "ball_mass" in _bad(capsys, ["--scenario", str(bad)])
 
 
+def test_a_physically_impossible_inertia_is_one_line_and_exit_2(capsys, tmp_path):
+    light = tmp_path / "light.yaml"
+    light.write_text("truth:\n  link_inertia: 0.001\n")
+    assert "link_inertia" in _bad(capsys, ["--scenario", str(light)])
+
+
 def test_an_unreachable_target_is_one_line_and_exit_2(capsys, tmp_path):
     high = tmp_path / "high.yaml"
     high.write_text("target:\n  height: 10.0\n")
