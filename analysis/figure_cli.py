@@ -14,6 +14,7 @@ import sys
 from typing import Callable
 
 from diagrams.cli import OneLineParser, UsageError, finite_or_none, positive_int
+from diagrams.cli import seed as seed_type  # not to shadow the local name `seed`
 from diagrams.scenario import ScenarioError
 from diagrams.throw import throw_log
 
@@ -26,7 +27,7 @@ def figure_parser(prog: str, description: str, *, seed_help: str = "camera seed 
     p.add_argument("--out", default="out", help="output folder (default out/)")
     p.add_argument("--scenario", default=None,
                    help="scenario YAML file, or a name in diagrams/scenarios/")
-    p.add_argument("--seed", type=int, default=0, help=seed_help)
+    p.add_argument("--seed", type=seed_type, default=0, help=seed_help)
     p.add_argument("--quick", action="store_true", help="a coarse time step and fewer throws")
     p.add_argument("--log", default=None,
                    help="append every throw as a JSON line (default OUT/NAME.throws.jsonl)")

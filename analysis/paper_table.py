@@ -43,6 +43,7 @@ import numpy as np
 from analysis.convergence import linear_fit, predict, true_heights
 from analysis.sessions import learn, scenario_for_analysis
 from diagrams.cli import OneLineParser, UsageError, finite_or_none, positive_int
+from diagrams.cli import seed as seed_type  # not to shadow the local name `seed`
 from diagrams.scenario import SCENARIO_DIR, Scenario, ScenarioError
 from diagrams.throw import ThrowTask, throw_log
 
@@ -351,7 +352,7 @@ def _parse_args(argv):
         f"replace the lines between {BEGIN_MARKER} and {END_MARKER} with the table"))
     parser.add_argument("--quick", action="store_true",
                         help="a 100 µs step and smaller budgets (for tests)")
-    parser.add_argument("--seed", type=int, default=0,
+    parser.add_argument("--seed", type=seed_type, default=0,
                         help="camera seed, the same for both columns")
     parser.add_argument("--scenario", help="the scenario of the `ours` column (default: built-in)")
     parser.add_argument("--system-scenario", default=DEFAULT_SYSTEM_SCENARIO,

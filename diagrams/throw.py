@@ -30,6 +30,7 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput, RandomSource
 
 from diagrams.cli import OneLineParser, UsageError, finite_or_none, positive_float, positive_int
+from diagrams.cli import seed as seed_type  # not to shadow the local name `seed`
 from diagrams.scenario import Scenario, ScenarioError, load_scenario
 from systems.ballistic_model import ThrowModel
 from systems.controller import PdFeedforwardController
@@ -432,7 +433,7 @@ def _parse_args(argv):
         "Throw the ball once with the inverse model's command (or --duration-ms), or learn "
         "the task over several throws (--learn)."))
     parser.add_argument("--duration-ms", type=positive_float, help="the command c, in ms")
-    parser.add_argument("--seed", type=int, default=0, help="seed of the camera noise")
+    parser.add_argument("--seed", type=seed_type, default=0, help="seed of the camera noise")
     parser.add_argument("--scenario", help="a scenario YAML file (or a name in diagrams/scenarios/)")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     parser.add_argument("--graphviz", metavar="FILE.dot", help="write the diagram's graphviz")

@@ -167,3 +167,8 @@ def test_throw_log_appends_each_throw_as_it_lands(task, tmp_path):
     lines = [json.loads(line) for line in path.read_text().splitlines()]
     assert [line["status"] for line in lines] == ["hit", "missed_plate"]
     assert lines[0]["scenario"] == "paper" and lines[0]["seed"] == 1
+
+
+@pytest.mark.parametrize("value", ["-1", "x", str(2**32)])
+def test_a_bad_seed_is_one_line_and_exit_2(capsys, value):
+    assert "seed" in _bad(capsys, ["--seed", value])
