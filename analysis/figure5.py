@@ -18,7 +18,7 @@ import sys
 
 from matplotlib.figure import Figure
 
-from analysis.figure_cli import figure_parser, finite_or_none, positive_int, run_figure
+from analysis.figure_cli import figure_parser, finite_or_none, positive_int, provenance, run_figure
 from analysis.sessions import Session, learn, scenario_for_analysis
 from diagrams.throw import ThrowTask
 
@@ -95,9 +95,8 @@ def run(args) -> dict:
     sessions = {m: learn(task, m, max_throws=budget, tolerance=TOLERANCE, seed=args.seed)
                 for m in ("fixed", "refined")}
     return dict(
-        figure="memo Fig. 5: learning performance", scenario=scenario.name,
-        scenario_arg=args.scenario, seed=args.seed, quick=args.quick,
-        time_step_s=scenario.simulation.time_step, throw_budget=budget,
+        figure="memo Fig. 5: learning performance", **provenance(args, scenario),
+        throw_budget=budget,
         target_height_m=scenario.target.height, tolerance_cm=TOLERANCE * 100,
         camera_noise_sigma_cm=scenario.truth.camera_noise_sigma * 100,
         sessions={m: session_json(s) for m, s in sessions.items()})

@@ -20,7 +20,7 @@ import sys
 import numpy as np
 from matplotlib.figure import Figure
 
-from analysis.figure_cli import figure_parser, finite_or_none, run_figure
+from analysis.figure_cli import figure_parser, finite_or_none, provenance, run_figure
 from analysis.convergence import linear_fit
 from analysis.sessions import scenario_for_analysis
 from diagrams.throw import ThrowTask
@@ -119,9 +119,8 @@ def run(args) -> dict:
     n = args.commands or (QUICK_COMMANDS if args.quick else COMMANDS)
     task = ThrowTask(scenario)
     data = measure(task, np.linspace(C_RANGE[0], C_RANGE[1], n), seed=args.seed)
-    return dict(figure="memo Fig. 6: command-performance behaviour", scenario=scenario.name,
-                scenario_arg=args.scenario, seed=args.seed, quick=args.quick,
-                time_step_s=scenario.simulation.time_step,
+    return dict(figure="memo Fig. 6: command-performance behaviour",
+                **provenance(args, scenario),
                 camera_noise_sigma_cm=scenario.truth.camera_noise_sigma * 100, **data)
 
 

@@ -20,7 +20,7 @@ import sys
 
 from matplotlib.figure import Figure
 
-from analysis.figure_cli import figure_parser, finite_or_none, positive_int, run_figure
+from analysis.figure_cli import figure_parser, finite_or_none, positive_int, provenance, run_figure
 from analysis.convergence import observed_rate, predict
 from analysis.sessions import learn, scenario_for_analysis
 from diagrams.throw import ThrowTask
@@ -82,9 +82,8 @@ def run(args) -> dict:
     n = [r.n for r in session.result.history]
     theory = [None if e0 is None else abs(e0) * 100 * abs(conv.eigenvalue) ** k for k in n]
     return dict(
-        figure="memo Fig. 7: convergence of fixed-model learning", scenario=scenario.name,
-        scenario_arg=args.scenario, seed=args.seed, quick=args.quick,
-        time_step_s=scenario.simulation.time_step, throw_budget=budget,
+        figure="memo Fig. 7: convergence of fixed-model learning",
+        **provenance(args, scenario), throw_budget=budget,
         target_height_m=scenario.target.height, tolerance_cm=TOLERANCE * 100,
         camera_noise_sigma_cm=scenario.truth.camera_noise_sigma * 100,
         predicted=dict(**conv.to_json(),

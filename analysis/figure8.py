@@ -21,7 +21,7 @@ import sys
 import numpy as np
 from matplotlib.figure import Figure
 
-from analysis.figure_cli import figure_parser, finite_or_none, positive_int, run_figure
+from analysis.figure_cli import figure_parser, finite_or_none, positive_int, provenance, run_figure
 from analysis.sessions import learn, scenario_for_analysis
 from diagrams.throw import ThrowTask
 
@@ -107,8 +107,7 @@ def run(args) -> dict:
         release["actual_speed_rad_s"] = float(-np.interp(t0 + again.release_time, t, v))
     return dict(
         figure="memo Fig. 8: actual and desired arm trajectories for the final throw",
-        scenario=scenario.name, scenario_arg=args.scenario, seed=args.seed, quick=args.quick,
-        time_step_s=scenario.simulation.time_step, throw_budget=budget,
+        **provenance(args, scenario), throw_budget=budget,
         settle_time_ms=t0 * 1e3, log_period_ms=float(np.median(np.diff(t))) * 1e3,
         session=dict(stop_reason=session.result.stop_reason,
                      converged_at=session.result.converged_at,

@@ -18,7 +18,7 @@ from diagrams.cli import seed as seed_type  # not to shadow the local name `seed
 from diagrams.scenario import ScenarioError
 from diagrams.throw import throw_log
 
-__all__ = ["figure_parser", "finite_or_none", "positive_int", "run_figure"]
+__all__ = ["figure_parser", "finite_or_none", "positive_int", "provenance", "run_figure"]
 
 
 def figure_parser(prog: str, description: str, *, seed_help: str = "camera seed of the first throw"):
@@ -32,6 +32,12 @@ def figure_parser(prog: str, description: str, *, seed_help: str = "camera seed 
     p.add_argument("--log", default=None,
                    help="append every throw as a JSON line (default OUT/NAME.throws.jsonl)")
     return p
+
+
+def provenance(args, scenario) -> dict:
+    """What every figure's JSON records about the run that made it."""
+    return dict(scenario=scenario.name, scenario_arg=args.scenario, seed=args.seed,
+                quick=args.quick, time_step_s=scenario.simulation.time_step)
 
 
 def run_figure(argv, *, prog: str, parser, name: str, run: Callable, plot: Callable,

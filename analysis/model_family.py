@@ -33,7 +33,7 @@ import numpy as np
 from matplotlib import colormaps
 from matplotlib.figure import Figure
 
-from analysis.figure_cli import figure_parser, positive_int, run_figure
+from analysis.figure_cli import figure_parser, positive_int, provenance, run_figure
 from analysis.convergence import observed_rate, predict
 from analysis.sessions import learn, scenario_for_analysis
 from diagrams.scenario import Scenario
@@ -183,8 +183,7 @@ def run(args) -> dict:
                               max_throws=budget, seed=args.seed) for r in ratios]
     return dict(
         figure="predicted against observed convergence rate over a family of models",
-        scenario=scenario.name, scenario_arg=args.scenario, seed=args.seed, quick=args.quick,
-        time_step_s=scenario.simulation.time_step, camera_noise_sigma_cm=0.0,
+        **provenance(args, scenario), camera_noise_sigma_cm=0.0,
         throw_budget=budget, tolerance_cm=TOLERANCE * 100, rate_floor_cm=RATE_FLOOR * 100,
         c_star_ms=conv.c_star * 1e3, J_cm_per_ms=conv.J * 0.1,
         scenario_model=dict(link_length_m=scenario.model.link_length,

@@ -31,7 +31,7 @@ import sys
 import numpy as np
 from matplotlib.figure import Figure
 
-from analysis.figure_cli import figure_parser, finite_or_none, positive_int, run_figure
+from analysis.figure_cli import figure_parser, finite_or_none, positive_int, provenance, run_figure
 from analysis.sessions import learn, scenario_for_analysis
 from diagrams.throw import ThrowResult, ThrowTask
 
@@ -169,10 +169,8 @@ def run(args) -> dict:
             stop_reasons=[{reason: sum(x["stop_reason"] == reason for x in r)
                            for reason in sorted({x["stop_reason"] for x in r})} for r in rows])
     return dict(
-        figure="memo Sec. 3: camera noise and learning", scenario=scenario.name,
-        scenario_arg=args.scenario, seed=args.seed, quick=args.quick,
-        command=command_line(args),
-        time_step_s=scenario.simulation.time_step, throw_budget=budget,
+        figure="memo Sec. 3: camera noise and learning", **provenance(args, scenario),
+        command=command_line(args), throw_budget=budget,
         target_height_m=scenario.target.height, tolerance_cm=TOLERANCE * 100,
         scenario_camera_noise_sigma_cm=scenario.truth.camera_noise_sigma * 100,
         sigmas_cm=list(sigmas_cm), seeds=seeds,
