@@ -399,10 +399,11 @@ class ThrowTask:
             result.hit_height_true = finite_or_none(impact["z_true"])
             if result.release_time is not None:
                 result.flight_time = impact["t"] - t0 - result.release_time
-        elif not np.isfinite(q) or self.tracking_error(context) > ARM_FAILURE_TRACKING_ERROR:
+        elif (stray := self.tracking_error(context) if np.isfinite(q) else math.inf) \
+                > ARM_FAILURE_TRACKING_ERROR:
             result.status = "arm_failure"
             result.message = (result.message or "") + (
-                f" the arm missed its trajectory by {math.degrees(self.tracking_error(context)):.0f}°")
+                f" the arm missed its trajectory by {math.degrees(stray):.0f}°")
         elif release["phase"] == Release.NEVER or (
                 release["phase"] == Release.SEATED and impact["status"] == Impact.FLYING):
             result.status = "never_released"
@@ -450,7 +451,10 @@ def _parse_args(argv):
                         help="refined-model safeguard: believe an extrapolation this far at most")
     parser.add_argument("--bracket", action="store_true",
                         help="refined-model safeguard: interpolate once the target is bracketed")
-    return parser.parse_args(argv)
+    args = parser.parse_args(argv)
+    if args.learn == "fixed" and (args.bracket or args.max_step_ms is not None):
+        raise UsageError("--bracket and --max-step-ms are refined-model safeguards")
+    return args
 
 
 def write_graphviz(diagram, path: str) -> list[str]:
@@ -559,8 +563,6 @@ def main(argv=None) -> int:
             for written in write_graphviz(task.diagram, args.graphviz):
                 print(f"wrote {written}", file=sys.stderr)
         if args.learn:
-            if args.learn == "fixed" and (args.bracket or args.max_step_ms is not None):
-                raise UsageError("--bracket and --max-step-ms are refined-model safeguards")
             return _learn(task, args)
         c = _first_command(task, args.duration_ms)
         result = task.throw(c, seed=args.seed)
