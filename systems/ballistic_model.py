@@ -47,6 +47,12 @@ class ThrowModel:
         # The link swings toward smaller angles, so the tip moves at θ − 90°.
         return np.radians(self.release_angle_deg) - np.pi / 2
 
+    def _flight(self) -> tuple[float, float, float]:
+        """(X, z_r, α): the plate's distance from the release point, the release height
+        and the flight angle."""
+        xr, zr = self.release_point
+        return self.plate_x - xr, zr, self.flight_angle
+
     def _speed_factor(self) -> float:
         """k such that the release speed is v = L·k / c."""
         sweep = np.radians(abs(self.end_angle_deg - self.start_angle_deg))
@@ -66,18 +72,14 @@ class ThrowModel:
     def S_hat(self, c: np.ndarray) -> np.ndarray:
         """Eq. 3–4: predicted hit height for throw duration c."""
         c = self._command(c)
-        xr, zr = self.release_point
-        X = self.plate_x - xr
-        a = self.flight_angle
+        X, zr, a = self._flight()
         v = self.release_speed(c)
         return zr + X * np.tan(a) - self.gravity * X**2 / (2 * v**2 * np.cos(a) ** 2)
 
     def S_hat_inv(self, p: np.ndarray) -> np.ndarray:
         """Eq. 2: the throw duration the model predicts will hit height p."""
         p = np.atleast_1d(np.asarray(p, dtype=float))
-        xr, zr = self.release_point
-        X = self.plate_x - xr
-        a = self.flight_angle
+        X, zr, a = self._flight()
         rise = X * np.tan(a) - (p - zr)
         if np.any(~np.isfinite(p)) or np.any(rise <= 0):
             raise ValueError(
@@ -89,8 +91,6 @@ class ThrowModel:
     def J_hat(self, c: np.ndarray) -> np.ndarray:
         """Model Jacobian dp/dc at c, analytic (1×1)."""
         c = self._command(c)
-        xr, _ = self.release_point
-        X = self.plate_x - xr
-        a = self.flight_angle
+        X, _, a = self._flight()
         Lk = self.link_length * self._speed_factor()
         return np.atleast_2d(-self.gravity * X**2 * c / (np.cos(a) ** 2 * Lk**2))
