@@ -44,7 +44,7 @@ from analysis.convergence import linear_fit, predict, true_heights
 from analysis.sessions import learn, scenario_for_analysis
 from diagrams.cli import OneLineParser, UsageError, finite_or_none, positive_int
 from diagrams.cli import seed as seed_type  # not to shadow the local name `seed`
-from diagrams.scenario import SCENARIO_DIR, Scenario, ScenarioError
+from diagrams.scenario import SCENARIO_DIR, Scenario, ScenarioError, scenario_path
 from diagrams.throw import ThrowTask, throw_log
 
 PROG = "python -m analysis.paper_table"
@@ -366,14 +366,6 @@ def _parse_args(argv):
     return parser.parse_args(argv)
 
 
-def _scenario_path(name: str) -> pathlib.Path:
-    """Where load_scenario looks for a name or path."""
-    path = pathlib.Path(name)
-    if not path.exists() and not path.suffix:
-        path = SCENARIO_DIR / f"{path}.yaml"
-    return path
-
-
 def _shown_path(path: pathlib.Path) -> str:
     try:
         return str(path.resolve().relative_to(SCENARIO_DIR.resolve().parent.parent))
@@ -404,7 +396,7 @@ def main(argv=None) -> int:
             _check_readme(args.readme)
         ours_scenario = scenario_for_analysis(args.scenario, quick=args.quick)
         system_scenario, system_missing = None, None
-        system_path = _scenario_path(args.system_scenario)
+        system_path = scenario_path(args.system_scenario)
         if args.system_scenario == DEFAULT_SYSTEM_SCENARIO and not system_path.exists():
             system_missing = (f"paper_system is null: {_shown_path(system_path)} does not "
                               "exist yet (the calibration has not written it).")

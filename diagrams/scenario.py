@@ -117,13 +117,19 @@ def validate(scenario: Scenario) -> Scenario:
     return scenario
 
 
+def scenario_path(name_or_path: str | pathlib.Path) -> pathlib.Path:
+    """The file a scenario name or path means: a path as given, or NAME in diagrams/scenarios/."""
+    path = pathlib.Path(name_or_path)
+    if not path.exists() and not path.suffix:
+        path = SCENARIO_DIR / f"{path}.yaml"
+    return path
+
+
 def load_scenario(path: str | pathlib.Path | None = None) -> Scenario:
     """The scenario in a YAML file, a named file in diagrams/scenarios/, or the default."""
     if path is None:
         return Scenario()
-    path = pathlib.Path(path)
-    if not path.exists() and not path.suffix:
-        path = SCENARIO_DIR / f"{path}.yaml"
+    path = scenario_path(path)
     try:
         scenario = yaml_load_typed(schema=Scenario, filename=str(path))
     except FileNotFoundError:
