@@ -14,17 +14,16 @@ noise falls on all alike, each the median over N repeats after one warm-up:
   still against gravity, for the same simulated time as the throw (which ends early once
   the ball hits the plate). Each repeat clones a fresh Context, as ``ThrowTask.throw``
   does. ``ratio`` = throw_wall_s / bare_plant_wall_s.
-* ``replay_wall_s`` (a supplement): the same bare plant, but driven through a Drake
-  TrajectorySource by (nearly) the torque that the throw's servo applied, rebuilt from the
-  throw's arm and desired-state logs and held as the servo holds it. Open loop, the arm
-  drifts a few degrees from the throw's path during the swing (more after it), but the ball leaves the arm within a few ms
-  of the throw's release and flies free, so the plant does the throw's contact work;
-  ``replay_ratio`` = throw_wall_s / replay_wall_s is the cost of the project's Python
-  LeafSystems, loggers and event handling on top of the same physics. (With the arm held
-  still, the ball stays seated on the rim for the whole run, and a seated ball's contact
-  costs the plant far more per step than a ball in flight, so the constant-torque baseline
-  does more work than the throw and ``ratio`` understates the overhead.) The replay is
-  skipped (its fields are null) when the servo's samples are not among the logs' samples.
+* ``replay_wall_s`` (a supplement): the same bare plant, driven through a Drake
+  TrajectorySource and the motor's torque–speed envelope (Drake blocks) by the torque that
+  the throw's servo commanded, read from the diagram's ``torque_log``. Open loop, the arm
+  follows the throw's path to within about 4e-4 rad and the ball flies as it did, so the
+  plant does the throw's contact work; ``replay_ratio`` = throw_wall_s / replay_wall_s is
+  the cost of the project's Python LeafSystems, loggers and event handling on top of the
+  same physics. (With the arm held still, the ball stays seated on the rim for the whole
+  run, and a seated ball's contact costs the plant far more per step than a ball in flight,
+  so the constant-torque baseline does more work than the throw and ``ratio`` understates
+  the overhead.) The replay is skipped (its fields are null) when nothing was logged.
 
 ``target_ratio`` is the goal the ratio is measured against. The figures are noisy: this
 program prints them, it does not judge them.
@@ -56,35 +55,19 @@ def drake_version() -> str:
 
 
 def servo_torque(task) -> tuple[np.ndarray, np.ndarray] | None:
-    """About the shoulder torque that the last throw's servo applied, as (breaks, torques)
-    of a zero-order hold: Eq. 5 at each servo sample t_k, from the logged arm and desired
-    states at t_k, acting from t_k + h (h the plant's step; before the first sample, zero).
-
-    Not exact: the servo turns out to read the arm's state one plant step after the state
-    the loggers record at t_k (e.g. T_1 = -0.0701 N m in the throw against -0.0665 N m from
-    the logs), so an open-loop replay drifts from the throw. Good enough for a timing
-    baseline; not for physics. None when a servo sample is not among the logs' samples.
+    """The shoulder torque that the last throw's servo commanded, as (breaks, torques) of a
+    zero-order hold, read from the diagram's ``torque_log`` (a VectorLogSink at the servo's
+    rate). The log records the held torque at each sample before that sample's update, so
+    the value logged at t_k is the one that acted until t_k. None when nothing was logged.
     """
-    scenario, h = task.scenario, task.handles
-    context = task.last_context
-    (t, q, v), (td, qd, vd) = task.arm_logs(context)
-    period, step = scenario.servo.period, scenario.simulation.time_step
-    if len(t) == 0 or len(t) != len(td) or not np.allclose(t, td):
+    log = task.handles.torque_log.FindLog(task.last_context)
+    t, torque = log.sample_times(), log.data()[0]
+    if len(t) < 2:
         return None
-    k = np.round(t / period)
-    on_servo = np.isclose(t, k * period, rtol=0, atol=1e-9)
-    expected = int(np.floor(t[-1] / period + 1e-9)) + 1
-    if on_servo.sum() != expected:
-        return None
-    c, t0 = h.trajectory.command(h.trajectory.GetMyContextFromRoot(context))
-    ad = np.array([h.trajectory.evaluate(ti, c, t0)[2] for ti in t[on_servo]])
-    servo = scenario.servo
-    torque = (scenario.model.link_inertia * ad - servo.kp * (q[on_servo] - qd[on_servo])
-              - servo.kv * (v[on_servo] - vd[on_servo]))
-    end = max(context.get_time(), t[-1] + step) + 1.0
-    breaks = np.concatenate([[0.0], t[on_servo] + step, [end]])
-    values = np.concatenate([[0.0], torque, [torque[-1]]])
-    return breaks, values
+    step = task.scenario.simulation.time_step
+    end = task.last_context.get_time() + 1.0
+    breaks = np.concatenate([t[:-1] + step, [end]])
+    return breaks, np.concatenate([torque[1:], [torque[-1]]])
 
 
 class BarePlant:
@@ -108,10 +91,18 @@ class BarePlant:
         if replay is not None:
             from pydrake.systems.primitives import TrajectorySource
             from pydrake.trajectories import PiecewisePolynomial
+
+            from systems.motor import make_motor
             breaks, torques = (np.asarray(x, dtype=float) for x in replay)
             source = builder.AddSystem(TrajectorySource(
                 PiecewisePolynomial.ZeroOrderHold(breaks, torques.reshape(1, -1))))
-            builder.Connect(source.get_output_port(), plant.get_actuation_input_port(arm))
+            # The same motor envelope as the throw's (Drake blocks, no project LeafSystem).
+            truth = scenario.truth
+            motor = builder.AddSystem(make_motor(stall_torque=truth.torque_limit,
+                                                 no_load_speed=truth.motor_no_load_speed))
+            builder.Connect(source.get_output_port(), motor.GetInputPort("torque_command"))
+            builder.Connect(plant.get_state_output_port(arm), motor.GetInputPort("arm_state"))
+            builder.Connect(motor.GetOutputPort("torque"), plant.get_actuation_input_port(arm))
         self.diagram = builder.Build()
         self.plant = plant
         if plant.time_step() != h.plant.time_step():

@@ -100,6 +100,7 @@ class Handles:
     camera_noise: object
     arm_log: object
     desired_log: object
+    torque_log: object  # the servo's commanded torque, at its samples
     arm: object
     ball: object
     link_body: object
@@ -203,6 +204,8 @@ def build_diagram(scenario: Scenario, *, meshcat: Meshcat | None = None):
     arm_log.set_name("arm_log")
     desired_log = LogVectorOutput(trajectory.desired_state_port, builder, 1e-3)
     desired_log.set_name("desired_log")
+    torque_log = LogVectorOutput(controller.torque_port, builder, scenario.servo.period)
+    torque_log.set_name("torque_log")
 
     visualizer = None
     if meshcat is not None:
@@ -213,6 +216,7 @@ def build_diagram(scenario: Scenario, *, meshcat: Meshcat | None = None):
     return diagram, Handles(plant=plant, scene_graph=scene_graph, trajectory=trajectory,
                             controller=controller, monitor=monitor, release=release,
                             camera_noise=noise, arm_log=arm_log, desired_log=desired_log,
+                            torque_log=torque_log,
                             arm=arm, ball=ball, link_body=link_body, ball_body=ball_body,
                             meshcat_visualizer=visualizer)
 

@@ -69,3 +69,23 @@ def test_an_invalid_scenario_file_is_exit_code_2(capsys, tmp_path):
     assert main(["--scenario", str(bad), "--json"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "time_step" in err[0]
+
+
+def test_the_replay_follows_the_throw_from_the_logged_servo_torque():
+    import numpy as np
+    from pydrake.systems.analysis import Simulator
+
+    from analysis.benchmark import BarePlant, servo_torque
+    from diagrams.throw import ThrowTask
+    task = ThrowTask()
+    task.throw(0.147)
+    (t, q, _), _ = task.arm_logs()
+    breaks, torques = servo_torque(task)
+    assert len(breaks) == len(torques) and np.all(np.diff(breaks) > 0)
+    replay = BarePlant(task, replay=(breaks, torques))
+    context = replay._default_context.Clone()
+    simulator = Simulator(replay.diagram, context)
+    simulator.Initialize()
+    simulator.AdvanceTo(0.150)  # mid-swing, with the ball in the rim
+    k = int(np.argmin(np.abs(t - 0.150)))
+    assert abs(replay.arm_angle(context) - q[k]) < 2e-3  # rad; an arm held at 225° would be 2 rad off
