@@ -1,17 +1,43 @@
-"""What the programs share on the command line: bad input is one line and exit code 2."""
+"""What every program shares on the command line: one policy for bad input and for stopping.
+
+- Bad input (a bad option or value, an invalid scenario, an output path that cannot be
+  written) is one line on stderr, ``PROG: error: ...``, and exit code 2, found before any
+  simulation where it can be known up front.
+- Ctrl-C ends with exit code 130 and SIGTERM with 143; both reach the program as a
+  KeyboardInterrupt, so it prints its summary and its logs are complete.
+- Drake's INFO lines are silent unless the program is asked for them (``--verbose``).
+"""
 
 from __future__ import annotations
 
 import argparse
+import contextlib
+import logging
 import math
+import pathlib
+import signal
+import sys
+from typing import Callable
+
+from diagrams.scenario import ScenarioError
+
+MAX_SEED = 2**32 - 1
 
 
 class UsageError(Exception):
     """Bad input: reported as one line on stderr with exit code 2."""
 
 
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, delivered like Ctrl-C so that summaries print and logs close."""
+
+
 class OneLineParser(argparse.ArgumentParser):
-    """argparse whose errors raise UsageError instead of printing usage and exiting."""
+    """argparse whose errors raise UsageError, and which takes no abbreviated options."""
+
+    def __init__(self, *args, **kwargs):
+        kwargs.setdefault("allow_abbrev", False)
+        super().__init__(*args, **kwargs)
 
     def error(self, message):
         raise UsageError(message)
@@ -33,7 +59,7 @@ def seed(text: str) -> int:
         value = int(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"must be a non-negative integer, got {text!r}") from None
-    if not 0 <= value < 2**32:
+    if not 0 <= value <= MAX_SEED:
         raise argparse.ArgumentTypeError(f"must be a non-negative integer below 2^32, got {text!r}")
     return value
 
@@ -48,6 +74,100 @@ def positive_float(text: str) -> float:
     return value
 
 
-def finite_or_none(x) -> float | None:
-    """A plain float for JSON, or None for a missing or non-finite value."""
-    return float(x) if x is not None and math.isfinite(x) else None
+def float_in(low: float, high: float, units: str = "") -> Callable[[str], float]:
+    """An argparse type: a finite number in [low, high]."""
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            value = math.nan
+        if not (math.isfinite(value) and low <= value <= high):
+            raise argparse.ArgumentTypeError(
+                f"must be a number from {low:g} to {high:g}{' ' + units if units else ''}, "
+                f"got {text!r}")
+        return value
+    return parse
+
+
+def int_in(low: int, high: int) -> Callable[[str], int]:
+    """An argparse type: an integer in [low, high]."""
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            value = None
+        if value is None or not low <= value <= high:
+            raise argparse.ArgumentTypeError(f"must be an integer from {low} to {high}, got {text!r}")
+        return value
+    return parse
+
+
+def check_output_file(path, option: str) -> pathlib.Path:
+    """Refuses (UsageError) an output file that cannot be written, before any work is done.
+
+    Creates the file's folder; leaves no file behind where there was none.
+    """
+    p = pathlib.Path(path)
+    if p.is_dir():
+        raise UsageError(f"{option} {path} is a folder, not a file")
+    existed = p.exists()
+    try:
+        p.parent.mkdir(parents=True, exist_ok=True)
+        with open(p, "a", encoding="utf-8"):
+            pass
+    except OSError as e:
+        raise UsageError(f"{option} {path} cannot be written: {e.strerror or e}") from None
+    if not existed:
+        p.unlink()
+    return p
+
+
+def check_output_folder(path, option: str) -> pathlib.Path:
+    """Refuses (UsageError) an output folder that cannot be created or written."""
+    p = pathlib.Path(path)
+    try:
+        p.mkdir(parents=True, exist_ok=True)
+        probe = p / ".write-check"
+        probe.write_text("")
+        probe.unlink()
+    except OSError as e:
+        raise UsageError(f"{option} {path} cannot be written: {e.strerror or e}") from None
+    return p
+
+
+def quiet_drake(verbose: bool = False) -> None:
+    """Drake's INFO lines (e.g. Meshcat's 'listening') only when asked for."""
+    logging.getLogger("drake").setLevel(logging.INFO if verbose else logging.WARNING)
+
+
+@contextlib.contextmanager
+def _sigterm_as_interrupt(received: list):
+    def handler(signum, frame):
+        received.append(signum)
+        raise Terminated()
+    try:
+        previous = signal.signal(signal.SIGTERM, handler)
+    except ValueError:  # not the main thread: leave SIGTERM alone
+        yield
+        return
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def run_program(body: Callable[[], int], *, prog: str) -> int:
+    """Runs a program's body under the policy above; returns its exit code."""
+    received: list = []
+    try:
+        with _sigterm_as_interrupt(received):
+            code = body()
+    except KeyboardInterrupt:
+        code = 130
+    except (UsageError, ScenarioError, OSError) as e:
+        text = " ".join(str(e).split()) or type(e).__name__
+        print(f"{prog}: error: {text}", file=sys.stderr)
+        return 2
+    if received:
+        return 143
+    return code

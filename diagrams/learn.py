@@ -7,11 +7,13 @@ from typing import Callable, Optional
 
 import numpy as np
 
-from diagrams.throw import ThrowResult, ThrowTask
+from diagrams.task import ThrowResult, ThrowTask
 from systems.learning import (FixedModelLearner, RefinedModelLearner, SessionResult, ThrowRecord,
                               run_session)
 
 METHODS = {"fixed": FixedModelLearner, "refined": RefinedModelLearner}
+TOLERANCE = 0.02  # the memo's success: within ±2 cm, half its 4 cm noise range [m]
+MAX_SEED = 2**32 - 1  # the largest camera seed (Drake's RandomGenerator takes 32 bits)
 
 
 @dataclasses.dataclass
@@ -33,7 +35,14 @@ class Session:
         return None if n is None else n + 1
 
 
-def learn(task: ThrowTask, method, *, max_throws: int = 12, tolerance: float = 0.02,
+def check_seeds(seed: int, max_throws: int) -> None:
+    """ValueError unless the seeds seed … seed + max_throws − 1 are all valid camera seeds."""
+    if not (0 <= seed and seed + max_throws - 1 <= MAX_SEED):
+        raise ValueError(f"a session of {max_throws} throws from seed {seed} uses seeds up to "
+                         f"{seed + max_throws - 1}; seeds end at {MAX_SEED}")
+
+
+def learn(task: ThrowTask, method, *, max_throws: int = 12, tolerance: float = TOLERANCE,
           seed: int = 0,
           on_throw: Optional[Callable[[ThrowRecord, ThrowResult], None]] = None,
           throws: Optional[list] = None, **learner_options) -> Session:
@@ -44,6 +53,7 @@ def learn(task: ThrowTask, method, *, max_throws: int = 12, tolerance: float = 0
     called as each throw lands. ``throws`` may be a list the caller owns, so the throws made
     so far survive a KeyboardInterrupt.
     """
+    check_seeds(seed, max_throws)
     if isinstance(method, str):
         if method not in METHODS:
             raise ValueError(f"unknown learning method {method!r}; use one of {sorted(METHODS)}")

@@ -1,120 +1,210 @@
 """A throwing scenario: the simulated robot's truth apart from the model's beliefs.
 
-Scenarios are dataclasses that Drake's ``yaml_load_typed`` reads; ``Scenario()`` is the
-default and needs no file. Its values are those of diagrams/scenarios/paper.yaml, which
-`analysis.calibrate` fitted to the memo's learning (the servo gains, the true link inertia
-and the motor's back-EMF; tests/test_scenarios.py checks that the two agree). Units are SI.
+Scenarios are dataclasses that Drake's ``yaml_load_typed`` reads. The fields have no
+defaults in Python: the default scenario is the file ``scenarios/paper.yaml``, which
+``analysis.calibrate`` writes (the fitted servo gain, true link inertia and back-EMF live
+there and nowhere else). A scenario file, or inline YAML text (``load_scenario(data=...)``),
+gives only what it changes; every other field keeps paper.yaml's value. Units are SI.
+
+Every scenario passes ``validate``: each number finite and inside the range that
+``RANGES`` states, so that a scenario that loads simulates to an outcome in bounded time.
 """
 
 
+import copy
 import dataclasses
+import functools
+import math
 import pathlib
 
+import yaml
 from pydrake.common.yaml import yaml_load_typed
 
 SCENARIO_DIR = pathlib.Path(__file__).with_name("scenarios")
+DEFAULT_SCENARIO = "paper"
+MAX_FILE_BYTES = 1_000_000  # a scenario is a few hundred bytes; refuse anything over 1 MB
 
 
 @dataclasses.dataclass
 class Truth:
     """The simulated robot: what really happens."""
 
-    link_inertia: float = 0.0374806216535444  # the link and rotor about the joint [kg m²]
-    torque_limit: float = 40.0  # the motor's stall torque, its saturation [N m]
-    motor_no_load_speed: float = 57.18923602858479  # back-EMF: no torque at this speed [rad/s]
-    ball_mass: float = 0.020  # [kg]
-    grip_friction: float = 0.3  # ball–rim Coulomb friction
-    grip_stiffness: float = 3.0e4  # ball–rim point-contact stiffness [N/m]
-    grip_dissipation: float = 2.0  # ball–rim Hunt–Crossley dissipation [s/m]
-    drag: bool = True  # quadratic air drag on the ball
-    drag_coefficient: float = 0.47  # a smooth sphere
-    air_density: float = 1.2  # [kg/m³]
-    camera_noise_sigma: float = 0.01  # σ of the camera's reading of the hit height [m]
+    link_inertia: float  # the link and rotor about the joint [kg m²]
+    torque_limit: float  # the motor's stall torque, its saturation [N m]
+    motor_no_load_speed: float  # back-EMF: no torque at this speed [rad/s] (.inf: none)
+    ball_mass: float  # [kg]
+    grip_friction: float  # ball–rim Coulomb friction
+    grip_stiffness: float  # ball–rim point-contact stiffness [N/m]
+    grip_dissipation: float  # ball–rim Hunt–Crossley dissipation [s/m]
+    drag: bool  # quadratic air drag on the ball
+    drag_coefficient: float  # Cd; 0.47 is a smooth sphere
+    air_density: float  # [kg/m³]
+    camera_noise_sigma: float  # σ of the camera's reading of the hit height [m]
 
 
 @dataclasses.dataclass
 class Model:
     """The model's beliefs (the inverse model Ŝ⁻¹ and the feedforward Î)."""
 
-    link_inertia: float = 0.020  # Î of Eq. 5 [kg m²]
-    link_length: float = 0.164  # shoulder to the ball [m]
-    release_angle_deg: float = 135.0  # assumed link angle at release [deg]
+    link_inertia: float  # Î of Eq. 5 [kg m²]
+    link_length: float  # shoulder to the ball [m]
+    release_angle_deg: float  # assumed link angle at release [deg]
 
 
 @dataclasses.dataclass
 class Servo:
     """The PD + feedforward servo of Eq. 5."""
 
-    kp: float = 15.32914495762032  # [N m/rad]
-    kv: float = 1.0  # [N m s/rad]
-    period: float = 1e-3  # servo sample period [s]
+    kp: float  # [N m/rad]
+    kv: float  # [N m s/rad]
+    period: float  # servo sample period [s]
 
 
 @dataclasses.dataclass
 class Target:
-    plate_x: float = 5.75  # shoulder to the plate's face, horizontally [m]
-    height: float = -0.9  # target height relative to the shoulder [m]
+    plate_x: float  # shoulder to the plate's face, horizontally [m]
+    height: float  # p_d: target height relative to the shoulder [m]
 
 
 @dataclasses.dataclass
 class Simulation:
-    time_step: float = 5e-5  # the plant's discrete step [s]
-    contact_approximation: str = "lagged"  # MultibodyPlantConfig.discrete_contact_approximation
-    sample_period: float = 1e-3  # the monitor's and release detector's sampling [s]
-    settle_time: float = 0.05  # the ball settles in the hole before the throw starts [s]
-    max_flight_time: float = 3.0  # after the swing; a throw still flying then is a miss [s]
+    time_step: float  # the plant's discrete step [s]
+    contact_approximation: str  # MultibodyPlantConfig.discrete_contact_approximation
+    sample_period: float  # the monitor's and release detector's sampling [s]
+    settle_time: float  # the ball settles in the hole before the throw starts [s]
+    max_flight_time: float  # after the swing; a throw still flying then is a miss [s]
 
 
 @dataclasses.dataclass
 class Scenario:
-    name: str = "paper"
-    truth: Truth = dataclasses.field(default_factory=Truth)
-    model: Model = dataclasses.field(default_factory=Model)
-    servo: Servo = dataclasses.field(default_factory=Servo)
-    target: Target = dataclasses.field(default_factory=Target)
-    simulation: Simulation = dataclasses.field(default_factory=Simulation)
+    name: str
+    truth: Truth
+    model: Model
+    servo: Servo
+    target: Target
+    simulation: Simulation
 
 
 class ScenarioError(ValueError):
     """A scenario file that cannot be read or holds invalid values."""
 
 
+# The ranges a scenario's numbers must lie in: (low, high, what the bounds mean). Both bounds
+# are inclusive unless the text says "above"/"below". They keep every throw physical and its
+# cost bounded: the simulated time of a throw is at most settle + c + flight
+# (0.5 + 5 + 5 s), its step count at most that over the smallest step (1.05e6 steps).
+RANGES = {
+    "truth.link_inertia": (1e-4, 1.0, "kg m²"),
+    "truth.torque_limit": (0.01, 1000.0, "N m"),
+    "truth.motor_no_load_speed": (1.0, math.inf, "rad/s (.inf: no back-EMF)"),
+    "truth.ball_mass": (1e-3, 1.0, "kg"),
+    "truth.grip_friction": (0.0, 2.0, ""),
+    "truth.grip_stiffness": (100.0, 1e7, "N/m"),
+    "truth.grip_dissipation": (0.0, 100.0, "s/m"),
+    "truth.drag_coefficient": (0.0, 2.0, ""),
+    "truth.air_density": (0.0, 5.0, "kg/m³"),
+    "truth.camera_noise_sigma": (0.0, 1.0, "m"),
+    "model.link_inertia": (1e-4, 1.0, "kg m²"),
+    "model.link_length": (0.01, 2.0, "m"),
+    "model.release_angle_deg": (91.0, 179.0, "deg (a throw upward, toward the plate)"),
+    "servo.kp": (0.0, 1e4, "N m/rad"),
+    "servo.kv": (0.0, 1e3, "N m s/rad"),
+    "servo.period": (1e-4, 1e-2, "s"),
+    "target.plate_x": (0.5, 20.0, "m"),
+    "target.height": (-3.9, 3.9, "m (on the 8 m plate, centred at the shoulder's height)"),
+    "simulation.time_step": (1e-5, 1e-3, "s"),
+    "simulation.sample_period": (1e-4, 1e-2, "s"),
+    "simulation.settle_time": (0.0, 0.5, "s"),
+    "simulation.max_flight_time": (0.1, 5.0, "s"),
+}
+CONTACT_APPROXIMATIONS = ("sap", "similar", "lagged")  # TAMSI is deprecated in Drake 1.51
+
+
+def _number(name: str, value) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ScenarioError(f"{name} must be a number, got {value!r}")
+    low, high, units = RANGES[name]
+    value = float(value)
+    if math.isnan(value) or not (low <= value <= high) or (
+            math.isinf(value) and not math.isinf(high)):
+        shown = "inf" if math.isinf(high) else f"{high:g}"
+        raise ScenarioError(f"{name} must be between {low:g} and {shown} {units}".rstrip()
+                            + f", got {value!r}")
+    return value
+
+
 def validate(scenario: Scenario) -> Scenario:
-    positive = {
-        "truth.link_inertia": scenario.truth.link_inertia,
-        "truth.torque_limit": scenario.truth.torque_limit,
-        "truth.motor_no_load_speed": scenario.truth.motor_no_load_speed,
-        "truth.ball_mass": scenario.truth.ball_mass,
-        "truth.grip_stiffness": scenario.truth.grip_stiffness,
-        "model.link_inertia": scenario.model.link_inertia,
-        "model.link_length": scenario.model.link_length,
-        "servo.period": scenario.servo.period,
-        "target.plate_x": scenario.target.plate_x,
-        "simulation.time_step": scenario.simulation.time_step,
-        "simulation.sample_period": scenario.simulation.sample_period,
-        "simulation.max_flight_time": scenario.simulation.max_flight_time,
-    }
-    non_negative = {
-        "truth.grip_friction": scenario.truth.grip_friction,
-        "truth.grip_dissipation": scenario.truth.grip_dissipation,
-        "truth.drag_coefficient": scenario.truth.drag_coefficient,
-        "truth.air_density": scenario.truth.air_density,
-        "truth.camera_noise_sigma": scenario.truth.camera_noise_sigma,
-        "servo.kp": scenario.servo.kp,
-        "servo.kv": scenario.servo.kv,
-        "simulation.settle_time": scenario.simulation.settle_time,
-    }
-    approximations = ("tamsi", "sap", "similar", "lagged")
-    if scenario.simulation.contact_approximation not in approximations:
-        raise ScenarioError(f"simulation.contact_approximation must be one of {approximations}, "
-                            f"got {scenario.simulation.contact_approximation!r}")
-    for name, value in positive.items():
-        if not value > 0:
-            raise ScenarioError(f"{name} must be positive, got {value}")
-    for name, value in non_negative.items():
-        if not value >= 0:
-            raise ScenarioError(f"{name} must not be negative, got {value}")
+    """Checks every field of scenario (ranges in RANGES); returns it, or raises ScenarioError."""
+    if not isinstance(scenario.name, str) or not scenario.name.strip() or len(scenario.name) > 100 \
+            or not scenario.name.isprintable():
+        raise ScenarioError(f"name must be a printable string of 1 to 100 characters, "
+                            f"got {scenario.name!r}")
+    for name in RANGES:
+        section, field = name.split(".")
+        _number(name, getattr(getattr(scenario, section), field))
+    if not isinstance(scenario.truth.drag, bool):
+        raise ScenarioError(f"truth.drag must be true or false, got {scenario.truth.drag!r}")
+    sim = scenario.simulation
+    if sim.contact_approximation not in CONTACT_APPROXIMATIONS:
+        raise ScenarioError(f"simulation.contact_approximation must be one of "
+                            f"{', '.join(CONTACT_APPROXIMATIONS)}, got {sim.contact_approximation!r}")
+    for name, period in [("servo.period", scenario.servo.period),
+                         ("simulation.sample_period", sim.sample_period)]:
+        if period < sim.time_step:
+            raise ScenarioError(f"{name} ({period:g} s) must not be shorter than "
+                                f"simulation.time_step ({sim.time_step:g} s)")
     return scenario
+
+
+class _NoDuplicatesLoader(yaml.SafeLoader):
+    """PyYAML's safe loader, refusing a mapping that repeats a key."""
+
+    def construct_mapping(self, node, deep=False):
+        seen = set()
+        for key_node, _ in node.value:
+            key = self.construct_object(key_node, deep=True)
+            if key in seen:
+                raise ScenarioError(f"duplicate key {key!r} (line {key_node.start_mark.line + 1})")
+            seen.add(key)
+        return super().construct_mapping(node, deep=deep)
+
+
+def _check_text(text: str) -> None:
+    """Refuses duplicate keys (PyYAML and Drake would keep the last one silently)."""
+    try:
+        yaml.load(text, Loader=_NoDuplicatesLoader)
+    except ScenarioError:
+        raise
+    except yaml.YAMLError as e:
+        first = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
+        raise ScenarioError(first) from None
+
+
+def _from_dict(d: dict) -> Scenario:
+    """A complete scenario from a plain dict (every field present)."""
+    sections = {f.name: f.type for f in dataclasses.fields(Scenario)}
+    types = dict(truth=Truth, model=Model, servo=Servo, target=Target, simulation=Simulation)
+    return Scenario(name=d["name"], **{k: types[k](**d[k]) for k in sections if k != "name"})
+
+
+@functools.lru_cache(maxsize=None)
+def _default() -> Scenario:
+    path = SCENARIO_DIR / f"{DEFAULT_SCENARIO}.yaml"
+    text = path.read_text(encoding="utf-8")
+    _check_text(text)
+    plain = yaml.load(text, Loader=_NoDuplicatesLoader)
+    try:
+        skeleton = _from_dict(plain)
+    except (KeyError, TypeError) as e:
+        raise ScenarioError(f"{path} must give every field: {e}") from None
+    # Read again through Drake's typed loader, so the default is type-checked too.
+    return validate(yaml_load_typed(data=text, defaults=skeleton,
+                                    allow_schema_with_no_yaml=False))
+
+
+def default_scenario() -> Scenario:
+    """The default scenario: a fresh copy of scenarios/paper.yaml."""
+    return copy.deepcopy(_default())
 
 
 def scenario_path(name_or_path: str | pathlib.Path) -> pathlib.Path:
@@ -125,16 +215,54 @@ def scenario_path(name_or_path: str | pathlib.Path) -> pathlib.Path:
     return path
 
 
-def load_scenario(path: str | pathlib.Path | None = None) -> Scenario:
-    """The scenario in a YAML file, a named file in diagrams/scenarios/, or the default."""
-    if path is None:
-        return Scenario()
-    path = scenario_path(path)
+def _read(path: pathlib.Path) -> str:
     try:
-        scenario = yaml_load_typed(schema=Scenario, filename=str(path))
+        size = path.stat().st_size
+        if path.is_dir():
+            raise ScenarioError(f"scenario {path} is a folder, not a file")
+        if size > MAX_FILE_BYTES:
+            raise ScenarioError(f"scenario file {path} is {size} bytes; the limit is "
+                                f"{MAX_FILE_BYTES} bytes")
+        with open(path, "rb") as f:
+            raw = f.read(MAX_FILE_BYTES + 1)
     except FileNotFoundError:
         raise ScenarioError(f"scenario file not found: {path}") from None
-    except Exception as e:  # yaml_load_typed raises RuntimeError with a long message
+    except OSError as e:
+        raise ScenarioError(f"cannot read scenario file {path}: {e.strerror}") from None
+    if len(raw) > MAX_FILE_BYTES:
+        raise ScenarioError(f"scenario file {path} is over the limit of {MAX_FILE_BYTES} bytes")
+    try:
+        return raw.decode("utf-8")
+    except UnicodeDecodeError:
+        raise ScenarioError(f"invalid scenario file {path}: not UTF-8 text") from None
+
+
+def load_scenario(filename: str | pathlib.Path | None = None, *, data: str | None = None) -> Scenario:
+    """The scenario in a YAML file (or NAME in diagrams/scenarios/), in YAML text, or the default.
+
+    Fields the YAML leaves out keep the default scenario's values.
+    """
+    if filename is not None and data is not None:
+        raise ValueError("give a scenario file or YAML text, not both")
+    if filename is None and data is None:
+        return default_scenario()
+    where = "scenario text"
+    if filename is not None:
+        path = scenario_path(filename)
+        where = f"scenario file {path}"
+        data = _read(path)
+    elif len(data.encode("utf-8")) > MAX_FILE_BYTES:
+        raise ScenarioError(f"scenario text is over the limit of {MAX_FILE_BYTES} bytes")
+    if not data.strip():
+        raise ScenarioError(f"invalid {where}: it is empty")
+    try:
+        _check_text(data)
+        scenario = yaml_load_typed(data=data, defaults=default_scenario())
+    except ScenarioError as e:
+        raise ScenarioError(f"invalid {where}: {e}") from None
+    except Exception as e:  # yaml_load_typed raises RuntimeError/TypeError with a long message
         first = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
-        raise ScenarioError(f"invalid scenario file {path}: {first}") from None
+        raise ScenarioError(f"invalid {where}: {first}") from None
+    if not isinstance(scenario, Scenario):
+        raise ScenarioError(f"invalid {where}: not a mapping of scenario fields")
     return validate(scenario)

@@ -17,8 +17,7 @@ import dataclasses
 
 import numpy as np
 
-# Peak of the normalised quintic's derivative, d/ds (10s³ − 15s⁴ + 6s⁵) at s = 1/2.
-QUINTIC_PEAK_VELOCITY = 15.0 / 8.0
+from systems.swing import END_ANGLE_DEG, QUINTIC_PEAK_VELOCITY, START_ANGLE_DEG
 
 
 @dataclasses.dataclass(frozen=True)
@@ -28,11 +27,11 @@ class ThrowModel:
     All lengths are in the shoulder frame: x toward the plate, z up.
     """
 
-    link_length: float = 0.164  # shoulder to ball centre, as the model believes [m]
+    link_length: float  # shoulder to ball centre, as the model believes [m]
+    plate_x: float  # horizontal distance shoulder -> plate [m]
     release_angle_deg: float = 135.0  # link angle at release, as assumed [deg]
-    start_angle_deg: float = 225.0
-    end_angle_deg: float = 45.0
-    plate_x: float = 5.75  # horizontal distance shoulder -> plate [m]
+    start_angle_deg: float = START_ANGLE_DEG
+    end_angle_deg: float = END_ANGLE_DEG
     gravity: float = 9.81
 
     # -- geometry of the assumed release --------------------------------------

@@ -12,6 +12,12 @@ from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem
 from systems.contacts import find_contact
 
 
+def seat_in_world(seat_in_link, q: float) -> np.ndarray:
+    """The seat's position in the world for link angle q (the joint turns about −y)."""
+    x, y, z = seat_in_link
+    return np.array([np.cos(q) * x - np.sin(q) * z, y, np.sin(q) * x + np.cos(q) * z])
+
+
 class Release(enum.IntEnum):
     SEATED = 0
     LEAVING = 1
@@ -67,8 +73,7 @@ class ReleaseDetector(LeafSystem):
 
     def seat_in_world(self, q: float) -> np.ndarray:
         """The seat's position for link angle q (the joint turns about −y)."""
-        x, y, z = self.seat_in_link
-        return np.array([np.cos(q) * x - np.sin(q) * z, y, np.sin(q) * x + np.cos(q) * z])
+        return seat_in_world(self.seat_in_link, q)
 
     def _update(self, context, discrete_state):
         s = discrete_state.get_mutable_vector(self._state)

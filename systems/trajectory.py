@@ -2,17 +2,11 @@
 
 from __future__ import annotations
 
-import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
+from systems.swing import END_ANGLE, START_ANGLE, quintic
 
-def quintic(s: float) -> tuple[float, float, float]:
-    """Normalised rest-to-rest quintic h(s) = 10s³ − 15s⁴ + 6s⁵ and its first two derivatives."""
-    s = min(max(s, 0.0), 1.0)
-    h = s**3 * (10 - 15 * s + 6 * s**2)
-    dh = 30 * s**2 * (1 - s) ** 2
-    ddh = 60 * s * (1 - s) * (1 - 2 * s)
-    return h, dh, ddh
+__all__ = ["QuinticTrajectory", "quintic"]
 
 
 class QuinticTrajectory(LeafSystem):
@@ -33,8 +27,8 @@ class QuinticTrajectory(LeafSystem):
     ``desired_state`` is [θd, θ̇d] (rad, rad/s); ``desired_acceleration`` is [θ̈d] (rad/s²).
     """
 
-    def __init__(self, *, start_angle: float = np.radians(225.0),
-                 end_angle: float = np.radians(45.0), c: float = 0.138, t0: float = 0.0):
+    def __init__(self, *, start_angle: float = START_ANGLE, end_angle: float = END_ANGLE,
+                 c: float = 0.138, t0: float = 0.0):
         super().__init__()
         self.desired_state_port = self.DeclareVectorOutputPort(
             "desired_state", 2, self._calc_state)

@@ -1,0 +1,128 @@
+"""The throwing robot as one Drake Diagram: the memo's block diagram, wired.
+
+``build_diagram(scenario)`` adds the robot's plant (``diagrams.robot``) and wires it to the
+trajectory source, the PD + feedforward servo, the motor's envelope, air drag, the release
+detector, the camera's noise and the plate monitor, with loggers of the arm, the desired
+trajectory and the servo's torque. ``write_graphviz`` exports it.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import pathlib
+import shutil
+import subprocess
+
+from pydrake.common import RandomDistribution
+from pydrake.geometry import Meshcat, MeshcatVisualizer, MeshcatVisualizerParams
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import LogVectorOutput, RandomSource
+
+from diagrams.robot import RobotPlant, add_robot_plant
+from diagrams.scenario import Scenario
+from systems.controller import PdFeedforwardController
+from systems.drag import QuadraticDrag
+from systems.motor import make_motor
+from systems.plate_monitor import PlateImpactMonitor
+from systems.release_detector import ReleaseDetector
+from systems.swing import END_ANGLE, START_ANGLE
+from systems.trajectory import QuinticTrajectory
+
+LOG_PERIOD = 1e-3  # the arm's and the desired trajectory's loggers [s]
+
+
+@dataclasses.dataclass
+class ThrowDiagram:
+    """The built Diagram and the named systems inside it that a throw sets or reads."""
+
+    diagram: object
+    robot: RobotPlant
+    trajectory: QuinticTrajectory
+    controller: PdFeedforwardController
+    release: ReleaseDetector
+    camera_noise: RandomSource
+    monitor: PlateImpactMonitor
+    arm_log: object  # VectorLogSink of the arm's [θ, θ̇]
+    desired_log: object  # VectorLogSink of [θd, θ̇d]
+    torque_log: object  # VectorLogSink of the servo's commanded torque, at its samples
+    meshcat_visualizer: object = None
+
+
+def build_diagram(scenario: Scenario, *, meshcat: Meshcat | None = None) -> ThrowDiagram:
+    """Wires the throwing robot of the scenario (and a Meshcat visualizer, if given)."""
+    truth, sim = scenario.truth, scenario.simulation
+    builder = DiagramBuilder()
+    robot = add_robot_plant(builder, scenario)
+    plant, arm, ball = robot.plant, robot.arm, robot.ball
+
+    trajectory = builder.AddNamedSystem(
+        "trajectory", QuinticTrajectory(start_angle=START_ANGLE, end_angle=END_ANGLE))
+    controller = builder.AddNamedSystem("controller", PdFeedforwardController(
+        kp=scenario.servo.kp, kv=scenario.servo.kv, inertia_hat=scenario.model.link_inertia,
+        period=scenario.servo.period))
+    builder.Connect(plant.get_state_output_port(arm), controller.arm_state_port)
+    builder.Connect(trajectory.desired_state_port, controller.desired_state_port)
+    builder.Connect(trajectory.desired_acceleration_port, controller.desired_acceleration_port)
+    motor = builder.AddSystem(make_motor(stall_torque=truth.torque_limit,
+                                         no_load_speed=truth.motor_no_load_speed))
+    builder.Connect(controller.torque_port, motor.GetInputPort("torque_command"))
+    builder.Connect(plant.get_state_output_port(arm), motor.GetInputPort("arm_state"))
+    builder.Connect(motor.GetOutputPort("torque"), plant.get_actuation_input_port(arm))
+
+    if truth.drag:
+        drag = builder.AddNamedSystem("drag", QuadraticDrag(
+            body_index=robot.ball_body.index(), air_density=truth.air_density,
+            drag_coefficient=truth.drag_coefficient, radius=robot.ball_radius,
+            period=sim.sample_period))
+        builder.Connect(plant.get_state_output_port(ball), drag.ball_state_port)
+        builder.Connect(drag.spatial_forces_port, plant.get_applied_spatial_force_input_port())
+
+    release = builder.AddNamedSystem("release_detector", ReleaseDetector(
+        ball_body=robot.ball_body.index(), link_body=robot.link_body.index(),
+        seat_in_link=robot.seat_in_link, period=sim.sample_period))
+    builder.Connect(plant.get_contact_results_output_port(), release.contact_results_port)
+    builder.Connect(plant.get_state_output_port(arm), release.arm_state_port)
+    builder.Connect(plant.get_state_output_port(ball), release.ball_state_port)
+
+    # One unit Gaussian per throw: the interval is longer than any throw, and the seed of the
+    # noise source's random context picks the sample.
+    noise = builder.AddNamedSystem("camera_noise", RandomSource(
+        RandomDistribution.kGaussian, 1, 1e3))
+    monitor = builder.AddNamedSystem("plate_monitor", PlateImpactMonitor(
+        ball_body=robot.ball_body.index(), plate_body=robot.plate_body.index(),
+        plate_face_x=scenario.target.plate_x, ball_radius=robot.ball_radius,
+        camera_sigma=truth.camera_noise_sigma, period=sim.sample_period))
+    builder.Connect(plant.get_contact_results_output_port(), monitor.contact_results_port)
+    builder.Connect(plant.get_state_output_port(ball), monitor.ball_state_port)
+    builder.Connect(noise.get_output_port(0), monitor.camera_noise_port)
+
+    arm_log = LogVectorOutput(plant.get_state_output_port(arm), builder, LOG_PERIOD)
+    arm_log.set_name("arm_log")
+    desired_log = LogVectorOutput(trajectory.desired_state_port, builder, LOG_PERIOD)
+    desired_log.set_name("desired_log")
+    torque_log = LogVectorOutput(controller.torque_port, builder, scenario.servo.period)
+    torque_log.set_name("torque_log")
+
+    visualizer = None
+    if meshcat is not None:
+        visualizer = MeshcatVisualizer.AddToBuilder(
+            builder, robot.scene_graph, meshcat, MeshcatVisualizerParams(publish_period=1 / 120))
+    diagram = builder.Build()
+    diagram.set_name("ball_throwing_robot")
+    return ThrowDiagram(diagram=diagram, robot=robot, trajectory=trajectory,
+                        controller=controller, release=release, camera_noise=noise,
+                        monitor=monitor, arm_log=arm_log, desired_log=desired_log,
+                        torque_log=torque_log, meshcat_visualizer=visualizer)
+
+
+def write_graphviz(diagram, path) -> list[str]:
+    """Writes the diagram's graphviz to path, and an SVG beside it when `dot` exists."""
+    path = pathlib.Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(diagram.GetGraphvizString(max_depth=1))
+    written = [str(path)]
+    if shutil.which("dot"):
+        svg = path.with_suffix(".svg")
+        subprocess.run(["dot", "-Tsvg", str(path), "-o", str(svg)], check=True)
+        written.append(str(svg))
+    return written

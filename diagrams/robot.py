@@ -1,0 +1,116 @@
+"""The throwing robot's plant: the arm, the ball and the plate, and their initial state.
+
+``add_robot_plant`` parses the models of ``sdf/`` into a MultibodyPlant with the scenario's
+truth (time step, contact approximation, grip contact, effort limit, plate distance);
+``set_initial_state`` gives a plant Context the truth's masses and inertias and the state
+every throw starts from: the arm at rest at 225°, the ball at rest in its seat.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+from pydrake.geometry import ProximityProperties, RoleAssign
+from pydrake.math import RigidTransform
+from pydrake.multibody.math import SpatialVelocity
+from pydrake.multibody.plant import AddMultibodyPlant, CoulombFriction, MultibodyPlantConfig
+from pydrake.multibody.tree import RotationalInertia, SpatialInertia
+
+from diagrams.scenario import Scenario, ScenarioError
+from sdf import make_parser
+from sdf.make_arm import SEAT_FRAME
+from systems.release_detector import seat_in_world
+from systems.swing import START_ANGLE
+
+
+@dataclasses.dataclass
+class RobotPlant:
+    """The finalized plant of the throwing robot and its named parts."""
+
+    plant: object  # MultibodyPlant
+    scene_graph: object  # SceneGraph
+    arm: object  # ModelInstanceIndex of the arm
+    ball: object  # ModelInstanceIndex of the ball
+    link_body: object  # the arm's link (RigidBody)
+    ball_body: object
+    plate_body: object
+    shoulder: object  # the revolute joint; its angle is the memo's θ
+    seat_in_link: np.ndarray  # the ball's seated centre in the link frame [m], from the SDF
+    ball_radius: float  # [m], from the ball's collision sphere
+
+
+def _set_contact(scene_graph, plant, geometry_id, *, friction, stiffness, dissipation):
+    inspector = scene_graph.model_inspector()
+    props = ProximityProperties(inspector.GetProximityProperties(geometry_id))
+    for name, value in [("coulomb_friction", CoulombFriction(friction, friction)),
+                        ("point_contact_stiffness", stiffness),
+                        ("hunt_crossley_dissipation", dissipation)]:
+        if props.HasProperty("material", name):
+            props.UpdateProperty("material", name, value)
+        else:
+            props.AddProperty("material", name, value)
+    scene_graph.AssignRole(plant.get_source_id(), geometry_id, props, RoleAssign.kReplace)
+
+
+def add_robot_plant(builder, scenario: Scenario) -> RobotPlant:
+    """Adds the arm, ball and plate (with the scenario's truth) to builder, and finalizes."""
+    truth, sim = scenario.truth, scenario.simulation
+    plant, scene_graph = AddMultibodyPlant(MultibodyPlantConfig(
+        time_step=sim.time_step, discrete_contact_approximation=sim.contact_approximation),
+        builder)
+    plant.set_name("plant")
+    scene_graph.set_name("scene_graph")
+    parser = make_parser(plant)
+    (arm,) = parser.AddModelsFromUrl("package://throwing/arm.sdf")
+    (ball,) = parser.AddModelsFromUrl("package://throwing/ball.sdf")
+    (plate,) = parser.AddModelsFromUrl("package://throwing/plate.sdf")
+    link_body = plant.GetBodyByName("link", arm)
+    ball_body = plant.GetBodyByName("ball", ball)
+    plate_body = plant.GetBodyByName("plate", plate)
+    plant.WeldFrames(plant.world_frame(), plate_body.body_frame(),
+                     RigidTransform([scenario.target.plate_x, 0.0, 0.0]))
+    plant.GetJointActuatorByName("shoulder", arm).set_effort_limit(truth.torque_limit)
+    # The grip: ball and rim get the same material, so the pair's combined friction and
+    # dissipation are the scenario's, and its combined (series) stiffness is too.
+    grip = dict(friction=truth.grip_friction, stiffness=2 * truth.grip_stiffness,
+                dissipation=truth.grip_dissipation)
+    for body in (link_body, ball_body):
+        for gid in plant.GetCollisionGeometriesForBody(body):
+            _set_contact(scene_graph, plant, gid, **grip)
+    (ball_geometry,) = plant.GetCollisionGeometriesForBody(ball_body)
+    ball_radius = scene_graph.model_inspector().GetShape(ball_geometry).radius()
+    seat = plant.GetFrameByName(SEAT_FRAME, arm)
+    if seat.body().index() != link_body.index():
+        raise RuntimeError(f"the arm's {SEAT_FRAME} frame is not on its link")
+    plant.Finalize()
+    return RobotPlant(plant=plant, scene_graph=scene_graph, arm=arm, ball=ball,
+                      link_body=link_body, ball_body=ball_body, plate_body=plate_body,
+                      shoulder=plant.GetJointByName("shoulder", arm),
+                      seat_in_link=seat.GetFixedPoseInBodyFrame().translation().copy(),
+                      ball_radius=float(ball_radius))
+
+
+def set_initial_state(robot: RobotPlant, plant_context, scenario: Scenario) -> None:
+    """The truth's link inertia and ball mass, the arm at rest at 225°, the ball in its seat."""
+    truth = scenario.truth
+    # The truth's link inertia about the joint, keeping the SDF's mass and COM.
+    M = robot.link_body.CalcSpatialInertiaInBodyFrame(plant_context)
+    com = M.get_com()
+    I_com = M.CalcRotationalInertia().ShiftToCenterOfMass(M.get_mass(), com)
+    moments = np.diag(I_com.CopyToFullMatrix3()).copy()
+    offset = M.get_mass() * (com[0] ** 2 + com[2] ** 2)
+    moments[1] = truth.link_inertia - offset
+    if moments[1] <= 0:
+        raise ScenarioError(f"truth.link_inertia {truth.link_inertia} kg m² is below the "
+                            f"{offset:.4f} kg m² that the link's mass and centre of mass give")
+    moments[2] = max(moments[2], moments[1])
+    robot.link_body.SetSpatialInertiaInBodyFrame(plant_context, SpatialInertia.MakeFromCentralInertia(
+        M.get_mass(), com, RotationalInertia(*moments)))
+    robot.ball_body.SetSpatialInertiaInBodyFrame(
+        plant_context, SpatialInertia.SolidSphereWithMass(truth.ball_mass, robot.ball_radius))
+    robot.shoulder.set_angle(plant_context, START_ANGLE)
+    robot.shoulder.set_angular_rate(plant_context, 0.0)
+    robot.plant.SetFreeBodyPose(plant_context, robot.ball_body,
+                                RigidTransform(seat_in_world(robot.seat_in_link, START_ANGLE)))
+    robot.plant.SetFreeBodySpatialVelocity(plant_context, robot.ball_body, SpatialVelocity.Zero())

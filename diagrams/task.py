@@ -1,0 +1,263 @@
+"""The whole robot as the memo's system S(c): a command in, a ThrowResult out.
+
+``ThrowTask`` builds the diagram of ``diagrams.diagram`` once and runs each throw from a
+clone of one prepared Context (the truth's masses and inertias, the arm at 225°, the ball
+seated): ``task.throw(c, seed=...)`` returns the ThrowResult; ``task.simulate(c, ...)``
+returns it with the throw's final Context, for whoever reads the loggers. A ``ThrowLog``
+passed to the task gets every throw as a JSON line as it lands.
+
+Names follow the memo: command c (the throw's duration, s), performance p (the hit height,
+m), error e = p − p_d.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import pathlib
+
+import numpy as np
+from pydrake.common import RandomGenerator
+from pydrake.geometry import Meshcat
+from pydrake.systems.analysis import Simulator
+
+from diagrams.diagram import ThrowDiagram, build_diagram
+from diagrams.robot import set_initial_state
+from diagrams.scenario import Scenario, default_scenario
+from systems.ballistic_model import ThrowModel
+from systems.plate_monitor import Impact
+from systems.release_detector import Release
+
+# The commands the robot runs: a swing of 10 ms to 5 s. Outside, a throw is refused as an
+# outcome ("out_of_range") without simulating. Inside, 20–80 ms give arm failures,
+# 100–180 ms hits and 200 ms and more misses (default scenario): all outcomes.
+COMMAND_RANGE = (0.010, 5.0)  # [s]
+RELEASE_GRACE = 0.5  # after the swing, a ball still seated is "never released" [s]
+# A throw whose arm strays this far from its trajectory, and whose ball misses, is an arm failure.
+ARM_FAILURE_TRACKING_ERROR = math.radians(30.0)
+STATUSES = ("hit", "missed_plate", "never_released", "arm_failure", "out_of_range")
+
+
+def model_of(scenario: Scenario) -> ThrowModel:
+    """The model Ŝ that the scenario's robot believes in."""
+    return ThrowModel(link_length=scenario.model.link_length,
+                      release_angle_deg=scenario.model.release_angle_deg,
+                      plate_x=scenario.target.plate_x)
+
+
+def finite_or_none(x) -> float | None:
+    """A plain float for JSON, or None for a missing or non-finite value."""
+    return float(x) if x is not None and math.isfinite(x) else None
+
+
+@dataclasses.dataclass
+class ThrowResult:
+    """One throw: the command and what the diagram measured (SI units)."""
+
+    command: float  # c, the throw's duration [s]
+    status: str  # one of STATUSES
+    seed: int
+    target_height: float
+    hit_height: float | None = None  # the camera's reading, with noise [m]
+    hit_height_true: float | None = None  # where the ball really touched [m]
+    release_angle: float | None = None  # link angle θ at release [rad]
+    release_time: float | None = None  # after the swing began [s]
+    release_speed: float | None = None  # [m/s]
+    release_flight_angle: float | None = None  # the ball's direction above horizontal [rad]
+    flight_time: float | None = None  # release to impact [s]
+    message: str = ""
+
+    @property
+    def error(self) -> float | None:
+        """e = p − p_d (Eq. 16/18)."""
+        return None if self.hit_height is None else self.hit_height - self.target_height
+
+    @property
+    def p(self) -> np.ndarray | None:
+        """The performance p as the learners read it (None unless the ball hit)."""
+        return None if self.hit_height is None else np.array([self.hit_height])
+
+    def to_json(self) -> dict:
+        def deg(x):
+            return None if x is None else math.degrees(x)
+        return dict(command_ms=finite_or_none(self.command * 1e3), status=self.status,
+                    seed=self.seed, hit_height_m=self.hit_height,
+                    hit_height_true_m=self.hit_height_true,
+                    target_height_m=self.target_height, error_m=self.error,
+                    release_angle_deg=deg(self.release_angle),
+                    release_time_ms=None if self.release_time is None else self.release_time * 1e3,
+                    release_speed_mps=self.release_speed,
+                    release_flight_angle_deg=deg(self.release_flight_angle),
+                    flight_time_s=self.flight_time, message=self.message)
+
+
+class ThrowLog:
+    """A JSON-lines file of throws, opened at its first line and flushed after each.
+
+    A run that throws nothing writes nothing; an interrupted one keeps every throw it made.
+    Use it as a context manager, or call close().
+    """
+
+    def __init__(self, path):
+        self.path, self._file = pathlib.Path(path), None
+
+    def write(self, record: dict) -> None:
+        if self._file is None:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            self._file = open(self.path, "a", encoding="utf-8")
+        self._file.write(json.dumps(record, allow_nan=False) + "\n")
+        self._file.flush()
+
+    def close(self) -> None:
+        if self._file is not None:
+            self._file.close()
+            self._file = None
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
+def _is_arm_failure(error: RuntimeError) -> bool:
+    """Whether a simulator failure means the arm failed (it left every physical bound), not a bug."""
+    text = str(error)
+    return any(marker in text for marker in (
+        "discrete update", "Newton", "failed to converge", "did not converge",
+        "non-finite", "NaN", "nan", "SAP", "contact solver"))
+
+
+class ThrowTask:
+    """The whole robot as the memo's system S(c): command in, measured hit height out.
+
+    The diagram is built once; each throw clones a prepared default Context, sets the
+    command c and the camera's seed in it, and simulates until the plate monitor or the
+    release detector ends the throw, or the flight times out.
+    """
+
+    def __init__(self, scenario: Scenario | None = None, *, meshcat: Meshcat | None = None,
+                 log: ThrowLog | None = None):
+        self.scenario = scenario if scenario is not None else default_scenario()
+        self.model = model_of(self.scenario)
+        self.meshcat = meshcat
+        self.log = log
+        self.parts: ThrowDiagram = build_diagram(self.scenario, meshcat=meshcat)
+        self.diagram = self.parts.diagram
+        self._default_context = self.diagram.CreateDefaultContext()
+        robot = self.parts.robot
+        set_initial_state(robot, robot.plant.GetMyMutableContextFromRoot(self._default_context),
+                          self.scenario)
+
+    @property
+    def c0(self) -> float:
+        """The inverse model's first command c₀ = Ŝ⁻¹(p_d) [s]; ValueError if out of reach."""
+        return float(self.model.S_hat_inv(self.scenario.target.height)[0])
+
+    def default_context(self):
+        """A clone of the prepared Context every throw starts from."""
+        return self._default_context.Clone()
+
+    def throw(self, c: float, *, seed: int = 0) -> ThrowResult:
+        """Simulates one throw with duration c [s]."""
+        return self.simulate(c, seed=seed)[0]
+
+    __call__ = throw
+
+    def simulate(self, c: float, *, seed: int = 0):
+        """One throw: (ThrowResult, the Context at its end, or None if it was not simulated)."""
+        c = float(np.asarray(c, dtype=float).reshape(-1)[0])
+        target = self.scenario.target.height
+        low, high = COMMAND_RANGE
+        if not (low <= c <= high):
+            result = ThrowResult(command=c, status="out_of_range", seed=seed, target_height=target,
+                                 message=f"the robot runs commands of {low * 1e3:g} ms to "
+                                         f"{high * 1e3:g} ms, not {c * 1e3:g} ms")
+            self._log(result)
+            return result, None
+        p, sim = self.parts, self.scenario.simulation
+        context = self._default_context.Clone()
+        # The seed draws the camera's noise; only the noise source is randomized, so the
+        # prepared plant state stays as it is.
+        noise = p.camera_noise
+        noise.SetRandomContext(noise.GetMyMutableContextFromRoot(context), RandomGenerator(int(seed)))
+        t0 = sim.settle_time
+        p.trajectory.set_command(p.trajectory.GetMyMutableContextFromRoot(context), c, t0)
+        p.release.set_deadline(p.release.GetMyMutableContextFromRoot(context),
+                               t0 + c + RELEASE_GRACE)
+        simulator = Simulator(self.diagram, context)
+        simulator.Initialize()
+        if self.meshcat is not None:
+            self.meshcat.StartRecording(frames_per_second=120)
+        message = ""
+        try:
+            status = simulator.AdvanceTo(t0 + c + sim.max_flight_time)
+            if status.reason() != status.reason().kReachedBoundaryTime:
+                message = status.FormatMessage()
+        except RuntimeError as e:
+            if not _is_arm_failure(e):
+                raise
+            result = ThrowResult(command=c, status="arm_failure", seed=seed, target_height=target,
+                                 message=str(e).strip().splitlines()[0])
+            self._log(result)
+            return result, context
+        finally:
+            if self.meshcat is not None:
+                self.meshcat.StopRecording()
+                self.meshcat.PublishRecording()
+        result = self._result(context, c, seed, t0, message)
+        self._log(result)
+        return result, context
+
+    def _log(self, result: ThrowResult) -> None:
+        if self.log is not None:
+            self.log.write(dict(scenario=self.scenario.name, **result.to_json()))
+
+    def _result(self, context, c, seed, t0, message) -> ThrowResult:
+        p = self.parts
+        impact = p.monitor.read(p.monitor.GetMyContextFromRoot(context))
+        release = p.release.read(p.release.GetMyContextFromRoot(context))
+        result = ThrowResult(command=c, status="hit", seed=seed,
+                             target_height=self.scenario.target.height, message=message)
+        if release["phase"] in (Release.LEAVING, Release.RELEASED):
+            result.release_angle = finite_or_none(release["angle"])
+            result.release_time = finite_or_none(release["t"] - t0)
+            result.release_speed = finite_or_none(release["speed"])
+            result.release_flight_angle = finite_or_none(release["flight_angle"])
+        if impact["status"] == Impact.HIT:
+            result.message = ""  # the monitor's termination is how every hit ends
+            result.hit_height = finite_or_none(impact["z_measured"])
+            result.hit_height_true = finite_or_none(impact["z_true"])
+            if result.release_time is not None:
+                result.flight_time = impact["t"] - t0 - result.release_time
+        elif (stray := self.tracking_error(context)) > ARM_FAILURE_TRACKING_ERROR:
+            result.status = "arm_failure"
+            result.message = (result.message or "") + (
+                f" the arm missed its trajectory by {math.degrees(stray):.0f}°")
+        elif release["phase"] == Release.NEVER or (
+                release["phase"] == Release.SEATED and impact["status"] == Impact.FLYING):
+            result.status = "never_released"
+        else:
+            result.status = "missed_plate"
+        return result
+
+    def tracking_error(self, context) -> float:
+        """The largest |θ − θd| over the logged throw [rad] (inf if θ was not finite)."""
+        plant = self.parts.robot.plant
+        q_end = plant.get_state_output_port(self.parts.robot.arm).Eval(
+            plant.GetMyContextFromRoot(context))[0]
+        if not math.isfinite(q_end):
+            return math.inf
+        (_, q, _), (_, qd, _) = self.arm_logs(context)
+        if not len(q):
+            return 0.0
+        stray = np.abs(q - qd)
+        return float(np.max(stray)) if np.all(np.isfinite(stray)) else math.inf
+
+    def arm_logs(self, context):
+        """(t, θ, θ̇) measured and (t, θd, θ̇d) desired, from the VectorLogSinks of a throw."""
+        arm = self.parts.arm_log.FindLog(context)
+        desired = self.parts.desired_log.FindLog(context)
+        return ((arm.sample_times(), arm.data()[0], arm.data()[1]),
+                (desired.sample_times(), desired.data()[0], desired.data()[1]))
