@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import importlib.util
 import math
 
 import numpy as np
@@ -12,19 +11,11 @@ from pydrake.geometry import Sphere
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
 from pydrake.systems.framework import DiagramBuilder
 
-from diagrams.scenario import Scenario
-from diagrams.throw import BALL_RADIUS, SDF_DIR, make_parser, model_of
+from diagrams.robot import add_robot_plant
+from diagrams.scenario import default_scenario
+from diagrams.task import model_of
+from sdf import SDF_DIR, make_arm, make_parser
 from systems.ballistic_model import ThrowModel
-
-
-def load_make_arm():
-    spec = importlib.util.spec_from_file_location("make_arm", SDF_DIR / "make_arm.py")
-    make_arm = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(make_arm)
-    return make_arm
-
-
-make_arm = load_make_arm()
 
 
 def parse(*names):
@@ -53,7 +44,14 @@ def test_all_models_together():
 
 def test_arm_sdf_is_up_to_date():
     assert (SDF_DIR / "arm.sdf").read_text() == make_arm.arm_sdf(), (
-        "sdf/arm.sdf is stale: run `python sdf/make_arm.py`")
+        "sdf/arm.sdf is stale: run `python -m sdf.make_arm`")
+
+
+def test_the_plant_reads_the_seat_and_the_ball_radius_from_the_models():
+    robot = add_robot_plant(DiagramBuilder(), default_scenario())
+    assert_allclose(robot.seat_in_link, make_arm.rim_geometry()[1], rtol=0, atol=1e-15)
+    assert robot.ball_radius == make_arm.ball_radius() == 0.020
+    assert robot.plant.GetFrameByName(make_arm.SEAT_FRAME, robot.arm).body().name() == "link"
 
 
 def sphere_radii(plant, scene_graph, body):
@@ -70,7 +68,7 @@ def test_ball_is_a_solid_sphere():
     plant, scene_graph, (ball,) = parse("ball")
     body = plant.GetBodyByName("ball", ball)
     (r,) = sphere_radii(plant, scene_graph, body)
-    assert r == BALL_RADIUS == make_arm.BALL_RADIUS == 0.020
+    assert r == make_arm.ball_radius() == 0.020
     m = body.default_mass()
     assert m == pytest.approx(0.020)
     # 2/5·m·r² = 0.4 · 0.020 · 0.020² = 3.2e-6 kg m², about the centre, on every axis.
@@ -94,11 +92,12 @@ def test_rim_inner_edges_lie_on_the_hole():
                     0.035 / 2, rtol=1e-12)
     # The ball rests on every sphere: |seat − c_k| = 20 mm + 3 mm.
     assert_allclose(np.linalg.norm(spheres - seat, axis=1), 0.023, rtol=1e-12)
-    # By hand (no tilt): the hole's centre is (0.164, 0, −0.01), the seat
+    # By hand (no tilt): the hole's centre is (L, 0, −0.01), L = 164 mm, the seat
     # √(0.023² − 0.0205²) = 0.0104283 m out of the leading face (−z).
-    assert make_arm.HOLE_TILT_DEG == 0.0
-    assert_allclose(centre, [0.164, 0.0, -0.01], atol=1e-12)
-    assert_allclose(seat, [0.164, 0.0, -0.0204283268], atol=1e-9)
+    L = make_arm.LINK_LENGTH
+    assert make_arm.HOLE_TILT_DEG == 0.0 and round(L * 1000) == 164
+    assert_allclose(centre, [L, 0.0, -0.01], atol=1e-12)
+    assert_allclose(seat, [L, 0.0, -0.0204283268], atol=1e-9)
 
 
 def test_arm_model_matches_the_rim_geometry():
@@ -126,19 +125,21 @@ def test_arm_has_one_limited_actuator_about_minus_y():
     link = plant.GetBodyByName("link", arm)
     I_joint = link.default_spatial_inertia().CalcRotationalInertia().CopyToFullMatrix3()[1, 1]
     assert I_joint == pytest.approx(0.020)
-    assert Scenario().model.link_inertia == pytest.approx(I_joint)
+    assert default_scenario().model.link_inertia == pytest.approx(I_joint)
 
 
 def test_model_and_arm_agree_on_the_link_length():
-    assert ThrowModel().link_length == make_arm.LINK_LENGTH == Scenario().model.link_length
+    assert model_of(default_scenario()).link_length == make_arm.LINK_LENGTH
 
 
 # -- ThrowModel: Ŝ, Ŝ⁻¹, Ĵ ------------------------------------------------------------------
-MODEL = ThrowModel()
+# The memo's model: the arm's link length, the plate at 5.75 m, a 135° release.
+MODEL = ThrowModel(link_length=make_arm.LINK_LENGTH, plate_x=5.75)
 
 
 def test_default_model_is_the_scenarios():
-    assert model_of(Scenario()) == MODEL
+    assert model_of(default_scenario()) == MODEL
+    assert MODEL.release_angle_deg == 135.0
 
 
 @pytest.mark.parametrize("p", [-2.5, -0.9, 0.0, 0.5, 5.5])
@@ -163,8 +164,8 @@ def test_J_hat_matches_central_differences(c):
 
 
 def test_default_target_by_hand():
-    # Release at 135° on L = 0.164 m: (xr, zr) = (−0.115966, 0.115966) m.
-    L = 0.164
+    # Release at 135° on L = 164 mm: (xr, zr) = (−0.115966, 0.115966) m.
+    L = make_arm.LINK_LENGTH
     xr, zr = L * math.cos(math.radians(135)), L * math.sin(math.radians(135))
     assert_allclose(MODEL.release_point, [xr, zr], rtol=1e-12)
     assert xr == pytest.approx(-0.115966, abs=1e-6)
@@ -172,7 +173,7 @@ def test_default_target_by_hand():
     # y = −0.9 − 0.115966 = −1.015966 m.
     x, y = 5.75 - xr, -0.9 - zr
     # At 45°, y = x − g·x²/v², so v² = 9.81·5.865966²/(5.865966 + 1.015966) = 49.050 m²/s²,
-    # v = 7.0036 m/s; v = L·(15/8)·π/c gives c = 0.164·5.890486/7.0036 = 0.137935 s.
+    # v = 7.0036 m/s; v = L·(15/8)·π/c gives c = L·5.890486/7.0036 = 0.137935 s.
     v = math.sqrt(9.81 * x**2 / (x - y))
     assert v == pytest.approx(7.0036, abs=1e-4)
     c_hand = L * 15 / 8 * math.pi / v

@@ -28,7 +28,8 @@ from pydrake.multibody.tree import BodyIndex, SpatialInertia
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
-from diagrams.throw import make_parser, seat_in_link
+from sdf import make_parser
+from sdf.make_arm import LINK_LENGTH, SEAT_FRAME
 from systems.controller import PdFeedforwardController
 from systems.drag import QuadraticDrag, drag_force
 from systems.plate_monitor import Impact, PlateImpactMonitor
@@ -432,13 +433,20 @@ def test_monitor_miss(monitor, scene, p):
 # -- ReleaseDetector ----------------------------------------------------------------------
 # The seat from sdf/make_arm.py: ring radius a = 0.0175 + 0.003 = 0.0205 m, the seat
 # d = √(0.023² − 0.0205²) = √1.0875e-4 = 0.0104283 m off the ring plane z = −0.01, so
-# seat_in_link = (0.164, 0, −0.0204283).
+# seat_in_link = (L, 0, −0.0204283), L = 164 mm.
 SEAT_Z = -0.01 - 0.0104283268
-SEAT = np.array([0.164, 0.0, SEAT_Z])
+L = LINK_LENGTH
+SEAT = np.array([L, 0.0, SEAT_Z])
 
 
-def test_seat_in_link_by_hand():
-    assert_allclose(seat_in_link(), SEAT, atol=1e-9)
+def test_the_arm_models_seat_frame_is_the_seat_by_hand():
+    plant = MultibodyPlant(0.0)
+    (arm,) = make_parser(plant).AddModelsFromUrl("package://throwing/arm.sdf")
+    plant.Finalize()
+    frame = plant.GetFrameByName(SEAT_FRAME, arm)
+    assert frame.body().name() == "link"
+    assert round(L * 1000) == 164
+    assert_allclose(frame.GetFixedPoseInBodyFrame().translation(), SEAT, atol=1e-9)
 
 
 @pytest.fixture
@@ -452,9 +460,9 @@ def detector(scene):
 def test_seat_in_world_by_hand(detector):
     detector, _ = detector
     # The joint turns about −y: x_W = cos q·x − sin q·z, z_W = sin q·x + cos q·z.
-    # q = 90°: (−z, 0, x) = (0.0204283, 0, 0.164); q = 180°: (−x, 0, −z).
-    assert_allclose(detector.seat_in_world(90 * DEG), [-SEAT_Z, 0, 0.164], atol=1e-12)
-    assert_allclose(detector.seat_in_world(180 * DEG), [-0.164, 0, -SEAT_Z], atol=1e-12)
+    # q = 90°: (−z, 0, x) = (0.0204283, 0, L); q = 180°: (−x, 0, −z).
+    assert_allclose(detector.seat_in_world(90 * DEG), [-SEAT_Z, 0, L], atol=1e-12)
+    assert_allclose(detector.seat_in_world(180 * DEG), [-L, 0, -SEAT_Z], atol=1e-12)
     # q = 0: the link along +x, the seat as in the link frame.
     assert_allclose(detector.seat_in_world(0.0), SEAT, atol=1e-12)
 

@@ -6,25 +6,17 @@ import shutil
 
 import numpy as np
 import pytest
+from pydrake.common import RandomDistribution, RandomGenerator
+from pydrake.systems.primitives import RandomSource
 
-from diagrams.scenario import Scenario
-from diagrams.throw import ThrowTask, main
-
-
-@pytest.fixture(scope="module")
-def task():
-    return ThrowTask()
-
-
-@pytest.fixture(scope="module")
-def first_throw(task):
-    c = float(task.model.S_hat_inv(task.scenario.target.height)[0])
-    return task.throw(c, seed=3)
+from conftest import scenario_from_yaml
+from diagrams.scenario import default_scenario, load_scenario
+from diagrams.task import ThrowLog, ThrowTask
+from diagrams.throw import main
 
 
 def test_inverse_model_command_is_near_the_memos_138_ms(task):
-    c = float(task.model.S_hat_inv(-0.9)[0])
-    assert abs(c - 0.138) < 1e-3
+    assert abs(task.c0 - 0.138) < 1e-3
 
 
 def test_a_real_throw_hits_and_the_release_emerges_between_120_and_150_degrees(first_throw):
@@ -39,9 +31,17 @@ def test_a_real_throw_hits_and_the_release_emerges_between_120_and_150_degrees(f
     assert np.isfinite(r.hit_height) and r.error == pytest.approx(r.hit_height + 0.9)
 
 
-def test_camera_noise_is_the_only_difference_between_measured_and_true_height(first_throw):
-    # σ = 1 cm: the seeded reading differs from the truth by a few σ at most.
-    assert 0 < abs(first_throw.hit_height - first_throw.hit_height_true) < 0.05
+def test_camera_noise_is_the_only_difference_between_measured_and_true_height(task, first_throw):
+    # The reading is the truth plus σ·n, n the unit Gaussian that a RandomSource seeded
+    # with the throw's seed (3) draws first: drawn here by a source of its own.
+    source = RandomSource(RandomDistribution.kGaussian, 1, 1e3)
+    context = source.CreateDefaultContext()
+    source.SetRandomContext(context, RandomGenerator(3))
+    (n,) = source.get_output_port(0).Eval(context)
+    sigma = task.scenario.truth.camera_noise_sigma
+    assert sigma == 0.01 and n != 0.0
+    assert first_throw.hit_height - first_throw.hit_height_true == pytest.approx(sigma * n,
+                                                                                abs=1e-12)
 
 
 def test_the_same_seed_gives_identical_results_and_another_seed_other_noise(task, first_throw):
@@ -65,16 +65,15 @@ def test_a_slow_throw_that_falls_short_is_an_outcome_not_a_crash(task):
 
 
 def test_an_arm_too_weak_to_follow_its_trajectory_is_an_arm_failure():
-    scenario = Scenario()
-    scenario.truth.torque_limit = 1.0  # N·m: the quintic needs about 19 N·m
+    scenario = scenario_from_yaml("truth: {torque_limit: 1.0}")  # the quintic needs ≈ 19 N·m
     r = ThrowTask(scenario).throw(0.150)
     assert r.status == "arm_failure"
     assert r.p is None and "trajectory" in r.message
 
 
 def test_velocity_logs_record_the_desired_and_actual_arm_motion(task, first_throw):
-    task.throw(first_throw.command, seed=3)
-    (t, q, v), (td, qd, vd) = task.arm_logs()
+    _, context = task.simulate(first_throw.command, seed=3)
+    (t, q, v), (td, qd, vd) = task.arm_logs(context)
     assert len(t) > 100 and len(td) == len(t)
     # Peak desired speed is (15/8)·π/c (hand formula for the quintic).
     assert np.max(np.abs(vd)) == pytest.approx(15 / 8 * math.pi / first_throw.command, rel=1e-2)
@@ -141,11 +140,11 @@ def test_an_unreachable_target_is_one_line_and_exit_2(capsys, tmp_path):
     assert "out of reach" in _bad(capsys, ["--scenario", str(high)])
 
 
-def test_the_example_scenario_file_is_the_default():
-    from diagrams.scenario import load_scenario
-    example = load_scenario("example")
-    example.name = "paper"
-    assert example == Scenario()
+def test_the_example_scenario_file_changes_only_what_it_says():
+    example, default = load_scenario("example"), default_scenario()
+    assert example.name == "example" and example.truth.camera_noise_sigma == 0.0
+    example.name, example.truth.camera_noise_sigma = default.name, default.truth.camera_noise_sigma
+    assert example == default
 
 
 def test_html_replay_is_a_standalone_file(tmp_path, capsys):
@@ -156,14 +155,13 @@ def test_html_replay_is_a_standalone_file(tmp_path, capsys):
     assert json.loads(capsys.readouterr().out)["status"] == "hit"
 
 
-def test_throw_log_appends_each_throw_as_it_lands(task, tmp_path):
-    from diagrams.throw import throw_log
+def test_throw_log_appends_each_throw_as_it_lands(tmp_path):
     path = tmp_path / "logs" / "throws.jsonl"
-    with throw_log(path):
-        task.throw(0.150, seed=1)
+    with ThrowLog(path) as log:
+        logged = ThrowTask(log=log)
+        logged.throw(0.150, seed=1)
         assert len(path.read_text().splitlines()) == 1  # flushed as it landed
-        task.throw(0.400)
-    task.throw(0.150)  # outside the block: not logged
+        logged.throw(0.400)
     lines = [json.loads(line) for line in path.read_text().splitlines()]
     assert [line["status"] for line in lines] == ["hit", "missed_plate"]
     assert lines[0]["scenario"] == "paper" and lines[0]["seed"] == 1

@@ -2,12 +2,12 @@
 
 import pytest
 
-from diagrams.scenario import Scenario
-from diagrams.throw import ThrowTask
+from diagrams.scenario import default_scenario
+from diagrams.task import ThrowTask
 
 
 def _task(time_step):
-    scenario = Scenario()
+    scenario = default_scenario()
     scenario.truth.camera_noise_sigma = 0.0
     scenario.simulation.time_step = time_step
     return ThrowTask(scenario)
@@ -15,7 +15,7 @@ def _task(time_step):
 
 @pytest.fixture(scope="module")
 def tasks():
-    dt = Scenario().simulation.time_step
+    dt = default_scenario().simulation.time_step
     return _task(dt), _task(dt / 2)
 
 

@@ -1,0 +1,152 @@
+"""The layout: imports run one way (systems, sdf ← diagrams ← analysis), every module
+imports alone, nothing execs a file by path, and a non-editable install runs the robot."""
+
+from __future__ import annotations
+
+import ast
+import json
+import os
+import pathlib
+import shutil
+import subprocess
+import sys
+
+import pytest
+
+ROOT = pathlib.Path(__file__).resolve().parent.parent
+PACKAGES = ("sdf", "systems", "diagrams", "analysis")
+# What each package may import from the project.
+ALLOWED = {"sdf": {"sdf"}, "systems": {"systems"}, "diagrams": {"diagrams", "systems", "sdf"},
+           "analysis": {"analysis", "diagrams", "systems", "sdf"}}
+# Inside diagrams/, the order of the layers: a module imports only those before it.
+DIAGRAMS_ORDER = ["scenario", "robot", "diagram", "task", "learn", "cli", "throw"]
+
+
+def modules() -> list[str]:
+    names = []
+    for package in PACKAGES:
+        for path in sorted((ROOT / package).glob("*.py")):
+            names.append(package if path.stem == "__init__" else f"{package}.{path.stem}")
+    return names
+
+
+def project_imports(module: str) -> set[str]:
+    """Every project module that module imports, anywhere in it (functions included)."""
+    package, _, stem = module.partition(".")
+    path = ROOT / package / f"{stem or '__init__'}.py"
+    found = set()
+    for node in ast.walk(ast.parse(path.read_text(), str(path))):
+        if isinstance(node, ast.Import):
+            targets = [alias.name for alias in node.names]
+        elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+            targets = [node.module] + [f"{node.module}.{a.name}" for a in node.names]
+        else:
+            continue
+        for name in targets:
+            if name.split(".")[0] in PACKAGES and name in set(modules()):
+                found.add(name)
+    found.discard(module)
+    return found
+
+
+def test_each_package_imports_only_the_layers_below_it():
+    for module in modules():
+        package = module.split(".")[0]
+        for imported in project_imports(module):
+            assert imported.split(".")[0] in ALLOWED[package], f"{module} imports {imported}"
+
+
+def test_diagrams_modules_import_only_earlier_layers():
+    for i, stem in enumerate(DIAGRAMS_ORDER):
+        earlier = {f"diagrams.{s}" for s in DIAGRAMS_ORDER[:i]}
+        mine = {m for m in project_imports(f"diagrams.{stem}") if m.startswith("diagrams.")}
+        assert mine <= earlier, f"diagrams.{stem} imports {mine - earlier}"
+    assert {m for m in modules() if m.startswith("diagrams.")} == {
+        f"diagrams.{s}" for s in DIAGRAMS_ORDER}, "a new diagrams module needs its place above"
+
+
+def test_there_is_no_import_cycle():
+    graph = {m: project_imports(m) for m in modules()}
+    state: dict[str, int] = {}
+
+    def visit(m, path):
+        if state.get(m) == 1:
+            pytest.fail(" → ".join(path + [m]))
+        if state.get(m) == 2:
+            return
+        state[m] = 1
+        for n in sorted(graph[m]):
+            visit(n, path + [m])
+        state[m] = 2
+
+    for m in graph:
+        visit(m, [])
+
+
+def test_nothing_execs_a_file_by_path():
+    for module in modules():
+        package, _, stem = module.partition(".")
+        text = (ROOT / package / f"{stem or '__init__'}.py").read_text()
+        # importlib.metadata (reading an installed package's version) is allowed.
+        for marker in ("importlib.util", "spec_from_file_location", "exec_module", "exec("):
+            assert marker not in text, f"{module}: {marker}"
+
+
+def test_every_module_imports_alone_in_a_fresh_interpreter_in_dependency_order():
+    graph = {m: project_imports(m) for m in modules()}
+    order, seen = [], set()
+
+    def visit(m):
+        if m not in seen:
+            seen.add(m)
+            for n in sorted(graph[m]):
+                visit(n)
+            order.append(m)
+
+    for m in sorted(graph):
+        visit(m)
+    check = ("import sys, importlib; m = sys.argv[1]; importlib.import_module(m); "
+             "top = m.split('.')[0]; "
+             "bad = {'sdf': ('systems', 'diagrams', 'analysis'), 'systems': ('diagrams', 'analysis'),"
+             " 'diagrams': ('analysis',)}.get(top, ()); "
+             "loaded = [k for k in sys.modules if k.split('.')[0] in bad]; "
+             "sys.exit('loaded ' + ', '.join(loaded) if loaded else 0)")
+    env = dict(os.environ, MPLBACKEND="Agg", PYTHONPATH=str(ROOT))
+    failures = []
+    for batch in (order[i:i + 2] for i in range(0, len(order), 2)):  # two cores
+        procs = [(m, subprocess.Popen([sys.executable, "-c", check, m], cwd=ROOT, env=env,
+                                      stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True))
+                 for m in batch]
+        for m, proc in procs:
+            _, err = proc.communicate(timeout=120)
+            if proc.returncode != 0:
+                failures.append(f"{m}: {err.strip().splitlines()[-1] if err.strip() else proc.returncode}")
+    assert not failures, failures
+
+
+def test_a_non_editable_install_runs_a_throw_from_another_folder(tmp_path):
+    source = tmp_path / "source"
+    source.mkdir()
+    for name in ("pyproject.toml", "README.md"):
+        shutil.copy(ROOT / name, source / name)
+    for package in PACKAGES:
+        shutil.copytree(ROOT / package, source / package,
+                        ignore=shutil.ignore_patterns("__pycache__"))
+    site = tmp_path / "site"
+    install = subprocess.run(
+        [sys.executable, "-m", "pip", "install", "-q", "--no-deps", "--target", str(site),
+         str(source)], capture_output=True, text=True, timeout=600)
+    assert install.returncode == 0, install.stderr[-2000:]
+    assert (site / "sdf" / "arm.sdf").exists() and (site / "diagrams" / "scenarios" / "paper.yaml").exists()
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    env = dict(os.environ, PYTHONPATH=str(site), MPLBACKEND="Agg")
+    where = subprocess.run([sys.executable, "-c", "import diagrams, sdf; print(diagrams.__file__);"
+                            " print(sdf.__file__)"], cwd=elsewhere, env=env,
+                           capture_output=True, text=True)
+    assert all(line.startswith(str(site)) for line in where.stdout.split()), where.stdout
+    run = subprocess.run([sys.executable, "-m", "diagrams.throw", "--json", "--duration-ms", "150"],
+                         cwd=elsewhere, env=env, capture_output=True, text=True, timeout=300)
+    assert run.returncode == 0, run.stderr
+    result = json.loads(run.stdout)
+    assert result["status"] == "hit" and result["command_ms"] == 150.0
