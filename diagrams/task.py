@@ -121,12 +121,14 @@ class ThrowLog:
         self.close()
 
 
+# The simulator's failures that mean the arm failed: its contact solver could not follow a
+# state that left every physical bound. Any other exception is a bug, and propagates.
+ARM_FAILURE_MESSAGES = ("failed to converge", "did not converge", "contact solver",
+                        "SapSolver", "not finite", "NaN")
+
+
 def _is_arm_failure(error: RuntimeError) -> bool:
-    """Whether a simulator failure means the arm failed (it left every physical bound), not a bug."""
-    text = str(error)
-    return any(marker in text for marker in (
-        "discrete update", "Newton", "failed to converge", "did not converge",
-        "non-finite", "NaN", "nan", "SAP", "contact solver"))
+    return any(marker in str(error) for marker in ARM_FAILURE_MESSAGES)
 
 
 class ThrowTask:

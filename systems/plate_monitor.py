@@ -5,6 +5,7 @@ from __future__ import annotations
 import enum
 
 import numpy as np
+from pydrake.common.containers import namedview
 from pydrake.common.value import AbstractValue
 from pydrake.multibody.plant import ContactResults
 from pydrake.systems.framework import EventStatus, LeafSystem
@@ -16,6 +17,11 @@ class Impact(enum.IntEnum):
     FLYING = 0
     HIT = 1
     MISSED = 2
+
+
+# The monitor's discrete state: the outcome, and the last free-flight camera frame.
+ImpactState = namedview("ImpactState", ["status", "t_hit", "z_true", "z_measured", "contact_z",
+                                        "t_prev", "x_prev", "z_prev", "vx_prev", "vz_prev"])
 
 
 class PlateImpactMonitor(LeafSystem):
@@ -41,12 +47,9 @@ class PlateImpactMonitor(LeafSystem):
         output_ports:
         - impact
 
-    ``impact`` is the state [status, t, z_true, z_measured, contact_z, ...]; use
-    ``read(context)`` for a dict.
+    ``impact`` is the state, laid out as ``ImpactState`` (status, t_hit, z_true, z_measured,
+    contact_z, then the last frame); use ``read(context)`` for a dict.
     """
-
-    # Layout of the discrete state.
-    STATUS, T_HIT, Z_TRUE, Z_MEASURED, CONTACT_Z, T_PREV, X_PREV, Z_PREV, VX_PREV, VZ_PREV = range(10)
 
     def __init__(self, *, ball_body, plate_body, plate_face_x: float, ball_radius: float,
                  camera_sigma: float, gravity: float = 9.81, period: float = 1e-3,
@@ -56,9 +59,9 @@ class PlateImpactMonitor(LeafSystem):
             "contact_results", AbstractValue.Make(ContactResults()))
         self.ball_state_port = self.DeclareVectorInputPort("ball_state", 13)
         self.camera_noise_port = self.DeclareVectorInputPort("camera_noise", 1)
-        initial = np.full(10, np.nan)
-        initial[self.STATUS] = Impact.FLYING
-        self._state = self.DeclareDiscreteState(initial)
+        initial = ImpactState(np.full(len(ImpactState.get_fields()), np.nan))
+        initial.status = Impact.FLYING
+        self._state = self.DeclareDiscreteState(initial[:])
         self.impact_port = self.DeclareStateOutputPort("impact", self._state)
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
         self._ball, self._plate = ball_body, plate_body
@@ -74,8 +77,8 @@ class PlateImpactMonitor(LeafSystem):
 
     def _update(self, context, discrete_state):
         s = discrete_state.get_mutable_vector(self._state)
-        x = s.CopyToVector()
-        if x[self.STATUS] != Impact.FLYING:
+        x = ImpactState(s.CopyToVector())
+        if x.status != Impact.FLYING:
             return EventStatus.ReachedTermination(self, "the throw has ended")
         ball = self.ball_state_port.Eval(context)
         p, v = ball[4:7], ball[10:13]
@@ -83,31 +86,30 @@ class PlateImpactMonitor(LeafSystem):
         contact = find_contact(self.contact_results_port.Eval(context), self._ball, self._plate)
         if contact is not None:
             z_true = np.nan
-            if np.isfinite(x[self.T_PREV]):
-                z_true = self.touch_height(x[self.X_PREV], x[self.Z_PREV],
-                                           x[self.VX_PREV], x[self.VZ_PREV])
+            if np.isfinite(x.t_prev):
+                z_true = self.touch_height(x.x_prev, x.z_prev, x.vx_prev, x.vz_prev)
             contact_z = contact.contact_point()[2]
             if not np.isfinite(z_true):
                 z_true = contact_z
             (n,) = self.camera_noise_port.Eval(context)
-            x[self.STATUS] = Impact.HIT
-            x[self.T_HIT] = t
-            x[self.Z_TRUE] = z_true
-            x[self.Z_MEASURED] = z_true + self.camera_sigma * n
-            x[self.CONTACT_Z] = contact_z
-            s.SetFromVector(x)
+            x.status = Impact.HIT
+            x.t_hit = t
+            x.z_true = z_true
+            x.z_measured = z_true + self.camera_sigma * n
+            x.contact_z = contact_z
+            s.SetFromVector(x[:])
             return EventStatus.ReachedTermination(self, "the ball hit the plate")
         if p[0] > self.plate_face_x or p[2] < self.floor_z:
-            x[self.STATUS] = Impact.MISSED
-            x[self.T_HIT] = t
-            s.SetFromVector(x)
+            x.status = Impact.MISSED
+            x.t_hit = t
+            s.SetFromVector(x[:])
             return EventStatus.ReachedTermination(self, "the ball missed the plate")
-        x[self.T_PREV], x[self.X_PREV], x[self.Z_PREV] = t, p[0], p[2]
-        x[self.VX_PREV], x[self.VZ_PREV] = v[0], v[2]
-        s.SetFromVector(x)
+        x.t_prev, x.x_prev, x.z_prev = t, p[0], p[2]
+        x.vx_prev, x.vz_prev = v[0], v[2]
+        s.SetFromVector(x[:])
         return EventStatus.Succeeded()
 
     def read(self, context) -> dict:
-        x = context.get_discrete_state(self._state).CopyToVector()
-        return dict(status=Impact(int(x[self.STATUS])), t=x[self.T_HIT], z_true=x[self.Z_TRUE],
-                    z_measured=x[self.Z_MEASURED], contact_z=x[self.CONTACT_Z])
+        x = ImpactState(context.get_discrete_state(self._state).CopyToVector())
+        return dict(status=Impact(int(x.status)), t=x.t_hit, z_true=x.z_true,
+                    z_measured=x.z_measured, contact_z=x.contact_z)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import enum
 
 import numpy as np
+from pydrake.common.containers import namedview
 from pydrake.common.value import AbstractValue
 from pydrake.multibody.plant import ContactResults
 from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem
@@ -23,6 +24,12 @@ class Release(enum.IntEnum):
     LEAVING = 1
     RELEASED = 2
     NEVER = 3
+
+
+# The detector's discrete state: the phase, the release it measured, whether the ball has
+# touched the link yet.
+ReleaseState = namedview("ReleaseState",
+                         ["phase", "t", "angle", "speed", "flight_angle", "had_contact"])
 
 
 class ReleaseDetector(LeafSystem):
@@ -45,11 +52,9 @@ class ReleaseDetector(LeafSystem):
         output_ports:
         - release
 
-    ``release`` is the state [phase, t, θ, speed, flight angle, had contact]; use
-    ``read(context)`` for a dict.
+    ``release`` is the state, laid out as ``ReleaseState`` [phase, t, θ, speed, flight
+    angle, had contact]; use ``read(context)`` for a dict.
     """
-
-    PHASE, T, ANGLE, SPEED, FLIGHT_ANGLE, HAD_CONTACT = range(6)
 
     def __init__(self, *, ball_body, link_body, seat_in_link: np.ndarray, period: float = 1e-3,
                  release_distance: float = 0.05, deadline: float = 10.0):
@@ -58,9 +63,9 @@ class ReleaseDetector(LeafSystem):
             "contact_results", AbstractValue.Make(ContactResults()))
         self.arm_state_port = self.DeclareVectorInputPort("arm_state", 2)
         self.ball_state_port = self.DeclareVectorInputPort("ball_state", 13)
-        initial = np.full(6, np.nan)
-        initial[self.PHASE], initial[self.HAD_CONTACT] = Release.SEATED, 0.0
-        self._state = self.DeclareDiscreteState(initial)
+        initial = ReleaseState(np.full(len(ReleaseState.get_fields()), np.nan))
+        initial.phase, initial.had_contact = Release.SEATED, 0.0
+        self._state = self.DeclareDiscreteState(initial[:])
         self.release_port = self.DeclareStateOutputPort("release", self._state)
         self._deadline = self.DeclareNumericParameter(BasicVector([deadline]))
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
@@ -77,34 +82,34 @@ class ReleaseDetector(LeafSystem):
 
     def _update(self, context, discrete_state):
         s = discrete_state.get_mutable_vector(self._state)
-        x = s.CopyToVector()
-        if x[self.PHASE] in (Release.RELEASED, Release.NEVER):
+        x = ReleaseState(s.CopyToVector())
+        if x.phase in (Release.RELEASED, Release.NEVER):
             return EventStatus.Succeeded()
         q, _ = self.arm_state_port.Eval(context)
         ball = self.ball_state_port.Eval(context)
         touching = find_contact(self.contact_results_port.Eval(context), self._ball, self._link)
         if touching is not None:
-            x[self.PHASE], x[self.HAD_CONTACT] = Release.SEATED, 1.0
-        elif x[self.HAD_CONTACT] and x[self.PHASE] == Release.SEATED:
+            x.phase, x.had_contact = Release.SEATED, 1.0
+        elif x.had_contact and x.phase == Release.SEATED:
             v = ball[10:13]
-            x[self.PHASE] = Release.LEAVING
-            x[self.T], x[self.ANGLE] = context.get_time(), q
-            x[self.SPEED] = np.linalg.norm(v)
-            x[self.FLIGHT_ANGLE] = np.arctan2(v[2], v[0])
-        if (x[self.PHASE] == Release.LEAVING and
+            x.phase = Release.LEAVING
+            x.t, x.angle = context.get_time(), q
+            x.speed = np.linalg.norm(v)
+            x.flight_angle = np.arctan2(v[2], v[0])
+        if (x.phase == Release.LEAVING and
                 np.linalg.norm(ball[4:7] - self.seat_in_world(q)) > self.release_distance):
-            x[self.PHASE] = Release.RELEASED
+            x.phase = Release.RELEASED
         status = EventStatus.Succeeded()
         deadline = context.get_numeric_parameter(self._deadline).GetAtIndex(0)
-        if x[self.PHASE] == Release.LEAVING and context.get_time() > deadline:
-            x[self.PHASE] = Release.RELEASED  # out of contact, though still near its seat
-        if x[self.PHASE] == Release.SEATED and context.get_time() > deadline:
-            x[self.PHASE] = Release.NEVER
+        if x.phase == Release.LEAVING and context.get_time() > deadline:
+            x.phase = Release.RELEASED  # out of contact, though still near its seat
+        if x.phase == Release.SEATED and context.get_time() > deadline:
+            x.phase = Release.NEVER
             status = EventStatus.ReachedTermination(self, "the ball never left the arm")
-        s.SetFromVector(x)
+        s.SetFromVector(x[:])
         return status
 
     def read(self, context) -> dict:
-        x = context.get_discrete_state(self._state).CopyToVector()
-        return dict(phase=Release(int(x[self.PHASE])), t=x[self.T], angle=x[self.ANGLE],
-                    speed=x[self.SPEED], flight_angle=x[self.FLIGHT_ANGLE])
+        x = ReleaseState(context.get_discrete_state(self._state).CopyToVector())
+        return dict(phase=Release(int(x.phase)), t=x.t, angle=x.angle, speed=x.speed,
+                    flight_angle=x.flight_angle)

@@ -32,8 +32,8 @@ from sdf import make_parser
 from sdf.make_arm import LINK_LENGTH, SEAT_FRAME
 from systems.controller import PdFeedforwardController
 from systems.drag import QuadraticDrag, drag_force
-from systems.plate_monitor import Impact, PlateImpactMonitor
-from systems.release_detector import Release, ReleaseDetector
+from systems.plate_monitor import Impact, ImpactState, PlateImpactMonitor
+from systems.release_detector import Release, ReleaseDetector, ReleaseState
 from systems.trajectory import QuinticTrajectory, quintic
 
 DEG = math.pi / 180
@@ -357,12 +357,11 @@ def test_monitor_flying_stores_the_frame(monitor, scene):
     monitor, context = monitor
     assert monitor.read(context)["status"] == Impact.FLYING
     fix_monitor_inputs(monitor, context, scene, **FRAME)
-    x = monitor.EvalUniquePeriodicDiscreteUpdate(context).get_vector(0).CopyToVector()
-    M = PlateImpactMonitor
-    assert x[M.STATUS] == Impact.FLYING
-    assert_allclose(x[[M.T_PREV, M.X_PREV, M.Z_PREV, M.VX_PREV, M.VZ_PREV]],
+    x = ImpactState(monitor.EvalUniquePeriodicDiscreteUpdate(context).get_vector(0).CopyToVector())
+    assert x.status == Impact.FLYING
+    assert_allclose([x.t_prev, x.x_prev, x.z_prev, x.vx_prev, x.vz_prev],
                     [0.0, 5.725, -0.85, 5.0, -3.0])
-    assert np.all(np.isnan(x[[M.T_HIT, M.Z_TRUE, M.Z_MEASURED, M.CONTACT_Z]]))
+    assert np.all(np.isnan([x.t_hit, x.z_true, x.z_measured, x.contact_z]))
 
 
 def test_monitor_ignores_the_ball_touching_the_link(monitor, scene):
@@ -500,7 +499,7 @@ def test_release_sequence(detector, scene):
                         v=[1.0, 0, -2.0], touching=True)
     advance_past(simulator, 0.0)
     assert detector.read(context)["phase"] == Release.SEATED
-    assert context.get_discrete_state(0).GetAtIndex(ReleaseDetector.HAD_CONTACT) == 1.0
+    assert ReleaseState(context.get_discrete_state(0).CopyToVector()).had_contact == 1.0
 
     # t = 1 ms: first sample without contact, 1 cm from the seat. It records θ = 140°,
     # |v| = |(3, 0, 4)| = 5 m/s and the flight angle atan2(4, 3) = 53.130°.

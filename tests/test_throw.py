@@ -7,6 +7,7 @@ import shutil
 import numpy as np
 import pytest
 from pydrake.common import RandomDistribution, RandomGenerator
+from pydrake.systems.analysis import Simulator
 from pydrake.systems.primitives import RandomSource
 
 from conftest import scenario_from_yaml
@@ -33,10 +34,12 @@ def test_a_real_throw_hits_and_the_release_emerges_between_120_and_150_degrees(f
 
 def test_camera_noise_is_the_only_difference_between_measured_and_true_height(task, first_throw):
     # The reading is the truth plus σ·n, n the unit Gaussian that a RandomSource seeded
-    # with the throw's seed (3) draws first: drawn here by a source of its own.
+    # with the throw's seed (3) holds after its periodic update at t = 0: drawn here by a
+    # source of its own, simulated past t = 0.
     source = RandomSource(RandomDistribution.kGaussian, 1, 1e3)
     context = source.CreateDefaultContext()
     source.SetRandomContext(context, RandomGenerator(3))
+    Simulator(source, context).AdvanceTo(1.0)
     (n,) = source.get_output_port(0).Eval(context)
     sigma = task.scenario.truth.camera_noise_sigma
     assert sigma == 0.01 and n != 0.0
@@ -136,8 +139,10 @@ def test_a_physically_impossible_inertia_is_one_line_and_exit_2(capsys, tmp_path
 
 def test_an_unreachable_target_is_one_line_and_exit_2(capsys, tmp_path):
     high = tmp_path / "high.yaml"
-    high.write_text("target:\n  height: 10.0\n")
+    # A 100° release throws 10° upward: it cannot rise above ≈ 1.2 m at the plate.
+    high.write_text("model:\n  release_angle_deg: 100.0\ntarget:\n  height: 3.0\n")
     assert "out of reach" in _bad(capsys, ["--scenario", str(high)])
+    assert "out of reach" in _bad(capsys, ["--scenario", str(high), "--learn", "fixed"])
 
 
 def test_the_example_scenario_file_changes_only_what_it_says():
@@ -170,3 +175,38 @@ def test_throw_log_appends_each_throw_as_it_lands(tmp_path):
 @pytest.mark.parametrize("value", ["-1", "x", str(2**32)])
 def test_a_bad_seed_is_one_line_and_exit_2(capsys, value):
     assert "seed" in _bad(capsys, ["--seed", value])
+
+
+class _FailingSimulator:
+    """Stands in for Drake's Simulator: AdvanceTo raises the given error."""
+
+    def __init__(self, error):
+        self.error = error
+
+    def __call__(self, diagram, context):
+        return self
+
+    def Initialize(self):
+        pass
+
+    def AdvanceTo(self, t):
+        raise self.error
+
+
+def test_only_a_solver_failure_is_an_arm_failure_and_a_bug_propagates(task, monkeypatch):
+    import diagrams.task as task_module
+    monkeypatch.setattr(task_module, "Simulator",
+                        _FailingSimulator(RuntimeError("SapSolver failed to converge")))
+    r = task.throw(0.150)
+    assert r.status == "arm_failure" and "SapSolver" in r.message and r.p is None
+    monkeypatch.setattr(task_module, "Simulator", _FailingSimulator(RuntimeError("a bug")))
+    with pytest.raises(RuntimeError, match="a bug"):
+        task.throw(0.150)
+
+
+@pytest.mark.parametrize("c", [0.0099, 5.01, -1.0, float("nan"), float("inf"), 1e308])
+def test_a_command_outside_the_robots_range_is_an_outcome_not_simulated(task, c):
+    r, context = task.simulate(c)
+    assert r.status == "out_of_range" and context is None and r.p is None
+    assert "10 ms to 5000 ms" in r.message
+    json.dumps(r.to_json(), allow_nan=False)  # strict JSON, whatever c was
