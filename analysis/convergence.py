@@ -12,7 +12,7 @@ import dataclasses
 
 import numpy as np
 
-from diagrams.throw import ThrowTask
+from diagrams.task import ThrowTask, finite_or_none
 from systems.learning import error_ratios, fixed_model_eigenvalues
 
 
@@ -76,8 +76,10 @@ class Convergence:
     eigenvalue: float  # of I − Ĵ⁻¹J (Eq. 15)
 
     def to_json(self) -> dict:
-        return dict(c_star_ms=self.c_star * 1e3, J_cm_per_ms=self.J * 0.1,
-                    J_hat_cm_per_ms=self.J_hat * 0.1, eigenvalue=self.eigenvalue)
+        return dict(c_star_ms=finite_or_none(self.c_star * 1e3),
+                    J_cm_per_ms=finite_or_none(self.J * 0.1),
+                    J_hat_cm_per_ms=finite_or_none(self.J_hat * 0.1),
+                    eigenvalue=finite_or_none(self.eigenvalue))
 
 
 def predict(task: ThrowTask, *, c_lo: float = 0.130, c_hi: float = 0.175) -> Convergence:

@@ -18,24 +18,34 @@ import sys
 
 from matplotlib.figure import Figure
 
-from analysis.figure_cli import figure_parser, finite_or_none, positive_int, provenance, run_figure
-from analysis.sessions import Session, learn, scenario_for_analysis
-from diagrams.throw import ThrowTask
+from analysis.runner import figure_parser, provenance, run_figure
+from diagrams.cli import positive_int
+from diagrams.learn import TOLERANCE, Session, learn
+from diagrams.scenario import Scenario
+from diagrams.task import ThrowLog, ThrowTask, finite_or_none
 
 PROG = "python -m analysis.figure5"
-TOLERANCE = 0.02  # the memo's success: within ±2 cm [m]
 THROWS, QUICK_THROWS = 12, 4
+FIGSIZE, DPI = (10, 4.4), 110  # [in], [dots/in]
 STYLE = {"fixed": dict(marker="s", label="fixed-model"),
          "refined": dict(marker="^", label="refined-model")}
 
 
-def make_arg_parser() -> argparse.ArgumentParser:
-    p = figure_parser(PROG, "Memo Fig. 5: fixed- and refined-model learning, e_n vs n.")
-    p.add_argument("--throws", type=positive_int, default=None,
-                   help=f"throw budget of each session (default {THROWS}; --quick {QUICK_THROWS})")
-    return p
-
-
+# ---------------------------------------------------------------------------------------
+# Measuring
+# ---------------------------------------------------------------------------------------
+def measure(args, scenario: Scenario, log: ThrowLog) -> dict:
+    """A fixed- and a refined-model session on one task, from the same seeds."""
+    budget = args.throws or (QUICK_THROWS if args.quick else THROWS)
+    task = ThrowTask(scenario, log=log)
+    sessions = {m: learn(task, m, max_throws=budget, tolerance=TOLERANCE, seed=args.seed)
+                for m in ("fixed", "refined")}
+    return dict(
+        figure="memo Fig. 5: learning performance", **provenance(args, scenario),
+        throw_budget=budget,
+        target_height_m=scenario.target.height, tolerance_cm=TOLERANCE * 100,
+        camera_noise_sigma_cm=scenario.truth.camera_noise_sigma * 100,
+        sessions={m: session_json(s) for m, s in sessions.items()})
 
 
 def session_json(s: Session) -> dict:
@@ -48,13 +58,19 @@ def session_json(s: Session) -> dict:
         error_cm=[None if e is None else finite_or_none(e * 100) for e in s.errors],
         status=[t.status for t in s.throws],
         rule=[r.rule for r in s.result.history],
-        delta_cm=[None if r.delta is None else float(r.delta[0]) * 100 for r in s.result.history],
+        delta_cm=[None if r.delta is None else finite_or_none(float(r.delta[0]) * 100)
+                  for r in s.result.history],
         seed=[t.seed for t in s.throws])
+
+
+# ---------------------------------------------------------------------------------------
+# Plotting
+# ---------------------------------------------------------------------------------------
 
 
 def plot(data: dict, path: pathlib.Path) -> None:
     """Left: every throw; right: the same throws near the target (±5 tolerances)."""
-    fig = Figure(figsize=(10, 4.4), layout="constrained")
+    fig = Figure(figsize=FIGSIZE, layout="constrained")
     axes = fig.subplots(1, 2)
     tol = data["tolerance_cm"]
     last_n = max((n for s in data["sessions"].values() for n in s["n"]), default=0)
@@ -85,21 +101,17 @@ def plot(data: dict, path: pathlib.Path) -> None:
     axes[1].set_title(f"near the target (±{5 * tol:g} cm)")
     fig.suptitle(f"Learning performance (memo Fig. 5): scenario {data['scenario']}, "
                  f"seed {data['seed']}")
-    fig.savefig(path, dpi=110)
+    fig.savefig(path, dpi=DPI)
 
 
-def run(args) -> dict:
-    scenario = scenario_for_analysis(args.scenario, quick=args.quick)
-    budget = args.throws or (QUICK_THROWS if args.quick else THROWS)
-    task = ThrowTask(scenario)
-    sessions = {m: learn(task, m, max_throws=budget, tolerance=TOLERANCE, seed=args.seed)
-                for m in ("fixed", "refined")}
-    return dict(
-        figure="memo Fig. 5: learning performance", **provenance(args, scenario),
-        throw_budget=budget,
-        target_height_m=scenario.target.height, tolerance_cm=TOLERANCE * 100,
-        camera_noise_sigma_cm=scenario.truth.camera_noise_sigma * 100,
-        sessions={m: session_json(s) for m, s in sessions.items()})
+# ---------------------------------------------------------------------------------------
+# The program
+# ---------------------------------------------------------------------------------------
+def make_arg_parser() -> argparse.ArgumentParser:
+    p = figure_parser(PROG, "Memo Fig. 5: fixed- and refined-model learning, e_n vs n.")
+    p.add_argument("--throws", type=positive_int, default=None,
+                   help=f"throw budget of each session (default {THROWS}; --quick {QUICK_THROWS})")
+    return p
 
 
 def summary(data: dict) -> str:
@@ -113,8 +125,8 @@ def summary(data: dict) -> str:
 
 
 def main(argv=None) -> int:
-    return run_figure(argv, prog=PROG, parser=make_arg_parser(), name="figure5", run=run,
-                      plot=plot, summary=summary)
+    return run_figure(argv, prog=PROG, parser=make_arg_parser(), name="figure5",
+                      measure=measure, plot=plot, summary=summary)
 
 
 if __name__ == "__main__":

@@ -20,39 +20,27 @@ import sys
 import numpy as np
 from matplotlib.figure import Figure
 
-from analysis.figure_cli import figure_parser, finite_or_none, provenance, run_figure
 from analysis.convergence import linear_fit
-from analysis.sessions import scenario_for_analysis
-from diagrams.throw import ThrowTask
+from analysis.runner import figure_parser, provenance, run_figure
+from diagrams.scenario import Scenario
+from diagrams.task import ThrowLog, ThrowTask, finite_or_none
 
 PROG = "python -m analysis.figure6"
 C_RANGE = (0.130, 0.170)  # [s]
 COMMANDS, QUICK_COMMANDS = 9, 3
 MODEL_SAMPLES = 81  # points of the drawn Ŝ curve
+FIGSIZE, DPI = (6.6, 4.8), 120  # [in], [dots/in]
 
 
-def _count(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be an integer of at least 2, got {text!r}") from None
-    if value < 2:
-        raise argparse.ArgumentTypeError(f"must be an integer of at least 2, got {text!r}")
-    return value
-
-
-def make_arg_parser() -> argparse.ArgumentParser:
-    p = figure_parser(PROG, "Memo Fig. 6: hit height against command, system and model.")
-    p.add_argument("--commands", type=_count, default=None,
-                   help=f"throws over 130–170 ms (default {COMMANDS}; --quick {QUICK_COMMANDS})")
-    return p
-
-
-
-
-def measure(task: ThrowTask, commands, *, seed: int) -> dict:
-    """One throw per command; the model's Ŝ on the same commands and on a fine grid."""
-    throws = [task.throw(float(c), seed=seed + i) for i, c in enumerate(commands)]
+# ---------------------------------------------------------------------------------------
+# Measuring
+# ---------------------------------------------------------------------------------------
+def measure(args, scenario: Scenario, log: ThrowLog) -> dict:
+    """One throw per command over C_RANGE; the model's Ŝ on the same commands and a fine grid."""
+    n = args.commands or (QUICK_COMMANDS if args.quick else COMMANDS)
+    task = ThrowTask(scenario, log=log)
+    commands = np.linspace(C_RANGE[0], C_RANGE[1], n)
+    throws = [task.throw(float(c), seed=args.seed + i) for i, c in enumerate(commands)]
     true_m = [finite_or_none(t.hit_height_true) for t in throws]
     camera_m = [finite_or_none(t.hit_height) for t in throws]
     hits = [p for p in true_m if p is not None]
@@ -64,26 +52,34 @@ def measure(task: ThrowTask, commands, *, seed: int) -> dict:
     J_cam, b_cam = linear_fit(commands, [np.nan if p is None else p for p in camera_m])
     J_hat, b_hat = linear_fit(commands, model_m)
     grid = np.linspace(C_RANGE[0], C_RANGE[1], MODEL_SAMPLES)
-    p_d = task.scenario.target.height
+    try:
+        c0_ms = task.c0 * 1e3
+    except ValueError:  # the target is out of the model's reach: no c_0 to mark
+        c0_ms = None
     return dict(
+        figure="memo Fig. 6: command-performance behaviour", **provenance(args, scenario),
+        camera_noise_sigma_cm=scenario.truth.camera_noise_sigma * 100,
         command_ms=[float(c) * 1e3 for c in commands],
         status=[t.status for t in throws], throw_seed=[t.seed for t in throws],
         hit_height_true_m=true_m, hit_height_camera_m=camera_m, model_height_m=model_m,
         model_curve=dict(command_ms=(grid * 1e3).tolist(),
-                         height_m=[float(model.S_hat(c)[0]) for c in grid]),
-        target_height_m=p_d,
-        model_command_ms=float(model.S_hat_inv(p_d)[0]) * 1e3,
+                         height_m=[finite_or_none(float(model.S_hat(c)[0])) for c in grid]),
+        target_height_m=scenario.target.height,
+        model_command_ms=c0_ms,
         # Fits p ≈ slope·c + intercept, slopes in cm/ms (the memo's units), intercepts at c = 0.
         fit_system=dict(slope_cm_per_ms=J * 0.1, intercept_m=b, of="hit_height_true_m"),
         fit_system_camera=dict(slope_cm_per_ms=J_cam * 0.1, intercept_m=b_cam,
                                of="hit_height_camera_m"),
         fit_model=dict(slope_cm_per_ms=J_hat * 0.1, intercept_m=b_hat, of="model_height_m"),
-        eigenvalue_of_fits=1.0 - J / J_hat,  # 1 − Ĵ⁻¹J with the fitted slopes (Eq. 15)
+        eigenvalue_of_fits=finite_or_none(1.0 - J / J_hat),  # 1 − Ĵ⁻¹J, fitted slopes (Eq. 15)
     )
 
 
+# ---------------------------------------------------------------------------------------
+# Plotting
+# ---------------------------------------------------------------------------------------
 def plot(data: dict, path: pathlib.Path) -> None:
-    fig = Figure(figsize=(6.6, 4.8), layout="constrained")
+    fig = Figure(figsize=FIGSIZE, layout="constrained")
     ax = fig.subplots()
     c = np.array(data["command_ms"])
     span = np.array([c.min(), c.max()])
@@ -111,32 +107,43 @@ def plot(data: dict, path: pathlib.Path) -> None:
     ax.set_ylabel("performance $p$: hit height [m]")
     ax.set_title(f"Command–performance behaviour (memo Fig. 6): scenario {data['scenario']}")
     ax.legend(fontsize=8)
-    fig.savefig(path, dpi=120)
+    fig.savefig(path, dpi=DPI)
 
 
-def run(args) -> dict:
-    scenario = scenario_for_analysis(args.scenario, quick=args.quick)
-    n = args.commands or (QUICK_COMMANDS if args.quick else COMMANDS)
-    task = ThrowTask(scenario)
-    data = measure(task, np.linspace(C_RANGE[0], C_RANGE[1], n), seed=args.seed)
-    return dict(figure="memo Fig. 6: command-performance behaviour",
-                **provenance(args, scenario),
-                camera_noise_sigma_cm=scenario.truth.camera_noise_sigma * 100, **data)
+# ---------------------------------------------------------------------------------------
+# The program
+# ---------------------------------------------------------------------------------------
+def _count(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be an integer of at least 2, got {text!r}") from None
+    if value < 2:
+        raise argparse.ArgumentTypeError(f"must be an integer of at least 2, got {text!r}")
+    return value
+
+
+def make_arg_parser() -> argparse.ArgumentParser:
+    p = figure_parser(PROG, "Memo Fig. 6: hit height against command, system and model.")
+    p.add_argument("--commands", type=_count, default=None,
+                   help=f"throws over 130–170 ms (default {COMMANDS}; --quick {QUICK_COMMANDS})")
+    return p
 
 
 def summary(data: dict) -> str:
+    lam = data["eigenvalue_of_fits"]
     hits = sum(p is not None for p in data["hit_height_true_m"])
     return (f"figure 6 ({data['scenario']}): over {data['command_ms'][0]:.0f}–"
             f"{data['command_ms'][-1]:.0f} ms ({hits}/{len(data['command_ms'])} hits), "
             f"J = {data['fit_system']['slope_cm_per_ms']:.2f} cm/ms (camera: "
             f"{data['fit_system_camera']['slope_cm_per_ms']:.2f}), "
             f"Ĵ = {data['fit_model']['slope_cm_per_ms']:.2f} cm/ms, "
-            f"1 − J/Ĵ = {data['eigenvalue_of_fits']:.2f}")
+            f"1 − J/Ĵ = {'n/a' if lam is None else format(lam, '.2f')}")
 
 
 def main(argv=None) -> int:
-    return run_figure(argv, prog=PROG, parser=make_arg_parser(), name="figure6", run=run,
-                      plot=plot, summary=summary)
+    return run_figure(argv, prog=PROG, parser=make_arg_parser(), name="figure6",
+                      measure=measure, plot=plot, summary=summary)
 
 
 if __name__ == "__main__":

@@ -20,28 +20,61 @@ import sys
 
 from matplotlib.figure import Figure
 
-from analysis.figure_cli import figure_parser, finite_or_none, positive_int, provenance, run_figure
 from analysis.convergence import observed_rate, predict
-from analysis.sessions import learn, scenario_for_analysis
-from diagrams.throw import ThrowTask
+from analysis.runner import figure_parser, provenance, run_figure
+from diagrams.cli import positive_int
+from diagrams.learn import TOLERANCE, learn
+from diagrams.scenario import Scenario
+from diagrams.task import ThrowLog, ThrowTask, finite_or_none
 
 PROG = "python -m analysis.figure7"
-TOLERANCE = 0.02  # [m]
 THROWS, QUICK_THROWS = 12, 4
+FIGSIZE, DPI = (6.4, 4.6), 120  # [in], [dots/in]
 
 
-def make_arg_parser() -> argparse.ArgumentParser:
-    p = figure_parser(PROG, "Memo Fig. 7: observed and predicted convergence of "
-                      "fixed-model learning.")
-    p.add_argument("--throws", type=positive_int, default=None,
-                   help=f"throw budget of the session (default {THROWS}; --quick {QUICK_THROWS})")
-    return p
+# ---------------------------------------------------------------------------------------
+# Measuring
+# ---------------------------------------------------------------------------------------
+def measure(args, scenario: Scenario, log: ThrowLog) -> dict:
+    """λ predicted at c* (Eq. 15), then a fixed-model session and its observed rate."""
+    budget = args.throws or (QUICK_THROWS if args.quick else THROWS)
+    task = ThrowTask(scenario, log=log)
+    conv = predict(task)
+    session = learn(task, "fixed", max_throws=budget, tolerance=TOLERANCE, seed=args.seed)
+    if not session.throws:
+        raise ValueError(f"the session made no throw ({session.result.stop_reason}: "
+                         f"{session.result.message})")
+    floor = 2 * scenario.truth.camera_noise_sigma
+    errors = session.errors
+    e0 = errors[0]
+    n = [r.n for r in session.result.history]
+    theory = [None if e0 is None else finite_or_none(abs(e0) * 100 * abs(conv.eigenvalue) ** k)
+              for k in n]
+    return dict(
+        figure="memo Fig. 7: convergence of fixed-model learning",
+        **provenance(args, scenario), throw_budget=budget,
+        target_height_m=scenario.target.height, tolerance_cm=TOLERANCE * 100,
+        camera_noise_sigma_cm=scenario.truth.camera_noise_sigma * 100,
+        predicted=dict(**conv.to_json(),
+                       note="J: central difference (±4 ms) of the noise-free S at c*; "
+                            "J_hat: the model's at c*; eigenvalue of I − J_hat⁻¹J (Eq. 15)"),
+        n=n, command_ms=[t.command * 1e3 for t in session.throws],
+        error_cm=[None if e is None else finite_or_none(e * 100) for e in errors],
+        status=[t.status for t in session.throws],
+        theory_abs_error_cm=theory,
+        rate_floor_cm=floor * 100,
+        observed_rate=finite_or_none(observed_rate(errors, floor=floor)),
+        observed_ratios=[None if a is None or b is None or a == 0 else finite_or_none(b / a)
+                         for a, b in zip(errors, errors[1:])],
+        stop_reason=session.result.stop_reason, converged_at=session.result.converged_at,
+        throws_to_success=session.throws_to_success)
 
 
-
-
+# ---------------------------------------------------------------------------------------
+# Plotting
+# ---------------------------------------------------------------------------------------
 def plot(data: dict, path: pathlib.Path) -> None:
-    fig = Figure(figsize=(6.4, 4.6), layout="constrained")
+    fig = Figure(figsize=FIGSIZE, layout="constrained")
     ax = fig.subplots()
     obs = [(n, abs(e)) for n, e in zip(data["n"], data["error_cm"]) if e is not None and e != 0]
     lam = data["predicted"]["eigenvalue"]
@@ -63,42 +96,18 @@ def plot(data: dict, path: pathlib.Path) -> None:
     ax.set_xticks(data["n"])
     ax.set_title(f"Convergence of fixed-model learning (memo Fig. 7): {data['scenario']}")
     ax.legend(fontsize=8)
-    fig.savefig(path, dpi=120)
+    fig.savefig(path, dpi=DPI)
 
 
-def run(args) -> dict:
-    scenario = scenario_for_analysis(args.scenario, quick=args.quick)
-    budget = args.throws or (QUICK_THROWS if args.quick else THROWS)
-    task = ThrowTask(scenario)
-    conv = predict(task)
-    session = learn(task, "fixed", max_throws=budget, tolerance=TOLERANCE, seed=args.seed)
-    if not session.throws:
-        raise ValueError(f"the session made no throw ({session.result.stop_reason}: "
-                         f"{session.result.message})")
-    floor = 2 * scenario.truth.camera_noise_sigma
-    errors = session.errors
-    rate = observed_rate(errors, floor=floor)
-    e0 = errors[0]
-    n = [r.n for r in session.result.history]
-    theory = [None if e0 is None else abs(e0) * 100 * abs(conv.eigenvalue) ** k for k in n]
-    return dict(
-        figure="memo Fig. 7: convergence of fixed-model learning",
-        **provenance(args, scenario), throw_budget=budget,
-        target_height_m=scenario.target.height, tolerance_cm=TOLERANCE * 100,
-        camera_noise_sigma_cm=scenario.truth.camera_noise_sigma * 100,
-        predicted=dict(**conv.to_json(),
-                       note="J: central difference (±2 ms) of the noise-free S at c*; "
-                            "J_hat: the model's at c*; eigenvalue of I − J_hat⁻¹J (Eq. 15)"),
-        n=n, command_ms=[t.command * 1e3 for t in session.throws],
-        error_cm=[None if e is None else finite_or_none(e * 100) for e in errors],
-        status=[t.status for t in session.throws],
-        theory_abs_error_cm=theory,
-        rate_floor_cm=floor * 100,
-        observed_rate=finite_or_none(rate),
-        observed_ratios=[None if a is None or b is None or a == 0 else b / a
-                         for a, b in zip(errors, errors[1:])],
-        stop_reason=session.result.stop_reason, converged_at=session.result.converged_at,
-        throws_to_success=session.throws_to_success)
+# ---------------------------------------------------------------------------------------
+# The program
+# ---------------------------------------------------------------------------------------
+def make_arg_parser() -> argparse.ArgumentParser:
+    p = figure_parser(PROG, "Memo Fig. 7: observed and predicted convergence of "
+                      "fixed-model learning.")
+    p.add_argument("--throws", type=positive_int, default=None,
+                   help=f"throw budget of the session (default {THROWS}; --quick {QUICK_THROWS})")
+    return p
 
 
 def summary(data: dict) -> str:
@@ -112,8 +121,8 @@ def summary(data: dict) -> str:
 
 
 def main(argv=None) -> int:
-    return run_figure(argv, prog=PROG, parser=make_arg_parser(), name="figure7", run=run,
-                      plot=plot, summary=summary)
+    return run_figure(argv, prog=PROG, parser=make_arg_parser(), name="figure7",
+                      measure=measure, plot=plot, summary=summary)
 
 
 if __name__ == "__main__":

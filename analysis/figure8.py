@@ -4,8 +4,9 @@
 
 Runs a fixed-model session (Eq. 6–9, tolerance ±2 cm; throw n uses camera seed seed + n),
 then throws its final command again with the same seed and reads that throw's
-VectorLogSinks (``ThrowTask.arm_logs``): the desired link speed −θ̇d from the quintic
-trajectory and the actual −θ̇ of the simulated arm, against time from the swing's start.
+VectorLogSinks (``ThrowTask.arm_logs`` of the throw's Context): the desired link speed −θ̇d
+from the quintic trajectory and the actual −θ̇ of the simulated arm, against time from the
+swing's start.
 (The link swings from 225° down to 45°, so θ̇ < 0; the plot shows the swing speed −θ̇.)
 The release the ReleaseDetector measured on that throw is marked. Writes DIR/figure8.png
 and DIR/figure8.json (every plotted number).
@@ -21,32 +22,94 @@ import sys
 import numpy as np
 from matplotlib.figure import Figure
 
-from analysis.figure_cli import figure_parser, finite_or_none, positive_int, provenance, run_figure
-from analysis.sessions import learn, scenario_for_analysis
-from diagrams.throw import ThrowTask
+from analysis.runner import figure_parser, provenance, run_figure
+from diagrams.cli import positive_int
+from diagrams.learn import TOLERANCE, learn
+from diagrams.scenario import Scenario
+from diagrams.task import ThrowLog, ThrowTask, finite_or_none
 
 PROG = "python -m analysis.figure8"
-TOLERANCE = 0.02  # [m]
 THROWS, QUICK_THROWS = 12, 3
 BEFORE, AFTER = 0.010, 0.060  # plotted before the swing starts and after it should end [s]
+FIGSIZE, DPI = (6.6, 5.6), 120  # [in], [dots/in]
 
 
-def make_arg_parser() -> argparse.ArgumentParser:
-    p = figure_parser(PROG, "Memo Fig. 8: desired and actual arm speed on the "
-                      "final throw of a fixed-model session.")
-    p.add_argument("--throws", type=positive_int, default=None,
-                   help=f"throw budget of the session (default {THROWS}; --quick {QUICK_THROWS})")
-    return p
-
-
-
-
+# ---------------------------------------------------------------------------------------
+# Measuring
+# ---------------------------------------------------------------------------------------
 def _ms(x) -> float | None:
-    return None if x is None else float(x) * 1e3
+    return None if x is None else finite_or_none(float(x) * 1e3)
 
 
+def _cm(x) -> float | None:
+    return None if x is None else finite_or_none(x * 100)
+
+
+def _json_list(a) -> list:
+    return [finite_or_none(x) for x in a]
+
+
+def _window(t, v, t0, t_end):
+    """(t − t0 [ms], −v) over the plotted window, as arrays."""
+    keep = (t >= t0 - BEFORE - 1e-9) & (t <= t_end + 1e-9)
+    return (t[keep] - t0) * 1e3, -v[keep]
+
+
+def measure(args, scenario: Scenario, log: ThrowLog) -> dict:
+    """A fixed-model session, then its final throw again, read from the throw's loggers."""
+    budget = args.throws or (QUICK_THROWS if args.quick else THROWS)
+    task = ThrowTask(scenario, log=log)
+    session = learn(task, "fixed", max_throws=budget, tolerance=TOLERANCE, seed=args.seed)
+    if not session.throws:
+        raise ValueError(f"the session made no throw ({session.result.stop_reason}: "
+                         f"{session.result.message})")
+    last = session.throws[-1]
+    again, context = task.simulate(last.command, seed=last.seed)
+    if context is None:
+        raise ValueError(f"the final command {last.command * 1e3:g} ms was not simulated "
+                         f"({again.status}: {again.message})")
+    (t, _, v), (td, _, vd) = task.arm_logs(context)
+    t0 = scenario.simulation.settle_time
+    t_end = t0 + again.command + AFTER
+    (td_ms, speed_d), (ta_ms, speed_a) = _window(td, vd, t0, t_end), _window(t, v, t0, t_end)
+    if not (np.any(np.isfinite(speed_d)) and np.any(np.isfinite(speed_a))):
+        raise ValueError(f"the final throw ({again.status}) logged no finite arm speed")
+    ia, idd = int(np.nanargmax(speed_a)), int(np.nanargmax(speed_d))
+    release = dict(time_ms=_ms(again.release_time),
+                   angle_deg=None if again.release_angle is None else math.degrees(again.release_angle),
+                   ball_speed_m_s=finite_or_none(again.release_speed), actual_speed_rad_s=None)
+    if again.release_time is not None:
+        release["actual_speed_rad_s"] = finite_or_none(-np.interp(t0 + again.release_time, t, v))
+    return dict(
+        figure="memo Fig. 8: actual and desired arm trajectories for the final throw",
+        **provenance(args, scenario), throw_budget=budget,
+        settle_time_ms=t0 * 1e3, log_period_ms=float(np.median(np.diff(t))) * 1e3,
+        session=dict(stop_reason=session.result.stop_reason,
+                     converged_at=session.result.converged_at,
+                     throws_to_success=session.throws_to_success,
+                     command_ms=[x.command * 1e3 for x in session.throws],
+                     error_cm=[_cm(x.error) for x in session.throws]),
+        final_throw=dict(n=len(session.throws) - 1, seed=last.seed, status=again.status,
+                         error_cm=_cm(again.error),
+                         hit_height_true_m=again.hit_height_true,
+                         reproduced=again.hit_height_true == last.hit_height_true),
+        command_ms=again.command * 1e3,
+        # Peaks over the plotted window.
+        peak_desired_rad_s=float(speed_d[idd]), peak_desired_time_ms=float(td_ms[idd]),
+        peak_actual_rad_s=float(speed_a[ia]), peak_actual_time_ms=float(ta_ms[ia]),
+        release=release,
+        desired=dict(t_ms=td_ms.tolist(), speed_rad_s=_json_list(speed_d)),
+        actual=dict(t_ms=ta_ms.tolist(), speed_rad_s=_json_list(speed_a)),
+        # −θ̇ − (−θ̇d) at the actual log's sample times (θ̇d interpolated there).
+        actual_minus_desired=dict(t_ms=ta_ms.tolist(),
+                                  speed_rad_s=_json_list(speed_a - np.interp(ta_ms, td_ms, speed_d))))
+
+
+# ---------------------------------------------------------------------------------------
+# Plotting
+# ---------------------------------------------------------------------------------------
 def plot(data: dict, path: pathlib.Path) -> None:
-    fig = Figure(figsize=(6.6, 5.6), layout="constrained")
+    fig = Figure(figsize=FIGSIZE, layout="constrained")
     ax, bx = fig.subplots(2, 1, sharex=True, height_ratios=[3, 1])
     d, a = data["desired"], data["actual"]
     ax.plot(d["t_ms"], d["speed_rad_s"], color="k", ls="--", lw=1.4,
@@ -77,56 +140,18 @@ def plot(data: dict, path: pathlib.Path) -> None:
                  f"throw {data['final_throw']['n']} of a fixed-model session, e = "
                  + ("no hit" if e is None else f"{e:+.1f} cm"), fontsize=10)
     ax.legend(fontsize=8, loc="upper right")
-    fig.savefig(path, dpi=120)
+    fig.savefig(path, dpi=DPI)
 
 
-def _window(t, v, t0, t_end):
-    keep = (t >= t0 - BEFORE - 1e-9) & (t <= t_end + 1e-9)
-    return dict(t_ms=((t[keep] - t0) * 1e3).tolist(), speed_rad_s=(-v[keep]).tolist())
-
-
-def run(args) -> dict:
-    scenario = scenario_for_analysis(args.scenario, quick=args.quick)
-    budget = args.throws or (QUICK_THROWS if args.quick else THROWS)
-    task = ThrowTask(scenario)
-    session = learn(task, "fixed", max_throws=budget, tolerance=TOLERANCE, seed=args.seed)
-    if not session.throws:
-        raise ValueError(f"the session made no throw ({session.result.stop_reason}: "
-                         f"{session.result.message})")
-    last = session.throws[-1]
-    again = task.throw(last.command, seed=last.seed)
-    (t, _, v), (td, _, vd) = task.arm_logs()
-    t0 = scenario.simulation.settle_time
-    t_end = t0 + again.command + AFTER
-    desired, actual = _window(td, vd, t0, t_end), _window(t, v, t0, t_end)
-    ia, idd = int(np.argmax(actual["speed_rad_s"])), int(np.argmax(desired["speed_rad_s"]))
-    release = dict(time_ms=_ms(again.release_time),
-                   angle_deg=None if again.release_angle is None else math.degrees(again.release_angle),
-                   ball_speed_m_s=finite_or_none(again.release_speed), actual_speed_rad_s=None)
-    if again.release_time is not None:
-        release["actual_speed_rad_s"] = float(-np.interp(t0 + again.release_time, t, v))
-    return dict(
-        figure="memo Fig. 8: actual and desired arm trajectories for the final throw",
-        **provenance(args, scenario), throw_budget=budget,
-        settle_time_ms=t0 * 1e3, log_period_ms=float(np.median(np.diff(t))) * 1e3,
-        session=dict(stop_reason=session.result.stop_reason,
-                     converged_at=session.result.converged_at,
-                     throws_to_success=session.throws_to_success,
-                     command_ms=[x.command * 1e3 for x in session.throws],
-                     error_cm=[None if x.error is None else x.error * 100 for x in session.throws]),
-        final_throw=dict(n=len(session.throws) - 1, seed=last.seed, status=again.status,
-                         error_cm=None if again.error is None else again.error * 100,
-                         hit_height_true_m=again.hit_height_true,
-                         reproduced=again.hit_height_true == last.hit_height_true),
-        command_ms=again.command * 1e3,
-        # Peaks over the plotted window.
-        peak_desired_rad_s=desired["speed_rad_s"][idd], peak_desired_time_ms=desired["t_ms"][idd],
-        peak_actual_rad_s=actual["speed_rad_s"][ia], peak_actual_time_ms=actual["t_ms"][ia],
-        release=release, desired=desired, actual=actual,
-        # −θ̇ − (−θ̇d) at the actual log's sample times (θ̇d interpolated there).
-        actual_minus_desired=dict(t_ms=actual["t_ms"], speed_rad_s=(
-            np.array(actual["speed_rad_s"]) - np.interp(actual["t_ms"], desired["t_ms"],
-                                                        desired["speed_rad_s"])).tolist()))
+# ---------------------------------------------------------------------------------------
+# The program
+# ---------------------------------------------------------------------------------------
+def make_arg_parser() -> argparse.ArgumentParser:
+    p = figure_parser(PROG, "Memo Fig. 8: desired and actual arm speed on the "
+                      "final throw of a fixed-model session.")
+    p.add_argument("--throws", type=positive_int, default=None,
+                   help=f"throw budget of the session (default {THROWS}; --quick {QUICK_THROWS})")
+    return p
 
 
 def summary(data: dict) -> str:
@@ -140,8 +165,8 @@ def summary(data: dict) -> str:
 
 
 def main(argv=None) -> int:
-    return run_figure(argv, prog=PROG, parser=make_arg_parser(), name="figure8", run=run,
-                      plot=plot, summary=summary)
+    return run_figure(argv, prog=PROG, parser=make_arg_parser(), name="figure8",
+                      measure=measure, plot=plot, summary=summary)
 
 
 if __name__ == "__main__":

@@ -9,7 +9,7 @@ the camera's noise off) while the model's belief about the link length L varies:
 (systems/ballistic_model.py), so a family of L gives J/Ĵ from about 0.2 to 2.3, i.e.
 λ from 0.8 down to −1.3. J is measured once, at c* (``analysis.convergence.predict``,
 noise-free); each model's Ĵ is its own at c*. Each model learns in a fixed-model session
-(tolerance 0.1 mm, so it keeps going) and its observed rate is the geometric mean of
+(tolerance 0.1 mm, so that it keeps going) and its observed rate is the geometric mean of
 e_{n+1}/e_n over the errors above 1 mm (``observed_rate``). The ones with |λ| > 1 must
 diverge, and the session's divergence detection should stop them ("diverged").
 
@@ -33,33 +33,27 @@ import numpy as np
 from matplotlib import colormaps
 from matplotlib.figure import Figure
 
-from analysis.figure_cli import figure_parser, positive_int, provenance, run_figure
 from analysis.convergence import observed_rate, predict
-from analysis.sessions import learn, scenario_for_analysis
+from analysis.runner import figure_parser, provenance, run_figure
+from diagrams.cli import positive_int
+from diagrams.learn import learn
 from diagrams.scenario import Scenario
-from diagrams.throw import ThrowTask, model_of
+from diagrams.task import ThrowLog, ThrowTask, finite_or_none, model_of
 from systems.learning import FixedModelLearner, fixed_model_eigenvalues
 
 PROG = "python -m analysis.model_family"
 RATIOS = (0.2, 0.5, 0.8, 1.1, 1.4, 1.7, 1.9, 2.3)  # J/Ĵ(c*) of the family
 QUICK_RATIOS = (0.5, 1.4, 2.3)
 THROWS, QUICK_THROWS = 8, 3
-TOLERANCE = 1e-4  # [m]: tiny, so that a session keeps going
+SESSION_TOLERANCE = 1e-4  # [m]: tiny, so that a session keeps going (not the memo's 2 cm)
 RATE_FLOOR = 1e-3  # [m]: errors within 1 mm say nothing about the rate
 START_OFFSET = -3e-3  # c_0 = c* + this in --start common [s]
+FIGSIZE, DPI = (11, 4.8), 110  # [in], [dots/in]
 
 
-def make_arg_parser() -> argparse.ArgumentParser:
-    p = figure_parser(PROG, "Predicted (Eq. 15) against observed convergence rate of "
-                      "fixed-model learning, for models of different link length.",
-                      seed_help="seed of the first throw (the camera is off)")
-    p.add_argument("--throws", type=positive_int, default=None,
-                   help=f"throw budget of each session (default {THROWS}; --quick {QUICK_THROWS})")
-    p.add_argument("--start", choices=["common", "model"], default="common",
-                   help="first command: c* − 3 ms for every model (default), or each model's Ŝ⁻¹(p_d)")
-    return p
-
-
+# ---------------------------------------------------------------------------------------
+# Measuring
+# ---------------------------------------------------------------------------------------
 def link_length_for(scenario: Scenario, *, J: float, c_star: float, ratio: float) -> float:
     """The model link length L whose Ĵ(c*) makes J/Ĵ = ratio (Ĵ ∝ 1/L², nearly)."""
     s = copy.deepcopy(scenario)
@@ -77,16 +71,17 @@ def link_length_for(scenario: Scenario, *, J: float, c_star: float, ratio: float
 
 
 def measure_member(scenario: Scenario, *, J: float, c_star: float, ratio: float, start: str,
-                   max_throws: int, seed: int) -> dict:
+                   max_throws: int, seed: int, log: ThrowLog | None = None) -> dict:
+    """One model of the family: its Ĵ and λ at c*, and its fixed-model session."""
     s = copy.deepcopy(scenario)
     s.model.link_length = link_length_for(scenario, J=J, c_star=c_star, ratio=ratio)
-    task = ThrowTask(s)
+    task = ThrowTask(s, log=log)
     p_d = np.array([s.target.height])
     J_hat = float(task.model.J_hat(c_star)[0, 0])
     (lam,) = fixed_model_eigenvalues(J, J_hat)
     try:
-        own_c0 = float(task.model.S_hat_inv(p_d)[0])
-    except ValueError:
+        own_c0 = task.c0
+    except ValueError:  # this model cannot reach the target
         own_c0 = None
     if start == "common":
         # Fixed-model learning (Eq. 8–9) begun at c* + START_OFFSET: Δ_0 = Ŝ(c_0) − p_d.
@@ -94,23 +89,55 @@ def measure_member(scenario: Scenario, *, J: float, c_star: float, ratio: float,
         learner = FixedModelLearner(task.model, p_d, delta_0=delta_0)
     else:
         learner = FixedModelLearner(task.model, p_d)
-    session = learn(task, learner, max_throws=max_throws, tolerance=TOLERANCE, seed=seed)
+    session = learn(task, learner, max_throws=max_throws, tolerance=SESSION_TOLERANCE, seed=seed)
     rate = observed_rate(session.errors, floor=RATE_FLOOR)
     return dict(
         ratio_target=ratio, link_length_m=s.model.link_length, J_hat_cm_per_ms=J_hat * 0.1,
-        J_over_J_hat=J / J_hat, predicted_eigenvalue=float(np.real(lam)),
-        observed_rate=float(rate) if math.isfinite(rate) else None,
+        J_over_J_hat=finite_or_none(J / J_hat),
+        predicted_eigenvalue=finite_or_none(float(np.real(lam))),
+        observed_rate=finite_or_none(rate),
         model_first_command_ms=None if own_c0 is None else own_c0 * 1e3,
         start_command_ms=session.throws[0].command * 1e3 if session.throws else None,
         stop_reason=session.result.stop_reason, message=session.result.message,
         command_ms=[t.command * 1e3 for t in session.throws],
-        error_cm=[None if t.error is None else t.error * 100 for t in session.throws],
+        error_cm=[None if t.error is None else finite_or_none(t.error * 100)
+                  for t in session.throws],
         status=[t.status for t in session.throws],
         rule=[r.rule for r in session.result.history])
 
 
+def measure(args, scenario: Scenario, log: ThrowLog) -> dict:
+    """J at c* on the system (camera off), then every model of the family learning on it."""
+    scenario = copy.deepcopy(scenario)
+    scenario.truth.camera_noise_sigma = 0.0
+    budget = args.throws or (QUICK_THROWS if args.quick else THROWS)
+    ratios = QUICK_RATIOS if args.quick else RATIOS
+    conv = predict(ThrowTask(scenario, log=log))
+    members = [measure_member(scenario, J=conv.J, c_star=conv.c_star, ratio=r, start=args.start,
+                              max_throws=budget, seed=args.seed, log=log)
+               for r in ratios]
+    return dict(
+        figure="predicted against observed convergence rate over a family of models",
+        **provenance(args, scenario), camera_noise_sigma_cm=0.0,
+        throw_budget=budget, tolerance_cm=SESSION_TOLERANCE * 100, rate_floor_cm=RATE_FLOOR * 100,
+        c_star_ms=conv.c_star * 1e3, J_cm_per_ms=conv.J * 0.1,
+        scenario_model=dict(link_length_m=scenario.model.link_length,
+                            J_hat_cm_per_ms=conv.J_hat * 0.1, eigenvalue=conv.eigenvalue),
+        start=args.start,
+        start_note=("every session starts at c_0 = c* − 3 ms (Δ_0 = Ŝ(c_0) − p_d)"
+                    if args.start == "common" else
+                    "each session starts at its model's own c_0 = Ŝ⁻¹(p_d) (Δ_0 = 0)"),
+        note=("Only the model's link length differs between members (the truth, and so J, is "
+              "the same). Changing the link length changes the model's first command "
+              "Ŝ⁻¹(p_d) too (model_first_command_ms), roughly in proportion to L."),
+        models=members)
+
+
+# ---------------------------------------------------------------------------------------
+# Plotting
+# ---------------------------------------------------------------------------------------
 def plot(data: dict, path: pathlib.Path) -> None:
-    fig = Figure(figsize=(11, 4.8), layout="constrained")
+    fig = Figure(figsize=FIGSIZE, layout="constrained")
     ax, bx = fig.subplots(1, 2)
     members = data["models"]
     lams = [m["predicted_eigenvalue"] for m in members]
@@ -170,32 +197,21 @@ def plot(data: dict, path: pathlib.Path) -> None:
     bx.set_title(f"each model's session (start: {data['start']})", fontsize=9)
     bx.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     fig.suptitle(f"Fixed-model learning over a family of models: scenario {data['scenario']}")
-    fig.savefig(path, dpi=110)
+    fig.savefig(path, dpi=DPI)
 
 
-def run(args) -> dict:
-    scenario = scenario_for_analysis(args.scenario, quick=args.quick)
-    scenario.truth.camera_noise_sigma = 0.0
-    budget = args.throws or (QUICK_THROWS if args.quick else THROWS)
-    ratios = QUICK_RATIOS if args.quick else RATIOS
-    conv = predict(ThrowTask(scenario))
-    members = [measure_member(scenario, J=conv.J, c_star=conv.c_star, ratio=r, start=args.start,
-                              max_throws=budget, seed=args.seed) for r in ratios]
-    return dict(
-        figure="predicted against observed convergence rate over a family of models",
-        **provenance(args, scenario), camera_noise_sigma_cm=0.0,
-        throw_budget=budget, tolerance_cm=TOLERANCE * 100, rate_floor_cm=RATE_FLOOR * 100,
-        c_star_ms=conv.c_star * 1e3, J_cm_per_ms=conv.J * 0.1,
-        scenario_model=dict(link_length_m=scenario.model.link_length,
-                            J_hat_cm_per_ms=conv.J_hat * 0.1, eigenvalue=conv.eigenvalue),
-        start=args.start,
-        start_note=("every session starts at c_0 = c* − 3 ms (Δ_0 = Ŝ(c_0) − p_d)"
-                    if args.start == "common" else
-                    "each session starts at its model's own c_0 = Ŝ⁻¹(p_d) (Δ_0 = 0)"),
-        note=("Only the model's link length differs between members (the truth, and so J, is "
-              "the same). Changing the link length changes the model's first command "
-              "Ŝ⁻¹(p_d) too (model_first_command_ms), roughly in proportion to L."),
-        models=members)
+# ---------------------------------------------------------------------------------------
+# The program
+# ---------------------------------------------------------------------------------------
+def make_arg_parser() -> argparse.ArgumentParser:
+    p = figure_parser(PROG, "Predicted (Eq. 15) against observed convergence rate of "
+                      "fixed-model learning, for models of different link length.",
+                      seed_help="seed of the first throw (the camera is off)")
+    p.add_argument("--throws", type=positive_int, default=None,
+                   help=f"throw budget of each session (default {THROWS}; --quick {QUICK_THROWS})")
+    p.add_argument("--start", choices=["common", "model"], default="common",
+                   help="first command: c* − 3 ms for every model (default), or each model's Ŝ⁻¹(p_d)")
+    return p
 
 
 def summary(data: dict) -> str:
@@ -208,8 +224,8 @@ def summary(data: dict) -> str:
 
 
 def main(argv=None) -> int:
-    return run_figure(argv, prog=PROG, parser=make_arg_parser(), name="model_family", run=run,
-                      plot=plot, summary=summary)
+    return run_figure(argv, prog=PROG, parser=make_arg_parser(), name="model_family",
+                      measure=measure, plot=plot, summary=summary)
 
 
 if __name__ == "__main__":

@@ -1,0 +1,88 @@
+"""What the figure scripts share: their options, the scenario they study, and how they run.
+
+Each figure script (figure5–8, model_family, noise_study) is ``measure(args, scenario, log)
+-> dict``, ``plot(data, path)``, ``summary(data) -> str`` and a ``main(argv)`` that hands
+them to ``run_figure``. ``run_figure`` parses the options, loads the scenario and checks
+that ``--out`` and ``--log`` can be written, all before the first throw; then it opens one
+``ThrowLog`` (``--log``, default OUT/NAME.throws.jsonl) for the measuring function to pass to
+every ``ThrowTask`` it builds, so each throw is appended as it lands and nothing is lost if
+the run is interrupted. It writes OUT/NAME.png and OUT/NAME.json (every plotted number,
+strict JSON) and prints the two paths and a one-line summary. Errors and stopping follow
+``diagrams.cli.run_program``: one line on stderr and exit code 2; Ctrl-C 130; SIGTERM 143.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import pathlib
+from typing import Callable
+
+from diagrams.cli import (OneLineParser, UsageError, check_output_file, check_output_folder,
+                          run_program)
+from diagrams.cli import seed as seed_type  # not to shadow the local name `seed`
+from diagrams.scenario import Scenario, load_scenario
+from diagrams.task import ThrowLog
+
+__all__ = ["QUICK_TIME_STEP", "figure_parser", "provenance", "run_figure",
+           "scenario_for_analysis"]
+
+QUICK_TIME_STEP = 1e-4  # --quick: a coarse plant step for fast smoke runs [s]
+
+
+def scenario_for_analysis(name_or_path: str | None, quick: bool = False) -> Scenario:
+    """The scenario a script studies (default paper.yaml); --quick coarsens its time step."""
+    scenario = load_scenario(name_or_path)
+    if quick:
+        scenario.simulation.time_step = QUICK_TIME_STEP
+    return scenario
+
+
+def figure_parser(prog: str, description: str, *,
+                  seed_help: str = "camera seed of the first throw") -> argparse.ArgumentParser:
+    """A parser with --out, --scenario, --seed, --quick and --log; scripts add their own."""
+    p = OneLineParser(prog=prog, description=description)
+    p.add_argument("--out", default="out", help="output folder (default out/)")
+    p.add_argument("--scenario", default=None,
+                   help="scenario YAML file, or a name in diagrams/scenarios/")
+    p.add_argument("--seed", type=seed_type, default=0, help=seed_help)
+    p.add_argument("--quick", action="store_true", help="a coarse time step and fewer throws")
+    p.add_argument("--log", default=None,
+                   help="append every throw as a JSON line (default OUT/NAME.throws.jsonl)")
+    return p
+
+
+def provenance(args, scenario: Scenario) -> dict:
+    """What every figure's JSON records about the run that made it."""
+    return dict(scenario=scenario.name, scenario_arg=args.scenario, seed=args.seed,
+                quick=args.quick, time_step_s=scenario.simulation.time_step)
+
+
+def run_figure(argv, *, prog: str, parser: argparse.ArgumentParser, name: str,
+               measure: Callable[[argparse.Namespace, Scenario, ThrowLog], dict],
+               plot: Callable[[dict, pathlib.Path], None],
+               summary: Callable[[dict], str]) -> int:
+    """Checks the input and outputs, measures, writes NAME.png and NAME.json; the exit code.
+
+    A ValueError while measuring (a figure this scenario cannot give: no hits to fit, a
+    target out of the model's reach, seeds past 2³²) is reported like bad input.
+    """
+    def body() -> int:
+        args = parser.parse_args(argv)
+        scenario = scenario_for_analysis(args.scenario, quick=args.quick)
+        out = check_output_folder(args.out, "--out")
+        log_path = check_output_file(args.log or out / f"{name}.throws.jsonl", "--log")
+        with ThrowLog(log_path) as log:
+            try:
+                data = measure(args, scenario, log)
+            except ValueError as e:
+                raise UsageError(str(e)) from None
+        png, js = out / f"{name}.png", out / f"{name}.json"
+        text = json.dumps(data, indent=1, allow_nan=False) + "\n"  # before writing either
+        plot(data, png)
+        js.write_text(text, encoding="utf-8")
+        print(f"wrote {png}\nwrote {js}")
+        print(summary(data))
+        return 0
+
+    return run_program(body, prog=prog)
