@@ -31,17 +31,19 @@ import sys
 import numpy as np
 from matplotlib.figure import Figure
 
-from analysis.figure_cli import figure_parser, finite_or_none, positive_int, provenance, run_figure
-from analysis.sessions import learn, scenario_for_analysis
-from diagrams.throw import ThrowResult, ThrowTask
+from analysis.runner import figure_parser, provenance, run_figure
+from diagrams.cli import positive_int
+from diagrams.learn import TOLERANCE, check_seeds, learn
+from diagrams.scenario import Scenario
+from diagrams.task import ThrowLog, ThrowResult, ThrowTask, finite_or_none
 
 PROG = "python -m analysis.noise_study"
-TOLERANCE = 0.02  # the memo's success: within ±2 cm [m]
 SIGMAS_CM, QUICK_SIGMAS_CM = (0.0, 0.5, 1.0, 2.0, 3.0), (0.0, 2.0)
 THROWS, QUICK_THROWS = 15, 4
 SEEDS, QUICK_SEEDS = 4, 1
 SEED_STRIDE = 100  # session k's base seed is seed + SEED_STRIDE k; its throws use base + n
 MAX_STEP = 0.005  # the safeguarded secant's largest step [s]
+FIGSIZE, DPI = (7.0, 7.0), 120  # [in], [dots/in]
 
 # key -> (method, learner options, legend label, marker, filled)
 LEARNERS = {
@@ -53,15 +55,9 @@ LEARNERS = {
 }
 
 
-def make_arg_parser() -> argparse.ArgumentParser:
-    p = figure_parser(PROG, "Memo Sec. 3: camera noise σ against the success and speed of "
-                      "fixed-, refined- and safeguarded refined-model learning.",
-                      seed_help="base camera seed of the first session (session k: seed + 100 k)")
-    p.add_argument("--seeds", type=positive_int, default=None,
-                   help=f"sessions per σ and learner (default {SEEDS}; --quick {QUICK_SEEDS})")
-    return p
-
-
+# ---------------------------------------------------------------------------------------
+# Measuring
+# ---------------------------------------------------------------------------------------
 class SharedThrows:
     """A ThrowTask whose throws are remembered by (c, seed), so learners share them.
 
@@ -100,30 +96,20 @@ def p_reading_within_tolerance(sigma: float, tolerance: float = TOLERANCE) -> fl
     return 1.0 if sigma == 0 else math.erf(tolerance / (sigma * math.sqrt(2)))
 
 
-def command_line(args) -> str:
-    parts = [PROG, "--out", str(args.out)]
-    if args.scenario is not None:
-        parts += ["--scenario", str(args.scenario)]
-    if args.seed != 0:
-        parts += ["--seed", str(args.seed)]
-    if args.seeds is not None:
-        parts += ["--seeds", str(args.seeds)]
-    if args.quick:
-        parts.append("--quick")
-    return " ".join(parts)
-
-
-def run(args) -> dict:
-    scenario = scenario_for_analysis(args.scenario, quick=args.quick)
+def measure(args, scenario: Scenario, log: ThrowLog) -> dict:
+    """Every learner, K sessions each, at every σ; per (σ, learner) summaries."""
     sigmas_cm = QUICK_SIGMAS_CM if args.quick else SIGMAS_CM
     budget = QUICK_THROWS if args.quick else THROWS
     n_seeds = args.seeds or (QUICK_SEEDS if args.quick else SEEDS)
     seeds = [args.seed + SEED_STRIDE * k for k in range(n_seeds)]
+    for seed in seeds:  # every session's seeds are valid camera seeds, before any throw
+        check_seeds(seed, budget)
     sessions, made, simulated = [], 0, 0
     for sigma_cm in sigmas_cm:
         noisy = dataclasses.replace(scenario, truth=dataclasses.replace(
             scenario.truth, camera_noise_sigma=sigma_cm / 100))
-        task = SharedThrows(ThrowTask(noisy))  # one diagram per σ, for every learner and seed
+        # One diagram per σ, for every learner and seed.
+        task = SharedThrows(ThrowTask(noisy, log=log))
         for key, (method, options, *_) in LEARNERS.items():
             for seed in seeds:
                 session = learn(task, method, max_throws=budget, tolerance=TOLERANCE,
@@ -197,9 +183,12 @@ def run(args) -> dict:
         summary=summary, sessions=sessions)
 
 
+# ---------------------------------------------------------------------------------------
+# Plotting
+# ---------------------------------------------------------------------------------------
 def plot(data: dict, path: pathlib.Path) -> None:
     """Top: median throws to success (grey: each successful session); bottom: success fraction."""
-    fig = Figure(figsize=(7.0, 7.0), layout="constrained")
+    fig = Figure(figsize=FIGSIZE, layout="constrained")
     ax, bx = fig.subplots(2, 1, sharex=True, height_ratios=[3, 2])
     sig = data["sigmas_cm"]
     span = (max(sig) - min(sig)) or 1.0
@@ -235,7 +224,32 @@ def plot(data: dict, path: pathlib.Path) -> None:
     bx.set_xlabel(r"camera noise $\sigma$ [cm]  (the memo's robot: about 1 cm)")
     bx.set_xticks(sig)
     fig.legend(*ax.get_legend_handles_labels(), loc="outside lower center", ncol=2, fontsize=8)
-    fig.savefig(path, dpi=120)
+    fig.savefig(path, dpi=DPI)
+
+
+# ---------------------------------------------------------------------------------------
+# The program
+# ---------------------------------------------------------------------------------------
+def make_arg_parser() -> argparse.ArgumentParser:
+    p = figure_parser(PROG, "Memo Sec. 3: camera noise σ against the success and speed of "
+                      "fixed-, refined- and safeguarded refined-model learning.",
+                      seed_help="base camera seed of the first session (session k: seed + 100 k)")
+    p.add_argument("--seeds", type=positive_int, default=None,
+                   help=f"sessions per σ and learner (default {SEEDS}; --quick {QUICK_SEEDS})")
+    return p
+
+
+def command_line(args) -> str:
+    parts = [PROG, "--out", str(args.out)]
+    if args.scenario is not None:
+        parts += ["--scenario", str(args.scenario)]
+    if args.seed != 0:
+        parts += ["--seed", str(args.seed)]
+    if args.seeds is not None:
+        parts += ["--seeds", str(args.seeds)]
+    if args.quick:
+        parts.append("--quick")
+    return " ".join(parts)
 
 
 def summary(data: dict) -> str:
@@ -254,8 +268,8 @@ def summary(data: dict) -> str:
 
 
 def main(argv=None) -> int:
-    return run_figure(argv, prog=PROG, parser=make_arg_parser(), name="noise_study", run=run,
-                      plot=plot, summary=summary)
+    return run_figure(argv, prog=PROG, parser=make_arg_parser(), name="noise_study",
+                      measure=measure, plot=plot, summary=summary)
 
 
 if __name__ == "__main__":

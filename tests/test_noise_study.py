@@ -1,7 +1,8 @@
 """analysis/noise_study, run once through main() in --quick mode (σ ∈ {0, 2} cm, one seed).
 
 The budgets are tiny (4 throws), so nothing here asserts on how often or how fast a learner
-succeeds: only that every number is there, finite or null, with the right shape.
+succeeds: only that every number is there, finite or null, with the right shape, that the
+sessions' throws are the logged ones and that the summaries are those of the sessions.
 """
 
 import os
@@ -12,10 +13,14 @@ import contextlib
 import io
 import json
 import math
+import statistics
 
+import numpy as np
 import pytest
+from matplotlib.image import imread
 
 from analysis import noise_study
+from diagrams.task import ThrowTask
 
 LEARNERS = ("fixed", "refined", "refined_safeguarded")
 STOP_REASONS = ("converged", "budget", "diverged", "failed_attempts", "unreachable")
@@ -29,6 +34,12 @@ def _finite_or_null(x) -> bool:
     return x is None or _finite(x)
 
 
+def _strict_json(text: str):
+    def refuse(name):
+        raise AssertionError(f"{name} in the JSON")
+    return json.loads(text, parse_constant=refuse)
+
+
 @pytest.fixture(scope="module")
 def quick(tmp_path_factory):
     """(exit code, stdout, out dir, JSON) of one quick run."""
@@ -37,16 +48,18 @@ def quick(tmp_path_factory):
     with contextlib.redirect_stdout(stdout):
         code = noise_study.main(["--quick", "--out", str(out)])
     js = out / "noise_study.json"
-    return code, stdout.getvalue(), out, json.loads(js.read_text()) if js.exists() else None
+    return code, stdout.getvalue(), out, _strict_json(js.read_text()) if js.exists() else None
 
 
 def test_writes_a_png_and_a_json_and_says_so(quick):
     code, stdout, out, data = quick
     assert code == 0
     png, js = out / "noise_study.png", out / "noise_study.json"
-    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    assert png.stat().st_size > 20_000  # a drawn figure, not an empty canvas
-    assert str(png) in stdout and str(js) in stdout
+    image = imread(png)  # decodes, as a PNG of the figure's size
+    width, height = (x * noise_study.DPI for x in noise_study.FIGSIZE)
+    assert abs(image.shape[0] - height) <= 1 and abs(image.shape[1] - width) <= 1
+    assert len(np.unique(image[..., :3].reshape(-1, 3), axis=0)) > 50  # not an empty canvas
+    assert stdout.strip().splitlines()[:2] == [f"wrote {png}", f"wrote {js}"]
     assert len(stdout.strip().splitlines()) == 3  # two paths and a one-line summary
     assert data["quick"] is True and data["time_step_s"] == 1e-4
     assert data["command"].startswith(noise_study.PROG) and "--quick" in data["command"]
@@ -106,6 +119,55 @@ def test_each_session_record(quick):
         assert len(first) == 1
 
 
+def test_the_sessions_throws_are_the_logged_throws(quick):
+    *_, out, data = quick
+    log = [_strict_json(line) for line in (out / "noise_study.throws.jsonl").read_text().splitlines()]
+    # Shared throws are simulated (and logged) once.
+    assert len(log) == data["throws_simulated"]
+    for r in data["sessions"]:
+        for n, (c, e) in enumerate(zip(r["command_ms"], r["error_cm"])):
+            e_m = None if e is None else e / 100
+            match = [x for x in log if round(x["command_ms"], 9) == round(c, 9)
+                     and x["seed"] == r["seed"] + n
+                     and (x["error_m"] is None if e_m is None
+                          else x["error_m"] == pytest.approx(e_m, rel=1e-12))]
+            assert match, (r["learner"], r["sigma_cm"], n)
+    assert data["throws_made"] == sum(len(r["command_ms"]) for r in data["sessions"])
+
+
+def test_the_summaries_are_those_of_the_sessions(quick):
+    *_, data = quick
+    tol = data["tolerance_cm"]
+    for key, s in data["summary"].items():
+        for i, sigma in enumerate(data["sigmas_cm"]):
+            rows = [r for r in data["sessions"] if r["learner"] == key and r["sigma_cm"] == sigma]
+            ok = [r["throws_to_success"] for r in rows if r["throws_to_success"] is not None]
+            assert s["successes"][i] == len(ok)
+            assert s["success_fraction"][i] == len(ok) / len(rows)
+            assert s["median_throws_to_success"][i] == (statistics.median(ok) if ok else None)
+            finals = [r["final_abs_error_cm"] for r in rows if r["final_abs_error_cm"] is not None]
+            assert s["median_final_abs_error_cm"][i] == (statistics.median(finals)
+                                                         if finals else None)
+            true_ok = [r for r in rows if r["final_true_abs_error_cm"] is not None
+                       and r["final_true_abs_error_cm"] <= tol]
+            assert s["true_success_fraction"][i] == len(true_ok) / len(rows)
+
+
+def test_an_unwritable_out_is_exit_2_before_any_throw(tmp_path, capsys, monkeypatch):
+    def refuse(*args, **kwargs):
+        raise AssertionError("a ThrowTask was built or thrown before --out was checked")
+    monkeypatch.setattr(ThrowTask, "__init__", refuse)
+    monkeypatch.setattr(ThrowTask, "simulate", refuse)
+    regular = tmp_path / "a-file"
+    regular.write_text("x\n")
+    assert noise_study.main(["--quick", "--out", str(regular / "figures")]) == 2
+    captured = capsys.readouterr()
+    assert captured.out == ""
+    (line,) = captured.err.strip().splitlines()
+    assert line.startswith(noise_study.PROG + ": error: --out ")
+    assert not list(tmp_path.rglob("*.throws.jsonl"))
+
+
 def test_missing_scenario_is_exit_2(tmp_path, capsys):
     code = noise_study.main(["--scenario", "/nonexistent.yaml", "--out", str(tmp_path)])
     assert code == 2
@@ -116,4 +178,5 @@ def test_missing_scenario_is_exit_2(tmp_path, capsys):
 
 def test_bad_seed_count_is_exit_2(tmp_path, capsys):
     assert noise_study.main(["--seeds", "0", "--out", str(tmp_path)]) == 2
-    assert "--seeds" in capsys.readouterr().err
+    (line,) = capsys.readouterr().err.strip().splitlines()
+    assert line.startswith(noise_study.PROG + ": error:") and "--seeds" in line
