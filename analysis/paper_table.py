@@ -6,12 +6,13 @@ quantities measured on the simulated robot.
 
 Each row is ``{quantity, paper, ours, paper_system, units}`` (and ``key``, and ``note`` when
 there is something to say). ``paper`` is the memo's value, typed in from its text (Sec. 2.1,
-2.2 and 3; ``MEMO`` below holds them and is the only typed-in data). ``ours`` is measured in
-this run on ``--scenario`` (default: the built-in scenario), ``paper_system`` on
-``--system-scenario`` (default ``paper-system``; null, with a note, while that file does
-not exist). Both columns use the same seed. What is measured, per scenario:
+2.2 and 3; ``analysis.paper_table_render.QUANTITIES`` holds them and is the only typed-in
+data). ``ours`` is measured in this run on ``--scenario`` (default: the default scenario,
+``paper``), ``paper_system`` on ``--system-scenario`` (default ``paper-system``; null, with a
+note, while that file does not exist). Both columns use the same seed. What is measured,
+per scenario:
 
-- a fixed-model and a refined-model learning session (``analysis.sessions.learn``, 2 cm
+- a fixed-model and a refined-model learning session (``diagrams.learn.learn``, 2 cm
   tolerance, a budget of 15 throws): the first, second and successful throws' commands,
   errors (the camera's reading) and the fixed-model correction Δ behind the successful
   command, and the throws to success counted as the memo counts them (1-based);
@@ -26,12 +27,15 @@ not exist). Both columns use the same seed. What is measured, per scenario:
 Units are the memo's: ms, cm, cm/ms, m, throws. ``--quick`` (for tests) uses the 100 µs step
 of ``scenario_for_analysis(..., quick=True)``, a budget of 10 throws, two commands for the
 fits and four noise throws.
+
+This module measures and runs the program; ``analysis.paper_table_render`` shows the table
+(text, markdown, the README block). Every output (``--markdown``, ``--readme``, ``--log``)
+is checked before the first throw; errors follow ``diagrams.cli.run_program``.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import datetime
 import json
 import multiprocessing
 import pathlib
@@ -41,17 +45,17 @@ import time
 import numpy as np
 
 from analysis.convergence import linear_fit, predict, true_heights
-from analysis.sessions import learn, scenario_for_analysis
-from diagrams.cli import OneLineParser, UsageError, finite_or_none, positive_int
+from analysis.paper_table_render import (BEGIN_MARKER, END_MARKER, QUANTITIES, markdown,
+                                         replace_block, text_table)
+from analysis.runner import scenario_for_analysis
+from diagrams.cli import OneLineParser, UsageError, check_output_file, positive_int, run_program
 from diagrams.cli import seed as seed_type  # not to shadow the local name `seed`
-from diagrams.scenario import SCENARIO_DIR, Scenario, ScenarioError, scenario_path
-from diagrams.throw import ThrowTask, throw_log
+from diagrams.learn import TOLERANCE, learn
+from diagrams.scenario import SCENARIO_DIR, Scenario, scenario_path
+from diagrams.task import ThrowLog, ThrowTask, finite_or_none
 
 PROG = "python -m analysis.paper_table"
 DEFAULT_SYSTEM_SCENARIO = "paper-system"
-BEGIN_MARKER = "<!-- paper-table:begin -->"
-END_MARKER = "<!-- paper-table:end -->"
-TOLERANCE = 0.02  # the memo's success: within 2 cm (half its 4 cm noise range) [m]
 FIG6_RANGE = (0.138, 0.160)  # the commands of the memo's Fig. 6 [s]
 
 
@@ -66,54 +70,17 @@ FULL = Budget(max_throws=15, fit_commands=5, noise_throws=20)
 QUICK = Budget(max_throws=10, fit_commands=2, noise_throws=4)
 
 
-@dataclasses.dataclass(frozen=True)
-class Quantity:
-    key: str
-    quantity: str
-    units: str
-    memo: float | None  # AI Memo 1006's value, typed in from its text; None: the memo has none
-    fmt: str  # how the text and markdown tables show it
-
-
-# The memo's numbers (AI Memo 1006, Aboaf, Atkeson & Reinkensmeyer 1987), the only values
-# typed into this table. Sec. 2.1: c_0 = 138 ms, e_0 = +28 cm; c_1 = 143 ms, e_1 = +22 cm;
-# success at 156 ms with Δ = −97 cm "after the eighth iteration". Sec. 2.2: refined-model
-# learning "reached in just five iterations". Sec. 2.1 (Fig. 6): J = −1.70, Ĵ = −5.44,
-# eigenvalue 0.69. Sec. 3: "an error range of about 0.04 m in the target plane".
-QUANTITIES = [
-    Quantity("first_command", "first command c_0 (fixed-model, throw 1)", "ms", 138.0, "{:.1f}"),
-    Quantity("first_error", "first error e_0", "cm", 28.0, "{:+.1f}"),
-    Quantity("second_command", "second command c_1 (throw 2)", "ms", 143.0, "{:.1f}"),
-    Quantity("second_error", "second error e_1", "cm", 22.0, "{:+.1f}"),
-    Quantity("final_command", "final command (fixed-model, at success)", "ms", 156.0, "{:.1f}"),
-    Quantity("final_delta", "final correction Δ (behind the final command)", "cm", -97.0,
-             "{:+.1f}"),
-    Quantity("throws_fixed", "throws to success, fixed-model (2 cm)", "throws", 8, "{:d}"),
-    Quantity("throws_refined", "throws to success, refined-model (2 cm)", "throws", 5, "{:d}"),
-    Quantity("J", "J: slope of a line fit of S over 138–160 ms (Fig. 6)", "cm/ms", -1.70,
-             "{:.2f}"),
-    Quantity("J_hat", "Ĵ: slope of a line fit of Ŝ over 138–160 ms", "cm/ms", -5.44, "{:.2f}"),
-    Quantity("eigenvalue", "eigenvalue of I − Ĵ⁻¹J, from the two fits", "1", 0.69, "{:.2f}"),
-    Quantity("eigenvalue_c_star", "eigenvalue of I − Ĵ⁻¹J at c* (local J, Ĵ)", "1", None,
-             "{:.2f}"),
-    Quantity("noise_range", "noise range: max − min of the camera reading, one command", "m",
-             0.04, "{:.3f}"),
-]
-MEMO = {q.key: q.memo for q in QUANTITIES}
-
-
 # ---------------------------------------------------------------------------------------
 # Measuring
 # ---------------------------------------------------------------------------------------
-
-
 def measure(scenario: Scenario, *, seed: int = 0, budget: Budget = FULL,
-            tolerance: float = TOLERANCE) -> dict:
+            tolerance: float = TOLERANCE, log: ThrowLog | None = None) -> dict:
     """Every quantity of the table on one scenario, in the memo's units.
 
-    Returns {"values": {key: value or None}, "notes": {key: text}}. Builds its own ThrowTask.
+    Returns {"values": {key: value or None}, "notes": {key: text}}. Builds its own ThrowTask,
+    which appends every throw to log (if given).
     """
-    task = ThrowTask(scenario)
+    task = ThrowTask(scenario, log=log)
     values: dict = {}
     notes: dict = {}
     budget_text = f"not within {tolerance * 100:g} cm in {budget.max_throws} throws"
@@ -164,7 +131,7 @@ def measure(scenario: Scenario, *, seed: int = 0, budget: Budget = FULL,
     values["J_hat"] = J_hat * 0.1
     values["eigenvalue"] = None if J is None else 1.0 - J / J_hat  # scalar I − Ĵ⁻¹J
 
-    c_noise = float(task.model.S_hat_inv(scenario.target.height)[0])
+    c_noise = task.c0
     noise_from = "the model's c_0"
     try:
         conv = _predict_near(task, _best_command(fixed, refined))
@@ -184,7 +151,8 @@ def measure(scenario: Scenario, *, seed: int = 0, budget: Budget = FULL,
     notes["noise_range"] = (f"{len(hits)} hits of {budget.noise_throws} throws of "
                             f"{noise_from} = {c_noise * 1e3:.1f} ms, seeds {seed}…"
                             f"{seed + budget.noise_throws - 1}")
-    return {"values": {k: (finite_or_none(v) if isinstance(v, float) else v) for k, v in values.items()},
+    return {"values": {k: (finite_or_none(v) if isinstance(v, float) else v)
+                       for k, v in values.items()},
             "notes": notes}
 
 
@@ -206,12 +174,13 @@ def _predict_near(task: ThrowTask, c_best: float | None, *, half_width: float = 
 
 
 def _measure_job(job: tuple) -> dict:
-    """One scenario's measurements, for a worker process (which builds its own ThrowTask)."""
-    scenario, seed, budget, log = job
-    if log is None:
+    """One scenario's measurements, for a worker process (which builds its own ThrowTask
+    and opens its own ThrowLog on the shared file: each line is one append)."""
+    scenario, seed, budget, log_path = job
+    if log_path is None:
         return measure(scenario, seed=seed, budget=budget)
-    with throw_log(log):
-        return measure(scenario, seed=seed, budget=budget)
+    with ThrowLog(log_path) as log:
+        return measure(scenario, seed=seed, budget=budget, log=log)
 
 
 def rows_from(ours: dict, system: dict | None, *, system_note: str | None = None) -> list[dict]:
@@ -235,113 +204,6 @@ def rows_from(ours: dict, system: dict | None, *, system_note: str | None = None
 
 
 # ---------------------------------------------------------------------------------------
-# Showing
-# ---------------------------------------------------------------------------------------
-FORMATS = {q.key: q.fmt for q in QUANTITIES}
-
-
-def _show(key: str, value) -> str:
-    if value is None:
-        return "—"
-    fmt = FORMATS.get(key, "{:.3g}")
-    return fmt.format(int(value)) if fmt == "{:d}" else fmt.format(value)
-
-
-def text_table(rows: list[dict], *, ours_label: str, system_label: str,
-               omit_note: str | None = None) -> str:
-    """A plain-text table, then the rows' notes (leaving out omit_note, said once instead)."""
-    head = ["quantity", "memo", f"ours ({ours_label})", f"ours ({system_label})", "units"]
-    body = [[r["quantity"], _show(r["key"], r["paper"]), _show(r["key"], r["ours"]),
-             _show(r["key"], r["paper_system"]), r["units"]] for r in rows]
-    widths = [max(len(line[i]) for line in [head] + body) for i in range(len(head))]
-    out = ["  ".join(h.ljust(w) if i == 0 else h.rjust(w) for i, (h, w) in
-                     enumerate(zip(head, widths)))]
-    out.append("  ".join("-" * w for w in widths))
-    for line in body:
-        out.append("  ".join(v.ljust(w) if i == 0 else v.rjust(w) for i, (v, w) in
-                             enumerate(zip(line, widths))))
-    notes = []
-    for r in rows:
-        note = "; ".join(part for part in r.get("note", "").split("; ")
-                         if part and part != omit_note)
-        if note:
-            notes.append(f"  {r['key']}: {note}")
-    if notes:
-        out += ["", "notes:"] + notes
-    return "\n".join(out)
-
-
-def markdown_table(rows: list[dict], *, ours_label: str, system_label: str) -> str:
-    lines = [f"| quantity | memo | ours ({ours_label}) | ours ({system_label}) | units |",
-             "|---|---:|---:|---:|---|"]
-    for r in rows:
-        lines.append(f"| {r['quantity']} | {_show(r['key'], r['paper'])} | "
-                     f"{_show(r['key'], r['ours'])} | {_show(r['key'], r['paper_system'])} | "
-                     f"{r['units']} |")
-    return "\n".join(lines)
-
-
-def _difference(key: str, value, reference) -> str:
-    if value is None:
-        return "—"
-    if key.startswith("throws_"):
-        d = int(value) - int(reference)
-        return f"{_show(key, value)} ({d:+d} throw{'s' if abs(d) != 1 else ''})"
-    rel = (value - reference) / reference  # > 0: larger in magnitude than the memo's
-    mark = "**" if abs(rel) > 0.2 else ""
-    percent = round(rel * 100) + 0  # no "-0"
-    return f"{_show(key, value)} ({mark}{percent:+d} %{mark})"
-
-
-def differences(rows: list[dict], *, ours_label: str, system_label: str) -> str:
-    """Where ours differ from the memo: each row's (ours − memo)/memo (bold beyond 20 %),
-    the difference in throws for the throw counts."""
-    lines = []
-    memo_eigenvalue = MEMO["eigenvalue"]
-    for r in rows:
-        reference, against = r["paper"], "memo"
-        if reference is None and r["key"] == "eigenvalue_c_star":
-            reference, against = memo_eigenvalue, "the memo's fitted eigenvalue"
-        if reference is None:
-            continue
-        lines.append(f"- {r['quantity']} [{r['units']}]: {against} {_show(r['key'], reference)}; "
-                     f"ours ({ours_label}) {_difference(r['key'], r['ours'], reference)}; "
-                     f"ours ({system_label}) "
-                     f"{_difference(r['key'], r['paper_system'], reference)}")
-    return "\n".join(lines)
-
-
-def markdown(rows: list[dict], *, ours_label: str, system_label: str, seed: int, quick: bool,
-             system_missing: str | None = None, with_differences: bool = True) -> str:
-    mode = " (quick mode: 100 µs step, smaller budgets)" if quick else ""
-    header = (f"Generated by `{PROG}` on {datetime.date.today().isoformat()}{mode}: seed {seed}, "
-              f"scenarios `{ours_label}` (ours) and `{system_label}` (paper-system). The memo "
-              "column is AI Memo 1006's own numbers (Sec. 2.1, 2.2, 3); every other number "
-              "was measured in that run.")
-    if system_missing:
-        header += f" {system_missing}"
-    parts = [header, "", markdown_table(rows, ours_label=ours_label, system_label=system_label)]
-    if with_differences:
-        parts += ["", "Where they differ: (ours − memo)/memo, bold beyond 20 % (throw counts: "
-                  "the difference in throws):", "",
-                  differences(rows, ours_label=ours_label, system_label=system_label)]
-    return "\n".join(parts) + "\n"
-
-
-def replace_block(text: str, block: str) -> str:
-    """text with the lines between the paper-table markers replaced by block."""
-    lines = text.splitlines(keepends=True)
-    stripped = [line.strip() for line in lines]
-    if BEGIN_MARKER not in stripped or END_MARKER not in stripped:
-        raise ValueError(f"the markers {BEGIN_MARKER} and {END_MARKER} are not both there")
-    begin = stripped.index(BEGIN_MARKER)
-    if END_MARKER not in stripped[begin:]:
-        raise ValueError(f"{END_MARKER} does not follow {BEGIN_MARKER}")
-    end = stripped.index(END_MARKER, begin)
-    return "".join(lines[:begin + 1]) + block.rstrip("\n") + "\n" + "".join(lines[end:])
-
-
-# ---------------------------------------------------------------------------------------
 # The program
 # ---------------------------------------------------------------------------------------
 def _parse_args(argv):
@@ -354,7 +216,7 @@ def _parse_args(argv):
                         help="a 100 µs step and smaller budgets (for tests)")
     parser.add_argument("--seed", type=seed_type, default=0,
                         help="camera seed, the same for both columns")
-    parser.add_argument("--scenario", help="the scenario of the `ours` column (default: built-in)")
+    parser.add_argument("--scenario", help="the scenario of the `ours` column (default: paper)")
     parser.add_argument("--system-scenario", default=DEFAULT_SYSTEM_SCENARIO,
                         help="the scenario of the `paper_system` column (default: paper-system)")
     parser.add_argument("--max-throws", type=positive_int,
@@ -378,33 +240,38 @@ def _label(name: str | None, scenario: Scenario) -> str:
 
 
 def _check_readme(path: str) -> str:
+    """The README's text, refused (UsageError) unless it is readable, writable and has both
+    markers in order."""
     try:
         text = pathlib.Path(path).read_text(encoding="utf-8")
-    except OSError as e:
-        raise UsageError(f"cannot read {path}: {e.strerror}") from None
+    except (OSError, UnicodeDecodeError) as e:
+        raise UsageError(f"--readme {path} cannot be read: "
+                         f"{getattr(e, 'strerror', None) or e}") from None
     try:
         replace_block(text, "")
     except ValueError as e:
-        raise UsageError(f"{path}: {e}") from None
+        raise UsageError(f"--readme {path}: {e}") from None
+    check_output_file(path, "--readme")
     return text
 
 
-def main(argv=None) -> int:
-    try:
-        args = _parse_args(argv)
-        if args.readme:
-            _check_readme(args.readme)
-        ours_scenario = scenario_for_analysis(args.scenario, quick=args.quick)
-        system_scenario, system_missing = None, None
-        system_path = scenario_path(args.system_scenario)
-        if args.system_scenario == DEFAULT_SYSTEM_SCENARIO and not system_path.exists():
-            system_missing = (f"paper_system is null: {_shown_path(system_path)} does not "
-                              "exist yet (the calibration has not written it).")
-        else:
-            system_scenario = scenario_for_analysis(args.system_scenario, quick=args.quick)
-    except (UsageError, ScenarioError) as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 2
+def _main(argv) -> int:
+    args = _parse_args(argv)
+    # Everything that can be refused is refused here, before the first throw.
+    if args.readme:
+        _check_readme(args.readme)
+    if args.markdown:
+        check_output_file(args.markdown, "--markdown")
+    if args.log:
+        check_output_file(args.log, "--log")
+    ours_scenario = scenario_for_analysis(args.scenario, quick=args.quick)
+    system_scenario, system_missing = None, None
+    system_path = scenario_path(args.system_scenario)
+    if args.system_scenario == DEFAULT_SYSTEM_SCENARIO and not system_path.exists():
+        system_missing = (f"paper_system is null: {_shown_path(system_path)} does not "
+                          "exist yet (the calibration has not written it).")
+    else:
+        system_scenario = scenario_for_analysis(args.system_scenario, quick=args.quick)
 
     budget = QUICK if args.quick else FULL
     if args.max_throws is not None:
@@ -415,45 +282,44 @@ def main(argv=None) -> int:
     if system_scenario is not None:
         jobs.append((system_scenario, args.seed, budget, args.log))
     start = time.perf_counter()
+    parallel = args.jobs == 2 and len(jobs) == 2
     print(f"{PROG}: measuring {', '.join([ours_label] + [system_label] * (len(jobs) - 1))}"
-          f"{' in 2 processes' if args.jobs == 2 and len(jobs) == 2 else ''}...",
-          file=sys.stderr, flush=True)
+          f"{' in 2 processes' if parallel else ''}...", file=sys.stderr, flush=True)
     try:
-        if args.jobs == 2 and len(jobs) == 2:
+        if parallel:
             with multiprocessing.get_context("spawn").Pool(2) as pool:
                 measured = pool.map(_measure_job, jobs)
         else:
             measured = [_measure_job(job) for job in jobs]
-    except KeyboardInterrupt:
-        return 130
-    elapsed = time.perf_counter() - start
-    print(f"{PROG}: measured in {elapsed:.0f} s", file=sys.stderr, flush=True)
+    except ValueError as e:  # e.g. the target is out of the model's reach
+        raise UsageError(str(e)) from None
+    print(f"{PROG}: measured in {time.perf_counter() - start:.0f} s", file=sys.stderr, flush=True)
 
     rows = rows_from(measured[0], measured[1] if len(measured) > 1 else None,
                      system_note=system_missing)
     labels = dict(ours_label=ours_label, system_label=system_label)
     if args.json:
-        print(json.dumps(rows))
+        print(json.dumps(rows, allow_nan=False))
     else:
         print(text_table(rows, omit_note=system_missing, **labels))
         if system_missing:
             print(f"\n{system_missing}")
-    md = dict(seed=args.seed, quick=args.quick, system_missing=system_missing, **labels)
-    try:
-        if args.markdown:
-            path = pathlib.Path(args.markdown)
-            path.parent.mkdir(parents=True, exist_ok=True)
-            path.write_text(markdown(rows, **md), encoding="utf-8")
-            print(f"wrote {path}", file=sys.stderr)
-        if args.readme:
-            text = _check_readme(args.readme)
-            block = markdown(rows, with_differences=False, **md)
-            pathlib.Path(args.readme).write_text(replace_block(text, block), encoding="utf-8")
-            print(f"updated {args.readme}", file=sys.stderr)
-    except (UsageError, OSError) as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 2
+    md = dict(generated_by=PROG, seed=args.seed, quick=args.quick,
+              system_missing=system_missing, **labels)
+    if args.markdown:
+        path = pathlib.Path(args.markdown)
+        path.write_text(markdown(rows, **md), encoding="utf-8")
+        print(f"wrote {path}", file=sys.stderr)
+    if args.readme:
+        text = _check_readme(args.readme)  # again: it may have changed while measuring
+        block = markdown(rows, with_differences=False, **md)
+        pathlib.Path(args.readme).write_text(replace_block(text, block), encoding="utf-8")
+        print(f"updated {args.readme}", file=sys.stderr)
     return 0
+
+
+def main(argv=None) -> int:
+    return run_program(lambda: _main(argv), prog=PROG)
 
 
 if __name__ == "__main__":
