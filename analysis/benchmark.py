@@ -2,17 +2,20 @@
 
 ``python -m analysis.benchmark [--json] [--repeats N] [--scenario FILE] [--duration-ms X]``
 
+(X within the robot's command range, 10 to 5000 ms; default the inverse model's c₀.)
+
 Timed, interleaved (throw, bare, replay, throw, bare, replay, ...) so that the machine's
 noise falls on all alike, each the median over N repeats after one warm-up:
 
 * ``throw_wall_s``: one ``ThrowTask.throw(c)``. The task (and its diagram) is built once,
   outside the timing.
-* ``bare_plant_wall_s``: the same plant alone (the same parser, SDFs, plate weld, grip
-  contact, effort limit, time step, contact approximation, masses and inertias, and
-  initial state: the arm at 225°, the ball in its seat) in a Diagram with nothing but its
-  SceneGraph, stepped by a Simulator under a constant torque (FixValue) that holds the arm
-  still against gravity, for the same simulated time as the throw (which ends early once
-  the ball hits the plate). Each repeat clones a fresh Context, as ``ThrowTask.throw``
+* ``bare_plant_wall_s``: the same plant alone (``diagrams.robot.add_robot_plant``: the same
+  parser, SDFs, plate weld, grip contact, effort limit, time step and contact
+  approximation; ``set_initial_state``: the same masses, inertias and initial state, the
+  arm at 225° and the ball in its seat) in a Diagram with nothing but its SceneGraph,
+  stepped by a Simulator under a constant torque (FixValue) that holds the arm still
+  against gravity, for the same simulated time as the throw (which ends early once the
+  ball hits the plate). Each repeat clones a fresh Context, as ``ThrowTask.throw``
   does. ``ratio`` = throw_wall_s / bare_plant_wall_s.
 * ``replay_wall_s`` (a supplement): the same bare plant, driven through a Drake
   TrajectorySource and the motor's torque–speed envelope (Drake blocks) by the torque that
@@ -39,12 +42,20 @@ import sys
 import time
 
 import numpy as np
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import TrajectorySource
+from pydrake.trajectories import PiecewisePolynomial
 
-from diagrams.cli import OneLineParser, UsageError, positive_float, positive_int
+from diagrams.cli import OneLineParser, UsageError, float_in, positive_int, run_program
+from diagrams.robot import add_robot_plant, set_initial_state
+from diagrams.scenario import load_scenario
+from diagrams.task import COMMAND_RANGE, ThrowTask
+from systems.motor import make_motor
 
+PROG = "python -m analysis.benchmark"
 TARGET_RATIO = 1.25
 DEFAULT_REPEATS = 5
-LOG_PERIOD = 1e-3  # build_diagram's LogVectorOutput publish period [s]
 
 
 def drake_version() -> str:
@@ -54,18 +65,19 @@ def drake_version() -> str:
         return "unknown"
 
 
-def servo_torque(task) -> tuple[np.ndarray, np.ndarray] | None:
-    """The shoulder torque that the last throw's servo commanded, as (breaks, torques) of a
+def servo_torque(task: ThrowTask, context) -> tuple[np.ndarray, np.ndarray] | None:
+    """The shoulder torque that a throw's servo commanded, as (breaks, torques) of a
     zero-order hold, read from the diagram's ``torque_log`` (a VectorLogSink at the servo's
-    rate). The log records the held torque at each sample before that sample's update, so
-    the value logged at t_k is the one that acted until t_k. None when nothing was logged.
+    rate) in the throw's final Context. The log records the held torque at each sample
+    before that sample's update, so the value logged at t_k is the one that acted until t_k.
+    None when nothing was logged.
     """
-    log = task.handles.torque_log.FindLog(task.last_context)
+    log = task.parts.torque_log.FindLog(context)
     t, torque = log.sample_times(), log.data()[0]
     if len(t) < 2:
         return None
     step = task.scenario.simulation.time_step
-    end = task.last_context.get_time() + 1.0
+    end = context.get_time() + 1.0
     breaks = np.concatenate([t[:-1] + step, [end]])
     return breaks, np.concatenate([torque[1:], [torque[-1]]])
 
@@ -77,22 +89,12 @@ class BarePlant:
     TrajectorySource holding ``replay`` = (breaks, torques).
     """
 
-    def __init__(self, task, replay=None):
-        from pydrake.math import RigidTransform
-        from pydrake.multibody.math import SpatialVelocity
-        from pydrake.systems.framework import DiagramBuilder
-
-        from diagrams.throw import START_ANGLE, add_robot_plant
-
-        scenario, h = task.scenario, task.handles
+    def __init__(self, task: ThrowTask, replay=None):
+        scenario = task.scenario
         builder = DiagramBuilder()
         robot = add_robot_plant(builder, scenario)
-        plant, arm, link_body, ball_body = robot.plant, robot.arm, robot.link_body, robot.ball_body
+        plant, arm = robot.plant, robot.arm
         if replay is not None:
-            from pydrake.systems.primitives import TrajectorySource
-            from pydrake.trajectories import PiecewisePolynomial
-
-            from systems.motor import make_motor
             breaks, torques = (np.asarray(x, dtype=float) for x in replay)
             source = builder.AddSystem(TrajectorySource(
                 PiecewisePolynomial.ZeroOrderHold(breaks, torques.reshape(1, -1))))
@@ -104,55 +106,48 @@ class BarePlant:
             builder.Connect(plant.get_state_output_port(arm), motor.GetInputPort("arm_state"))
             builder.Connect(motor.GetOutputPort("torque"), plant.get_actuation_input_port(arm))
         self.diagram = builder.Build()
-        self.plant = plant
-        if plant.time_step() != h.plant.time_step():
+        self.plant, self.robot = plant, robot
+        throw_step = task.parts.robot.plant.time_step()
+        if plant.time_step() != throw_step:
             raise ValueError(f"the bare plant steps every {plant.time_step()} s, the throw's "
-                             f"every {h.plant.time_step()} s")
+                             f"every {throw_step} s")
 
-        # The prepared Context, cloned for each run: the masses and inertias that the
-        # throw's plant has (copied from a throw's Context, so both are the same plant),
-        # the arm at rest at 225° and the ball at rest in its seat.
+        # The prepared Context, cloned for each run: the state every throw starts from.
         context = self.diagram.CreateDefaultContext()
         plant_context = plant.GetMyMutableContextFromRoot(context)
-        reference = h.plant.GetMyContextFromRoot(task.last_context or
-                                                 task.diagram.CreateDefaultContext())
-        for mine, theirs in [(link_body, h.link_body), (ball_body, h.ball_body)]:
-            mine.SetSpatialInertiaInBodyFrame(
-                plant_context, theirs.CalcSpatialInertiaInBodyFrame(reference))
-        joint = plant.GetJointByName("shoulder", arm)
-        joint.set_angle(plant_context, START_ANGLE)
-        joint.set_angular_rate(plant_context, 0.0)
-        seat = h.release.seat_in_world(START_ANGLE)
-        plant.SetFreeBodyPose(plant_context, ball_body, RigidTransform(seat))
-        plant.SetFreeBodySpatialVelocity(plant_context, ball_body, SpatialVelocity.Zero())
+        set_initial_state(robot, plant_context, scenario)
 
         # The torque that holds the arm still: minus the gravity torques about the joint,
         # the link's own (from the plant) and the seated ball's. About the joint's axis −y,
         # a weight m·g at horizontal position x exerts τ = −m·g·x.
+        joint = robot.shoulder
         tau_link = plant.CalcGravityGeneralizedForces(plant_context)[joint.velocity_start()]
         g = -plant.gravity_field().gravity_vector()[2]
-        m_ball = ball_body.CalcSpatialInertiaInBodyFrame(plant_context).get_mass()
-        self.hold_torque = float(-(tau_link - m_ball * g * seat[0]))
+        m_ball = robot.ball_body.CalcSpatialInertiaInBodyFrame(plant_context).get_mass()
+        seat_x = plant.EvalBodyPoseInWorld(plant_context, robot.ball_body).translation()[0]
+        self.hold_torque = float(-(tau_link - m_ball * g * seat_x))
         if replay is None:
             plant.get_actuation_input_port(arm).FixValue(plant_context, [self.hold_torque])
         self._default_context = context
-        self._joint, self._ball_body = joint, ball_body
+
+    def default_context(self):
+        """A clone of the prepared Context every run starts from."""
+        return self._default_context.Clone()
 
     def run(self, duration: float):
         """Simulates from a fresh Context for ``duration`` simulated seconds."""
-        from pydrake.systems.analysis import Simulator
-        context = self._default_context.Clone()
+        context = self.default_context()
         simulator = Simulator(self.diagram, context)
         simulator.Initialize()
         simulator.AdvanceTo(duration)
         return context
 
     def arm_angle(self, context) -> float:
-        return self._joint.get_angle(self.plant.GetMyContextFromRoot(context))
+        return self.robot.shoulder.get_angle(self.plant.GetMyContextFromRoot(context))
 
     def ball_position(self, context) -> np.ndarray:
         pose = self.plant.EvalBodyPoseInWorld(self.plant.GetMyContextFromRoot(context),
-                                              self._ball_body)
+                                              self.robot.ball_body)
         return pose.translation()
 
 
@@ -162,16 +157,16 @@ def _timed(fn, times: list) -> None:
     times.append(time.perf_counter() - t)
 
 
-def measure(task, c: float, repeats: int) -> dict:
+def measure(task: ThrowTask, c: float, repeats: int) -> dict:
     """Times ``task.throw(c)``, the held bare plant and the replayed bare plant, interleaved."""
-    result = task.throw(c)  # warm-up, and the simulated time the throw takes
-    sim_time = task.last_context.get_time()
+    result, context = task.simulate(c)  # warm-up, and the simulated time the throw takes
+    sim_time = float("nan") if context is None else context.get_time()
     if not (np.isfinite(sim_time) and sim_time > 0):
         raise ValueError(f"the throw at c = {c * 1e3:.3f} ms simulated no time "
                          f"({result.status}: {result.message})")
     bare = BarePlant(task)
     bare.run(sim_time)  # warm-up
-    torque = servo_torque(task)
+    torque = servo_torque(task, context)
     replay = None
     if torque is not None:
         replay = BarePlant(task, replay=torque)
@@ -179,10 +174,12 @@ def measure(task, c: float, repeats: int) -> dict:
         replay_ball_x = float(replay.ball_position(end)[0])
     throw_times, bare_times, replay_times = [], [], []
     for _ in range(repeats):
-        _timed(lambda: task.throw(c), throw_times)
-        if task.last_context.get_time() != sim_time:
+        # task.simulate is task.throw, keeping the Context to check the throw's length.
+        ended = []
+        _timed(lambda: ended.append(task.simulate(c)[1]), throw_times)
+        if ended[0].get_time() != sim_time:
             raise RuntimeError("the throw is not deterministic: it ended at "
-                               f"{sim_time} s, then at {task.last_context.get_time()} s")
+                               f"{sim_time} s, then at {ended[0].get_time()} s")
         _timed(lambda: bare.run(sim_time), bare_times)
         if replay is not None:
             _timed(lambda: replay.run(sim_time), replay_times)
@@ -243,39 +240,37 @@ def format_table(r: dict) -> str:
 
 
 def make_arg_parser() -> argparse.ArgumentParser:
-    p = OneLineParser(prog="python -m analysis.benchmark",
-                description="Times one S(c) (ThrowTask.throw) against the bare plant.")
+    low, high = (x * 1e3 for x in COMMAND_RANGE)
+    p = OneLineParser(prog=PROG,
+                      description="Times one S(c) (ThrowTask.throw) against the bare plant.")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--repeats", type=positive_int, default=DEFAULT_REPEATS,
                    help=f"timed repeats of each (default {DEFAULT_REPEATS})")
     p.add_argument("--scenario", default=None,
                    help="scenario YAML file, or a name in diagrams/scenarios/")
-    p.add_argument("--duration-ms", type=positive_float, default=None,
-                   help="the command c in ms (default: the inverse model's Ŝ⁻¹(target))")
+    p.add_argument("--duration-ms", type=float_in(low, high, "ms"), default=None,
+                   help=f"the command c, {low:g} to {high:g} ms "
+                        "(default: the inverse model's Ŝ⁻¹(target))")
     return p
 
 
-def main(argv=None) -> int:
-    parser = make_arg_parser()
-    from diagrams.scenario import ScenarioError, load_scenario
-    from diagrams.throw import ThrowTask
+def _main(argv) -> int:
+    args = make_arg_parser().parse_args(argv)
+    task = ThrowTask(load_scenario(args.scenario))
     try:
-        args = parser.parse_args(argv)
-        scenario = load_scenario(args.scenario)
-        task = ThrowTask(scenario)
-        if args.duration_ms is not None:
-            c = args.duration_ms * 1e-3
-        else:
-            c = float(task.model.S_hat_inv(scenario.target.height)[0])
+        c = task.c0 if args.duration_ms is None else args.duration_ms * 1e-3
         result = measure(task, c, args.repeats)
-    except (UsageError, ScenarioError, ValueError) as e:
-        print(f"{parser.prog}: error: {e}", file=sys.stderr)
-        return 2
+    except ValueError as e:  # the target out of the model's reach; a throw of no time
+        raise UsageError(str(e)) from None
     if args.json:
-        print(json.dumps(result))
+        print(json.dumps(result, allow_nan=False))
     else:
         print(format_table(result))
     return 0
+
+
+def main(argv=None) -> int:
+    return run_program(lambda: _main(argv), prog=PROG)
 
 
 if __name__ == "__main__":

@@ -3,10 +3,13 @@
 import json
 import math
 
+import numpy as np
 import pytest
+from pydrake.systems.analysis import Simulator
 
-from analysis.benchmark import main
-from diagrams.scenario import Scenario
+from analysis.benchmark import PROG, BarePlant, main, servo_torque
+from diagrams.scenario import default_scenario
+from diagrams.task import ThrowTask, model_of
 
 NUMERIC_FIELDS = [
     "throw_wall_s", "bare_plant_wall_s", "ratio", "real_time_factor", "sim_time_s", "steps",
@@ -14,10 +17,21 @@ NUMERIC_FIELDS = [
 ]
 
 
+def _strict_json(text: str):
+    def refuse(name):
+        raise AssertionError(f"{name} in the JSON")
+    return json.loads(text, parse_constant=refuse)
+
+
+@pytest.fixture(scope="module")
+def task():
+    return ThrowTask()
+
+
 def test_json_run_reports_every_field_consistently(capsys):
     assert main(["--json", "--repeats", "1"]) == 0
     out = capsys.readouterr().out
-    r = json.loads(out)  # exactly one JSON object on stdout
+    r = _strict_json(out)  # exactly one strict JSON object on stdout
     assert isinstance(r, dict)
     for name in NUMERIC_FIELDS:
         assert name in r, name
@@ -26,20 +40,29 @@ def test_json_run_reports_every_field_consistently(capsys):
     assert isinstance(r["drake_version"], str) and r["drake_version"]
     assert r["repeats"] == 1
     assert r["target_ratio"] == 1.25
+    assert r["throw_status"] == "hit"
     assert r["ratio"] == pytest.approx(r["throw_wall_s"] / r["bare_plant_wall_s"], rel=1e-9)
     assert r["real_time_factor"] == pytest.approx(r["sim_time_s"] / r["throw_wall_s"], rel=1e-9)
-    time_step = Scenario().simulation.time_step
+    scenario = default_scenario()
+    time_step = scenario.simulation.time_step
+    assert r["time_step_s"] == time_step
     assert r["steps"] == pytest.approx(r["sim_time_s"] / time_step, rel=1e-9)
     assert r["throw_us_per_step"] == pytest.approx(r["throw_wall_s"] / r["steps"] * 1e6, rel=1e-9)
     assert r["bare_us_per_step"] == pytest.approx(
         r["bare_plant_wall_s"] / r["steps"] * 1e6, rel=1e-9)
-    # The command defaults to the inverse model's, near the memo's 138 ms.
+    # The command defaults to the inverse model's c_0 = Ŝ⁻¹(p_d), near the memo's 138 ms.
+    c0 = model_of(scenario).S_hat_inv(scenario.target.height)[0]
+    assert r["command_ms"] == pytest.approx(c0 * 1e3, rel=1e-12)
     assert abs(r["command_ms"] - 138.0) < 1.0
     # The supplementary replay baseline, when present, is consistent too.
     if r.get("replay_wall_s") is not None:
         assert math.isfinite(r["replay_wall_s"]) and r["replay_wall_s"] > 0
         assert r["replay_ratio"] == pytest.approx(
             r["throw_wall_s"] / r["replay_wall_s"], rel=1e-9)
+        assert r["replay_us_per_step"] == pytest.approx(
+            r["replay_wall_s"] / r["steps"] * 1e6, rel=1e-9)
+        # The replayed ball flies toward the plate, as the throw's did.
+        assert r["replay_ball_x_m"] > 1.0
 
 
 @pytest.mark.parametrize("argv", [
@@ -50,6 +73,8 @@ def test_json_run_reports_every_field_consistently(capsys):
     ["--duration-ms", "0"],
     ["--duration-ms", "nan"],
     ["--duration-ms", "fast"],
+    ["--duration-ms", "9.9"],  # below the robot's command range (10 ms to 5 s)
+    ["--duration-ms", "5000.1"],
     ["--scenario", "/nonexistent/scenario.yaml"],
     ["--no-such-flag"],
 ])
@@ -60,7 +85,7 @@ def test_bad_input_is_one_line_on_stderr_and_exit_code_2(capsys, argv):
     lines = captured.err.strip().splitlines()
     assert len(lines) == 1, captured.err
     assert "Traceback" not in captured.err
-    assert "error" in lines[0]
+    assert lines[0].startswith(f"{PROG}: error: ")
 
 
 def test_an_invalid_scenario_file_is_exit_code_2(capsys, tmp_path):
@@ -71,21 +96,36 @@ def test_an_invalid_scenario_file_is_exit_code_2(capsys, tmp_path):
     assert len(err) == 1 and "time_step" in err[0]
 
 
-def test_the_replay_follows_the_throw_from_the_logged_servo_torque():
-    import numpy as np
-    from pydrake.systems.analysis import Simulator
+def test_the_bare_plant_starts_where_every_throw_starts(task):
+    """The same plant state, masses and inertias as the throw's prepared Context."""
+    bare = BarePlant(task)
+    mine = bare.plant.GetMyContextFromRoot(bare.default_context())
+    robot = task.parts.robot
+    theirs = robot.plant.GetMyContextFromRoot(task.default_context())
+    assert bare.plant.time_step() == robot.plant.time_step()
+    np.testing.assert_array_equal(bare.plant.GetPositionsAndVelocities(mine),
+                                  robot.plant.GetPositionsAndVelocities(theirs))
+    for body in ("link_body", "ball_body"):
+        a = getattr(bare.robot, body).CalcSpatialInertiaInBodyFrame(mine)
+        b = getattr(robot, body).CalcSpatialInertiaInBodyFrame(theirs)
+        assert a.get_mass() == b.get_mass(), body
+        np.testing.assert_array_equal(a.CopyToFullMatrix6(), b.CopyToFullMatrix6())
+    # Held still: after a while at the hold torque the arm has not moved.
+    end = bare.run(0.2)
+    assert abs(bare.arm_angle(end) - robot.shoulder.get_angle(theirs)) < 1e-3
 
-    from analysis.benchmark import BarePlant, servo_torque
-    from diagrams.throw import ThrowTask
-    task = ThrowTask()
-    task.throw(0.147)
-    (t, q, _), _ = task.arm_logs()
-    breaks, torques = servo_torque(task)
+
+def test_the_replay_follows_the_throw_from_the_logged_servo_torque(task):
+    result, context = task.simulate(0.147)
+    assert result.status == "hit"
+    (t, q, _), _ = task.arm_logs(context)
+    breaks, torques = servo_torque(task, context)
     assert len(breaks) == len(torques) and np.all(np.diff(breaks) > 0)
     replay = BarePlant(task, replay=(breaks, torques))
-    context = replay._default_context.Clone()
-    simulator = Simulator(replay.diagram, context)
+    replay_context = replay.default_context()
+    simulator = Simulator(replay.diagram, replay_context)
     simulator.Initialize()
     simulator.AdvanceTo(0.150)  # mid-swing, with the ball in the rim
     k = int(np.argmin(np.abs(t - 0.150)))
-    assert abs(replay.arm_angle(context) - q[k]) < 2e-3  # rad; an arm held at 225° would be 2 rad off
+    # rad; an arm held at 225° would be 2 rad off
+    assert abs(replay.arm_angle(replay_context) - q[k]) < 2e-3
