@@ -25,16 +25,20 @@ import dataclasses
 import datetime
 import json
 import math
-import pathlib
 import sys
 
 import numpy as np
 from pydrake.common.yaml import yaml_dump_typed
+from scipy.optimize import least_squares
 
 from analysis.convergence import linear_fit, true_heights
-from diagrams.cli import OneLineParser, UsageError, positive_float, positive_int
-from diagrams.scenario import SCENARIO_DIR, Scenario, ScenarioError, load_scenario
-from diagrams.throw import ThrowTask
+from analysis.runner import QUICK_TIME_STEP
+from diagrams.cli import (OneLineParser, UsageError, check_output_file, positive_float, positive_int,
+                          run_program)
+from diagrams.scenario import SCENARIO_DIR, Scenario, load_scenario
+from diagrams.task import ThrowTask, finite_or_none
+
+PROG = "python -m analysis.calibrate"
 
 PAPER = dict(first_error=0.28, eigenvalue=0.69, J_system=-17.0)  # m, 1, m/s (−1.70 cm/ms)
 PARAMETERS = ("servo.kp", "truth.link_inertia", "truth.inverse_no_load_speed")
@@ -73,7 +77,7 @@ class Measured:
 
 def measure(scenario: Scenario, target: str) -> Measured:
     task = ThrowTask(scenario)
-    c0 = float(task.model.S_hat_inv(scenario.target.height)[0])
+    c0 = task.c0
     if target == "paper":
         commands = [c0, c0 + 0.010]
     else:
@@ -101,14 +105,15 @@ def residuals(m: Measured, target: str) -> np.ndarray:
 
 def calibrate(base: Scenario, target: str, *, max_evaluations: int, xtol: float = 1e-3,
               diff_step: float = 0.02, log=print):
-    from scipy.optimize import least_squares
     x0 = np.clip([get(base, n) for n in PARAMETERS], LOWER, UPPER)
 
     def f(x):
         m = measure(with_parameters(base, x), target)
         r = residuals(m, target)
-        log(json.dumps(dict(x=[float(v) for v in x], first_error_cm=m.first_error * 100,
-                            slope_cm_per_ms=m.slope * 0.1, residuals=r.tolist())))
+        log(json.dumps(dict(x=[float(v) for v in x],
+                            first_error_cm=finite_or_none(m.first_error * 100),
+                            slope_cm_per_ms=finite_or_none(m.slope * 0.1),
+                            residuals=[finite_or_none(v) for v in r]), allow_nan=False))
         return r
 
     fit = least_squares(f, x0, bounds=(LOWER, UPPER), x_scale=UPPER - LOWER,
@@ -134,37 +139,44 @@ def write_scenario(base: Scenario, x, target: str, m: Measured, fit, path, comma
     path.write_text("\n".join(header) + "\n" + yaml_dump_typed(s))
 
 
-def main(argv=None) -> int:
-    parser = OneLineParser(prog="python -m analysis.calibrate", description=__doc__.split("\n")[0])
+def _main(argv) -> int:
+    parser = OneLineParser(prog=PROG, description=__doc__.split("\n")[0])
     parser.add_argument("--target", choices=["paper", "paper-system"], required=True)
-    parser.add_argument("--start", help="scenario to start from (default: the built-in default)")
+    parser.add_argument("--start", help="scenario to start from (default: the default, paper.yaml)")
     parser.add_argument("--max-evaluations", type=positive_int, default=40)
-    parser.add_argument("--out", help="where to write the fitted scenario")
+    parser.add_argument("--out", help="where to write the fitted scenario "
+                        "(default diagrams/scenarios/TARGET.yaml)")
     parser.add_argument("--xtol", type=positive_float, default=1e-3, help="least_squares' xtol")
     parser.add_argument("--diff-step", type=positive_float, default=0.02,
                         help="relative finite-difference step (wide: S is rough at ~1 cm)")
     parser.add_argument("--quick", action="store_true", help="a coarse step and two evaluations")
-    try:
-        args = parser.parse_args(argv)
-        base = load_scenario(args.start)
-    except (UsageError, ScenarioError) as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 2
+    args = parser.parse_args(argv)
+    base = load_scenario(args.start)
+    out = check_output_file(SCENARIO_DIR / f"{args.target}.yaml" if args.out is None
+                            else args.out, "--out")
+    time_step = base.simulation.time_step
     if args.quick:
-        base.simulation.time_step = 1e-4
+        base.simulation.time_step = QUICK_TIME_STEP
         args.max_evaluations = 2
-    out = SCENARIO_DIR / f"{args.target}.yaml" if args.out is None else pathlib.Path(args.out)
-    fit = calibrate(base, args.target, max_evaluations=args.max_evaluations, xtol=args.xtol,
-                    diff_step=args.diff_step, log=lambda line: print(line, flush=True))
-    m = measure(with_parameters(base, fit.x), args.target)
-    if args.quick:
-        base.simulation.time_step = Scenario().simulation.time_step
-    command = " ".join(["python -m analysis.calibrate", *(sys.argv[1:] if argv is None else argv)])
+    try:
+        fit = calibrate(base, args.target, max_evaluations=args.max_evaluations, xtol=args.xtol,
+                        diff_step=args.diff_step, log=lambda line: print(line, flush=True))
+        m = measure(with_parameters(base, fit.x), args.target)
+    except ValueError as e:  # e.g. the model cannot reach the target: no c0 to fit at
+        raise UsageError(f"cannot calibrate {base.name}: {e}") from None
+    base.simulation.time_step = time_step  # the written scenario keeps the start's step
+    command = " ".join([PROG, *(sys.argv[1:] if argv is None else argv)])
     write_scenario(base, fit.x, args.target, m, fit, out, command)
     print(json.dumps(dict(target=args.target, x=fit.x.tolist(), parameters=PARAMETERS,
-                          first_error_cm=m.first_error * 100, slope_cm_per_ms=m.slope * 0.1,
-                          J_hat_cm_per_ms=m.J_hat * 0.1, written=str(out))))
+                          first_error_cm=finite_or_none(m.first_error * 100),
+                          slope_cm_per_ms=finite_or_none(m.slope * 0.1),
+                          J_hat_cm_per_ms=finite_or_none(m.J_hat * 0.1), written=str(out)),
+                     allow_nan=False))
     return 0
+
+
+def main(argv=None) -> int:
+    return run_program(lambda: _main(argv), prog=PROG)
 
 
 if __name__ == "__main__":

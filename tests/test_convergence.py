@@ -1,13 +1,15 @@
 """Convergence-analysis helpers and calibration residuals, on values worked out by hand."""
 
+import json
 import math
 
 import numpy as np
 import pytest
 
-from analysis.calibrate import Measured, get, residuals, with_parameters
+from analysis import calibrate
+from analysis.calibrate import PROG, Measured, get, main, residuals, with_parameters
 from analysis.convergence import linear_fit, observed_rate
-from diagrams.scenario import Scenario
+from diagrams.scenario import default_scenario, load_scenario
 
 
 def test_linear_fit_recovers_a_line_and_skips_misses():
@@ -39,19 +41,15 @@ def test_calibration_residuals_by_hand():
 
 
 def test_calibration_parameters_round_trip_through_a_scenario():
-    s = with_parameters(Scenario(), [25.0, 0.035, 1 / 60.0])
+    s = with_parameters(default_scenario(), [25.0, 0.035, 1 / 60.0])
     assert s.servo.kp == 25.0 and s.truth.link_inertia == 0.035
     assert s.truth.motor_no_load_speed == pytest.approx(60.0)
     assert get(s, "truth.inverse_no_load_speed") == pytest.approx(1 / 60.0)
-    assert math.isinf(with_parameters(Scenario(), [25.0, 0.035, 0.0]).truth.motor_no_load_speed)
-    assert Scenario().servo.kp != 25.0  # the base scenario is not modified
+    assert math.isinf(with_parameters(default_scenario(), [25.0, 0.035, 0.0]).truth.motor_no_load_speed)
+    assert default_scenario().servo.kp != 25.0  # the base scenario is not modified
 
 
 def test_the_calibration_script_fits_and_writes_a_loadable_scenario(tmp_path, capsys):
-    import json
-
-    from analysis.calibrate import main
-    from diagrams.scenario import load_scenario
     out = tmp_path / "fitted.yaml"
     assert main(["--target", "paper", "--quick", "--start",
                  "analysis/calibration/start-paper.yaml", "--out", str(out)]) == 0
@@ -68,18 +66,35 @@ def test_the_calibration_script_fits_and_writes_a_loadable_scenario(tmp_path, ca
     assert fitted.name == "paper"
     assert fitted.servo.kp == pytest.approx(summary["x"][0])
     assert fitted.truth.link_inertia == pytest.approx(summary["x"][1])
-    assert fitted.simulation.time_step == Scenario().simulation.time_step  # not the quick step
-    assert fitted.truth.camera_noise_sigma == Scenario().truth.camera_noise_sigma
+    assert fitted.simulation.time_step == default_scenario().simulation.time_step  # not the quick step
+    assert fitted.truth.camera_noise_sigma == default_scenario().truth.camera_noise_sigma
+
+
+def _one_error_line(capsys) -> str:
+    captured = capsys.readouterr()
+    assert captured.out == ""
+    (line,) = captured.err.strip().splitlines()
+    assert line.startswith(f"{PROG}: error: ") and "Traceback" not in captured.err
+    return line
 
 
 def test_the_calibration_script_rejects_a_missing_start(capsys):
-    from analysis.calibrate import main
     assert main(["--target", "paper", "--start", "/nonexistent.yaml"]) == 2
-    assert "not found" in capsys.readouterr().err
+    assert "not found" in _one_error_line(capsys)
 
 
 def test_the_calibration_script_reports_bad_arguments_in_one_line(capsys):
-    from analysis.calibrate import main
     assert main(["--target", "nonsense"]) == 2
-    err = capsys.readouterr().err
-    assert len(err.strip().splitlines()) == 1 and "target" in err
+    assert "target" in _one_error_line(capsys)
+
+
+def test_the_calibration_script_refuses_an_unwritable_out_before_fitting(capsys, tmp_path,
+                                                                         monkeypatch):
+    def refuse(*args, **kwargs):
+        raise AssertionError("measured before --out was checked")
+    monkeypatch.setattr(calibrate, "measure", refuse)
+    regular = tmp_path / "a-file"
+    regular.write_text("x\n")
+    assert calibrate.main(["--target", "paper", "--quick", "--out", str(regular / "fit.yaml")]) == 2
+    assert "--out" in _one_error_line(capsys)
+    assert regular.read_text() == "x\n"
