@@ -47,7 +47,7 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
-from diagrams.cli import OneLineParser, UsageError, float_in, positive_int, run_program
+from diagrams.cli import OneLineParser, UsageError, float_in, int_in, run_program
 from diagrams.robot import add_robot_plant, set_initial_state
 from diagrams.scenario import load_scenario
 from diagrams.task import COMMAND_RANGE, ThrowTask
@@ -244,7 +244,7 @@ def make_arg_parser() -> argparse.ArgumentParser:
     p = OneLineParser(prog=PROG,
                       description="Times one S(c) (ThrowTask.throw) against the bare plant.")
     p.add_argument("--json", action="store_true", help="print one JSON object")
-    p.add_argument("--repeats", type=positive_int, default=DEFAULT_REPEATS,
+    p.add_argument("--repeats", type=int_in(1, 100), default=DEFAULT_REPEATS,
                    help=f"timed repeats of each (default {DEFAULT_REPEATS})")
     p.add_argument("--scenario", default=None,
                    help="scenario YAML file, or a name in diagrams/scenarios/")

@@ -33,7 +33,7 @@ from scipy.optimize import least_squares
 
 from analysis.convergence import linear_fit, true_heights
 from analysis.runner import QUICK_TIME_STEP
-from diagrams.cli import (OneLineParser, UsageError, check_output_file, positive_float, positive_int,
+from diagrams.cli import (OneLineParser, UsageError, check_output_file, int_in, positive_float,
                           run_program)
 from diagrams.scenario import SCENARIO_DIR, Scenario, load_scenario
 from diagrams.task import ThrowTask, finite_or_none
@@ -143,7 +143,7 @@ def _main(argv) -> int:
     parser = OneLineParser(prog=PROG, description=__doc__.split("\n")[0])
     parser.add_argument("--target", choices=["paper", "paper-system"], required=True)
     parser.add_argument("--start", help="scenario to start from (default: the default, paper.yaml)")
-    parser.add_argument("--max-evaluations", type=positive_int, default=40)
+    parser.add_argument("--max-evaluations", type=int_in(1, 1000), default=40)
     parser.add_argument("--out", help="where to write the fitted scenario "
                         "(default diagrams/scenarios/TARGET.yaml)")
     parser.add_argument("--xtol", type=positive_float, default=1e-3, help="least_squares' xtol")

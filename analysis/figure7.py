@@ -22,7 +22,7 @@ from matplotlib.figure import Figure
 
 from analysis.convergence import observed_rate, predict
 from analysis.runner import figure_parser, provenance, run_figure
-from diagrams.cli import positive_int
+from diagrams.cli import int_in
 from diagrams.learn import TOLERANCE, learn
 from diagrams.scenario import Scenario
 from diagrams.task import ThrowLog, ThrowTask, finite_or_none
@@ -105,7 +105,7 @@ def plot(data: dict, path: pathlib.Path) -> None:
 def make_arg_parser() -> argparse.ArgumentParser:
     p = figure_parser(PROG, "Memo Fig. 7: observed and predicted convergence of "
                       "fixed-model learning.")
-    p.add_argument("--throws", type=positive_int, default=None,
+    p.add_argument("--throws", type=int_in(1, 1000), default=None,
                    help=f"throw budget of the session (default {THROWS}; --quick {QUICK_THROWS})")
     return p
 

@@ -35,7 +35,7 @@ from matplotlib.figure import Figure
 
 from analysis.convergence import observed_rate, predict
 from analysis.runner import figure_parser, provenance, run_figure
-from diagrams.cli import positive_int
+from diagrams.cli import int_in
 from diagrams.learn import learn
 from diagrams.scenario import Scenario
 from diagrams.task import ThrowLog, ThrowTask, finite_or_none, model_of
@@ -207,7 +207,7 @@ def make_arg_parser() -> argparse.ArgumentParser:
     p = figure_parser(PROG, "Predicted (Eq. 15) against observed convergence rate of "
                       "fixed-model learning, for models of different link length.",
                       seed_help="seed of the first throw (the camera is off)")
-    p.add_argument("--throws", type=positive_int, default=None,
+    p.add_argument("--throws", type=int_in(1, 1000), default=None,
                    help=f"throw budget of each session (default {THROWS}; --quick {QUICK_THROWS})")
     p.add_argument("--start", choices=["common", "model"], default="common",
                    help="first command: c* − 3 ms for every model (default), or each model's Ŝ⁻¹(p_d)")

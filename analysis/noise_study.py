@@ -32,7 +32,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from analysis.runner import figure_parser, provenance, run_figure
-from diagrams.cli import positive_int
+from diagrams.cli import int_in
 from diagrams.learn import TOLERANCE, check_seeds, learn
 from diagrams.scenario import Scenario
 from diagrams.task import ThrowLog, ThrowResult, ThrowTask, finite_or_none
@@ -234,7 +234,7 @@ def make_arg_parser() -> argparse.ArgumentParser:
     p = figure_parser(PROG, "Memo Sec. 3: camera noise σ against the success and speed of "
                       "fixed-, refined- and safeguarded refined-model learning.",
                       seed_help="base camera seed of the first session (session k: seed + 100 k)")
-    p.add_argument("--seeds", type=positive_int, default=None,
+    p.add_argument("--seeds", type=int_in(1, 1000), default=None,
                    help=f"sessions per σ and learner (default {SEEDS}; --quick {QUICK_SEEDS})")
     return p
 

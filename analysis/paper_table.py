@@ -48,7 +48,7 @@ from analysis.convergence import linear_fit, predict, true_heights
 from analysis.paper_table_render import (BEGIN_MARKER, END_MARKER, QUANTITIES, markdown,
                                          replace_block, text_table)
 from analysis.runner import scenario_for_analysis
-from diagrams.cli import OneLineParser, UsageError, check_output_file, positive_int, run_program
+from diagrams.cli import OneLineParser, UsageError, check_output_file, int_in, run_program
 from diagrams.cli import seed as seed_type  # not to shadow the local name `seed`
 from diagrams.learn import TOLERANCE, learn
 from diagrams.scenario import SCENARIO_DIR, Scenario, scenario_path
@@ -219,7 +219,7 @@ def _parse_args(argv):
     parser.add_argument("--scenario", help="the scenario of the `ours` column (default: paper)")
     parser.add_argument("--system-scenario", default=DEFAULT_SYSTEM_SCENARIO,
                         help="the scenario of the `paper_system` column (default: paper-system)")
-    parser.add_argument("--max-throws", type=positive_int,
+    parser.add_argument("--max-throws", type=int_in(1, 1000),
                         help="the throw budget of each learning session (default 15; quick 10)")
     parser.add_argument("--log", metavar="FILE.jsonl",
                         help="append every throw, as it lands, as a JSON line (both scenarios)")

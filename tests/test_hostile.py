@@ -171,6 +171,50 @@ def test_a_scenario_at_the_edges_of_its_ranges_is_accepted_and_simulates(tmp_pat
     assert task.throw(0.150).status in diagrams.task.STATUSES
 
 
+# -- the analysis scripts ----------------------------------------------------------------
+def _analysis(name):
+    import importlib
+    return importlib.import_module(f"analysis.{name}").main
+
+
+BAD_ANALYSIS = [
+    ("figure5", ["--seed", "-1"], "seed"),
+    ("figure5", ["--throws", "0"], "throws"),
+    ("figure5", ["--throws", "100000"], "throws"),
+    ("figure5", ["--seed", "4294967295"], "seed"),
+    ("figure6", ["--scenario", "/no/such/scenario.yaml"], "not found"),
+    ("figure6", ["--quik"], "unrecognized"),
+    ("figure7", ["--out", "/proc/no/such/folder"], "--out"),
+    ("figure8", ["--log", "/proc/no/such.jsonl"], "--log"),
+    ("model_family", ["--start", "sideways"], "invalid choice"),
+    ("noise_study", ["--seeds", "0"], "seeds"),
+    ("noise_study", ["--seeds", "1000000"], "seeds"),
+    ("benchmark", ["--duration-ms", "1e308"], "duration"),
+    ("benchmark", ["--repeats", "1000000"], "repeats"),
+    ("benchmark", ["--rep", "3"], "unrecognized"),
+    ("paper_table", ["--markdown", "/proc/no/such.md"], "--markdown"),
+    ("paper_table", ["--max-throws", "0"], "max-throws"),
+    ("calibrate", ["--target", "moon"], "invalid choice"),
+    ("calibrate", ["--target", "paper", "--max-evaluations", "100000"], "max-evaluations"),
+]
+
+
+@pytest.mark.parametrize("name,argv,says", BAD_ANALYSIS,
+                         ids=[f"{n} {' '.join(a)}" for n, a, _ in BAD_ANALYSIS])
+def test_the_analysis_scripts_refuse_bad_input_before_any_throw(capsys, no_simulation, tmp_path,
+                                                                monkeypatch, name, argv, says):
+    monkeypatch.chdir(tmp_path)  # a default --out lands here
+    assert says in refused(capsys, _analysis(name), argv)
+    assert not list(tmp_path.glob("**/*.jsonl"))
+
+
+@pytest.mark.parametrize("name", ["figure5", "figure6", "benchmark", "paper_table"])
+def test_the_analysis_scripts_refuse_a_bad_scenario_before_any_throw(capsys, no_simulation,
+                                                                     tmp_path, name):
+    bad = scenario_file(tmp_path, "simulation:\n  time_step: 1.0e-9\n")
+    assert "time_step" in refused(capsys, _analysis(name), ["--scenario", bad])
+
+
 # -- strict JSON --------------------------------------------------------------------------
 def test_json_output_is_strict(capsys):
     assert main(["--json", "--duration-ms", "400"]) == 0  # a miss: nulls, never NaN
