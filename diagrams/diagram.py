@@ -3,7 +3,9 @@
 ``build_diagram(scenario)`` adds the robot's plant (``diagrams.robot``) and wires it to the
 trajectory source, the PD + feedforward servo, the motor's envelope, air drag, the release
 detector, the camera's noise and the plate monitor, with loggers of the arm, the desired
-trajectory and the servo's torque. ``write_graphviz`` exports it.
+trajectory and the servo's torque. ``build_flight_diagram(scenario)`` is the fast path's
+second half: the ball's flight alone, with the same drag, camera noise and plate monitor.
+``write_graphviz`` exports a diagram.
 """
 
 from __future__ import annotations
@@ -18,7 +20,7 @@ from pydrake.geometry import Meshcat, MeshcatVisualizer, MeshcatVisualizerParams
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput, RandomSource
 
-from diagrams.robot import RobotPlant, add_robot_plant
+from diagrams.robot import FlightPlant, RobotPlant, add_flight_plant, add_robot_plant
 from diagrams.scenario import Scenario
 from systems.controller import PdFeedforwardController
 from systems.drag import QuadraticDrag
@@ -45,6 +47,7 @@ class ThrowDiagram:
     arm_log: object  # VectorLogSink of the arm's [θ, θ̇]
     desired_log: object  # VectorLogSink of [θd, θ̇d]
     torque_log: object  # VectorLogSink of the servo's commanded torque, at its samples
+    drag: QuadraticDrag | None = None
     meshcat_visualizer: object = None
 
 
@@ -69,6 +72,7 @@ def build_diagram(scenario: Scenario, *, meshcat: Meshcat | None = None) -> Thro
     builder.Connect(plant.get_state_output_port(arm), motor.GetInputPort("arm_state"))
     builder.Connect(motor.GetOutputPort("torque"), plant.get_actuation_input_port(arm))
 
+    drag = None
     if truth.drag:
         drag = builder.AddNamedSystem("drag", QuadraticDrag(
             body_index=robot.ball_body.index(), air_density=truth.air_density,
@@ -112,7 +116,51 @@ def build_diagram(scenario: Scenario, *, meshcat: Meshcat | None = None) -> Thro
     return ThrowDiagram(diagram=diagram, robot=robot, trajectory=trajectory,
                         controller=controller, release=release, camera_noise=noise,
                         monitor=monitor, arm_log=arm_log, desired_log=desired_log,
-                        torque_log=torque_log, meshcat_visualizer=visualizer)
+                        torque_log=torque_log, drag=drag, meshcat_visualizer=visualizer)
+
+
+@dataclasses.dataclass
+class FlightDiagram:
+    """The ball's flight alone, and the systems a hand-off sets."""
+
+    diagram: object
+    flight: FlightPlant
+    drag: QuadraticDrag | None
+    camera_noise: RandomSource
+    monitor: PlateImpactMonitor
+
+
+def build_flight_diagram(scenario: Scenario) -> FlightDiagram:
+    """The ball (free), the plate, drag and the plate monitor with its camera noise.
+
+    The same LeafSystems as the throw's diagram, wired the same way, on a continuous plant:
+    a throw hands its ball over to this diagram once the release is final.
+    """
+    truth, sim = scenario.truth, scenario.simulation
+    builder = DiagramBuilder()
+    flight = add_flight_plant(builder, scenario)
+    plant, ball = flight.plant, flight.ball
+    drag = None
+    if truth.drag:
+        drag = builder.AddNamedSystem("drag", QuadraticDrag(
+            body_index=flight.ball_body.index(), air_density=truth.air_density,
+            drag_coefficient=truth.drag_coefficient, radius=flight.ball_radius,
+            period=sim.sample_period))
+        builder.Connect(plant.get_state_output_port(ball), drag.ball_state_port)
+        builder.Connect(drag.spatial_forces_port, plant.get_applied_spatial_force_input_port())
+    noise = builder.AddNamedSystem("camera_noise", RandomSource(
+        RandomDistribution.kGaussian, 1, 1e3))
+    monitor = builder.AddNamedSystem("plate_monitor", PlateImpactMonitor(
+        ball_body=flight.ball_body.index(), plate_body=flight.plate_body.index(),
+        plate_face_x=scenario.target.plate_x, ball_radius=flight.ball_radius,
+        camera_sigma=truth.camera_noise_sigma, period=sim.sample_period))
+    builder.Connect(plant.get_contact_results_output_port(), monitor.contact_results_port)
+    builder.Connect(plant.get_state_output_port(ball), monitor.ball_state_port)
+    builder.Connect(noise.get_output_port(0), monitor.camera_noise_port)
+    diagram = builder.Build()
+    diagram.set_name("ball_flight")
+    return FlightDiagram(diagram=diagram, flight=flight, drag=drag, camera_noise=noise,
+                         monitor=monitor)
 
 
 def write_graphviz(diagram, path) -> list[str]:

@@ -4,6 +4,8 @@
 truth (time step, contact approximation, grip contact, effort limit, plate distance);
 ``set_initial_state`` gives a plant Context the truth's masses and inertias and the state
 every throw starts from: the arm at rest at 225°, the ball at rest in its seat.
+``add_flight_plant`` is the ball's flight alone: the ball and the plate, with the same
+contact, on a continuous plant (the fast path's second half).
 """
 
 from __future__ import annotations
@@ -53,6 +55,28 @@ def _set_contact(scene_graph, plant, geometry_id, *, friction, stiffness, dissip
     scene_graph.AssignRole(plant.get_source_id(), geometry_id, props, RoleAssign.kReplace)
 
 
+def _add_ball_and_plate(plant, scene_graph, parser, scenario: Scenario, bodies: list):
+    """The ball and the plate welded at the scenario's distance; the grip's material on the
+    ball and on the other bodies given. Returns (ball instance, ball body, plate body, r)."""
+    truth = scenario.truth
+    (ball,) = parser.AddModelsFromUrl("package://throwing/ball.sdf")
+    (plate,) = parser.AddModelsFromUrl("package://throwing/plate.sdf")
+    ball_body = plant.GetBodyByName("ball", ball)
+    plate_body = plant.GetBodyByName("plate", plate)
+    plant.WeldFrames(plant.world_frame(), plate_body.body_frame(),
+                     RigidTransform([scenario.target.plate_x, 0.0, 0.0]))
+    # The grip: ball and rim get the same material, so the pair's combined friction and
+    # dissipation are the scenario's, and its combined (series) stiffness is too.
+    grip = dict(friction=truth.grip_friction, stiffness=2 * truth.grip_stiffness,
+                dissipation=truth.grip_dissipation)
+    for body in [*bodies, ball_body]:
+        for gid in plant.GetCollisionGeometriesForBody(body):
+            _set_contact(scene_graph, plant, gid, **grip)
+    (ball_geometry,) = plant.GetCollisionGeometriesForBody(ball_body)
+    ball_radius = scene_graph.model_inspector().GetShape(ball_geometry).radius()
+    return ball, ball_body, plate_body, float(ball_radius)
+
+
 def add_robot_plant(builder, scenario: Scenario) -> RobotPlant:
     """Adds the arm, ball and plate (with the scenario's truth) to builder, and finalizes."""
     truth, sim = scenario.truth, scenario.simulation
@@ -63,23 +87,10 @@ def add_robot_plant(builder, scenario: Scenario) -> RobotPlant:
     scene_graph.set_name("scene_graph")
     parser = make_parser(plant)
     (arm,) = parser.AddModelsFromUrl("package://throwing/arm.sdf")
-    (ball,) = parser.AddModelsFromUrl("package://throwing/ball.sdf")
-    (plate,) = parser.AddModelsFromUrl("package://throwing/plate.sdf")
     link_body = plant.GetBodyByName("link", arm)
-    ball_body = plant.GetBodyByName("ball", ball)
-    plate_body = plant.GetBodyByName("plate", plate)
-    plant.WeldFrames(plant.world_frame(), plate_body.body_frame(),
-                     RigidTransform([scenario.target.plate_x, 0.0, 0.0]))
+    ball, ball_body, plate_body, ball_radius = _add_ball_and_plate(
+        plant, scene_graph, parser, scenario, [link_body])
     plant.GetJointActuatorByName("shoulder", arm).set_effort_limit(truth.torque_limit)
-    # The grip: ball and rim get the same material, so the pair's combined friction and
-    # dissipation are the scenario's, and its combined (series) stiffness is too.
-    grip = dict(friction=truth.grip_friction, stiffness=2 * truth.grip_stiffness,
-                dissipation=truth.grip_dissipation)
-    for body in (link_body, ball_body):
-        for gid in plant.GetCollisionGeometriesForBody(body):
-            _set_contact(scene_graph, plant, gid, **grip)
-    (ball_geometry,) = plant.GetCollisionGeometriesForBody(ball_body)
-    ball_radius = scene_graph.model_inspector().GetShape(ball_geometry).radius()
     seat = plant.GetFrameByName(SEAT_FRAME, arm)
     if seat.body().index() != link_body.index():
         raise RuntimeError(f"the arm's {SEAT_FRAME} frame is not on its link")
@@ -88,7 +99,31 @@ def add_robot_plant(builder, scenario: Scenario) -> RobotPlant:
                       link_body=link_body, ball_body=ball_body, plate_body=plate_body,
                       shoulder=plant.GetJointByName("shoulder", arm),
                       seat_in_link=seat.GetFixedPoseInBodyFrame().translation().copy(),
-                      ball_radius=float(ball_radius))
+                      ball_radius=ball_radius)
+
+
+@dataclasses.dataclass
+class FlightPlant:
+    """The finalized continuous plant of the ball's flight: the ball and the plate."""
+
+    plant: object
+    scene_graph: object
+    ball: object  # ModelInstanceIndex
+    ball_body: object
+    plate_body: object
+    ball_radius: float
+
+
+def add_flight_plant(builder, scenario: Scenario) -> FlightPlant:
+    """Adds the ball and the plate, with the robot plant's contact, on a continuous plant."""
+    plant, scene_graph = AddMultibodyPlant(MultibodyPlantConfig(time_step=0.0), builder)
+    plant.set_name("flight_plant")
+    scene_graph.set_name("flight_scene_graph")
+    ball, ball_body, plate_body, ball_radius = _add_ball_and_plate(
+        plant, scene_graph, make_parser(plant), scenario, [])
+    plant.Finalize()
+    return FlightPlant(plant=plant, scene_graph=scene_graph, ball=ball, ball_body=ball_body,
+                       plate_body=plate_body, ball_radius=ball_radius)
 
 
 def set_initial_state(robot: RobotPlant, plant_context, scenario: Scenario) -> None:

@@ -73,6 +73,11 @@ class Simulation:
     sample_period: float  # the monitor's and release detector's sampling [s]
     settle_time: float  # the ball settles in the hole before the throw starts [s]
     max_flight_time: float  # after the swing; a throw still flying then is a miss [s]
+    # "reference": one diagram stepped at time_step through the whole flight. "fast": the
+    # same diagram from a settle computed once, until the release is final and the swing
+    # over; then the ball alone (ball, plate, drag, monitor) on a continuous plant with an
+    # error-controlled integrator. tests/test_fast_path.py proves one against the other.
+    path: str
 
 
 @dataclasses.dataclass
@@ -118,6 +123,7 @@ RANGES = {
     "simulation.max_flight_time": (0.1, 5.0, "s"),
 }
 CONTACT_APPROXIMATIONS = ("sap", "similar", "lagged")  # TAMSI is deprecated in Drake 1.51
+PATHS = ("fast", "reference")
 
 
 def _number(name: str, value) -> float:
@@ -148,6 +154,8 @@ def validate(scenario: Scenario) -> Scenario:
     if sim.contact_approximation not in CONTACT_APPROXIMATIONS:
         raise ScenarioError(f"simulation.contact_approximation must be one of "
                             f"{', '.join(CONTACT_APPROXIMATIONS)}, got {sim.contact_approximation!r}")
+    if sim.path not in PATHS:
+        raise ScenarioError(f"simulation.path must be one of {', '.join(PATHS)}, got {sim.path!r}")
     for name, period in [("servo.period", scenario.servo.period),
                          ("simulation.sample_period", sim.sample_period)]:
         if period < sim.time_step:

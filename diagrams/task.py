@@ -18,11 +18,13 @@ import math
 import pathlib
 
 import numpy as np
-from pydrake.common import RandomGenerator
+from pydrake.common import RandomDistribution, RandomGenerator
 from pydrake.geometry import Meshcat
-from pydrake.systems.analysis import Simulator
+from pydrake.multibody.tree import SpatialInertia
+from pydrake.systems.analysis import ResetIntegratorFromFlags, Simulator
+from pydrake.systems.primitives import RandomSource
 
-from diagrams.diagram import ThrowDiagram, build_diagram
+from diagrams.diagram import FlightDiagram, ThrowDiagram, build_diagram, build_flight_diagram
 from diagrams.robot import set_initial_state
 from diagrams.scenario import Scenario, default_scenario
 from systems.ballistic_model import ThrowModel
@@ -37,6 +39,15 @@ RELEASE_GRACE = 0.5  # after the swing, a ball still seated is "never released" 
 # A throw whose arm strays this far from its trajectory, and whose ball misses, is an arm failure.
 ARM_FAILURE_TRACKING_ERROR = math.radians(30.0)
 STATUSES = ("hit", "missed_plate", "never_released", "arm_failure", "out_of_range")
+# The fast path hands the ball to the flight diagram once the release is final and this long
+# after the swing's end (so the arm's logs hold the whole swing) [s].
+HANDOFF_AFTER_SWING = 0.02
+HANDOFF_POLL = 0.01  # while the release is not yet final, look again this much later [s]
+# The flight's error-controlled integrator (RK3): its target accuracy, and a step no longer
+# than the sensors' sample period (which bounds it anyway).
+
+FLIGHT_INTEGRATOR = "runge_kutta3"
+FLIGHT_ACCURACY = 1e-6
 
 
 def model_of(scenario: Scenario) -> ThrowModel:
@@ -151,6 +162,17 @@ class ThrowTask:
         robot = self.parts.robot
         set_initial_state(robot, robot.plant.GetMyMutableContextFromRoot(self._default_context),
                           self.scenario)
+        self._settled_context = None  # the fast path's settle, computed at its first throw
+        self._flight: FlightDiagram | None = None
+        self._flight_context = None
+        # Draws the camera's unit Gaussian for a seed as the diagram's source does: its value
+        # after the periodic update at t = 0 (the fast path starts after that update).
+        self._noise_sampler = RandomSource(RandomDistribution.kGaussian, 1, 1e3)
+
+    @property
+    def fast(self) -> bool:
+        """Whether throws take the fast path (a Meshcat recording takes the reference path)."""
+        return self.scenario.simulation.path == "fast" and self.meshcat is None
 
     @property
     def c0(self) -> float:
@@ -168,7 +190,8 @@ class ThrowTask:
     __call__ = throw
 
     def simulate(self, c: float, *, seed: int = 0):
-        """One throw: (ThrowResult, the Context at its end, or None if it was not simulated)."""
+        """One throw: (ThrowResult, the throw diagram's Context at its end, or None if it was
+        not simulated). On the fast path that Context ends at the hand-off, after the swing."""
         c = float(np.asarray(c, dtype=float).reshape(-1)[0])
         target = self.scenario.target.height
         low, high = COMMAND_RANGE
@@ -178,25 +201,36 @@ class ThrowTask:
                                          f"{high * 1e3:g} ms, not {c * 1e3:g} ms")
             self._log(result)
             return result, None
-        p, sim = self.parts, self.scenario.simulation
-        context = self._default_context.Clone()
-        # The seed draws the camera's noise; only the noise source is randomized, so the
-        # prepared plant state stays as it is.
-        noise = p.camera_noise
-        noise.SetRandomContext(noise.GetMyMutableContextFromRoot(context), RandomGenerator(int(seed)))
+        sim = self.scenario.simulation
         t0 = sim.settle_time
-        p.trajectory.set_command(p.trajectory.GetMyMutableContextFromRoot(context), c, t0)
-        p.release.set_deadline(p.release.GetMyMutableContextFromRoot(context),
-                               t0 + c + RELEASE_GRACE)
+        end = t0 + c + sim.max_flight_time
+        if self.fast:
+            context = self._settled().Clone()
+            self._set_camera_noise(context, seed)
+        else:
+            context = self._default_context.Clone()
+            # The seed draws the camera's noise; only the noise source is randomized, so
+            # the prepared plant state stays as it is.
+            noise = self.parts.camera_noise
+            noise.SetRandomContext(noise.GetMyMutableContextFromRoot(context),
+                                   RandomGenerator(int(seed)))
+        self._set_command(context, c)
         simulator = Simulator(self.diagram, context)
         simulator.Initialize()
         if self.meshcat is not None:
             self.meshcat.StartRecording(frames_per_second=120)
-        message = ""
+        message, flight_context = "", None
         try:
-            status = simulator.AdvanceTo(t0 + c + sim.max_flight_time)
-            if status.reason() != status.reason().kReachedBoundaryTime:
-                message = status.FormatMessage()
+            if self.fast:
+                status = self._advance_to_handoff(simulator, t0 + c + HANDOFF_AFTER_SWING, end)
+                if status is None:
+                    flight_context, message = self._fly(context, end)
+                else:
+                    message = status
+            else:
+                status = simulator.AdvanceTo(end)
+                if status.reason() != status.reason().kReachedBoundaryTime:
+                    message = status.FormatMessage()
         except RuntimeError as e:
             if not _is_arm_failure(e):
                 raise
@@ -208,17 +242,112 @@ class ThrowTask:
             if self.meshcat is not None:
                 self.meshcat.StopRecording()
                 self.meshcat.PublishRecording()
-        result = self._result(context, c, seed, t0, message)
+        result = self._result(context, c, seed, t0, message, flight_context)
         self._log(result)
         return result, context
+
+    # -- the fast path ----------------------------------------------------------------------
+    def _set_command(self, context, c: float) -> None:
+        p, t0 = self.parts, self.scenario.simulation.settle_time
+        p.trajectory.set_command(p.trajectory.GetMyMutableContextFromRoot(context), c, t0)
+        p.release.set_deadline(p.release.GetMyMutableContextFromRoot(context),
+                               t0 + c + RELEASE_GRACE)
+
+    def _settled(self):
+        """The prepared Context simulated through the settle, once: before t0 nothing
+        depends on the command or the seed (the trajectory holds θ0)."""
+        if self._settled_context is None:
+            context = self._default_context.Clone()
+            self._set_command(context, COMMAND_RANGE[0])
+            simulator = Simulator(self.diagram, context)
+            simulator.Initialize()
+            simulator.AdvanceTo(self.scenario.simulation.settle_time)
+            self._settled_context = context
+        return self._settled_context
+
+    def _set_camera_noise(self, context, seed: int) -> None:
+        sampler = self._noise_sampler
+        sampler_context = sampler.CreateDefaultContext()
+        sampler.SetRandomContext(sampler_context, RandomGenerator(int(seed)))
+        Simulator(sampler, sampler_context).AdvanceTo(0.0)  # its update at t = 0
+        noise = self.parts.camera_noise
+        noise.GetMyMutableContextFromRoot(context).get_mutable_discrete_state(0).SetFromVector(
+            sampler_context.get_discrete_state(0).CopyToVector())
+
+    def _advance_to_handoff(self, simulator, handoff: float, end: float) -> str | None:
+        """Steps the throw diagram to the hand-off: the swing over and the release final.
+
+        Returns None when the ball is to be handed over, or the message of a throw that ended
+        in this diagram (hit, missed, never released)."""
+        p = self.parts
+        context = simulator.get_context()
+        t = min(handoff, end)
+        while True:
+            status = simulator.AdvanceTo(t)
+            if status.reason() != status.reason().kReachedBoundaryTime:
+                return status.FormatMessage()
+            if p.monitor.read(p.monitor.GetMyContextFromRoot(context))["status"] != Impact.FLYING:
+                return ""
+            if p.release.read(p.release.GetMyContextFromRoot(context))["phase"] == Release.RELEASED:
+                return None
+            if t >= end:
+                return ""
+            t = min(t + HANDOFF_POLL, end)
+
+    def _flight_parts(self):
+        if self._flight is None:
+            self._flight = build_flight_diagram(self.scenario)
+            context = self._flight.diagram.CreateDefaultContext()
+            f = self._flight.flight
+            f.ball_body.SetSpatialInertiaInBodyFrame(
+                f.plant.GetMyMutableContextFromRoot(context),
+                SpatialInertia.SolidSphereWithMass(self.scenario.truth.ball_mass, f.ball_radius))
+            self._flight_context = context
+        return self._flight, self._flight_context
+
+    def _fly(self, context, end: float):
+        """Hands the ball, the drag's held force, the monitor's frame and the camera's noise
+        over to the flight diagram, and simulates the flight to its end.
+
+        Returns the flight's Context and the message of its end."""
+        p = self.parts
+        flight, prepared = self._flight_parts()
+        fc = prepared.Clone()
+        fc.SetTime(context.get_time())
+        robot, f = p.robot, flight.flight
+        plant_context = robot.plant.GetMyContextFromRoot(context)
+        flight_plant_context = f.plant.GetMyMutableContextFromRoot(fc)
+        f.plant.SetPositionsAndVelocities(
+            flight_plant_context, f.ball,
+            robot.plant.GetPositionsAndVelocities(plant_context, robot.ball))
+        for mine, theirs in [(flight.monitor, p.monitor), (flight.camera_noise, p.camera_noise)]:
+            mine.GetMyMutableContextFromRoot(fc).get_mutable_discrete_state(0).SetFromVector(
+                theirs.GetMyContextFromRoot(context).get_discrete_state(0).CopyToVector())
+        if flight.drag is not None:
+            flight.drag.set_held_force(flight.drag.GetMyMutableContextFromRoot(fc),
+                                       p.drag.held_force(p.drag.GetMyContextFromRoot(context)))
+        simulator = Simulator(flight.diagram, fc)
+        integrator = ResetIntegratorFromFlags(simulator, FLIGHT_INTEGRATOR,
+                                              self.scenario.simulation.sample_period)
+        integrator.set_target_accuracy(FLIGHT_ACCURACY)
+        simulator.Initialize()
+        status = simulator.AdvanceTo(end)
+        message = ""
+        if status.reason() != status.reason().kReachedBoundaryTime:
+            message = status.FormatMessage()
+        return fc, message
 
     def _log(self, result: ThrowResult) -> None:
         if self.log is not None:
             self.log.write(dict(scenario=self.scenario.name, **result.to_json()))
 
-    def _result(self, context, c, seed, t0, message) -> ThrowResult:
+    def _result(self, context, c, seed, t0, message, flight_context=None) -> ThrowResult:
         p = self.parts
-        impact = p.monitor.read(p.monitor.GetMyContextFromRoot(context))
+        if flight_context is None:
+            impact = p.monitor.read(p.monitor.GetMyContextFromRoot(context))
+        else:
+            monitor = self._flight.monitor
+            impact = monitor.read(monitor.GetMyContextFromRoot(flight_context))
         release = p.release.read(p.release.GetMyContextFromRoot(context))
         result = ThrowResult(command=c, status="hit", seed=seed,
                              target_height=self.scenario.target.height, message=message)

@@ -55,6 +55,16 @@ class QuadraticDrag(LeafSystem):
         applied.F_Bq_W = SpatialForce(np.zeros(3), force)
         return applied
 
+    def held_force(self, context) -> np.ndarray:
+        """The force held since the last sample [N], in the world frame."""
+        (applied,) = context.get_abstract_state(int(self._forces)).get_value()
+        return applied.F_Bq_W.translational().copy()
+
+    def set_held_force(self, context, force) -> None:
+        """Holds force [N] until the next sample (e.g. to continue another diagram's throw)."""
+        context.get_mutable_abstract_state(int(self._forces)).set_value(
+            [self._applied(self.body_index, np.asarray(force, dtype=float))])
+
     def calc_force(self, context) -> np.ndarray:
         v = self.ball_state_port.Eval(context)[10:13]
         return drag_force(v, **self.coefficients)

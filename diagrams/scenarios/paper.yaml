@@ -38,3 +38,4 @@ simulation:
   sample_period: 0.001
   settle_time: 0.05
   max_flight_time: 3.0
+  path: fast
