@@ -1,6 +1,7 @@
 """Command–performance behaviour (AI Memo 1006, Fig. 6): p against c, system and model.
 
     python -m analysis.figure6 [--out DIR] [--scenario NAME_OR_FILE] [--seed N] [--commands N] [--quick]
+                               [--workers N] [--dask ADDRESS]
 
 Throws the simulated robot (the system S) once at each of N commands evenly spaced over
 130–170 ms (throw i uses camera seed seed + i) and plots the hit height p [m]: the noise-free
@@ -8,7 +9,8 @@ height where the ball touched the plate (``hit_height_true``) as points, and the
 noisy reading of the same throw as small dots. The model Ŝ (Eq. 3–4) is drawn as a line.
 Each is fitted by a straight line over the same commands, as the memo fits them; the slopes
 are J (from the noise-free heights) and Ĵ, in cm/ms. The target p_d is a horizontal line.
-Writes DIR/figure6.png and DIR/figure6.json (every plotted number).
+Writes DIR/figure6.png and DIR/figure6.json (every plotted number). The throws are one
+batch (``diagrams.batch.throw_many``), run on --workers processes or a --dask cluster.
 """
 
 from __future__ import annotations
@@ -22,8 +24,9 @@ from matplotlib.figure import Figure
 
 from analysis.convergence import linear_fit
 from analysis.runner import figure_parser, provenance, run_figure
+from diagrams.batch import throw_many
 from diagrams.scenario import Scenario
-from diagrams.task import ThrowLog, ThrowTask, finite_or_none
+from diagrams.task import ThrowLog, finite_or_none, model_of
 
 PROG = "python -m analysis.figure6"
 C_RANGE = (0.130, 0.170)  # [s]
@@ -38,22 +41,22 @@ FIGSIZE, DPI = (6.6, 4.8), 120  # [in], [dots/in]
 def measure(args, scenario: Scenario, log: ThrowLog) -> dict:
     """One throw per command over C_RANGE; the model's Ŝ on the same commands and a fine grid."""
     n = args.commands or (QUICK_COMMANDS if args.quick else COMMANDS)
-    task = ThrowTask(scenario, log=log)
     commands = np.linspace(C_RANGE[0], C_RANGE[1], n)
-    throws = [task.throw(float(c), seed=args.seed + i) for i, c in enumerate(commands)]
+    throws = throw_many(scenario, commands, [args.seed + i for i in range(n)],
+                        workers=args.pool, log=log)
     true_m = [finite_or_none(t.hit_height_true) for t in throws]
     camera_m = [finite_or_none(t.hit_height) for t in throws]
     hits = [p for p in true_m if p is not None]
     if len(hits) < 2:
         raise ValueError(f"only {len(hits)} of {len(commands)} throws hit the plate: no fit")
-    model = task.model
+    model = model_of(scenario)
     model_m = [float(model.S_hat(c)[0]) for c in commands]
     J, b = linear_fit(commands, [np.nan if p is None else p for p in true_m])
     J_cam, b_cam = linear_fit(commands, [np.nan if p is None else p for p in camera_m])
     J_hat, b_hat = linear_fit(commands, model_m)
     grid = np.linspace(C_RANGE[0], C_RANGE[1], MODEL_SAMPLES)
-    try:
-        c0_ms = task.c0 * 1e3
+    try:  # c_0 = Ŝ⁻¹(p_d), as ThrowTask.c0
+        c0_ms = float(model.S_hat_inv(scenario.target.height)[0]) * 1e3
     except ValueError:  # the target is out of the model's reach: no c_0 to mark
         c0_ms = None
     return dict(
@@ -124,7 +127,8 @@ def _count(text: str) -> int:
 
 
 def make_arg_parser() -> argparse.ArgumentParser:
-    p = figure_parser(PROG, "Memo Fig. 6: hit height against command, system and model.")
+    p = figure_parser(PROG, "Memo Fig. 6: hit height against command, system and model.",
+                      workers=True)
     p.add_argument("--commands", type=_count, default=None,
                    help=f"throws over 130–170 ms (default {COMMANDS}; --quick {QUICK_COMMANDS})")
     return p

@@ -9,6 +9,12 @@ every ``ThrowTask`` it builds, so each throw is appended as it lands and nothing
 the run is interrupted. It writes OUT/NAME.png and OUT/NAME.json (every plotted number,
 strict JSON) and prints the two paths and a one-line summary. Errors and stopping follow
 ``diagrams.cli.run_program``: one line on stderr and exit code 2; Ctrl-C 130; SIGTERM 143.
+
+The sweeping scripts take ``--workers N`` (default: the machine's cores) and ``--dask
+ADDRESS`` (``add_worker_options``); ``run_figure`` opens the ``diagrams.batch.Workers``
+they ask for before the first throw (a dask scheduler that cannot be reached is exit code
+2) and hands it to the measuring function as ``args.pool``. Where the batches run changes
+no number in any output, nor the order of the throws log.
 """
 
 from __future__ import annotations
@@ -18,16 +24,43 @@ import json
 import pathlib
 from typing import Callable
 
+from diagrams.batch import Workers
 from diagrams.cli import (OneLineParser, UsageError, check_output_file, check_output_folder,
-                          run_program)
+                          int_in, run_program)
 from diagrams.cli import seed as seed_type  # not to shadow the local name `seed`
 from diagrams.scenario import Scenario, load_scenario
 from diagrams.task import ThrowLog
 
-__all__ = ["QUICK_TIME_STEP", "figure_parser", "provenance", "run_figure",
-           "scenario_for_analysis"]
+__all__ = ["MAX_WORKERS", "QUICK_TIME_STEP", "add_worker_options", "figure_parser",
+           "open_workers", "provenance", "run_figure", "scenario_for_analysis"]
 
 QUICK_TIME_STEP = 1e-4  # --quick: a coarse plant step for fast smoke runs [s]
+MAX_WORKERS = 64
+
+
+def add_worker_options(p: argparse.ArgumentParser) -> argparse.ArgumentParser:
+    """--workers N (default: this machine's cores) and --dask ADDRESS."""
+    p.add_argument("--workers", type=int_in(1, MAX_WORKERS), default=None,
+                   help="processes to run the throws in (default: this machine's cores; "
+                        "1: in this process); the numbers do not depend on it")
+    p.add_argument("--dask", metavar="ADDRESS", default=None,
+                   help="run the throws on this dask.distributed scheduler instead "
+                        "(e.g. tcp://host:8786)")
+    return p
+
+
+def open_workers(args) -> Workers:
+    """The Workers that --workers/--dask ask for; UsageError if the scheduler is unreachable."""
+    if not hasattr(args, "workers"):  # a script that does not sweep
+        return Workers(1)
+    if args.dask is None:
+        return Workers(args.workers)
+    try:
+        return Workers(dask=args.dask)
+    except ImportError:
+        raise UsageError("--dask needs dask.distributed (pip install 'dask[distributed]')") from None
+    except OSError as e:
+        raise UsageError(f"--dask {args.dask}: cannot connect: {e}") from None
 
 
 def scenario_for_analysis(name_or_path: str | None, quick: bool = False) -> Scenario:
@@ -39,8 +72,10 @@ def scenario_for_analysis(name_or_path: str | None, quick: bool = False) -> Scen
 
 
 def figure_parser(prog: str, description: str, *,
-                  seed_help: str = "camera seed of the first throw") -> argparse.ArgumentParser:
-    """A parser with --out, --scenario, --seed, --quick and --log; scripts add their own."""
+                  seed_help: str = "camera seed of the first throw",
+                  workers: bool = False) -> argparse.ArgumentParser:
+    """A parser with --out, --scenario, --seed, --quick and --log (and --workers and --dask,
+    if the script sweeps); scripts add their own."""
     p = OneLineParser(prog=prog, description=description)
     p.add_argument("--out", default="out", help="output folder (default out/)")
     p.add_argument("--scenario", default=None,
@@ -49,6 +84,8 @@ def figure_parser(prog: str, description: str, *,
     p.add_argument("--quick", action="store_true", help="a coarse time step and fewer throws")
     p.add_argument("--log", default=None,
                    help="append every throw as a JSON line (default OUT/NAME.throws.jsonl)")
+    if workers:
+        add_worker_options(p)
     return p
 
 
@@ -72,7 +109,8 @@ def run_figure(argv, *, prog: str, parser: argparse.ArgumentParser, name: str,
         scenario = scenario_for_analysis(args.scenario, quick=args.quick)
         out = check_output_folder(args.out, "--out")
         log_path = check_output_file(args.log or out / f"{name}.throws.jsonl", "--log")
-        with ThrowLog(log_path) as log:
+        with ThrowLog(log_path) as log, open_workers(args) as pool:
+            args.pool = pool
             try:
                 data = measure(args, scenario, log)
             except ValueError as e:
