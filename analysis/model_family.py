@@ -2,6 +2,7 @@
 
     python -m analysis.model_family [--out DIR] [--scenario NAME_OR_FILE] [--seed N]
                                     [--throws N] [--start {common,model}] [--quick]
+                                    [--workers N] [--dask ADDRESS]
 
 A figure the memo lacks: Eq. 15 says fixed-model learning shrinks the command error by
 λ = 1 − Ĵ⁻¹J per throw near c*. Here the *system* stays the same (the scenario's truth, with
@@ -18,7 +19,9 @@ J/Ĵ = 0.2 and 227 ms at 2.3 on the default scenario, where the ball hits far ab
 usable range or misses it). So by default (``--start common``) every session starts from the
 same command c_0 = c* − 3 ms instead, with Δ_0 = Ŝ(c_0) − p_d so that Eq. 9 gives that c_0;
 ``--start model`` uses each model's own Ŝ⁻¹(p_d) (Δ_0 = 0, as the memo does). Writes
-DIR/model_family.png and DIR/model_family.json (every plotted number).
+DIR/model_family.png and DIR/model_family.json (every plotted number). The search for c*
+is sequential; the members' sessions are one batch (``diagrams.batch.run_many``) on
+--workers processes or a --dask cluster.
 """
 
 from __future__ import annotations
@@ -35,6 +38,7 @@ from matplotlib.figure import Figure
 
 from analysis.convergence import observed_rate, predict
 from analysis.runner import figure_parser, provenance, run_figure
+from diagrams.batch import run_many
 from diagrams.cli import int_in
 from diagrams.learn import learn
 from diagrams.scenario import Scenario
@@ -70,12 +74,17 @@ def link_length_for(scenario: Scenario, *, J: float, c_star: float, ratio: float
     return L
 
 
-def measure_member(scenario: Scenario, *, J: float, c_star: float, ratio: float, start: str,
-                   max_throws: int, seed: int, log: ThrowLog | None = None) -> dict:
-    """One model of the family: its Ĵ and λ at c*, and its fixed-model session."""
+def member_scenario(scenario: Scenario, *, J: float, c_star: float, ratio: float) -> Scenario:
+    """The scenario of one model of the family: the same truth, the model's L for J/Ĵ = ratio."""
     s = copy.deepcopy(scenario)
     s.model.link_length = link_length_for(scenario, J=J, c_star=c_star, ratio=ratio)
-    task = ThrowTask(s, log=log)
+    return s
+
+
+def _member_session(task: ThrowTask, job: tuple) -> dict:
+    """A batch job (diagrams.batch.run_many): one model's Ĵ and λ at c*, and its session."""
+    J, c_star, ratio, start, max_throws, seed = job
+    s = task.scenario
     p_d = np.array([s.target.height])
     J_hat = float(task.model.J_hat(c_star)[0, 0])
     (lam,) = fixed_model_eigenvalues(J, J_hat)
@@ -106,16 +115,25 @@ def measure_member(scenario: Scenario, *, J: float, c_star: float, ratio: float,
         rule=[r.rule for r in session.result.history])
 
 
+def measure_member(scenario: Scenario, *, J: float, c_star: float, ratio: float, start: str,
+                   max_throws: int, seed: int, log: ThrowLog | None = None) -> dict:
+    """One model of the family, in this process: its Ĵ and λ at c*, and its session."""
+    s = member_scenario(scenario, J=J, c_star=c_star, ratio=ratio)
+    return _member_session(ThrowTask(s, log=log), (J, c_star, ratio, start, max_throws, seed))
+
+
 def measure(args, scenario: Scenario, log: ThrowLog) -> dict:
     """J at c* on the system (camera off), then every model of the family learning on it."""
     scenario = copy.deepcopy(scenario)
     scenario.truth.camera_noise_sigma = 0.0
     budget = args.throws or (QUICK_THROWS if args.quick else THROWS)
     ratios = QUICK_RATIOS if args.quick else RATIOS
-    conv = predict(ThrowTask(scenario, log=log))
-    members = [measure_member(scenario, J=conv.J, c_star=conv.c_star, ratio=r, start=args.start,
-                              max_throws=budget, seed=args.seed, log=log)
-               for r in ratios]
+    conv = predict(ThrowTask(scenario, log=log))  # sequential: a secant search for c*
+    # The members' sessions are one batch: each runs on its own model's task.
+    members = run_many(_member_session, [
+        (member_scenario(scenario, J=conv.J, c_star=conv.c_star, ratio=r),
+         (conv.J, conv.c_star, r, args.start, budget, args.seed)) for r in ratios],
+        workers=args.pool, log=log)
     return dict(
         figure="predicted against observed convergence rate over a family of models",
         **provenance(args, scenario), camera_noise_sigma_cm=0.0,
@@ -206,7 +224,7 @@ def plot(data: dict, path: pathlib.Path) -> None:
 def make_arg_parser() -> argparse.ArgumentParser:
     p = figure_parser(PROG, "Predicted (Eq. 15) against observed convergence rate of "
                       "fixed-model learning, for models of different link length.",
-                      seed_help="seed of the first throw (the camera is off)")
+                      seed_help="seed of the first throw (the camera is off)", workers=True)
     p.add_argument("--throws", type=int_in(1, 1000), default=None,
                    help=f"throw budget of each session (default {THROWS}; --quick {QUICK_THROWS})")
     p.add_argument("--start", choices=["common", "model"], default="common",

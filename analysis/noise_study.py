@@ -1,6 +1,7 @@
 """Camera noise and learning (AI Memo 1006, Sec. 3): how σ affects each learner.
 
     python -m analysis.noise_study [--out DIR] [--scenario NAME_OR_FILE] [--seed N] [--seeds K] [--quick]
+                                   [--workers N] [--dask ADDRESS]
 
 The memo (Sec. 3) expects noise to "affect both the performance and stability of each
 learning algorithm differently". For each camera noise σ in {0, 0.5, 1, 2, 3} cm (--quick:
@@ -16,7 +17,9 @@ Per (σ, learner) it reports the success fraction, the median throws to success 
 successes and the median |e| of the final throw. Plots the median throws to success against
 σ [cm] (fixed: open squares, refined: open triangles, safeguarded refined: filled triangles,
 the memo's convention) above the success fraction. Writes DIR/noise_study.png and
-DIR/noise_study.json (every number, per session too).
+DIR/noise_study.json (every number, per session too). The sessions are one batch
+(``diagrams.batch.run_many``), a job per (σ, base seed) holding its three learners, which
+share throws; it runs on --workers processes or a --dask cluster.
 """
 
 from __future__ import annotations
@@ -32,6 +35,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from analysis.runner import figure_parser, provenance, run_figure
+from diagrams.batch import run_many
 from diagrams.cli import int_in
 from diagrams.learn import TOLERANCE, check_seeds, learn
 from diagrams.scenario import Scenario
@@ -96,6 +100,32 @@ def p_reading_within_tolerance(sigma: float, tolerance: float = TOLERANCE) -> fl
     return 1.0 if sigma == 0 else math.erf(tolerance / (sigma * math.sqrt(2)))
 
 
+def _sessions_of_seed(task: ThrowTask, job: tuple) -> tuple[dict, int]:
+    """A batch job (diagrams.batch.run_many): every learner's session from one base seed on
+    one σ's task, sharing throws; ({learner: session record}, throws simulated)."""
+    sigma_cm, seed, budget = job
+    shared = SharedThrows(task)
+    rows = {}
+    for key, (method, options, *_) in LEARNERS.items():
+        session = learn(shared, method, max_throws=budget, tolerance=TOLERANCE, seed=seed,
+                        **options)
+        final = session.throws[-1] if session.throws else None
+        e_final = None if final is None else final.error
+        true_e = (None if final is None or final.hit_height_true is None
+                  else final.hit_height_true - final.target_height)
+        rows[key] = dict(
+            sigma_cm=sigma_cm, learner=key, seed=seed,
+            throws_to_success=session.throws_to_success,
+            stop_reason=session.result.stop_reason,
+            final_abs_error_cm=_cm(None if e_final is None else abs(e_final)),
+            final_true_abs_error_cm=_cm(None if true_e is None else abs(true_e)),
+            error_cm=[_cm(e) for e in session.errors],
+            command_ms=[t.command * 1e3 for t in session.throws],
+            status=[t.status for t in session.throws],
+            rule=[r.rule for r in session.result.history])
+    return rows, shared.simulated
+
+
 def measure(args, scenario: Scenario, log: ThrowLog) -> dict:
     """Every learner, K sessions each, at every σ; per (σ, learner) summaries."""
     sigmas_cm = QUICK_SIGMAS_CM if args.quick else SIGMAS_CM
@@ -104,32 +134,18 @@ def measure(args, scenario: Scenario, log: ThrowLog) -> dict:
     seeds = [args.seed + SEED_STRIDE * k for k in range(n_seeds)]
     for seed in seeds:  # every session's seeds are valid camera seeds, before any throw
         check_seeds(seed, budget)
-    sessions, made, simulated = [], 0, 0
-    for sigma_cm in sigmas_cm:
-        noisy = dataclasses.replace(scenario, truth=dataclasses.replace(
-            scenario.truth, camera_noise_sigma=sigma_cm / 100))
-        # One diagram per σ, for every learner and seed.
-        task = SharedThrows(ThrowTask(noisy, log=log))
-        for key, (method, options, *_) in LEARNERS.items():
-            for seed in seeds:
-                session = learn(task, method, max_throws=budget, tolerance=TOLERANCE,
-                                seed=seed, **options)
-                made += len(session.throws)
-                final = session.throws[-1] if session.throws else None
-                e_final = None if final is None else final.error
-                true_e = (None if final is None or final.hit_height_true is None
-                          else final.hit_height_true - final.target_height)
-                sessions.append(dict(
-                    sigma_cm=sigma_cm, learner=key, seed=seed,
-                    throws_to_success=session.throws_to_success,
-                    stop_reason=session.result.stop_reason,
-                    final_abs_error_cm=_cm(None if e_final is None else abs(e_final)),
-                    final_true_abs_error_cm=_cm(None if true_e is None else abs(true_e)),
-                    error_cm=[_cm(e) for e in session.errors],
-                    command_ms=[t.command * 1e3 for t in session.throws],
-                    status=[t.status for t in session.throws],
-                    rule=[r.rule for r in session.result.history]))
-        simulated += task.simulated
+    # One batch job per (σ, seed): the three learners' sessions on that σ's task, sharing
+    # their throws (a throw of one session's seed is shared only between learners).
+    noisy = {sigma_cm: dataclasses.replace(scenario, truth=dataclasses.replace(
+        scenario.truth, camera_noise_sigma=sigma_cm / 100)) for sigma_cm in sigmas_cm}
+    jobs = [(noisy[sigma_cm], (sigma_cm, seed, budget)) for sigma_cm in sigmas_cm
+            for seed in seeds]
+    done = run_many(_sessions_of_seed, jobs, workers=args.pool, log=log)
+    by_job = {(sigma_cm, seed): rows for (_, (sigma_cm, seed, _)), (rows, _) in zip(jobs, done)}
+    sessions = [by_job[sigma_cm, seed][key] for sigma_cm in sigmas_cm for key in LEARNERS
+                for seed in seeds]  # the order of σ, then learner, then seed
+    made = sum(len(r["command_ms"]) for r in sessions)
+    simulated = sum(n for _, n in done)
 
     def of(key, sigma_cm):
         return [r for r in sessions if r["learner"] == key and r["sigma_cm"] == sigma_cm]
@@ -233,7 +249,8 @@ def plot(data: dict, path: pathlib.Path) -> None:
 def make_arg_parser() -> argparse.ArgumentParser:
     p = figure_parser(PROG, "Memo Sec. 3: camera noise σ against the success and speed of "
                       "fixed-, refined- and safeguarded refined-model learning.",
-                      seed_help="base camera seed of the first session (session k: seed + 100 k)")
+                      seed_help="base camera seed of the first session (session k: seed + 100 k)",
+                      workers=True)
     p.add_argument("--seeds", type=int_in(1, 1000), default=None,
                    help=f"sessions per σ and learner (default {SEEDS}; --quick {QUICK_SEEDS})")
     return p
