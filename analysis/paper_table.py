@@ -3,6 +3,7 @@ quantities measured on the simulated robot.
 
     python -m analysis.paper_table [--json] [--markdown FILE.md] [--readme README.md] [--quick]
                                    [--seed N] [--scenario NAME] [--system-scenario NAME]
+                                   [--workers N] [--dask ADDRESS]
 
 Each row is ``{quantity, paper, ours, paper_system, units}`` (and ``key``, and ``note`` when
 there is something to say). ``paper`` is the memo's value, typed in from its text (Sec. 2.1,
@@ -30,14 +31,17 @@ fits and four noise throws.
 
 This module measures and runs the program; ``analysis.paper_table_render`` shows the table
 (text, markdown, the README block). Every output (``--markdown``, ``--readme``, ``--log``)
-is checked before the first throw; errors follow ``diagrams.cli.run_program``.
+is checked before the first throw; errors follow ``diagrams.cli.run_program``. The two
+scenarios are measured as one batch (``diagrams.batch.run_many``), on --workers processes
+(default: the machine's cores; at most two are used) or a --dask cluster; the table is the
+same either way.
 """
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import json
-import multiprocessing
 import pathlib
 import sys
 import time
@@ -47,7 +51,8 @@ import numpy as np
 from analysis.convergence import linear_fit, predict, true_heights
 from analysis.paper_table_render import (BEGIN_MARKER, END_MARKER, QUANTITIES, markdown,
                                          replace_block, text_table)
-from analysis.runner import scenario_for_analysis
+from analysis.runner import add_worker_options, open_workers, scenario_for_analysis
+from diagrams.batch import run_many
 from diagrams.cli import OneLineParser, UsageError, check_output_file, int_in, run_program
 from diagrams.cli import seed as seed_type  # not to shadow the local name `seed`
 from diagrams.learn import TOLERANCE, learn
@@ -74,13 +79,15 @@ QUICK = Budget(max_throws=10, fit_commands=2, noise_throws=4)
 # Measuring
 # ---------------------------------------------------------------------------------------
 def measure(scenario: Scenario, *, seed: int = 0, budget: Budget = FULL,
-            tolerance: float = TOLERANCE, log: ThrowLog | None = None) -> dict:
+            tolerance: float = TOLERANCE, log: ThrowLog | None = None,
+            task: ThrowTask | None = None) -> dict:
     """Every quantity of the table on one scenario, in the memo's units.
 
-    Returns {"values": {key: value or None}, "notes": {key: text}}. Builds its own ThrowTask,
-    which appends every throw to log (if given).
+    Returns {"values": {key: value or None}, "notes": {key: text}}. Throws on ``task`` if
+    given (a ThrowTask of the scenario), else on a ThrowTask of its own, which appends every
+    throw to log (if given).
     """
-    task = ThrowTask(scenario, log=log)
+    task = ThrowTask(scenario, log=log) if task is None else task
     values: dict = {}
     notes: dict = {}
     budget_text = f"not within {tolerance * 100:g} cm in {budget.max_throws} throws"
@@ -173,14 +180,10 @@ def _predict_near(task: ThrowTask, c_best: float | None, *, half_width: float = 
     return predict(task)
 
 
-def _measure_job(job: tuple) -> dict:
-    """One scenario's measurements, for a worker process (which builds its own ThrowTask
-    and opens its own ThrowLog on the shared file: each line is one append)."""
-    scenario, seed, budget, log_path = job
-    if log_path is None:
-        return measure(scenario, seed=seed, budget=budget)
-    with ThrowLog(log_path) as log:
-        return measure(scenario, seed=seed, budget=budget, log=log)
+def _measure_job(task: ThrowTask, job: tuple) -> dict:
+    """A batch job (diagrams.batch.run_many): one scenario's measurements on its task."""
+    seed, budget = job
+    return measure(task.scenario, seed=seed, budget=budget, task=task)
 
 
 def rows_from(ours: dict, system: dict | None, *, system_note: str | None = None) -> list[dict]:
@@ -223,8 +226,7 @@ def _parse_args(argv):
                         help="the throw budget of each learning session (default 15; quick 10)")
     parser.add_argument("--log", metavar="FILE.jsonl",
                         help="append every throw, as it lands, as a JSON line (both scenarios)")
-    parser.add_argument("--jobs", type=int, choices=[1, 2], default=2,
-                        help="measure the two scenarios in 1 process or 2 (default 2)")
+    add_worker_options(parser)
     return parser.parse_args(argv)
 
 
@@ -278,21 +280,21 @@ def _main(argv) -> int:
         budget = dataclasses.replace(budget, max_throws=args.max_throws)
     ours_label = _label(args.scenario, ours_scenario)
     system_label = pathlib.Path(args.system_scenario).stem
-    jobs = [(ours_scenario, args.seed, budget, args.log)]
+    jobs = [(ours_scenario, (args.seed, budget))]
     if system_scenario is not None:
-        jobs.append((system_scenario, args.seed, budget, args.log))
+        jobs.append((system_scenario, (args.seed, budget)))
     start = time.perf_counter()
-    parallel = args.jobs == 2 and len(jobs) == 2
-    print(f"{PROG}: measuring {', '.join([ours_label] + [system_label] * (len(jobs) - 1))}"
-          f"{' in 2 processes' if parallel else ''}...", file=sys.stderr, flush=True)
-    try:
-        if parallel:
-            with multiprocessing.get_context("spawn").Pool(2) as pool:
-                measured = pool.map(_measure_job, jobs)
-        else:
-            measured = [_measure_job(job) for job in jobs]
-    except ValueError as e:  # e.g. the target is out of the model's reach
-        raise UsageError(str(e)) from None
+    with open_workers(args) as pool, contextlib.ExitStack() as stack:
+        log = None if args.log is None else stack.enter_context(ThrowLog(args.log))
+        where = ("" if len(jobs) < 2 or pool.kind == "serial" else
+                 f" on dask ({args.dask})" if pool.kind == "dask" else
+                 f" in {min(pool.count, len(jobs))} processes")
+        print(f"{PROG}: measuring {', '.join([ours_label] + [system_label] * (len(jobs) - 1))}"
+              f"{where}...", file=sys.stderr, flush=True)
+        try:
+            measured = run_many(_measure_job, jobs, workers=pool, log=log)
+        except ValueError as e:  # e.g. the target is out of the model's reach
+            raise UsageError(str(e)) from None
     print(f"{PROG}: measured in {time.perf_counter() - start:.0f} s", file=sys.stderr, flush=True)
 
     rows = rows_from(measured[0], measured[1] if len(measured) > 1 else None,

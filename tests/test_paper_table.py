@@ -274,14 +274,14 @@ def test_the_text_table_shows_the_measured_values(run, monkeypatch):
                 for column in ("ours", "paper_system")}
     jobs = []
 
-    def measure_job(job):
-        jobs.append(job)
+    def measure_job(task, job):
+        jobs.append(task.scenario.name)
         return measured["ours" if len(jobs) == 1 else "paper_system"]
 
     monkeypatch.setattr(paper_table, "_measure_job", measure_job)
-    code, out, err = _run(["--quick", "--jobs", "1"])
+    code, out, err = _run(["--quick", "--workers", "1"])
     assert code == 0, err
-    assert [job[0].name for job in jobs] == ["paper", "paper-system"]
+    assert jobs == ["paper", "paper-system"]
     lines = out.splitlines()
     assert lines[0].split() == ["quantity", "memo", "ours", "(paper)", "ours",
                                 "(paper-system)", "units"]
