@@ -1,40 +1,34 @@
-"""How fast is one S(c)? The whole throwing diagram against its bare plant, in one run.
+"""How fast is one S(c)? The default path against the reference path and the plant's floor.
 
 ``python -m analysis.benchmark [--json] [--repeats N] [--scenario FILE] [--duration-ms X]``
 
 (X within the robot's command range, 10 to 5000 ms; default the inverse model's c₀.)
 
-Timed, interleaved (throw, bare, replay, throw, bare, replay, ...) so that the machine's
-noise falls on all alike, each the median over N repeats after one warm-up:
+Timed in one run, interleaved (reference, throw, swing plant, replay, reference, ...) so
+that the machine's noise falls on all alike, each the median over N repeats after one
+warm-up; the tasks and their diagrams are built outside the timing:
 
-* ``throw_wall_s``: one ``ThrowTask.throw(c)``. The task (and its diagram) is built once,
-  outside the timing.
-* ``bare_plant_wall_s``: the same plant alone (``diagrams.robot.add_robot_plant``: the same
-  parser, SDFs, plate weld, grip contact, effort limit, time step and contact
-  approximation; ``set_initial_state``: the same masses, inertias and initial state, the
-  arm at 225° and the ball in its seat) in a Diagram with nothing but its SceneGraph,
-  stepped by a Simulator under a constant torque (FixValue) that holds the arm still
-  against gravity, for the same simulated time as the throw (which ends early once the
-  ball hits the plate). Each repeat clones a fresh Context, as ``ThrowTask.throw``
-  does. ``ratio`` = throw_wall_s / bare_plant_wall_s.
-* ``replay_wall_s`` (a supplement): the same bare plant, driven through a Drake
-  TrajectorySource and the motor's torque–speed envelope (Drake blocks) by the torque that
-  the throw's servo commanded, read from the diagram's ``torque_log``. Open loop, the arm
-  follows the throw's path to within about 4e-4 rad and the ball flies as it did, so the
-  plant does the throw's contact work; ``replay_ratio`` = throw_wall_s / replay_wall_s is
-  the cost of the project's Python LeafSystems, loggers and event handling on top of the
-  same physics. (With the arm held still, the ball stays seated on the rim for the whole
-  run, and a seated ball's contact costs the plant far more per step than a ball in flight,
-  so the constant-torque baseline does more work than the throw and ``ratio`` understates
-  the overhead.) The replay is skipped (its fields are null) when nothing was logged.
+* ``reference_wall_s``: one throw on the reference path (``simulation.path: reference``,
+  the one diagram stepped at the scenario's step through the whole flight).
+* ``throw_wall_s``: one ``ThrowTask.throw(c)`` on the scenario's own path (the default:
+  ``fast``). ``speedup`` = reference_wall_s / throw_wall_s (goal ``target_speedup``).
+* ``swing_plant_wall_s``: the physical floor of a fast throw. The same plant alone
+  (``diagrams.robot.add_robot_plant``, nothing but its SceneGraph and Drake blocks), driven
+  open loop through the motor's envelope by the torque that the throw's servo commanded
+  (read from its ``torque_log``), from the settled state to the fast path's hand-off: the
+  contact work of the swing, without the project's LeafSystems, loggers, settle or flight.
+  ``floor_ratio`` = throw_wall_s / swing_plant_wall_s (goal ``target_floor_ratio``).
+* ``replay_wall_s``: that bare plant replaying the reference throw from t = 0 for the
+  reference's whole simulated time; ``replay_ratio`` = reference_wall_s / replay_wall_s,
+  the cost of the LeafSystems and events on top of the same physics.
 
-``target_ratio`` is the goal the ratio is measured against. The figures are noisy: this
-program prints them, it does not judge them.
+The figures are noisy: this program prints them beside their goals; it judges nothing.
 """
 
 from __future__ import annotations
 
 import argparse
+import copy
 import importlib.metadata
 import json
 import statistics
@@ -54,7 +48,8 @@ from diagrams.task import COMMAND_RANGE, ThrowTask
 from systems.motor import make_motor
 
 PROG = "python -m analysis.benchmark"
-TARGET_RATIO = 1.25
+TARGET_SPEEDUP = 5.0
+TARGET_FLOOR_RATIO = 1.3
 DEFAULT_REPEATS = 5
 
 
@@ -134,12 +129,21 @@ class BarePlant:
         """A clone of the prepared Context every run starts from."""
         return self._default_context.Clone()
 
-    def run(self, duration: float):
-        """Simulates from a fresh Context for ``duration`` simulated seconds."""
+    def start_from(self, task: ThrowTask, task_context):
+        """A Context of this plant in the plant state (and at the time) of a throw's Context."""
         context = self.default_context()
+        theirs = task.parts.robot.plant.GetMyContextFromRoot(task_context)
+        self.plant.SetPositionsAndVelocities(self.plant.GetMyMutableContextFromRoot(context),
+                                             task.parts.robot.plant.GetPositionsAndVelocities(theirs))
+        context.SetTime(task_context.get_time())
+        return context
+
+    def run(self, end: float, start=None):
+        """Simulates from a fresh Context (or a clone of ``start``) until time ``end``."""
+        context = self.default_context() if start is None else start.Clone()
         simulator = Simulator(self.diagram, context)
         simulator.Initialize()
-        simulator.AdvanceTo(duration)
+        simulator.AdvanceTo(end)
         return context
 
     def arm_angle(self, context) -> float:
@@ -157,81 +161,91 @@ def _timed(fn, times: list) -> None:
     times.append(time.perf_counter() - t)
 
 
+def _reference_of(task: ThrowTask) -> ThrowTask:
+    scenario = copy.deepcopy(task.scenario)
+    scenario.simulation.path = "reference"
+    return ThrowTask(scenario)
+
+
 def measure(task: ThrowTask, c: float, repeats: int) -> dict:
-    """Times ``task.throw(c)``, the held bare plant and the replayed bare plant, interleaved."""
-    result, context = task.simulate(c)  # warm-up, and the simulated time the throw takes
-    sim_time = float("nan") if context is None else context.get_time()
-    if not (np.isfinite(sim_time) and sim_time > 0):
-        raise ValueError(f"the throw at c = {c * 1e3:.3f} ms simulated no time "
-                         f"({result.status}: {result.message})")
-    bare = BarePlant(task)
-    bare.run(sim_time)  # warm-up
-    torque = servo_torque(task, context)
-    replay = None
-    if torque is not None:
-        replay = BarePlant(task, replay=torque)
-        end = replay.run(sim_time)  # warm-up
-        replay_ball_x = float(replay.ball_position(end)[0])
-    throw_times, bare_times, replay_times = [], [], []
+    """Times the reference throw, the task's throw, the swing plant and the replay, interleaved."""
+    reference = _reference_of(task)
+    ref_result, ref_context = reference.simulate(c)  # warm-up; the reference's length
+    result, context = task.simulate(c)  # warm-up (and the fast path's one-off settle)
+    for r, ctx in [(ref_result, ref_context), (result, context)]:
+        if ctx is None or not ctx.get_time() > 0:
+            raise ValueError(f"the throw at c = {c * 1e3:.3f} ms simulated no time "
+                             f"({r.status}: {r.message})")
+    sim_time, handoff = ref_context.get_time(), context.get_time()
+    torque = servo_torque(reference, ref_context)
+    if torque is None:
+        raise ValueError(f"the throw at c = {c * 1e3:.3f} ms logged no servo torque")
+    plant = BarePlant(reference, replay=torque)
+    settled = plant.start_from(task, task._settled()) if task.fast else None
+    swing_start = task.scenario.simulation.settle_time if task.fast else 0.0
+    end = plant.run(sim_time)  # warm-up
+    replay_ball_x = float(plant.ball_position(end)[0])
+    plant.run(handoff, settled)  # warm-up
+    times = {k: [] for k in ("reference", "throw", "swing", "replay")}
     for _ in range(repeats):
-        # task.simulate is task.throw, keeping the Context to check the throw's length.
         ended = []
-        _timed(lambda: ended.append(task.simulate(c)[1]), throw_times)
-        if ended[0].get_time() != sim_time:
-            raise RuntimeError("the throw is not deterministic: it ended at "
-                               f"{sim_time} s, then at {ended[0].get_time()} s")
-        _timed(lambda: bare.run(sim_time), bare_times)
-        if replay is not None:
-            _timed(lambda: replay.run(sim_time), replay_times)
+        _timed(lambda: ended.append(reference.simulate(c)[1]), times["reference"])
+        _timed(lambda: ended.append(task.simulate(c)[1]), times["throw"])
+        if [x.get_time() for x in ended] != [sim_time, handoff]:
+            raise RuntimeError(f"the throws are not deterministic: they ended at {sim_time} "
+                               f"and {handoff} s, then at {[x.get_time() for x in ended]} s")
+        _timed(lambda: plant.run(handoff, settled), times["swing"])
+        _timed(lambda: plant.run(sim_time), times["replay"])
+    wall = {k: statistics.median(v) for k, v in times.items()}
     time_step = task.scenario.simulation.time_step
     steps = sim_time / time_step
     if abs(steps - round(steps)) < 1e-6:
         steps = round(steps)
-    throw_wall = statistics.median(throw_times)
-    bare_wall = statistics.median(bare_times)
-    replay_wall = statistics.median(replay_times) if replay_times else None
     return dict(
-        throw_wall_s=throw_wall,
-        bare_plant_wall_s=bare_wall,
-        ratio=throw_wall / bare_wall,
-        target_ratio=TARGET_RATIO,
-        real_time_factor=sim_time / throw_wall,
+        reference_wall_s=wall["reference"],
+        throw_wall_s=wall["throw"],
+        speedup=wall["reference"] / wall["throw"],
+        target_speedup=TARGET_SPEEDUP,
+        swing_plant_wall_s=wall["swing"],
+        floor_ratio=wall["throw"] / wall["swing"],
+        target_floor_ratio=TARGET_FLOOR_RATIO,
+        replay_wall_s=wall["replay"],
+        replay_ratio=wall["reference"] / wall["replay"],
+        path=task.scenario.simulation.path,
+        real_time_factor=sim_time / wall["throw"],
         sim_time_s=sim_time,
+        swing_s=[swing_start, handoff],
         time_step_s=time_step,
         steps=steps,
-        throw_us_per_step=throw_wall / steps * 1e6,
-        bare_us_per_step=bare_wall / steps * 1e6,
+        reference_us_per_step=wall["reference"] / steps * 1e6,
+        replay_us_per_step=wall["replay"] / steps * 1e6,
         repeats=repeats,
         command_ms=c * 1e3,
         throw_status=result.status,
-        hold_torque_nm=bare.hold_torque,
-        replay_wall_s=replay_wall,
-        replay_ratio=None if replay_wall is None else throw_wall / replay_wall,
-        replay_us_per_step=None if replay_wall is None else replay_wall / steps * 1e6,
-        replay_ball_x_m=None if replay is None else replay_ball_x,
+        reference_status=ref_result.status,
+        hit_difference_m=(None if result.hit_height_true is None or ref_result.hit_height_true
+                          is None else result.hit_height_true - ref_result.hit_height_true),
+        replay_ball_x_m=replay_ball_x,
         drake_version=drake_version(),
     )
 
 
 def format_table(r: dict) -> str:
+    diff = "—" if r["hit_difference_m"] is None else f"{r['hit_difference_m'] * 1e3:+.2f} mm"
     rows = [
-        ("command c", f"{r['command_ms']:.3f} ms ({r['throw_status']})"),
-        ("simulated", f"{r['sim_time_s']:.4f} s = {r['steps']:.0f} steps of "
-                      f"{r['time_step_s'] * 1e3:g} ms"),
-        ("throw", f"{r['throw_wall_s'] * 1e3:9.1f} ms  {r['throw_us_per_step']:7.1f} µs/step"),
-        ("bare plant, held", f"{r['bare_plant_wall_s'] * 1e3:9.1f} ms  "
-                             f"{r['bare_us_per_step']:7.1f} µs/step"),
-    ]
-    if r["replay_wall_s"] is not None:
-        rows.append(("bare plant, replayed", f"{r['replay_wall_s'] * 1e3:9.1f} ms  "
-                                             f"{r['replay_us_per_step']:7.1f} µs/step"))
-    rows += [
-        ("ratio (vs held)", f"{r['ratio']:.3f}  (target {r['target_ratio']:g})"),
-    ]
-    if r["replay_ratio"] is not None:
-        rows.append(("ratio (vs replayed)", f"{r['replay_ratio']:.3f}"))
-    rows += [
-        ("real-time factor", f"{r['real_time_factor']:.3f}"),
+        ("command c", f"{r['command_ms']:.3f} ms ({r['throw_status']}; reference "
+                      f"{r['reference_status']}; hit differs by {diff})"),
+        ("simulated", f"{r['sim_time_s']:.4f} s on the reference = {r['steps']:.0f} steps of "
+                      f"{r['time_step_s'] * 1e6:g} µs"),
+        ("reference throw", f"{r['reference_wall_s'] * 1e3:9.1f} ms"),
+        (f"throw ({r['path']})", f"{r['throw_wall_s'] * 1e3:9.1f} ms"),
+        ("swing plant", f"{r['swing_plant_wall_s'] * 1e3:9.1f} ms  (bare plant, "
+                        f"{r['swing_s'][0]:.3f}–{r['swing_s'][1]:.3f} s)"),
+        ("replay plant", f"{r['replay_wall_s'] * 1e3:9.1f} ms  (bare plant, the whole reference)"),
+        ("speedup", f"{r['speedup']:.2f}  (goal ≥ {r['target_speedup']:g})"),
+        ("floor ratio", f"{r['floor_ratio']:.2f}  (goal ≤ {r['target_floor_ratio']:g})"),
+        ("replay ratio", f"{r['replay_ratio']:.2f}"),
+        ("real-time factor", f"{r['real_time_factor']:.2f}"),
         ("repeats (medians)", f"{r['repeats']}"),
         ("drake", r["drake_version"]),
     ]
@@ -242,7 +256,7 @@ def format_table(r: dict) -> str:
 def make_arg_parser() -> argparse.ArgumentParser:
     low, high = (x * 1e3 for x in COMMAND_RANGE)
     p = OneLineParser(prog=PROG,
-                      description="Times one S(c) (ThrowTask.throw) against the bare plant.")
+                      description="Times one S(c) against the reference path and the bare plant.")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--repeats", type=int_in(1, 100), default=DEFAULT_REPEATS,
                    help=f"timed repeats of each (default {DEFAULT_REPEATS})")

@@ -261,7 +261,16 @@ class ThrowTask:
             self._set_command(context, COMMAND_RANGE[0])
             simulator = Simulator(self.diagram, context)
             simulator.Initialize()
-            simulator.AdvanceTo(self.scenario.simulation.settle_time)
+            settle = self.scenario.simulation.settle_time
+            simulator.AdvanceTo(settle)
+            # The loggers published at t = settle as this simulation ended; each throw's own
+            # Simulator publishes there again as it starts, so keep only the earlier samples.
+            for sink in (self.parts.arm_log, self.parts.desired_log, self.parts.torque_log):
+                log = sink.FindMutableLog(context)
+                times, data = log.sample_times().copy(), log.data().copy()
+                log.Clear()
+                for k in np.flatnonzero(times < settle):
+                    log.AddData(times[k], data[:, k])
             self._settled_context = context
         return self._settled_context
 
@@ -329,7 +338,8 @@ class ThrowTask:
         simulator = Simulator(flight.diagram, fc)
         integrator = ResetIntegratorFromFlags(simulator, FLIGHT_INTEGRATOR,
                                               self.scenario.simulation.sample_period)
-        integrator.set_target_accuracy(FLIGHT_ACCURACY)
+        if FLIGHT_ACCURACY is not None:
+            integrator.set_target_accuracy(FLIGHT_ACCURACY)
         simulator.Initialize()
         status = simulator.AdvanceTo(end)
         message = ""

@@ -46,6 +46,9 @@ class QuadraticDrag(LeafSystem):
         self.body_index = body_index
         self.coefficients = dict(air_density=air_density, drag_coefficient=drag_coefficient,
                                  radius=radius)
+        # −½ρ·Cd·A, multiplied in drag_force's order, so that both give the same bits.
+        self._k = -0.5 * air_density * drag_coefficient * (np.pi * radius**2)
+        self._state_index = int(self._forces)
 
     @staticmethod
     def _applied(body_index, force: np.ndarray) -> ExternallyAppliedSpatialForce:
@@ -67,8 +70,8 @@ class QuadraticDrag(LeafSystem):
 
     def calc_force(self, context) -> np.ndarray:
         v = self.ball_state_port.Eval(context)[10:13]
-        return drag_force(v, **self.coefficients)
+        return self._k * np.linalg.norm(v) * v
 
     def _update(self, context, state):
-        state.get_mutable_abstract_state(int(self._forces)).set_value(
+        state.get_mutable_abstract_state(self._state_index).set_value(
             [self._applied(self.body_index, self.calc_force(context))])

@@ -24,6 +24,12 @@ ImpactState = namedview("ImpactState", ["status", "t_hit", "z_true", "z_measured
                                         "t_prev", "x_prev", "z_prev", "vx_prev", "vz_prev"])
 
 
+_FIELDS = ImpactState.get_fields()
+_STATUS, _T_PREV, _X_PREV, _Z_PREV, _VX_PREV, _VZ_PREV = (
+    _FIELDS.index(f) for f in ("status", "t_prev", "x_prev", "z_prev", "vx_prev", "vz_prev"))
+_FLYING = float(Impact.FLYING)
+
+
 class PlateImpactMonitor(LeafSystem):
     """Detects the ball's first contact with the plate, records its height, and stops.
 
@@ -77,13 +83,20 @@ class PlateImpactMonitor(LeafSystem):
 
     def _update(self, context, discrete_state):
         s = discrete_state.get_mutable_vector(self._state)
-        x = ImpactState(s.CopyToVector())
-        if x.status != Impact.FLYING:
+        if s.GetAtIndex(_STATUS) != _FLYING:
             return EventStatus.ReachedTermination(self, "the throw has ended")
         ball = self.ball_state_port.Eval(context)
-        p, v = ball[4:7], ball[10:13]
         t = context.get_time()
         contact = find_contact(self.contact_results_port.Eval(context), self._ball, self._plate)
+        if contact is None and not (ball[4] > self.plate_face_x or ball[6] < self.floor_z):
+            # In flight (the common case, every frame): keep this frame for the camera.
+            s.SetAtIndex(_T_PREV, t)
+            s.SetAtIndex(_X_PREV, ball[4])
+            s.SetAtIndex(_Z_PREV, ball[6])
+            s.SetAtIndex(_VX_PREV, ball[10])
+            s.SetAtIndex(_VZ_PREV, ball[12])
+            return EventStatus.Succeeded()
+        x = ImpactState(s.CopyToVector())
         if contact is not None:
             z_true = np.nan
             if np.isfinite(x.t_prev):
@@ -99,15 +112,10 @@ class PlateImpactMonitor(LeafSystem):
             x.contact_z = contact_z
             s.SetFromVector(x[:])
             return EventStatus.ReachedTermination(self, "the ball hit the plate")
-        if p[0] > self.plate_face_x or p[2] < self.floor_z:
-            x.status = Impact.MISSED
-            x.t_hit = t
-            s.SetFromVector(x[:])
-            return EventStatus.ReachedTermination(self, "the ball missed the plate")
-        x.t_prev, x.x_prev, x.z_prev = t, p[0], p[2]
-        x.vx_prev, x.vz_prev = v[0], v[2]
+        x.status = Impact.MISSED
+        x.t_hit = t
         s.SetFromVector(x[:])
-        return EventStatus.Succeeded()
+        return EventStatus.ReachedTermination(self, "the ball missed the plate")
 
     def read(self, context) -> dict:
         x = ImpactState(context.get_discrete_state(self._state).CopyToVector())

@@ -32,6 +32,10 @@ ReleaseState = namedview("ReleaseState",
                          ["phase", "t", "angle", "speed", "flight_angle", "had_contact"])
 
 
+_PHASE = ReleaseState.get_fields().index("phase")
+_FINAL = (float(Release.RELEASED), float(Release.NEVER))
+
+
 class ReleaseDetector(LeafSystem):
     """Measures the release that emerges from contact: its time, link angle and ball speed.
 
@@ -82,9 +86,9 @@ class ReleaseDetector(LeafSystem):
 
     def _update(self, context, discrete_state):
         s = discrete_state.get_mutable_vector(self._state)
-        x = ReleaseState(s.CopyToVector())
-        if x.phase in (Release.RELEASED, Release.NEVER):
+        if s.GetAtIndex(_PHASE) in _FINAL:
             return EventStatus.Succeeded()
+        x = ReleaseState(s.CopyToVector())
         q, _ = self.arm_state_port.Eval(context)
         ball = self.ball_state_port.Eval(context)
         touching = find_contact(self.contact_results_port.Eval(context), self._ball, self._link)

@@ -1,5 +1,6 @@
 """The benchmark program's output and interface (not its figures: timings are noisy)."""
 
+import dataclasses
 import json
 import math
 
@@ -12,8 +13,10 @@ from diagrams.scenario import default_scenario
 from diagrams.task import ThrowTask, model_of
 
 NUMERIC_FIELDS = [
-    "throw_wall_s", "bare_plant_wall_s", "ratio", "real_time_factor", "sim_time_s", "steps",
-    "throw_us_per_step", "bare_us_per_step", "repeats", "command_ms", "target_ratio",
+    "reference_wall_s", "throw_wall_s", "speedup", "swing_plant_wall_s", "floor_ratio",
+    "replay_wall_s", "replay_ratio", "real_time_factor", "sim_time_s", "steps",
+    "reference_us_per_step", "replay_us_per_step", "repeats", "command_ms", "target_speedup",
+    "target_floor_ratio",
 ]
 
 
@@ -38,31 +41,47 @@ def test_json_run_reports_every_field_consistently(capsys):
         assert isinstance(r[name], (int, float)) and not isinstance(r[name], bool), name
         assert math.isfinite(r[name]) and r[name] > 0, (name, r[name])
     assert isinstance(r["drake_version"], str) and r["drake_version"]
-    assert r["repeats"] == 1
-    assert r["target_ratio"] == 1.25
-    assert r["throw_status"] == "hit"
-    assert r["ratio"] == pytest.approx(r["throw_wall_s"] / r["bare_plant_wall_s"], rel=1e-9)
+    assert r["repeats"] == 1 and r["path"] == "fast"
+    assert r["target_speedup"] == 5.0 and r["target_floor_ratio"] == 1.3
+    assert r["throw_status"] == r["reference_status"] == "hit"
+    # The default path hits where the reference does (tests/test_fast_path.py: < 5 mm).
+    assert abs(r["hit_difference_m"]) < 0.005
+    assert r["speedup"] == pytest.approx(r["reference_wall_s"] / r["throw_wall_s"], rel=1e-9)
+    assert r["floor_ratio"] == pytest.approx(r["throw_wall_s"] / r["swing_plant_wall_s"], rel=1e-9)
+    assert r["replay_ratio"] == pytest.approx(r["reference_wall_s"] / r["replay_wall_s"], rel=1e-9)
     assert r["real_time_factor"] == pytest.approx(r["sim_time_s"] / r["throw_wall_s"], rel=1e-9)
     scenario = default_scenario()
     time_step = scenario.simulation.time_step
     assert r["time_step_s"] == time_step
     assert r["steps"] == pytest.approx(r["sim_time_s"] / time_step, rel=1e-9)
-    assert r["throw_us_per_step"] == pytest.approx(r["throw_wall_s"] / r["steps"] * 1e6, rel=1e-9)
-    assert r["bare_us_per_step"] == pytest.approx(
-        r["bare_plant_wall_s"] / r["steps"] * 1e6, rel=1e-9)
+    assert r["reference_us_per_step"] == pytest.approx(
+        r["reference_wall_s"] / r["steps"] * 1e6, rel=1e-9)
+    assert r["replay_us_per_step"] == pytest.approx(r["replay_wall_s"] / r["steps"] * 1e6, rel=1e-9)
+    # The swing the floor is timed over: from the settle to the fast path's hand-off, which
+    # comes after the swing's end (c after the settle).
+    start, handoff = r["swing_s"]
+    assert start == scenario.simulation.settle_time
+    assert handoff > start + r["command_ms"] * 1e-3
     # The command defaults to the inverse model's c_0 = Ŝ⁻¹(p_d), near the memo's 138 ms.
     c0 = model_of(scenario).S_hat_inv(scenario.target.height)[0]
     assert r["command_ms"] == pytest.approx(c0 * 1e3, rel=1e-12)
     assert abs(r["command_ms"] - 138.0) < 1.0
-    # The supplementary replay baseline, when present, is consistent too.
-    if r.get("replay_wall_s") is not None:
-        assert math.isfinite(r["replay_wall_s"]) and r["replay_wall_s"] > 0
-        assert r["replay_ratio"] == pytest.approx(
-            r["throw_wall_s"] / r["replay_wall_s"], rel=1e-9)
-        assert r["replay_us_per_step"] == pytest.approx(
-            r["replay_wall_s"] / r["steps"] * 1e6, rel=1e-9)
-        # The replayed ball flies toward the plate, as the throw's did.
-        assert r["replay_ball_x_m"] > 1.0
+    # The replayed ball flies toward the plate, as the throw's did.
+    assert r["replay_ball_x_m"] > 1.0
+
+
+def test_the_swing_plant_starts_from_the_settled_throw_and_follows_it(task):
+    """The floor does the fast throw's own contact work: same start, same arm path."""
+    result, context = task.simulate(0.147)
+    reference = ThrowTask(dataclasses.replace(
+        task.scenario, simulation=dataclasses.replace(task.scenario.simulation, path="reference")))
+    _, ref_context = reference.simulate(0.147)
+    plant = BarePlant(reference, replay=servo_torque(reference, ref_context))
+    start = plant.start_from(task, task._settled())
+    assert start.get_time() == task.scenario.simulation.settle_time
+    end = plant.run(context.get_time(), start)
+    (t, q, _), _ = task.arm_logs(context)
+    assert abs(plant.arm_angle(end) - q[-1]) < 2e-3
 
 
 @pytest.mark.parametrize("argv", [

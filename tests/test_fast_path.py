@@ -101,3 +101,15 @@ def test_the_fast_path_logs_the_whole_swing(task):
     assert t[0] == 0.0 and t[-1] >= settle + 0.140  # from the settle to past the swing's end
     assert len(t) == len(td)
     assert abs(qd[-1] - math.radians(45.0)) < 1e-12 and vd[-1] == 0.0
+
+
+def test_the_fast_paths_logs_are_the_reference_logs_up_to_the_hand_off():
+    reference, fast = _pair()
+    (_, ref_context), (_, fast_context) = reference.simulate(0.147), fast.simulate(0.147)
+    for name in ("arm_log", "desired_log", "torque_log"):
+        ref_log = getattr(reference.parts, name).FindLog(ref_context)
+        fast_log = getattr(fast.parts, name).FindLog(fast_context)
+        n = len(fast_log.sample_times())
+        assert n > 150 and len(ref_log.sample_times()) > n, name
+        np.testing.assert_array_equal(fast_log.sample_times(), ref_log.sample_times()[:n])
+        np.testing.assert_array_equal(fast_log.data(), ref_log.data()[:, :n])
