@@ -17,6 +17,12 @@ Targets (AI Memo 1006, Sec. 2.1–2.2), with c0 = Ŝ⁻¹(p_d) ≈ 138 ms:
   0.31·Ĵ, so that the eigenvalue of I − Ĵ⁻¹J is 0.69.
 - ``paper-system``: the system. e(c0) = +28 cm and a linear-fit slope J = −1.70 cm/ms over
   138 … 156 ms (the memo's Fig. 6), which puts zero error near 156 ms.
+
+With ``--workers N`` (default: the machine's cores) or ``--dask ADDRESS`` the
+finite-difference Jacobian's evaluations (one scenario per parameter) run at once, as one
+batch (``diagrams.batch.run_many``, through least_squares' ``workers``), and a lone
+evaluation's throws run as one ``throw_many`` batch. The evaluations are printed in the
+order least_squares asks for them, and the fit is the same with any number of workers.
 """
 
 from __future__ import annotations
@@ -32,11 +38,12 @@ from pydrake.common.yaml import yaml_dump_typed
 from scipy.optimize import least_squares
 
 from analysis.convergence import linear_fit, true_heights
-from analysis.runner import QUICK_TIME_STEP
+from analysis.runner import QUICK_TIME_STEP, add_worker_options, open_workers
+from diagrams.batch import Workers, run_many, throw_many
 from diagrams.cli import (OneLineParser, UsageError, check_output_file, int_in, positive_float,
                           run_program)
 from diagrams.scenario import SCENARIO_DIR, Scenario, load_scenario
-from diagrams.task import ThrowTask, finite_or_none
+from diagrams.task import ThrowTask, finite_or_none, model_of
 
 PROG = "python -m analysis.calibrate"
 
@@ -75,20 +82,34 @@ class Measured:
     J_hat: float  # m/s, the model's slope at the middle of the slope's range
 
 
-def measure(scenario: Scenario, target: str) -> Measured:
-    task = ThrowTask(scenario)
-    c0 = task.c0
+def measure(scenario: Scenario, target: str, *, task: ThrowTask | None = None,
+            workers=1) -> Measured:
+    """The target's quantities, noise-free: on ``task`` (a ThrowTask of the scenario) if
+    given, else as one throw_many batch on ``workers`` (a count or a diagrams.batch.Workers)."""
+    model = model_of(scenario)
+    c0 = float(model.S_hat_inv(scenario.target.height)[0])  # as ThrowTask.c0
     if target == "paper":
         commands = [c0, c0 + 0.010]
     else:
         commands = [0.138, 0.147, 0.156]
-    p = true_heights(task, commands)
-    first = true_heights(task, [c0])[0] if commands[0] != c0 else p[0]
+    wanted = commands + ([] if commands[0] == c0 else [c0])
+    if task is not None:
+        heights = true_heights(task, wanted)
+    else:
+        heights = np.array([np.nan if r.hit_height_true is None else r.hit_height_true
+                            for r in throw_many(scenario, wanted, [0] * len(wanted),
+                                                workers=workers)])
+    p, first = heights[:len(commands)], heights[-1] if commands[0] != c0 else heights[0]
     slope = linear_fit(commands, p)[0] if np.all(np.isfinite(p)) else np.nan
-    J_hat = float(task.model.J_hat(np.mean(commands))[0, 0])
+    J_hat = float(model.J_hat(np.mean(commands))[0, 0])
     return Measured(commands=list(commands), heights=[float(v) for v in p],
                     first_error=float(first - scenario.target.height), slope=float(slope),
                     J_hat=J_hat)
+
+
+def _measure_job(task: ThrowTask, target: str) -> Measured:
+    """A batch job (diagrams.batch.run_many): one evaluation, on a worker's task."""
+    return measure(task.scenario, target, task=task)
 
 
 def residuals(m: Measured, target: str) -> np.ndarray:
@@ -104,11 +125,14 @@ def residuals(m: Measured, target: str) -> np.ndarray:
 
 
 def calibrate(base: Scenario, target: str, *, max_evaluations: int, xtol: float = 1e-3,
-              diff_step: float = 0.02, log=print):
+              diff_step: float = 0.02, log=print, workers: Workers | int = 1):
     x0 = np.clip([get(base, n) for n in PARAMETERS], LOWER, UPPER)
+    landed: dict[bytes, Measured] = {}  # evaluations run ahead as a batch, by x
 
     def f(x):
-        m = measure(with_parameters(base, x), target)
+        m = landed.pop(np.asarray(x, dtype=float).tobytes(), None)
+        if m is None:
+            m = measure(with_parameters(base, x), target, workers=workers)
         r = residuals(m, target)
         log(json.dumps(dict(x=[float(v) for v in x],
                             first_error_cm=finite_or_none(m.first_error * 100),
@@ -116,8 +140,18 @@ def calibrate(base: Scenario, target: str, *, max_evaluations: int, xtol: float 
                             residuals=[finite_or_none(v) for v in r]), allow_nan=False))
         return r
 
+    def batch_map(fun, xs):
+        """least_squares' map for the Jacobian: every x measured at once, then fun(x) in
+        order (each finds its measurement landed)."""
+        xs = [np.array(x, dtype=float) for x in xs]
+        for x, m in zip(xs, run_many(_measure_job, [(with_parameters(base, x), target)
+                                                    for x in xs], workers=workers)):
+            landed[x.tobytes()] = m
+        return [fun(x) for x in xs]
+
     fit = least_squares(f, x0, bounds=(LOWER, UPPER), x_scale=UPPER - LOWER,
-                        diff_step=diff_step, max_nfev=max_evaluations, xtol=xtol, ftol=1e-3)
+                        diff_step=diff_step, max_nfev=max_evaluations, xtol=xtol, ftol=1e-3,
+                        workers=batch_map)
     return fit
 
 
@@ -150,6 +184,7 @@ def _main(argv) -> int:
     parser.add_argument("--diff-step", type=positive_float, default=0.02,
                         help="relative finite-difference step (wide: S is rough at ~1 cm)")
     parser.add_argument("--quick", action="store_true", help="a coarse step and two evaluations")
+    add_worker_options(parser)
     args = parser.parse_args(argv)
     base = load_scenario(args.start)
     out = check_output_file(SCENARIO_DIR / f"{args.target}.yaml" if args.out is None
@@ -159,9 +194,11 @@ def _main(argv) -> int:
         base.simulation.time_step = QUICK_TIME_STEP
         args.max_evaluations = 2
     try:
-        fit = calibrate(base, args.target, max_evaluations=args.max_evaluations, xtol=args.xtol,
-                        diff_step=args.diff_step, log=lambda line: print(line, flush=True))
-        m = measure(with_parameters(base, fit.x), args.target)
+        with open_workers(args) as workers:
+            fit = calibrate(base, args.target, max_evaluations=args.max_evaluations,
+                            xtol=args.xtol, diff_step=args.diff_step,
+                            log=lambda line: print(line, flush=True), workers=workers)
+            m = measure(with_parameters(base, fit.x), args.target, workers=workers)
     except ValueError as e:  # e.g. the model cannot reach the target: no c0 to fit at
         raise UsageError(f"cannot calibrate {base.name}: {e}") from None
     base.simulation.time_step = time_step  # the written scenario keeps the start's step
