@@ -15,7 +15,7 @@ import time
 
 import pytest
 
-from analysis import figure6, model_family, noise_study
+from analysis import calibrate, figure6, model_family, noise_study, paper_table
 from diagrams.batch import LearnJob, Workers, learn_many, throw_many
 from diagrams.learn import learn
 from diagrams.scenario import default_scenario, load_scenario
@@ -200,16 +200,24 @@ def test_figure6_is_the_same_with_one_worker_and_two(tmp_path, capsys):
     assert one == two  # the JSON (no workers count is recorded) and the log, byte for byte
 
 
-@pytest.mark.parametrize("module", [figure6, model_family, noise_study])
+def _prefix(module, tmp_path):
+    if module is paper_table:
+        return ["--quick", "--log", str(tmp_path / "throws.jsonl")]
+    if module is calibrate:
+        return ["--target", "paper", "--quick", "--out", str(tmp_path / "fit.yaml")]
+    return ["--quick", "--out", str(tmp_path)]
+
+
+@pytest.mark.parametrize("module", [figure6, model_family, noise_study, paper_table, calibrate])
 @pytest.mark.parametrize("argv, words", [
     (["--workers", "0"], "--workers"), (["--workers", "1000"], "--workers"),
     (["--workers", "two"], "--workers"), (["--dask", "tcp://127.0.0.1:9"], "--dask")])
 def test_bad_workers_or_dask_is_one_line_and_exit_2(module, argv, words, tmp_path, capsys):
     start = time.monotonic()
-    assert module.main(["--quick", "--out", str(tmp_path), *argv]) == 2
+    assert module.main([*_prefix(module, tmp_path), *argv]) == 2
     assert time.monotonic() - start < 30
     captured = capsys.readouterr()
     lines = captured.err.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith(f"{module.PROG}: error:"), captured.err
     assert words in lines[0] and "Traceback" not in captured.err
-    assert not list(tmp_path.glob("*.json"))
+    assert not list(tmp_path.iterdir())  # nothing thrown, nothing written
