@@ -218,7 +218,8 @@ class Workers:
         try:
             futures = [self._client.submit(_run_job, fn, text, payload, pure=False)
                        for text, payload in keyed]
-            return _collect(futures, distributed.as_completed(futures), log)
+            with self._client.as_current():  # as_completed looks for a current client
+                return _collect(futures, distributed.as_completed(futures), log)
         except BaseException:
             self._client.cancel(futures)
             raise

@@ -87,10 +87,16 @@ def test_dask_cluster_gives_the_serial_results(scenario, serial, tmp_path):
             results = throw_many(scenario, COMMANDS, SEEDS, dask=client, log=log)
         assert [r.to_json() for r in results] == serial[0]
         assert _lines(path) == serial[1]
-        # By address too; the client this call made is closed, the cluster's is not.
-        again = throw_many(scenario, COMMANDS[:2], SEEDS[:2], dask=cluster.scheduler_address)
-        assert [r.to_json() for r in again] == serial[0][:2]
-        assert client.status == "running"
+        assert client.status == "running"  # a client of one's own is left open
+
+
+def test_dask_by_address_from_a_program(serial, tmp_path):
+    """figure6 --dask ADDRESS (no client of its own before it connects): as --workers 1."""
+    distributed = pytest.importorskip("distributed")
+    with distributed.LocalCluster(n_workers=2, processes=True, threads_per_worker=1,
+                                  dashboard_address=None) as cluster:
+        on_dask = _run(figure6, tmp_path, ["--dask", cluster.scheduler_address])
+    assert on_dask == _run(figure6, tmp_path, ["--workers", "1"])
 
 
 def test_learn_many_gives_the_sequential_sessions(scenario, tmp_path):
