@@ -49,6 +49,7 @@ class ThrowDiagram:
     torque_log: object  # VectorLogSink of the servo's commanded torque, at its samples
     drag: QuadraticDrag | None = None
     meshcat_visualizer: object = None
+    ball_log: object = None  # VectorLogSink of the ball's state, only with a Meshcat (a replay)
 
 
 def build_diagram(scenario: Scenario, *, meshcat: Meshcat | None = None) -> ThrowDiagram:
@@ -107,16 +108,20 @@ def build_diagram(scenario: Scenario, *, meshcat: Meshcat | None = None) -> Thro
     torque_log = LogVectorOutput(controller.torque_port, builder, scenario.servo.period)
     torque_log.set_name("torque_log")
 
-    visualizer = None
+    visualizer = ball_log = None
     if meshcat is not None:
         visualizer = MeshcatVisualizer.AddToBuilder(
             builder, robot.scene_graph, meshcat, MeshcatVisualizerParams(publish_period=1 / 120))
+        # The ball's path, for the replay's trail (at the arm log's instants: no new events).
+        ball_log = LogVectorOutput(plant.get_state_output_port(ball), builder, LOG_PERIOD)
+        ball_log.set_name("ball_log")
     diagram = builder.Build()
     diagram.set_name("ball_throwing_robot")
     return ThrowDiagram(diagram=diagram, robot=robot, trajectory=trajectory,
                         controller=controller, release=release, camera_noise=noise,
                         monitor=monitor, arm_log=arm_log, desired_log=desired_log,
-                        torque_log=torque_log, drag=drag, meshcat_visualizer=visualizer)
+                        torque_log=torque_log, drag=drag, meshcat_visualizer=visualizer,
+                        ball_log=ball_log)
 
 
 @dataclasses.dataclass

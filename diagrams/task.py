@@ -168,6 +168,7 @@ class ThrowTask:
         # Draws the camera's unit Gaussian for a seed as the diagram's source does: its value
         # after the periodic update at t = 0 (the fast path starts after that update).
         self._noise_sampler = RandomSource(RandomDistribution.kGaussian, 1, 1e3)
+        self.last_ball_path = None  # with a Meshcat: the last simulated throw's ball path
 
     @property
     def fast(self) -> bool:
@@ -218,6 +219,7 @@ class ThrowTask:
         simulator = Simulator(self.diagram, context)
         simulator.Initialize()
         if self.meshcat is not None:
+            self.meshcat.DeleteRecording()  # each throw's animation is that throw's alone
             self.meshcat.StartRecording(frames_per_second=120)
         message, flight_context = "", None
         try:
@@ -242,6 +244,7 @@ class ThrowTask:
             if self.meshcat is not None:
                 self.meshcat.StopRecording()
                 self.meshcat.PublishRecording()
+                self.last_ball_path = self.ball_path(context)
         result = self._result(context, c, seed, t0, message, flight_context)
         self._log(result)
         return result, context
@@ -402,3 +405,10 @@ class ThrowTask:
         desired = self.parts.desired_log.FindLog(context)
         return ((arm.sample_times(), arm.data()[0], arm.data()[1]),
                 (desired.sample_times(), desired.data()[0], desired.data()[1]))
+
+    def ball_path(self, context):
+        """The ball's centre [m], 3×N at the logger's samples, from the ball logger that a
+        task with a Meshcat has (None without one)."""
+        if self.parts.ball_log is None:
+            return None
+        return self.parts.ball_log.FindLog(context).data()[4:7].copy()

@@ -9,6 +9,7 @@ input follows ``diagrams.cli``: one line on stderr, exit code 2.
 
 from __future__ import annotations
 
+import html
 import json
 import sys
 
@@ -19,6 +20,8 @@ from diagrams.cli import (OneLineParser, UsageError, check_output_file, float_in
 from diagrams.cli import seed as seed_type  # not to shadow the local name `seed`
 from diagrams.diagram import write_graphviz
 from diagrams.learn import TOLERANCE, check_seeds, learn
+from diagrams.replay import (draw_throw, frame_scene, session_colour, session_table,
+                             throw_lines, with_overlay)
 from diagrams.scenario import load_scenario
 from diagrams.task import COMMAND_RANGE, ThrowLog, ThrowResult, ThrowTask
 
@@ -66,8 +69,6 @@ def _parse_args(argv):
         if args.duration_ms is not None:
             raise UsageError("--duration-ms does not apply with --learn: a session starts at "
                              "the inverse model's command")
-        if args.html:
-            raise UsageError("--html replays a single throw; it does not apply with --learn")
         if args.learn == "fixed" and (args.bracket or args.max_step_ms is not None):
             raise UsageError("--bracket and --max-step-ms are refined-model safeguards")
         args.throws = DEFAULT_THROWS if args.throws is None else args.throws
@@ -104,9 +105,31 @@ def _print_throw(result: ThrowResult) -> None:
         print(f"note      {result.message}")
 
 
+def _write_html(meshcat, path, overlay_html: str, title: str) -> None:
+    with open(path, "w", encoding="utf-8") as f:
+        f.write(with_overlay(meshcat.StaticHtml(), overlay_html, title))
+    print(f"wrote {path}", file=sys.stderr)
+
+
+def _show_session(task: ThrowTask, args, rows, throws, tolerance, stop_reason, converged_at):
+    """Every throw's path (coloured by n) and hit, the target and its band, in one scene."""
+    meshcat, scenario = task.meshcat, task.scenario
+    frame_scene(meshcat, scenario, tolerance=tolerance, paths=[p for p, _ in throws])
+    for k, (path, result) in enumerate(throws):
+        draw_throw(meshcat, f"throw_{k:03d}", path, result, scenario,
+                   session_colour(k, len(throws)), y=-0.01 * k)  # the last one in front
+    if args.html:
+        table = session_table(rows, method=args.learn, target=scenario.target.height,
+                              tolerance=tolerance, stop_reason=stop_reason,
+                              converged_at=converged_at)
+        _write_html(meshcat, args.html, table,
+                    f"{args.learn}-model learning, {len(rows)} throws: {stop_reason}")
+
+
 def _learn(task: ThrowTask, args) -> int:
     tolerance = (TOLERANCE * 100 if args.tolerance_cm is None else args.tolerance_cm) * 1e-2
     rows: list[dict] = []
+    throws: list = []  # (ball path, ThrowResult) of each throw, for the Meshcat scene
     log = ThrowLog(args.log) if args.log else None
 
     def on_throw(record, result: ThrowResult):
@@ -116,6 +139,9 @@ def _learn(task: ThrowTask, args) -> int:
                    status=record.status, rule=record.rule, seed=result.seed,
                    release_angle_deg=result.to_json()["release_angle_deg"])
         rows.append(row)
+        if task.meshcat is not None:
+            throws.append((task.last_ball_path if result.status != "out_of_range" else None,
+                           result))
         if log is not None:
             log.write(dict(method=args.learn, **row))
         if not args.json:
@@ -152,6 +178,8 @@ def _learn(task: ThrowTask, args) -> int:
     else:
         print(f"stopped: {stop_reason}" + (f", within tolerance at throw {converged_at}"
                                            if converged_at is not None else ""))
+    if task.meshcat is not None and throws:
+        _show_session(task, args, rows, throws, tolerance, stop_reason, converged_at)
     return 130 if interrupted else 0
 
 
@@ -170,7 +198,9 @@ def _main(argv) -> int:
             print(f"wrote {written}", file=sys.stderr)
     c = _first_command(task) if args.duration_ms is None else args.duration_ms * 1e-3
     if args.learn:
-        return _learn(task, args)
+        code = _learn(task, args)
+        _wait_for_viewer(args)
+        return code
     if args.log:
         task.log = ThrowLog(args.log)
     try:
@@ -182,16 +212,25 @@ def _main(argv) -> int:
         print(json.dumps(result.to_json(), allow_nan=False))
     else:
         _print_throw(result)
-    if args.html:
-        with open(args.html, "w", encoding="utf-8") as f:
-            f.write(meshcat.StaticHtml())
-        print(f"wrote {args.html}", file=sys.stderr)
+    if meshcat is not None:
+        path = task.last_ball_path if result.status != "out_of_range" else None
+        frame_scene(meshcat, scenario, paths=[path])
+        draw_throw(meshcat, "throw", path, result, scenario)
+        if args.html:
+            lines = throw_lines(result)
+            _write_html(meshcat, args.html, "<br>".join(html.escape(x) for x in lines),
+                        " · ".join(lines))
+    _wait_for_viewer(args)
+    return 0
+
+
+def _wait_for_viewer(args) -> None:
     if args.meshcat and sys.stdin.isatty():
         try:
-            input("Meshcat shows the throw (replay it from the Animations menu); press Enter to exit.")
+            input("Meshcat shows the scene (replay the last throw from the Animations menu); "
+                  "press Enter to exit.")
         except (KeyboardInterrupt, EOFError):
             pass
-    return 0
 
 
 def main(argv=None) -> int:

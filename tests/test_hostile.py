@@ -83,7 +83,7 @@ BAD_ARGV = [
     (["--bracket"], "--learn"),
     (["--max-step-ms", "2"], "--learn"),
     (["--learn", "fixed", "--duration-ms", "150"], "--duration-ms"),
-    (["--learn", "fixed", "--html", "x.html"], "--html"),
+    (["--learn", "fixed", "--html", "/proc/no/such.html"], "--html"),
     (["--meshcat-host", "0.0.0.0"], "--meshcat"),
     (["--json", "extra"], "unrecognized"),
     (["--scenario"], "expected one argument"),
