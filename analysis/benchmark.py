@@ -22,6 +22,13 @@ warm-up; the tasks and their diagrams are built outside the timing:
   reference's whole simulated time; ``replay_ratio`` = reference_wall_s / replay_wall_s,
   the cost of the LeafSystems and events on top of the same physics.
 
+* ``batch_speedup`` (``--batch N`` throws, default 40; 0 skips it): N throws over
+  130–170 ms, one after the other on the task already built, against the same N throws
+  through ``diagrams.batch.throw_many`` on ``--workers`` processes (default: the machine's
+  cores) whose pool was started and warmed before the timing (``batch_pool_start_s`` says
+  what starting it cost). The two give the same results, value for value (checked).
+  Goal ``target_batch_speedup``.
+
 The figures are noisy: this program prints them beside their goals; it judges nothing.
 """
 
@@ -41,6 +48,7 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
+from diagrams.batch import Workers, throw_many
 from diagrams.cli import OneLineParser, UsageError, float_in, int_in, run_program
 from diagrams.robot import add_robot_plant, set_initial_state
 from diagrams.scenario import load_scenario
@@ -50,6 +58,8 @@ from systems.motor import make_motor
 PROG = "python -m analysis.benchmark"
 TARGET_SPEEDUP = 5.0
 TARGET_FLOOR_RATIO = 1.3
+TARGET_BATCH_SPEEDUP = 1.7
+DEFAULT_BATCH = 40
 DEFAULT_REPEATS = 5
 
 
@@ -230,6 +240,28 @@ def measure(task: ThrowTask, c: float, repeats: int) -> dict:
     )
 
 
+def measure_batch(task: ThrowTask, n: int, workers: int | None) -> dict:
+    """N throws serially on the task, then on a warmed pool of workers; their walls."""
+    commands = list(np.linspace(0.130, 0.170, n))
+    seeds = list(range(n))
+    t = time.perf_counter()
+    serial = [task.throw(c, seed=s) for c, s in zip(commands, seeds)]
+    serial_wall = time.perf_counter() - t
+    with Workers(workers) as pool:
+        t = time.perf_counter()
+        throw_many(task.scenario, commands[:pool.count], seeds[:pool.count], workers=pool)
+        start = time.perf_counter() - t  # spawning, importing Drake, building, settling
+        t = time.perf_counter()
+        parallel = throw_many(task.scenario, commands, seeds, workers=pool)
+        parallel_wall = time.perf_counter() - t
+        count = pool.count
+    if [r.to_json() for r in parallel] != [r.to_json() for r in serial]:
+        raise RuntimeError("the batch's throws differ from the serial throws")
+    return dict(batch_throws=n, batch_workers=count, batch_serial_wall_s=serial_wall,
+                batch_parallel_wall_s=parallel_wall, batch_speedup=serial_wall / parallel_wall,
+                target_batch_speedup=TARGET_BATCH_SPEEDUP, batch_pool_start_s=start)
+
+
 def format_table(r: dict) -> str:
     diff = "—" if r["hit_difference_m"] is None else f"{r['hit_difference_m'] * 1e3:+.2f} mm"
     rows = [
@@ -245,6 +277,15 @@ def format_table(r: dict) -> str:
         ("speedup", f"{r['speedup']:.2f}  (goal ≥ {r['target_speedup']:g})"),
         ("floor ratio", f"{r['floor_ratio']:.2f}  (goal ≤ {r['target_floor_ratio']:g})"),
         ("replay ratio", f"{r['replay_ratio']:.2f}"),
+    ]
+    if r.get("batch_speedup") is not None:
+        rows += [
+            ("batch", f"{r['batch_throws']} throws: {r['batch_serial_wall_s']:.1f} s serial, "
+                      f"{r['batch_parallel_wall_s']:.1f} s on {r['batch_workers']} workers "
+                      f"(pool start {r['batch_pool_start_s']:.1f} s, not counted)"),
+            ("batch speedup", f"{r['batch_speedup']:.2f}  (goal ≥ {r['target_batch_speedup']:g})"),
+        ]
+    rows += [
         ("real-time factor", f"{r['real_time_factor']:.2f}"),
         ("repeats (medians)", f"{r['repeats']}"),
         ("drake", r["drake_version"]),
@@ -262,6 +303,10 @@ def make_arg_parser() -> argparse.ArgumentParser:
                    help=f"timed repeats of each (default {DEFAULT_REPEATS})")
     p.add_argument("--scenario", default=None,
                    help="scenario YAML file, or a name in diagrams/scenarios/")
+    p.add_argument("--batch", type=int_in(0, 1000), default=DEFAULT_BATCH,
+                   help=f"throws in the batch timing (default {DEFAULT_BATCH}; 0: none)")
+    p.add_argument("--workers", type=int_in(1, 64), default=None,
+                   help="processes of the batch (default: the machine's cores)")
     p.add_argument("--duration-ms", type=float_in(low, high, "ms"), default=None,
                    help=f"the command c, {low:g} to {high:g} ms "
                         "(default: the inverse model's Ŝ⁻¹(target))")
@@ -274,6 +319,8 @@ def _main(argv) -> int:
     try:
         c = task.c0 if args.duration_ms is None else args.duration_ms * 1e-3
         result = measure(task, c, args.repeats)
+        if args.batch:
+            result.update(measure_batch(task, args.batch, args.workers))
     except ValueError as e:  # the target out of the model's reach; a throw of no time
         raise UsageError(str(e)) from None
     if args.json:

@@ -25,6 +25,7 @@ from matplotlib.figure import Figure
 from analysis.convergence import linear_fit
 from analysis.runner import figure_parser, provenance, run_figure
 from diagrams.batch import throw_many
+from diagrams.cli import int_in
 from diagrams.scenario import Scenario
 from diagrams.task import ThrowLog, finite_or_none, model_of
 
@@ -116,20 +117,10 @@ def plot(data: dict, path: pathlib.Path) -> None:
 # ---------------------------------------------------------------------------------------
 # The program
 # ---------------------------------------------------------------------------------------
-def _count(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be an integer of at least 2, got {text!r}") from None
-    if value < 2:
-        raise argparse.ArgumentTypeError(f"must be an integer of at least 2, got {text!r}")
-    return value
-
-
 def make_arg_parser() -> argparse.ArgumentParser:
     p = figure_parser(PROG, "Memo Fig. 6: hit height against command, system and model.",
                       workers=True)
-    p.add_argument("--commands", type=_count, default=None,
+    p.add_argument("--commands", type=int_in(2, 1000), default=None,
                    help=f"throws over 130–170 ms (default {COMMANDS}; --quick {QUICK_COMMANDS})")
     return p
 

@@ -32,7 +32,7 @@ def task():
 
 
 def test_json_run_reports_every_field_consistently(capsys):
-    assert main(["--json", "--repeats", "1"]) == 0
+    assert main(["--json", "--repeats", "1", "--batch", "4", "--workers", "2"]) == 0
     out = capsys.readouterr().out
     r = _strict_json(out)  # exactly one strict JSON object on stdout
     assert isinstance(r, dict)
@@ -68,6 +68,11 @@ def test_json_run_reports_every_field_consistently(capsys):
     assert abs(r["command_ms"] - 138.0) < 1.0
     # The replayed ball flies toward the plate, as the throw's did.
     assert r["replay_ball_x_m"] > 1.0
+    # The batch: 4 throws on 2 workers, the same results as serially (the program checks).
+    assert r["batch_throws"] == 4 and r["batch_workers"] == 2
+    assert r["target_batch_speedup"] == 1.7
+    assert r["batch_speedup"] == pytest.approx(
+        r["batch_serial_wall_s"] / r["batch_parallel_wall_s"], rel=1e-9)
 
 
 def test_the_swing_plant_starts_from_the_settled_throw_and_follows_it(task):
