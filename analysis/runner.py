@@ -92,7 +92,8 @@ def figure_parser(prog: str, description: str, *,
 def provenance(args, scenario: Scenario) -> dict:
     """What every figure's JSON records about the run that made it."""
     return dict(scenario=scenario.name, scenario_arg=args.scenario, seed=args.seed,
-                quick=args.quick, time_step_s=scenario.simulation.time_step)
+                quick=args.quick, time_step_s=scenario.simulation.time_step,
+                path=scenario.simulation.path)
 
 
 def run_figure(argv, *, prog: str, parser: argparse.ArgumentParser, name: str,
