@@ -37,8 +37,8 @@ FOV_DEG = 75.0
 ASPECT = 1.5  # the window the framing is made for (e.g. 1200 × 800)
 # Softer lights than Meshcat's defaults, whose spot and point lights near the shoulder wash
 # a path's colour out to white: the colours on screen stay the colours drawn.
-LIGHTS = {"SpotLight": 0.3, "PointLightNegativeX": 0.4, "PointLightPositiveX": 0.4,
-          "AmbientLight": 2.3}
+LIGHTS = {"SpotLight": 0.0, "PointLightNegativeX": 0.15, "PointLightPositiveX": 0.15,
+          "AmbientLight": 2.8}
 
 
 def session_colour(k: int, total: int) -> Rgba:
@@ -154,7 +154,7 @@ def session_table(rows: list[dict], *, method: str, target: float, tolerance: fl
                     f"<td>{html.escape(row['status'])}</td></tr>")
     done = f"within tolerance at throw {converged_at}" if converged_at else stop_reason
     head = (f"<b>{html.escape(method)}-model learning</b>, target {_m(target)}, "
-            f"tolerance ±{tolerance * 100:.1f} cm (green band): {html.escape(done)}")
+            f"tolerance ±{tolerance * 100:.2g} cm (green band): {html.escape(done)}")
     return (f"{head}<table style='border-collapse:collapse'>"
             "<tr><th>n</th><th>c [ms]</th><th>e</th><th>status</th></tr>"
             + "".join(body) + "</table><i>the animation replays the last throw</i>")
@@ -162,7 +162,7 @@ def session_table(rows: list[dict], *, method: str, target: float, tolerance: fl
 
 def with_overlay(page: str, overlay_html: str, title: str) -> str:
     """Meshcat's static page with a text overlay (top left) and a title."""
-    style = ("position:fixed;top:8px;left:8px;z-index:10;padding:6px 10px;"
+    style = ("position:fixed;bottom:8px;left:8px;z-index:10;padding:6px 10px;"
              "background:rgba(255,255,255,0.85);border:1px solid #999;"
              "font:14px/1.35 sans-serif;color:#111;pointer-events:none")
     style_cells = "<style>#throw-overlay td, #throw-overlay th {padding:0 0.5em}</style>"

@@ -92,8 +92,8 @@ def check_page(pixels, errors, outside):
     # The plate fills the right of the frame, its target line is drawn on it.
     assert fraction(pixels, plate_grey, 0.8, 1.0, 0.1, 1.0) > 0.3, "no plate at the right"
     assert fraction(pixels, target_red, 0.7, 1.0, 0.4, 1.0) > 0.0005, "no target line"
-    # The left of the sky (above the overlay's reach) is the white background, not the plate.
-    assert fraction(pixels, plate_grey, 0.0, 0.1, 0.6, 1.0) < 0.01
+    # The left of the sky (above the overlay, which sits at the bottom left) is background.
+    assert fraction(pixels, plate_grey, 0.0, 0.1, 0.1, 0.5) < 0.01
 
 
 def test_a_throws_replay_shows_the_plate_the_path_and_the_reading(tmp_path, capsys):
@@ -128,7 +128,7 @@ def test_a_sessions_replay_shows_every_throw_in_one_scene(tmp_path, capsys):
         return (np.maximum(np.maximum(r, g), b) - np.minimum(np.minimum(r, g), b)) > 60
 
     def last_yellow(r, g, b):
-        return (r > 200) & (g > 190) & (b < 90)
+        return (r > 200) & (g > 190) & (b < 130) & (r - b > 90)
     assert fraction(pixels, coloured, 0.55, 0.8, 0.2, 0.7) > 0.005, "no paths over the middle"
     assert fraction(pixels, last_yellow, 0.1, 0.9) > 0.0005, "no last (yellow) throw"
     rows = [line for line in overlay.splitlines() if line.strip()[:2].strip().isdigit()]
