@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import dataclasses
 import pathlib
+import re
 import shutil
 import subprocess
 
@@ -168,11 +169,46 @@ def build_flight_diagram(scenario: Scenario) -> FlightDiagram:
                          monitor=monitor)
 
 
+_EDGE = re.compile(r"^(s\w+):([uy]\d+):e -> (s\w+):([uy]\d+):w$", re.M)
+_NODE = re.compile(r"^(s\w+) \[shape=none.*?^>\];$", re.M | re.S)
+_ROW = re.compile(r'<TR>\n<TD PORT="([uy]\d+)" BORDER="1" >.*?</TR>\n', re.S)
+_SPLIT_CELL = re.compile(r'<TD BORDER="1" STYLE="dotted" COLOR="cadetblue" ROWSPAN="\d+">\n'
+                         r'<FONT COLOR="cadetblue">\(split\)</FONT>\n</TD>\n')
+
+
+def block_diagram_dot(diagram) -> str:
+    """The diagram's graphviz, drawn like the memo's block diagram: left to right, the plant
+    split into its inputs and its outputs with only the ports in use, the loggers at the far
+    right on dashed grey wires."""
+    dot = diagram.GetGraphvizString(max_depth=1, options={"plant/split": "I/O"})
+    used = {(a, pa) for a, pa, _, _ in _EDGE.findall(dot)}
+    used |= {(b, pb) for _, _, b, pb in _EDGE.findall(dot)}
+    loggers = []
+
+    def trim(match):
+        node, text = match.group(1), match.group(0)
+        if "name=plant\n" in text:
+            text = _SPLIT_CELL.sub("", text).replace('COLSPAN="2"', 'COLSPAN="1"')
+            text = _ROW.sub(lambda r: r.group(0) if (node, r.group(1)) in used else "", text)
+        if re.search(r"name=\w+_log\n", text):
+            loggers.append(node)
+        return text
+
+    dot = _NODE.sub(trim, dot)
+    dot = _EDGE.sub(lambda m: m.group(0) + (" [style=dashed, color=grey60]"
+                                             if m.group(3) in loggers else ""), dot)
+    if loggers:  # the loggers in one column at the right, out of the signal's way
+        at = dot.rfind("}\n}")
+        dot = dot[:at] + "{rank=sink; " + "; ".join(loggers) + "}\n" + dot[at:]
+    return dot
+
+
 def write_graphviz(diagram, path) -> list[str]:
-    """Writes the diagram's graphviz to path, and an SVG beside it when `dot` exists."""
+    """Writes the diagram's block diagram (``block_diagram_dot``) to path, and an SVG beside
+    it when `dot` exists."""
     path = pathlib.Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(diagram.GetGraphvizString(max_depth=1))
+    path.write_text(block_diagram_dot(diagram))
     written = [str(path)]
     if shutil.which("dot"):
         svg = path.with_suffix(".svg")

@@ -194,8 +194,12 @@ def _main(argv) -> int:
             print(f"Meshcat: {meshcat.web_url()}", file=sys.stderr)
     task = ThrowTask(scenario, meshcat=meshcat)
     if args.graphviz:
-        for written in write_graphviz(task.diagram, args.graphviz):
-            print(f"wrote {written}", file=sys.stderr)
+        written = write_graphviz(task.diagram, args.graphviz)
+        for name in written:
+            print(f"wrote {name}", file=sys.stderr)
+        if len(written) == 1:
+            print("no SVG: Graphviz's `dot` is not installed (apt-get install graphviz, or "
+                  f"render it with: dot -Tsvg {args.graphviz} -o FILE.svg)", file=sys.stderr)
     c = _first_command(task) if args.duration_ms is None else args.duration_ms * 1e-3
     if args.learn:
         code = _learn(task, args)
