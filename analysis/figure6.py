@@ -23,7 +23,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from analysis.convergence import linear_fit
-from analysis.runner import figure_parser, provenance, run_figure
+from analysis.runner import expect_throws, figure_parser, provenance, run_figure
 from diagrams.batch import throw_many
 from diagrams.cli import int_in
 from diagrams.scenario import Scenario
@@ -43,6 +43,7 @@ def measure(args, scenario: Scenario, log: ThrowLog) -> dict:
     """One throw per command over C_RANGE; the model's Ŝ on the same commands and a fine grid."""
     n = args.commands or (QUICK_COMMANDS if args.quick else COMMANDS)
     commands = np.linspace(C_RANGE[0], C_RANGE[1], n)
+    expect_throws(log, n)
     throws = throw_many(scenario, commands, [args.seed + i for i in range(n)],
                         workers=args.pool, log=log)
     true_m = [finite_or_none(t.hit_height_true) for t in throws]

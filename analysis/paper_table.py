@@ -51,7 +51,8 @@ import numpy as np
 from analysis.convergence import linear_fit, predict, true_heights
 from analysis.paper_table_render import (BEGIN_MARKER, END_MARKER, QUANTITIES, markdown,
                                          replace_block, text_table)
-from analysis.runner import add_worker_options, open_workers, scenario_for_analysis
+from analysis.runner import (ProgressLog, add_worker_options, open_workers, progress_wanted,
+                             scenario_for_analysis)
 from diagrams.batch import run_many
 from diagrams.cli import OneLineParser, UsageError, check_output_file, int_in, run_program
 from diagrams.cli import seed as seed_type  # not to shadow the local name `seed`
@@ -226,6 +227,8 @@ def _parse_args(argv):
                         help="the throw budget of each learning session (default 15; quick 10)")
     parser.add_argument("--log", metavar="FILE.jsonl",
                         help="append every throw, as it lands, as a JSON line (both scenarios)")
+    parser.add_argument("--quiet", action="store_true",
+                        help="no progress bar (there is none either when stderr is not a terminal)")
     add_worker_options(parser)
     return parser.parse_args(argv)
 
@@ -286,6 +289,8 @@ def _main(argv) -> int:
     start = time.perf_counter()
     with open_workers(args) as pool, contextlib.ExitStack() as stack:
         log = None if args.log is None else stack.enter_context(ThrowLog(args.log))
+        log = stack.enter_context(ProgressLog(log, desc="paper_table",
+                                              enabled=progress_wanted(args)))
         where = ("" if len(jobs) < 2 or pool.kind == "serial" else
                  f" on dask ({args.dask})" if pool.kind == "dask" else
                  f" in {min(pool.count, len(jobs))} processes")

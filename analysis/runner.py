@@ -21,8 +21,12 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import pathlib
+import sys
 from typing import Callable
+
+from tqdm import tqdm
 
 from diagrams.batch import Workers
 from diagrams.cli import (OneLineParser, UsageError, check_output_file, check_output_folder,
@@ -31,8 +35,9 @@ from diagrams.cli import seed as seed_type  # not to shadow the local name `seed
 from diagrams.scenario import Scenario, load_scenario
 from diagrams.task import ThrowLog
 
-__all__ = ["MAX_WORKERS", "QUICK_TIME_STEP", "add_worker_options", "figure_parser",
-           "open_workers", "provenance", "run_figure", "scenario_for_analysis"]
+__all__ = ["MAX_WORKERS", "QUICK_TIME_STEP", "ProgressLog", "add_worker_options", "expect_throws",
+           "figure_parser", "open_workers", "progress_wanted", "provenance", "run_figure",
+           "scenario_for_analysis"]
 
 QUICK_TIME_STEP = 1e-4  # --quick: a coarse plant step for fast smoke runs [s]
 MAX_WORKERS = 64
@@ -63,6 +68,60 @@ def open_workers(args) -> Workers:
         raise UsageError(f"--dask {args.dask}: cannot connect: {e}") from None
 
 
+class ProgressLog:
+    """Passes every throw's record on to a ThrowLog (if any) and advances a progress bar.
+
+    The bar (tqdm, on stderr) shows the throws done, their rate and, once the script says
+    how many to expect (``expect``), the time left. It is silent unless ``enabled``
+    (see ``progress_wanted``), and never writes to stdout, so --json output stays clean.
+    """
+
+    def __init__(self, log: ThrowLog | None = None, *, desc: str, enabled: bool):
+        self.log = log
+        self._bar = tqdm(desc=desc, unit="throw", file=sys.stderr, disable=not enabled,
+                         leave=False, ncols=_stderr_size()[0], nrows=_stderr_size()[1])
+
+    def expect(self, total: int) -> None:
+        """The throws the run will make (or at most make), for the time left."""
+        self._bar.total = total
+        self._bar.refresh()
+
+    def write(self, record: dict) -> None:
+        if self.log is not None:
+            self.log.write(record)
+        self._bar.update(1)
+
+    def close(self) -> None:
+        self._bar.close()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
+def _stderr_size() -> tuple[int, int]:
+    """The terminal's columns and lines on stderr; 80 × 24 where it reports none (a new
+    pseudo-terminal says 0 × 0, and tqdm draws nothing on a screen of no lines)."""
+    try:
+        size = os.get_terminal_size(sys.stderr.fileno())
+    except (OSError, ValueError):
+        return 80, 24
+    return size.columns or 80, size.lines or 24
+
+
+def expect_throws(log, total: int) -> None:
+    """Tells a ProgressLog how many throws to expect (any other log ignores it)."""
+    if isinstance(log, ProgressLog):
+        log.expect(total)
+
+
+def progress_wanted(args) -> bool:
+    """A progress bar unless --quiet, and only on a terminal."""
+    return not getattr(args, "quiet", False) and sys.stderr.isatty()
+
+
 def scenario_for_analysis(name_or_path: str | None, quick: bool = False) -> Scenario:
     """The scenario a script studies (default paper.yaml); --quick coarsens its time step."""
     scenario = load_scenario(name_or_path)
@@ -84,6 +143,8 @@ def figure_parser(prog: str, description: str, *,
     p.add_argument("--quick", action="store_true", help="a coarse time step and fewer throws")
     p.add_argument("--log", default=None,
                    help="append every throw as a JSON line (default OUT/NAME.throws.jsonl)")
+    p.add_argument("--quiet", action="store_true",
+                   help="no progress bar (there is none either when stderr is not a terminal)")
     if workers:
         add_worker_options(p)
     return p
@@ -110,7 +171,8 @@ def run_figure(argv, *, prog: str, parser: argparse.ArgumentParser, name: str,
         scenario = scenario_for_analysis(args.scenario, quick=args.quick)
         out = check_output_folder(args.out, "--out")
         log_path = check_output_file(args.log or out / f"{name}.throws.jsonl", "--log")
-        with ThrowLog(log_path) as log, open_workers(args) as pool:
+        with ThrowLog(log_path) as throw_log, open_workers(args) as pool, \
+                ProgressLog(throw_log, desc=name, enabled=progress_wanted(args)) as log:
             args.pool = pool
             try:
                 data = measure(args, scenario, log)
