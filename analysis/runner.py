@@ -30,7 +30,7 @@ from tqdm import tqdm
 
 from diagrams.batch import Workers
 from diagrams.cli import (OneLineParser, UsageError, check_output_file, check_output_folder,
-                          int_in, run_program)
+                          int_in, raise_if_terminated, run_program)
 from diagrams.cli import seed as seed_type  # not to shadow the local name `seed`
 from diagrams.scenario import Scenario, load_scenario
 from diagrams.task import ThrowLog
@@ -90,6 +90,7 @@ class ProgressLog:
         if self.log is not None:
             self.log.write(record)
         self._bar.update(1)
+        raise_if_terminated()  # a SIGTERM stops the run at the next throw at the latest
 
     def close(self) -> None:
         self._bar.close()

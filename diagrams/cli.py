@@ -140,10 +140,22 @@ def quiet_drake(verbose: bool = False) -> None:
     logging.getLogger("drake").setLevel(logging.INFO if verbose else logging.WARNING)
 
 
+_terminated = []  # SIGTERMs received by run_program's handler, in this process
+
+
+def raise_if_terminated() -> None:
+    """Raises Terminated if a SIGTERM has come. The handler raises it where the signal lands,
+    but a signal that lands while Drake is calling back into Python can be lost there; a
+    program that checks between throws stops all the same."""
+    if _terminated:
+        raise Terminated()
+
+
 @contextlib.contextmanager
 def _sigterm_as_interrupt(received: list):
     def handler(signum, frame):
         received.append(signum)
+        _terminated.append(signum)
         raise Terminated()
     try:
         previous = signal.signal(signal.SIGTERM, handler)
@@ -159,6 +171,7 @@ def _sigterm_as_interrupt(received: list):
 def run_program(body: Callable[[], int], *, prog: str) -> int:
     """Runs a program's body under the policy above; returns its exit code."""
     received: list = []
+    _terminated.clear()
     try:
         with _sigterm_as_interrupt(received):
             code = body()

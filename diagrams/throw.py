@@ -16,7 +16,7 @@ import sys
 from pydrake.geometry import Meshcat, MeshcatParams
 
 from diagrams.cli import (OneLineParser, UsageError, check_output_file, float_in, int_in,
-                          positive_float, quiet_drake, run_program)
+                          positive_float, quiet_drake, raise_if_terminated, run_program)
 from diagrams.cli import seed as seed_type  # not to shadow the local name `seed`
 from diagrams.diagram import write_graphviz
 from diagrams.learn import TOLERANCE, check_seeds, learn
@@ -149,6 +149,7 @@ def _learn(task: ThrowTask, args) -> int:
             dlt = "" if row["delta_m"] is None else f"{row['delta_m'] * 100:+7.1f}"
             print(f"{row['n']:>3} {row['command_ms']:9.1f} {err:>9} {dlt:>9}  "
                   f"{row['status']:<14} {row['rule']}", flush=True)
+        raise_if_terminated()  # logged first: a SIGTERM stops the session after this throw
 
     if not args.json:
         print(f"{args.learn}-model learning, target {task.scenario.target.height:+.3f} m, "

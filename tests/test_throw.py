@@ -178,28 +178,38 @@ def test_a_bad_seed_is_one_line_and_exit_2(capsys, value):
 
 
 class _FailingSimulator:
-    """Stands in for Drake's Simulator: AdvanceTo raises the given error."""
+    """Stands in for Drake's Simulator on the throw's own diagrams: AdvanceTo raises the given
+    error (any other system, e.g. the camera's noise sampler, gets a real Simulator)."""
 
-    def __init__(self, error):
-        self.error = error
+    def __init__(self, task, error):
+        self.task, self.error = task, error
 
-    def __call__(self, diagram, context):
-        return self
+    def __call__(self, system, context):
+        if system is self.task.diagram or system.get_name() == "ball_flight":
+            self.context = context
+            return self
+        return Simulator(system, context)
 
     def Initialize(self):
         pass
+
+    def get_context(self):
+        return self.context
 
     def AdvanceTo(self, t):
         raise self.error
 
 
-def test_only_a_solver_failure_is_an_arm_failure_and_a_bug_propagates(task, monkeypatch):
+@pytest.mark.parametrize("path", ["fast", "reference"])
+def test_only_a_solver_failure_is_an_arm_failure_and_a_bug_propagates(monkeypatch, path):
     import diagrams.task as task_module
+    task = ThrowTask(scenario_from_yaml(f"simulation:\n  path: {path}\n"))
+    task.throw(0.150)  # the fast path's settle, computed once, with the real Simulator
     monkeypatch.setattr(task_module, "Simulator",
-                        _FailingSimulator(RuntimeError("SapSolver failed to converge")))
+                        _FailingSimulator(task, RuntimeError("SapSolver failed to converge")))
     r = task.throw(0.150)
     assert r.status == "arm_failure" and "SapSolver" in r.message and r.p is None
-    monkeypatch.setattr(task_module, "Simulator", _FailingSimulator(RuntimeError("a bug")))
+    monkeypatch.setattr(task_module, "Simulator", _FailingSimulator(task, RuntimeError("a bug")))
     with pytest.raises(RuntimeError, match="a bug"):
         task.throw(0.150)
 
