@@ -10,7 +10,25 @@ J and J_hat are m×m. SI units throughout.
 * `FixedModelLearner` -- Eq. 8-9: Delta_{n+1} = Delta_n - e_n, c_{n+1} = Ŝ⁻¹(p_d + Delta_{n+1}).
 * `RefinedModelLearner` -- Eq. 19-21: a secant (local linear) model from the last
   m+1 measured attempts, c_{n+1} = c_n - ΔC ΔE⁻¹ e_n, with optional safeguards.
-* `run_session` -- throws until the error is within tolerance, keeping a history.
+* `run_session` -- throws until a stop rule fires, keeping a history.
+* `StopRule` -- when a session declares success, from the camera's readings only:
+  "first" (the first reading within tolerance, the default), "consecutive" (k readings in a
+  row within tolerance) or "filtered" (a filtered estimate of the miss at the last command,
+  widened by z times its standard deviation, within tolerance).
+
+Honest stopping. The robot sees only the camera, so every stop rule here is a function of
+the readings (and of the learner's own state, itself built from readings); none looks at
+the true hit height. With camera noise σ the first reading within tolerance is often
+luck: a throw whose true miss is t reads t + σν. The "filtered" rule estimates the miss at
+the last command c_n from the last readings that lie near it, each moved to c_n along
+the model slope, ê_n = mean_i (e_i + Ĵ(c_n)(c_n − c_i)) over k readings, with standard
+deviation σ/√k, and stops when |ê_n| + z σ/√k ≤ tolerance (z = 1.645: a one-sided 95 %
+bound); a learner with its own estimate (``miss_estimate(c) -> (mean, std)``, e.g.
+`systems.filtering.KalmanLearner`) is asked instead. With σ = 0 it is the "first" rule.
+"not_converging" (``stall_window`` > 0): the error norm has not improved on the best
+one before the last ``stall_window`` readings by the factor ``stall_factor`` and all of
+them exceed ``stall_floor`` tolerances -- an oscillation bounded by S's curvature, or a
+stall, which the "diverged" rule (monotone growth) never sees.
 
 Learner API: ``first_command()`` gives c_0; ``observe(c, e)`` feeds one measured
 attempt (finite arrays only); ``next_command()`` proposes the next command (it may
@@ -31,7 +49,8 @@ import numpy as np
 __all__ = [
     "TaskModel", "LinearModel", "ScalarModel", "Outcome", "as_outcome",
     "FixedModelLearner", "RefinedModelLearner", "ThrowRecord", "SessionResult",
-    "run_session", "fixed_model_eigenvalues", "error_ratios", "error_norm",
+    "run_session", "StopRule", "STOP_RULES", "stop_rule_of", "declares_success",
+    "first_declared", "fixed_model_eigenvalues", "error_ratios", "error_norm",
 ]
 
 
@@ -362,8 +381,9 @@ class SessionResult:
     method: str
     tolerance: float
     p_d: np.ndarray
-    converged_at: Optional[int]  # n of the first throw with error_norm <= tolerance
-    stop_reason: str  # "converged", "budget", "diverged", "failed_attempts", "unreachable"
+    converged_at: Optional[int]  # n of the throw at which the stop rule declared success
+    # "converged", "budget", "diverged", "not_converging", "failed_attempts", "unreachable"
+    stop_reason: str
     history: list[ThrowRecord]
     message: str = ""
 
@@ -382,6 +402,117 @@ class SessionResult:
                 "history": [r.to_dict() for r in self.history]}
 
 
+STOP_RULES = ("first", "consecutive", "filtered")
+
+
+@dataclasses.dataclass(frozen=True)
+class StopRule:
+    """When a session declares success, from readings only (see the module docstring).
+
+    kind "first": the newest reading within tolerance. "consecutive": the last ``count``
+    measured readings all within tolerance (a failed attempt in between breaks the run).
+    "filtered": |ê_n| + z·std ≤ tolerance, ê_n and std from the learner's
+    ``miss_estimate(c_n)`` if it has one, else from the last (up to ``window``) readings whose
+    commands are near c_n (|Ĵ(c_n)(c_n − c_i)| ≤ tolerance), moved to c_n along Ĵ, with
+    std = sigma/√k; ``sigma`` is the camera noise the robot assumes [m] (0: the last reading
+    only, i.e. the "first" rule).
+    """
+
+    kind: str = "first"
+    count: int = 2
+    sigma: float = 0.0
+    z: float = 1.645
+    window: int = 6
+
+    def __post_init__(self) -> None:
+        if self.kind not in STOP_RULES:
+            raise ValueError(f"unknown stop rule {self.kind!r}; use one of {list(STOP_RULES)}")
+        if self.count < 1 or self.window < 1 or self.sigma < 0 or self.z < 0:
+            raise ValueError(f"bad stop rule parameters {self}")
+
+    def to_dict(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+
+def stop_rule_of(rule: Any, **defaults: Any) -> StopRule:
+    """A StopRule from a StopRule, a kind name (with ``defaults``, e.g. sigma) or None."""
+    if rule is None:
+        return StopRule()
+    if isinstance(rule, StopRule):
+        return rule
+    if isinstance(rule, str):
+        return StopRule(rule, **defaults)
+    raise TypeError(f"a stop rule is a StopRule or one of {list(STOP_RULES)}, not {rule!r}")
+
+
+def declares_success(rule: StopRule, history: Sequence[ThrowRecord], tolerance: float,
+                     learner: Any = None) -> bool:
+    """Whether ``rule`` declares success right after the last throw of ``history``.
+
+    Uses only readings (the records' c and e) and, for "filtered", the learner's
+    ``miss_estimate`` if it has one (after it has observed the last throw) or its model's
+    slope Ĵ. A last throw that was not measured never declares success.
+    """
+    if not history or history[-1].e is None:
+        return False
+    last = history[-1]
+    if rule.kind == "first":
+        return last.error_norm <= tolerance
+    if rule.kind == "consecutive":
+        tail = history[-rule.count:]
+        return (len(tail) == rule.count
+                and all(r.e is not None and r.error_norm <= tolerance for r in tail))
+    # "filtered"
+    estimate = getattr(learner, "miss_estimate", None)
+    if estimate is not None:
+        mean, std = estimate(last.c)
+        mean, std = _vec(mean), _vec(std)
+    else:
+        c_n = _vec(last.c)
+        model = getattr(learner, "model", None)
+        J = None if model is None else np.atleast_2d(model.J_hat(c_n))
+        moved = []
+        for r in reversed(history):
+            if len(moved) == (rule.window if rule.sigma > 0 else 1):  # σ = 0: a reading is exact
+                break
+            if r.e is None:
+                continue
+            shift = np.zeros_like(r.e) if J is None else J @ (c_n - _vec(r.c))
+            if error_norm(shift) > tolerance:
+                break  # readings from far away say little about the miss at c_n
+            moved.append(r.e + shift)
+        mean = np.mean(moved, axis=0)
+        std = np.full(mean.shape, rule.sigma / np.sqrt(len(moved)))
+    return bool(np.all(np.abs(mean) + rule.z * std <= tolerance))
+
+
+def first_declared(rule: Any, history: Sequence[ThrowRecord], tolerance: float,
+                   make_learner: Optional[Callable[[], Any]] = None) -> Optional[int]:
+    """n of the first throw of a recorded session at which ``rule`` would have declared
+    success (None if at none): the session replayed, so one long session (a tiny
+    tolerance) answers for every stop rule. ``make_learner()`` builds a fresh learner of
+    the session (needed by "filtered"), which observes the measured throws in order."""
+    rule = stop_rule_of(rule)
+    learner = None if make_learner is None else make_learner()
+    if learner is not None:
+        learner.first_command()
+    for i, r in enumerate(history):
+        if learner is not None and r.e is not None:
+            learner.observe(r.c, r.e)
+        if declares_success(rule, history[:i + 1], tolerance, learner):
+            return r.n
+    return None
+
+
+def _not_converging(norms: Sequence[float], window: int, factor: float, floor: float) -> bool:
+    """The last `window` error norms did not improve on the best before them by `factor`,
+    and all exceed `floor`."""
+    if window <= 0 or len(norms) < window + 1:
+        return False
+    best_before, tail = min(norms[:-window]), norms[-window:]
+    return min(tail) > factor * best_before and min(tail) > floor
+
+
 def _diverging(norms: Sequence[float], k: int) -> bool:
     """|e| grew on each of the last k measured throws and now exceeds the first |e|."""
     if k <= 0 or len(norms) < k + 1:
@@ -393,17 +524,23 @@ def _diverging(norms: Sequence[float], k: int) -> bool:
 def run_session(S: Callable[[np.ndarray], Any], learner: Any, *, tolerance: float = 0.02,
                 max_throws: int = 20, on_throw: Optional[Callable[[ThrowRecord], None]] = None,
                 divergence_window: int = 3, max_failures: int = 3,
-                retreat_fraction: float = 0.5) -> SessionResult:
-    """Throw c_0, c_1, ... with S until max|e_i| <= tolerance or a stop rule fires.
+                retreat_fraction: float = 0.5, stop_rule: Any = "first",
+                stall_window: int = 0, stall_factor: float = 0.8,
+                stall_floor: float = 2.0) -> SessionResult:
+    """Throw c_0, c_1, ... with S until the stop rule declares success or another rule fires.
 
     S(c) gets a 1-D command array and returns p or an object with `p` and `status`
     (see `as_outcome`). `on_throw(record)` is called right after each throw.
 
     Stop rules, checked after each throw in this order:
-      "converged"       max-abs error <= tolerance (default 0.02 m: half the memo's
-                        4 cm noise range);
+      "converged"       `stop_rule` declares success (a `StopRule` or its kind; default
+                        "first": max-abs error <= tolerance, default 0.02 m: half the
+                        memo's 4 cm noise range);
       "diverged"        the error norm grew on each of the last `divergence_window`
                         measured throws and exceeds the first error (0 disables);
+      "not_converging"  (`stall_window` > 0, default off) none of the last
+                        `stall_window` error norms is below `stall_factor` times the best
+                        before them, and all exceed `stall_floor` · tolerance;
       "failed_attempts" an attempt gave no measurement and no earlier one did, or
                         `max_failures` attempts in a row failed;
       "unreachable"     the learner's model raised ValueError (aim out of reach);
@@ -414,6 +551,7 @@ def run_session(S: Callable[[np.ndarray], Any], learner: Any, *, tolerance: floa
     by the learner.
     """
     p_d = _vec(learner.p_d)
+    rule_ = stop_rule_of(stop_rule)
     history: list[ThrowRecord] = []
     norms: list[float] = []
 
@@ -452,10 +590,14 @@ def run_session(S: Callable[[np.ndarray], Any], learner: Any, *, tolerance: floa
             learner.observe(c, e)
         except ValueError as exc:
             return done("unreachable", message=str(exc))
-        if norm <= tolerance:
+        if declares_success(rule_, history, tolerance, learner):
             return done("converged", converged_at=n)
         if _diverging(norms, divergence_window):
             return done("diverged", message=f"|e| grew for {divergence_window} throws in a row")
+        if _not_converging(norms, stall_window, stall_factor, stall_floor * tolerance):
+            return done("not_converging",
+                        message=f"|e| did not improve by {stall_factor:g}x in {stall_window} "
+                                "throws")
         if n == max_throws - 1:
             break
         try:
