@@ -8,10 +8,12 @@ from typing import Callable, Optional
 import numpy as np
 
 from diagrams.task import ThrowResult, ThrowTask
-from systems.learning import (FixedModelLearner, RefinedModelLearner, SessionResult, ThrowRecord,
-                              run_session)
+from systems.filtering import GainLearner, KalmanLearner, StochasticLearner
+from systems.learning import (STOP_RULES, FixedModelLearner, RefinedModelLearner, SessionResult,
+                              ThrowRecord, run_session, stop_rule_of)
 
-METHODS = {"fixed": FixedModelLearner, "refined": RefinedModelLearner}
+METHODS = {"fixed": FixedModelLearner, "refined": RefinedModelLearner,
+           "fixed_gain": GainLearner, "stochastic": StochasticLearner, "kalman": KalmanLearner}
 TOLERANCE = 0.02  # the memo's success: within ±2 cm, half its 4 cm noise range [m]
 MAX_SEED = 2**32 - 1  # the largest camera seed (Drake's RandomGenerator takes 32 bits)
 
@@ -45,11 +47,17 @@ def check_seeds(seed: int, max_throws: int) -> None:
 def learn(task: ThrowTask, method, *, max_throws: int = 12, tolerance: float = TOLERANCE,
           seed: int = 0,
           on_throw: Optional[Callable[[ThrowRecord, ThrowResult], None]] = None,
-          throws: Optional[list] = None, **learner_options) -> Session:
-    """Runs fixed- or refined-model learning on S(c); throw n uses camera seed `seed + n`.
+          throws: Optional[list] = None, stop_rule="first", stall_window: int = 0,
+          **learner_options) -> Session:
+    """Runs a learner on S(c); throw n uses camera seed `seed + n`.
 
-    ``method`` is "fixed" or "refined" (the learner is built from the task's model with
-    ``learner_options``), or a learner object of one's own. ``on_throw(record, result)`` is
+    ``method`` is one of METHODS -- "fixed", "refined", or the filtering learners of
+    systems/filtering.py "fixed_gain", "stochastic" (its ``tolerance`` defaults to the
+    session's) and "kalman" (its ``sigma`` defaults to the scenario's camera noise) -- built
+    from the task's model with ``learner_options``, or a learner object of one's own.
+    ``stop_rule`` (a systems.learning.StopRule or one of STOP_RULES; "filtered" assumes the
+    scenario's camera noise) and ``stall_window`` (the "not_converging" rule, 0: off) go to
+    run_session. ``on_throw(record, result)`` is
     called as each throw lands. ``throws`` may be a list the caller owns, so the throws made
     so far survive a KeyboardInterrupt.
     """
@@ -58,6 +66,10 @@ def learn(task: ThrowTask, method, *, max_throws: int = 12, tolerance: float = T
         if method not in METHODS:
             raise ValueError(f"unknown learning method {method!r}; use one of {sorted(METHODS)}")
         p_d = np.array([task.scenario.target.height])
+        if method == "stochastic":
+            learner_options.setdefault("tolerance", tolerance)
+        if method == "kalman":
+            learner_options.setdefault("sigma", task.scenario.truth.camera_noise_sigma)
         learner = METHODS[method](task.model, p_d, **learner_options)
     else:
         learner, method = method, getattr(method, "name", type(method).__name__)
@@ -68,7 +80,12 @@ def learn(task: ThrowTask, method, *, max_throws: int = 12, tolerance: float = T
         throws.append(result)
         return result
 
+    if isinstance(stop_rule, str) and stop_rule not in STOP_RULES:
+        raise ValueError(f"unknown stop rule {stop_rule!r}; use one of {list(STOP_RULES)}")
+    rule = stop_rule_of(stop_rule, **({"sigma": task.scenario.truth.camera_noise_sigma}
+                                      if stop_rule == "filtered" else {}))
     result = run_session(
-        S, learner, tolerance=tolerance, max_throws=max_throws,
+        S, learner, tolerance=tolerance, max_throws=max_throws, stop_rule=rule,
+        stall_window=stall_window,
         on_throw=None if on_throw is None else (lambda record: on_throw(record, throws[-1])))
     return Session(method=method, result=result, throws=throws)

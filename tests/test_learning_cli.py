@@ -82,3 +82,42 @@ def test_refined_model_safeguards_limit_the_extrapolation(capsys):
 def test_safeguards_are_refused_for_fixed_model_learning(capsys):
     assert main(["--learn", "fixed", "--bracket"]) == 2
     assert "refined-model" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("method", ["fixed_gain", "stochastic", "kalman"])
+def test_the_filtering_learners_run_from_the_program(capsys, method):
+    assert main(["--learn", method, "--throws", "3", "--json"]) == 0
+    session = json.loads(capsys.readouterr().out)
+    assert session["method"] == method and 1 <= len(session["throws"]) <= 3
+    assert all(row["command_ms"] > 0 for row in session["throws"])
+    assert main(["--learn", method, "--bracket"]) == 2  # a refined-model safeguard
+
+
+def test_learn_passes_stop_rules_and_the_scenarios_noise(monkeypatch):
+    """learn() by name: the Kalman σ and the "filtered" rule's σ are the scenario's."""
+    from diagrams.learn import learn
+    from diagrams.scenario import load_scenario
+    from systems.learning import LinearModel
+
+    seen = {}
+
+    class Fake:  # a linear S read with no noise, and the scenario's numbers
+        scenario = load_scenario(None)
+        model = LinearModel([[1.0]], [scenario.target.height - 0.30])
+
+        def throw(self, c, *, seed=0):
+            return float(c[0] if hasattr(c, "__len__") else c) - 0.31 + self.scenario.target.height
+
+    import systems.learning as learning
+    real = learning.declares_success
+
+    def spy(rule, history, tolerance, learner=None):
+        seen["rule"], seen["sigma"] = rule, getattr(learner, "sigma", None)
+        return real(rule, history, tolerance, learner)
+    monkeypatch.setattr(learning, "declares_success", spy)
+    session = learn(Fake(), "kalman", stop_rule="filtered", max_throws=5)
+    sigma = Fake.scenario.truth.camera_noise_sigma
+    assert seen["rule"].kind == "filtered" and seen["rule"].sigma == sigma
+    assert seen["sigma"] == sigma and session.method == "kalman"
+    with pytest.raises(ValueError):
+        learn(Fake(), "kalman", stop_rule="best")
