@@ -48,8 +48,9 @@ def _parse_args(argv):
     parser.add_argument("--meshcat-host", default="localhost",
                         help="the address Meshcat listens on (default localhost only; '*': all)")
     parser.add_argument("--html", metavar="FILE.html", help="save a standalone Meshcat replay")
-    parser.add_argument("--learn", choices=["fixed", "refined"],
-                        help="learn the task: fixed-model (Eq. 6-9) or refined-model (Eq. 16-21)")
+    parser.add_argument("--learn", choices=["fixed", "refined", "fixed_gain", "stochastic", "kalman"],
+                        help="learn the task: fixed-model (Eq. 6-9), refined-model (Eq. 16-21), "
+                             "or a filtering learner of systems/filtering.py")
     parser.add_argument("--throws", type=int_in(1, MAX_THROWS), default=None,
                         help=f"the throw budget of a learning session (default {DEFAULT_THROWS})")
     parser.add_argument("--tolerance-cm", type=positive_float, default=None,
@@ -69,7 +70,7 @@ def _parse_args(argv):
         if args.duration_ms is not None:
             raise UsageError("--duration-ms does not apply with --learn: a session starts at "
                              "the inverse model's command")
-        if args.learn == "fixed" and (args.bracket or args.max_step_ms is not None):
+        if args.learn != "refined" and (args.bracket or args.max_step_ms is not None):
             raise UsageError("--bracket and --max-step-ms are refined-model safeguards")
         args.throws = DEFAULT_THROWS if args.throws is None else args.throws
         try:
