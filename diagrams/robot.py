@@ -4,6 +4,9 @@
 truth (time step, contact approximation, grip contact, effort limit, plate distance);
 ``set_initial_state`` gives a plant Context the truth's masses and inertias and the state
 every throw starts from: the arm at rest at 225°, the ball at rest in its seat.
+A scenario with ``target.commands: 2`` gets the yawing arm of ``sdf/arm_yaw.sdf`` (its
+shoulder on a turntable about +z), starting at rest where its encoder reads 0 (truly at the
+encoder's offset δ); the m = 1 robot keeps ``sdf/arm.sdf``, so its numerics are untouched.
 ``add_flight_plant`` is the ball's flight alone: the ball and the plate, with the same
 contact, on a continuous plant (the fast path's second half).
 """
@@ -14,7 +17,7 @@ import dataclasses
 
 import numpy as np
 from pydrake.geometry import ProximityProperties, RoleAssign
-from pydrake.math import RigidTransform
+from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.math import SpatialVelocity
 from pydrake.multibody.plant import AddMultibodyPlant, CoulombFriction, MultibodyPlantConfig
 from pydrake.multibody.tree import RotationalInertia, SpatialInertia
@@ -40,6 +43,8 @@ class RobotPlant:
     shoulder: object  # the revolute joint; its angle is the memo's θ
     seat_in_link: np.ndarray  # the ball's seated centre in the link frame [m], from the SDF
     ball_radius: float  # [m], from the ball's collision sphere
+    yaw: object = None  # the base's yaw joint (m = 2 only); its angle is the azimuth ψ
+    turntable_body: object = None  # the base that yaws (m = 2 only)
 
 
 def _set_contact(scene_graph, plant, geometry_id, *, friction, stiffness, dissipation):
@@ -86,11 +91,15 @@ def add_robot_plant(builder, scenario: Scenario) -> RobotPlant:
     plant.set_name("plant")
     scene_graph.set_name("scene_graph")
     parser = make_parser(plant)
-    (arm,) = parser.AddModelsFromUrl("package://throwing/arm.sdf")
+    yawing = scenario.target.commands == 2
+    (arm,) = parser.AddModelsFromUrl(
+        f"package://throwing/{'arm_yaw' if yawing else 'arm'}.sdf")
     link_body = plant.GetBodyByName("link", arm)
     ball, ball_body, plate_body, ball_radius = _add_ball_and_plate(
         plant, scene_graph, parser, scenario, [link_body])
     plant.GetJointActuatorByName("shoulder", arm).set_effort_limit(truth.torque_limit)
+    if yawing:
+        plant.GetJointActuatorByName("yaw", arm).set_effort_limit(truth.yaw_torque_limit)
     seat = plant.GetFrameByName(SEAT_FRAME, arm)
     if seat.body().index() != link_body.index():
         raise RuntimeError(f"the arm's {SEAT_FRAME} frame is not on its link")
@@ -99,7 +108,9 @@ def add_robot_plant(builder, scenario: Scenario) -> RobotPlant:
                       link_body=link_body, ball_body=ball_body, plate_body=plate_body,
                       shoulder=plant.GetJointByName("shoulder", arm),
                       seat_in_link=seat.GetFixedPoseInBodyFrame().translation().copy(),
-                      ball_radius=ball_radius)
+                      ball_radius=ball_radius,
+                      yaw=plant.GetJointByName("yaw", arm) if yawing else None,
+                      turntable_body=plant.GetBodyByName("turntable", arm) if yawing else None)
 
 
 @dataclasses.dataclass
@@ -146,6 +157,18 @@ def set_initial_state(robot: RobotPlant, plant_context, scenario: Scenario) -> N
         plant_context, SpatialInertia.SolidSphereWithMass(truth.ball_mass, robot.ball_radius))
     robot.shoulder.set_angle(plant_context, START_ANGLE)
     robot.shoulder.set_angular_rate(plant_context, 0.0)
-    robot.plant.SetFreeBodyPose(plant_context, robot.ball_body,
-                                RigidTransform(seat_in_world(robot.seat_in_link, START_ANGLE)))
+    seat = seat_in_world(robot.seat_in_link, START_ANGLE)
+    if robot.yaw is not None:
+        # The turntable's truth inertia about the axis (the link's own is the SDF's and the
+        # truth's above); at rest where the encoder reads 0, truly at ψ = δ.
+        T = robot.turntable_body.CalcSpatialInertiaInBodyFrame(plant_context)
+        robot.turntable_body.SetSpatialInertiaInBodyFrame(
+            plant_context, SpatialInertia.MakeFromCentralInertia(
+                T.get_mass(), T.get_com(), RotationalInertia(
+                    truth.yaw_inertia / 2, truth.yaw_inertia / 2, truth.yaw_inertia)))
+        psi0 = truth.yaw_encoder_offset
+        robot.yaw.set_angle(plant_context, psi0)
+        robot.yaw.set_angular_rate(plant_context, 0.0)
+        seat = RotationMatrix.MakeZRotation(psi0) @ seat
+    robot.plant.SetFreeBodyPose(plant_context, robot.ball_body, RigidTransform(seat))
     robot.plant.SetFreeBodySpatialVelocity(plant_context, robot.ball_body, SpatialVelocity.Zero())

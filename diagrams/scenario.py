@@ -40,6 +40,10 @@ class Truth:
     drag_coefficient: float  # Cd; 0.47 is a smooth sphere
     air_density: float  # [kg/m³]
     camera_noise_sigma: float  # σ of the camera's reading of the hit height [m]
+    # The base's yaw joint (the m = 2 robot only, target.commands: 2):
+    yaw_inertia: float  # the turntable about the vertical axis, the arm's link aside [kg m²]
+    yaw_torque_limit: float  # the yaw motor's saturation [N m]
+    yaw_encoder_offset: float  # δ: the encoder reads ψ − δ, so the arm stands at ψ_cmd + δ [rad]
 
 
 @dataclasses.dataclass
@@ -58,12 +62,20 @@ class Servo:
     kp: float  # [N m/rad]
     kv: float  # [N m s/rad]
     period: float  # servo sample period [s]
+    yaw_kp: float  # the yaw servo's PD (m = 2) [N m/rad]
+    yaw_kv: float  # [N m s/rad]
+    yaw_move_time: float  # the yaw's move from 0 to ψ, after the settle [s]
+    yaw_hold_time: float  # the yaw held at ψ before the swing starts [s]
 
 
 @dataclasses.dataclass
 class Target:
     plate_x: float  # shoulder to the plate's face, horizontally [m]
     height: float  # p_d: target height relative to the shoulder [m]
+    # m, the number of commands: 1 is the memo's task (c → height, the arm of sdf/arm.sdf);
+    # 2 aims at (height, lateral) with (c, ψ), on the yawing arm of sdf/arm_yaw.sdf.
+    commands: int
+    lateral: float  # the target's lateral position on the plate's face, +y (m = 2) [m]
 
 
 @dataclasses.dataclass
@@ -97,7 +109,8 @@ class ScenarioError(ValueError):
 # The ranges a scenario's numbers must lie in: (low, high, what the bounds mean). Both bounds
 # are inclusive unless the text says "above"/"below". They keep every throw physical and its
 # cost bounded: the simulated time of a throw is at most settle + c + flight
-# (0.5 + 5 + 5 s), its step count at most that over the smallest step (1.05e6 steps).
+# (0.5 + 5 + 5 s; the m = 2 robot's yaw move and hold add at most 1.5 s), its step count at
+# most that over the smallest step (1.05e6 steps; 1.2e6 for m = 2).
 RANGES = {
     "truth.link_inertia": (1e-4, 1.0, "kg m²"),
     "truth.torque_limit": (0.01, 1000.0, "N m"),
@@ -109,14 +122,22 @@ RANGES = {
     "truth.drag_coefficient": (0.0, 2.0, ""),
     "truth.air_density": (0.0, 5.0, "kg/m³"),
     "truth.camera_noise_sigma": (0.0, 1.0, "m"),
+    "truth.yaw_inertia": (1e-4, 1.0, "kg m²"),
+    "truth.yaw_torque_limit": (0.01, 1000.0, "N m"),
+    "truth.yaw_encoder_offset": (-0.2, 0.2, "rad"),
     "model.link_inertia": (1e-4, 1.0, "kg m²"),
     "model.link_length": (0.01, 2.0, "m"),
     "model.release_angle_deg": (91.0, 179.0, "deg (a throw upward, toward the plate)"),
     "servo.kp": (0.0, 1e4, "N m/rad"),
     "servo.kv": (0.0, 1e3, "N m s/rad"),
     "servo.period": (1e-4, 1e-2, "s"),
+    "servo.yaw_kp": (0.0, 1e4, "N m/rad"),
+    "servo.yaw_kv": (0.0, 1e3, "N m s/rad"),
+    "servo.yaw_move_time": (0.01, 1.0, "s"),
+    "servo.yaw_hold_time": (0.0, 0.5, "s"),
     "target.plate_x": (0.5, 20.0, "m"),
     "target.height": (-3.9, 3.9, "m (on the 8 m plate, centred at the shoulder's height)"),
+    "target.lateral": (-0.7, 0.7, "m (on the 1.5 m wide plate, centred on the shoulder)"),
     "simulation.time_step": (1e-5, 1e-3, "s"),
     "simulation.sample_period": (1e-4, 1e-2, "s"),
     "simulation.settle_time": (0.0, 0.5, "s"),
@@ -148,6 +169,12 @@ def validate(scenario: Scenario) -> Scenario:
     for name in RANGES:
         section, field = name.split(".")
         _number(name, getattr(getattr(scenario, section), field))
+    commands = scenario.target.commands
+    if isinstance(commands, bool) or commands not in (1, 2):
+        raise ScenarioError(f"target.commands must be 1 or 2, got {commands!r}")
+    if commands == 1 and scenario.target.lateral != 0.0:
+        raise ScenarioError(f"target.lateral ({scenario.target.lateral:g} m) needs "
+                            f"target.commands: 2 (the m = 1 robot throws straight ahead)")
     if not isinstance(scenario.truth.drag, bool):
         raise ScenarioError(f"truth.drag must be true or false, got {scenario.truth.drag!r}")
     sim = scenario.simulation

@@ -21,6 +21,9 @@ truth:
   drag_coefficient: 0.47
   air_density: 1.2
   camera_noise_sigma: 0.01
+  yaw_inertia: 0.05
+  yaw_torque_limit: 20.0
+  yaw_encoder_offset: 0.0
 model:
   link_inertia: 0.02
   link_length: 0.164
@@ -29,9 +32,15 @@ servo:
   kp: 15.32914495762032
   kv: 1.0
   period: 0.001
+  yaw_kp: 60.0
+  yaw_kv: 3.0
+  yaw_move_time: 0.3
+  yaw_hold_time: 0.2
 target:
   plate_x: 5.75
   height: -0.9
+  commands: 1
+  lateral: 0.0
 simulation:
   time_step: 5.0e-05
   contact_approximation: lagged

@@ -1,0 +1,69 @@
+"""The m = 2 robot's pieces: the yawing arm's SDF, its scenario fields, and its plant."""
+
+import numpy as np
+import pytest
+from pydrake.math import RigidTransform
+from pydrake.systems.framework import DiagramBuilder
+
+from diagrams.robot import add_robot_plant, set_initial_state
+from diagrams.scenario import ScenarioError, default_scenario, load_scenario
+from sdf import SDF_DIR, make_arm
+from systems.release_detector import seat_in_world
+from systems.swing import START_ANGLE
+
+
+def test_arm_yaw_sdf_is_up_to_date_and_arm_sdf_keeps_its_one_joint():
+    assert (SDF_DIR / "arm_yaw.sdf").read_text() == make_arm.arm_sdf(yaw=True), (
+        "sdf/arm_yaw.sdf is stale: run `python -m sdf.make_arm`")
+    assert (SDF_DIR / "arm.sdf").read_text() == make_arm.arm_sdf()
+    assert "turntable" not in make_arm.arm_sdf()
+
+
+def test_default_is_m1_and_m2_fields_validate():
+    s = default_scenario()
+    assert s.target.commands == 1 and s.target.lateral == 0.0
+    assert s.truth.yaw_encoder_offset == 0.0
+    m2 = load_scenario(data="target: {commands: 2, lateral: 0.3}")
+    assert m2.target.commands == 2 and m2.target.lateral == 0.3
+    for bad in ["target: {commands: 3}", "target: {lateral: 0.3}", "target: {commands: true}",
+                "target: {commands: 2, lateral: 0.9}", "truth: {yaw_encoder_offset: 0.5}",
+                "servo: {yaw_move_time: 0.0}", "servo: {yaw_hold_time: 1.0}"]:
+        with pytest.raises(ScenarioError):
+            load_scenario(data=bad)
+
+
+def _plant(data):
+    scenario = load_scenario(data=data)
+    builder = DiagramBuilder()
+    robot = add_robot_plant(builder, scenario)
+    context = robot.plant.CreateDefaultContext()
+    set_initial_state(robot, context, scenario)
+    return scenario, robot, context
+
+
+def test_m1_plant_has_no_yaw():
+    _, robot, _ = _plant("name: m1")
+    assert robot.yaw is None and robot.plant.num_positions(robot.arm) == 1
+
+
+def test_m2_plant_yaws_the_whole_arm_from_its_encoder_zero():
+    offset = 0.05
+    scenario, robot, context = _plant(
+        f"target: {{commands: 2, lateral: 0.2}}\ntruth: {{yaw_encoder_offset: {offset}, "
+        f"yaw_inertia: 0.07}}")
+    plant = robot.plant
+    assert plant.num_positions(robot.arm) == 2 and plant.num_actuated_dofs(robot.arm) == 2
+    assert robot.yaw.get_angle(context) == offset
+    assert robot.shoulder.get_angle(context) == START_ANGLE
+    assert plant.GetJointActuatorByName("yaw", robot.arm).effort_limit() == \
+        scenario.truth.yaw_torque_limit
+    I = robot.turntable_body.CalcSpatialInertiaInBodyFrame(context).CalcRotationalInertia()
+    assert I.get_moments()[2] == pytest.approx(0.07)
+    # the ball sits in its seat, turned with the arm about the shoulder's vertical axis
+    seat = plant.CalcRelativeTransform(
+        context, plant.world_frame(), plant.GetFrameByName(make_arm.SEAT_FRAME, robot.arm))
+    ball = plant.EvalBodyPoseInWorld(context, robot.ball_body)
+    np.testing.assert_allclose(ball.translation(), seat.translation(), atol=1e-15)
+    x, y, z = seat_in_world(robot.seat_in_link, START_ANGLE)
+    np.testing.assert_allclose(seat.translation(), [x * np.cos(offset), x * np.sin(offset), z],
+                               atol=1e-15)

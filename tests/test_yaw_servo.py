@@ -1,0 +1,82 @@
+"""The yaw servo alone, with hand-worked values: its reference, its PD law with the encoder
+offset, its hold after the move, and a rigid turntable it moves and holds."""
+
+import numpy as np
+import pytest
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import ConstantVectorSource, Integrator, LinearSystem
+
+from systems.yaw_servo import YawServo, smoothstep
+
+
+def test_smoothstep_by_hand():
+    assert smoothstep(-1.0) == (0.0, 0.0) and smoothstep(2.0) == (1.0, 0.0)
+    assert smoothstep(0.5) == (0.5, 1.875)  # 10/8 − 15/16 + 6/32; 30/4 · 1/4
+    s, ds = smoothstep(0.25)
+    assert s == pytest.approx(0.103515625) and ds == pytest.approx(1.0546875)
+
+
+def servo_at(t, psi, psi_dot, *, kp=60.0, kv=3.0, offset=0.0, cmd=0.2, t_start=0.1, T=0.4):
+    servo = YawServo(kp=kp, kv=kv, encoder_offset=offset, move_time=T)
+    context = servo.CreateDefaultContext()
+    servo.set_command(context, cmd, t_start)
+    context.SetTime(t)
+    servo.yaw_state_port.FixValue(context, [psi, psi_dot])
+    return servo, context
+
+
+def test_torque_by_hand():
+    # Mid-move: ψd = 0.2·0.5 = 0.1, ψ̇d = 0.2·1.875/0.4 = 0.9375.
+    servo, context = servo_at(0.3, 0.08, 0.5)
+    assert servo.desired(context, 0.3) == pytest.approx((0.1, 0.9375))
+    assert servo.calc_torque(context) == pytest.approx(-60 * (0.08 - 0.1) - 3 * (0.5 - 0.9375))
+    # Before the move: hold 0.  After it: hold ψ_cmd.
+    servo, context = servo_at(0.05, 0.01, 0.0)
+    assert servo.calc_torque(context) == pytest.approx(-0.6)
+    servo, context = servo_at(1.0, 0.2, 0.0)
+    assert servo.calc_torque(context) == 0.0
+    # An encoder offset δ = 0.03: at the true ψ = 0.23 the encoder reads 0.2, so no torque.
+    servo, context = servo_at(1.0, 0.23, 0.0, offset=0.03)
+    assert servo.calc_torque(context) == pytest.approx(0.0, abs=1e-15)
+
+
+def test_torque_is_sampled_and_held():
+    servo, context = servo_at(0.0, 0.01, 0.0)
+    simulator = Simulator(servo, context)
+    simulator.AdvanceTo(0.0)
+    assert servo.torque_port.Eval(context)[0] == pytest.approx(-0.6)
+    assert servo.command(context) == (0.2, 0.1)
+
+
+@pytest.mark.parametrize("offset", [0.0, 0.03])
+def test_moves_and_holds_a_rigid_turntable(offset):
+    # I ψ̈ = T on a 0.07 kg m² turntable: the arm stands at ψ_cmd + δ after the move.
+    inertia = 0.07
+    builder = DiagramBuilder()
+    servo = builder.AddSystem(YawServo(kp=60.0, kv=3.0, encoder_offset=offset, move_time=0.3))
+    plant = builder.AddSystem(LinearSystem(A=[[0, 1], [0, 0]], B=[[0], [1 / inertia]],
+                                           C=np.eye(2), D=np.zeros((2, 1))))
+    builder.Connect(servo.torque_port, plant.get_input_port())
+    builder.Connect(plant.get_output_port(), servo.yaw_state_port)
+    diagram = builder.Build()
+    context = diagram.CreateDefaultContext()
+    servo.set_command(servo.GetMyMutableContextFromRoot(context), 0.15, 0.05)
+    # The arm starts at rest where its encoder reads 0: truly at ψ = δ.
+    plant.GetMyMutableContextFromRoot(context).SetContinuousState([offset, 0.0])
+    simulator = Simulator(diagram, context)
+    psi_max = 0.0
+    for t in np.arange(0.01, 0.5, 0.01):
+        simulator.AdvanceTo(t)
+        psi_max = max(psi_max, plant.get_output_port().Eval(
+            plant.GetMyContextFromRoot(context))[0])
+    simulator.AdvanceTo(0.6)  # 0.25 s after the move
+    psi, psi_dot = plant.get_output_port().Eval(plant.GetMyContextFromRoot(context))
+    assert psi == pytest.approx(0.15 + offset, abs=2e-4)
+    assert abs(psi_dot) < 5e-3
+    assert psi_max < 0.15 + offset + 0.015  # PD without feedforward: under 10 % overshoot
+
+
+def test_refuses_a_zero_move_time():
+    with pytest.raises(ValueError):
+        YawServo(kp=1.0, kv=1.0, encoder_offset=0.0, move_time=0.0)
