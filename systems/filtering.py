@@ -18,8 +18,11 @@ the API of `systems.learning` (``first_command``, ``observe``, ``next_command``,
   process_std² I per throw). An innovation beyond ``gate`` (default 4) standard
   deviations (a chi-square gate; 4 rather than 3 so that chance restarts are rare, about
   6e-5 a throw) restarts the filter at z_n, so far from the target it takes fixed-model
-  steps and it averages only once the readings agree within the noise (the
-  pseudo-measurements are biased by (1 - J/Ĵ)(c_n - c*) when Ĵ ≠ J). The next command is
+  steps and it averages only once the readings agree within the noise; so does a drift,
+  the normalised innovations w_i since the last restart adding up to |Σ w_i|/√k >
+  ``drift_gate`` (default 2.5) with k ≥ 2: the pseudo-measurements are biased by
+  (1 - J/Ĵ)(c_n - c*) when Ĵ ≠ J, so their innovations keep one sign while c_n creeps
+  toward c*. The next command is
   the estimate ĉ*; ``miss_estimate(c)`` gives the predicted true miss Ĵ(c - ĉ*) and its
   standard deviation sqrt(diag(Ĵ P Ĵᵀ)), which the "filtered" stop rule uses.
 
@@ -123,13 +126,15 @@ class KalmanLearner:
     name = "kalman"
 
     def __init__(self, model: TaskModel, p_d: Any, *, sigma: float, process_std: float = 0.0,
-                 gate: Optional[float] = 4.0) -> None:
+                 gate: Optional[float] = 4.0, drift_gate: Optional[float] = 2.5) -> None:
         self.model = model
         self.p_d = _vec(p_d)
         self.m = self.p_d.size
         if sigma < 0 or process_std < 0:
             raise ValueError("sigma and process_std must be non-negative")
         self.sigma, self.process_std, self.gate = float(sigma), float(process_std), gate
+        self.drift_gate = drift_gate
+        self._drift: list[np.ndarray] = []  # normalised innovations since the last restart
         self.x: Optional[np.ndarray] = None  # the estimate of c*
         self.P: Optional[np.ndarray] = None  # its covariance (None: nothing measured yet)
         self.restarts = 0
@@ -138,7 +143,7 @@ class KalmanLearner:
         self.delta = None
 
     def first_command(self) -> np.ndarray:
-        self.x, self.P, self.restarts = None, None, 0
+        self.x, self.P, self.restarts, self._drift = None, None, 0, []
         self.last_rule = "model"
         return _vec(self.model.S_hat_inv(self.p_d))
 
@@ -149,15 +154,22 @@ class KalmanLearner:
         H = np.linalg.inv(np.atleast_2d(self.model.J_hat(c)))
         R = self.sigma ** 2 * (H @ H.T)
         if self.P is None:
-            self.x, self.P = z, R
+            self.x, self.P, self._drift = z, R, []
             return
         P = self.P + self.process_std ** 2 * np.eye(self.m)
         v, Sv = z - self.x, P + R
         if not np.any(Sv):  # no noise at all: the reading is the truth
             self.x, self.P = z, R
             return
-        if self.gate is not None and float(v @ np.linalg.solve(Sv, v)) > self.gate ** 2 * self.m:
-            self.x, self.P = z, R  # the readings disagree beyond the noise: start again here
+        w = np.linalg.solve(np.linalg.cholesky(Sv), v)  # the innovation in standard deviations
+        self._drift.append(w)
+        drift = np.abs(np.sum(self._drift, axis=0)) / math.sqrt(len(self._drift))
+        if ((self.gate is not None and float(w @ w) > self.gate ** 2 * self.m)
+                or (self.drift_gate is not None and len(self._drift) >= 2
+                    and float(np.max(drift)) > self.drift_gate)):
+            # The readings disagree beyond the noise, or keep pointing the same way (the
+            # pseudo-measurements' bias (1 - J/Ĵ)(c - c*) when Ĵ ≠ J): start again here.
+            self.x, self.P, self._drift = z, R, []
             self.restarts += 1
             return
         K = P @ np.linalg.inv(Sv)

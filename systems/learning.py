@@ -23,8 +23,9 @@ luck: a throw whose true miss is t reads t + σν. The "filtered" rule estimates
 the last command c_n from the last readings that lie near it, each moved to c_n along
 the model slope, ê_n = mean_i (e_i + Ĵ(c_n)(c_n − c_i)) over k readings, with standard
 deviation σ/√k, and stops when |ê_n| + z σ/√k ≤ tolerance (z = 1.645: a one-sided 95 %
-bound); a learner with its own estimate (``miss_estimate(c) -> (mean, std)``, e.g.
-`systems.filtering.KalmanLearner`) is asked instead. With σ = 0 it is the "first" rule.
+bound); with ``use_learner`` a learner with its own estimate (``miss_estimate(c) -> (mean,
+std)``, e.g. `systems.filtering.KalmanLearner`) is asked instead. With σ = 0 it is the
+"first" rule.
 "not_converging" (``stall_window`` > 0): the error norm has not improved on the best
 one before the last ``stall_window`` readings by the factor ``stall_factor`` and all of
 them exceed ``stall_floor`` tolerances -- an oscillation bounded by S's curvature, or a
@@ -411,10 +412,11 @@ class StopRule:
 
     kind "first": the newest reading within tolerance. "consecutive": the last ``count``
     measured readings all within tolerance (a failed attempt in between breaks the run).
-    "filtered": |ê_n| + z·std ≤ tolerance, ê_n and std from the learner's
-    ``miss_estimate(c_n)`` if it has one, else from the last (up to ``window``) readings whose
-    commands are near c_n (|Ĵ(c_n)(c_n − c_i)| ≤ tolerance), moved to c_n along Ĵ, with
-    std = sigma/√k; ``sigma`` is the camera noise the robot assumes [m] (0: the last reading
+    "filtered": |ê_n| + z·std ≤ tolerance, ê_n and std from the last (up to ``window``)
+    readings whose commands are near c_n (|Ĵ(c_n)(c_n − c_i)| ≤ tolerance), moved to c_n
+    along Ĵ, with std = sigma/√k -- or, with ``use_learner``, from the learner's own
+    ``miss_estimate(c_n)`` if it has one (the Kalman learner's; it trusts Ĵ, so it is
+    overconfident when Ĵ ≠ J); ``sigma`` is the camera noise the robot assumes [m] (0: the last reading
     only, i.e. the "first" rule).
     """
 
@@ -423,6 +425,7 @@ class StopRule:
     sigma: float = 0.0
     z: float = 1.645
     window: int = 6
+    use_learner: bool = False
 
     def __post_init__(self) -> None:
         if self.kind not in STOP_RULES:
@@ -463,7 +466,7 @@ def declares_success(rule: StopRule, history: Sequence[ThrowRecord], tolerance: 
         return (len(tail) == rule.count
                 and all(r.e is not None and r.error_norm <= tolerance for r in tail))
     # "filtered"
-    estimate = getattr(learner, "miss_estimate", None)
+    estimate = getattr(learner, "miss_estimate", None) if rule.use_learner else None
     if estimate is not None:
         mean, std = estimate(last.c)
         mean, std = _vec(mean), _vec(std)

@@ -8,7 +8,7 @@ import pytest
 
 from systems.filtering import (GainLearner, KalmanLearner, StochasticLearner, gain_eigenvalue,
                                steady_state_rms)
-from systems.learning import (FixedModelLearner, LinearModel, Outcome, StopRule,
+from systems.learning import (FixedModelLearner, LinearModel, Outcome, StopRule, ThrowRecord,
                               declares_success, first_declared, run_session, stop_rule_of)
 
 C_STAR = 0.3  # the zero-error command of the analytic linear S [s]
@@ -82,7 +82,9 @@ def test_stochastic_and_kalman_average_the_noise_away():
         true = []
         run_session(linear_S(1.0, sigma, 7, true), learner, tolerance=0.0, max_throws=n,
                     divergence_window=0)
-        assert math.sqrt(np.mean(np.square(true[500:]))) < 0.1 * sigma, learner.name
+        # 0.1σ for the 1/k gain; the Kalman filter's drift gate, tested at every throw,
+        # restarts it now and then by chance (about 0.11σ here): 0.2σ, against σ for g = 1.
+        assert math.sqrt(np.mean(np.square(true[500:]))) < 0.2 * sigma, learner.name
 
 
 def test_kalman_noise_free_is_fixed_model_and_its_variance_falls_as_1_over_k():
@@ -158,8 +160,6 @@ def test_filtered_without_noise_is_first_and_a_miss_breaks_a_run():
 
 def test_filtered_moves_readings_along_the_model_slope():
     """Readings at other commands count after moving them by Ĵ (c_n − c_i); far ones not."""
-    from systems.learning import ThrowRecord
-
     def rec(n, c, e):
         return ThrowRecord(n, np.array([c]), np.array([e]), np.array([e]), None, "ok", "fixed",
                            abs(e))
@@ -167,13 +167,47 @@ def test_filtered_moves_readings_along_the_model_slope():
     rule = StopRule("filtered", sigma=0.01, window=6)
     # moved to c_n = 0.1: 0.03 + 2 (0.1 − 0.095) = 0.04, far: 0.5 + 2 (0.1 − 0.3) = 0.1 > tol
     far, near, last = rec(0, 0.3, 0.5), rec(1, 0.095, 0.03), rec(2, 0.1, -0.04)
-    # mean(0.04, −0.04) = 0, + 1.645 · 0.01/√2 = 1.16 cm ≤ 2 cm; the far reading stops the look-back
+    # mean(0.04, −0.04) = 0, + 1.645 · 0.01/√2 = 1.16 cm ≤ 2 cm; the far reading ends the
+    # look-back
     assert declares_success(rule, [far, near, last], 0.02, L)
     assert not declares_success(rule, [far, last], 0.02, L)  # one reading: 4 cm + 1.6 cm
 
 
+def test_filtered_can_ask_the_kalman_learner():
+    K = KalmanLearner(LinearModel([[1.0]], [0.0]), [0.0], sigma=0.01)
+    K.first_command()
+    history = []
+    for n, e in enumerate((0.012, 0.004, -0.006, 0.002)):
+        c = K.next_command() if n else np.array([0.0])
+        K.observe(c, [e])
+        history.append(ThrowRecord(n, c, np.array([e]), np.array([e]), None, "ok", "kalman",
+                                   abs(e)))
+    mean, std = K.miss_estimate(history[-1].c)
+    own = StopRule("filtered", sigma=0.01, use_learner=True)
+    assert std[0] == pytest.approx(0.01 / 2)  # four readings in agreement
+    assert declares_success(own, history, 0.02, K) == bool(abs(mean[0]) + 1.645 * std[0] <= 0.02)
+    assert declares_success(own, history, abs(mean[0]) + 1.645 * std[0] + 1e-9, K)
+    assert not declares_success(own, history, abs(mean[0]) + 1.645 * std[0] - 1e-9, K)
+
+
+def test_kalman_restarts_on_a_drift():
+    """Ĵ = 3 J: the pseudo-measurements lag; the drift gate restarts the filter, so the
+    true miss keeps falling like the fixed-model learner's instead of stalling."""
+    rms = {}
+    for gate in (None, 2.5):
+        true = []
+        L = KalmanLearner(model(3.0), [0.0], sigma=0.01, drift_gate=gate)
+        run_session(linear_S(1.0, 0.01, 5, true), L, tolerance=0.0, max_throws=60,
+                    divergence_window=0)
+        rms[gate] = math.sqrt(np.mean(np.square(true[30:])))
+        if gate:
+            assert L.restarts > 0
+    assert rms[2.5] < 0.7 * rms[None]
+
+
 def test_replay_agrees_with_the_session():
-    for rule in ("first", "consecutive", StopRule("filtered", sigma=0.01)):
+    for rule in ("first", "consecutive", StopRule("filtered", sigma=0.01),
+                 StopRule("filtered", sigma=0.01, use_learner=True)):
         for seed in range(5):
             make = lambda: KalmanLearner(model(), [0.0], sigma=0.01)  # noqa: E731
             live = run_session(linear_S(1.0, 0.01, seed), make(), tolerance=0.02,
@@ -187,8 +221,8 @@ def test_replay_agrees_with_the_session():
 # Not converging
 # ---------------------------------------------------------------------------------------
 def oscillating_S(c):
-    """p = A tanh(k (c − c*)): J = A k = 3 at c*, so with Ĵ = 1, 1 − J/Ĵ = −2 < −1, and the
-    fixed-model iteration settles into a ±26 cm two-cycle bounded by the curvature."""
+    """p = A tanh(k (c − c*)): J = A k = 3 at c*, so with Ĵ = 1, 1 − J/Ĵ = −2 < −1, and
+    the fixed-model iteration settles into a ±26 cm two-cycle bounded by the curvature."""
     return np.array([0.3 * math.tanh(10.0 * (float(c[0]) - 0.1))])
 
 
