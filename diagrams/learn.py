@@ -48,7 +48,7 @@ def learn(task: ThrowTask, method, *, max_throws: int = 12, tolerance: float = T
           seed: int = 0,
           on_throw: Optional[Callable[[ThrowRecord, ThrowResult], None]] = None,
           throws: Optional[list] = None, stop_rule="first", stall_window: int = 0,
-          **learner_options) -> Session:
+          divergence_window: int = 3, **learner_options) -> Session:
     """Runs a learner on S(c); throw n uses camera seed `seed + n`.
 
     ``method`` is one of METHODS -- "fixed", "refined", or the filtering learners of
@@ -56,10 +56,10 @@ def learn(task: ThrowTask, method, *, max_throws: int = 12, tolerance: float = T
     session's) and "kalman" (its ``sigma`` defaults to the scenario's camera noise) -- built
     from the task's model with ``learner_options``, or a learner object of one's own.
     ``stop_rule`` (a systems.learning.StopRule or one of STOP_RULES; "filtered" assumes the
-    scenario's camera noise) and ``stall_window`` (the "not_converging" rule, 0: off) go to
-    run_session. ``on_throw(record, result)`` is
-    called as each throw lands. ``throws`` may be a list the caller owns, so the throws made
-    so far survive a KeyboardInterrupt.
+    scenario's camera noise), ``stall_window`` (the "not_converging" rule, 0: off) and
+    ``divergence_window`` (the "diverged" rule, 0: off) go to run_session.
+    ``on_throw(record, result)`` is called as each throw lands. ``throws`` may be a list the
+    caller owns, so the throws made so far survive a KeyboardInterrupt.
     """
     check_seeds(seed, max_throws)
     if isinstance(method, str):
@@ -86,6 +86,6 @@ def learn(task: ThrowTask, method, *, max_throws: int = 12, tolerance: float = T
                                       if stop_rule == "filtered" else {}))
     result = run_session(
         S, learner, tolerance=tolerance, max_throws=max_throws, stop_rule=rule,
-        stall_window=stall_window,
+        stall_window=stall_window, divergence_window=divergence_window,
         on_throw=None if on_throw is None else (lambda record: on_throw(record, throws[-1])))
     return Session(method=method, result=result, throws=throws)
