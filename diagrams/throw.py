@@ -48,7 +48,8 @@ def _parse_args(argv):
     parser.add_argument("--meshcat-host", default="localhost",
                         help="the address Meshcat listens on (default localhost only; '*': all)")
     parser.add_argument("--html", metavar="FILE.html", help="save a standalone Meshcat replay")
-    parser.add_argument("--learn", choices=["fixed", "refined", "fixed_gain", "stochastic", "kalman"],
+    parser.add_argument("--learn",
+                        choices=["fixed", "refined", "fixed_gain", "stochastic", "kalman"],
                         help="learn the task: fixed-model (Eq. 6-9), refined-model (Eq. 16-21), "
                              "or a filtering learner of systems/filtering.py")
     parser.add_argument("--throws", type=int_in(1, MAX_THROWS), default=None,
