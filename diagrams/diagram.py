@@ -6,6 +6,12 @@ detector, the camera's noise and the plate monitor, with loggers of the arm, the
 trajectory and the servo's torque. ``build_flight_diagram(scenario)`` is the fast path's
 second half: the ball's flight alone, with the same drag, camera noise and plate monitor.
 ``write_graphviz`` exports a diagram.
+
+The m = 2 robot (``target.commands: 2``) adds the yaw servo on the arm's turntable (the arm's
+state split into the shoulder's [θ, θ̇] and the yaw's [ψ, ψ̇] by selector gains, the two
+torques multiplexed into the arm's actuation), the ball's state turned into the swing plane
+for the release detector, and a second camera noise source for the hit's lateral reading,
+in both diagrams. The m = 1 diagram has none of these.
 """
 
 from __future__ import annotations
@@ -19,7 +25,7 @@ import subprocess
 from pydrake.common import RandomDistribution
 from pydrake.geometry import Meshcat, MeshcatVisualizer, MeshcatVisualizerParams
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import LogVectorOutput, RandomSource
+from pydrake.systems.primitives import LogVectorOutput, MatrixGain, Multiplexer, RandomSource
 
 from diagrams.robot import FlightPlant, RobotPlant, add_flight_plant, add_robot_plant
 from diagrams.scenario import Scenario
@@ -29,7 +35,9 @@ from systems.motor import make_motor
 from systems.plate_monitor import PlateImpactMonitor
 from systems.release_detector import ReleaseDetector
 from systems.swing import END_ANGLE, START_ANGLE
+from systems.swing_plane import BallInSwingPlane
 from systems.trajectory import QuinticTrajectory
+from systems.yaw_servo import YawServo
 
 LOG_PERIOD = 1e-3  # the arm's and the desired trajectory's loggers [s]
 
@@ -51,6 +59,44 @@ class ThrowDiagram:
     drag: QuadraticDrag | None = None
     meshcat_visualizer: object = None
     ball_log: object = None  # VectorLogSink of the ball's state, only with a Meshcat (a replay)
+    yaw_servo: YawServo | None = None  # m = 2 only
+    lateral_noise: RandomSource | None = None  # m = 2 only: the lateral reading's unit Gaussian
+    yaw_log: object = None  # m = 2 only: VectorLogSink of the yaw's true [ψ, ψ̇]
+
+
+def _add_drag(builder, scenario: Scenario, plant, ball, ball_body, radius):
+    truth = scenario.truth
+    drag = builder.AddNamedSystem("drag", QuadraticDrag(
+        body_index=ball_body.index(), air_density=truth.air_density,
+        drag_coefficient=truth.drag_coefficient, radius=radius,
+        period=scenario.simulation.sample_period, wind=[0.0, truth.wind_y, 0.0]))
+    builder.Connect(plant.get_state_output_port(ball), drag.ball_state_port)
+    builder.Connect(drag.spatial_forces_port, plant.get_applied_spatial_force_input_port())
+    return drag
+
+
+def _add_monitor(builder, scenario: Scenario, plant, ball, ball_body, plate_body, radius):
+    """The plate monitor and its camera noise sources (the lateral one only for m = 2)."""
+    truth, sim = scenario.truth, scenario.simulation
+    lateral = scenario.target.commands == 2
+    # One unit Gaussian per throw: the interval is longer than any throw, and the seed of the
+    # noise source's random context picks the sample.
+    noise = builder.AddNamedSystem("camera_noise", RandomSource(
+        RandomDistribution.kGaussian, 1, 1e3))
+    monitor = builder.AddNamedSystem("plate_monitor", PlateImpactMonitor(
+        ball_body=ball_body.index(), plate_body=plate_body.index(),
+        plate_face_x=scenario.target.plate_x, ball_radius=radius,
+        camera_sigma=truth.camera_noise_sigma, period=sim.sample_period,
+        lateral_sigma=truth.camera_noise_sigma if lateral else None))
+    builder.Connect(plant.get_contact_results_output_port(), monitor.contact_results_port)
+    builder.Connect(plant.get_state_output_port(ball), monitor.ball_state_port)
+    builder.Connect(noise.get_output_port(0), monitor.camera_noise_port)
+    lateral_noise = None
+    if lateral:
+        lateral_noise = builder.AddNamedSystem("lateral_noise", RandomSource(
+            RandomDistribution.kGaussian, 1, 1e3))
+        builder.Connect(lateral_noise.get_output_port(0), monitor.lateral_noise_port)
+    return noise, monitor, lateral_noise
 
 
 def build_diagram(scenario: Scenario, *, meshcat: Meshcat | None = None) -> ThrowDiagram:
@@ -60,49 +106,68 @@ def build_diagram(scenario: Scenario, *, meshcat: Meshcat | None = None) -> Thro
     robot = add_robot_plant(builder, scenario)
     plant, arm, ball = robot.plant, robot.arm, robot.ball
 
+    yaw_servo = yaw_log = None
+    ball_state = plant.get_state_output_port(ball)
+    if robot.yaw is None:
+        arm_state = plant.get_state_output_port(arm)
+        shoulder_actuation = plant.get_actuation_input_port(arm)
+    else:
+        shoulder_sel = builder.AddNamedSystem("shoulder_state", MatrixGain(
+            plant.MakeStateSelectorMatrix([robot.shoulder.index()])))
+        yaw_sel = builder.AddNamedSystem("yaw_state", MatrixGain(
+            plant.MakeStateSelectorMatrix([robot.yaw.index()])))
+        for selector in (shoulder_sel, yaw_sel):
+            builder.Connect(plant.get_state_output_port(), selector.get_input_port())
+        arm_state = shoulder_sel.get_output_port()
+        yaw_servo = builder.AddNamedSystem("yaw_servo", YawServo(
+            kp=scenario.servo.yaw_kp, kv=scenario.servo.yaw_kv,
+            encoder_offset=truth.yaw_encoder_offset, move_time=scenario.servo.yaw_move_time,
+            period=scenario.servo.period))
+        builder.Connect(yaw_sel.get_output_port(), yaw_servo.yaw_state_port)
+        actuation = builder.AddNamedSystem("actuation", Multiplexer([1, 1]))
+        starts = {name: plant.GetJointActuatorByName(name, arm).input_start()
+                  for name in ("shoulder", "yaw")}
+        if sorted(starts.values()) != [0, 1]:
+            raise RuntimeError(f"the yawing arm's actuators are not its only ones: {starts}")
+        builder.Connect(yaw_servo.torque_port, actuation.get_input_port(starts["yaw"]))
+        builder.Connect(actuation.get_output_port(), plant.get_actuation_input_port(arm))
+        shoulder_actuation = actuation.get_input_port(starts["shoulder"])
+        in_plane = builder.AddNamedSystem("ball_in_swing_plane", BallInSwingPlane())
+        builder.Connect(plant.get_state_output_port(ball), in_plane.ball_state_port)
+        builder.Connect(yaw_sel.get_output_port(), in_plane.yaw_state_port)
+        ball_state = in_plane.output_port
+        yaw_log = LogVectorOutput(yaw_sel.get_output_port(), builder, LOG_PERIOD)
+        yaw_log.set_name("yaw_log")
+
     trajectory = builder.AddNamedSystem(
         "trajectory", QuinticTrajectory(start_angle=START_ANGLE, end_angle=END_ANGLE))
     controller = builder.AddNamedSystem("controller", PdFeedforwardController(
         kp=scenario.servo.kp, kv=scenario.servo.kv, inertia_hat=scenario.model.link_inertia,
         period=scenario.servo.period))
-    builder.Connect(plant.get_state_output_port(arm), controller.arm_state_port)
+    builder.Connect(arm_state, controller.arm_state_port)
     builder.Connect(trajectory.desired_state_port, controller.desired_state_port)
     builder.Connect(trajectory.desired_acceleration_port, controller.desired_acceleration_port)
     motor = builder.AddSystem(make_motor(stall_torque=truth.torque_limit,
                                          no_load_speed=truth.motor_no_load_speed))
     builder.Connect(controller.torque_port, motor.GetInputPort("torque_command"))
-    builder.Connect(plant.get_state_output_port(arm), motor.GetInputPort("arm_state"))
-    builder.Connect(motor.GetOutputPort("torque"), plant.get_actuation_input_port(arm))
+    builder.Connect(arm_state, motor.GetInputPort("arm_state"))
+    builder.Connect(motor.GetOutputPort("torque"), shoulder_actuation)
 
     drag = None
     if truth.drag:
-        drag = builder.AddNamedSystem("drag", QuadraticDrag(
-            body_index=robot.ball_body.index(), air_density=truth.air_density,
-            drag_coefficient=truth.drag_coefficient, radius=robot.ball_radius,
-            period=sim.sample_period))
-        builder.Connect(plant.get_state_output_port(ball), drag.ball_state_port)
-        builder.Connect(drag.spatial_forces_port, plant.get_applied_spatial_force_input_port())
+        drag = _add_drag(builder, scenario, plant, ball, robot.ball_body, robot.ball_radius)
 
     release = builder.AddNamedSystem("release_detector", ReleaseDetector(
         ball_body=robot.ball_body.index(), link_body=robot.link_body.index(),
         seat_in_link=robot.seat_in_link, period=sim.sample_period))
     builder.Connect(plant.get_contact_results_output_port(), release.contact_results_port)
-    builder.Connect(plant.get_state_output_port(arm), release.arm_state_port)
-    builder.Connect(plant.get_state_output_port(ball), release.ball_state_port)
+    builder.Connect(arm_state, release.arm_state_port)
+    builder.Connect(ball_state, release.ball_state_port)
 
-    # One unit Gaussian per throw: the interval is longer than any throw, and the seed of the
-    # noise source's random context picks the sample.
-    noise = builder.AddNamedSystem("camera_noise", RandomSource(
-        RandomDistribution.kGaussian, 1, 1e3))
-    monitor = builder.AddNamedSystem("plate_monitor", PlateImpactMonitor(
-        ball_body=robot.ball_body.index(), plate_body=robot.plate_body.index(),
-        plate_face_x=scenario.target.plate_x, ball_radius=robot.ball_radius,
-        camera_sigma=truth.camera_noise_sigma, period=sim.sample_period))
-    builder.Connect(plant.get_contact_results_output_port(), monitor.contact_results_port)
-    builder.Connect(plant.get_state_output_port(ball), monitor.ball_state_port)
-    builder.Connect(noise.get_output_port(0), monitor.camera_noise_port)
+    noise, monitor, lateral_noise = _add_monitor(
+        builder, scenario, plant, ball, robot.ball_body, robot.plate_body, robot.ball_radius)
 
-    arm_log = LogVectorOutput(plant.get_state_output_port(arm), builder, LOG_PERIOD)
+    arm_log = LogVectorOutput(arm_state, builder, LOG_PERIOD)
     arm_log.set_name("arm_log")
     desired_log = LogVectorOutput(trajectory.desired_state_port, builder, LOG_PERIOD)
     desired_log.set_name("desired_log")
@@ -122,7 +187,8 @@ def build_diagram(scenario: Scenario, *, meshcat: Meshcat | None = None) -> Thro
                         controller=controller, release=release, camera_noise=noise,
                         monitor=monitor, arm_log=arm_log, desired_log=desired_log,
                         torque_log=torque_log, drag=drag, meshcat_visualizer=visualizer,
-                        ball_log=ball_log)
+                        ball_log=ball_log, yaw_servo=yaw_servo, lateral_noise=lateral_noise,
+                        yaw_log=yaw_log)
 
 
 @dataclasses.dataclass
@@ -134,6 +200,7 @@ class FlightDiagram:
     drag: QuadraticDrag | None
     camera_noise: RandomSource
     monitor: PlateImpactMonitor
+    lateral_noise: RandomSource | None = None  # m = 2 only
 
 
 def build_flight_diagram(scenario: Scenario) -> FlightDiagram:
@@ -148,25 +215,13 @@ def build_flight_diagram(scenario: Scenario) -> FlightDiagram:
     plant, ball = flight.plant, flight.ball
     drag = None
     if truth.drag:
-        drag = builder.AddNamedSystem("drag", QuadraticDrag(
-            body_index=flight.ball_body.index(), air_density=truth.air_density,
-            drag_coefficient=truth.drag_coefficient, radius=flight.ball_radius,
-            period=sim.sample_period))
-        builder.Connect(plant.get_state_output_port(ball), drag.ball_state_port)
-        builder.Connect(drag.spatial_forces_port, plant.get_applied_spatial_force_input_port())
-    noise = builder.AddNamedSystem("camera_noise", RandomSource(
-        RandomDistribution.kGaussian, 1, 1e3))
-    monitor = builder.AddNamedSystem("plate_monitor", PlateImpactMonitor(
-        ball_body=flight.ball_body.index(), plate_body=flight.plate_body.index(),
-        plate_face_x=scenario.target.plate_x, ball_radius=flight.ball_radius,
-        camera_sigma=truth.camera_noise_sigma, period=sim.sample_period))
-    builder.Connect(plant.get_contact_results_output_port(), monitor.contact_results_port)
-    builder.Connect(plant.get_state_output_port(ball), monitor.ball_state_port)
-    builder.Connect(noise.get_output_port(0), monitor.camera_noise_port)
+        drag = _add_drag(builder, scenario, plant, ball, flight.ball_body, flight.ball_radius)
+    noise, monitor, lateral_noise = _add_monitor(
+        builder, scenario, plant, ball, flight.ball_body, flight.plate_body, flight.ball_radius)
     diagram = builder.Build()
     diagram.set_name("ball_flight")
     return FlightDiagram(diagram=diagram, flight=flight, drag=drag, camera_noise=noise,
-                         monitor=monitor)
+                         monitor=monitor, lateral_noise=lateral_noise)
 
 
 _EDGE = re.compile(r"^(s\w+):([uy]\d+):e -> (s\w+):([uy]\d+):w$", re.M)

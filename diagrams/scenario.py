@@ -39,7 +39,8 @@ class Truth:
     drag: bool  # quadratic air drag on the ball
     drag_coefficient: float  # Cd; 0.47 is a smooth sphere
     air_density: float  # [kg/m³]
-    camera_noise_sigma: float  # σ of the camera's reading of the hit height [m]
+    camera_noise_sigma: float  # σ of the camera's reading of the hit height (and, m = 2, lateral) [m]
+    wind_y: float  # a steady cross-wind along +y; the drag acts on the velocity relative to it [m/s]
     # The base's yaw joint (the m = 2 robot only, target.commands: 2):
     yaw_inertia: float  # the turntable about the vertical axis, the arm's link aside [kg m²]
     yaw_torque_limit: float  # the yaw motor's saturation [N m]
@@ -122,6 +123,7 @@ RANGES = {
     "truth.drag_coefficient": (0.0, 2.0, ""),
     "truth.air_density": (0.0, 5.0, "kg/m³"),
     "truth.camera_noise_sigma": (0.0, 1.0, "m"),
+    "truth.wind_y": (-10.0, 10.0, "m/s"),
     "truth.yaw_inertia": (1e-4, 1.0, "kg m²"),
     "truth.yaw_torque_limit": (0.01, 1000.0, "N m"),
     "truth.yaw_encoder_offset": (-0.2, 0.2, "rad"),

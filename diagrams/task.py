@@ -8,6 +8,11 @@ passed to the task gets every throw as a JSON line as it lands.
 
 Names follow the memo: command c (the throw's duration, s), performance p (the hit height,
 m), error e = p − p_d.
+
+With ``target.commands: 2`` the task is the m = 2 one: commands (c, ψ), ψ the azimuth the yaw
+servo is to reach before the swing [rad], and performance p = (hit height, hit lateral
+position) [m]; its model is ``systems.ballistic_model_2d.ThrowModel2D``. The yaw moves after
+the settle (the fast path's cached settle is ψ-free) and the swing starts once it is held.
 """
 
 from __future__ import annotations
@@ -28,6 +33,7 @@ from diagrams.diagram import FlightDiagram, ThrowDiagram, build_diagram, build_f
 from diagrams.robot import set_initial_state
 from diagrams.scenario import Scenario, default_scenario
 from systems.ballistic_model import ThrowModel
+from systems.ballistic_model_2d import MAX_AZIMUTH, ThrowModel2D
 from systems.plate_monitor import Impact
 from systems.release_detector import Release
 
@@ -50,11 +56,17 @@ FLIGHT_INTEGRATOR = "runge_kutta3"
 FLIGHT_ACCURACY = 1e-6
 
 
-def model_of(scenario: Scenario) -> ThrowModel:
-    """The model Ŝ that the scenario's robot believes in."""
-    return ThrowModel(link_length=scenario.model.link_length,
-                      release_angle_deg=scenario.model.release_angle_deg,
-                      plate_x=scenario.target.plate_x)
+def model_of(scenario: Scenario) -> ThrowModel | ThrowModel2D:
+    """The model Ŝ that the scenario's robot believes in (ThrowModel2D when m = 2)."""
+    plane = ThrowModel(link_length=scenario.model.link_length,
+                       release_angle_deg=scenario.model.release_angle_deg,
+                       plate_x=scenario.target.plate_x)
+    return ThrowModel2D(plane) if scenario.target.commands == 2 else plane
+
+
+def lateral_seed(seed: int) -> int:
+    """The lateral camera's seed for a throw's seed: an independent 32-bit stream."""
+    return int(np.random.SeedSequence([int(seed), 1]).generate_state(1)[0])
 
 
 def finite_or_none(x) -> float | None:
@@ -78,6 +90,11 @@ class ThrowResult:
     release_flight_angle: float | None = None  # the ball's direction above horizontal [rad]
     flight_time: float | None = None  # release to impact [s]
     message: str = ""
+    # The m = 2 task only (None for m = 1):
+    azimuth: float | None = None  # ψ, the commanded azimuth [rad]
+    target_lateral: float | None = None  # [m]
+    hit_lateral: float | None = None  # the camera's lateral reading, with its own noise [m]
+    hit_lateral_true: float | None = None  # [m]
 
     @property
     def error(self) -> float | None:
@@ -85,9 +102,25 @@ class ThrowResult:
         return None if self.hit_height is None else self.hit_height - self.target_height
 
     @property
+    def lateral_error(self) -> float | None:
+        """The lateral component of e (m = 2)."""
+        if self.hit_lateral is None or self.target_lateral is None:
+            return None
+        return self.hit_lateral - self.target_lateral
+
+    @property
+    def commands(self) -> np.ndarray:
+        """The command vector: [c] (m = 1) or [c, ψ] (m = 2)."""
+        return np.array([self.command] if self.azimuth is None else [self.command, self.azimuth])
+
+    @property
     def p(self) -> np.ndarray | None:
         """The performance p as the learners read it (None unless the ball hit)."""
-        return None if self.hit_height is None else np.array([self.hit_height])
+        if self.hit_height is None:
+            return None
+        if self.target_lateral is None:
+            return np.array([self.hit_height])
+        return None if self.hit_lateral is None else np.array([self.hit_height, self.hit_lateral])
 
     def to_json(self) -> dict:
         def deg(x):
@@ -100,7 +133,12 @@ class ThrowResult:
                     release_time_ms=None if self.release_time is None else self.release_time * 1e3,
                     release_speed_mps=self.release_speed,
                     release_flight_angle_deg=deg(self.release_flight_angle),
-                    flight_time_s=self.flight_time, message=self.message)
+                    flight_time_s=self.flight_time, message=self.message,
+                    **({} if self.target_lateral is None else dict(
+                        azimuth_deg=deg(self.azimuth), hit_lateral_m=self.hit_lateral,
+                        hit_lateral_true_m=self.hit_lateral_true,
+                        target_lateral_m=self.target_lateral,
+                        lateral_error_m=self.lateral_error)))
 
 
 class ThrowLog:
@@ -168,6 +206,7 @@ class ThrowTask:
         # Draws the camera's unit Gaussian for a seed as the diagram's source does: its value
         # after the periodic update at t = 0 (the fast path starts after that update).
         self._noise_sampler = RandomSource(RandomDistribution.kGaussian, 1, 1e3)
+        self.m = self.scenario.target.commands
         self.last_ball_path = None  # with a Meshcat: the last simulated throw's ball path
 
     @property
@@ -178,14 +217,28 @@ class ThrowTask:
     @property
     def c0(self) -> float:
         """The inverse model's first command c₀ = Ŝ⁻¹(p_d) [s]; ValueError if out of reach."""
-        return float(self.model.S_hat_inv(self.scenario.target.height)[0])
+        return float(self.model.S_hat_inv(self.p_d)[0])
+
+    @property
+    def p_d(self) -> np.ndarray:
+        """The desired performance: [height] (m = 1) or [height, lateral] (m = 2) [m]."""
+        target = self.scenario.target
+        return np.array([target.height] if self.m == 1 else [target.height, target.lateral])
+
+    @property
+    def swing_start(self) -> float:
+        """When the swing starts [s]: after the settle, and for m = 2 the yaw's move and hold."""
+        sim, servo = self.scenario.simulation, self.scenario.servo
+        if self.m == 1:
+            return sim.settle_time
+        return sim.settle_time + servo.yaw_move_time + servo.yaw_hold_time
 
     def default_context(self):
         """A clone of the prepared Context every throw starts from."""
         return self._default_context.Clone()
 
-    def throw(self, c: float, *, seed: int = 0) -> ThrowResult:
-        """Simulates one throw with duration c [s]."""
+    def throw(self, c, *, seed: int = 0) -> ThrowResult:
+        """Simulates one throw with duration c [s] (m = 2: c = (duration [s], ψ [rad]))."""
         return self.simulate(c, seed=seed)[0]
 
     __call__ = throw
@@ -193,17 +246,30 @@ class ThrowTask:
     def simulate(self, c: float, *, seed: int = 0):
         """One throw: (ThrowResult, the throw diagram's Context at its end, or None if it was
         not simulated). On the fast path that Context ends at the hand-off, after the swing."""
-        c = float(np.asarray(c, dtype=float).reshape(-1)[0])
+        commands = np.asarray(c, dtype=float).reshape(-1)
+        c, psi = float(commands[0]), None
         target = self.scenario.target.height
+        extra = {}
+        if self.m == 2:
+            if len(commands) != 2:
+                raise ValueError(f"the m = 2 task takes commands (c, ψ), got {commands}")
+            psi = float(commands[1])
+            extra = dict(azimuth=psi, target_lateral=self.scenario.target.lateral)
         low, high = COMMAND_RANGE
+        refusal = None
         if not (low <= c <= high):
+            refusal = (f"the robot runs commands of {low * 1e3:g} ms to "
+                       f"{high * 1e3:g} ms, not {c * 1e3:g} ms")
+        elif psi is not None and not abs(psi) <= MAX_AZIMUTH:
+            refusal = (f"the robot yaws within ±{math.degrees(MAX_AZIMUTH):g}°, "
+                       f"not {math.degrees(psi):g}°")
+        if refusal is not None:
             result = ThrowResult(command=c, status="out_of_range", seed=seed, target_height=target,
-                                 message=f"the robot runs commands of {low * 1e3:g} ms to "
-                                         f"{high * 1e3:g} ms, not {c * 1e3:g} ms")
+                                 message=refusal, **extra)
             self._log(result)
             return result, None
         sim = self.scenario.simulation
-        t0 = sim.settle_time
+        t0 = self.swing_start
         end = t0 + c + sim.max_flight_time
         if self.fast:
             context = self._settled().Clone()
@@ -215,7 +281,11 @@ class ThrowTask:
             noise = self.parts.camera_noise
             noise.SetRandomContext(noise.GetMyMutableContextFromRoot(context),
                                    RandomGenerator(int(seed)))
-        self._set_command(context, c)
+            if self.parts.lateral_noise is not None:
+                lateral = self.parts.lateral_noise
+                lateral.SetRandomContext(lateral.GetMyMutableContextFromRoot(context),
+                                         RandomGenerator(lateral_seed(seed)))
+        self._set_command(context, c, psi)
         simulator = Simulator(self.diagram, context)
         simulator.Initialize()
         if self.meshcat is not None:
@@ -237,7 +307,7 @@ class ThrowTask:
             if not _is_arm_failure(e):
                 raise
             result = ThrowResult(command=c, status="arm_failure", seed=seed, target_height=target,
-                                 message=str(e).strip().splitlines()[0])
+                                 message=str(e).strip().splitlines()[0], **extra)
             self._log(result)
             return result, context
         finally:
@@ -246,13 +316,23 @@ class ThrowTask:
                 self.meshcat.PublishRecording()
                 self.last_ball_path = self.ball_path(context)
         result = self._result(context, c, seed, t0, message, flight_context)
+        if self.m == 2:
+            result.azimuth, result.target_lateral = psi, self.scenario.target.lateral
+            impact = self._impact(context, flight_context)
+            if impact["status"] == Impact.HIT:
+                result.hit_lateral = finite_or_none(impact["y_measured"])
+                result.hit_lateral_true = finite_or_none(impact["y_true"])
         self._log(result)
         return result, context
 
     # -- the fast path ----------------------------------------------------------------------
-    def _set_command(self, context, c: float) -> None:
-        p, t0 = self.parts, self.scenario.simulation.settle_time
+    def _set_command(self, context, c: float, psi: float | None = None) -> None:
+        p, t0 = self.parts, self.swing_start
         p.trajectory.set_command(p.trajectory.GetMyMutableContextFromRoot(context), c, t0)
+        if p.yaw_servo is not None:
+            p.yaw_servo.set_command(p.yaw_servo.GetMyMutableContextFromRoot(context),
+                                    0.0 if psi is None else psi,
+                                    self.scenario.simulation.settle_time)
         p.release.set_deadline(p.release.GetMyMutableContextFromRoot(context),
                                t0 + c + RELEASE_GRACE)
 
@@ -268,7 +348,10 @@ class ThrowTask:
             simulator.AdvanceTo(settle)
             # The loggers published at t = settle as this simulation ended; each throw's own
             # Simulator publishes there again as it starts, so keep only the earlier samples.
-            for sink in (self.parts.arm_log, self.parts.desired_log, self.parts.torque_log):
+            sinks = [self.parts.arm_log, self.parts.desired_log, self.parts.torque_log]
+            if self.parts.yaw_log is not None:
+                sinks.append(self.parts.yaw_log)
+            for sink in sinks:
                 log = sink.FindMutableLog(context)
                 times, data = log.sample_times().copy(), log.data().copy()
                 log.Clear()
@@ -278,13 +361,16 @@ class ThrowTask:
         return self._settled_context
 
     def _set_camera_noise(self, context, seed: int) -> None:
+        sources = [(self.parts.camera_noise, int(seed))]
+        if self.parts.lateral_noise is not None:
+            sources.append((self.parts.lateral_noise, lateral_seed(seed)))
         sampler = self._noise_sampler
-        sampler_context = sampler.CreateDefaultContext()
-        sampler.SetRandomContext(sampler_context, RandomGenerator(int(seed)))
-        Simulator(sampler, sampler_context).AdvanceTo(0.0)  # its update at t = 0
-        noise = self.parts.camera_noise
-        noise.GetMyMutableContextFromRoot(context).get_mutable_discrete_state(0).SetFromVector(
-            sampler_context.get_discrete_state(0).CopyToVector())
+        for noise, noise_seed in sources:
+            sampler_context = sampler.CreateDefaultContext()
+            sampler.SetRandomContext(sampler_context, RandomGenerator(noise_seed))
+            Simulator(sampler, sampler_context).AdvanceTo(0.0)  # its update at t = 0
+            noise.GetMyMutableContextFromRoot(context).get_mutable_discrete_state(
+                0).SetFromVector(sampler_context.get_discrete_state(0).CopyToVector())
 
     def _advance_to_handoff(self, simulator, handoff: float, end: float) -> str | None:
         """Steps the throw diagram to the hand-off: the swing over and the release final.
@@ -332,7 +418,10 @@ class ThrowTask:
         f.plant.SetPositionsAndVelocities(
             flight_plant_context, f.ball,
             robot.plant.GetPositionsAndVelocities(plant_context, robot.ball))
-        for mine, theirs in [(flight.monitor, p.monitor), (flight.camera_noise, p.camera_noise)]:
+        pairs = [(flight.monitor, p.monitor), (flight.camera_noise, p.camera_noise)]
+        if p.lateral_noise is not None:
+            pairs.append((flight.lateral_noise, p.lateral_noise))
+        for mine, theirs in pairs:
             mine.GetMyMutableContextFromRoot(fc).get_mutable_discrete_state(0).SetFromVector(
                 theirs.GetMyContextFromRoot(context).get_discrete_state(0).CopyToVector())
         if flight.drag is not None:
@@ -354,13 +443,16 @@ class ThrowTask:
         if self.log is not None:
             self.log.write(dict(scenario=self.scenario.name, **result.to_json()))
 
-    def _result(self, context, c, seed, t0, message, flight_context=None) -> ThrowResult:
+    def _impact(self, context, flight_context=None) -> dict:
         p = self.parts
         if flight_context is None:
-            impact = p.monitor.read(p.monitor.GetMyContextFromRoot(context))
-        else:
-            monitor = self._flight.monitor
-            impact = monitor.read(monitor.GetMyContextFromRoot(flight_context))
+            return p.monitor.read(p.monitor.GetMyContextFromRoot(context))
+        monitor = self._flight.monitor
+        return monitor.read(monitor.GetMyContextFromRoot(flight_context))
+
+    def _result(self, context, c, seed, t0, message, flight_context=None) -> ThrowResult:
+        p = self.parts
+        impact = self._impact(context, flight_context)
         release = p.release.read(p.release.GetMyContextFromRoot(context))
         result = ThrowResult(command=c, status="hit", seed=seed,
                              target_height=self.scenario.target.height, message=message)
@@ -388,9 +480,8 @@ class ThrowTask:
 
     def tracking_error(self, context) -> float:
         """The largest |θ − θd| over the logged throw [rad] (inf if θ was not finite)."""
-        plant = self.parts.robot.plant
-        q_end = plant.get_state_output_port(self.parts.robot.arm).Eval(
-            plant.GetMyContextFromRoot(context))[0]
+        robot = self.parts.robot
+        q_end = robot.shoulder.get_angle(robot.plant.GetMyContextFromRoot(context))
         if not math.isfinite(q_end):
             return math.inf
         (_, q, _), (_, qd, _) = self.arm_logs(context)

@@ -10,14 +10,18 @@ from pydrake.systems.framework import LeafSystem
 
 
 def drag_force(v: np.ndarray, *, air_density: float, drag_coefficient: float,
-               radius: float) -> np.ndarray:
-    """F = −½·ρ·Cd·A·|v|·v, with A = π r² the ball's frontal area [N]."""
+               radius: float, wind=None) -> np.ndarray:
+    """F = −½·ρ·Cd·A·|u|·u, u = v − w the velocity relative to the air (w the wind), with
+    A = π r² the ball's frontal area [N]."""
     area = np.pi * radius**2
-    return -0.5 * air_density * drag_coefficient * area * np.linalg.norm(v) * np.asarray(v)
+    u = np.asarray(v) if wind is None or not np.any(wind) else np.asarray(v) - np.asarray(wind)
+    return -0.5 * air_density * drag_coefficient * area * np.linalg.norm(u) * u
 
 
 class QuadraticDrag(LeafSystem):
-    """Air drag on the ball, F = −½ρ·Cd·A·|v|·v at its centre of mass.
+    """Air drag on the ball, F = −½ρ·Cd·A·|u|·u at its centre of mass, u = v − w its velocity
+    relative to the air, which moves at the steady wind w (zero: still air, and then
+    exactly the force of u = v).
 
     The force is recomputed every ``period`` seconds from the ball's velocity and held in
     between. Over 1 ms the ball's speed changes by about 1 %, so the hold is far finer
@@ -36,7 +40,7 @@ class QuadraticDrag(LeafSystem):
     """
 
     def __init__(self, *, body_index, air_density: float = 1.2, drag_coefficient: float = 0.47,
-                 radius: float = 0.02, period: float = 1e-3):
+                 radius: float = 0.02, period: float = 1e-3, wind=(0.0, 0.0, 0.0)):
         super().__init__()
         self.ball_state_port = self.DeclareVectorInputPort("ball_state", 13)
         self._forces = self.DeclareAbstractState(
@@ -49,6 +53,8 @@ class QuadraticDrag(LeafSystem):
         # −½ρ·Cd·A, multiplied in drag_force's order, so that both give the same bits.
         self._k = -0.5 * air_density * drag_coefficient * (np.pi * radius**2)
         self._state_index = int(self._forces)
+        wind = np.asarray(wind, dtype=float).reshape(3)
+        self.wind = wind.copy() if np.any(wind) else None  # None: still air
 
     @staticmethod
     def _applied(body_index, force: np.ndarray) -> ExternallyAppliedSpatialForce:
@@ -70,6 +76,8 @@ class QuadraticDrag(LeafSystem):
 
     def calc_force(self, context) -> np.ndarray:
         v = self.ball_state_port.Eval(context)[10:13]
+        if self.wind is not None:
+            v = v - self.wind
         return self._k * np.linalg.norm(v) * v
 
     def _update(self, context, state):

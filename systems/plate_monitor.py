@@ -20,13 +20,16 @@ class Impact(enum.IntEnum):
 
 
 # The monitor's discrete state: the outcome, and the last free-flight camera frame.
+# The lateral fields (y: the hit's position across the plate's face) come last.
 ImpactState = namedview("ImpactState", ["status", "t_hit", "z_true", "z_measured", "contact_z",
-                                        "t_prev", "x_prev", "z_prev", "vx_prev", "vz_prev"])
+                                        "t_prev", "x_prev", "z_prev", "vx_prev", "vz_prev",
+                                        "y_true", "y_measured", "y_prev", "vy_prev"])
 
 
 _FIELDS = ImpactState.get_fields()
-_STATUS, _T_PREV, _X_PREV, _Z_PREV, _VX_PREV, _VZ_PREV = (
-    _FIELDS.index(f) for f in ("status", "t_prev", "x_prev", "z_prev", "vx_prev", "vz_prev"))
+_STATUS, _T_PREV, _X_PREV, _Z_PREV, _VX_PREV, _VZ_PREV, _Y_PREV, _VY_PREV = (
+    _FIELDS.index(f) for f in ("status", "t_prev", "x_prev", "z_prev", "vx_prev", "vz_prev",
+                               "y_prev", "vy_prev"))
 _FLYING = float(Impact.FLYING)
 
 
@@ -43,6 +46,12 @@ class PlateImpactMonitor(LeafSystem):
     passes the plate's plane without touching it, or falls below ``floor_z``, is a miss. On a
     hit or a miss the monitor returns "reached termination", which ends the simulation.
 
+    The hit's lateral position y (across the plate's face) is interpolated the same way (in a
+    straight line: no force acts sideways within a frame but the wind's drag). With
+    ``lateral_sigma`` given (the m = 2 robot) the camera reads it too, with its own noise
+    σ_y·n_y from a second unit Gaussian on the ``lateral_noise`` input; without it (m = 1),
+    the port is absent and y_measured stays NaN.
+
     .. pydrake_system::
 
         name: PlateImpactMonitor
@@ -50,6 +59,7 @@ class PlateImpactMonitor(LeafSystem):
         - contact_results
         - ball_state
         - camera_noise
+        - lateral_noise (m = 2 only)
         output_ports:
         - impact
 
@@ -59,12 +69,16 @@ class PlateImpactMonitor(LeafSystem):
 
     def __init__(self, *, ball_body, plate_body, plate_face_x: float, ball_radius: float,
                  camera_sigma: float, gravity: float = 9.81, period: float = 1e-3,
-                 floor_z: float = -4.5):
+                 floor_z: float = -4.5, lateral_sigma: float | None = None):
         super().__init__()
         self.contact_results_port = self.DeclareAbstractInputPort(
             "contact_results", AbstractValue.Make(ContactResults()))
         self.ball_state_port = self.DeclareVectorInputPort("ball_state", 13)
         self.camera_noise_port = self.DeclareVectorInputPort("camera_noise", 1)
+        self.lateral_noise_port = None
+        if lateral_sigma is not None:
+            self.lateral_noise_port = self.DeclareVectorInputPort("lateral_noise", 1)
+        self.lateral_sigma = lateral_sigma
         initial = ImpactState(np.full(len(ImpactState.get_fields()), np.nan))
         initial.status = Impact.FLYING
         self._state = self.DeclareDiscreteState(initial[:])
@@ -81,6 +95,12 @@ class PlateImpactMonitor(LeafSystem):
         tau = (self.plate_face_x - self.ball_radius - x) / vx
         return z + vz * tau - 0.5 * self.gravity * tau**2
 
+    def touch_lateral(self, x: float, y: float, vx: float, vy: float) -> float:
+        """Lateral position of the ball's centre where it first touches the plate."""
+        if vx <= 0:
+            return np.nan
+        return y + vy * (self.plate_face_x - self.ball_radius - x) / vx
+
     def _update(self, context, discrete_state):
         s = discrete_state.get_mutable_vector(self._state)
         if s.GetAtIndex(_STATUS) != _FLYING:
@@ -95,6 +115,8 @@ class PlateImpactMonitor(LeafSystem):
             s.SetAtIndex(_Z_PREV, ball[6])
             s.SetAtIndex(_VX_PREV, ball[10])
             s.SetAtIndex(_VZ_PREV, ball[12])
+            s.SetAtIndex(_Y_PREV, ball[5])
+            s.SetAtIndex(_VY_PREV, ball[11])
             return EventStatus.Succeeded()
         x = ImpactState(s.CopyToVector())
         if contact is not None:
@@ -110,6 +132,15 @@ class PlateImpactMonitor(LeafSystem):
             x.z_true = z_true
             x.z_measured = z_true + self.camera_sigma * n
             x.contact_z = contact_z
+            y_true = np.nan
+            if np.isfinite(x.t_prev):
+                y_true = self.touch_lateral(x.x_prev, x.y_prev, x.vx_prev, x.vy_prev)
+            if not np.isfinite(y_true):
+                y_true = contact.contact_point()[1]
+            x.y_true = y_true
+            if self.lateral_noise_port is not None:
+                (n_y,) = self.lateral_noise_port.Eval(context)
+                x.y_measured = y_true + self.lateral_sigma * n_y
             s.SetFromVector(x[:])
             return EventStatus.ReachedTermination(self, "the ball hit the plate")
         x.status = Impact.MISSED
@@ -120,4 +151,5 @@ class PlateImpactMonitor(LeafSystem):
     def read(self, context) -> dict:
         x = ImpactState(context.get_discrete_state(self._state).CopyToVector())
         return dict(status=Impact(int(x.status)), t=x.t_hit, z_true=x.z_true,
-                    z_measured=x.z_measured, contact_z=x.contact_z)
+                    z_measured=x.z_measured, contact_z=x.contact_z, y_true=x.y_true,
+                    y_measured=x.y_measured)

@@ -21,6 +21,7 @@ truth:
   drag_coefficient: 0.47
   air_density: 1.2
   camera_noise_sigma: 0.01
+  wind_y: 0.0
   yaw_inertia: 0.05
   yaw_torque_limit: 20.0
   yaw_encoder_offset: 0.0
