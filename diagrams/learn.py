@@ -65,7 +65,10 @@ def learn(task: ThrowTask, method, *, max_throws: int = 12, tolerance: float = T
     if isinstance(method, str):
         if method not in METHODS:
             raise ValueError(f"unknown learning method {method!r}; use one of {sorted(METHODS)}")
-        p_d = np.array([task.scenario.target.height])
+        # [height], or [height, lateral] for the m = 2 task (a stand-in task may lack p_d)
+        p_d = getattr(task, "p_d", None)
+        if p_d is None:
+            p_d = np.array([task.scenario.target.height])
         if method == "stochastic":
             learner_options.setdefault("tolerance", tolerance)
         if method == "kalman":

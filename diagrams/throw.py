@@ -2,6 +2,8 @@
 
     python -m diagrams.throw [--duration-ms C] [--seed N] [--scenario FILE] [--json] ...
     python -m diagrams.throw --learn fixed|refined [--throws N] [--tolerance-cm T] ...
+    python -m diagrams.throw --target-lateral-m Y [--azimuth-deg PSI] ...   (m = 2: aim at
+        a point on the plate's face with two commands, c and the azimuth ψ)
 
 The robot is ``diagrams.task.ThrowTask``; the session is ``diagrams.learn.learn``. Bad
 input follows ``diagrams.cli``: one line on stderr, exit code 2.
@@ -9,8 +11,10 @@ input follows ``diagrams.cli``: one line on stderr, exit code 2.
 
 from __future__ import annotations
 
+import dataclasses
 import html
 import json
+import math
 import sys
 
 from pydrake.geometry import Meshcat, MeshcatParams
@@ -22,7 +26,7 @@ from diagrams.diagram import write_graphviz
 from diagrams.learn import TOLERANCE, check_seeds, learn
 from diagrams.replay import (draw_throw, frame_scene, session_colour, session_table,
                              throw_lines, with_overlay)
-from diagrams.scenario import load_scenario
+from diagrams.scenario import RANGES, ScenarioError, load_scenario, validate
 from diagrams.task import COMMAND_RANGE, ThrowLog, ThrowResult, ThrowTask
 
 PROG = "python -m diagrams.throw"
@@ -41,6 +45,13 @@ def _parse_args(argv):
     parser.add_argument("--duration-ms", type=float_in(low, high, "ms"),
                         help=f"the command c, in ms ({low:g} to {high:g})")
     parser.add_argument("--seed", type=seed_type, default=0, help="seed of the camera noise")
+    lat_low, lat_high, _ = RANGES["target.lateral"]
+    parser.add_argument("--target-lateral-m", type=float_in(lat_low, lat_high, "m"),
+                        help="the m = 2 task: aim at this lateral position on the plate's face "
+                             "too (with the command c and the azimuth ψ)")
+    parser.add_argument("--azimuth-deg", type=float_in(-60.0, 60.0, "deg"),
+                        help="the m = 2 command ψ of one throw, in degrees (default: the "
+                             "inverse model's)")
     parser.add_argument("--scenario", help="a scenario YAML file (or a name in diagrams/scenarios/)")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     parser.add_argument("--graphviz", metavar="FILE.dot", help="write the diagram's graphviz")
@@ -78,6 +89,9 @@ def _parse_args(argv):
             check_seeds(args.seed, args.throws)
         except ValueError as e:
             raise UsageError(str(e)) from None
+    if args.azimuth_deg is not None and args.learn:
+        raise UsageError("--azimuth-deg does not apply with --learn: a session starts at "
+                         "the inverse model's command")
     if args.meshcat_host != "localhost" and not (args.meshcat or args.html):
         raise UsageError("--meshcat-host applies with --meshcat or --html")
     for option in ("graphviz", "html", "log"):
@@ -86,11 +100,29 @@ def _parse_args(argv):
     return args
 
 
-def _first_command(task: ThrowTask) -> float:
+def _first_command(task: ThrowTask):
+    """c₀ = Ŝ⁻¹(p_d): the duration [s] (m = 1), or the commands [c, ψ] (m = 2)."""
     try:
+        if task.m == 2:
+            return task.model.S_hat_inv(task.p_d)
         return task.c0
     except ValueError as e:
         raise UsageError(f"target out of reach: {e}") from None
+
+
+def _scenario(args):
+    scenario = load_scenario(args.scenario)
+    if args.target_lateral_m is not None:
+        target = dataclasses.replace(scenario.target, commands=2, lateral=args.target_lateral_m)
+        scenario = dataclasses.replace(scenario, target=target)
+        try:
+            validate(scenario)
+        except ScenarioError as e:
+            raise UsageError(str(e)) from None
+    elif args.azimuth_deg is not None and scenario.target.commands != 2:
+        raise UsageError("--azimuth-deg needs the m = 2 task (--target-lateral-m, or a "
+                         "scenario with target.commands: 2)")
+    return scenario
 
 
 def _print_throw(result: ThrowResult) -> None:
@@ -99,6 +131,11 @@ def _print_throw(result: ThrowResult) -> None:
     if result.hit_height is not None:
         print(f"hit       {result.hit_height:+.3f} m   (target {result.target_height:+.3f} m)")
         print(f"error     {result.error * 100:+.1f} cm")
+    if result.target_lateral is not None:
+        print(f"azimuth   {j['azimuth_deg']:+.2f} deg")
+        if result.hit_lateral is not None:
+            print(f"lateral   {result.hit_lateral:+.3f} m   (target {result.target_lateral:+.3f} "
+                  f"m), error {result.lateral_error * 100:+.1f} cm")
     if result.release_angle is not None:
         print(f"release   {j['release_angle_deg']:.1f} deg at {j['release_time_ms']:.1f} ms "
               f"into the swing, {result.release_speed:.2f} m/s, "
@@ -140,6 +177,11 @@ def _learn(task: ThrowTask, args) -> int:
                    delta_m=None if record.delta is None else float(record.delta[0]),
                    status=record.status, rule=record.rule, seed=result.seed,
                    release_angle_deg=result.to_json()["release_angle_deg"])
+        if task.m == 2:  # the two commands and the two errors
+            row.update(azimuth_deg=math.degrees(float(record.c[1])),
+                       hit_lateral_m=result.hit_lateral, lateral_error_m=result.lateral_error,
+                       c=[float(x) for x in record.c],
+                       e=None if record.e is None else [float(x) for x in record.e])
         rows.append(row)
         if task.meshcat is not None:
             throws.append((task.last_ball_path if result.status != "out_of_range" else None,
@@ -149,8 +191,13 @@ def _learn(task: ThrowTask, args) -> int:
         if not args.json:
             err = "—" if row["error_m"] is None else f"{row['error_m'] * 100:+7.1f}"
             dlt = "" if row["delta_m"] is None else f"{row['delta_m'] * 100:+7.1f}"
+            lateral = ""
+            if task.m == 2:
+                ey = row["lateral_error_m"]
+                lateral = f" ψ {row['azimuth_deg']:+6.2f}° e_y " + (
+                    "—" if ey is None else f"{ey * 100:+6.1f}")
             print(f"{row['n']:>3} {row['command_ms']:9.1f} {err:>9} {dlt:>9}  "
-                  f"{row['status']:<14} {row['rule']}", flush=True)
+                  f"{row['status']:<14} {row['rule']}{lateral}", flush=True)
         raise_if_terminated()  # logged first: a SIGTERM stops the session after this throw
 
     if not args.json:
@@ -169,13 +216,16 @@ def _learn(task: ThrowTask, args) -> int:
     except KeyboardInterrupt:
         interrupted, stop_reason = True, "interrupted"
         converged_at = next((r["n"] for r in rows if r["error_m"] is not None
-                             and abs(r["error_m"]) <= tolerance), None)
+                             and abs(r["error_m"]) <= tolerance
+                             and abs(r.get("lateral_error_m") or 0.0) <= tolerance), None)
     finally:
         if log is not None:
             log.close()
     summary = dict(method=args.learn, tolerance_m=tolerance,
                    target_height_m=task.scenario.target.height, converged_at=converged_at,
                    stop_reason=stop_reason, seed=args.seed, throws=rows)
+    if task.m == 2:
+        summary["target_lateral_m"] = task.scenario.target.lateral
     if args.json:
         print(json.dumps(summary, allow_nan=False))
     else:
@@ -189,7 +239,7 @@ def _learn(task: ThrowTask, args) -> int:
 def _main(argv) -> int:
     args = _parse_args(argv)
     quiet_drake(args.verbose)
-    scenario = load_scenario(args.scenario)
+    scenario = _scenario(args)
     meshcat = None
     if args.meshcat or args.html:
         meshcat = Meshcat(MeshcatParams(host=args.meshcat_host))
@@ -203,7 +253,14 @@ def _main(argv) -> int:
         if len(written) == 1:
             print("no SVG: Graphviz's `dot` is not installed (apt-get install graphviz, or "
                   f"render it with: dot -Tsvg {args.graphviz} -o FILE.svg)", file=sys.stderr)
-    c = _first_command(task) if args.duration_ms is None else args.duration_ms * 1e-3
+    c = _first_command(task)
+    if args.duration_ms is not None:
+        if task.m == 2:
+            c[0] = args.duration_ms * 1e-3
+        else:
+            c = args.duration_ms * 1e-3
+    if args.azimuth_deg is not None:
+        c[1] = math.radians(args.azimuth_deg)
     if args.learn:
         code = _learn(task, args)
         _wait_for_viewer(args)

@@ -83,3 +83,26 @@ def test_m2_refuses_a_wild_azimuth_and_a_one_command_throw():
     assert r.status == "out_of_range" and "yaws" in r.message
     with pytest.raises(ValueError):
         t.throw(0.138)
+
+
+def test_the_program_on_the_m2_task(capsys):
+    import json
+
+    from diagrams.throw import main
+    assert main(["--target-lateral-m", "0.3", "--duration-ms", "140", "--azimuth-deg", "3",
+                 "--json"]) == 0
+    j = json.loads(capsys.readouterr().out)
+    assert j["command_ms"] == pytest.approx(140.0) and j["azimuth_deg"] == pytest.approx(3.0)
+    assert j["target_lateral_m"] == 0.3 and j["status"] == "hit"
+    assert j["hit_lateral_m"] == pytest.approx(5.73 * math.tan(math.radians(3)), abs=0.03)
+    assert main(["--target-lateral-m", "0.3", "--learn", "refined", "--throws", "4",
+                 "--json"]) == 0
+    s = json.loads(capsys.readouterr().out)
+    assert s["target_lateral_m"] == 0.3 and len(s["throws"]) == 4
+    first = s["throws"][0]
+    assert len(first["c"]) == 2 and len(first["e"]) == 2
+    assert first["e"] == pytest.approx([first["error_m"], first["lateral_error_m"]])
+    # The refined learner's secant (from m + 1 = 3 attempts) cuts the height error
+    assert abs(s["throws"][-1]["error_m"]) < abs(first["error_m"])
+    assert main(["--azimuth-deg", "3"]) == 2  # m = 1: no azimuth
+    assert "needs the m = 2 task" in capsys.readouterr().err
