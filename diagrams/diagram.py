@@ -122,7 +122,7 @@ def build_diagram(scenario: Scenario, *, meshcat: Meshcat | None = None) -> Thro
         yaw_servo = builder.AddNamedSystem("yaw_servo", YawServo(
             kp=scenario.servo.yaw_kp, kv=scenario.servo.yaw_kv,
             encoder_offset=truth.yaw_encoder_offset, move_time=scenario.servo.yaw_move_time,
-            period=scenario.servo.period))
+            period=scenario.servo.period, encoder_scale=truth.yaw_encoder_scale))
         builder.Connect(yaw_sel.get_output_port(), yaw_servo.yaw_state_port)
         actuation = builder.AddNamedSystem("actuation", Multiplexer([1, 1]))
         starts = {name: plant.GetJointActuatorByName(name, arm).input_start()

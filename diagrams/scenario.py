@@ -44,7 +44,8 @@ class Truth:
     # The base's yaw joint (the m = 2 robot only, target.commands: 2):
     yaw_inertia: float  # the turntable about the vertical axis, the arm's link aside [kg m²]
     yaw_torque_limit: float  # the yaw motor's saturation [N m]
-    yaw_encoder_offset: float  # δ: the encoder reads ψ − δ, so the arm stands at ψ_cmd + δ [rad]
+    yaw_encoder_offset: float  # δ: the encoder reads k(ψ − δ), so the arm stands at δ + ψ_cmd/k [rad]
+    yaw_encoder_scale: float  # k, the encoder's scale (1: true)
 
 
 @dataclasses.dataclass
@@ -127,6 +128,7 @@ RANGES = {
     "truth.yaw_inertia": (1e-4, 1.0, "kg m²"),
     "truth.yaw_torque_limit": (0.01, 1000.0, "N m"),
     "truth.yaw_encoder_offset": (-0.2, 0.2, "rad"),
+    "truth.yaw_encoder_scale": (0.2, 5.0, ""),
     "model.link_inertia": (1e-4, 1.0, "kg m²"),
     "model.link_length": (0.01, 2.0, "m"),
     "model.release_angle_deg": (91.0, 179.0, "deg (a throw upward, toward the plate)"),
@@ -139,7 +141,7 @@ RANGES = {
     "servo.yaw_hold_time": (0.0, 0.5, "s"),
     "target.plate_x": (0.5, 20.0, "m"),
     "target.height": (-3.9, 3.9, "m (on the 8 m plate, centred at the shoulder's height)"),
-    "target.lateral": (-0.7, 0.7, "m (on the 1.5 m wide plate, centred on the shoulder)"),
+    "target.lateral": (-1.4, 1.4, "m (on the 3 m wide plate, centred on the shoulder)"),
     "simulation.time_step": (1e-5, 1e-3, "s"),
     "simulation.sample_period": (1e-4, 1e-2, "s"),
     "simulation.settle_time": (0.0, 0.5, "s"),

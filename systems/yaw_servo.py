@@ -6,10 +6,11 @@ swing the servo moves it from 0 to the commanded ψ along a quintic smoothstep o
 
     ψd(t) = ψ_cmd s(τ),  ψ̇d(t) = ψ_cmd s'(τ) / T,  τ = (t − t_start) / T ∈ [0, 1],
     s(τ) = 10τ³ − 15τ⁴ + 6τ⁵,
-    T_yaw = −Kp (ψ_enc − ψd) − Kv (ψ̇ − ψ̇d),  ψ_enc = ψ − δ.
+    T_yaw = −Kp (ψ_enc − ψd) − Kv (ψ̇_enc − ψ̇d),  ψ_enc = k (ψ − δ),  ψ̇_enc = k ψ̇.
 
-δ is the yaw encoder's offset (the truth's, unknown to the robot): the servo drives its
-*reading* to ψ_cmd, so the arm really stands at ψ_cmd + δ. Like the shoulder's servo it is a
+δ is the yaw encoder's offset and k its scale (the truth's, unknown to the robot; 1 is a
+true scale): the servo drives its *reading* to ψ_cmd, so the arm really stands at
+δ + ψ_cmd / k. Like the shoulder's servo it is a
 discrete servo with a zero-order hold, and its output is the held torque (a state output
 port); the effort limit is the plant's.
 
@@ -28,7 +29,7 @@ from __future__ import annotations
 
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-_KP, _KV, _OFFSET, _PSI, _T_START, _MOVE = range(6)
+_KP, _KV, _OFFSET, _PSI, _T_START, _MOVE, _SCALE = range(7)
 
 
 def smoothstep(tau: float) -> tuple[float, float]:
@@ -42,7 +43,7 @@ def smoothstep(tau: float) -> tuple[float, float]:
 
 class YawServo(LeafSystem):
     def __init__(self, *, kp: float, kv: float, encoder_offset: float, move_time: float,
-                 period: float = 1e-3):
+                 period: float = 1e-3, encoder_scale: float = 1.0):
         super().__init__()
         if not move_time > 0:
             raise ValueError(f"the yaw move needs a positive duration, got {move_time}")
@@ -50,7 +51,7 @@ class YawServo(LeafSystem):
         self._torque = self.DeclareDiscreteState(1)
         self.torque_port = self.DeclareStateOutputPort("torque", self._torque)
         self._params = self.DeclareNumericParameter(
-            BasicVector([kp, kv, encoder_offset, 0.0, 0.0, move_time]))
+            BasicVector([kp, kv, encoder_offset, 0.0, 0.0, move_time, encoder_scale]))
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
         self.period = period
 
@@ -76,7 +77,10 @@ class YawServo(LeafSystem):
         p = context.get_numeric_parameter(self._params).value()
         psi, psi_dot = self.yaw_state_port.Eval(context)
         psi_d, psi_dot_d = self.desired(context, context.get_time())
-        return -p[_KP] * (psi - p[_OFFSET] - psi_d) - p[_KV] * (psi_dot - psi_dot_d)
+        if p[_SCALE] == 1.0:
+            return -p[_KP] * (psi - p[_OFFSET] - psi_d) - p[_KV] * (psi_dot - psi_dot_d)
+        k = p[_SCALE]
+        return -p[_KP] * (k * (psi - p[_OFFSET]) - psi_d) - p[_KV] * (k * psi_dot - psi_dot_d)
 
     def _update(self, context, discrete_state):
         discrete_state.get_mutable_vector(self._torque).SetAtIndex(0, self.calc_torque(context))

@@ -26,7 +26,7 @@ def test_default_is_m1_and_m2_fields_validate():
     m2 = load_scenario(data="target: {commands: 2, lateral: 0.3}")
     assert m2.target.commands == 2 and m2.target.lateral == 0.3
     for bad in ["target: {commands: 3}", "target: {lateral: 0.3}", "target: {commands: true}",
-                "target: {commands: 2, lateral: 0.9}", "truth: {yaw_encoder_offset: 0.5}",
+                "target: {commands: 2, lateral: 1.5}", "truth: {yaw_encoder_offset: 0.5}",
                 "servo: {yaw_move_time: 0.0}", "servo: {yaw_hold_time: 1.0}"]:
         with pytest.raises(ScenarioError):
             load_scenario(data=bad)

@@ -39,6 +39,16 @@ def test_torque_by_hand():
     # An encoder offset δ = 0.03: at the true ψ = 0.23 the encoder reads 0.2, so no torque.
     servo, context = servo_at(1.0, 0.23, 0.0, offset=0.03)
     assert servo.calc_torque(context) == pytest.approx(0.0, abs=1e-15)
+    # A scale k = 0.5: the encoder reads 0.5·(0.43 − 0.03) = 0.2 at ψ = 0.43, so no torque;
+    # at ψ = 0.23 with ψ̇ = 0.2 it reads 0.1 (and 0.1 rad/s): T = −60(0.1 − 0.2) − 3(0.1) = 5.7.
+    servo = YawServo(kp=60.0, kv=3.0, encoder_offset=0.03, move_time=0.4, encoder_scale=0.5)
+    context = servo.CreateDefaultContext()
+    servo.set_command(context, 0.2, 0.1)
+    context.SetTime(1.0)
+    servo.yaw_state_port.FixValue(context, [0.43, 0.0])
+    assert servo.calc_torque(context) == pytest.approx(0.0, abs=1e-14)
+    servo.yaw_state_port.FixValue(context, [0.23, 0.2])
+    assert servo.calc_torque(context) == pytest.approx(5.7)
 
 
 def test_torque_is_sampled_and_held():

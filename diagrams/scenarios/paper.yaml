@@ -25,6 +25,7 @@ truth:
   yaw_inertia: 0.05
   yaw_torque_limit: 20.0
   yaw_encoder_offset: 0.0
+  yaw_encoder_scale: 1.0
 model:
   link_inertia: 0.02
   link_length: 0.164

@@ -1,0 +1,57 @@
+"""analysis.aim_2d in quick mode: a full m = 2 session of each learner for three model errors,
+J against Ĵ, the eigenvalues of I − Ĵ⁻¹J against the observed contraction."""
+
+import json
+
+import numpy as np
+import pytest
+
+from analysis import aim_2d
+from systems.learning import fixed_model_eigenvalues
+
+
+@pytest.fixture(scope="module")
+def data(tmp_path_factory):
+    out = tmp_path_factory.mktemp("aim_2d")
+    assert aim_2d.main(["--quick", "--quiet", "--out", str(out)]) == 0
+    assert (out / "aim_2d.png").stat().st_size > 10_000
+    lines = (out / "aim_2d.throws.jsonl").read_text().splitlines()
+    return json.loads((out / "aim_2d.json").read_text()), lines
+
+
+def test_three_model_errors_and_their_eigenvalues(data):
+    data, lines = data
+    cases = data["cases"]
+    assert len(cases) >= 3 and data["quick"] is True
+    budget = data["throw_budget"]
+    n_throws = sum(8 + len(c["sessions"]["fixed"]["n"]) + len(c["sessions"]["refined"]["n"])
+                   for c in cases)
+    assert len(lines) == n_throws  # every throw logged
+    for c in cases:
+        for where in ("c0", "c_star"):
+            local = c["at"][where]
+            lam = fixed_model_eigenvalues(local["J"], local["J_hat"])
+            assert np.allclose(sorted(np.abs(lam)), sorted(abs(complex(*z))
+                                                           for z in local["eigenvalues"]))
+            # Ĵ's lateral row is (0, X_p / cos² ψ); the real one nearly so
+            assert local["J_hat"][1][0] == 0.0
+    stable, unstable = cases[:2], cases[2]
+    for c in stable:
+        assert c["spectral_radius"] < 1
+        assert abs(c["observed_contraction"] - c["spectral_radius"]) < 0.15
+        assert c["sessions"]["refined"]["stop_reason"] == "converged"
+        assert len(c["sessions"]["fixed"]["n"]) <= budget
+    assert unstable["spectral_radius"] > 1 and unstable["observed_contraction"] > 1
+    assert unstable["sessions"]["fixed"]["stop_reason"] == "diverged"  # it stops itself
+    # the real lateral slope is 1/k = 2.5 times the model's with an encoder scale k = 0.4
+    J, J_hat = unstable["at"]["c0"]["J"], unstable["at"]["c0"]["J_hat"]
+    assert J[1][1] / J_hat[1][1] == pytest.approx(2.5, rel=0.05)
+
+
+def test_paths_on_the_plate_face(data):
+    data, _ = data
+    for c in data["cases"]:
+        for s in c["sessions"].values():
+            assert len(s["hit_cm"]) == len(s["n"]) == len(s["azimuth_deg"])
+            for hit, e in zip(s["hit_cm"], s["error_cm"]):
+                assert np.allclose(np.subtract(hit, data["target_cm"]), e, atol=1e-9)
