@@ -19,6 +19,10 @@ yaw encoder whose scale makes an eigenvalue's modulus exceed 1) on the m = 2 rob
   over its last three throws, never the first step (which also removes the fast mode): the
   commands there are nearest c*. JSON also gives the mean over every step after the first.
 
+With ``--seeds N`` (N > 1) it also runs, for the first model error only, N seeded pairs of
+sessions (camera seeds seed + 1000 k) and reports the median throws to success of each
+learner (a session that never succeeds counts as budget + 1); use it with camera noise.
+
 The camera is noise-free by default (``--camera-noise-cm`` sets it), so the contraction is
 the physics'. Writes DIR/aim_2d.png (the learning paths on the plate's face, |e_n| against n,
 ρ predicted against observed) and DIR/aim_2d.json (every plotted number).
@@ -113,7 +117,8 @@ def session_json(session) -> dict:
 def measure(args, scenario: Scenario, log: ThrowLog) -> dict:
     budget = args.throws or (QUICK_THROWS if args.quick else THROWS)
     cases = QUICK_CASES if args.quick else CASES
-    expect_throws(log, len(cases) * (8 + 2 * budget))
+    expect_throws(log, len(cases) * (8 + 2 * budget)
+                  + (2 * budget * args.seeds if args.seeds > 1 else 0))
     out = []
     for name, changes in cases:
         s = case_scenario(scenario, changes, args.target_lateral_m, args.camera_noise_cm / 100)
@@ -140,7 +145,23 @@ def measure(args, scenario: Scenario, log: ThrowLog) -> dict:
             observed_contraction=observed,
             observed_contraction_every_step=contraction(fixed_errors, None),
             sessions={m: session_json(v) for m, v in sessions.items()}))
+    seed_study = None
+    if args.seeds > 1:
+        name, changes = cases[0]
+        s = case_scenario(scenario, changes, args.target_lateral_m, args.camera_noise_cm / 100)
+        task = ThrowTask(s, log=log)
+        seed_study = dict(case=name, seeds=[args.seed + 1000 * k for k in range(args.seeds)],
+                          throws_to_success={m: [] for m in METHODS})
+        for seed in seed_study["seeds"]:
+            for m in METHODS:
+                k = learn(task, m, max_throws=budget, tolerance=TOLERANCE,
+                          seed=seed).throws_to_success
+                seed_study["throws_to_success"][m].append(k)
+        seed_study["median"] = {
+            m: float(np.median([budget + 1 if k is None else k for k in v]))
+            for m, v in seed_study["throws_to_success"].items()}
     return dict(figure="m = 2: aiming at a point on the plate", **provenance(args, scenario),
+                seed_study=seed_study,
                 throw_budget=budget, tolerance_cm=TOLERANCE * 100,
                 target_cm=[scenario.target.height * 100, args.target_lateral_m * 100],
                 camera_noise_cm=args.camera_noise_cm, jacobian_steps=list(STEP), cases=out)
@@ -219,6 +240,10 @@ def summary(data: dict) -> str:
                      f"{'—' if obs is None else f'{obs:.2f}'}; fixed "
                      f"{f['throws_to_success'] or f['stop_reason']}, refined "
                      f"{r['throws_to_success'] or r['stop_reason']}")
+    study = data.get("seed_study")
+    if study:
+        parts.append(f"median throws to success over {len(study['seeds'])} seeds: "
+                     + ", ".join(f"{m} {v:g}" for m, v in study["median"].items()))
     return f"aim_2d ({data['scenario']}, seed {data['seed']}): " + "; ".join(parts)
 
 
@@ -229,6 +254,8 @@ def make_arg_parser() -> argparse.ArgumentParser:
     low, high, _ = RANGES["target.lateral"]
     p.add_argument("--target-lateral-m", type=float_in(low, high, "m"), default=TARGET_LATERAL,
                    help=f"the target's lateral position (default {TARGET_LATERAL} m)")
+    p.add_argument("--seeds", type=int_in(1, 1000), default=1,
+                   help="seeded session pairs of the first model error (default 1: none)")
     p.add_argument("--camera-noise-cm", type=float_in(0.0, 100.0, "cm"), default=0.0,
                    help="the camera's σ for both readings (default 0: noise-free)")
     return p

@@ -55,3 +55,15 @@ def test_paths_on_the_plate_face(data):
             assert len(s["hit_cm"]) == len(s["n"]) == len(s["azimuth_deg"])
             for hit, e in zip(s["hit_cm"], s["error_cm"]):
                 assert np.allclose(np.subtract(hit, data["target_cm"]), e, atol=1e-9)
+
+
+def test_the_seed_study(tmp_path, monkeypatch):
+    monkeypatch.setattr(aim_2d, "QUICK_CASES", aim_2d.CASES[:1])
+    assert aim_2d.main(["--quick", "--quiet", "--out", str(tmp_path), "--seeds", "2",
+                        "--throws", "3", "--camera-noise-cm", "1"]) == 0
+    data = json.loads((tmp_path / "aim_2d.json").read_text())
+    study = data["seed_study"]
+    assert study["seeds"] == [0, 1000] and data["camera_noise_cm"] == 1.0
+    for method, ks in study["throws_to_success"].items():
+        assert len(ks) == 2
+        assert study["median"][method] == np.median([4 if k is None else k for k in ks])

@@ -4,7 +4,6 @@ what they should; the fast path agrees with the reference."""
 
 import math
 
-import numpy as np
 import pytest
 
 from diagrams.scenario import load_scenario

@@ -2,7 +2,6 @@
 
 import numpy as np
 import pytest
-from pydrake.math import RigidTransform
 from pydrake.systems.framework import DiagramBuilder
 
 from diagrams.robot import add_robot_plant, set_initial_state

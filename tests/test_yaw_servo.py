@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import ConstantVectorSource, Integrator, LinearSystem
+from pydrake.systems.primitives import LinearSystem
 
 from systems.yaw_servo import YawServo, smoothstep
 
