@@ -94,9 +94,10 @@ def percentile_or_none(xs: list[float], q: float) -> float | None:
     """The q-th percentile (numpy's linear rule) of xs, None if it falls on an infinite value."""
     if not xs:
         return None
-    big = 1e12  # stands for inf, so that numpy never interpolates inf − inf
-    v = float(np.percentile(np.minimum(np.array(xs, dtype=float), big), q))
-    return v if v < big / 2 else None
+    a = np.array(xs, dtype=float)
+    finite = a[np.isfinite(a)]
+    v = float(np.percentile(np.where(np.isfinite(a), a, 1e12), q))  # no inf − inf
+    return v if finite.size and v <= finite.max() else None
 
 
 # ---------------------------------------------------------------------------------------
@@ -111,16 +112,16 @@ def _sessions_of_seed(task: ThrowTask, job: tuple) -> dict:
     p_d = np.array([task.scenario.target.height])
     rows = {}
     for key, (method, options, *_) in LEARNERS.items():
-        session = learn(shared, method, max_throws=budget, tolerance=0.0, seed=seed,
-                        divergence_window=0, **options)
         opts = dict(options)
-        if method == "stochastic":
-            opts.setdefault("tolerance", TOLERANCE)
+        if method == "stochastic":  # its gain falls from the first reading within ±2 cm,
+            opts.setdefault("tolerance", TOLERANCE)  # not the session's tolerance 0
         if method == "kalman":
             opts.setdefault("sigma", sigma)
 
         def make(method=method, opts=opts):
             return METHODS[method](task.model, p_d, **opts)
+        session = learn(shared, make(), max_throws=budget, tolerance=0.0, seed=seed,
+                        divergence_window=0)
         true_e = [None if t.hit_height_true is None else t.hit_height_true - t.target_height
                   for t in session.throws]
         declared = {}

@@ -74,6 +74,24 @@ def _by_hand(errors, kind, tol):
     return None
 
 
+def test_percentiles_never_interpolate_past_a_session_that_never_declared():
+    assert nf.percentile_or_none([3, 5], 50) == 4
+    assert nf.percentile_or_none([3, math.inf], 95) is None
+    assert nf.percentile_or_none([3, 4, 5, math.inf], 50) == 4.5
+    assert nf.percentile_or_none([], 50) is None
+
+
+def test_the_stochastic_learner_uses_the_memos_tolerance(quick):
+    """Its gain falls after the first reading within ±2 cm, not the sessions' tolerance 0."""
+    *_, data = quick
+    for sigma in data["sigmas_cm"]:
+        fixed, sa = ([r for r in data["sessions"] if r["learner"] == k and r["sigma_cm"] == sigma][0]
+                     for k in ("fixed", "stochastic"))
+        n = next((i for i, e in enumerate(fixed["error_cm"]) if abs(e) <= 2.0), None)
+        if n is not None and n + 2 < len(fixed["command_ms"]):
+            assert sa["command_ms"][n + 2] != fixed["command_ms"][n + 2]
+
+
 def test_the_declared_throws_and_summaries_are_those_of_the_sessions(quick):
     *_, data = quick
     tol = data["tolerance_cm"]
@@ -100,7 +118,7 @@ def test_the_declared_throws_and_summaries_are_those_of_the_sessions(quick):
                 assert 0 <= lo_ci <= cols["true"][i] <= hi_ci <= 1
                 ts = [math.inf if d["throws"] is None else d["throws"] for d in dec]
                 med = float(np.median(np.minimum(ts, 1e12)))
-                assert cols["median_throws"][i] == (med if med < 1e6 else None)
+                assert cols["median_throws"][i] == (med if med <= data["throw_budget"] else None)
             tails = [np.square(np.array(r["true_error_cm"][lo - 1:hi])).mean() for r in rows]
             assert s["rms_true_miss_cm"][i] == pytest.approx(math.sqrt(np.mean(tails)))
             if s["gain"] is not None:
