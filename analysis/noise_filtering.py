@@ -42,7 +42,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from analysis.noise_study import SharedThrows
-from analysis.runner import expect_throws, figure_parser, provenance, run_figure
+from analysis.runner import command_line, expect_throws, figure_parser, provenance, run_figure
 from diagrams.batch import run_many
 from diagrams.cli import int_in
 from diagrams.learn import METHODS, TOLERANCE, check_seeds, learn
@@ -253,7 +253,7 @@ def measure(args, scenario: Scenario, log: ThrowLog) -> dict:
                             rms_theory_cm=theory, rms_linear_mc_cm=mc)
     return dict(
         figure="memo Sec. 3: noise and filtering", **provenance(args, scenario),
-        command=command_line(args), throw_budget=budget, rms_throws=[first, budget],
+        command=command_line(PROG, args), throw_budget=budget, rms_throws=[first, budget],
         target_height_m=scenario.target.height, tolerance_cm=TOLERANCE * 100,
         sigmas_cm=list(sigmas_cm), seeds=seeds, rules=RULES, local_J=J, model_J_hat=J_hat,
         J_ratio=J / J_hat, slope_at_command_ms=c_ref * 1e3, first_true_error_cm=_cm(e0),
@@ -363,19 +363,6 @@ def make_arg_parser() -> argparse.ArgumentParser:
     p.add_argument("--seeds", type=int_in(1, 1000), default=None,
                    help=f"sessions per σ and learner (default {SEEDS}; --quick {QUICK_SEEDS})")
     return p
-
-
-def command_line(args) -> str:
-    parts = [PROG, "--out", str(args.out)]
-    if args.scenario is not None:
-        parts += ["--scenario", str(args.scenario)]
-    if args.seed != 0:
-        parts += ["--seed", str(args.seed)]
-    if args.seeds is not None:
-        parts += ["--seeds", str(args.seeds)]
-    if args.quick:
-        parts.append("--quick")
-    return " ".join(parts)
 
 
 def summary(data: dict) -> str:

@@ -34,7 +34,7 @@ import sys
 import numpy as np
 from matplotlib.figure import Figure
 
-from analysis.runner import figure_parser, provenance, run_figure
+from analysis.runner import command_line, figure_parser, provenance, run_figure
 from diagrams.batch import run_many
 from diagrams.cli import int_in
 from diagrams.learn import TOLERANCE, check_seeds, learn
@@ -172,7 +172,7 @@ def measure(args, scenario: Scenario, log: ThrowLog) -> dict:
                            for reason in sorted({x["stop_reason"] for x in r})} for r in rows])
     return dict(
         figure="memo Sec. 3: camera noise and learning", **provenance(args, scenario),
-        command=command_line(args), throw_budget=budget,
+        command=command_line(PROG, args), throw_budget=budget,
         target_height_m=scenario.target.height, tolerance_cm=TOLERANCE * 100,
         scenario_camera_noise_sigma_cm=scenario.truth.camera_noise_sigma * 100,
         sigmas_cm=list(sigmas_cm), seeds=seeds,
@@ -254,19 +254,6 @@ def make_arg_parser() -> argparse.ArgumentParser:
     p.add_argument("--seeds", type=int_in(1, 1000), default=None,
                    help=f"sessions per σ and learner (default {SEEDS}; --quick {QUICK_SEEDS})")
     return p
-
-
-def command_line(args) -> str:
-    parts = [PROG, "--out", str(args.out)]
-    if args.scenario is not None:
-        parts += ["--scenario", str(args.scenario)]
-    if args.seed != 0:
-        parts += ["--seed", str(args.seed)]
-    if args.seeds is not None:
-        parts += ["--seeds", str(args.seeds)]
-    if args.quick:
-        parts.append("--quick")
-    return " ".join(parts)
 
 
 def summary(data: dict) -> str:

@@ -35,9 +35,9 @@ from diagrams.cli import seed as seed_type  # not to shadow the local name `seed
 from diagrams.scenario import Scenario, load_scenario
 from diagrams.task import ThrowLog
 
-__all__ = ["MAX_WORKERS", "QUICK_TIME_STEP", "ProgressLog", "add_worker_options", "expect_throws",
-           "figure_parser", "open_workers", "progress_wanted", "provenance", "run_figure",
-           "scenario_for_analysis"]
+__all__ = ["MAX_WORKERS", "QUICK_TIME_STEP", "ProgressLog", "add_worker_options", "command_line",
+           "expect_throws", "figure_parser", "open_workers", "progress_wanted", "provenance",
+           "run_figure", "scenario_for_analysis"]
 
 QUICK_TIME_STEP = 1e-4  # --quick: a coarse plant step for fast smoke runs [s]
 MAX_WORKERS = 64
@@ -78,8 +78,9 @@ class ProgressLog:
 
     def __init__(self, log: ThrowLog | None = None, *, desc: str, enabled: bool):
         self.log = log
+        columns, lines = _stderr_size()
         self._bar = tqdm(desc=desc, unit="throw", file=sys.stderr, disable=not enabled,
-                         leave=False, ncols=_stderr_size()[0], nrows=_stderr_size()[1])
+                         leave=False, ncols=columns, nrows=lines)
 
     def expect(self, total: int) -> None:
         """The throws the run will make (or at most make), for the time left."""
@@ -149,6 +150,21 @@ def figure_parser(prog: str, description: str, *,
     if workers:
         add_worker_options(p)
     return p
+
+
+def command_line(prog: str, args) -> str:
+    """The command that reproduces a run: --out, and the --scenario, --seed, --seeds and
+    --quick it was given."""
+    parts = [prog, "--out", str(args.out)]
+    if args.scenario is not None:
+        parts += ["--scenario", str(args.scenario)]
+    if args.seed != 0:
+        parts += ["--seed", str(args.seed)]
+    if getattr(args, "seeds", None) is not None:
+        parts += ["--seeds", str(args.seeds)]
+    if args.quick:
+        parts.append("--quick")
+    return " ".join(parts)
 
 
 def provenance(args, scenario: Scenario) -> dict:
