@@ -272,7 +272,7 @@ class ThrowTask:
         t0 = self.swing_start
         end = t0 + c + sim.max_flight_time
         if self.fast:
-            context = self._settled().Clone()
+            context = self.settled_context().Clone()
             self._set_camera_noise(context, seed)
         else:
             context = self._default_context.Clone()
@@ -336,7 +336,7 @@ class ThrowTask:
         p.release.set_deadline(p.release.GetMyMutableContextFromRoot(context),
                                t0 + c + RELEASE_GRACE)
 
-    def _settled(self):
+    def settled_context(self):
         """The prepared Context simulated through the settle, once: before t0 nothing
         depends on the command or the seed (the trajectory holds θ0)."""
         if self._settled_context is None:

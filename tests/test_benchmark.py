@@ -82,7 +82,7 @@ def test_the_swing_plant_starts_from_the_settled_throw_and_follows_it(task):
         task.scenario, simulation=dataclasses.replace(task.scenario.simulation, path="reference")))
     _, ref_context = reference.simulate(0.147)
     plant = BarePlant(reference, replay=servo_torque(reference, ref_context))
-    start = plant.start_from(task, task._settled())
+    start = plant.start_from(task, task.settled_context())
     assert start.get_time() == task.scenario.simulation.settle_time
     end = plant.run(context.get_time(), start)
     (t, q, _), _ = task.arm_logs(context)
