@@ -58,6 +58,9 @@ def learn(task: ThrowTask, method, *, max_throws: int = 12, tolerance: float = T
     ``stop_rule`` (a systems.learning.StopRule or one of STOP_RULES; "filtered" assumes the
     scenario's camera noise), ``stall_window`` (the "not_converging" rule, 0: off) and
     ``divergence_window`` (the "diverged" rule, 0: off) go to run_session.
+    A learner with ``observe_release(c, angle, rate)`` gets each throw's release as the
+    arm's encoders saw it (link angle [rad] and rate θ̇ [rad/s], None if it never
+    released), misses included, before the session sees the outcome.
     ``on_throw(record, result)`` is called as each throw lands. ``throws`` may be a list the
     caller owns, so the throws made so far survive a KeyboardInterrupt.
     """
@@ -78,9 +81,13 @@ def learn(task: ThrowTask, method, *, max_throws: int = 12, tolerance: float = T
         learner, method = method, getattr(method, "name", type(method).__name__)
     throws = [] if throws is None else throws
 
+    observe_release = getattr(learner, "observe_release", None)
+
     def S(c):
         result = task.throw(c, seed=seed + len(throws))
         throws.append(result)
+        if observe_release is not None:  # the encoders' view of the release, hit or miss
+            observe_release(c, result.release_angle, result.release_rate)
         return result
 
     if isinstance(stop_rule, str) and stop_rule not in STOP_RULES:

@@ -14,6 +14,7 @@ contact, on a continuous plant (the fast path's second half).
 from __future__ import annotations
 
 import dataclasses
+import itertools
 
 import numpy as np
 from pydrake.geometry import ProximityProperties, RoleAssign
@@ -80,6 +81,21 @@ def _add_ball_and_plate(plant, scene_graph, parser, scenario: Scenario, bodies: 
     (ball_geometry,) = plant.GetCollisionGeometriesForBody(ball_body)
     ball_radius = scene_graph.model_inspector().GetShape(ball_geometry).radius()
     return ball, ball_body, plate_body, float(ball_radius)
+
+
+def plate_span(plant, scene_graph, plate_body) -> tuple[float, float]:
+    """(bottom, top) of the plate's collision box in the world, z [m], from its geometry."""
+    inspector = scene_graph.model_inspector()
+    context = plant.CreateDefaultContext()
+    X_WB = plate_body.EvalPoseInWorld(context)
+    zs = []
+    for gid in plant.GetCollisionGeometriesForBody(plate_body):
+        box = inspector.GetShape(gid)
+        X_WG = X_WB.multiply(inspector.GetPoseInFrame(gid))
+        half = np.array([box.width(), box.depth(), box.height()]) / 2
+        for corner in itertools.product(*[(-h, h) for h in half]):
+            zs.append(float(X_WG.multiply(np.array(corner))[2]))
+    return min(zs), max(zs)
 
 
 def add_robot_plant(builder, scenario: Scenario) -> RobotPlant:

@@ -30,7 +30,7 @@ from pydrake.systems.analysis import ResetIntegratorFromFlags, Simulator
 from pydrake.systems.primitives import RandomSource
 
 from diagrams.diagram import FlightDiagram, ThrowDiagram, build_diagram, build_flight_diagram
-from diagrams.robot import set_initial_state
+from diagrams.robot import plate_span, set_initial_state
 from diagrams.scenario import Scenario, default_scenario
 from systems.ballistic_model import ThrowModel
 from systems.ballistic_model_2d import MAX_AZIMUTH, ThrowModel2D
@@ -90,6 +90,12 @@ class ThrowResult:
     release_flight_angle: float | None = None  # the ball's direction above horizontal [rad]
     flight_time: float | None = None  # release to impact [s]
     message: str = ""
+    # The arm's encoder rate θ̇ at release, from the logged [θ, θ̇] [rad/s] (None: no release):
+    release_rate: float | None = None
+    # A miss: the side of the plate the camera saw the ball pass, "above" or "below" (None:
+    # beside it, or not a miss); then ``plate_span`` is the plate's (bottom, top) [m].
+    miss_side: str | None = None
+    plate_span: tuple[float, float] | None = None
     # The m = 2 task only (None for m = 1):
     azimuth: float | None = None  # ψ, the commanded azimuth [rad]
     target_lateral: float | None = None  # [m]
@@ -122,6 +128,19 @@ class ThrowResult:
             return np.array([self.hit_height])
         return None if self.hit_lateral is None else np.array([self.hit_height, self.hit_lateral])
 
+    @property
+    def p_limit(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """A miss as one-sided information, (limit, sign): p ≥ limit where sign = +1 (the ball
+        passed above the plate's top), p ≤ limit where sign = −1 (below its bottom); NaN
+        where a component says nothing. None unless the camera saw the side of a miss."""
+        if self.miss_side is None or self.plate_span is None:
+            return None
+        bottom, top = self.plate_span
+        limit, sign = (top, 1.0) if self.miss_side == "above" else (bottom, -1.0)
+        if self.target_lateral is None:
+            return np.array([limit]), np.array([sign])
+        return np.array([limit, np.nan]), np.array([sign, 0.0])
+
     def to_json(self) -> dict:
         def deg(x):
             return None if x is None else math.degrees(x)
@@ -134,6 +153,7 @@ class ThrowResult:
                     release_speed_mps=self.release_speed,
                     release_flight_angle_deg=deg(self.release_flight_angle),
                     flight_time_s=self.flight_time, message=self.message,
+                    release_rate_dps=deg(self.release_rate), miss_side=self.miss_side,
                     **({} if self.target_lateral is None else dict(
                         azimuth_deg=deg(self.azimuth), hit_lateral_m=self.hit_lateral,
                         hit_lateral_true_m=self.hit_lateral_true,
@@ -207,6 +227,7 @@ class ThrowTask:
         # after the periodic update at t = 0 (the fast path starts after that update).
         self._noise_sampler = RandomSource(RandomDistribution.kGaussian, 1, 1e3)
         self.m = self.scenario.target.commands
+        self.plate_span = plate_span(robot.plant, robot.scene_graph, robot.plate_body)
         self.last_ball_path = None  # with a Meshcat: the last simulated throw's ball path
 
     @property
@@ -461,6 +482,9 @@ class ThrowTask:
             result.release_time = finite_or_none(release["t"] - t0)
             result.release_speed = finite_or_none(release["speed"])
             result.release_flight_angle = finite_or_none(release["flight_angle"])
+            (t_log, _, rate_log), _ = self.arm_logs(context)
+            if len(t_log) and t_log[0] <= release["t"] <= t_log[-1]:
+                result.release_rate = finite_or_none(np.interp(release["t"], t_log, rate_log))
         if impact["status"] == Impact.HIT:
             result.message = ""  # the monitor's termination is how every hit ends
             result.hit_height = finite_or_none(impact["z_measured"])
@@ -476,6 +500,11 @@ class ThrowTask:
             result.status = "never_released"
         else:
             result.status = "missed_plate"
+            bottom, top = self.plate_span
+            z = impact.get("crossing_z", math.nan)
+            result.miss_side = "above" if z > top else "below" if z < bottom else None
+            if result.miss_side is not None:
+                result.plate_span = self.plate_span
         return result
 
     def tracking_error(self, context) -> float:

@@ -128,10 +128,23 @@ class ScalarModel:
 # ---------------------------------------------------------------------------
 @dataclasses.dataclass(frozen=True)
 class Outcome:
-    """One attempt: performance p (None if nothing was measured) and a status word."""
+    """One attempt: performance p (None if nothing was measured) and a status word.
+
+    A failed attempt may still bound p (a ball seen passing above or below the plate):
+    ``limit`` and ``sign`` (arrays of length m) say p_i ≥ limit_i where sign_i = +1 and
+    p_i ≤ limit_i where sign_i = −1 (sign 0 or a NaN limit: nothing known).
+    """
 
     p: Optional[np.ndarray]
     status: str = "ok"
+    limit: Optional[np.ndarray] = None
+    sign: Optional[np.ndarray] = None
+
+    @property
+    def bounded(self) -> bool:
+        """Whether a failed attempt bounds p in some component."""
+        return (self.p is None and self.limit is not None
+                and bool(np.any((self.sign != 0) & np.isfinite(self.limit))))
 
     @property
     def measured(self) -> bool:
@@ -139,17 +152,25 @@ class Outcome:
 
 
 def as_outcome(result: Any) -> Outcome:
-    """Normalise what S returned: a plain array/number p, or an object with `p` and `status`.
+    """Normalise what S returned: a plain array/number p, or an object with `p` and `status`
+    (and optionally ``p_limit``, a (limit, sign) pair or None, for a failed attempt that
+    bounds p).
 
     A p that is None or not all finite becomes Outcome(None, status); a non-finite p
     from an "ok" result gets the status "invalid_measurement".
     """
+    limit = sign = None
+    if isinstance(result, Outcome):
+        return result
     if hasattr(result, "p") and hasattr(result, "status"):
         p, status = result.p, str(result.status)
+        bound = getattr(result, "p_limit", None)
+        if bound is not None:
+            limit, sign = _vec(bound[0]), _vec(bound[1])
     else:
         p, status = result, "ok"
     if p is None:
-        return Outcome(None, status)
+        return Outcome(None, status, limit, sign)
     p = _vec(p)
     if p.size == 0 or not np.all(np.isfinite(p)):
         return Outcome(None, "invalid_measurement" if status in ("ok", "hit") else status)
@@ -366,7 +387,7 @@ class ThrowRecord:
     e: Optional[np.ndarray]
     delta: Optional[np.ndarray]  # fixed-model Delta behind c, else None
     status: str
-    rule: str  # "model", "fixed", "secant", "bracket", "fallback", "retreat"
+    rule: str  # "model", "fixed", "secant", "bracket", "fallback", "retreat", "bound", ...
     error_norm: Optional[float]  # max |e_i|
     clipped: bool = False
 
@@ -552,6 +573,16 @@ def run_session(S: Callable[[np.ndarray], Any], learner: Any, *, tolerance: floa
     measured command, c_good + retreat_fraction (c_failed - c_good) (halfway by default;
     repeated failures keep halving). Failed attempts are recorded but never observed
     by the learner.
+
+    A failed attempt that bounds p (`Outcome.limit`, e.g. a ball seen passing below the
+    plate) is information. Its error is at least e_lim = limit − p_d in the sign given, so
+    when nothing has been measured yet the next command is the model's step for that
+    least error, c = Ŝ⁻¹(Ŝ(c) − e_lim) (rule "bound", with the learner's ``model``), instead
+    of ending the session; such steps do not count toward ``max_failures`` (each moves p by
+    at least the distance to the plate's edge). For m = 1 the miss also bounds the command:
+    the model's slope Ĵ there says on which side of c the answer lies, and a later proposal
+    on the wrong side is replaced by the midpoint between the last measured command and
+    the bound (rule "bound").
     """
     p_d = _vec(learner.p_d)
     rule_ = stop_rule_of(stop_rule)
@@ -568,6 +599,26 @@ def run_session(S: Callable[[np.ndarray], Any], learner: Any, *, tolerance: floa
     rule, clipped, delta = learner.last_rule, learner.last_clipped, learner.delta
     c_good: Optional[np.ndarray] = None
     failures = 0
+    model = getattr(learner, "model", None)
+    bounds: list[tuple[float, float]] = []  # m = 1: (c_miss, d), the answer is where d (c - c_miss) > 0
+
+    def bound_step(c_miss: np.ndarray, out: Outcome) -> Optional[np.ndarray]:
+        """Ŝ⁻¹(Ŝ(c) − e_lim): the model's step for the least error the miss allows."""
+        if model is None:
+            return None
+        known = (out.sign != 0) & np.isfinite(out.limit)
+        e_lim = np.where(known, np.where(known, out.limit, 0.0) - p_d, 0.0)
+        return _vec(model.S_hat_inv(_vec(model.S_hat(c_miss)) - e_lim))
+
+    def respect_bounds(c_next: np.ndarray) -> Optional[np.ndarray]:
+        """c_next, or a replacement if it lies on the wrong side of a miss (m = 1)."""
+        for c_miss, d in bounds:
+            if d * (float(c_next[0]) - c_miss) <= 0:
+                if c_good is None:
+                    return None
+                return np.array([c_good[0] + 0.5 * (c_miss - c_good[0])])
+        return c_next
+
     for n in range(max_throws):
         out = as_outcome(S(c.copy()))
         e = None if out.p is None else out.p - p_d
@@ -577,6 +628,19 @@ def run_session(S: Callable[[np.ndarray], Any], learner: Any, *, tolerance: floa
         history.append(record)
         if on_throw is not None:
             on_throw(record)
+        if e is None and out.bounded and model is not None:
+            if p_d.size == 1 and out.sign[0] != 0:
+                slope = float(np.atleast_2d(model.J_hat(c))[0, 0])
+                if slope != 0.0:  # p must move by −sign: c by −sign/slope
+                    bounds.append((float(c[0]), -float(out.sign[0]) * np.sign(slope)))
+            if c_good is None:
+                try:
+                    c_next = bound_step(c, out)
+                except ValueError as exc:
+                    return done("unreachable", message=str(exc))
+                if c_next is not None and n < max_throws - 1:
+                    c, rule, clipped, delta = c_next, "bound", False, None
+                    continue
         if e is None:
             failures += 1
             if c_good is None:
@@ -608,6 +672,10 @@ def run_session(S: Callable[[np.ndarray], Any], learner: Any, *, tolerance: floa
         except ValueError as exc:
             return done("unreachable", message=str(exc))
         rule, clipped, delta = learner.last_rule, learner.last_clipped, learner.delta
+        if bounds:
+            kept = respect_bounds(c)
+            if kept is not None and not np.array_equal(kept, c):
+                c, rule, clipped, delta = kept, "bound", False, None
     return done("budget")
 
 

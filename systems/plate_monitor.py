@@ -64,7 +64,9 @@ class PlateImpactMonitor(LeafSystem):
         - impact
 
     ``impact`` is the state, laid out as ``ImpactState`` (status, t_hit, z_true, z_measured,
-    contact_z, then the last frame); use ``read(context)`` for a dict.
+    contact_z, then the last frame); use ``read(context)`` for a dict, which for a miss also
+    gives ``crossing_z``: the height at which the ball crossed the plane of a touch, from the
+    last frame under gravity (the side it passed the plate on; below the floor if it fell).
     """
 
     def __init__(self, *, ball_body, plate_body, plate_face_x: float, ball_radius: float,
@@ -150,6 +152,11 @@ class PlateImpactMonitor(LeafSystem):
 
     def read(self, context) -> dict:
         x = ImpactState(context.get_discrete_state(self._state).CopyToVector())
+        crossing_z = np.nan
+        if int(x.status) == Impact.MISSED and np.isfinite(x.t_prev):
+            # Where the missed ball's centre crossed (or would have crossed, had the floor
+            # not stopped it) the plane of a touch, from the camera's last frame.
+            crossing_z = self.touch_height(x.x_prev, x.z_prev, x.vx_prev, x.vz_prev)
         return dict(status=Impact(int(x.status)), t=x.t_hit, z_true=x.z_true,
                     z_measured=x.z_measured, contact_z=x.contact_z, y_true=x.y_true,
-                    y_measured=x.y_measured)
+                    y_measured=x.y_measured, crossing_z=crossing_z)
