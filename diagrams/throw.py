@@ -23,7 +23,7 @@ from diagrams.cli import (OneLineParser, UsageError, check_output_file, float_in
                           positive_float, quiet_drake, raise_if_terminated, run_program)
 from diagrams.cli import seed as seed_type  # not to shadow the local name `seed`
 from diagrams.diagram import write_graphviz
-from diagrams.learn import TOLERANCE, check_seeds, learn
+from diagrams.learn import METHODS, TOLERANCE, check_seeds, learn
 from diagrams.replay import (draw_throw, frame_scene, session_colour, session_table,
                              throw_lines, with_overlay)
 from diagrams.scenario import RANGES, ScenarioError, load_scenario, validate
@@ -60,9 +60,10 @@ def _parse_args(argv):
                         help="the address Meshcat listens on (default localhost only; '*': all)")
     parser.add_argument("--html", metavar="FILE.html", help="save a standalone Meshcat replay")
     parser.add_argument("--learn",
-                        choices=["fixed", "refined", "fixed_gain", "stochastic", "kalman"],
+                        choices=list(METHODS),
                         help="learn the task: fixed-model (Eq. 6-9), refined-model (Eq. 16-21), "
-                             "or a filtering learner of systems/filtering.py")
+                             "a filtering learner of systems/filtering.py, or the local model "
+                             "on Ŝ of systems/local_model.py")
     parser.add_argument("--throws", type=int_in(1, MAX_THROWS), default=None,
                         help=f"the throw budget of a learning session (default {DEFAULT_THROWS})")
     parser.add_argument("--tolerance-cm", type=positive_float, default=None,

@@ -613,7 +613,7 @@ def run_session(S: Callable[[np.ndarray], Any], learner: Any, *, tolerance: floa
     def respect_bounds(c_next: np.ndarray) -> Optional[np.ndarray]:
         """c_next, or a replacement if it lies on the wrong side of a miss (m = 1)."""
         for c_miss, d in bounds:
-            if d * (float(c_next[0]) - c_miss) <= 0:
+            if d * (float(c_next[0]) - c_miss) <= 1e-9 * max(1.0, abs(c_miss)):  # not beyond it
                 if c_good is None:
                     return None
                 return np.array([c_good[0] + 0.5 * (c_miss - c_good[0])])
