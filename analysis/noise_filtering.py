@@ -5,17 +5,19 @@
 
 The memo: "it may be useful to filter the measured performance errors or the calculated
 command corrections at the cost of reducing the rate of convergence". For each camera noise
-σ in {0, 0.5, 1, 2, 3} cm (--quick: {0, 2}) this runs four learners (systems/filtering.py):
-fixed-model (Eq. 6–9, gain 1), fixed-model with gain 0.4 on the correction, stochastic
-approximation (gain 1/k from the first reading within ±2 cm) and a Kalman estimate of the
-zero-error command. Each runs K sessions (default 8, --quick 1) from base seeds seed,
+σ in {0, 0.5, 1, 2, 3} cm (--quick: {0, 2}) this runs six learners: fixed-model (Eq. 6–9,
+gain 1), fixed-model with gain 0.4 on the correction, stochastic approximation (gain 1/k from
+the first reading within ±2 cm), a Kalman estimate of the zero-error command
+(systems/filtering.py), refined-model learning (Eq. 19–21) and the local model on Ŝ
+(systems/local_model.py). Each runs K sessions (default 50, --quick 1; σ = 0 one, since
+without noise every seed's session is the same) from base seeds seed,
 seed + 100, …, throw n of a session on camera seed base + n (common random numbers: every
 learner and σ sees the same unit Gaussians). A session never stops by itself (tolerance 0,
 divergence rule off) and makes 20 throws (--quick 8), so that one session answers for every
 stop rule: ``systems.learning.first_declared`` replays it and says at which throw each rule
 ("first" reading within ±2 cm, the memo's and today's default; "consecutive": two readings in
-a row; "filtered": the estimate of the miss, widened by 1.645 standard deviations, within
-±2 cm) would have declared success. The true miss at that throw (the noise-free
+a row; "filtered": the estimate of the miss from the readings near the last command, widened
+by 1.645 standard deviations, within ±2 cm) would have declared success. The true miss at that throw (the noise-free
 ``hit_height_true``) says whether the declared success is true.
 
 Per (σ, learner, rule): the declared and true success fractions (95 % Wilson intervals), the
@@ -55,7 +57,7 @@ PROG = "python -m analysis.noise_filtering"
 SIGMAS_CM, QUICK_SIGMAS_CM = (0.0, 0.5, 1.0, 2.0, 3.0), (0.0, 2.0)
 THROWS, QUICK_THROWS = 20, 8
 RMS_FROM, QUICK_RMS_FROM = 6, 5  # the RMS true miss is over throws RMS_FROM … budget (1-based)
-SEEDS, QUICK_SEEDS = 8, 1
+SEEDS, QUICK_SEEDS = 50, 1
 SEED_STRIDE = 100
 GAIN = 0.4  # the fixed-gain learner's g: RMS = σ sqrt(a/(2 − a)) ≤ σ/2 for a = g J/Ĵ ≤ 0.4
 LINEAR_MC_SESSIONS = 2000  # Monte Carlo sessions on the analytic linear S per point
@@ -68,13 +70,18 @@ LEARNERS = {
     "fixed_gain": ("fixed_gain", {"gain": GAIN}, f"fixed-model, gain {GAIN:g}", "D", GAIN),
     "stochastic": ("stochastic", {}, "stochastic approximation (1/k)", "v", None),
     "kalman": ("kalman", {}, "Kalman estimate of c*", "o", None),
+    "refined": ("refined", {}, "refined-model (secant, Eq. 19-21)", "^", None),
+    "local": ("local", {}, "local model on Ŝ (RLS, ρ = 0.9)", "P", None),
 }
+COLORS = ("k", "tab:blue", "tab:green", "tab:red", "tab:purple", "tab:orange")
 RULES = {"first": "first reading within tolerance", "consecutive": "two readings in a row",
          "filtered": "filtered estimate + 1.645 std"}
 
 
-def stop_rule(kind: str, sigma: float) -> StopRule:
-    return StopRule(kind, sigma=sigma) if kind == "filtered" else StopRule(kind)
+def stop_rule(kind: str, sigma: float, budget: int) -> StopRule:
+    """The rule; "filtered" averages up to the whole budget's readings near the last command
+    (at σ = 3 cm six readings can never certify ±2 cm: 1.645 · 3/√6 > 2)."""
+    return StopRule(kind, sigma=sigma, window=budget) if kind == "filtered" else StopRule(kind)
 
 
 def _cm(x):
@@ -115,7 +122,7 @@ def _sessions_of_seed(task: ThrowTask, job: tuple) -> dict:
         opts = dict(options)
         if method == "stochastic":  # its gain falls from the first reading within ±2 cm,
             opts.setdefault("tolerance", TOLERANCE)  # not the session's tolerance 0
-        if method == "kalman":
+        if method in ("kalman", "local"):
             opts.setdefault("sigma", sigma)
 
         def make(method=method, opts=opts):
@@ -126,7 +133,8 @@ def _sessions_of_seed(task: ThrowTask, job: tuple) -> dict:
                   for t in session.throws]
         declared = {}
         for kind in RULES:
-            n = first_declared(stop_rule(kind, sigma), session.result.history, TOLERANCE, make)
+            n = first_declared(stop_rule(kind, sigma, budget), session.result.history,
+                               TOLERANCE, make)
             declared[kind] = dict(
                 throws=None if n is None else n + 1,
                 true_abs_miss_cm=None if n is None or true_e[n] is None else _cm(abs(true_e[n])))
@@ -136,6 +144,8 @@ def _sessions_of_seed(task: ThrowTask, job: tuple) -> dict:
             seeds=[t.seed for t in session.throws],
             status=[t.status for t in session.throws],
             error_cm=[_cm(e) for e in session.errors], true_error_cm=[_cm(e) for e in true_e],
+            true_within=next((n + 1 for n, t in enumerate(true_e)
+                              if t is not None and abs(t) <= TOLERANCE), None),
             declared=declared)
     return rows
 
@@ -184,11 +194,16 @@ def measure(args, scenario: Scenario, log: ThrowLog) -> dict:
         check_seeds(seed, budget)
     noisy = {s: dataclasses.replace(scenario, truth=dataclasses.replace(
         scenario.truth, camera_noise_sigma=s / 100)) for s in sigmas_cm}
-    jobs = [(noisy[s], (s, seed, budget)) for s in sigmas_cm for seed in seeds]
+
+
+    def seeds_of(s):  # without noise every seed's session is the same: one is run
+        return seeds if s > 0 else seeds[:1]
+    jobs = [(noisy[s], (s, seed, budget)) for s in sigmas_cm for seed in seeds_of(s)]
     expect_throws(log, len(jobs) * budget * len(LEARNERS))
     done = run_many(_sessions_of_seed, jobs, workers=args.pool, log=log)
     by_job = {(s, seed): rows for (_, (s, seed, _)), rows in zip(jobs, done)}
-    sessions = [by_job[s, seed][key] for s in sigmas_cm for key in LEARNERS for seed in seeds]
+    sessions = [by_job[s, seed][key] for s in sigmas_cm for key in LEARNERS
+                for seed in seeds_of(s)]
 
     # The robot's local J near c*: around the last command of the first noise-free session
     # (σ = 0 if studied, else the lowest σ's Kalman session).
@@ -224,6 +239,11 @@ def measure(args, scenario: Scenario, log: ThrowLog) -> dict:
                 cols["median_throws"].append(percentile_or_none(ts, 50))
                 cols["p95_throws"].append(percentile_or_none(ts, 95))
             per_rule[kind] = cols
+        true_median, true_p95 = [], []
+        for s in sigmas_cm:
+            ts = [math.inf if r["true_within"] is None else r["true_within"] for r in of(key, s)]
+            true_median.append(percentile_or_none(ts, 50))
+            true_p95.append(percentile_or_none(ts, 95))
         rms, rms_ci, theory, mc = [], [], [], []
         for s in sigmas_cm:
             ms = []
@@ -249,7 +269,8 @@ def measure(args, scenario: Scenario, log: ThrowLog) -> dict:
                                         LINEAR_MC_SESSIONS // (10 if args.quick else 1))))
         summary[key] = dict(label=label, method=method, options=options, gain=gain,
                             lambda_=None if gain is None else gain_eigenvalue(gain, J, J_hat),
-                            rules=per_rule, rms_true_miss_cm=rms, rms_true_miss_ci_cm=rms_ci,
+                            rules=per_rule, true_within_median_throws=true_median,
+                            true_within_p95_throws=true_p95, rms_true_miss_cm=rms, rms_true_miss_ci_cm=rms_ci,
                             rms_theory_cm=theory, rms_linear_mc_cm=mc)
     return dict(
         figure="memo Sec. 3: noise and filtering", **provenance(args, scenario),
@@ -262,6 +283,9 @@ def measure(args, scenario: Scenario, log: ThrowLog) -> dict:
             "Sessions never stop by themselves (tolerance 0, no divergence rule); each stop "
             "rule's declared throw is found by replaying the session's readings "
             "(systems.learning.first_declared), so every rule sees the same throws.",
+            "σ = 0 has one session a learner: without noise every seed's is the same.",
+            "true_within_*_throws: throws up to the first whose true miss is within ±2 cm "
+            "(what the robot cannot see; the goal's measure).",
             "true: the throw at which the rule declared success really hit within ±2 cm "
             "(hit_height_true); false_of_declared: the declared successes that were not.",
             "median_throws / p95_throws: over all sessions, a session that never declares "
@@ -282,10 +306,10 @@ def plot(data: dict, path: pathlib.Path) -> None:
     (ax, bx), (cx, dx) = fig.subplots(2, 2)
     sig = data["sigmas_cm"]
     span = (max(sig) - min(sig)) or 1.0
-    colors = dict(zip(LEARNERS, ("k", "tab:blue", "tab:green", "tab:red")))
+    colors = dict(zip(LEARNERS, COLORS))
     for i, (key, (_, _, label, marker, gain)) in enumerate(LEARNERS.items()):
         s, col = data["summary"][key], colors[key]
-        dxo = (i - 1.5) * 0.015 * span
+        dxo = (i - (len(LEARNERS) - 1) / 2) * 0.012 * span
         pts = [(x + dxo, y, lo, hi) for x, y, (lo, hi) in
                zip(sig, s["rms_true_miss_cm"], s["rms_true_miss_ci_cm"]) if y is not None]
         if pts:
@@ -303,6 +327,9 @@ def plot(data: dict, path: pathlib.Path) -> None:
         f = s["rules"]["filtered"]
         med = [(x + dxo, m, p) for x, m, p in zip(sig, f["median_throws"], f["p95_throws"])
                if m is not None]
+        tw = [(x + dxo, m) for x, m in zip(sig, s["true_within_median_throws"]) if m is not None]
+        if tw:
+            bx.plot(*zip(*tw), marker=marker, color=col, ls="--", lw=0.6, ms=3, alpha=0.7)
         if med:
             x, m, p = zip(*med)
             bx.plot(x, m, marker=marker, color=col, mfc="none", ls="-", lw=0.8, label=label)
@@ -330,7 +357,8 @@ def plot(data: dict, path: pathlib.Path) -> None:
                  fontsize=9)
     bx.set_xlabel(r"camera noise $\sigma$ [cm]")
     bx.set_ylabel("throws to declared success")
-    bx.set_title("(b) 'filtered' stop: median (open), 95th percentile (filled)", fontsize=9)
+    bx.set_title("(b) 'filtered' stop: median (open), p95 (filled); true ≤ 2 cm: median (--)",
+                 fontsize=9)
     if bx.get_legend_handles_labels()[0]:
         bx.legend(fontsize=7)
     else:
@@ -373,7 +401,9 @@ def summary(data: dict) -> str:
     parts = []
     for key, s in data["summary"].items():
         f = s["rules"]["filtered"]
-        parts.append(f"{key}: rms {num(s['rms_true_miss_cm'][i])} cm (theory "
+        parts.append(f"{key}: true ≤ 2 cm median {num(s['true_within_median_throws'][i], 'g')} "
+                     f"p95 {num(s['true_within_p95_throws'][i], 'g')}, rms "
+                     f"{num(s['rms_true_miss_cm'][i])} cm (theory "
                      f"{num(s['rms_theory_cm'][i])}), filtered median "
                      f"{num(f['median_throws'][i], 'g')} p95 {num(f['p95_throws'][i], 'g')}, "
                      f"false {num(f['false_of_declared'][i])}")

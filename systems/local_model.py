@@ -4,15 +4,19 @@ The memo's refined-model learning keeps only the last m + 1 attempts; its Discus
 a learner that refines the structural model Ŝ with *all* of them. `LocalModelLearner`
 ("local") keeps Ŝ and learns an affine correction of it, in one of two bases:
 
-    basis "model"   (default)  p ≈ Ŝ(c) + a + B (Ŝ(c) − Ŝ(c̄)),
-    basis "command"            p ≈ Ŝ(c) + a + B (c − c̄),
+    basis "command" (default)  p ≈ Ŝ(c) + a + B (c − c̄),
+    basis "model"              p ≈ Ŝ(c) + a + B (Ŝ(c) − Ŝ(c̄)),
 
 (a: m-vector, B: m×m, c̄ the first measured command; the first command is Ŝ⁻¹(p_d), or
 ``c_0``). The "model" basis corrects Ŝ's output by an
 affine map, so Ŝ's structure carries the nonlinearity: for the throw, whose Ŝ is A − K c²
 (gravity-only ballistics, release speed ∝ 1/c), a wrong link length or speed is a wrong K,
 which this basis represents exactly, while the "command" basis is a chord of a curve and is
-only right near c̄. Both are fitted by recursive least squares with exponential
+only right near c̄. On the simulated robot the structure is not exact (its release angle
+falls with c: 130° at 138 ms, 122° at 250 ms), and the "command" basis did better: 8
+sessions at σ = 1 cm, median throws to a true miss within 2 cm 5 against 6.5, RMS true miss
+over throws 6–20 0.64 cm against 1.29 cm (ρ = 0.9); on the 0.40 m model both took 4. Both
+are fitted by recursive least squares with exponential
 forgetting, in its Kalman form: the parameters θ = (a, B) have a Gaussian prior (mean 0,
 standard deviations ``offset_std`` for a and ``slope_std`` · |Ĵ(c̄)| for B: a slope wrong by
 about 100 %), every reading r_n = p_n − Ŝ(c_n) = e_n + p_d − Ŝ(c_n) is a linear measurement of
@@ -61,7 +65,7 @@ class LocalModelLearner:
     name = "local-model"
 
     def __init__(self, model: TaskModel, p_d: Any, *, sigma: float = 0.0,
-                 basis: str = "model", forgetting: float = 0.9, offset_std: float = 1.0, slope_std: float = 1.0,
+                 basis: str = "command", forgetting: float = 0.9, offset_std: float = 1.0, slope_std: float = 1.0,
                  min_slope_fraction: float = 0.1, max_step: Optional[float] = None,
                  max_condition: float = 1e8, c_0: Any = None) -> None:
         self.model = model

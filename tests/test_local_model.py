@@ -52,7 +52,7 @@ def test_a_wrong_link_length_is_exact_in_the_model_basis():
     model = ThrowModel(link_length=0.40, plate_x=5.75)
     truth = ThrowModel(link_length=0.164, plate_x=5.75, release_angle_deg=130.0)
     c_star = float(truth.S_hat_inv(np.array(P_D))[0])
-    learner = LocalModelLearner(model, P_D, c_0=[0.138])
+    learner = LocalModelLearner(model, P_D, basis="model", c_0=[0.138])
     result = run_session(truth.S_hat, learner, tolerance=1e-9, max_throws=6)
     assert result.converged_at == 2
     assert float(result.history[-1].c[0]) == pytest.approx(c_star, abs=1e-9)
