@@ -188,7 +188,8 @@ def run_figure(argv, *, prog: str, parser: argparse.ArgumentParser, name: str,
         scenario = scenario_for_analysis(args.scenario, quick=args.quick)
         out = check_output_folder(args.out, "--out")
         log_path = check_output_file(args.log or out / f"{name}.throws.jsonl", "--log")
-        with ThrowLog(log_path) as throw_log, open_workers(args) as pool, \
+        # The figure's own log is replaced by this run's throws; a --log of one's own appends.
+        with ThrowLog(log_path, replace=args.log is None) as throw_log, open_workers(args) as pool, \
                 ProgressLog(throw_log, desc=name, enabled=progress_wanted(args)) as log:
             args.pool = pool
             try:

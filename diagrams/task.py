@@ -165,16 +165,18 @@ class ThrowLog:
     """A JSON-lines file of throws, opened at its first line and flushed after each.
 
     A run that throws nothing writes nothing; an interrupted one keeps every throw it made.
+    An existing file is appended to, or with ``replace`` (a figure's own log, which must
+    hold that figure's throws and no others) replaced at the first line.
     Use it as a context manager, or call close().
     """
 
-    def __init__(self, path):
-        self.path, self._file = pathlib.Path(path), None
+    def __init__(self, path, *, replace: bool = False):
+        self.path, self._file, self.replace = pathlib.Path(path), None, replace
 
     def write(self, record: dict) -> None:
         if self._file is None:
             self.path.parent.mkdir(parents=True, exist_ok=True)
-            self._file = open(self.path, "a", encoding="utf-8")
+            self._file = open(self.path, "w" if self.replace else "a", encoding="utf-8")
         self._file.write(json.dumps(record, allow_nan=False) + "\n")
         self._file.flush()
 

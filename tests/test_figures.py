@@ -332,3 +332,16 @@ def test_an_unwritable_output_is_exit_code_2_before_any_throw(capsys, tmp_path, 
     assert option in line and str(bad) in line
     assert regular.read_text() == "not a folder\n"
     assert not list(tmp_path.rglob("*.throws.jsonl")) and not list(tmp_path.rglob("*.png"))
+
+
+def test_a_rerun_replaces_the_figures_log_and_an_own_log_is_appended(tmp_path):
+    """The figure's own log holds that run's throws only; a --log of one's own keeps
+    every run's (nothing a user ran is lost)."""
+    out, own = tmp_path / "out", tmp_path / "own.jsonl"
+    for _ in range(2):
+        with contextlib.redirect_stdout(io.StringIO()):
+            assert SCRIPTS["figure8"].main(["--quick", "--out", str(out)]) == 0
+            assert SCRIPTS["figure8"].main(["--quick", "--out", str(tmp_path / "o2"),
+                                            "--log", str(own)]) == 0
+    once = (out / "figure8.throws.jsonl").read_text().splitlines()
+    assert once and len(own.read_text().splitlines()) == 2 * len(once)
