@@ -10,12 +10,13 @@ import numpy as np
 from diagrams.task import ThrowResult, ThrowTask
 from systems.filtering import GainLearner, KalmanLearner, StochasticLearner
 from systems.local_model import LocalModelLearner
+from systems.modular import ModularLearner
 from systems.learning import (STOP_RULES, FixedModelLearner, RefinedModelLearner, SessionResult,
                               ThrowRecord, run_session, stop_rule_of)
 
 METHODS = {"fixed": FixedModelLearner, "refined": RefinedModelLearner,
            "fixed_gain": GainLearner, "stochastic": StochasticLearner, "kalman": KalmanLearner,
-           "local": LocalModelLearner}
+           "local": LocalModelLearner, "modular": ModularLearner}
 TOLERANCE = 0.02  # the memo's success: within ±2 cm, half its 4 cm noise range [m]
 MAX_SEED = 2**32 - 1  # the largest camera seed (Drake's RandomGenerator takes 32 bits)
 
@@ -56,7 +57,8 @@ def learn(task: ThrowTask, method, *, max_throws: int = 12, tolerance: float = T
     ``method`` is one of METHODS -- "fixed", "refined", or the filtering learners of
     systems/filtering.py "fixed_gain", "stochastic" (its ``tolerance`` defaults to the
     session's) and "kalman" (its ``sigma`` defaults to the scenario's camera noise), and
-    "local", systems/local_model.py's Ŝ plus an RLS-fitted correction (its ``sigma`` too) -- built
+    "local", systems/local_model.py's Ŝ plus an RLS-fitted correction (its ``sigma`` too), and
+    "modular", systems/modular.py's modules learned from the encoders and the camera -- built
     from the task's model with ``learner_options``, or a learner object of one's own.
     ``stop_rule`` (a systems.learning.StopRule or one of STOP_RULES; "filtered" assumes the
     scenario's camera noise), ``stall_window`` (the "not_converging" rule, 0: off) and

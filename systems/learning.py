@@ -42,6 +42,7 @@ behind it (None when the command did not come from the fixed-model rule).
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 from typing import Any, Callable, Optional, Protocol, Sequence
 
@@ -237,6 +238,17 @@ class FixedModelLearner:
             self._proposed = _vec(self.model.S_hat_inv(self.p_d + self._delta))  # Eq. 9
         self.last_rule = "fixed"
         return self._proposed.copy()
+
+    def carry_to(self, model: TaskModel, p_d: Any) -> "FixedModelLearner":
+        """This learner for a related task (another Ŝ, another p_d), carrying what it learned:
+        the correction Delta behind its next command becomes the new learner's Delta_0, so
+        its first command is Ŝ'⁻¹(p_d' + Delta). A copy: subclasses keep their options."""
+        new = copy.copy(self)
+        new.model, new.p_d = model, _vec(p_d)
+        if new.p_d.shape != self.p_d.shape:
+            raise ValueError(f"p_d must keep its shape {self.p_d.shape}")
+        new.delta_0, new._delta, new._proposed = self.delta, self.delta, None
+        return new
 
 
 def _condition(M: np.ndarray) -> float:

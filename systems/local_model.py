@@ -93,6 +93,7 @@ class LocalModelLearner:
         self.fallbacks = 0
         self._last_c: Optional[np.ndarray] = None
         self._cached: Optional[tuple[np.ndarray, str, bool]] = None
+        self._carried: Optional[tuple] = None  # (θ, P, c̄, readings, last c) from `carry_to`
         self.last_rule = "model"
         self.last_clipped = False
         self.delta = None
@@ -132,7 +133,33 @@ class LocalModelLearner:
         return self.predict(c) - self.p_d, np.full(self.m, std)
 
     # -- the learner API ----------------------------------------------------------------
+    def carry_to(self, model: TaskModel, p_d: Any) -> "LocalModelLearner":
+        """This learner for a related task (another Ŝ, another p_d), carrying its correction:
+        the new learner keeps θ = (a, B), its covariance and c̄ (the correction is a function
+        of c, p − Ŝ(c), so it carries exactly to another p_d on the same Ŝ), and its first
+        command solves the corrected model Ŝ'(c) + a + B x(c) = p_d' from the last command."""
+        if self.theta is None:
+            raise ValueError("nothing to carry: the learner has made no command")
+        new = LocalModelLearner(model, p_d, sigma=self.sigma, basis=self.basis,
+                                forgetting=self.forgetting, offset_std=self.offset_std,
+                                slope_std=self.slope_std,
+                                min_slope_fraction=self.min_slope_fraction,
+                                max_step=self.max_step, max_condition=self.max_condition)
+        if new.p_d.shape != self.p_d.shape:
+            raise ValueError(f"p_d must keep its shape {self.p_d.shape}")
+        new._carried = (self.theta.copy(), self.P.copy(), self.c_bar.copy(), self.readings,
+                        self._last_c.copy())
+        return new
+
     def first_command(self) -> np.ndarray:
+        if self._carried is not None and self._carried[3] > 0:
+            theta, P, c_bar, readings, last_c = self._carried
+            self.theta, self.P, self.c_bar, self.readings = theta.copy(), P.copy(), c_bar.copy(), readings
+            self._S_bar = _vec(self.model.S_hat(self.c_bar))
+            self._last_c, self._cached = last_c.copy(), None
+            c, rule, clipped = self._propose()
+            self.last_rule, self.last_clipped = rule, clipped
+            return c
         c0 = _vec(self.model.S_hat_inv(self.p_d)) if self.c_0 is None else self.c_0.copy()
         J0 = np.atleast_2d(self.model.J_hat(c0))
         self.c_bar = c0.copy()

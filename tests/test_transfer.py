@@ -1,0 +1,56 @@
+"""Carrying what a learner learned to a related task (issue 10, part 5): analytic cases."""
+
+import numpy as np
+import pytest
+
+from systems.filtering import GainLearner
+from systems.learning import FixedModelLearner, LinearModel, RefinedModelLearner, run_session
+from systems.local_model import LocalModelLearner
+
+
+def S(c):
+    """The true task p = −3c − 0.3 (c* = (−0.3 − p_d)/3)."""
+    return np.array([-3.0 * c[0] - 0.3])
+
+
+def test_fixed_model_carries_its_delta():
+    # Ŝ = −3c (the slope right, the offset 0.3 m wrong): fixed-model learning finds
+    # Δ = −e summed = 0.3 … exactly after one throw (λ = 0), so at a new target p_d' = −0.6
+    # the carried first command Ŝ⁻¹(p_d' + Δ) = (0.6 − 0.3)/3 = 0.1 is the answer.
+    model = LinearModel([[-3.0]], [0.0])
+    learner = FixedModelLearner(model, [-0.9])
+    run_session(S, learner, tolerance=1e-12, max_throws=4)
+    assert learner.delta == pytest.approx([0.3])
+    carried = learner.carry_to(model, [-0.6])
+    assert carried.first_command() == pytest.approx([0.1])
+    assert S(carried.first_command()) == pytest.approx([-0.6])
+    cold = FixedModelLearner(model, [-0.6])
+    assert cold.first_command() == pytest.approx([0.2])  # 0.3 m off
+    assert learner.p_d == pytest.approx([-0.9])  # the original is unchanged
+
+
+def test_a_subclass_keeps_its_options():
+    learner = GainLearner(LinearModel([[-3.0]], [0.0]), [-0.9], gain=0.4)
+    carried = learner.carry_to(learner.model, [-0.6])
+    assert isinstance(carried, GainLearner) and carried.gain == 0.4
+
+
+def test_the_local_model_carries_its_correction():
+    # Ŝ = −10c + 0.5; the truth's residual p − Ŝ = 7c − 0.8 is affine, so after three throws
+    # the correction is exact and a new target is hit on the first throw: c*' = (−0.3 + 0.6)/3.
+    model = LinearModel([[-10.0]], [0.5])
+    learner = LocalModelLearner(model, [-0.9])
+    run_session(S, learner, tolerance=1e-12, max_throws=3)
+    carried = learner.carry_to(model, [-0.6])
+    c = carried.first_command()
+    assert c == pytest.approx([0.1], abs=1e-8)
+    assert carried.last_rule == "local"
+    result = run_session(S, carried, tolerance=1e-6, max_throws=3)
+    assert result.converged_at == 0
+
+
+def test_nothing_to_carry_is_refused():
+    with pytest.raises(ValueError):
+        LocalModelLearner(LinearModel([[-3.0]], [0.0]), [-0.9]).carry_to(
+            LinearModel([[-3.0]], [0.0]), [-0.6])
+    assert not hasattr(RefinedModelLearner, "carry_to")  # its secant data do not carry
