@@ -17,8 +17,9 @@ A session never stops by itself (tolerance 0, divergence rule off) and makes 15 
 (--quick 5).
 
 Per (model, learner): the throws to the first TRUE miss within ±2 cm (``hit_height_true``,
-which the robot never sees), median and 95th percentile over sessions (a session that never
-gets there counting as more than the budget: then the percentile is null); the throw at
+which the robot never sees) and to the throw from which every true miss stays within ±2 cm
+to the budget's end ("settled"), median and 95th percentile over sessions (a session that
+never gets there counting as more than the budget: then the percentile is null); the throw at
 which the "first" stop rule (a reading within ±2 cm) would have declared success and whether
 the true miss there was within ±2 cm; the final throw's true miss. For the modular learner
 the fitted modules at its last command beside the truth there: the release angle and rate the
@@ -111,6 +112,12 @@ def _sessions_of_seed(task: ThrowTask, job: tuple) -> dict:
                   for t in throws]
         to_true = next((i + 1 for i, e in enumerate(true_e)
                         if e is not None and abs(e) <= TOLERANCE), None)
+        # from this throw on, every true miss is within ±2 cm (None: not at the budget's end)
+        settled = None
+        for i in range(len(true_e), 0, -1):
+            if true_e[i - 1] is None or abs(true_e[i - 1]) > TOLERANCE:
+                break
+            settled = i
         n = first_declared("first", session.result.history, TOLERANCE)
         declared = dict(throws=None if n is None else n + 1,
                         true_abs_miss_cm=None if n is None or true_e[n] is None
@@ -123,7 +130,7 @@ def _sessions_of_seed(task: ThrowTask, job: tuple) -> dict:
             release_angle_deg=[_deg(t.release_angle) for t in throws],
             release_rate_rad_s=[finite_or_none(t.release_rate) if t.release_rate is not None
                                 else None for t in throws],
-            throws_to_true=to_true, declared_first=declared,
+            throws_to_true=to_true, throws_to_settled=settled, declared_first=declared,
             final_true_abs_miss_cm=None if true_e[-1] is None else _cm(abs(true_e[-1])))
         if key == "modular":
             last = throws[-1]
@@ -159,6 +166,8 @@ def measure(args, scenario: Scenario, log: ThrowLog) -> dict:
             rows = [r for r in sessions if r["model"] == mkey and r["learner"] == key]
             to_true = [math.inf if r["throws_to_true"] is None else r["throws_to_true"]
                        for r in rows]
+            settled = [math.inf if r["throws_to_settled"] is None else r["throws_to_settled"]
+                       for r in rows]
             dec = [r["declared_first"] for r in rows]
             decl = [math.inf if d["throws"] is None else d["throws"] for d in dec]
             k_dec = sum(d["throws"] is not None for d in dec)
@@ -170,6 +179,9 @@ def measure(args, scenario: Scenario, log: ThrowLog) -> dict:
                 median_throws_to_true=percentile_or_none(to_true, 50),
                 p95_throws_to_true=percentile_or_none(to_true, 95),
                 reached_true=sum(r["throws_to_true"] is not None for r in rows),
+                median_throws_to_settled=percentile_or_none(settled, 50),
+                p95_throws_to_settled=percentile_or_none(settled, 95),
+                settled=sum(r["throws_to_settled"] is not None for r in rows),
                 median_throws_to_declared=percentile_or_none(decl, 50),
                 p95_throws_to_declared=percentile_or_none(decl, 95),
                 declared=k_dec, false_declared=k_false,
@@ -207,6 +219,8 @@ def measure(args, scenario: Scenario, log: ThrowLog) -> dict:
             "throws_to_true is the first throw whose true miss (hit_height_true, never seen "
             "by the robot) is within ±2 cm; declared_first replays the readings with the "
             "'first' stop rule (a reading within ±2 cm).",
+            "throws_to_settled: the throw from which every true miss to the budget's end is "
+            "within ±2 cm (null: the last one is not).",
             "median/p95 are over sessions, a session that never gets there counting as more "
             "than the budget (null when the percentile falls there).",
             "modules: the modular learner's fit at its last command (systems.modular: the "
@@ -243,8 +257,9 @@ def plot(data: dict, path: pathlib.Path) -> None:
             s = data["summary"][mkey][key]
             fmt = lambda x: "—" if x is None else f"{x:g}"  # noqa: E731
             ax.plot(np.arange(1, budget + 1), med, color=col, marker=marker, mfc="none", lw=1.5,
-                    label=f"{label}: to ≤2 cm median {fmt(s['median_throws_to_true'])}, "
-                          f"p95 {fmt(s['p95_throws_to_true'])}")
+                    label=f"{label}: to ≤2 cm {fmt(s['median_throws_to_true'])} / "
+                          f"{fmt(s['p95_throws_to_true'])}, stays {fmt(s['median_throws_to_settled'])}"
+                          f" / {fmt(s['p95_throws_to_settled'])} (median / p95)")
         ax.axhline(data["tolerance_cm"], color="tab:green", lw=0.8, ls="--")
         ax.set_yscale("log")
         ax.set_ylim(floor * 0.8, 600)
@@ -281,6 +296,7 @@ def summary(data: dict) -> str:
     parts = []
     for mkey, per in data["summary"].items():
         inner = ", ".join(f"{key} {num(s['median_throws_to_true'])}/{num(s['p95_throws_to_true'])}"
+                          f" (settled {num(s['median_throws_to_settled'])})"
                           for key, s in per.items())
         parts.append(f"{mkey}: {inner}")
     return "modular: throws to a true miss ≤ 2 cm (median/p95): " + "; ".join(parts)

@@ -174,6 +174,11 @@ def test_the_script_in_quick_mode(tmp_path):
         first = next((n + 1 for n, t in enumerate(r["true_error_cm"])
                       if t is not None and abs(t) <= 2.0), None)
         assert r["throws_to_true"] == first
+        settled = r["throws_to_settled"]
+        if settled is not None:
+            assert all(abs(t) <= 2.0 for t in r["true_error_cm"][settled - 1:])
+            assert settled == 1 or r["true_error_cm"][settled - 2] is None \
+                or abs(r["true_error_cm"][settled - 2]) > 2.0
     mod = data["summary"]["scenario"]["modular"]
     assert mod["median_throws_to_true"] is not None  # 4 of the 5 throws (seed 0)
     fitted = mod["modules"]
