@@ -34,7 +34,9 @@ DEFAULT_THROWS = 12
 MAX_THROWS = 1000
 # Options that only a learning session uses (dest: the flag).
 LEARNING_OPTIONS = {"throws": "--throws", "tolerance_cm": "--tolerance-cm",
-                    "max_step_ms": "--max-step-ms", "bracket": "--bracket"}
+                    "max_step_ms": "--max-step-ms", "bracket": "--bracket",
+                    "stall_window": "--stall-window"}
+DEFAULT_STALL_WINDOW = 3  # the 0.40 m model's oscillating session stops at its 8th throw
 
 
 def _parse_args(argv):
@@ -68,6 +70,10 @@ def _parse_args(argv):
                         help=f"the throw budget of a learning session (default {DEFAULT_THROWS})")
     parser.add_argument("--tolerance-cm", type=positive_float, default=None,
                         help=f"success when |e| is within this (default {TOLERANCE * 100:g} cm)")
+    parser.add_argument("--stall-window", type=int_in(0, MAX_THROWS), default=None,
+                        help="stop a session as not_converging when its last N errors are no "
+                             "better than 0.8 times the best before them and above twice the "
+                             f"tolerance (default {DEFAULT_STALL_WINDOW}; 0: never)")
     parser.add_argument("--log", metavar="FILE.jsonl", help="append each throw as a JSON line")
     parser.add_argument("--max-step-ms", type=positive_float,
                         help="refined-model safeguard: believe an extrapolation this far at most")
@@ -86,6 +92,8 @@ def _parse_args(argv):
         if args.learn != "refined" and (args.bracket or args.max_step_ms is not None):
             raise UsageError("--bracket and --max-step-ms are refined-model safeguards")
         args.throws = DEFAULT_THROWS if args.throws is None else args.throws
+        if args.stall_window is None:
+            args.stall_window = DEFAULT_STALL_WINDOW
         try:
             check_seeds(args.seed, args.throws)
         except ValueError as e:
@@ -212,7 +220,8 @@ def _learn(task: ThrowTask, args) -> int:
             options = dict(bracket=bool(args.bracket),
                            max_step=None if args.max_step_ms is None else args.max_step_ms * 1e-3)
         session = learn(task, args.learn, max_throws=args.throws, tolerance=tolerance,
-                        seed=args.seed, on_throw=on_throw, **options)
+                        seed=args.seed, on_throw=on_throw, stall_window=args.stall_window,
+                        **options)
         stop_reason, converged_at = session.result.stop_reason, session.result.converged_at
     except KeyboardInterrupt:
         interrupted, stop_reason = True, "interrupted"
