@@ -2,6 +2,10 @@
 
 import numpy as np
 import pytest
+from conftest import scenario_from_yaml
+
+from diagrams.learn import learn
+from diagrams.task import ThrowTask
 
 from systems.learning import (FixedModelLearner, LinearModel, Outcome, RefinedModelLearner,
                               as_outcome, run_session)
@@ -104,3 +108,15 @@ def test_the_encoders_give_the_release_rate(task, first_throw):
     rate = first_throw.release_rate
     assert rate < 0
     assert 0.164 * abs(rate) < first_throw.release_speed < 0.30 * abs(rate)
+
+
+def test_the_040_m_model_steps_from_its_misses_to_the_plate():
+    # The 0.40 m model's c0 ≈ 335 ms is far too slow: the ball passes below the plate. The
+    # session no longer ends there: two bound steps later it hits (it used to stop as
+    # "failed_attempts" after one throw).
+    task = ThrowTask(scenario_from_yaml("name: model-0.40\nmodel:\n  link_length: 0.40\n"))
+    session = learn(task, "fixed", max_throws=3)
+    assert [r.status for r in session.result.history] == ["missed_plate", "missed_plate", "hit"]
+    assert [r.rule for r in session.result.history] == ["model", "bound", "bound"]
+    cs = [t.command for t in session.throws]
+    assert cs[0] > cs[1] > cs[2]  # each miss below says: throw faster
