@@ -44,6 +44,7 @@ performance p_d, error e = p − p_d. SI units. Learner API of `systems.learning
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import math
 from typing import Any, Optional
@@ -167,12 +168,14 @@ class ModularLearner:
         self.theta_model = math.radians(model.release_angle_deg)
         self.swing_model = model._speed_factor()
         self.releases: list[_Release] = []
-        self.hits: list[tuple[float, float]] = []  # (c, p)
+        # (c, p, plate_x): each hit with the plate distance it was thrown at (see carry_to)
+        self.hits: list[tuple[float, float, float]] = []
         self.composed = ModularModel(self)
         self._cache: dict = {}
         self._last_c: Optional[float] = None
         self._proposed: Optional[np.ndarray] = None
         self._how = "root"
+        self._carried = False  # set by carry_to: the first command comes from the modules
         self.last_rule = "model"
         self.last_clipped = False
         self.delta = None  # no fixed-model correction behind these commands
@@ -191,7 +194,7 @@ class ModularLearner:
     def observe(self, c: Any, e: Any) -> None:
         c, e = _vec(c), _vec(e)
         _check_finite(c, e)
-        self.hits.append((float(c[0]), float((self.p_d + e)[0])))
+        self.hits.append((float(c[0]), float((self.p_d + e)[0]), float(self.model.plate_x)))
         self._last_c = float(c[0])
         self._changed()
 
@@ -230,25 +233,27 @@ class ModularLearner:
             self._cache[key] = self._flight_uncached(c)
         return self._cache[key]
 
-    def _hit_releases(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """(c_i, θ̂_i, ω̂_i, p_i) of the hits, the release from the arm module at c_i."""
+    def _hit_releases(self) -> tuple[np.ndarray, ...]:
+        """(c_i, θ̂_i, ω̂_i, p_i, X_i) of the hits, the release from the arm module at c_i and
+        X_i the plate distance of hit i."""
         key = ("hits",)
         if key not in self._cache:
-            cs = np.array([c for c, _ in self.hits])
-            ps = np.array([p for _, p in self.hits])
+            cs = np.array([h[0] for h in self.hits])
+            ps = np.array([h[1] for h in self.hits])
+            xs = np.array([h[2] for h in self.hits])
             arm = [self.composed.arm(c) for c in cs]
             th = np.array([a[0] for a in arm])
             om = np.array([a[1] for a in arm])
-            self._cache[key] = (cs, th, om, ps)
+            self._cache[key] = (cs, th, om, ps, xs)
         return self._cache[key]
 
     def _flight_uncached(self, c: float) -> FlightParameters:
         r0 = self.model.link_length
         if not self.hits:
             return FlightParameters(r0, 0.0)
-        cs, th, om, ps = self._hit_releases()
+        cs, th, om, ps, xs = self._hit_releases()
         sw = np.sqrt(np.exp(-0.5 * ((cs - c) / self.flight_bandwidth) ** 2)) / self.sigma
-        kw = dict(plate_x=self.model.plate_x, gravity=self.model.gravity)
+        kw = dict(plate_x=xs, gravity=self.model.gravity)
         n_q = 2 if self.fit_beta else 1
         sd = np.array([self.r_sd, self.beta_sd])[:n_q]
         mean = np.array([r0, 0.0])[:n_q]
@@ -337,9 +342,31 @@ class ModularLearner:
             return False
 
     # -- learner API ---------------------------------------------------------------------
+    def carry_to(self, model: ThrowModel, p_d: Any) -> "ModularLearner":
+        """This learner for a related task (another target height, another plate distance
+        in ``model``), carrying its modules: the arm's releases and the flight's hits (each
+        with the plate distance it was thrown at), which do not depend on the target. Its
+        first command is then Ŝ_mod⁻¹(p_d') with the new plate's flight."""
+        new = copy.copy(self)
+        new.model, new.p_d = model, _vec(p_d)
+        if new.p_d.size != 1:
+            raise ValueError("ModularLearner is for the m = 1 throwing task")
+        new.releases, new.hits = list(self.releases), list(self.hits)
+        new.composed = ModularModel(new)
+        new._cache, new._proposed = {}, None
+        new.theta_model = math.radians(model.release_angle_deg)
+        new.swing_model = model._speed_factor()
+        new._carried = bool(self.hits)
+        return new
+
     def first_command(self) -> np.ndarray:
-        """c_0 = Ŝ⁻¹(p_d), the memo's model (Ŝ_mod before any data is Ŝ)."""
-        self.last_rule, self.last_clipped = "model", False
+        """c_0 = Ŝ⁻¹(p_d), the memo's model (Ŝ_mod before any data is Ŝ); a carried learner
+        with hits starts from Ŝ_mod⁻¹(p_d) instead."""
+        self.last_clipped = False
+        if self._carried:
+            self._carried = False
+            return self.next_command()
+        self.last_rule = "model"
         self._proposed = _vec(self.model.S_hat_inv(self.p_d))
         return self._proposed.copy()
 

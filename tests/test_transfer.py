@@ -54,3 +54,35 @@ def test_nothing_to_carry_is_refused():
         LocalModelLearner(LinearModel([[-3.0]], [0.0]), [-0.9]).carry_to(
             LinearModel([[-3.0]], [0.0]), [-0.6])
     assert not hasattr(RefinedModelLearner, "carry_to")  # its secant data do not carry
+
+
+def test_modular_learning_carries_its_modules_to_another_plate():
+    # The analytic robot of tests/test_modular.py: a 0.20 m link releasing at 130°, read by
+    # perfect encoders. After a session at 5.75 m the modules are exact (r = 0.20, θ_r = 130°,
+    # s = 15/8·π), so at a 4 m plate and a 0.6 m higher target the carried learner's first
+    # command is the truth's own c*' = S'⁻¹(p_d'), while a cold start is Ŝ'⁻¹(p_d').
+    import math
+
+    from systems.ballistic_model import ThrowModel
+    from systems.modular import ModularLearner
+
+    def robot(truth, learner):
+        def S(c):
+            learner.observe_release(c, math.radians(truth.release_angle_deg),
+                                    -truth._speed_factor() / float(c[0]))
+            return truth.S_hat(c)
+        return S
+
+    model, truth = ThrowModel(0.164, 5.75), ThrowModel(0.20, 5.75, release_angle_deg=130.0)
+    learner = ModularLearner(model, [-0.9])
+    run_session(robot(truth, learner), learner, tolerance=1e-6, max_throws=6)
+    model_4, truth_4 = ThrowModel(0.164, 4.0), ThrowModel(0.20, 4.0, release_angle_deg=130.0)
+    carried = learner.carry_to(model_4, [-0.3])
+    c_star = float(truth_4.S_hat_inv(np.array([-0.3]))[0])
+    # to 0.1 ms: 25 ms from the data the kernel-weighted fits feel their weak priors a little
+    assert carried.first_command()[0] == pytest.approx(c_star, abs=1e-4)
+    assert carried.last_rule == "modular"
+    cold = ModularLearner(model_4, [-0.3]).first_command()[0]
+    assert abs(cold - c_star) > 0.01  # the model alone is 10 ms or more off
+    assert [h[2] for h in carried.hits] == [5.75] * len(learner.hits)
+    assert learner.model.plate_x == 5.75  # the original is unchanged
