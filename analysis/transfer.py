@@ -7,9 +7,10 @@ The memo asks how what was learned at one target helps at another. After a sessi
 scenario's target (START_THROWS throws), each learner visits a sequence of TARGETS (plates
 4 to 7 m away, heights −1.5 to 0 m) in turn, carrying what it learned from target to target
 (``carry_to``): fixed-model learning its correction Δ (its first command at a new target is
-Ŝ'⁻¹(p_d' + Δ)), the local model on Ŝ its correction a + B(c − c̄) (systems/local_model.py),
-modular learning its modules (the arm's release as a function of c, the flight's effective
-radius: systems/modular.py). Beside each, the same learner starts cold at every target (its
+Ŝ'⁻¹(p_d' + Δ)), the local model on Ŝ its correction a + B(c − c̄) with the offset's
+uncertainty restored (systems/local_model.py), modular learning its modules (the arm's
+release as a function of c, the flight's effective radius, the old task's hits weighted
+0.1: systems/modular.py). Beside each, the same learner starts cold at every target (its
 first command Ŝ'⁻¹(p_d')), on the same camera seeds. Every session at a new target makes
 TARGET_THROWS throws and never stops by itself (tolerance 0, no divergence rule), so the
 throws to the first *true* miss within ±2 cm (hit_height_true; the goal's measure) and the
@@ -43,9 +44,16 @@ from diagrams.task import ThrowLog, ThrowTask, finite_or_none
 from systems.learning import first_declared
 
 PROG = "python -m analysis.transfer"
-# (plate distance [m], target height [m]) of the new tasks, visited in this order
-TARGETS = ((5.75, -1.5), (5.75, 0.0), (4.0, -0.9), (7.0, -0.9), (4.5, -1.5), (6.5, 0.0),
-           (5.0, -0.5), (7.0, -1.5), (4.0, 0.0), (6.0, -1.2))
+# (plate distance [m], target height [m]) of the new tasks, visited in this order. The issue
+# asked for heights −1.5 … 0 m on plates 4 … 7 m; the robot cannot reach all of them. Its
+# highest hit (measured, noise-free, at its best command ≈ 125–130 ms: the motor limits a
+# faster swing) is +1.29 m at 4 m, +0.92 at 4.5, +0.44 at 5, −0.52 at 5.75, −0.90 at 6,
+# −1.76 at 6.5 and −2.75 m at 7 m. So every target here is at least 0.3 m below its plate's
+# highest hit, and at 6.5 and 7 m the heights are −2.2 and −3.2 m, below the range asked.
+TARGETS = ((5.75, -1.5), (4.0, 0.0), (6.0, -1.5), (5.0, 0.0), (7.0, -3.2), (4.5, -0.5),
+           (5.75, -1.2), (6.5, -2.2), (4.0, -1.5), (5.0, -1.5))
+HIGHEST_HIT_M = {4.0: 1.29, 4.5: 0.92, 5.0: 0.44, 5.75: -0.52, 6.0: -0.90, 6.5: -1.76,
+                 7.0: -2.75}  # measured as above, for the figure and the JSON
 QUICK_TARGETS = 3
 START_THROWS, QUICK_START_THROWS = 10, 4
 TARGET_THROWS, QUICK_TARGET_THROWS = 6, 3
@@ -178,7 +186,8 @@ def measure(args, scenario: Scenario, log: ThrowLog) -> dict:
         command=command_line(PROG, args), tolerance_cm=TOLERANCE * 100,
         start_target=dict(plate_x_m=scenario.target.plate_x, height_m=scenario.target.height),
         start_throws=start_throws, target_throws=target_throws,
-        targets=[dict(plate_x_m=x, height_m=h) for x, h in targets],
+        targets=[dict(plate_x_m=x, height_m=h, highest_hit_m=HIGHEST_HIT_M.get(x))
+                 for x, h in targets],
         seeds=[args.seed + SEED_STRIDE * k * (len(TARGETS) + 1) for k in range(n_seeds)],
         camera_noise_sigma_cm=scenario.truth.camera_noise_sigma * 100,
         throws_made=sum(len(c["start"]["command_ms"])

@@ -137,7 +137,10 @@ class LocalModelLearner:
         """This learner for a related task (another Ŝ, another p_d), carrying its correction:
         the new learner keeps θ = (a, B), its covariance and c̄ (the correction is a function
         of c, p − Ŝ(c), so it carries exactly to another p_d on the same Ŝ), and its first
-        command solves the corrected model Ŝ'(c) + a + B x(c) = p_d' from the last command."""
+        command solves the corrected model Ŝ'(c) + a + B x(c) = p_d' from the last command.
+        The task has changed, so the offset a is uncertain again: its prior variance is added
+        back to P (the slope's knowledge is kept), and the first reading at the new target
+        moves a almost wholly, a fixed-model step with the learned slope."""
         if self.theta is None:
             raise ValueError("nothing to carry: the learner has made no command")
         new = LocalModelLearner(model, p_d, sigma=self.sigma, basis=self.basis,
@@ -147,7 +150,9 @@ class LocalModelLearner:
                                 max_step=self.max_step, max_condition=self.max_condition)
         if new.p_d.shape != self.p_d.shape:
             raise ValueError(f"p_d must keep its shape {self.p_d.shape}")
-        new._carried = (self.theta.copy(), self.P.copy(), self.c_bar.copy(), self.readings,
+        P = self.P.copy()
+        P[0, 0] += (self.offset_std / max(self.sigma, SIGMA_FLOOR)) ** 2
+        new._carried = (self.theta.copy(), P, self.c_bar.copy(), self.readings,
                         self._last_c.copy())
         return new
 

@@ -56,6 +56,8 @@ from systems.learning import _check_finite, _vec
 
 __all__ = ["ModularLearner", "FlightParameters", "flight_height", "ModularModel"]
 
+CARRIED_HIT_WEIGHT = 0.1  # an old task's hits in the flight fit after carry_to
+
 
 def flight_height(theta, omega, r, beta, *, plate_x: float, gravity: float = 9.81) -> np.ndarray:
     """The flight module: the hit height p [m] for releases at link angle θ [rad] and rate ω
@@ -168,8 +170,9 @@ class ModularLearner:
         self.theta_model = math.radians(model.release_angle_deg)
         self.swing_model = model._speed_factor()
         self.releases: list[_Release] = []
-        # (c, p, plate_x): each hit with the plate distance it was thrown at (see carry_to)
-        self.hits: list[tuple[float, float, float]] = []
+        # (c, p, plate_x, weight): each hit with the plate distance it was thrown at and its
+        # weight in the flight fit (1; carry_to lowers the old task's, see there)
+        self.hits: list[tuple[float, float, float, float]] = []
         self.composed = ModularModel(self)
         self._cache: dict = {}
         self._last_c: Optional[float] = None
@@ -194,7 +197,7 @@ class ModularLearner:
     def observe(self, c: Any, e: Any) -> None:
         c, e = _vec(c), _vec(e)
         _check_finite(c, e)
-        self.hits.append((float(c[0]), float((self.p_d + e)[0]), float(self.model.plate_x)))
+        self.hits.append((float(c[0]), float((self.p_d + e)[0]), float(self.model.plate_x), 1.0))
         self._last_c = float(c[0])
         self._changed()
 
@@ -234,25 +237,26 @@ class ModularLearner:
         return self._cache[key]
 
     def _hit_releases(self) -> tuple[np.ndarray, ...]:
-        """(c_i, θ̂_i, ω̂_i, p_i, X_i) of the hits, the release from the arm module at c_i and
-        X_i the plate distance of hit i."""
+        """(c_i, θ̂_i, ω̂_i, p_i, X_i, w_i) of the hits, the release from the arm module at c_i,
+        X_i the plate distance of hit i and w_i its weight."""
         key = ("hits",)
         if key not in self._cache:
             cs = np.array([h[0] for h in self.hits])
             ps = np.array([h[1] for h in self.hits])
             xs = np.array([h[2] for h in self.hits])
+            ws = np.array([h[3] for h in self.hits])
             arm = [self.composed.arm(c) for c in cs]
             th = np.array([a[0] for a in arm])
             om = np.array([a[1] for a in arm])
-            self._cache[key] = (cs, th, om, ps, xs)
+            self._cache[key] = (cs, th, om, ps, xs, ws)
         return self._cache[key]
 
     def _flight_uncached(self, c: float) -> FlightParameters:
         r0 = self.model.link_length
         if not self.hits:
             return FlightParameters(r0, 0.0)
-        cs, th, om, ps, xs = self._hit_releases()
-        sw = np.sqrt(np.exp(-0.5 * ((cs - c) / self.flight_bandwidth) ** 2)) / self.sigma
+        cs, th, om, ps, xs, ws = self._hit_releases()
+        sw = np.sqrt(ws * np.exp(-0.5 * ((cs - c) / self.flight_bandwidth) ** 2)) / self.sigma
         kw = dict(plate_x=xs, gravity=self.model.gravity)
         n_q = 2 if self.fit_beta else 1
         sd = np.array([self.r_sd, self.beta_sd])[:n_q]
@@ -342,21 +346,32 @@ class ModularLearner:
             return False
 
     # -- learner API ---------------------------------------------------------------------
-    def carry_to(self, model: ThrowModel, p_d: Any) -> "ModularLearner":
+    def carry_to(self, model: ThrowModel, p_d: Any, *,
+                 old_weight: float = CARRIED_HIT_WEIGHT) -> "ModularLearner":
         """This learner for a related task (another target height, another plate distance
         in ``model``), carrying its modules: the arm's releases and the flight's hits (each
         with the plate distance it was thrown at), which do not depend on the target. Its
-        first command is then Ŝ_mod⁻¹(p_d') with the new plate's flight."""
+        first command is then Ŝ_mod⁻¹(p_d') with the new plate's flight, the root nearest
+        the model's Ŝ'⁻¹(p_d'). The old task's hits keep ``old_weight`` of their weight in
+        the flight fit: the one-parameter flight is not right everywhere (it absorbs drag and
+        a release that depends on c near where it was fitted), so at the new target its
+        own hits must soon outweigh them."""
         new = copy.copy(self)
         new.model, new.p_d = model, _vec(p_d)
         if new.p_d.size != 1:
             raise ValueError("ModularLearner is for the m = 1 throwing task")
-        new.releases, new.hits = list(self.releases), list(self.hits)
+        if not 0 < old_weight <= 1:
+            raise ValueError("old_weight must be in (0, 1]")
+        new.releases = list(self.releases)
+        new.hits = [(c, p, x, w * old_weight) for c, p, x, w in self.hits]
         new.composed = ModularModel(new)
         new._cache, new._proposed = {}, None
         new.theta_model = math.radians(model.release_angle_deg)
         new.swing_model = model._speed_factor()
         new._carried = bool(self.hits)
+        # Of Ŝ_mod's roots for the new task, take the one nearest the model's own answer
+        # Ŝ'⁻¹(p_d'), not the old task's last command (the old region may hold spurious roots).
+        new._last_c = None
         return new
 
     def first_command(self) -> np.ndarray:

@@ -85,4 +85,5 @@ def test_modular_learning_carries_its_modules_to_another_plate():
     cold = ModularLearner(model_4, [-0.3]).first_command()[0]
     assert abs(cold - c_star) > 0.01  # the model alone is 10 ms or more off
     assert [h[2] for h in carried.hits] == [5.75] * len(learner.hits)
+    assert [h[3] for h in carried.hits] == [0.1] * len(learner.hits)
     assert learner.model.plate_x == 5.75  # the original is unchanged
