@@ -87,3 +87,52 @@ def test_modular_learning_carries_its_modules_to_another_plate():
     assert [h[2] for h in carried.hits] == [5.75] * len(learner.hits)
     assert [h[3] for h in carried.hits] == [0.1] * len(learner.hits)
     assert learner.model.plate_x == 5.75  # the original is unchanged
+
+
+@pytest.fixture(scope="module")
+def quick_run(tmp_path_factory):
+    """analysis/transfer in --quick mode, once: (exit code, its JSON, its throws log)."""
+    import contextlib
+    import io
+    import json
+    import os
+
+    os.environ.setdefault("MPLBACKEND", "Agg")
+    from analysis import transfer
+    out = tmp_path_factory.mktemp("transfer")
+    with contextlib.redirect_stdout(io.StringIO()):
+        code = transfer.main(["--quick", "--out", str(out), "--workers", "1"])
+    data = json.loads((out / "transfer.json").read_text())
+    log = [json.loads(x) for x in (out / "transfer.throws.jsonl").read_text().splitlines()]
+    return code, data, log, out
+
+
+def test_the_transfer_script_writes_what_its_sessions_threw(quick_run):
+    from analysis import transfer
+    code, data, log, out = quick_run
+    assert code == 0 and (out / "transfer.png").stat().st_size > 0
+    assert [(t["plate_x_m"], t["height_m"]) for t in data["targets"]] == list(
+        transfer.TARGETS[:transfer.QUICK_TARGETS])
+    assert len(data["sessions"]) == len(transfer.LEARNERS)
+    made = 0
+    for chain in data["sessions"]:
+        assert len(chain["carried"]) == len(chain["cold"]) == len(data["targets"])
+        for j, (carried, cold) in enumerate(zip(chain["carried"], chain["cold"])):
+            assert carried["seeds"][0] == cold["seeds"][0]  # common random numbers
+            height = data["targets"][j]["height_m"]
+            for s in (carried, cold):
+                for c, seed, t in zip(s["command_ms"], s["seeds"], s["true_error_cm"]):
+                    match = [x for x in log if x["seed"] == seed and x["command_ms"] == c
+                             and x["target_height_m"] == height]
+                    assert match, (chain["learner"], j, seed)
+                    if t is not None:
+                        assert (match[0]["hit_height_true_m"] - height) * 100 == pytest.approx(t)
+                within = next((n + 1 for n, t in enumerate(s["true_error_cm"])
+                               if t is not None and abs(t) <= 2.0), None)
+                assert s["true_within"] == within
+        made += len(chain["start"]["command_ms"]) + sum(
+            len(s["command_ms"]) for s in chain["carried"] + chain["cold"])
+    assert made == data["throws_made"] == len(log)
+    # the carried learners start from what they learned: not the cold start's first command
+    for chain in data["sessions"]:
+        assert chain["carried"][0]["command_ms"][0] != chain["cold"][0]["command_ms"][0]
