@@ -145,21 +145,23 @@ def _strict_json(text):
     return json.loads(text, parse_constant=refuse)
 
 
-def test_the_script_in_quick_mode(tmp_path):
+def _run_two_model_study(script, name, tmp_path):
+    """Runs analysis.modular or analysis.local_model in --quick mode and checks that its
+    JSON is its sessions', and the sessions' throws the logged ones; returns the JSON."""
     from matplotlib.image import imread
 
-    from analysis import modular as script
+    from analysis import two_models
     stdout = io.StringIO()
     with contextlib.redirect_stdout(stdout):
         code = script.main(["--quick", "--out", str(tmp_path), "--workers", "1"])
     assert code == 0
-    data = _strict_json((tmp_path / "modular.json").read_text())
-    image = imread(tmp_path / "modular.png")
-    width, height = (x * script.DPI for x in script.FIGSIZE)
+    data = _strict_json((tmp_path / f"{name}.json").read_text())
+    image = imread(tmp_path / f"{name}.png")
+    width, height = (x * two_models.DPI for x in two_models.FIGSIZE)
     assert abs(image.shape[0] - height) <= 1 and abs(image.shape[1] - width) <= 1
     assert len(data["sessions"]) == 2 * len(script.LEARNERS)
     assert data["models"]["model-0.40"]["link_length_m"] == 0.40
-    log = [_strict_json(x) for x in (tmp_path / "modular.throws.jsonl").read_text().splitlines()]
+    log = [_strict_json(x) for x in (tmp_path / f"{name}.throws.jsonl").read_text().splitlines()]
     for r in data["sessions"]:
         assert len(r["command_ms"]) == data["throw_budget"] == script.QUICK_THROWS
         for n, (c, e, t) in enumerate(zip(r["command_ms"], r["error_cm"], r["true_error_cm"])):
@@ -179,6 +181,25 @@ def test_the_script_in_quick_mode(tmp_path):
             assert all(abs(t) <= 2.0 for t in r["true_error_cm"][settled - 1:])
             assert settled == 1 or r["true_error_cm"][settled - 2] is None \
                 or abs(r["true_error_cm"][settled - 2]) > 2.0
+    lo, hi = data["rms_throws"]
+    for mkey, per in data["summary"].items():
+        for key, s in per.items():
+            tail = [t for r in data["sessions"] if r["model"] == mkey and r["learner"] == key
+                    for t in r["true_error_cm"][lo - 1:hi] if t is not None]
+            assert s["rms_true_miss_cm"] == pytest.approx(math.sqrt(np.mean(np.square(tail))))
+    return data
+
+
+def test_the_local_model_script_in_quick_mode(tmp_path):
+    from analysis import local_model as script
+    data = _run_two_model_study(script, "local_model", tmp_path)
+    assert set(data["learners"]) == set(script.LEARNERS)
+    assert data["learners"]["local_model_basis"]["options"]["basis"] == "model"
+
+
+def test_the_script_in_quick_mode(tmp_path):
+    from analysis import modular as script
+    data = _run_two_model_study(script, "modular", tmp_path)
     mod = data["summary"]["scenario"]["modular"]
     assert mod["median_throws_to_true"] is not None  # 4 of the 5 throws (seed 0)
     fitted = mod["modules"]

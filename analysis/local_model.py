@@ -1,0 +1,67 @@
+"""A local model on top of the structural model (AI Memo 1006, Sec. 3).
+
+    python -m analysis.local_model [--out DIR] [--scenario NAME_OR_FILE] [--seed N]
+                                   [--seeds K] [--quick] [--workers N] [--dask ADDRESS]
+
+Refined-model learning (Eq. 19–21) keeps only the last m + 1 attempts; the local model
+(`systems.local_model.LocalModelLearner`) keeps Ŝ and fits p ≈ Ŝ(c) + a + B x(c) to *all*
+of them by recursive least squares with forgetting (ρ = 0.9), x(c) = c − c̄ (the command
+basis, the default) or Ŝ(c) − Ŝ(c̄) (the model basis, exact for a wrong link length). The
+study of `analysis.two_models` (the scenario's model and the 0.40 m model, camera noise
+σ = 1 cm; K sessions each, default 8, --quick 1, of 20 throws, --quick 5) with both bases
+beside refined- and fixed-model learning; the RMS true miss over throws 6–20 says what
+using every attempt buys against noise. Writes DIR/local_model.png, DIR/local_model.json
+(every session's throws) and DIR/local_model.throws.jsonl.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from analysis import two_models
+from analysis.runner import figure_parser, run_figure
+from analysis.two_models import Learner
+from diagrams.cli import int_in
+
+PROG = "python -m analysis.local_model"
+THROWS, QUICK_THROWS = 20, 5
+SEEDS, QUICK_SEEDS = 8, 1
+LEARNERS = {
+    "local": Learner("local", {"sigma": two_models.SIGMA}, "local model, c − c̄ basis",
+                     "tab:orange", "P"),
+    "local_model_basis": Learner("local", {"sigma": two_models.SIGMA, "basis": "model"},
+                                 "local model, Ŝ(c) − Ŝ(c̄) basis", "tab:brown", "X"),
+    "refined": Learner("refined", {}, "refined-model (Eq. 19–21)", "tab:blue", "D"),
+    "fixed": Learner("fixed", {}, "fixed-model (Eq. 6–9)", "k", "s"),
+}
+
+
+def measure(args, scenario, log) -> dict:
+    return two_models.measure(
+        args, scenario, log, learners=LEARNERS,
+        budget=QUICK_THROWS if args.quick else THROWS,
+        n_seeds=args.seeds or (QUICK_SEEDS if args.quick else SEEDS),
+        figure="memo Sec. 3: a local model on the structural model",
+        title="A local model on Ŝ against refined-model learning (memo Sec. 3)", prog=PROG)
+
+
+def make_arg_parser() -> argparse.ArgumentParser:
+    p = figure_parser(PROG, "Memo Sec. 3: a local model on Ŝ fitted to every attempt, "
+                      "against refined- and fixed-model learning, on the scenario's model and "
+                      "a 0.40 m model.",
+                      seed_help="base camera seed of the first session (session k: seed + 100 k)",
+                      workers=True)
+    p.add_argument("--seeds", type=int_in(1, 1000), default=None,
+                   help=f"sessions per model and learner (default {SEEDS}; --quick {QUICK_SEEDS})")
+    return p
+
+
+def main(argv=None) -> int:
+    return run_figure(argv, prog=PROG, parser=make_arg_parser(), name="local_model",
+                      measure=measure, plot=two_models.plot,
+                      summary=lambda data: two_models.summary("local model", data))
+
+
+if __name__ == "__main__":
+    sys.exit(main())
