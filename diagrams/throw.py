@@ -210,7 +210,7 @@ def _learn(task: ThrowTask, args) -> int:
         raise_if_terminated()  # logged first: a SIGTERM stops the session after this throw
 
     if not args.json:
-        print(f"{args.learn}-model learning, target {task.scenario.target.height:+.3f} m, "
+        print(f"{METHODS[args.learn].name} learning, target {task.scenario.target.height:+.3f} m, "
               f"tolerance {tolerance * 100:.1f} cm, up to {args.throws} throws")
         print("  n  c [ms]     e [cm]    Δ [cm]  status         rule")
     interrupted = False
