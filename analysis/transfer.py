@@ -227,11 +227,12 @@ def plot(data: dict, path: pathlib.Path) -> None:
     ax.axhline(2, color="0.6", lw=0.8)
     ax.axhline(budget + 1, color="0.8", lw=0.8, ls=":")
     ax.text(-0.4, budget + 1.1, "never within the budget", fontsize=7, ha="left")
+    ax.set_ylim(0.5, budget + 3.2)  # room above the data for the legend
     ax.set_xticks(x, labels, fontsize=7)
     ax.set_ylabel("throws to a true miss ≤ 2 cm")
     ax.set_title("(a) median (marker) and 95th percentile (bar); carried filled, cold start "
                  "open; grey line: the goal, 2", fontsize=9)
-    ax.legend(fontsize=7, ncol=2)
+    ax.legend(fontsize=7, ncol=3, loc="upper center")
     bx.axhline(TOLERANCE * 100, color="0.6", lw=0.8)
     bx.set_yscale("log")
     bx.set_xticks(x, labels, fontsize=7)
