@@ -110,13 +110,32 @@ def test_the_encoders_give_the_release_rate(task, first_throw):
     assert 0.164 * abs(rate) < first_throw.release_speed < 0.30 * abs(rate)
 
 
-def test_the_040_m_model_steps_from_its_misses_to_the_plate():
+@pytest.fixture(scope="module")
+def task_040():
+    """The robot with the 0.40 m model (the real link is 0.164 m)."""
+    return ThrowTask(scenario_from_yaml("name: model-0.40\nmodel:\n  link_length: 0.40\n"))
+
+
+def test_the_040_m_model_steps_from_its_misses_to_the_plate(task_040):
     # The 0.40 m model's c0 ≈ 335 ms is far too slow: the ball passes below the plate. The
     # session no longer ends there: two bound steps later it hits (it used to stop as
     # "failed_attempts" after one throw).
-    task = ThrowTask(scenario_from_yaml("name: model-0.40\nmodel:\n  link_length: 0.40\n"))
+    task = task_040
     session = learn(task, "fixed", max_throws=3)
     assert [r.status for r in session.result.history] == ["missed_plate", "missed_plate", "hit"]
     assert [r.rule for r in session.result.history] == ["model", "bound", "bound"]
     cs = [t.command for t in session.throws]
     assert cs[0] > cs[1] > cs[2]  # each miss below says: throw faster
+
+
+def test_the_040_m_models_oscillation_stops_itself_within_8_throws(task_040):
+    # After the misses, fixed-model learning oscillates at about ±4-7 cm (1 − J/Ĵ < −1, held
+    # by S's curvature): the error never grows three throws in a row, so "diverged" never
+    # fires; the stall rule (window 3, the program's default) stops it at its 8th throw.
+    session = learn(task_040, "fixed", max_throws=12, stall_window=3)
+    assert session.result.stop_reason == "not_converging"
+    assert len(session.throws) == 8
+    norms = [r.error_norm for r in session.result.history if r.error_norm is not None]
+    assert min(norms[-3:]) > 0.8 * min(norms[:-3]) and min(norms[-3:]) > 0.04
+    without = learn(task_040, "fixed", max_throws=12)
+    assert without.result.stop_reason == "budget"
