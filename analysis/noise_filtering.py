@@ -355,6 +355,9 @@ def plot(data: dict, path: pathlib.Path) -> None:
     ax.legend(fontsize=6, ncol=2)
     ax.set_title("(a) after convergence: robot (95 % CI), theory, linear-S Monte Carlo",
                  fontsize=9)
+    bx.axhline(3, color="0.6", lw=0.8)
+    bx.axhline(5, color="0.6", lw=0.8, ls=":")
+    bx.text(0.0, 3.1, "goal: median ≤ 3, p95 ≤ 5 (true)", fontsize=6, color="0.4")
     bx.set_xlabel(r"camera noise $\sigma$ [cm]")
     bx.set_ylabel("throws to declared success")
     bx.set_title("(b) 'filtered' stop: median (open), p95 (filled); true ≤ 2 cm: median (--)",
