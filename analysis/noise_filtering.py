@@ -350,6 +350,7 @@ def plot(data: dict, path: pathlib.Path) -> None:
             elif kind == "first":
                 dx.plot(sig, tr["true"], marker=marker, color=col, mfc="none", ls=":", lw=0.8)
     ax.plot(sig, [0.5 * v for v in sig], color="0.6", lw=0.8, label="goal: 0.5σ")
+    ax.set_yscale("log")  # the secant's rare blow-ups span two decades above the others
     ax.set_xlabel(r"camera noise $\sigma$ [cm]")
     ax.set_ylabel(f"RMS true miss, throws {data['rms_throws'][0]}–{data['rms_throws'][1]} [cm]")
     ax.legend(fontsize=6, ncol=2)
