@@ -16,17 +16,13 @@ using every attempt buys against noise. Writes DIR/local_model.png, DIR/local_mo
 
 from __future__ import annotations
 
-import argparse
 import sys
 
 from analysis import two_models
-from analysis.runner import figure_parser, run_figure
-from analysis.two_models import Learner
-from diagrams.cli import int_in
+from analysis.two_models import QUICK_THROWS, Learner  # noqa: F401  (QUICK_THROWS: its --quick budget)
 
 PROG = "python -m analysis.local_model"
-THROWS, QUICK_THROWS = 20, 5
-SEEDS, QUICK_SEEDS = 8, 1
+THROWS, SEEDS = 20, 8
 LEARNERS = {
     "local": Learner("local", {"sigma": two_models.SIGMA}, "local model, c − c̄ basis",
                      "tab:orange", "P"),
@@ -37,30 +33,14 @@ LEARNERS = {
 }
 
 
-def measure(args, scenario, log) -> dict:
-    return two_models.measure(
-        args, scenario, log, learners=LEARNERS,
-        budget=QUICK_THROWS if args.quick else THROWS,
-        n_seeds=args.seeds or (QUICK_SEEDS if args.quick else SEEDS),
-        figure="memo Sec. 3: a local model on the structural model",
-        title="A local model on Ŝ against refined-model learning (memo Sec. 3)", prog=PROG)
-
-
-def make_arg_parser() -> argparse.ArgumentParser:
-    p = figure_parser(PROG, "Memo Sec. 3: a local model on Ŝ fitted to every attempt, "
-                      "against refined- and fixed-model learning, on the scenario's model and "
-                      "a 0.40 m model.",
-                      seed_help="base camera seed of the first session (session k: seed + 100 k)",
-                      workers=True)
-    p.add_argument("--seeds", type=int_in(1, 1000), default=None,
-                   help=f"sessions per model and learner (default {SEEDS}; --quick {QUICK_SEEDS})")
-    return p
-
-
 def main(argv=None) -> int:
-    return run_figure(argv, prog=PROG, parser=make_arg_parser(), name="local_model",
-                      measure=measure, plot=two_models.plot,
-                      summary=lambda data: two_models.summary("local model", data))
+    return two_models.main(
+        argv, prog=PROG, name="local_model", learners=LEARNERS, throws=THROWS, seeds=SEEDS,
+        description="Memo Sec. 3: a local model on Ŝ fitted to every attempt, against "
+                    "refined- and fixed-model learning, on the scenario's model and a 0.40 m "
+                    "model.",
+        figure="memo Sec. 3: a local model on the structural model",
+        title="A local model on Ŝ against refined-model learning (memo Sec. 3)")
 
 
 if __name__ == "__main__":

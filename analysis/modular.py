@@ -17,17 +17,13 @@ DIR/modular.json (every session's throws) and DIR/modular.throws.jsonl.
 
 from __future__ import annotations
 
-import argparse
 import sys
 
 from analysis import two_models
-from analysis.runner import figure_parser, run_figure
-from analysis.two_models import Learner
-from diagrams.cli import int_in
+from analysis.two_models import QUICK_THROWS, Learner  # noqa: F401  (QUICK_THROWS: its --quick budget)
 
 PROG = "python -m analysis.modular"
-THROWS, QUICK_THROWS = 15, 5
-SEEDS, QUICK_SEEDS = 8, 1
+THROWS, SEEDS = 15, 8
 LEARNERS = {
     "modular": Learner("modular", {}, "modular (arm + flight modules)", "tab:red", "o"),
     "fixed": Learner("fixed", {}, "fixed-model (Eq. 6–9)", "k", "s"),
@@ -35,30 +31,14 @@ LEARNERS = {
 }
 
 
-def measure(args, scenario, log) -> dict:
-    return two_models.measure(
-        args, scenario, log, learners=LEARNERS,
-        budget=QUICK_THROWS if args.quick else THROWS,
-        n_seeds=args.seeds or (QUICK_SEEDS if args.quick else SEEDS),
-        figure="memo Sec. 3: modular against task-level learning",
-        title="Modular against task-level learning (memo Sec. 3)", prog=PROG)
-
-
-def make_arg_parser() -> argparse.ArgumentParser:
-    p = figure_parser(PROG, "Memo Sec. 3: modular learning (arm and flight modules from the "
-                      "encoders) against fixed- and refined-model learning, on the scenario's "
-                      "model and a 0.40 m model.",
-                      seed_help="base camera seed of the first session (session k: seed + 100 k)",
-                      workers=True)
-    p.add_argument("--seeds", type=int_in(1, 1000), default=None,
-                   help=f"sessions per model and learner (default {SEEDS}; --quick {QUICK_SEEDS})")
-    return p
-
-
 def main(argv=None) -> int:
-    return run_figure(argv, prog=PROG, parser=make_arg_parser(), name="modular",
-                      measure=measure, plot=two_models.plot,
-                      summary=lambda data: two_models.summary("modular", data))
+    return two_models.main(
+        argv, prog=PROG, name="modular", learners=LEARNERS, throws=THROWS, seeds=SEEDS,
+        description="Memo Sec. 3: modular learning (arm and flight modules from the "
+                    "encoders) against fixed- and refined-model learning, on the scenario's "
+                    "model and a 0.40 m model.",
+        figure="memo Sec. 3: modular against task-level learning",
+        title="Modular against task-level learning (memo Sec. 3)")
 
 
 if __name__ == "__main__":

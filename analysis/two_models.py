@@ -36,8 +36,9 @@ from matplotlib.ticker import MaxNLocator
 
 from analysis.noise_filtering import percentile_or_none
 from analysis.noise_study import SharedThrows
-from analysis.runner import command_line, expect_throws, provenance
+from analysis.runner import command_line, expect_throws, figure_parser, provenance, run_figure
 from diagrams.batch import run_many
+from diagrams.cli import int_in
 from diagrams.learn import METHODS, TOLERANCE, check_seeds, learn
 from diagrams.scenario import Scenario
 from diagrams.task import ThrowLog, ThrowTask, finite_or_none
@@ -48,6 +49,7 @@ SEED_STRIDE = 100
 SIGMA = 0.01  # the camera noise of every session [m]
 WRONG_LINK = 0.40  # the "0.40 m model": the link length the model believes [m]
 RMS_FROM = 6  # the RMS true miss is over throws RMS_FROM … budget (1-based)
+QUICK_THROWS, QUICK_SEEDS = 5, 1  # --quick: sessions of 5 throws, one a model
 FIGSIZE, DPI = (11.0, 4.6), 110  # [in], [dots/in]
 
 
@@ -293,3 +295,24 @@ def summary(name: str, data: dict) -> str:
                           for key, s in per.items())
         parts.append(f"{mkey}: {inner}")
     return f"{name}: throws to a true miss ≤ 2 cm (median/p95): " + "; ".join(parts)
+
+
+def main(argv, *, prog: str, name: str, description: str, learners: dict[str, Learner],
+         throws: int, seeds: int, figure: str, title: str) -> int:
+    """A study script's program: its parser (the figure options and --seeds), measure, plot
+    and summary, with ``learners``; ``throws`` and ``seeds`` are its defaults."""
+    parser = figure_parser(prog, description, workers=True,
+                           seed_help="base camera seed of the first session (session k: "
+                                     "seed + 100 k)")
+    parser.add_argument("--seeds", type=int_in(1, 1000), default=None,
+                        help=f"sessions per model and learner (default {seeds}; --quick "
+                             f"{QUICK_SEEDS})")
+
+    def measure_study(args, scenario, log) -> dict:
+        return measure(args, scenario, log, learners=learners,
+                       budget=QUICK_THROWS if args.quick else throws,
+                       n_seeds=args.seeds or (QUICK_SEEDS if args.quick else seeds),
+                       figure=figure, title=title, prog=prog)
+
+    return run_figure(argv, prog=prog, parser=parser, name=name, measure=measure_study,
+                      plot=plot, summary=lambda data: summary(name.replace("_", " "), data))
