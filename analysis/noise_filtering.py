@@ -44,10 +44,10 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from analysis.noise_study import SharedThrows
-from analysis.runner import command_line, expect_throws, figure_parser, provenance, run_figure
+from analysis.runner import (add_seeds_option, command_line,
+                             expect_throws, figure_parser, provenance, run_figure)
 from diagrams.batch import run_many
-from diagrams.cli import int_in
-from diagrams.learn import METHODS, TOLERANCE, check_seeds, learn
+from diagrams.learn import TOLERANCE, check_seeds, learn, make_learner
 from diagrams.scenario import Scenario
 from diagrams.task import ThrowLog, ThrowTask, finite_or_none
 from systems.filtering import GainLearner, gain_eigenvalue, steady_state_rms
@@ -116,17 +116,12 @@ def _sessions_of_seed(task: ThrowTask, job: tuple) -> dict:
     sigma_cm, seed, budget = job
     shared = SharedThrows(task)
     sigma = task.scenario.truth.camera_noise_sigma
-    p_d = np.array([task.scenario.target.height])
     rows = {}
     for key, (method, options, *_) in LEARNERS.items():
-        opts = dict(options)
-        if method == "stochastic":  # its gain falls from the first reading within ±2 cm,
-            opts.setdefault("tolerance", TOLERANCE)  # not the session's tolerance 0
-        if method in ("kalman", "local"):
-            opts.setdefault("sigma", sigma)
-
-        def make(method=method, opts=opts):
-            return METHODS[method](task.model, p_d, **opts)
+        # the stochastic learner's gain falls from the first reading within ±2 cm, not
+        # from the sessions' tolerance 0; the Kalman and local learners assume σ
+        def make(method=method, options=options):
+            return make_learner(task, method, tolerance=TOLERANCE, **options)
         session = learn(shared, make(), max_throws=budget, tolerance=0.0, seed=seed,
                         divergence_window=0)
         true_e = [None if t.hit_height_true is None else t.hit_height_true - t.target_height
@@ -392,8 +387,7 @@ def make_arg_parser() -> argparse.ArgumentParser:
                       "against camera noise σ.",
                       seed_help="base camera seed of the first session (session k: seed + 100 k)",
                       workers=True)
-    p.add_argument("--seeds", type=int_in(1, 1000), default=None,
-                   help=f"sessions per σ and learner (default {SEEDS}; --quick {QUICK_SEEDS})")
+    add_seeds_option(p, per="σ and learner", default=SEEDS, quick=QUICK_SEEDS)
     return p
 
 

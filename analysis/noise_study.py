@@ -34,9 +34,9 @@ import sys
 import numpy as np
 from matplotlib.figure import Figure
 
-from analysis.runner import command_line, figure_parser, provenance, run_figure
+from analysis.runner import (add_seeds_option, command_line,
+                             figure_parser, provenance, run_figure)
 from diagrams.batch import run_many
-from diagrams.cli import int_in
 from diagrams.learn import TOLERANCE, check_seeds, learn
 from diagrams.scenario import Scenario
 from diagrams.task import ThrowLog, ThrowResult, ThrowTask, finite_or_none
@@ -251,8 +251,7 @@ def make_arg_parser() -> argparse.ArgumentParser:
                       "fixed-, refined- and safeguarded refined-model learning.",
                       seed_help="base camera seed of the first session (session k: seed + 100 k)",
                       workers=True)
-    p.add_argument("--seeds", type=int_in(1, 1000), default=None,
-                   help=f"sessions per σ and learner (default {SEEDS}; --quick {QUICK_SEEDS})")
+    add_seeds_option(p, per="σ and learner", default=SEEDS, quick=QUICK_SEEDS)
     return p
 
 

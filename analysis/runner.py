@@ -132,6 +132,13 @@ def scenario_for_analysis(name_or_path: str | None, quick: bool = False) -> Scen
     return scenario
 
 
+def add_seeds_option(p: argparse.ArgumentParser, *, per: str, default: int,
+                     quick: int) -> None:
+    """--seeds K: sessions per `per` (None in args: the script's default, or quick's)."""
+    p.add_argument("--seeds", type=int_in(1, 1000), default=None,
+                   help=f"sessions per {per} (default {default}; --quick {quick})")
+
+
 def figure_parser(prog: str, description: str, *,
                   seed_help: str = "camera seed of the first throw",
                   workers: bool = False) -> argparse.ArgumentParser:

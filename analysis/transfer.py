@@ -35,10 +35,10 @@ from matplotlib.figure import Figure
 from pydrake.common.yaml import yaml_dump_typed
 
 from analysis.noise_filtering import percentile_or_none
-from analysis.runner import command_line, expect_throws, figure_parser, provenance, run_figure
+from analysis.runner import (add_seeds_option, command_line,
+                             expect_throws, figure_parser, provenance, run_figure)
 from diagrams.batch import run_many
-from diagrams.cli import int_in
-from diagrams.learn import METHODS, TOLERANCE, check_seeds, learn
+from diagrams.learn import TOLERANCE, check_seeds, learn, make_learner
 from diagrams.scenario import Scenario
 from diagrams.task import ThrowLog, ThrowTask, finite_or_none
 from systems.learning import first_declared
@@ -118,11 +118,7 @@ def _chain(task: ThrowTask, job: tuple) -> dict:
     stride = SEED_STRIDE * k * (len(TARGETS) + 1)
     seed = seed0 + stride
 
-    def fresh(t: ThrowTask):
-        options = {"sigma": t.scenario.truth.camera_noise_sigma} if method == "local" else {}
-        return METHODS[method](t.model, t.p_d, **options)
-
-    learner = fresh(task)
+    learner = make_learner(task, method)
     start = learn(task, learner, max_throws=start_throws, tolerance=0.0, seed=seed,
                   divergence_window=0)
     out = dict(learner=key, k=k, start=_record(start, task.scenario.target.height, seed),
@@ -132,16 +128,10 @@ def _chain(task: ThrowTask, job: tuple) -> dict:
         seed_j = seed + SEED_STRIDE * j
         try:
             learner = learner.carry_to(t.model, t.p_d)
-            carried = learn(t, learner, max_throws=target_throws, tolerance=0.0, seed=seed_j,
-                            divergence_window=0)
-            out["carried"].append(_record(carried, height, seed_j))
-        finally:
-            t.log = None
-        t = _task_at(task, plate_x, height)
-        try:
-            cold = learn(t, fresh(t), max_throws=target_throws, tolerance=0.0, seed=seed_j,
-                         divergence_window=0)
-            out["cold"].append(_record(cold, height, seed_j))
+            for mode, start in (("carried", learner), ("cold", make_learner(t, method))):
+                session = learn(t, start, max_throws=target_throws, tolerance=0.0,
+                                seed=seed_j, divergence_window=0)
+                out[mode].append(_record(session, height, seed_j))
         finally:
             t.log = None
     return out
@@ -254,8 +244,7 @@ def make_arg_parser() -> argparse.ArgumentParser:
     p = figure_parser(PROG, "Memo Sec. 3: transfer of what was learned to new targets.",
                       seed_help="base camera seed (session k, target j: seed + 100 (11 k + j))",
                       workers=True)
-    p.add_argument("--seeds", type=int_in(1, 1000), default=None,
-                   help=f"sessions per learner (default {SEEDS}; --quick {QUICK_SEEDS})")
+    add_seeds_option(p, per="learner", default=SEEDS, quick=QUICK_SEEDS)
     return p
 
 

@@ -36,10 +36,10 @@ from matplotlib.ticker import MaxNLocator
 
 from analysis.noise_filtering import percentile_or_none
 from analysis.noise_study import SharedThrows
-from analysis.runner import command_line, expect_throws, figure_parser, provenance, run_figure
+from analysis.runner import (add_seeds_option, command_line,
+                             expect_throws, figure_parser, provenance, run_figure)
 from diagrams.batch import run_many
-from diagrams.cli import int_in
-from diagrams.learn import METHODS, TOLERANCE, check_seeds, learn
+from diagrams.learn import TOLERANCE, check_seeds, learn, make_learner
 from diagrams.scenario import Scenario
 from diagrams.task import ThrowLog, ThrowTask, finite_or_none
 from sdf.make_arm import LINK_LENGTH  # the real link: shoulder to the hole's centre [m]
@@ -101,10 +101,9 @@ def _sessions_of_seed(task: ThrowTask, job: tuple) -> dict:
     options), ...))."""
     model_key, seed, budget, specs = job
     shared = SharedThrows(task)
-    p_d = np.array([task.scenario.target.height])
     rows = {}
     for key, method, options in specs:
-        learner = METHODS[method](task.model, p_d, **options)
+        learner = make_learner(task, method, **options)
         session = learn(shared, learner, max_throws=budget, tolerance=0.0, seed=seed,
                         divergence_window=0)
         throws = session.throws
@@ -304,9 +303,7 @@ def main(argv, *, prog: str, name: str, description: str, learners: dict[str, Le
     parser = figure_parser(prog, description, workers=True,
                            seed_help="base camera seed of the first session (session k: "
                                      "seed + 100 k)")
-    parser.add_argument("--seeds", type=int_in(1, 1000), default=None,
-                        help=f"sessions per model and learner (default {seeds}; --quick "
-                             f"{QUICK_SEEDS})")
+    add_seeds_option(parser, per="model and learner", default=seeds, quick=QUICK_SEEDS)
 
     def measure_study(args, scenario, log) -> dict:
         return measure(args, scenario, log, learners=learners,

@@ -47,6 +47,24 @@ def check_seeds(seed: int, max_throws: int) -> None:
                          f"{seed + max_throws - 1}; seeds end at {MAX_SEED}")
 
 
+def make_learner(task: ThrowTask, method: str, *, tolerance: float = TOLERANCE,
+                 **options):
+    """The learner ``METHODS[method]`` on the task's model and p_d, with ``options``; the
+    stochastic learner's ``tolerance`` (where its gain starts to fall) defaults to the given
+    one, the Kalman and local learners' ``sigma`` to the scenario's camera noise."""
+    if method not in METHODS:
+        raise ValueError(f"unknown learning method {method!r}; use one of {sorted(METHODS)}")
+    # [height], or [height, lateral] for the m = 2 task (a stand-in task may lack p_d)
+    p_d = getattr(task, "p_d", None)
+    if p_d is None:
+        p_d = np.array([task.scenario.target.height])
+    if method == "stochastic":
+        options.setdefault("tolerance", tolerance)
+    if method in ("kalman", "local"):
+        options.setdefault("sigma", task.scenario.truth.camera_noise_sigma)
+    return METHODS[method](task.model, p_d, **options)
+
+
 def learn(task: ThrowTask, method, *, max_throws: int = 12, tolerance: float = TOLERANCE,
           seed: int = 0,
           on_throw: Optional[Callable[[ThrowRecord, ThrowResult], None]] = None,
@@ -71,17 +89,7 @@ def learn(task: ThrowTask, method, *, max_throws: int = 12, tolerance: float = T
     """
     check_seeds(seed, max_throws)
     if isinstance(method, str):
-        if method not in METHODS:
-            raise ValueError(f"unknown learning method {method!r}; use one of {sorted(METHODS)}")
-        # [height], or [height, lateral] for the m = 2 task (a stand-in task may lack p_d)
-        p_d = getattr(task, "p_d", None)
-        if p_d is None:
-            p_d = np.array([task.scenario.target.height])
-        if method == "stochastic":
-            learner_options.setdefault("tolerance", tolerance)
-        if method in ("kalman", "local"):
-            learner_options.setdefault("sigma", task.scenario.truth.camera_noise_sigma)
-        learner = METHODS[method](task.model, p_d, **learner_options)
+        learner = make_learner(task, method, tolerance=tolerance, **learner_options)
     else:
         learner, method = method, getattr(method, "name", type(method).__name__)
     throws = [] if throws is None else throws
