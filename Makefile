@@ -10,7 +10,7 @@ $(STAMP): pyproject.toml
 	$(VENV)/bin/pip install -q -e '.[test]'
 	touch $(STAMP)
 
-.PHONY: setup throw test benchmark
+.PHONY: setup throw test lint benchmark
 setup: $(STAMP)
 
 throw: $(STAMP)
@@ -18,6 +18,9 @@ throw: $(STAMP)
 
 test: $(STAMP)
 	MPLBACKEND=Agg $(VENV)/bin/python -m pytest
+
+lint: $(STAMP)
+	$(VENV)/bin/ruff check .
 
 benchmark: $(STAMP)
 	$(VENV)/bin/python -m analysis.benchmark

@@ -199,8 +199,8 @@ def measure(task: ThrowTask, c: float, repeats: int) -> dict:
     times = {k: [] for k in ("reference", "throw", "swing", "replay")}
     for _ in range(repeats):
         ended = []
-        _timed(lambda: ended.append(reference.simulate(c)[1]), times["reference"])
-        _timed(lambda: ended.append(task.simulate(c)[1]), times["throw"])
+        _timed(lambda ended=ended: ended.append(reference.simulate(c)[1]), times["reference"])
+        _timed(lambda ended=ended: ended.append(task.simulate(c)[1]), times["throw"])
         if [x.get_time() for x in ended] != [sim_time, handoff]:
             raise RuntimeError(f"the throws are not deterministic: they ended at {sim_time} "
                                f"and {handoff} s, then at {[x.get_time() for x in ended]} s")

@@ -157,7 +157,8 @@ def make_arg_parser() -> argparse.ArgumentParser:
 def summary(data: dict) -> str:
     r, f = data["release"], data["final_throw"]
     rel = ("no release" if r["time_ms"] is None else
-           f"release at {r['time_ms']:.0f} ms, {r['angle_deg']:.1f}°, arm {r['actual_speed_rad_s']:.1f} rad/s")
+           f"release at {r['time_ms']:.0f} ms, {r['angle_deg']:.1f}°, "
+           f"arm {r['actual_speed_rad_s']:.1f} rad/s")
     return (f"figure 8 ({data['scenario']}): final throw n = {f['n']}, c = {data['command_ms']:.1f} ms, "
             f"e = {'—' if f['error_cm'] is None else format(f['error_cm'], '+.1f')} cm; peak speed "
             f"desired {data['peak_desired_rad_s']:.2f} rad/s at {data['peak_desired_time_ms']:.0f} ms, "

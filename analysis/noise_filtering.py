@@ -17,8 +17,8 @@ divergence rule off) and makes 20 throws (--quick 8), so that one session answer
 stop rule: ``systems.learning.first_declared`` replays it and says at which throw each rule
 ("first" reading within ±2 cm, the memo's and today's default; "consecutive": two readings in
 a row; "filtered": the estimate of the miss from the readings near the last command, widened
-by 1.645 standard deviations, within ±2 cm) would have declared success. The true miss at that throw (the noise-free
-``hit_height_true``) says whether the declared success is true.
+by 1.645 standard deviations, within ±2 cm) would have declared success. The true miss at
+that throw (the noise-free ``hit_height_true``) says whether the declared success is true.
 
 Per (σ, learner, rule): the declared and true success fractions (95 % Wilson intervals), the
 fraction of declared successes that are false, and the throws to declared success (median and
@@ -44,8 +44,14 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from analysis.noise_study import SharedThrows
-from analysis.runner import (add_seeds_option, command_line,
-                             expect_throws, figure_parser, provenance, run_figure)
+from analysis.runner import (
+    add_seeds_option,
+    command_line,
+    expect_throws,
+    figure_parser,
+    provenance,
+    run_figure,
+)
 from diagrams.batch import run_many
 from diagrams.learn import TOLERANCE, check_seeds, learn, make_learner
 from diagrams.scenario import Scenario
@@ -169,7 +175,7 @@ def linear_mc(sigma: float, gain: float, J: float, J_hat: float, e0: float, budg
     for _ in range(sessions):
         true: list[float] = []
 
-        def S(c):
+        def S(c, true=true):
             t = J * (float(c[0]) - c_star)
             true.append(t)
             return np.array([t + sigma * rng.standard_normal()])
@@ -213,7 +219,7 @@ def measure(args, scenario: Scenario, log: ThrowLog) -> dict:
         return [r for r in sessions if r["learner"] == key and r["sigma_cm"] == s]
 
     summary = {}
-    for key, (method, options, label, marker, gain) in LEARNERS.items():
+    for key, (method, options, label, _marker, gain) in LEARNERS.items():
         per_rule = {}
         for kind in RULES:
             cols = dict(declared=[], declared_ci=[], true=[], true_ci=[], false_of_declared=[],

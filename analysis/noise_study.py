@@ -34,8 +34,7 @@ import sys
 import numpy as np
 from matplotlib.figure import Figure
 
-from analysis.runner import (add_seeds_option, command_line,
-                             figure_parser, provenance, run_figure)
+from analysis.runner import add_seeds_option, command_line, figure_parser, provenance, run_figure
 from diagrams.batch import run_many
 from diagrams.learn import TOLERANCE, check_seeds, learn
 from diagrams.scenario import Scenario

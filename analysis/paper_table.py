@@ -49,10 +49,21 @@ import time
 import numpy as np
 
 from analysis.convergence import linear_fit, predict, true_heights
-from analysis.paper_table_render import (BEGIN_MARKER, END_MARKER, QUANTITIES, markdown,
-                                         replace_block, text_table)
-from analysis.runner import (ProgressLog, add_worker_options, open_workers, progress_wanted,
-                             scenario_for_analysis)
+from analysis.paper_table_render import (
+    BEGIN_MARKER,
+    END_MARKER,
+    QUANTITIES,
+    markdown,
+    replace_block,
+    text_table,
+)
+from analysis.runner import (
+    ProgressLog,
+    add_worker_options,
+    open_workers,
+    progress_wanted,
+    scenario_for_analysis,
+)
 from diagrams.batch import run_many
 from diagrams.cli import OneLineParser, UsageError, check_output_file, int_in, run_program
 from diagrams.cli import seed as seed_type  # not to shadow the local name `seed`

@@ -29,8 +29,15 @@ from typing import Callable
 from tqdm import tqdm
 
 from diagrams.batch import Workers
-from diagrams.cli import (OneLineParser, UsageError, check_output_file, check_output_folder,
-                          int_in, raise_if_terminated, run_program)
+from diagrams.cli import (
+    OneLineParser,
+    UsageError,
+    check_output_file,
+    check_output_folder,
+    int_in,
+    raise_if_terminated,
+    run_program,
+)
 from diagrams.cli import seed as seed_type  # not to shadow the local name `seed`
 from diagrams.scenario import Scenario, load_scenario
 from diagrams.task import ThrowLog

@@ -35,8 +35,14 @@ from matplotlib.figure import Figure
 from pydrake.common.yaml import yaml_dump_typed
 
 from analysis.noise_filtering import percentile_or_none
-from analysis.runner import (add_seeds_option, command_line,
-                             expect_throws, figure_parser, provenance, run_figure)
+from analysis.runner import (
+    add_seeds_option,
+    command_line,
+    expect_throws,
+    figure_parser,
+    provenance,
+    run_figure,
+)
 from diagrams.batch import run_many
 from diagrams.learn import TOLERANCE, check_seeds, learn, make_learner
 from diagrams.scenario import Scenario
@@ -211,7 +217,7 @@ def plot(data: dict, path: pathlib.Path) -> None:
             p95 = [budget + 1 if m is None else m for m in s[mode]["p95"]]
             ax.errorbar(x + off + dx, med, yerr=[np.zeros(len(med)), np.subtract(p95, med)],
                         marker=marker, color=col, mfc=fill, ls="none", capsize=2,
-                        label=f"{label} ({mode})" if mode == "carried" else f"cold start")
+                        label=f"{label} ({mode})" if mode == "carried" else "cold start")
             first = [np.nan if v is None else v for v in s[mode]["first_abs_true_miss_cm"]]
             bx.plot(x + off + dx, first, marker=marker, color=col, mfc=fill, ls="none")
     ax.axhline(2, color="0.6", lw=0.8)

@@ -36,8 +36,14 @@ from matplotlib.ticker import MaxNLocator
 
 from analysis.noise_filtering import percentile_or_none
 from analysis.noise_study import SharedThrows
-from analysis.runner import (add_seeds_option, command_line,
-                             expect_throws, figure_parser, provenance, run_figure)
+from analysis.runner import (
+    add_seeds_option,
+    command_line,
+    expect_throws,
+    figure_parser,
+    provenance,
+    run_figure,
+)
 from diagrams.batch import run_many
 from diagrams.learn import TOLERANCE, check_seeds, learn, make_learner
 from diagrams.scenario import Scenario

@@ -209,7 +209,7 @@ def build_flight_diagram(scenario: Scenario) -> FlightDiagram:
     The same LeafSystems as the throw's diagram, wired the same way, on a continuous plant:
     a throw hands its ball over to this diagram once the release is final.
     """
-    truth, sim = scenario.truth, scenario.simulation
+    truth = scenario.truth
     builder = DiagramBuilder()
     flight = add_flight_plant(builder, scenario)
     plant, ball = flight.plant, flight.ball

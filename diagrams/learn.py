@@ -9,10 +9,17 @@ import numpy as np
 
 from diagrams.task import ThrowResult, ThrowTask
 from systems.filtering import GainLearner, KalmanLearner, StochasticLearner
+from systems.learning import (
+    STOP_RULES,
+    FixedModelLearner,
+    RefinedModelLearner,
+    SessionResult,
+    ThrowRecord,
+    run_session,
+    stop_rule_of,
+)
 from systems.local_model import LocalModelLearner
 from systems.modular import ModularLearner
-from systems.learning import (STOP_RULES, FixedModelLearner, RefinedModelLearner, SessionResult,
-                              ThrowRecord, run_session, stop_rule_of)
 
 METHODS = {"fixed": FixedModelLearner, "refined": RefinedModelLearner,
            "fixed_gain": GainLearner, "stochastic": StochasticLearner, "kalman": KalmanLearner,

@@ -19,13 +19,21 @@ import sys
 
 from pydrake.geometry import Meshcat, MeshcatParams
 
-from diagrams.cli import (OneLineParser, UsageError, check_output_file, float_in, int_in,
-                          positive_float, quiet_drake, raise_if_terminated, run_program)
+from diagrams.cli import (
+    OneLineParser,
+    UsageError,
+    check_output_file,
+    float_in,
+    int_in,
+    positive_float,
+    quiet_drake,
+    raise_if_terminated,
+    run_program,
+)
 from diagrams.cli import seed as seed_type  # not to shadow the local name `seed`
 from diagrams.diagram import write_graphviz
 from diagrams.learn import METHODS, TOLERANCE, check_seeds, learn
-from diagrams.replay import (draw_throw, frame_scene, session_colour, session_table,
-                             throw_lines, with_overlay)
+from diagrams.replay import draw_throw, frame_scene, session_colour, session_table, throw_lines, with_overlay
 from diagrams.scenario import RANGES, ScenarioError, load_scenario, validate
 from diagrams.task import COMMAND_RANGE, ThrowLog, ThrowResult, ThrowTask
 

@@ -65,7 +65,8 @@ class LocalModelLearner:
     name = "local-model"
 
     def __init__(self, model: TaskModel, p_d: Any, *, sigma: float = 0.0,
-                 basis: str = "command", forgetting: float = 0.9, offset_std: float = 1.0, slope_std: float = 1.0,
+                 basis: str = "command", forgetting: float = 0.9, offset_std: float = 1.0,
+                 slope_std: float = 1.0,
                  min_slope_fraction: float = 0.1, max_step: Optional[float] = None,
                  max_condition: float = 1e8, c_0: Any = None) -> None:
         self.model = model

@@ -12,8 +12,8 @@ import math
 
 import numpy as np
 import pytest
-
 from conftest import scenario_from_yaml
+
 from diagrams.task import ThrowTask
 
 COMMANDS_MS = [130, 134, 138, 141, 144, 148, 152, 156, 160, 165, 170]

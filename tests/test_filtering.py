@@ -6,10 +6,18 @@ import math
 import numpy as np
 import pytest
 
-from systems.filtering import (GainLearner, KalmanLearner, StochasticLearner, gain_eigenvalue,
-                               steady_state_rms)
-from systems.learning import (FixedModelLearner, LinearModel, Outcome, StopRule, ThrowRecord,
-                              declares_success, first_declared, run_session, stop_rule_of)
+from systems.filtering import GainLearner, KalmanLearner, StochasticLearner, gain_eigenvalue, steady_state_rms
+from systems.learning import (
+    FixedModelLearner,
+    LinearModel,
+    Outcome,
+    StopRule,
+    ThrowRecord,
+    declares_success,
+    first_declared,
+    run_session,
+    stop_rule_of,
+)
 
 C_STAR = 0.3  # the zero-error command of the analytic linear S [s]
 

@@ -11,8 +11,18 @@ from pydrake.systems.analysis import Simulator
 
 from systems.drag import QuadraticDrag, drag_force
 from systems.plate_monitor import Impact, ImpactState, PlateImpactMonitor
-from tests.test_systems import (COEFFICIENTS, FACE, FRAME, G, NOISE, R, SIGMA, Z_TOUCH,
-                                advance_past, ball_state, fix_monitor_inputs, scene)  # noqa: F401
+from tests.test_systems import (
+    COEFFICIENTS,
+    FACE,
+    NOISE,
+    SIGMA,
+    Z_TOUCH,
+    G,
+    R,
+    advance_past,  # noqa: F401
+    ball_state,
+    fix_monitor_inputs,
+)
 
 
 def test_drag_on_the_velocity_relative_to_the_air_by_hand():

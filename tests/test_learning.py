@@ -9,8 +9,15 @@ import numpy as np
 import pytest
 
 from systems.learning import (
-    FixedModelLearner, LinearModel, Outcome, RefinedModelLearner, ScalarModel, as_outcome,
-    error_ratios, fixed_model_eigenvalues, run_session,
+    FixedModelLearner,
+    LinearModel,
+    Outcome,
+    RefinedModelLearner,
+    ScalarModel,
+    as_outcome,
+    error_ratios,
+    fixed_model_eigenvalues,
+    run_session,
 )
 
 
@@ -201,8 +208,9 @@ def test_failed_attempt_is_recorded_retreat_and_recover():
     assert h[3].c == pytest.approx([1.025])
     assert res.stop_reason == "converged" and res.converged_at == 5  # |e_5| = 0.01875
     assert len(spy.seen) == len(h) - 1
-    assert rows[1] == {"n": 1, "c": [pytest.approx(1.1)], "p": None, "e": None, "delta": [pytest.approx(-0.6)],
-                       "status": "missed_plate", "rule": "fixed", "error_norm": None, "clipped": False}
+    assert rows[1] == {"n": 1, "c": [pytest.approx(1.1)], "p": None, "e": None,
+                       "delta": [pytest.approx(-0.6)], "status": "missed_plate", "rule": "fixed",
+                       "error_norm": None, "clipped": False}
     json.dumps(res.to_dict())  # plain data
 
 

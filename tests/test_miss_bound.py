@@ -6,9 +6,14 @@ from conftest import scenario_from_yaml
 
 from diagrams.learn import learn
 from diagrams.task import ThrowTask
-
-from systems.learning import (FixedModelLearner, LinearModel, Outcome, RefinedModelLearner,
-                              as_outcome, run_session)
+from systems.learning import (
+    FixedModelLearner,
+    LinearModel,
+    Outcome,
+    RefinedModelLearner,
+    as_outcome,
+    run_session,
+)
 
 P_D = np.array([-0.9])
 BOTTOM, TOP = -4.0, 4.0  # the plate's span [m]

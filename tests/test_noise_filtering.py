@@ -98,7 +98,7 @@ def test_the_declared_throws_and_summaries_are_those_of_the_sessions(quick):
     for r in data["sessions"]:
         for kind in ("first", "consecutive"):
             assert r["declared"][kind]["throws"] == _by_hand(r["error_cm"], kind, tol)
-        for kind, d in r["declared"].items():
+        for _kind, d in r["declared"].items():
             if d["throws"] is not None:
                 t = r["true_error_cm"][d["throws"] - 1]
                 assert d["true_abs_miss_cm"] == pytest.approx(abs(t))

@@ -81,7 +81,7 @@ def test_summaries_per_sigma_and_learner(quick):
     *_, data = quick
     k = len(data["sigmas_cm"])
     assert set(data["summary"]) == set(LEARNERS)
-    for key, s in data["summary"].items():
+    for _key, s in data["summary"].items():
         assert s["sessions"] == [len(data["seeds"])] * k
         for name in ("success_fraction", "true_success_fraction"):
             assert len(s[name]) == k and all(_finite(x) and 0 <= x <= 1 for x in s[name]), name

@@ -1,8 +1,8 @@
 """The README's promises: its quick start, and its learner example runs as printed."""
 
 import pathlib
-import textwrap
 import re
+import textwrap
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 README = (ROOT / "README.md").read_text()

@@ -33,8 +33,8 @@ MAX_SESSION_MB = 10.0
 
 def screenshot(html: pathlib.Path, png: pathlib.Path):
     """Opens html headless; returns (pixels H×W×3, JS errors, outside requests, overlay text)."""
-    from playwright.sync_api import sync_playwright
     from PIL import Image
+    from playwright.sync_api import sync_playwright
 
     errors, outside = [], []
     with tempfile.TemporaryDirectory() as profile, sync_playwright() as p:

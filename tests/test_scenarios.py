@@ -3,9 +3,8 @@
 import dataclasses
 import math
 
-from sdf.make_arm import LINK_LENGTH
-
 from diagrams.scenario import SCENARIO_DIR, default_scenario, load_scenario
+from sdf.make_arm import LINK_LENGTH
 
 FITTED = {("servo", "kp"), ("servo", "kv"), ("truth", "link_inertia"),
           ("truth", "motor_no_load_speed")}

@@ -22,8 +22,7 @@ from numpy.testing import assert_allclose
 from pydrake.common.value import AbstractValue
 from pydrake.geometry import AddContactMaterial, Box, ProximityProperties, Sphere
 from pydrake.math import RigidTransform
-from pydrake.multibody.plant import (AddMultibodyPlantSceneGraph, ContactModel,
-                                     CoulombFriction, MultibodyPlant)
+from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, ContactModel, CoulombFriction, MultibodyPlant
 from pydrake.multibody.tree import BodyIndex, SpatialInertia
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
@@ -221,8 +220,8 @@ def test_drag_force_by_hand():
     assert_allclose(drag_force(np.zeros(3), **COEFFICIENTS), np.zeros(3))
 
 
-def forces_after_one_update(v, *, body_index=BodyIndex(7)):
-    drag = QuadraticDrag(body_index=body_index, period=1e-3, **COEFFICIENTS)
+def forces_after_one_update(v, *, body_index=7):
+    drag = QuadraticDrag(body_index=BodyIndex(body_index), period=1e-3, **COEFFICIENTS)
     context = drag.CreateDefaultContext()
     # Position and spin are non-zero so that reading the wrong slice shows.
     drag.ball_state_port.FixValue(context, ball_state([1.0, 2.0, -0.5], v, w=[10.0, -20.0, 30.0]))
@@ -244,7 +243,7 @@ def test_drag_output_after_one_update():
 
 
 def test_drag_is_zero_at_rest():
-    (applied,) = forces_after_one_update(np.zeros(3), body_index=BodyIndex(2))
+    (applied,) = forces_after_one_update(np.zeros(3), body_index=2)
     assert int(applied.body_index) == 2
     assert_allclose(applied.F_Bq_W.get_coeffs(), np.zeros(6))
 

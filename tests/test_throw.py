@@ -6,11 +6,11 @@ import shutil
 
 import numpy as np
 import pytest
+from conftest import scenario_from_yaml
 from pydrake.common import RandomDistribution, RandomGenerator
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.primitives import RandomSource
 
-from conftest import scenario_from_yaml
 from diagrams.scenario import default_scenario, load_scenario
 from diagrams.task import ThrowLog, ThrowTask
 from diagrams.throw import main
