@@ -42,8 +42,9 @@ from matplotlib.figure import Figure
 from analysis.runner import expect_throws, figure_parser, provenance, run_figure
 from diagrams.cli import float_in, int_in
 from diagrams.learn import TOLERANCE, learn
+from diagrams.results import ThrowLog
 from diagrams.scenario import RANGES, Scenario, validate
-from diagrams.task import ThrowLog, ThrowTask
+from diagrams.task import ThrowTask
 from systems.learning import fixed_model_eigenvalues
 
 PROG = "python -m analysis.aim_2d"

@@ -41,8 +41,9 @@ from analysis.convergence import linear_fit, true_heights
 from analysis.runner import QUICK_TIME_STEP, add_worker_options, open_workers
 from diagrams.batch import Workers, run_many, throw_many
 from diagrams.cli import OneLineParser, UsageError, check_output_file, int_in, positive_float, run_program
+from diagrams.results import finite_or_none
 from diagrams.scenario import SCENARIO_DIR, Scenario, load_scenario
-from diagrams.task import ThrowTask, finite_or_none, model_of
+from diagrams.task import ThrowTask, model_of
 
 PROG = "python -m analysis.calibrate"
 

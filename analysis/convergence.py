@@ -12,7 +12,8 @@ import dataclasses
 
 import numpy as np
 
-from diagrams.task import ThrowTask, finite_or_none
+from diagrams.results import finite_or_none
+from diagrams.task import ThrowTask
 from systems.learning import error_ratios, fixed_model_eigenvalues
 
 

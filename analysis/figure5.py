@@ -21,8 +21,9 @@ from matplotlib.figure import Figure
 from analysis.runner import figure_parser, provenance, run_figure
 from diagrams.cli import int_in
 from diagrams.learn import TOLERANCE, Session, learn
+from diagrams.results import ThrowLog, finite_or_none
 from diagrams.scenario import Scenario
-from diagrams.task import ThrowLog, ThrowTask, finite_or_none
+from diagrams.task import ThrowTask
 
 PROG = "python -m analysis.figure5"
 THROWS, QUICK_THROWS = 12, 4

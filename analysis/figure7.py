@@ -24,8 +24,9 @@ from analysis.convergence import observed_rate, predict
 from analysis.runner import figure_parser, provenance, run_figure
 from diagrams.cli import int_in
 from diagrams.learn import TOLERANCE, learn
+from diagrams.results import ThrowLog, finite_or_none
 from diagrams.scenario import Scenario
-from diagrams.task import ThrowLog, ThrowTask, finite_or_none
+from diagrams.task import ThrowTask
 
 PROG = "python -m analysis.figure7"
 THROWS, QUICK_THROWS = 12, 4

@@ -41,8 +41,9 @@ from analysis.runner import figure_parser, provenance, run_figure
 from diagrams.batch import run_many
 from diagrams.cli import int_in
 from diagrams.learn import learn
+from diagrams.results import ThrowLog, finite_or_none
 from diagrams.scenario import Scenario
-from diagrams.task import ThrowLog, ThrowTask, finite_or_none, model_of
+from diagrams.task import ThrowTask, model_of
 from systems.learning import FixedModelLearner, fixed_model_eigenvalues
 
 PROG = "python -m analysis.model_family"

@@ -54,8 +54,9 @@ from analysis.runner import (
 )
 from diagrams.batch import run_many
 from diagrams.learn import TOLERANCE, check_seeds, learn, make_learner
+from diagrams.results import ThrowLog, finite_or_none
 from diagrams.scenario import Scenario
-from diagrams.task import ThrowLog, ThrowTask, finite_or_none
+from diagrams.task import ThrowTask
 from systems.filtering import GainLearner, gain_eigenvalue, steady_state_rms
 from systems.learning import LinearModel, StopRule, first_declared, run_session
 

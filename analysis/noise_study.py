@@ -37,8 +37,9 @@ from matplotlib.figure import Figure
 from analysis.runner import add_seeds_option, command_line, figure_parser, provenance, run_figure
 from diagrams.batch import run_many
 from diagrams.learn import TOLERANCE, check_seeds, learn
+from diagrams.results import ThrowLog, ThrowResult, finite_or_none
 from diagrams.scenario import Scenario
-from diagrams.task import ThrowLog, ThrowResult, ThrowTask, finite_or_none
+from diagrams.task import ThrowTask
 
 PROG = "python -m analysis.noise_study"
 SIGMAS_CM, QUICK_SIGMAS_CM = (0.0, 0.5, 1.0, 2.0, 3.0), (0.0, 2.0)

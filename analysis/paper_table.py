@@ -68,8 +68,9 @@ from diagrams.batch import run_many
 from diagrams.cli import OneLineParser, UsageError, check_output_file, int_in, run_program
 from diagrams.cli import seed as seed_type  # not to shadow the local name `seed`
 from diagrams.learn import TOLERANCE, learn
+from diagrams.results import ThrowLog, finite_or_none
 from diagrams.scenario import SCENARIO_DIR, Scenario, scenario_path
-from diagrams.task import ThrowLog, ThrowTask, finite_or_none
+from diagrams.task import ThrowTask
 
 PROG = "python -m analysis.paper_table"
 DEFAULT_SYSTEM_SCENARIO = "paper-system"

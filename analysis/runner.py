@@ -39,8 +39,8 @@ from diagrams.cli import (
     run_program,
 )
 from diagrams.cli import seed as seed_type  # not to shadow the local name `seed`
+from diagrams.results import ThrowLog
 from diagrams.scenario import Scenario, load_scenario
-from diagrams.task import ThrowLog
 
 __all__ = ["MAX_WORKERS", "QUICK_TIME_STEP", "ProgressLog", "add_worker_options", "command_line",
            "expect_throws", "figure_parser", "open_workers", "progress_wanted", "provenance",

@@ -48,8 +48,9 @@ from typing import Any, Callable, Optional, Sequence
 from pydrake.common.yaml import yaml_dump_typed
 
 from diagrams.learn import TOLERANCE, Session, check_seeds, learn
+from diagrams.results import ThrowResult
 from diagrams.scenario import Scenario, load_scenario
-from diagrams.task import ThrowResult, ThrowTask
+from diagrams.task import ThrowTask
 
 __all__ = ["LearnJob", "Workers", "learn_many", "run_many", "throw_many"]
 

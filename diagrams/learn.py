@@ -7,7 +7,8 @@ from typing import Callable, Optional
 
 import numpy as np
 
-from diagrams.task import ThrowResult, ThrowTask
+from diagrams.results import ThrowResult
+from diagrams.task import ThrowTask
 from systems.filtering import GainLearner, KalmanLearner, StochasticLearner
 from systems.learning import (
     STOP_RULES,

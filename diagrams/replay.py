@@ -19,8 +19,8 @@ import numpy as np
 from pydrake.geometry import Box, Meshcat, Rgba, Sphere
 from pydrake.math import RigidTransform
 
+from diagrams.results import ThrowResult
 from diagrams.scenario import Scenario
-from diagrams.task import ThrowResult
 
 ROOT = "/replay"
 WHITE = [1.0, 1.0, 1.0]

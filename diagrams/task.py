@@ -4,7 +4,7 @@
 clone of one prepared Context (the truth's masses and inertias, the arm at 225°, the ball
 seated): ``task.throw(c, seed=...)`` returns the ThrowResult; ``task.simulate(c, ...)``
 returns it with the throw's final Context, for whoever reads the loggers. A ``ThrowLog``
-passed to the task gets every throw as a JSON line as it lands.
+(``diagrams.results``) passed to the task gets every throw as a JSON line as it lands.
 
 Names follow the memo: command c (the throw's duration, s), performance p (the hit height,
 m), error e = p − p_d.
@@ -17,10 +17,7 @@ the settle (the fast path's cached settle is ψ-free) and the swing starts once 
 
 from __future__ import annotations
 
-import dataclasses
-import json
 import math
-import pathlib
 
 import numpy as np
 from pydrake.common import RandomDistribution, RandomGenerator
@@ -30,6 +27,7 @@ from pydrake.systems.analysis import ResetIntegratorFromFlags, Simulator
 from pydrake.systems.primitives import RandomSource
 
 from diagrams.diagram import FlightDiagram, ThrowDiagram, build_diagram, build_flight_diagram
+from diagrams.results import ThrowLog, ThrowResult, finite_or_none
 from diagrams.robot import plate_span, set_initial_state
 from diagrams.scenario import Scenario, default_scenario
 from systems.ballistic_model import ThrowModel
@@ -44,7 +42,6 @@ COMMAND_RANGE = (0.010, 5.0)  # [s]
 RELEASE_GRACE = 0.5  # after the swing, a ball still seated is "never released" [s]
 # A throw whose arm strays this far from its trajectory, and whose ball misses, is an arm failure.
 ARM_FAILURE_TRACKING_ERROR = math.radians(30.0)
-STATUSES = ("hit", "missed_plate", "never_released", "arm_failure", "out_of_range")
 # The fast path hands the ball to the flight diagram once the release is final and this long
 # after the swing's end (so the arm's logs hold the whole swing) [s].
 HANDOFF_AFTER_SWING = 0.02
@@ -67,129 +64,6 @@ def model_of(scenario: Scenario) -> ThrowModel | ThrowModel2D:
 def lateral_seed(seed: int) -> int:
     """The lateral camera's seed for a throw's seed: an independent 32-bit stream."""
     return int(np.random.SeedSequence([int(seed), 1]).generate_state(1)[0])
-
-
-def finite_or_none(x) -> float | None:
-    """A plain float for JSON, or None for a missing or non-finite value."""
-    return float(x) if x is not None and math.isfinite(x) else None
-
-
-@dataclasses.dataclass
-class ThrowResult:
-    """One throw: the command and what the diagram measured (SI units)."""
-
-    command: float  # c, the throw's duration [s]
-    status: str  # one of STATUSES
-    seed: int
-    target_height: float
-    hit_height: float | None = None  # the camera's reading, with noise [m]
-    hit_height_true: float | None = None  # where the ball really touched [m]
-    release_angle: float | None = None  # link angle θ at release [rad]
-    release_time: float | None = None  # after the swing began [s]
-    release_speed: float | None = None  # [m/s]
-    release_flight_angle: float | None = None  # the ball's direction above horizontal [rad]
-    flight_time: float | None = None  # release to impact [s]
-    message: str = ""
-    # The arm's encoder rate θ̇ at release, from the logged [θ, θ̇] [rad/s] (None: no release):
-    release_rate: float | None = None
-    # A miss: the side of the plate the camera saw the ball pass, "above" or "below" (None:
-    # beside it, or not a miss); then ``plate_span`` is the plate's (bottom, top) [m].
-    miss_side: str | None = None
-    plate_span: tuple[float, float] | None = None
-    # The m = 2 task only (None for m = 1):
-    azimuth: float | None = None  # ψ, the commanded azimuth [rad]
-    target_lateral: float | None = None  # [m]
-    hit_lateral: float | None = None  # the camera's lateral reading, with its own noise [m]
-    hit_lateral_true: float | None = None  # [m]
-
-    @property
-    def error(self) -> float | None:
-        """e = p − p_d (Eq. 16/18)."""
-        return None if self.hit_height is None else self.hit_height - self.target_height
-
-    @property
-    def lateral_error(self) -> float | None:
-        """The lateral component of e (m = 2)."""
-        if self.hit_lateral is None or self.target_lateral is None:
-            return None
-        return self.hit_lateral - self.target_lateral
-
-    @property
-    def commands(self) -> np.ndarray:
-        """The command vector: [c] (m = 1) or [c, ψ] (m = 2)."""
-        return np.array([self.command] if self.azimuth is None else [self.command, self.azimuth])
-
-    @property
-    def p(self) -> np.ndarray | None:
-        """The performance p as the learners read it (None unless the ball hit)."""
-        if self.hit_height is None:
-            return None
-        if self.target_lateral is None:
-            return np.array([self.hit_height])
-        return None if self.hit_lateral is None else np.array([self.hit_height, self.hit_lateral])
-
-    @property
-    def p_limit(self) -> tuple[np.ndarray, np.ndarray] | None:
-        """A miss as one-sided information, (limit, sign): p ≥ limit where sign = +1 (the ball
-        passed above the plate's top), p ≤ limit where sign = −1 (below its bottom); NaN
-        where a component says nothing. None unless the camera saw the side of a miss."""
-        if self.miss_side is None or self.plate_span is None:
-            return None
-        bottom, top = self.plate_span
-        limit, sign = (top, 1.0) if self.miss_side == "above" else (bottom, -1.0)
-        if self.target_lateral is None:
-            return np.array([limit]), np.array([sign])
-        return np.array([limit, np.nan]), np.array([sign, 0.0])
-
-    def to_json(self) -> dict:
-        def deg(x):
-            return None if x is None else math.degrees(x)
-        return dict(command_ms=finite_or_none(self.command * 1e3), status=self.status,
-                    seed=self.seed, hit_height_m=self.hit_height,
-                    hit_height_true_m=self.hit_height_true,
-                    target_height_m=self.target_height, error_m=self.error,
-                    release_angle_deg=deg(self.release_angle),
-                    release_time_ms=None if self.release_time is None else self.release_time * 1e3,
-                    release_speed_mps=self.release_speed,
-                    release_flight_angle_deg=deg(self.release_flight_angle),
-                    flight_time_s=self.flight_time, message=self.message,
-                    release_rate_dps=deg(self.release_rate), miss_side=self.miss_side,
-                    **({} if self.target_lateral is None else dict(
-                        azimuth_deg=deg(self.azimuth), hit_lateral_m=self.hit_lateral,
-                        hit_lateral_true_m=self.hit_lateral_true,
-                        target_lateral_m=self.target_lateral,
-                        lateral_error_m=self.lateral_error)))
-
-
-class ThrowLog:
-    """A JSON-lines file of throws, opened at its first line and flushed after each.
-
-    A run that throws nothing writes nothing; an interrupted one keeps every throw it made.
-    An existing file is appended to, or with ``replace`` (a figure's own log, which must
-    hold that figure's throws and no others) replaced at the first line.
-    Use it as a context manager, or call close().
-    """
-
-    def __init__(self, path, *, replace: bool = False):
-        self.path, self._file, self.replace = pathlib.Path(path), None, replace
-
-    def write(self, record: dict) -> None:
-        if self._file is None:
-            self.path.parent.mkdir(parents=True, exist_ok=True)
-            self._file = open(self.path, "w" if self.replace else "a", encoding="utf-8")
-        self._file.write(json.dumps(record, allow_nan=False) + "\n")
-        self._file.flush()
-
-    def close(self) -> None:
-        if self._file is not None:
-            self._file.close()
-            self._file = None
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        self.close()
 
 
 # The simulator's failures that mean the arm failed: its contact solver could not follow a

@@ -34,8 +34,9 @@ from diagrams.cli import seed as seed_type  # not to shadow the local name `seed
 from diagrams.diagram import write_graphviz
 from diagrams.learn import METHODS, TOLERANCE, check_seeds, learn
 from diagrams.replay import draw_throw, frame_scene, session_colour, session_table, throw_lines, with_overlay
+from diagrams.results import ThrowLog, ThrowResult
 from diagrams.scenario import RANGES, ScenarioError, load_scenario, validate
-from diagrams.task import COMMAND_RANGE, ThrowLog, ThrowResult, ThrowTask
+from diagrams.task import COMMAND_RANGE, ThrowTask
 
 PROG = "python -m diagrams.throw"
 DEFAULT_THROWS = 12

@@ -18,8 +18,9 @@ import pytest
 from analysis import calibrate, figure6, model_family, noise_study, paper_table
 from diagrams.batch import LearnJob, Workers, learn_many, throw_many
 from diagrams.learn import learn
+from diagrams.results import ThrowLog
 from diagrams.scenario import default_scenario, load_scenario
-from diagrams.task import ThrowLog, ThrowTask
+from diagrams.task import ThrowTask
 
 psutil = pytest.importorskip("psutil")
 

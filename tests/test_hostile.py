@@ -16,6 +16,7 @@ import time
 
 import pytest
 
+import diagrams.results
 import diagrams.task
 from diagrams.throw import main
 
@@ -171,7 +172,7 @@ def test_a_scenario_at_the_edges_of_its_ranges_is_accepted_and_simulates(tmp_pat
     path = scenario_file(tmp_path, "simulation:\n  time_step: 0.001\n  settle_time: 0.5\n"
                                    "  max_flight_time: 0.1\n")
     task = diagrams.task.ThrowTask(diagrams.scenario.load_scenario(path))
-    assert task.throw(0.150).status in diagrams.task.STATUSES
+    assert task.throw(0.150).status in diagrams.results.STATUSES
 
 
 # -- the analysis scripts ----------------------------------------------------------------

@@ -19,7 +19,7 @@ PACKAGES = ("sdf", "systems", "diagrams", "analysis")
 ALLOWED = {"sdf": {"sdf"}, "systems": {"systems"}, "diagrams": {"diagrams", "systems", "sdf"},
            "analysis": {"analysis", "diagrams", "systems", "sdf"}}
 # Inside diagrams/, the order of the layers: a module imports only those before it.
-DIAGRAMS_ORDER = ["scenario", "robot", "diagram", "task", "replay", "learn", "batch", "cli",
+DIAGRAMS_ORDER = ["scenario", "results", "robot", "diagram", "task", "replay", "learn", "batch", "cli",
                   "throw"]
 
 

@@ -11,8 +11,9 @@ from pydrake.common import RandomDistribution, RandomGenerator
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.primitives import RandomSource
 
+from diagrams.results import ThrowLog
 from diagrams.scenario import default_scenario, load_scenario
-from diagrams.task import ThrowLog, ThrowTask
+from diagrams.task import ThrowTask
 from diagrams.throw import main
 
 
