@@ -305,3 +305,14 @@ def load_scenario(filename: str | pathlib.Path | None = None, *, data: str | Non
     if not isinstance(scenario, Scenario):
         raise ScenarioError(f"invalid {where}: not a mapping of scenario fields")
     return validate(scenario)
+
+
+# For another task's scenario family (diagrams/juggle_scenario.py): the same file policy.
+def read_scenario_text(path: pathlib.Path) -> str:
+    """A scenario file's text: a UTF-8 file of at most MAX_FILE_BYTES, or ScenarioError."""
+    return _read(path)
+
+
+def check_scenario_text(text: str) -> None:
+    """ScenarioError for YAML text that does not parse or repeats a key."""
+    _check_text(text)

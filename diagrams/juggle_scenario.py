@@ -1,0 +1,230 @@
+"""The juggling scenario (issue 19): the simulated paddle robot's truth apart from its model's beliefs.
+
+The same machinery as the throw's (``diagrams.scenario``): dataclasses read by Drake's
+``yaml_load_typed``, no Python defaults (the default is the file ``scenarios/juggle.yaml``),
+a file or inline text giving only what it changes, the same file policy (UTF-8, at most 1 MB,
+no repeated key), and every number inside the range ``JUGGLE_RANGES`` states. Units are SI.
+
+The model believes in an ideal instantaneous impact with the restitution ``model.restitution``,
+a paddle exactly at its commanded tilt and velocity, and no drag. The truth: the ball's point
+contact (its compliance and Hunt–Crossley dissipation give the bounce), the tilt encoders'
+offsets, a servo whose feedforward believes in ``model.stroke_mass`` (so it lags its stroke),
+and air drag.
+"""
+
+
+import copy
+import dataclasses
+import functools
+import math
+
+import yaml
+from pydrake.common.yaml import yaml_load_typed
+
+from diagrams.scenario import (
+    MAX_FILE_BYTES,
+    SCENARIO_DIR,
+    ScenarioError,
+    check_scenario_text,
+    read_scenario_text,
+    scenario_path,
+)
+
+DEFAULT_JUGGLE_SCENARIO = "juggle"
+
+
+@dataclasses.dataclass
+class JuggleTruth:
+    """The simulated robot: what really happens."""
+
+    ball_mass: float  # [kg] (a tennis ball: 0.057)
+    ball_stiffness: float  # the ball's point-contact stiffness [N/m]; the paddle is near rigid
+    ball_dissipation: float  # the ball's Hunt–Crossley dissipation [s/m]: the restitution comes from it
+    ball_friction: float  # ball–paddle Coulomb friction
+    tilt_encoder_offset_x: float  # the tilt_x encoder reads θ − δ: the paddle stands at command + δ [rad]
+    tilt_encoder_offset_y: float  # the same for tilt_y [rad]
+    stroke_force_limit: float  # the stroke's actuator saturation [N]
+    tilt_torque_limit: float  # each tilt's actuator saturation [N m]
+    drag: bool  # quadratic air drag on the ball
+    drag_coefficient: float  # Cd (a tennis ball: about 0.55)
+    air_density: float  # [kg/m³]
+    camera_noise_sigma: float  # σ of each camera coordinate's reading of the ball [m]
+
+
+@dataclasses.dataclass
+class JuggleModel:
+    """The model's beliefs: Ŝ (an ideal impact) and the servo's feedforward."""
+
+    restitution: float  # the assumed coefficient of restitution of the ideal impact
+    stroke_mass: float  # the stroke's feedforward m̂ (the true moving mass is the SDF's 3.0 kg) [kg]
+    tilt_inertia: float  # the tilts' feedforward Î [kg m²]
+
+
+@dataclasses.dataclass
+class JuggleServo:
+    """PD + feedforward on each joint, along the planned stroke (continuous, Drake's PidController)."""
+
+    stroke_kp: float  # [N/m]
+    stroke_kv: float  # [N s/m]
+    tilt_kp: float  # [N m/rad]
+    tilt_kv: float  # [N m s/rad]
+
+
+@dataclasses.dataclass
+class JugglePlanner:
+    """The stroke planned for each hit from the estimated incoming ball, and the task's target."""
+
+    apex_height: float  # p_d: the desired apex of the ball's centre above the impact plane [m]
+    impact_acceleration: float  # the paddle's acceleration at impact (< 0: decelerating) [m/s²]
+    return_time: float  # from impact back to rest at home [s]
+    tilt_lead: float  # the tilts reach the command this long before impact [s]
+    fit_window: float  # after a hit, the camera's frames over this long estimate the flight [s]
+    min_stroke_time: float  # the shortest stroke the planner plans [s]
+
+
+@dataclasses.dataclass
+class JuggleSimulation:
+    integration_scheme: str  # SimulatorConfig.integration_scheme (a continuous plant)
+    accuracy: float  # SimulatorConfig.accuracy
+    max_step_size: float  # SimulatorConfig.max_step_size [s]; 0.1 steps the ball through the paddle
+    stiction_tolerance: float  # MultibodyPlantConfig.stiction_tolerance [m/s]
+    camera_rate: float  # the camera's frames per second [Hz]
+    drag_period: float  # the drag force is recomputed and held this long [s]
+    drop_height: float  # the ball is dropped from rest this high above the impact plane [m]
+    drop_x: float  # and this far from the paddle's centre [m]
+    drop_y: float  # [m]
+    reach: float  # the ball has left when it is this far below the impact plane [m]
+
+
+@dataclasses.dataclass
+class JuggleScenario:
+    name: str
+    truth: JuggleTruth
+    model: JuggleModel
+    servo: JuggleServo
+    planner: JugglePlanner
+    simulation: JuggleSimulation
+
+
+# (low, high, units): both bounds inclusive. They keep every juggle physical and its cost
+# bounded: a hit is at most a flight to a 3 m apex (about 1.6 s) at steps no shorter than the
+# contact's.
+JUGGLE_RANGES = {
+    "truth.ball_mass": (1e-3, 1.0, "kg"),
+    "truth.ball_stiffness": (1e3, 1e6, "N/m"),
+    "truth.ball_dissipation": (0.0, 2.0, "s/m"),
+    "truth.ball_friction": (0.0, 2.0, ""),
+    "truth.tilt_encoder_offset_x": (-0.1, 0.1, "rad"),
+    "truth.tilt_encoder_offset_y": (-0.1, 0.1, "rad"),
+    "truth.stroke_force_limit": (1.0, 1e4, "N"),
+    "truth.tilt_torque_limit": (0.1, 1e3, "N m"),
+    "truth.drag_coefficient": (0.0, 2.0, ""),
+    "truth.air_density": (0.0, 5.0, "kg/m³"),
+    "truth.camera_noise_sigma": (0.0, 0.1, "m"),
+    "model.restitution": (0.05, 1.0, ""),
+    "model.stroke_mass": (0.0, 30.0, "kg"),
+    "model.tilt_inertia": (0.0, 1.0, "kg m²"),
+    "servo.stroke_kp": (0.0, 1e6, "N/m"),
+    "servo.stroke_kv": (0.0, 1e4, "N s/m"),
+    "servo.tilt_kp": (0.0, 1e4, "N m/rad"),
+    "servo.tilt_kv": (0.0, 1e3, "N m s/rad"),
+    "planner.apex_height": (0.05, 3.0, "m"),
+    "planner.impact_acceleration": (-30.0, 30.0, "m/s²"),
+    "planner.return_time": (0.05, 1.0, "s"),
+    "planner.tilt_lead": (0.0, 0.5, "s"),
+    "planner.fit_window": (0.05, 1.0, "s"),
+    "planner.min_stroke_time": (0.02, 1.0, "s"),
+    "simulation.accuracy": (1e-8, 1e-2, ""),
+    "simulation.max_step_size": (1e-5, 1e-2, "s (longer steps the ball through the paddle)"),
+    "simulation.stiction_tolerance": (1e-5, 1e-1, "m/s"),
+    "simulation.camera_rate": (10.0, 1000.0, "Hz"),
+    "simulation.drag_period": (1e-4, 0.05, "s"),
+    "simulation.drop_height": (0.05, 3.0, "m"),
+    "simulation.drop_x": (-0.1, 0.1, "m (on the 0.30 m paddle)"),
+    "simulation.drop_y": (-0.1, 0.1, "m"),
+    "simulation.reach": (0.01, 0.5, "m"),
+}
+INTEGRATION_SCHEMES = ("runge_kutta2", "runge_kutta3", "runge_kutta5", "radau3", "implicit_euler",
+                       "bogacki_shampine3")
+
+
+def _number(name: str, value) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ScenarioError(f"{name} must be a number, got {value!r}")
+    low, high, units = JUGGLE_RANGES[name]
+    value = float(value)
+    if not (math.isfinite(value) and low <= value <= high):
+        raise ScenarioError(f"{name} must be between {low:g} and {high:g} {units}".rstrip()
+                            + f", got {value!r}")
+    return value
+
+
+def validate_juggle(scenario: JuggleScenario) -> JuggleScenario:
+    """Checks every field (ranges in JUGGLE_RANGES); returns the scenario or raises ScenarioError."""
+    if not isinstance(scenario.name, str) or not scenario.name.strip() or len(scenario.name) > 100 \
+            or not scenario.name.isprintable():
+        raise ScenarioError(f"name must be a printable string of 1 to 100 characters, "
+                            f"got {scenario.name!r}")
+    for name in JUGGLE_RANGES:
+        section, field = name.split(".")
+        _number(name, getattr(getattr(scenario, section), field))
+    if not isinstance(scenario.truth.drag, bool):
+        raise ScenarioError(f"truth.drag must be true or false, got {scenario.truth.drag!r}")
+    scheme = scenario.simulation.integration_scheme
+    if scheme not in INTEGRATION_SCHEMES:
+        raise ScenarioError(f"simulation.integration_scheme must be one of "
+                            f"{', '.join(INTEGRATION_SCHEMES)}, got {scheme!r}")
+    return scenario
+
+
+def _from_dict(d: dict) -> JuggleScenario:
+    types = dict(truth=JuggleTruth, model=JuggleModel, servo=JuggleServo, planner=JugglePlanner,
+                 simulation=JuggleSimulation)
+    return JuggleScenario(name=d["name"], **{k: t(**d[k]) for k, t in types.items()})
+
+
+@functools.lru_cache(maxsize=None)
+def _default() -> JuggleScenario:
+    path = SCENARIO_DIR / f"{DEFAULT_JUGGLE_SCENARIO}.yaml"
+    text = path.read_text(encoding="utf-8")
+    check_scenario_text(text)
+    try:
+        skeleton = _from_dict(yaml.safe_load(text))
+    except (KeyError, TypeError) as e:
+        raise ScenarioError(f"{path} must give every field: {e}") from None
+    return validate_juggle(yaml_load_typed(data=text, defaults=skeleton,
+                                           allow_schema_with_no_yaml=False))
+
+
+def default_juggle_scenario() -> JuggleScenario:
+    """The default juggling scenario: a fresh copy of scenarios/juggle.yaml."""
+    return copy.deepcopy(_default())
+
+
+def load_juggle_scenario(filename=None, *, data=None) -> JuggleScenario:
+    """The juggling scenario in a YAML file (or NAME in diagrams/scenarios/), in YAML text, or
+    the default; fields the YAML leaves out keep the default's values."""
+    if filename is not None and data is not None:
+        raise ValueError("give a scenario file or YAML text, not both")
+    if filename is None and data is None:
+        return default_juggle_scenario()
+    where = "scenario text"
+    if filename is not None:
+        path = scenario_path(filename)
+        where = f"scenario file {path}"
+        data = read_scenario_text(path)
+    elif len(data.encode("utf-8")) > MAX_FILE_BYTES:
+        raise ScenarioError(f"scenario text is over the limit of {MAX_FILE_BYTES} bytes")
+    if not data.strip():
+        raise ScenarioError(f"invalid {where}: it is empty")
+    try:
+        check_scenario_text(data)
+        scenario = yaml_load_typed(data=data, defaults=default_juggle_scenario())
+    except ScenarioError as e:
+        raise ScenarioError(f"invalid {where}: {e}") from None
+    except Exception as e:  # yaml_load_typed raises RuntimeError/TypeError with a long message
+        first = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
+        raise ScenarioError(f"invalid {where}: {first}") from None
+    if not isinstance(scenario, JuggleScenario):
+        raise ScenarioError(f"invalid {where}: not a mapping of scenario fields")
+    return validate_juggle(scenario)

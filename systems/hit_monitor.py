@@ -1,0 +1,92 @@
+"""The juggle's hit monitor: each bounce off the paddle, and the ball leaving its reach."""
+
+from __future__ import annotations
+
+import enum
+
+import numpy as np
+from pydrake.common.containers import namedview
+from pydrake.systems.framework import EventStatus, LeafSystem
+
+
+class Juggle(enum.IntEnum):
+    JUGGLING = 0
+    LEFT = 1  # the ball fell below the paddle's reach: the juggle has ended
+
+
+# The monitor's discrete state: the juggle's status, the hits counted, the last hit's frame
+# time, and the true flight since it: the highest frame and where the ball came down through
+# the impact plane (NaN until it does), then the last frame [t, x, y, z, vz].
+HitState = namedview("HitState", ["status", "hits", "t_hit", "z_max", "t_cross", "x_cross",
+                                  "y_cross", "t_prev", "x_prev", "y_prev", "z_prev", "vz_prev"])
+_N = len(HitState.get_fields())
+
+
+class HitMonitor(LeafSystem):
+    """Counts the paddle's hits and ends the simulation when the ball leaves the paddle's reach.
+
+    It samples the ball's true state every ``period`` seconds (the camera's frames; a bounce
+    lasts about 5 ms, so a sampled contact result would miss most of them, but its effect
+    cannot be missed): a hit is a frame at which the ball moves up (v_z > 0) within ``zone``
+    metres above the impact plane, after a frame at which it moved down. The contact itself
+    comes from the plant; nothing here changes the ball. Between hits the monitor keeps the
+    truth of the flight: the highest frame (within one frame of the apex, where v_z ≈ 0, so
+    within g·T²/8 = 0.3 mm at 60 Hz) and the point where the ball's centre came down through
+    the impact plane ``z_plane`` (interpolated between the frames on either side). A ball whose
+    centre falls ``reach`` below the impact plane has left: the status becomes LEFT and the
+    monitor returns "reached termination", which ends the simulation.
+
+    .. pydrake_system::
+
+        name: HitMonitor
+        input_ports:
+        - ball_state
+        output_ports:
+        - hits
+
+    ``ball_state`` is the ball's free-body state (13); ``hits`` is ``HitState``.
+    """
+
+    def __init__(self, *, z_plane: float, reach: float, period: float = 1 / 60, zone: float = 0.2):
+        super().__init__()
+        self.ball_state_port = self.DeclareVectorInputPort("ball_state", 13)
+        initial = HitState(np.full(_N, np.nan))
+        initial.status, initial.hits = Juggle.JUGGLING, 0
+        self._state = self.DeclareDiscreteState(initial[:])
+        self.hits_port = self.DeclareStateOutputPort("hits", self._state)
+        self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
+        self.z_plane, self.reach, self.zone, self.period = z_plane, reach, zone, period
+
+    def _update(self, context, discrete_state):
+        vector = discrete_state.get_mutable_vector(self._state)
+        s = HitState(vector.CopyToVector())
+        if s.status != Juggle.JUGGLING:
+            return EventStatus.ReachedTermination(self, "the ball has left the paddle")
+        ball = self.ball_state_port.Eval(context)
+        t, (x, y, z), vz = context.get_time(), ball[4:7], ball[12]
+        if np.isfinite(s.vz_prev) and s.vz_prev < 0 <= vz and z < self.z_plane + self.zone:
+            s.hits += 1
+            s.t_hit, s.z_max = t, z
+            s.t_cross = s.x_cross = s.y_cross = np.nan
+        if np.isfinite(s.t_hit):
+            s.z_max = max(s.z_max, z)
+        if np.isfinite(s.z_prev) and s.z_prev >= self.z_plane > z and vz < 0 and np.isnan(s.t_cross):
+            w = (s.z_prev - self.z_plane) / (s.z_prev - z)
+            s.t_cross = s.t_prev + w * (t - s.t_prev)
+            s.x_cross = s.x_prev + w * (x - s.x_prev)
+            s.y_cross = s.y_prev + w * (y - s.y_prev)
+        s.t_prev, s.x_prev, s.y_prev, s.z_prev, s.vz_prev = t, x, y, z, vz
+        left = z < self.z_plane - self.reach
+        if left:
+            s.status = Juggle.LEFT
+        vector.SetFromVector(s[:])
+        if left:
+            return EventStatus.ReachedTermination(self, "the ball has left the paddle")
+        return EventStatus.Succeeded()
+
+    def read(self, context) -> dict:
+        """The state as a dict (the status as ``Juggle``)."""
+        s = HitState(context.get_discrete_state(self._state).CopyToVector())
+        out = {f: float(getattr(s, f)) for f in HitState.get_fields()}
+        out["status"], out["hits"] = Juggle(int(s.status)), int(s.hits)
+        return out

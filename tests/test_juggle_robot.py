@@ -1,0 +1,174 @@
+"""The juggling robot (issue 19): its models, scenario, camera and monitor alone, and the bounce.
+
+The restitution is an outcome of the ball's point contact (its Hunt–Crossley dissipation), not a
+parameter of a bounce law: measured here from drops, against the issue's prototype facts.
+"""
+
+import numpy as np
+import pytest
+from pydrake.geometry import AddContactMaterial, Box, ProximityProperties, RoleAssign
+from pydrake.math import RigidTransform
+from pydrake.multibody.plant import AddMultibodyPlant, CoulombFriction, MultibodyPlantConfig
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
+from pydrake.systems.framework import DiagramBuilder
+
+from diagrams.juggle_diagram import (
+    build_juggle_diagram,
+    make_juggle_simulator,
+    set_juggle_initial_state,
+    simulator_config,
+)
+from diagrams.juggle_scenario import JUGGLE_RANGES, load_juggle_scenario
+from diagrams.scenario import ScenarioError
+from sdf import make_parser
+from systems.ball_camera import BallCamera
+from systems.hit_monitor import HitMonitor, HitState, Juggle
+
+G = 9.81
+
+
+def test_the_models_parse_strictly_with_the_issues_numbers():
+    builder = DiagramBuilder()
+    plant, _ = AddMultibodyPlant(MultibodyPlantConfig(time_step=0.0), builder)
+    parser = make_parser(plant)
+    (paddle,) = parser.AddModelsFromUrl("package://throwing/paddle.sdf")
+    (ball,) = parser.AddModelsFromUrl("package://throwing/tennis_ball.sdf")
+    plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("base", paddle))
+    plant.Finalize()
+    context = plant.CreateDefaultContext()
+    assert plant.GetBodyByName("ball", ball).default_mass() == pytest.approx(0.057)
+    moving = sum(plant.GetBodyByName(n, paddle).default_mass() for n in ("carriage", "gimbal", "paddle"))
+    assert moving == pytest.approx(3.0)
+    assert [plant.get_joint_actuator(i).joint().name() for i in plant.GetJointActuatorIndices()] == [
+        "stroke", "tilt_x", "tilt_y"]
+    assert plant.GetFrameByName("paddle_surface").CalcPoseInWorld(context).translation() == \
+        pytest.approx([0, 0, 1.0])
+
+
+def test_the_default_scenario_loads_and_every_range_is_enforced():
+    s = load_juggle_scenario()
+    assert s.name == "juggle" and s.truth.ball_mass == 0.057
+    # The model's errors are of a real robot's size: a restitution below 1, offsets of 1-2°.
+    assert 0.5 < s.model.restitution < 1.0
+    assert 1.0 <= abs(np.degrees(s.truth.tilt_encoder_offset_x)) <= 2.0
+    assert 0.5 <= abs(np.degrees(s.truth.tilt_encoder_offset_y)) <= 2.0
+    for name, (low, high, _) in JUGGLE_RANGES.items():
+        section, field = name.split(".")
+        for bad in (low - 1.0 - abs(low), high + 1.0 + abs(high)):
+            with pytest.raises(ScenarioError, match=name):
+                load_juggle_scenario(data=f"{section}:\n  {field}: {bad!r}\n")
+    with pytest.raises(ScenarioError, match="integration_scheme"):
+        load_juggle_scenario(data="simulation: {integration_scheme: euler_forward}")
+    with pytest.raises(ScenarioError, match="duplicate"):
+        load_juggle_scenario(data="model: {restitution: 0.7}\nmodel: {restitution: 0.8}")
+    with pytest.raises(ScenarioError):
+        load_juggle_scenario(data="model: {restitutio: 0.7}")
+
+
+def _drop_on_a_rigid_plate(height: float, dissipation: float) -> float:
+    """The tennis ball dropped on a welded, near-rigid plate (the issue's prototype): v_out/v_in."""
+    builder = DiagramBuilder()
+    plant, scene_graph = AddMultibodyPlant(MultibodyPlantConfig(
+        time_step=0.0, contact_model="point", stiction_tolerance=1e-2), builder)
+    (ball,) = make_parser(plant).AddModelsFromUrl("package://throwing/tennis_ball.sdf")
+    props = ProximityProperties()
+    AddContactMaterial(dissipation=0.0, point_stiffness=1e9, friction=CoulombFriction(0.6, 0.6),
+                       properties=props)
+    plant.RegisterCollisionGeometry(plant.world_body(), RigidTransform([0, 0, -0.01]),
+                                    Box(0.3, 0.3, 0.02), "plate", props)
+    body = plant.GetBodyByName("ball", ball)
+    plant.Finalize()
+    diagram = builder.Build()
+    inspector = scene_graph.model_inspector()
+    (gid,) = plant.GetCollisionGeometriesForBody(body)
+    p = ProximityProperties(inspector.GetProximityProperties(gid))
+    p.UpdateProperty("material", "hunt_crossley_dissipation", float(dissipation))
+    simulator = Simulator(diagram)
+    ApplySimulatorConfig(simulator_config(load_juggle_scenario()), simulator)
+    context = simulator.get_mutable_context()
+    scene_graph.AssignRole(scene_graph.GetMyMutableContextFromRoot(context), plant.get_source_id(),
+                           gid, p, RoleAssign.kReplace)
+    pc = plant.GetMyMutableContextFromRoot(context)
+    plant.SetFreeBodyPose(pc, body, RigidTransform([0, 0, 0.033 + height]))
+    simulator.AdvanceTo(np.sqrt(2 * height / G) + 0.03)
+    return _restitution(plant, pc, body, 0.033, height)
+
+
+def _restitution(plant, plant_context, body, z_plane, height) -> float:
+    """e = sqrt(E'/E) from the ball's energy per unit mass over the contact plane, ½v² + g(z − z_c),
+    which stays constant in free flight after the bounce (no drag): the drop's E is g·h."""
+    v = plant.EvalBodySpatialVelocityInWorld(plant_context, body).translational()
+    z = plant.EvalBodyPoseInWorld(plant_context, body).translation()[2]
+    return float(np.sqrt((0.5 * v @ v + G * (z - z_plane)) / (G * height)))
+
+
+def test_restitution_on_a_rigid_plate_is_what_the_dissipation_gives():
+    # The issue's prototype (pydrake 1.51.1, a 0.5 m drop): d = 0, 0.10, 0.20 s/m give e = 1.00,
+    # 0.83, 0.70; and e falls with impact speed (0.83, 0.76, 0.69 for 0.2, 0.5, 1.0 m at d = 0.15).
+    for d, e in [(0.0, 1.00), (0.10, 0.83), (0.20, 0.70)]:
+        assert _drop_on_a_rigid_plate(0.5, d) == pytest.approx(e, abs=0.015), d
+    falling = [_drop_on_a_rigid_plate(h, 0.15) for h in (0.2, 0.5, 1.0)]
+    assert falling == pytest.approx([0.83, 0.76, 0.69], abs=0.015)
+
+
+def _drop_on_the_robot(height: float, dissipation: float):
+    s = load_juggle_scenario(data=(
+        f"truth: {{drag: false, tilt_encoder_offset_x: 0.0, tilt_encoder_offset_y: 0.0, "
+        f"ball_dissipation: {dissipation}}}\n"
+        f"simulation: {{drop_x: 0.0, drop_y: 0.0, drop_height: {height}}}"))
+    juggle = build_juggle_diagram(s)
+    simulator = make_juggle_simulator(juggle, s)
+    context = simulator.get_mutable_context()
+    pc = juggle.plant.GetMyMutableContextFromRoot(context)
+    set_juggle_initial_state(juggle, pc, s)
+    simulator.Initialize()
+    simulator.AdvanceTo(np.sqrt(2 * height / G) + 0.05)
+    e = _restitution(juggle.plant, pc, juggle.ball_body, juggle.z_plane, height)
+    return e, juggle.monitor.read(juggle.monitor.GetMyContextFromRoot(context))
+
+
+def test_on_the_servoed_paddle_the_ball_meets_a_free_3_kg_mass():
+    # The paddle's 20 Hz servo barely acts within the 5 ms contact: the ball meets a free 3 kg
+    # mass M, so without dissipation it comes back with (M − m)/(M + m) = 0.963 of its speed,
+    # and with the default dissipation below the rigid plate's e.
+    m, M = 0.057, 3.0
+    e0, state0 = _drop_on_the_robot(0.5, 0.0)
+    e1, state1 = _drop_on_the_robot(0.5, 0.10)
+    assert e0 == pytest.approx((M - m) / (M + m), abs=0.01)
+    assert e1 == pytest.approx(e0 * _drop_on_a_rigid_plate(0.5, 0.10), abs=0.01)
+    assert state0["hits"] == state1["hits"] == 1 and state1["status"] == Juggle.JUGGLING
+
+
+def test_the_camera_adds_its_noise_to_the_true_position():
+    camera = BallCamera(sigma=0.01, period=1 / 60)
+    context = camera.CreateDefaultContext()
+    ball = np.zeros(13)
+    ball[4:7] = [0.1, -0.2, 1.3]
+    camera.ball_state_port.FixValue(context, ball)
+    camera.camera_noise_port.FixValue(context, [1.0, -2.0, 0.5])
+    context.SetTime(0.5)
+    state = camera.EvalUniquePeriodicDiscreteUpdate(context)
+    np.testing.assert_allclose(state.get_vector().CopyToVector(), [0.5, 0.11, -0.22, 1.305])
+
+
+
+
+def test_the_monitor_counts_a_bounce_finds_the_crossing_and_ends_when_the_ball_has_left():
+    monitor = HitMonitor(z_plane=1.0, reach=0.1, period=0.01)
+    context = monitor.CreateDefaultContext()
+    frames = [(0.00, 1.05, -1.0, 0.0), (0.01, 1.01, -1.2, 0.0),  # coming down
+              (0.02, 1.02, 2.0, 0.1),  # moving up near the paddle: a hit
+              (0.03, 1.20, 1.0, 0.2), (0.04, 1.30, 0.0, 0.3), (0.05, 1.25, -0.5, 0.4),
+              (0.06, 1.04, -2.0, 0.5), (0.07, 0.96, -2.2, 0.7),  # through the plane at 1.0
+              (0.08, 0.85, -2.5, 0.8)]  # 15 cm below: left
+    for t, z, vz, x in frames:
+        ball = np.zeros(13)
+        ball[4:7], ball[12] = [x, 0.0, z], vz
+        monitor.ball_state_port.FixValue(context, ball)
+        context.SetTime(t)
+        values = monitor.EvalUniquePeriodicDiscreteUpdate(context)
+        context.SetDiscreteState(values.get_vector().CopyToVector())
+    s = HitState(context.get_discrete_state_vector().CopyToVector())
+    assert s.hits == 1 and s.t_hit == 0.02 and s.z_max == 1.30
+    assert s.t_cross == pytest.approx(0.065) and s.x_cross == pytest.approx(0.6)
+    assert s.status == Juggle.LEFT
