@@ -15,8 +15,9 @@ class Juggle(enum.IntEnum):
 
 
 # The monitor's discrete state: the juggle's status, the hits counted, the last hit's frame
-# time, and the true flight since it: the highest frame and where the ball came down through
-# the impact plane (NaN until it does), then the last frame [t, x, y, z, vz].
+# time, and the true flight: the highest frame since that hit, and where the ball last came
+# down through the impact plane (the first crossing after each hit; NaN before any), then the
+# last frame [t, x, y, z, vz].
 HitState = namedview("HitState", ["status", "hits", "t_hit", "z_max", "t_cross", "x_cross",
                                   "y_cross", "t_prev", "x_prev", "y_prev", "z_prev", "vz_prev"])
 _N = len(HitState.get_fields())
@@ -30,9 +31,11 @@ class HitMonitor(LeafSystem):
     cannot be missed): a hit is a frame at which the ball moves up (v_z > 0) within ``zone``
     metres above the impact plane, after a frame at which it moved down. The contact itself
     comes from the plant; nothing here changes the ball. Between hits the monitor keeps the
-    truth of the flight: the highest frame (within one frame of the apex, where v_z ≈ 0, so
-    within g·T²/8 = 0.3 mm at 60 Hz) and the point where the ball's centre came down through
-    the impact plane ``z_plane`` (interpolated between the frames on either side). A ball whose
+    truth of the flight: the highest frame since the last hit (within one frame of the apex,
+    where v_z ≈ 0, so within g·T²/8 = 0.3 mm at 60 Hz) and the point where the ball's centre
+    came down through the impact plane ``z_plane`` (interpolated between the frames on either
+    side; the first crossing after a hit, kept through the next hit, so that it can be read
+    after the bounce it led to). A ball whose
     centre falls ``reach`` below the impact plane has left: the status becomes LEFT and the
     monitor returns "reached termination", which ends the simulation.
 
@@ -67,10 +70,10 @@ class HitMonitor(LeafSystem):
         if np.isfinite(s.vz_prev) and s.vz_prev < 0 <= vz and z < self.z_plane + self.zone:
             s.hits += 1
             s.t_hit, s.z_max = t, z
-            s.t_cross = s.x_cross = s.y_cross = np.nan
         if np.isfinite(s.t_hit):
             s.z_max = max(s.z_max, z)
-        if np.isfinite(s.z_prev) and s.z_prev >= self.z_plane > z and vz < 0 and np.isnan(s.t_cross):
+        first_since_hit = np.isnan(s.t_cross) or (np.isfinite(s.t_hit) and s.t_cross < s.t_hit)
+        if np.isfinite(s.z_prev) and s.z_prev >= self.z_plane > z and vz < 0 and first_since_hit:
             w = (s.z_prev - self.z_plane) / (s.z_prev - z)
             s.t_cross = s.t_prev + w * (t - s.t_prev)
             s.x_cross = s.x_prev + w * (x - s.x_prev)

@@ -1,0 +1,185 @@
+"""The juggle as a task (issue 19): ``JuggleTask`` implements the task interface of
+``systems.learning`` (``m``, ``model``, ``p_d``, ``sigma``, ``begin``, ``attempt``).
+
+One continuous simulation per juggle: ``begin(seed=...)`` drops the ball and returns the first
+incoming state as the camera estimated it; each ``attempt(c, seed=...)`` advances the same
+Simulator through one hit: the planner (``systems.stroke_planner``) picks the impact time and
+height from the estimated incoming ball and plans the stroke to hit it with c = (v_p, α, β);
+the plant's contact makes the bounce; the camera's frames after it, fitted by
+``systems.ball_flight``, give p (the apex, and where the ball will come down through the
+impact plane) and the next incoming state, the result's ``context``. When the ball leaves the
+paddle's reach, the result is "dropped" and ``final``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.common import RandomGenerator
+from pydrake.systems.analysis import SimulatorStatus
+from pydrake.trajectories import PiecewisePolynomial
+
+from diagrams.juggle_diagram import build_juggle_diagram, make_juggle_simulator, set_juggle_initial_state
+from diagrams.juggle_results import JuggleResult
+from diagrams.juggle_scenario import JuggleScenario, load_juggle_scenario
+from systems.ball_flight import fit_flight
+from systems.hit_monitor import Juggle
+from systems.juggle_model import GRAVITY, JuggleModel
+from systems.paddle_servo import set_plan
+from systems.stroke_planner import plan_stroke
+
+# The commands the paddle can give: |v_p| up to 3 m/s, tilts inside the joints' ±0.35 rad.
+COMMAND_LIMITS = np.array([3.0, 0.35, 0.35])
+LATE = 0.5  # a ball not hit this long after its expected impact has been missed [s]
+
+
+def _hold(q) -> PiecewisePolynomial:
+    """A plan that holds the joints at q."""
+    q = np.asarray(q, dtype=float).reshape(3, 1)
+    return PiecewisePolynomial.CubicHermite([0.0, 1.0], np.hstack([q, q]), np.zeros((3, 2)))
+
+
+class JuggleTask:
+    """The juggling robot as p = S(c; s): one hit per ``attempt``."""
+
+    m = 3
+
+    def __init__(self, scenario: JuggleScenario | None = None):
+        self.scenario = load_juggle_scenario() if scenario is None else scenario
+        self.juggle = build_juggle_diagram(self.scenario)
+        self.simulator = make_juggle_simulator(self.juggle, self.scenario)
+        self.model = JuggleModel(restitution=self.scenario.model.restitution, gravity=GRAVITY,
+                                 max_tilt=float(COMMAND_LIMITS[1]))
+        self.p_d = np.array([self.scenario.planner.apex_height, 0.0, 0.0])
+        self.sigma = self.scenario.truth.camera_noise_sigma
+        self.frame_period = 1.0 / self.scenario.simulation.camera_rate
+        self._plan = None
+        self._flight = None
+        self._incoming = None
+        self._final = True
+        self._after = 0.0  # frames after this time belong to the current flight
+
+    # -- reading the diagram -------------------------------------------------------------
+    @property
+    def context(self):
+        return self.simulator.get_context()
+
+    def _monitor(self) -> dict:
+        monitor = self.juggle.monitor
+        return monitor.read(monitor.GetMyContextFromRoot(self.context))
+
+    def _frames(self, after: float):
+        log = self.juggle.camera_log.FindLog(self.context)
+        data, times = log.data(), log.sample_times()
+        keep = (data[0] > after + 1e-9) & np.isfinite(data[0])
+        return data[0, keep], data[1:, keep].T
+
+    def _seed_camera(self, seed: int) -> None:
+        noise = self.juggle.camera_noise
+        noise.SetRandomContext(noise.GetMyMutableContextFromRoot(self.simulator.get_mutable_context()),
+                               RandomGenerator(int(seed)))
+
+    def _estimate(self, after: float):
+        """The flight since ``after`` from the camera's frames, and the incoming state it predicts."""
+        z_c = self.juggle.z_plane
+        flight = fit_flight(*self._frames(after), gravity=GRAVITY)
+        t_cross = flight.crossing_time(z_c)
+        s = flight.state_at(t_cross)
+        s[2] -= z_c
+        return flight, t_cross, s
+
+    def _advance(self, t: float) -> bool:
+        """Advances to t; False if the ball left (the monitor ended the simulation) first."""
+        if t > self.context.get_time():
+            status = self.simulator.AdvanceTo(t)
+            if status.reason() == SimulatorStatus.ReturnReason.kReachedTerminationCondition:
+                return False
+        return self._monitor()["status"] == Juggle.JUGGLING
+
+    # -- the task interface ----------------------------------------------------------------
+    def begin(self, *, seed: int) -> np.ndarray:
+        """Drops the ball on the paddle at rest; returns the first incoming state, estimated."""
+        sim = self.scenario.simulation
+        context = self.simulator.get_mutable_context()
+        self.juggle.diagram.SetDefaultContext(context)
+        context.SetTime(0.0)
+        self.juggle.camera_log.FindMutableLog(context).Clear()
+        set_juggle_initial_state(self.juggle, self.juggle.plant.GetMyMutableContextFromRoot(context),
+                                 self.scenario)
+        self._plan = _hold(np.zeros(3))
+        set_plan(self.juggle.servo, self._plan)
+        self._seed_camera(seed)
+        self.simulator.Initialize()
+        fall = np.sqrt(2 * sim.drop_height / GRAVITY)
+        # Plan with the last 0.2 s of the fall left (at least 5 frames seen).
+        self._advance(max(fall - 0.2, 5 * self.frame_period))
+        self._after = -1.0
+        self._flight, self._t_cross, self._incoming = self._estimate(self._after)
+        self._final = False
+        return self._incoming.copy()
+
+    def attempt(self, c, *, seed: int) -> JuggleResult:
+        """One hit with c = (v_p, α, β); the result's ``context`` is the next incoming ball."""
+        if self._final:
+            raise RuntimeError("the juggle has ended (or not begun): call begin() first")
+        c = np.asarray(c, dtype=float).reshape(-1)
+        if c.shape != (3,):
+            raise ValueError(f"a hit's command is (v_p, α, β), got {c}")
+        cfg = self.scenario.planner
+        incoming = self._incoming.copy()
+        result = JuggleResult(command=c.copy(), status="hit", seed=int(seed), p_d=self.p_d.copy(),
+                              incoming=incoming, t_planned=float(self._t_cross))
+        before = self._monitor()
+        if not (np.all(np.isfinite(c)) and np.all(np.abs(c) <= COMMAND_LIMITS)):
+            result.status, result.final = "out_of_range", True
+            result.message = (f"the command {np.round(c, 4).tolist()} is beyond the paddle's "
+                              f"limits ±{COMMAND_LIMITS.tolist()}; the ball was not hit")
+            self._final = True
+            return result
+        self._seed_camera(seed)
+        t_now = self.context.get_time()
+        start = np.column_stack([self._plan.value(t_now).reshape(3),
+                                 self._plan.EvalDerivative(t_now, 1).reshape(3),
+                                 self._plan.EvalDerivative(t_now, 2).reshape(3)])
+        stroke = plan_stroke(t_now=t_now, start=start, t_impact=self._t_cross, c=c,
+                             ball_xy=incoming[:2], radius=self.juggle.ball_radius,
+                             impact_acceleration=cfg.impact_acceleration,
+                             return_time=cfg.return_time, tilt_lead=cfg.tilt_lead,
+                             min_stroke_time=cfg.min_stroke_time)
+        self._plan = PiecewisePolynomial.CubicHermite(stroke.times, stroke.positions, stroke.velocities)
+        set_plan(self.juggle.servo, self._plan)
+        self.simulator.get_mutable_context().SetTime(t_now)  # the plan changed: drop cached values
+        # Through the impact, until the monitor has counted the bounce (or the ball has left).
+        going = self._advance(stroke.t_impact + 2 * self.frame_period)
+        while going and self._monitor()["hits"] == before["hits"] \
+                and self.context.get_time() < stroke.t_impact + LATE:
+            going = self._advance(self.context.get_time() + self.frame_period)
+        after = self._monitor()
+        result.hits = after["hits"]
+        last_hit = before["t_hit"] if np.isfinite(before["t_hit"]) else -np.inf
+        if np.isfinite(after["t_cross"]) and after["t_cross"] > last_hit:  # this ball's crossing
+            result.incoming_landing_true = np.array([after["x_cross"], after["y_cross"]])
+        if after["hits"] == before["hits"]:
+            return self._dropped(result, "the paddle missed the ball")
+        # The flight after the bounce: frames until past its apex (and at least the fit window).
+        t_hit = after["t_hit"]
+        result.t_hit = t_hit
+        if not self._advance(t_hit + cfg.fit_window):
+            return self._dropped(result, "the ball left the paddle's reach after the hit")
+        flight, _, _ = self._estimate(t_hit)
+        t_apex = flight.t0 + max(flight.v0[2], 0.0) / GRAVITY
+        if t_apex + self.frame_period > self.context.get_time():
+            if not self._advance(t_apex + self.frame_period):
+                return self._dropped(result, "the ball left the paddle's reach after the hit")
+        self._flight, self._t_cross, self._incoming = self._estimate(t_hit)
+        if not np.isfinite(self._t_cross):
+            return self._dropped(result, "the camera saw no flight back to the paddle")
+        result.frames = self._flight.frames
+        result.apex_true = self._monitor()["z_max"] - self.juggle.z_plane
+        result.p = np.array([self._flight.apex - self.juggle.z_plane, *self._incoming[:2]])
+        result.context = self._incoming.copy()
+        return result
+
+    def _dropped(self, result: JuggleResult, message: str) -> JuggleResult:
+        result.status, result.final, result.message = "dropped", True, message
+        self._final = True
+        return result
