@@ -72,8 +72,12 @@ class SharedThrows:
 
     def __init__(self, task: ThrowTask):
         self.task, self.scenario, self.model = task, task.scenario, task.model
+        self.m, self.p_d, self.sigma = task.m, task.p_d, task.sigma
         self._done: dict[tuple[float, int], ThrowResult] = {}
         self.simulated = 0
+
+    def begin(self, *, seed: int = 0) -> None:
+        return self.task.begin(seed=seed)
 
     def throw(self, c, *, seed: int = 0) -> ThrowResult:
         c = float(np.asarray(c).reshape(-1)[0])
@@ -83,7 +87,7 @@ class SharedThrows:
             self.simulated += 1
         return self._done[key]
 
-    __call__ = throw
+    __call__ = attempt = throw
 
 
 def _cm(x) -> float | None:

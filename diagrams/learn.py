@@ -1,4 +1,7 @@
-"""Learning sessions on the throwing robot: the learners of systems/learning.py driving S(c)."""
+"""Learning sessions: the learners of systems/ driving a task's S(c).
+
+The task is anything that implements ``systems.learning.Task`` (``ThrowTask`` is the throw's):
+the session sees its model Ŝ, p_d, the noise σ it assumes, and its attempts' outcomes."""
 
 from __future__ import annotations
 
@@ -7,14 +10,13 @@ from typing import Callable, Optional
 
 import numpy as np
 
-from diagrams.results import ThrowResult
-from diagrams.task import ThrowTask
 from systems.filtering import GainLearner, KalmanLearner, StochasticLearner
 from systems.learning import (
     STOP_RULES,
     FixedModelLearner,
     RefinedModelLearner,
     SessionResult,
+    Task,
     ThrowRecord,
     run_session,
     stop_rule_of,
@@ -31,11 +33,12 @@ MAX_SEED = 2**32 - 1  # the largest camera seed (Drake's RandomGenerator takes 3
 
 @dataclasses.dataclass
 class Session:
-    """A learning session and the full ThrowResult of each of its throws."""
+    """A learning session and the task's full result of each of its attempts (ThrowResults
+    for the throw)."""
 
     method: str
     result: SessionResult
-    throws: list[ThrowResult]
+    throws: list
 
     @property
     def errors(self) -> list[Optional[float]]:
@@ -55,30 +58,27 @@ def check_seeds(seed: int, max_throws: int) -> None:
                          f"{seed + max_throws - 1}; seeds end at {MAX_SEED}")
 
 
-def make_learner(task: ThrowTask, method: str, *, tolerance: float = TOLERANCE,
+def make_learner(task: Task, method: str, *, tolerance: float = TOLERANCE,
                  **options):
     """The learner ``METHODS[method]`` on the task's model and p_d, with ``options``; the
     stochastic learner's ``tolerance`` (where its gain starts to fall) defaults to the given
-    one, the Kalman and local learners' ``sigma`` to the scenario's camera noise."""
+    one, the Kalman and local learners' ``sigma`` to the task's measurement noise."""
     if method not in METHODS:
         raise ValueError(f"unknown learning method {method!r}; use one of {sorted(METHODS)}")
-    # [height], or [height, lateral] for the m = 2 task (a stand-in task may lack p_d)
-    p_d = getattr(task, "p_d", None)
-    if p_d is None:
-        p_d = np.array([task.scenario.target.height])
     if method == "stochastic":
         options.setdefault("tolerance", tolerance)
     if method in ("kalman", "local"):
-        options.setdefault("sigma", task.scenario.truth.camera_noise_sigma)
-    return METHODS[method](task.model, p_d, **options)
+        options.setdefault("sigma", task.sigma)
+    return METHODS[method](task.model, np.asarray(task.p_d, dtype=float), **options)
 
 
-def learn(task: ThrowTask, method, *, max_throws: int = 12, tolerance: float = TOLERANCE,
+def learn(task: Task, method, *, max_throws: int = 12, tolerance: float = TOLERANCE,
           seed: int = 0,
-          on_throw: Optional[Callable[[ThrowRecord, ThrowResult], None]] = None,
+          on_throw: Optional[Callable[[ThrowRecord, object], None]] = None,
           throws: Optional[list] = None, stop_rule="first", stall_window: int = 0,
           divergence_window: int = 3, **learner_options) -> Session:
-    """Runs a learner on S(c); throw n uses camera seed `seed + n`.
+    """Runs a learner on the task's S(c): ``task.begin(seed=seed)`` gives the first context,
+    and attempt n is ``task.attempt(c, seed=seed + n)`` (for the throw, the camera's seed).
 
     ``method`` is one of METHODS -- "fixed", "refined", or the filtering learners of
     systems/filtering.py "fixed_gain", "stochastic" (its ``tolerance`` defaults to the
@@ -105,7 +105,7 @@ def learn(task: ThrowTask, method, *, max_throws: int = 12, tolerance: float = T
     observe_release = getattr(learner, "observe_release", None)
 
     def S(c):
-        result = task.throw(c, seed=seed + len(throws))
+        result = task.attempt(c, seed=seed + len(throws))
         throws.append(result)
         if observe_release is not None:  # the encoders' view of the release, hit or miss
             observe_release(c, result.release_angle, result.release_rate)
@@ -113,10 +113,10 @@ def learn(task: ThrowTask, method, *, max_throws: int = 12, tolerance: float = T
 
     if isinstance(stop_rule, str) and stop_rule not in STOP_RULES:
         raise ValueError(f"unknown stop rule {stop_rule!r}; use one of {list(STOP_RULES)}")
-    rule = stop_rule_of(stop_rule, **({"sigma": task.scenario.truth.camera_noise_sigma}
-                                      if stop_rule == "filtered" else {}))
+    rule = stop_rule_of(stop_rule, **({"sigma": task.sigma} if stop_rule == "filtered" else {}))
+    context = task.begin(seed=seed)
     result = run_session(
-        S, learner, tolerance=tolerance, max_throws=max_throws, stop_rule=rule,
+        S, learner, tolerance=tolerance, max_throws=max_throws, stop_rule=rule, context=context,
         stall_window=stall_window, divergence_window=divergence_window,
         on_throw=None if on_throw is None else (lambda record: on_throw(record, throws[-1])))
     return Session(method=method, result=result, throws=throws)

@@ -140,6 +140,20 @@ class ThrowTask:
 
     __call__ = throw
 
+    # -- the task interface (systems.learning.Task) ------------------------------------------
+    @property
+    def sigma(self) -> float:
+        """The camera noise the robot assumes in its readings [m]."""
+        return self.scenario.truth.camera_noise_sigma
+
+    def begin(self, *, seed: int = 0) -> None:
+        """A throwing session has no context: every throw starts from the same seated ball."""
+        return None
+
+    def attempt(self, c, *, seed: int = 0) -> ThrowResult:
+        """One attempt of the task: a throw."""
+        return self.throw(c, seed=seed)
+
     def simulate(self, c: float, *, seed: int = 0):
         """One throw: (ThrowResult, the throw diagram's Context at its end, or None if it was
         not simulated). On the fast path that Context ends at the hand-off, after the swing."""

@@ -49,7 +49,7 @@ from typing import Any, Callable, Optional, Protocol, Sequence
 import numpy as np
 
 __all__ = [
-    "TaskModel", "LinearModel", "ScalarModel", "Outcome", "as_outcome",
+    "Task", "TaskModel", "LinearModel", "ScalarModel", "Outcome", "as_outcome",
     "FixedModelLearner", "RefinedModelLearner", "ThrowRecord", "SessionResult",
     "run_session", "StopRule", "STOP_RULES", "stop_rule_of", "declares_success",
     "first_declared", "fixed_model_eigenvalues", "error_ratios", "error_norm",
@@ -82,6 +82,33 @@ class TaskModel(Protocol):
 
     def J_hat(self, c: np.ndarray) -> np.ndarray:
         """m×m model Jacobian dp/dc at c."""
+        ...
+
+
+class Task(Protocol):
+    """What a learning session drives: a robot doing one task, attempt by attempt.
+
+    The learners, ``diagrams.learn.learn``, the batch API and the programs see only this;
+    which robot, diagram or simulation path stands behind it is the task's business.
+    ``model`` is the Ŝ the robot believes in; it may be *contextual* (it then has
+    ``set_context(s)`` and means Ŝ(c; s)), for a task whose every attempt starts from a
+    different measured state (juggling: the incoming ball). ``sigma`` is the measurement
+    noise the stop rules and the filtering learners assume, in p's units.
+    """
+
+    m: int
+    model: TaskModel
+    p_d: np.ndarray
+    sigma: float
+
+    def begin(self, *, seed: int) -> Optional[np.ndarray]:
+        """Starts a session; returns the first attempt's context, or None if it has none."""
+        ...
+
+    def attempt(self, c: np.ndarray, *, seed: int) -> Any:
+        """One attempt with command c: a result with ``p`` (None if nothing was measured) and
+        ``status``, optionally ``p_limit``, ``context`` (the next attempt's) and ``final``
+        (the task cannot go on), and ``to_json()``."""
         ...
 
 
@@ -134,12 +161,16 @@ class Outcome:
     A failed attempt may still bound p (a ball seen passing above or below the plate):
     ``limit`` and ``sign`` (arrays of length m) say p_i ≥ limit_i where sign_i = +1 and
     p_i ≤ limit_i where sign_i = −1 (sign 0 or a NaN limit: nothing known).
+    ``context`` is the measured state the next attempt starts from (None: the task has none),
+    and ``final`` says the task cannot go on (the juggle's ball has left the paddle).
     """
 
     p: Optional[np.ndarray]
     status: str = "ok"
     limit: Optional[np.ndarray] = None
     sign: Optional[np.ndarray] = None
+    context: Optional[np.ndarray] = None
+    final: bool = False
 
     @property
     def bounded(self) -> bool:
@@ -155,12 +186,13 @@ class Outcome:
 def as_outcome(result: Any) -> Outcome:
     """Normalise what S returned: a plain array/number p, or an object with `p` and `status`
     (and optionally ``p_limit``, a (limit, sign) pair or None, for a failed attempt that
-    bounds p).
+    bounds p; ``context`` and ``final``, see `Outcome`).
 
     A p that is None or not all finite becomes Outcome(None, status); a non-finite p
     from an "ok" result gets the status "invalid_measurement".
     """
-    limit = sign = None
+    limit = sign = context = None
+    final = False
     if isinstance(result, Outcome):
         return result
     if hasattr(result, "p") and hasattr(result, "status"):
@@ -168,14 +200,18 @@ def as_outcome(result: Any) -> Outcome:
         bound = getattr(result, "p_limit", None)
         if bound is not None:
             limit, sign = _vec(bound[0]), _vec(bound[1])
+        context = getattr(result, "context", None)
+        context = None if context is None else _vec(context)
+        final = bool(getattr(result, "final", False))
     else:
         p, status = result, "ok"
     if p is None:
-        return Outcome(None, status, limit, sign)
+        return Outcome(None, status, limit, sign, context, final)
     p = _vec(p)
     if p.size == 0 or not np.all(np.isfinite(p)):
-        return Outcome(None, "invalid_measurement" if status in ("ok", "hit") else status)
-    return Outcome(p, status)
+        return Outcome(None, "invalid_measurement" if status in ("ok", "hit") else status,
+                       context=context, final=final)
+    return Outcome(p, status, context=context, final=final)
 
 
 # ---------------------------------------------------------------------------
@@ -436,15 +472,17 @@ class SessionResult:
                 "history": [r.to_dict() for r in self.history]}
 
 
-STOP_RULES = ("first", "consecutive", "filtered")
+STOP_RULES = ("first", "consecutive", "filtered", "never")
 
 
 @dataclasses.dataclass(frozen=True)
 class StopRule:
     """When a session declares success, from readings only (see the module docstring).
 
-    kind "first": the newest reading within tolerance. "consecutive": the last ``count``
-    measured readings all within tolerance (a failed attempt in between breaks the run).
+    kind "never": no success is ever declared (a task such as juggling runs its budget, and
+    the count of attempts is the result). "first": the newest reading within tolerance.
+    "consecutive": the last ``count`` measured readings all within tolerance (a failed
+    attempt in between breaks the run).
     "filtered": |ê_n| + z·std ≤ tolerance, ê_n and std from the last (up to ``window``)
     readings whose commands are near c_n (|Ĵ(c_n)(c_n − c_i)| ≤ tolerance), moved to c_n
     along Ĵ, with std = sigma/√k -- or, with ``use_learner``, from the learner's own
@@ -489,7 +527,7 @@ def declares_success(rule: StopRule, history: Sequence[ThrowRecord], tolerance: 
     ``miss_estimate`` if it has one (after it has observed the last throw) or its model's
     slope Ĵ. A last throw that was not measured never declares success.
     """
-    if not history or history[-1].e is None:
+    if rule.kind == "never" or not history or history[-1].e is None:
         return False
     last = history[-1]
     if rule.kind == "first":
@@ -562,7 +600,7 @@ def run_session(S: Callable[[np.ndarray], Any], learner: Any, *, tolerance: floa
                 divergence_window: int = 3, max_failures: int = 3,
                 retreat_fraction: float = 0.5, stop_rule: Any = "first",
                 stall_window: int = 0, stall_factor: float = 0.8,
-                stall_floor: float = 2.0) -> SessionResult:
+                stall_floor: float = 2.0, context: Any = None) -> SessionResult:
     """Throw c_0, c_1, ... with S until the stop rule declares success or another rule fires.
 
     S(c) gets a 1-D command array and returns p or an object with `p` and `status`
@@ -580,7 +618,12 @@ def run_session(S: Callable[[np.ndarray], Any], learner: Any, *, tolerance: floa
       "failed_attempts" an attempt gave no measurement and no earlier one did, or
                         `max_failures` attempts in a row failed;
       "unreachable"     the learner's model raised ValueError (aim out of reach);
+      "ended"           the attempt's outcome was ``final``: the task cannot go on;
       "budget"          max_throws throws were made.
+    ``context`` is the first attempt's context (see `Task`). Before the learner is asked for a
+    command, the current context goes to ``learner.model.set_context(s)`` and to
+    ``learner.observe_context(s)``, where they exist; an outcome's context becomes the current
+    one. Learners and models that have neither never see it.
     After a failed attempt the next command is a retreat from it toward the last
     measured command, c_good + retreat_fraction (c_failed - c_good) (halfway by default;
     repeated failures keep halving). Failed attempts are recorded but never observed
@@ -604,6 +647,21 @@ def run_session(S: Callable[[np.ndarray], Any], learner: Any, *, tolerance: floa
     def done(reason: str, converged_at: Optional[int] = None, message: str = "") -> SessionResult:
         return SessionResult(learner.name, tolerance, p_d, converged_at, reason, history, message)
 
+    model = getattr(learner, "model", None)
+    set_context = getattr(model, "set_context", None)
+    observe_context = getattr(learner, "observe_context", None)
+
+    def give_context(s: Any) -> None:
+        """The context of the attempt about to be chosen, to the model and the learner."""
+        if s is None:
+            return
+        s = _vec(s)
+        if set_context is not None:
+            set_context(s)
+        if observe_context is not None:
+            observe_context(s)
+
+    give_context(context)
     try:
         c = _vec(learner.first_command())
     except ValueError as exc:
@@ -611,7 +669,6 @@ def run_session(S: Callable[[np.ndarray], Any], learner: Any, *, tolerance: floa
     rule, clipped, delta = learner.last_rule, learner.last_clipped, learner.delta
     c_good: Optional[np.ndarray] = None
     failures = 0
-    model = getattr(learner, "model", None)
     bounds: list[tuple[float, float]] = []  # m = 1: (c_miss, d), the answer is where d (c - c_miss) > 0
 
     def bound_step(c_miss: np.ndarray, out: Outcome) -> Optional[np.ndarray]:
@@ -640,12 +697,24 @@ def run_session(S: Callable[[np.ndarray], Any], learner: Any, *, tolerance: floa
         history.append(record)
         if on_throw is not None:
             on_throw(record)
+        if out.context is not None:
+            context = out.context
+        if out.final:
+            if e is not None:
+                try:
+                    learner.observe(c, e)
+                except ValueError as exc:
+                    return done("unreachable", message=str(exc))
+            if declares_success(rule_, history, tolerance, learner):
+                return done("converged", converged_at=n)
+            return done("ended", message=f"the task ended at attempt {n} ({out.status})")
         if e is None and out.bounded and model is not None:
             if p_d.size == 1 and out.sign[0] != 0:
                 slope = float(np.atleast_2d(model.J_hat(c))[0, 0])
                 if slope != 0.0:  # p must move by −sign: c by −sign/slope
                     bounds.append((float(c[0]), -float(out.sign[0]) * np.sign(slope)))
             if c_good is None:
+                give_context(context)
                 try:
                     c_next = bound_step(c, out)
                 except ValueError as exc:
@@ -679,6 +748,7 @@ def run_session(S: Callable[[np.ndarray], Any], learner: Any, *, tolerance: floa
                                 "throws")
         if n == max_throws - 1:
             break
+        give_context(context)
         try:
             c = _vec(learner.next_command())
         except ValueError as exc:

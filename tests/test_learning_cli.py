@@ -94,18 +94,23 @@ def test_the_filtering_learners_run_from_the_program(capsys, method):
 
 
 def test_learn_passes_stop_rules_and_the_scenarios_noise(monkeypatch):
-    """learn() by name: the Kalman σ and the "filtered" rule's σ are the scenario's."""
+    """learn() by name: the Kalman σ and the "filtered" rule's σ are the task's."""
     from diagrams.learn import learn
     from diagrams.scenario import load_scenario
     from systems.learning import LinearModel
 
     seen = {}
 
-    class Fake:  # a linear S read with no noise, and the scenario's numbers
+    class Fake:  # a task (systems.learning.Task): a linear S read with no noise, the scenario's numbers
         scenario = load_scenario(None)
+        m, sigma = 1, scenario.truth.camera_noise_sigma
+        p_d = [scenario.target.height]
         model = LinearModel([[1.0]], [scenario.target.height - 0.30])
 
-        def throw(self, c, *, seed=0):
+        def begin(self, *, seed=0):
+            return None
+
+        def attempt(self, c, *, seed=0):
             return float(c[0] if hasattr(c, "__len__") else c) - 0.31 + self.scenario.target.height
 
     import systems.learning as learning
