@@ -22,6 +22,7 @@ import sys
 import numpy as np
 from matplotlib.figure import Figure
 
+from analysis.measures import cm, ms
 from analysis.runner import figure_parser, provenance, run_figure
 from diagrams.cli import int_in
 from diagrams.learn import TOLERANCE, learn
@@ -38,14 +39,6 @@ FIGSIZE, DPI = (6.6, 5.6), 120  # [in], [dots/in]
 # ---------------------------------------------------------------------------------------
 # Measuring
 # ---------------------------------------------------------------------------------------
-def _ms(x) -> float | None:
-    return None if x is None else finite_or_none(float(x) * 1e3)
-
-
-def _cm(x) -> float | None:
-    return None if x is None else finite_or_none(x * 100)
-
-
 def _json_list(a) -> list:
     return [finite_or_none(x) for x in a]
 
@@ -76,7 +69,7 @@ def measure(args, scenario: Scenario, log: ThrowLog) -> dict:
     if not (np.any(np.isfinite(speed_d)) and np.any(np.isfinite(speed_a))):
         raise ValueError(f"the final throw ({again.status}) logged no finite arm speed")
     ia, idd = int(np.nanargmax(speed_a)), int(np.nanargmax(speed_d))
-    release = dict(time_ms=_ms(again.release_time),
+    release = dict(time_ms=ms(again.release_time),
                    angle_deg=None if again.release_angle is None else math.degrees(again.release_angle),
                    ball_speed_m_s=finite_or_none(again.release_speed), actual_speed_rad_s=None)
     if again.release_time is not None:
@@ -89,9 +82,9 @@ def measure(args, scenario: Scenario, log: ThrowLog) -> dict:
                      converged_at=session.result.converged_at,
                      throws_to_success=session.throws_to_success,
                      command_ms=[x.command * 1e3 for x in session.throws],
-                     error_cm=[_cm(x.error) for x in session.throws]),
+                     error_cm=[cm(x.error) for x in session.throws]),
         final_throw=dict(n=len(session.throws) - 1, seed=last.seed, status=again.status,
-                         error_cm=_cm(again.error),
+                         error_cm=cm(again.error),
                          hit_height_true_m=again.hit_height_true,
                          reproduced=again.hit_height_true == last.hit_height_true),
         command_ms=again.command * 1e3,

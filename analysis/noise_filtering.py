@@ -43,8 +43,9 @@ import sys
 import numpy as np
 from matplotlib.figure import Figure
 
-from analysis.noise_study import SharedThrows
+from analysis.measures import cm, first_within, percentile_or_none, true_misses, wilson
 from analysis.runner import (
+    SharedThrows,
     add_seeds_option,
     command_line,
     expect_throws,
@@ -91,29 +92,6 @@ def stop_rule(kind: str, sigma: float, budget: int) -> StopRule:
     return StopRule(kind, sigma=sigma, window=budget) if kind == "filtered" else StopRule(kind)
 
 
-def _cm(x):
-    return None if x is None else finite_or_none(x * 100)
-
-
-def wilson(k: int, n: int, z: float = 1.96) -> list[float]:
-    """The 95 % Wilson score interval of a fraction k/n."""
-    if n == 0:
-        return [0.0, 1.0]
-    p, d = k / n, 1 + z * z / n
-    mid, half = (p + z * z / (2 * n)) / d, z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / d
-    return [max(0.0, mid - half), min(1.0, mid + half)]
-
-
-def percentile_or_none(xs: list[float], q: float) -> float | None:
-    """The q-th percentile (numpy's linear rule) of xs, None if it falls on an infinite value."""
-    if not xs:
-        return None
-    a = np.array(xs, dtype=float)
-    finite = a[np.isfinite(a)]
-    v = float(np.percentile(np.where(np.isfinite(a), a, 1e12), q))  # no inf − inf
-    return v if finite.size and v <= finite.max() else None
-
-
 # ---------------------------------------------------------------------------------------
 # Measuring
 # ---------------------------------------------------------------------------------------
@@ -131,23 +109,21 @@ def _sessions_of_seed(task: ThrowTask, job: tuple) -> dict:
             return make_learner(task, method, tolerance=TOLERANCE, **options)
         session = learn(shared, make(), max_throws=budget, tolerance=0.0, seed=seed,
                         divergence_window=0)
-        true_e = [None if t.hit_height_true is None else t.hit_height_true - t.target_height
-                  for t in session.throws]
+        true_e = true_misses(session.throws)
         declared = {}
         for kind in RULES:
             n = first_declared(stop_rule(kind, sigma, budget), session.result.history,
                                TOLERANCE, make)
             declared[kind] = dict(
                 throws=None if n is None else n + 1,
-                true_abs_miss_cm=None if n is None or true_e[n] is None else _cm(abs(true_e[n])))
+                true_abs_miss_cm=None if n is None or true_e[n] is None else cm(abs(true_e[n])))
         rows[key] = dict(
             sigma_cm=sigma_cm, learner=key, seed=seed, stop_reason=session.result.stop_reason,
             command_ms=[t.command * 1e3 for t in session.throws],
             seeds=[t.seed for t in session.throws],
             status=[t.status for t in session.throws],
-            error_cm=[_cm(e) for e in session.errors], true_error_cm=[_cm(e) for e in true_e],
-            true_within=next((n + 1 for n, t in enumerate(true_e)
-                              if t is not None and abs(t) <= TOLERANCE), None),
+            error_cm=[cm(e) for e in session.errors], true_error_cm=[cm(e) for e in true_e],
+            true_within=first_within(true_e, TOLERANCE),
             declared=declared)
     return rows
 
@@ -256,9 +232,9 @@ def measure(args, scenario: Scenario, log: ThrowLog) -> dict:
             if ms:
                 m, se = float(np.mean(ms)), float(np.std(ms, ddof=1) / math.sqrt(len(ms))
                                                    if len(ms) > 1 else 0.0)
-                rms.append(_cm(math.sqrt(m)))
-                rms_ci.append([_cm(math.sqrt(max(m - 1.96 * se, 0.0))),
-                               _cm(math.sqrt(m + 1.96 * se))])
+                rms.append(cm(math.sqrt(m)))
+                rms_ci.append([cm(math.sqrt(max(m - 1.96 * se, 0.0))),
+                               cm(math.sqrt(m + 1.96 * se))])
             else:
                 rms.append(None)
                 rms_ci.append([None, None])
@@ -266,8 +242,8 @@ def measure(args, scenario: Scenario, log: ThrowLog) -> dict:
                 theory.append(None)
                 mc.append(None)
             else:
-                theory.append(_cm(steady_state_rms(s / 100, gain, J, J_hat)))
-                mc.append(_cm(linear_mc(s / 100, gain, J, J_hat, e0, budget, first,
+                theory.append(cm(steady_state_rms(s / 100, gain, J, J_hat)))
+                mc.append(cm(linear_mc(s / 100, gain, J, J_hat, e0, budget, first,
                                         LINEAR_MC_SESSIONS // (10 if args.quick else 1))))
         summary[key] = dict(label=label, method=method, options=options, gain=gain,
                             lambda_=None if gain is None else gain_eigenvalue(gain, J, J_hat),
@@ -279,7 +255,7 @@ def measure(args, scenario: Scenario, log: ThrowLog) -> dict:
         command=command_line(PROG, args), throw_budget=budget, rms_throws=[first, budget],
         target_height_m=scenario.target.height, tolerance_cm=TOLERANCE * 100,
         sigmas_cm=list(sigmas_cm), seeds=seeds, rules=RULES, local_J=J, model_J_hat=J_hat,
-        J_ratio=J / J_hat, slope_at_command_ms=c_ref * 1e3, first_true_error_cm=_cm(e0),
+        J_ratio=J / J_hat, slope_at_command_ms=c_ref * 1e3, first_true_error_cm=cm(e0),
         throws_made=sum(len(r["command_ms"]) for r in sessions),
         notes=[
             "Sessions never stop by themselves (tolerance 0, no divergence rule); each stop "

@@ -28,16 +28,22 @@ import argparse
 import dataclasses
 import math
 import pathlib
-import statistics
 import sys
 
-import numpy as np
 from matplotlib.figure import Figure
 
-from analysis.runner import add_seeds_option, command_line, figure_parser, provenance, run_figure
+from analysis.measures import cm, median_or_none
+from analysis.runner import (
+    SharedThrows,
+    add_seeds_option,
+    command_line,
+    figure_parser,
+    provenance,
+    run_figure,
+)
 from diagrams.batch import run_many
 from diagrams.learn import TOLERANCE, check_seeds, learn
-from diagrams.results import ThrowLog, ThrowResult, finite_or_none
+from diagrams.results import ThrowLog
 from diagrams.scenario import Scenario
 from diagrams.task import ThrowTask
 
@@ -62,43 +68,6 @@ LEARNERS = {
 # ---------------------------------------------------------------------------------------
 # Measuring
 # ---------------------------------------------------------------------------------------
-class SharedThrows:
-    """A ThrowTask whose throws are remembered by (c, seed), so learners share them.
-
-    A throw is a deterministic function of its command and seed, and all three learners
-    start with the same fixed-model commands (the refined learners take fixed-model steps
-    until they have two measurements), so the first throws of each seed are simulated once.
-    """
-
-    def __init__(self, task: ThrowTask):
-        self.task, self.scenario, self.model = task, task.scenario, task.model
-        self.m, self.p_d, self.sigma = task.m, task.p_d, task.sigma
-        self._done: dict[tuple[float, int], ThrowResult] = {}
-        self.simulated = 0
-
-    def begin(self, *, seed: int = 0) -> None:
-        return self.task.begin(seed=seed)
-
-    def throw(self, c, *, seed: int = 0) -> ThrowResult:
-        c = float(np.asarray(c).reshape(-1)[0])
-        key = (c, int(seed))
-        if key not in self._done:
-            self._done[key] = self.task.throw(c, seed=seed)
-            self.simulated += 1
-        return self._done[key]
-
-    __call__ = attempt = throw
-
-
-def _cm(x) -> float | None:
-    return None if x is None else finite_or_none(x * 100)
-
-
-def _median(xs) -> float | None:
-    xs = [x for x in xs if x is not None]
-    return finite_or_none(statistics.median(xs)) if xs else None
-
-
 def p_reading_within_tolerance(sigma: float, tolerance: float = TOLERANCE) -> float:
     """P(|σ n| ≤ tolerance), n a unit Gaussian: the chance a throw at c* reads as a success."""
     return 1.0 if sigma == 0 else math.erf(tolerance / (sigma * math.sqrt(2)))
@@ -121,9 +90,9 @@ def _sessions_of_seed(task: ThrowTask, job: tuple) -> tuple[dict, int]:
             sigma_cm=sigma_cm, learner=key, seed=seed,
             throws_to_success=session.throws_to_success,
             stop_reason=session.result.stop_reason,
-            final_abs_error_cm=_cm(None if e_final is None else abs(e_final)),
-            final_true_abs_error_cm=_cm(None if true_e is None else abs(true_e)),
-            error_cm=[_cm(e) for e in session.errors],
+            final_abs_error_cm=cm(None if e_final is None else abs(e_final)),
+            final_true_abs_error_cm=cm(None if true_e is None else abs(true_e)),
+            error_cm=[cm(e) for e in session.errors],
             command_ms=[t.command * 1e3 for t in session.throws],
             status=[t.status for t in session.throws],
             rule=[r.rule for r in session.result.history])
@@ -167,10 +136,10 @@ def measure(args, scenario: Scenario, log: ThrowLog) -> dict:
             true_success_fraction=[sum(x["final_true_abs_error_cm"] is not None
                                        and x["final_true_abs_error_cm"] <= TOLERANCE * 100
                                        for x in r) / len(r) for r in rows],
-            median_throws_to_success=[_median(x["throws_to_success"] for x in r) for r in rows],
-            median_final_abs_error_cm=[_median(x["final_abs_error_cm"] for x in r)
+            median_throws_to_success=[median_or_none(x["throws_to_success"] for x in r) for r in rows],
+            median_final_abs_error_cm=[median_or_none(x["final_abs_error_cm"] for x in r)
                                        for r in rows],
-            median_final_true_abs_error_cm=[_median(x["final_true_abs_error_cm"] for x in r)
+            median_final_true_abs_error_cm=[median_or_none(x["final_true_abs_error_cm"] for x in r)
                                             for r in rows],
             stop_reasons=[{reason: sum(x["stop_reason"] == reason for x in r)
                            for reason in sorted({x["stop_reason"] for x in r})} for r in rows])

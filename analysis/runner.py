@@ -15,6 +15,11 @@ ADDRESS`` (``add_worker_options``); ``run_figure`` opens the ``diagrams.batch.Wo
 they ask for before the first throw (a dask scheduler that cannot be reached is exit code
 2) and hands it to the measuring function as ``args.pool``. Where the batches run changes
 no number in any output, nor the order of the throws log.
+
+``SharedThrows`` is a ThrowTask whose throws are remembered by (c, seed), for studies whose
+learners share their first throws. The small measures (units, medians, intervals, the first
+true success) are ``analysis.measures``. A script imports these shared modules, never
+another script.
 """
 
 from __future__ import annotations
@@ -26,6 +31,7 @@ import pathlib
 import sys
 from typing import Callable
 
+import numpy as np
 from tqdm import tqdm
 
 from diagrams.batch import Workers
@@ -39,8 +45,9 @@ from diagrams.cli import (
     run_program,
 )
 from diagrams.cli import seed as seed_type  # not to shadow the local name `seed`
-from diagrams.results import ThrowLog
+from diagrams.results import ThrowLog, ThrowResult
 from diagrams.scenario import Scenario, load_scenario
+from diagrams.task import ThrowTask
 
 __all__ = ["MAX_WORKERS", "QUICK_TIME_STEP", "ProgressLog", "add_worker_options", "command_line",
            "expect_throws", "figure_parser", "open_workers", "progress_wanted", "provenance",
@@ -219,3 +226,31 @@ def run_figure(argv, *, prog: str, parser: argparse.ArgumentParser, name: str,
         return 0
 
     return run_program(body, prog=prog)
+
+
+class SharedThrows:
+    """A ThrowTask whose throws are remembered by (c, seed), so learners share them.
+
+    A throw is a deterministic function of its command and seed, and all three learners
+    start with the same fixed-model commands (the refined learners take fixed-model steps
+    until they have two measurements), so the first throws of each seed are simulated once.
+    """
+
+    def __init__(self, task: ThrowTask):
+        self.task, self.scenario, self.model = task, task.scenario, task.model
+        self.m, self.p_d, self.sigma = task.m, task.p_d, task.sigma
+        self._done: dict[tuple[float, int], ThrowResult] = {}
+        self.simulated = 0
+
+    def begin(self, *, seed: int = 0) -> None:
+        return self.task.begin(seed=seed)
+
+    def throw(self, c, *, seed: int = 0) -> ThrowResult:
+        c = float(np.asarray(c).reshape(-1)[0])
+        key = (c, int(seed))
+        if key not in self._done:
+            self._done[key] = self.task.throw(c, seed=seed)
+            self.simulated += 1
+        return self._done[key]
+
+    __call__ = attempt = throw

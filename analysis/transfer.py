@@ -34,7 +34,7 @@ import numpy as np
 from matplotlib.figure import Figure
 from pydrake.common.yaml import yaml_dump_typed
 
-from analysis.noise_filtering import percentile_or_none
+from analysis.measures import cm, first_within, percentile_or_none
 from analysis.runner import (
     add_seeds_option,
     command_line,
@@ -78,10 +78,6 @@ FIGSIZE, DPI = (11.0, 7.5), 110  # [in], [dots/in]
 _TASKS: dict[str, ThrowTask] = {}  # this process's tasks of the targets, by scenario YAML
 
 
-def _cm(x):
-    return None if x is None else finite_or_none(x * 100)
-
-
 def target_scenario(scenario: Scenario, plate_x: float, height: float) -> Scenario:
     """The scenario with another plate distance and target height (the robot is the same)."""
     target = dataclasses.replace(scenario.target, plate_x=plate_x, height=height)
@@ -110,9 +106,8 @@ def _record(session, p_d: float, seed: int) -> dict:
         command_ms=[t.command * 1e3 for t in session.throws],
         seeds=[t.seed for t in session.throws], status=[t.status for t in session.throws],
         rule=[r.rule for r in history],
-        error_cm=[_cm(e) for e in session.errors], true_error_cm=[_cm(e) for e in true_e],
-        true_within=next((n + 1 for n, t in enumerate(true_e)
-                          if t is not None and abs(t) <= TOLERANCE), None),
+        error_cm=[cm(e) for e in session.errors], true_error_cm=[cm(e) for e in true_e],
+        true_within=first_within(true_e, TOLERANCE),
         declared={kind: (None if (n := first_declared(kind, history, TOLERANCE)) is None
                          else n + 1) for kind in RULES})
 

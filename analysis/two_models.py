@@ -27,16 +27,15 @@ from __future__ import annotations
 import dataclasses
 import math
 import pathlib
-import statistics
 from typing import NamedTuple
 
 import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
 
-from analysis.noise_filtering import percentile_or_none
-from analysis.noise_study import SharedThrows
+from analysis.measures import cm, deg, first_within, median_or_none, percentile_or_none, true_misses
 from analysis.runner import (
+    SharedThrows,
     add_seeds_option,
     command_line,
     expect_throws,
@@ -80,23 +79,10 @@ def models(scenario: Scenario) -> dict[str, Scenario]:
     return {"scenario": noisy, "model-0.40": wrong}
 
 
-def _cm(x):
-    return None if x is None else finite_or_none(x * 100)
-
-
-def _deg(x):
-    return None if x is None else finite_or_none(math.degrees(x))
-
-
 def _rms_tail(rows, first: int) -> float | None:
     """RMS true miss over throws first … budget (1-based) pooled over the sessions [cm]."""
     tail = [e for r in rows for e in r["true_error_cm"][first - 1:] if e is not None]
     return finite_or_none(math.sqrt(float(np.mean(np.square(tail))))) if tail else None
-
-
-def _median(xs):
-    xs = [x for x in xs if x is not None]
-    return finite_or_none(statistics.median(xs)) if xs else None
 
 
 # ---------------------------------------------------------------------------------------
@@ -114,10 +100,8 @@ def _sessions_of_seed(task: ThrowTask, job: tuple) -> dict:
         session = learn(shared, learner, max_throws=budget, tolerance=0.0, seed=seed,
                         divergence_window=0)
         throws = session.throws
-        true_e = [None if t.hit_height_true is None else t.hit_height_true - t.target_height
-                  for t in throws]
-        to_true = next((i + 1 for i, e in enumerate(true_e)
-                        if e is not None and abs(e) <= TOLERANCE), None)
+        true_e = true_misses(throws)
+        to_true = first_within(true_e, TOLERANCE)
         # from this throw on, every true miss is within ±2 cm (None: not at the budget's end)
         settled = None
         for i in range(len(true_e), 0, -1):
@@ -127,23 +111,23 @@ def _sessions_of_seed(task: ThrowTask, job: tuple) -> dict:
         n = first_declared("first", session.result.history, TOLERANCE)
         declared = dict(throws=None if n is None else n + 1,
                         true_abs_miss_cm=None if n is None or true_e[n] is None
-                        else _cm(abs(true_e[n])))
+                        else cm(abs(true_e[n])))
         row = dict(
             model=model_key, learner=key, seed=seed, stop_reason=session.result.stop_reason,
             command_ms=[t.command * 1e3 for t in throws], seeds=[t.seed for t in throws],
             status=[t.status for t in throws], rule=[r.rule for r in session.result.history],
-            error_cm=[_cm(t.error) for t in throws], true_error_cm=[_cm(e) for e in true_e],
-            release_angle_deg=[_deg(t.release_angle) for t in throws],
+            error_cm=[cm(t.error) for t in throws], true_error_cm=[cm(e) for e in true_e],
+            release_angle_deg=[deg(t.release_angle) for t in throws],
             release_rate_rad_s=[finite_or_none(t.release_rate) if t.release_rate is not None
                                 else None for t in throws],
             throws_to_true=to_true, throws_to_settled=settled, declared_first=declared,
-            final_true_abs_miss_cm=None if true_e[-1] is None else _cm(abs(true_e[-1])))
+            final_true_abs_miss_cm=None if true_e[-1] is None else cm(abs(true_e[-1])))
         if method == "modular":
             last = throws[-1]
             fitted = learner.parameters(last.command)
             truth = dict(
                 link_length_m=LINK_LENGTH,
-                release_angle_deg=_deg(last.release_angle),
+                release_angle_deg=deg(last.release_angle),
                 release_rate_rad_s=finite_or_none(last.release_rate)
                 if last.release_rate is not None else None,
                 effective_radius_m=None if last.release_speed is None or not last.release_rate
@@ -193,7 +177,7 @@ def measure(args, scenario: Scenario, log: ThrowLog, *, learners: dict[str, Lear
                 median_throws_to_declared=percentile_or_none(decl, 50),
                 p95_throws_to_declared=percentile_or_none(decl, 95),
                 declared=k_dec, false_declared=k_false,
-                median_final_true_abs_miss_cm=_median(r["final_true_abs_miss_cm"] for r in rows),
+                median_final_true_abs_miss_cm=median_or_none(r["final_true_abs_miss_cm"] for r in rows),
                 max_final_true_abs_miss_cm=max((r["final_true_abs_miss_cm"] for r in rows
                                                 if r["final_true_abs_miss_cm"] is not None),
                                                default=None),
@@ -206,13 +190,13 @@ def measure(args, scenario: Scenario, log: ThrowLog, *, learners: dict[str, Lear
                     model_link_length_m=sc.model.link_length,
                     model_release_angle_deg=sc.model.release_angle_deg,
                     real_link_length_m=LINK_LENGTH,
-                    median_fitted_r_m=_median(f["r_m"] for f in fit),
-                    median_effective_radius_m=_median(t["effective_radius_m"] for t in tru),
-                    median_fitted_release_angle_deg=_median(f["release_angle_deg"] for f in fit),
-                    median_real_release_angle_deg=_median(t["release_angle_deg"] for t in tru),
-                    median_fitted_release_rate_rad_s=_median(f["release_rate_rad_s"]
+                    median_fitted_r_m=median_or_none(f["r_m"] for f in fit),
+                    median_effective_radius_m=median_or_none(t["effective_radius_m"] for t in tru),
+                    median_fitted_release_angle_deg=median_or_none(f["release_angle_deg"] for f in fit),
+                    median_real_release_angle_deg=median_or_none(t["release_angle_deg"] for t in tru),
+                    median_fitted_release_rate_rad_s=median_or_none(f["release_rate_rad_s"]
                                                              for f in fit),
-                    median_real_release_rate_rad_s=_median(t["release_rate_rad_s"] for t in tru))
+                    median_real_release_rate_rad_s=median_or_none(t["release_rate_rad_s"] for t in tru))
             summary[mkey][key] = s
     return dict(
         figure=figure, title=title, **provenance(args, scenario),
