@@ -32,6 +32,12 @@ COMMAND_LIMITS = np.array([3.0, 0.35, 0.35])
 LATE = 0.5  # a ball not hit this long after its expected impact has been missed [s]
 
 
+def attempt_seed(seed: int) -> int:
+    """The camera's seed for an attempt's seed: a stream apart from ``begin``'s (learn() gives
+    attempt 0 the session's seed, which ``begin`` used for the drop)."""
+    return int(np.random.SeedSequence([int(seed), 2]).generate_state(1)[0])
+
+
 def _hold(q) -> PiecewisePolynomial:
     """A plan that holds the joints at q."""
     q = np.asarray(q, dtype=float).reshape(3, 1)
@@ -69,7 +75,7 @@ class JuggleTask:
 
     def _frames(self, after: float):
         log = self.juggle.camera_log.FindLog(self.context)
-        data, times = log.data(), log.sample_times()
+        data = log.data()
         keep = (data[0] > after + 1e-9) & np.isfinite(data[0])
         return data[0, keep], data[1:, keep].T
 
@@ -135,7 +141,7 @@ class JuggleTask:
                               f"limits ±{COMMAND_LIMITS.tolist()}; the ball was not hit")
             self._final = True
             return result
-        self._seed_camera(seed)
+        self._seed_camera(attempt_seed(seed))
         t_now = self.context.get_time()
         start = np.column_stack([self._plan.value(t_now).reshape(3),
                                  self._plan.EvalDerivative(t_now, 1).reshape(3),

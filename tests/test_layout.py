@@ -19,8 +19,8 @@ PACKAGES = ("sdf", "systems", "diagrams", "analysis")
 ALLOWED = {"sdf": {"sdf"}, "systems": {"systems"}, "diagrams": {"diagrams", "systems", "sdf"},
            "analysis": {"analysis", "diagrams", "systems", "sdf"}}
 # Inside diagrams/, the order of the layers: a module imports only those before it.
-DIAGRAMS_ORDER = ["scenario", "juggle_scenario", "results", "robot", "diagram", "juggle_diagram", "task",
-                  "replay", "learn", "batch", "cli",
+DIAGRAMS_ORDER = ["scenario", "juggle_scenario", "results", "juggle_results", "robot", "diagram",
+                  "juggle_diagram", "juggle_task", "task", "replay", "learn", "batch", "cli",
                   "throw"]
 
 
