@@ -189,3 +189,22 @@ class JuggleTask:
         result.status, result.final, result.message = "dropped", True, message
         self._final = True
         return result
+
+
+class ModelOnly:
+    """No learning: every hit's command is the model's, c = Ŝ⁻¹(p_d; s) for the incoming ball
+    (the learner protocol of ``systems.learning``; its ``observe`` ignores the errors)."""
+
+    name = "no learning"
+    last_rule, last_clipped, delta = "model", False, None
+
+    def __init__(self, model, p_d):
+        self.model, self.p_d = model, np.asarray(p_d, dtype=float)
+
+    def first_command(self) -> np.ndarray:
+        return np.asarray(self.model.S_hat_inv(self.p_d), dtype=float)
+
+    next_command = first_command
+
+    def observe(self, c, e) -> None:
+        pass

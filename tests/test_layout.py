@@ -21,6 +21,7 @@ ALLOWED = {"sdf": {"sdf"}, "systems": {"systems"}, "diagrams": {"diagrams", "sys
 # Inside diagrams/, the order of the layers: a module imports only those before it.
 DIAGRAMS_ORDER = ["scenario", "juggle_scenario", "results", "juggle_results", "robot", "diagram",
                   "juggle_diagram", "juggle_task", "task", "replay", "learn", "batch", "cli",
+                  "juggle",
                   "throw"]
 
 

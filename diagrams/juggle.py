@@ -1,0 +1,135 @@
+"""The program: a juggle of up to N hits on the simulated paddle, with or without learning.
+
+    python -m diagrams.juggle [--hits N] [--seed S] [--learn METHOD] [--json] [--log FILE.jsonl]
+                              [--scenario FILE] [--graphviz FILE.dot]
+
+The robot is ``diagrams.juggle_task.JuggleTask``; a learning juggle is ``diagrams.learn.learn``
+on it with the stop rule "never" (a juggle runs its budget: the count of hits is the result)
+and no divergence rule. Without ``--learn`` every hit is the model's own command for the
+incoming ball. Bad input follows ``diagrams.cli``: one line on stderr, exit code 2.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+
+from diagrams.cli import (
+    OneLineParser,
+    UsageError,
+    check_output_file,
+    int_in,
+    quiet_drake,
+    raise_if_terminated,
+    run_program,
+)
+from diagrams.cli import seed as seed_type
+from diagrams.diagram import write_graphviz
+from diagrams.juggle_scenario import load_juggle_scenario
+from diagrams.juggle_task import JuggleTask, ModelOnly
+from diagrams.learn import METHODS, check_seeds, learn
+from diagrams.results import ThrowLog
+
+PROG = "python -m diagrams.juggle"
+DEFAULT_HITS = 50
+MAX_HITS = 1000
+# The learners of diagrams.learn that take a juggle: all but "modular", whose modules are the
+# throwing arm's release and flight.
+JUGGLE_METHODS = [name for name in METHODS if name != "modular"]
+
+
+def _parse_args(argv):
+    parser = OneLineParser(prog=PROG, description=(
+        "Juggle a tennis ball on the paddle for up to --hits hits, each with the model's command "
+        "for the incoming ball, or learned (--learn)."))
+    parser.add_argument("--hits", type=int_in(1, MAX_HITS), default=DEFAULT_HITS,
+                        help=f"the budget of hits (default {DEFAULT_HITS}, at most {MAX_HITS})")
+    parser.add_argument("--seed", type=seed_type, default=0,
+                        help="seed of the camera noise (hit n uses seed + n)")
+    parser.add_argument("--learn", choices=JUGGLE_METHODS,
+                        help="learn the task with a learner of diagrams.learn (default: none)")
+    parser.add_argument("--scenario", help="a juggle scenario YAML file (or a name in diagrams/scenarios/)")
+    parser.add_argument("--json", action="store_true", help="print one JSON object")
+    parser.add_argument("--log", metavar="FILE.jsonl", help="append each hit as a JSON line as it lands")
+    parser.add_argument("--graphviz", metavar="FILE.dot", help="write the diagram's graphviz")
+    parser.add_argument("--verbose", action="store_true", help="show Drake's INFO messages")
+    args = parser.parse_args(argv)
+    try:
+        check_seeds(args.seed, args.hits)
+    except ValueError as e:
+        raise UsageError(str(e)) from None
+    for option in ("graphviz", "log"):
+        if getattr(args, option):
+            check_output_file(getattr(args, option), f"--{option}")
+    return args
+
+
+def _row(record, result) -> dict:
+    j = result.to_json()
+    return dict(n=record.n, c=j["c"], incoming=j["incoming"], p=j["p"], e=j["e"],
+                status=record.status, rule=record.rule, seed=result.seed,
+                apex_true_m=j["apex_true_m"], incoming_landing_true_m=j["incoming_landing_true_m"],
+                t_hit_s=j["t_hit_s"], message=result.message)
+
+
+def _fmt(x, scale=100.0, width=6) -> str:
+    return "—".rjust(width) if x is None else f"{x * scale:+{width}.1f}"
+
+
+def _main(argv) -> int:
+    args = _parse_args(argv)
+    quiet_drake(args.verbose)
+    task = JuggleTask(load_juggle_scenario(args.scenario))
+    if args.graphviz:
+        written = write_graphviz(task.juggle.diagram, args.graphviz)
+        for name in written:
+            print(f"wrote {name}", file=sys.stderr)
+    method = args.learn or "none"
+    rows: list[dict] = []
+    log = ThrowLog(args.log) if args.log else None
+
+    def on_throw(record, result):
+        row = _row(record, result)
+        rows.append(row)
+        if log is not None:
+            log.write(dict(method=method, **row))
+        if not args.json:
+            c, e = row["c"], row["e"] or [None] * 3
+            print(f"{row['n']:>4} {c[0]:+6.3f} {math.degrees(c[1]):+6.2f} {math.degrees(c[2]):+6.2f}  "
+                  f"{_fmt(e[0])} {_fmt(e[1])} {_fmt(e[2])}  {row['status']:<12} {row['rule']}", flush=True)
+        raise_if_terminated()  # logged first: a SIGTERM stops the juggle after this hit
+
+    if not args.json:
+        print(f"juggle, {method} learning, apex {task.p_d[0]:.2f} m, up to {args.hits} hits")
+        print("   n  v_p     α°     β°     e_apex  e_x    e_y [cm]  status       rule")
+    learner = "none" if args.learn is None else args.learn
+    interrupted = False
+    try:
+        session = learn(task, ModelOnly(task.model, task.p_d) if args.learn is None else learner,
+                        max_throws=args.hits, seed=args.seed, on_throw=on_throw, stop_rule="never",
+                        divergence_window=0)
+        stop_reason, message = session.result.stop_reason, session.result.message
+    except KeyboardInterrupt:
+        interrupted, stop_reason, message = True, "interrupted", ""
+    finally:
+        if log is not None:
+            log.close()
+    consecutive = sum(1 for r in rows if r["status"] == "hit")
+    summary = dict(method=method, seed=args.seed, budget=args.hits, consecutive_hits=consecutive,
+                   stop_reason=stop_reason, message=message, apex_height_m=float(task.p_d[0]),
+                   hits=rows)
+    if args.json:
+        print(json.dumps(summary, allow_nan=False))
+    else:
+        print(f"consecutive hits: {consecutive} of {args.hits} ({stop_reason}"
+              + (f": {message}" if message else "") + ")")
+    return 130 if interrupted else 0
+
+
+def main(argv=None) -> int:
+    return run_program(lambda: _main(argv), prog=PROG)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
