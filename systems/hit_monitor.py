@@ -17,9 +17,10 @@ class Juggle(enum.IntEnum):
 # The monitor's discrete state: the juggle's status, the hits counted, the last hit's frame
 # time, and the true flight: the highest frame since that hit, and where the ball last came
 # down through the impact plane (the first crossing after each hit; NaN before any), then the
-# last frame [t, x, y, z, vz].
+# last frame [t, x, y, z, vx, vy, vz].
 HitState = namedview("HitState", ["status", "hits", "t_hit", "z_max", "t_cross", "x_cross",
-                                  "y_cross", "t_prev", "x_prev", "y_prev", "z_prev", "vz_prev"])
+                                  "y_cross", "t_prev", "x_prev", "y_prev", "z_prev", "vx_prev", "vy_prev",
+                                  "vz_prev"])
 _N = len(HitState.get_fields())
 
 
@@ -34,8 +35,9 @@ class HitMonitor(LeafSystem):
     truth of the flight: the highest frame since the last hit (within one frame of the apex,
     where v_z ≈ 0, so within g·T²/8 = 0.3 mm at 60 Hz) and the point where the ball's centre
     came down through the impact plane ``z_plane`` (interpolated between the frames on either
-    side; the first crossing after a hit, kept through the next hit, so that it can be read
-    after the bounce it led to). A ball whose
+    side, or, when the bounce came between two frames above the plane, extrapolated from the
+    last frame before it under gravity; the first crossing after a hit, kept through the next
+    hit, so that it can be read after the bounce it led to). A ball whose
     centre falls ``reach`` below the impact plane has left: the status becomes LEFT and the
     monitor returns "reached termination", which ends the simulation.
 
@@ -50,7 +52,8 @@ class HitMonitor(LeafSystem):
     ``ball_state`` is the ball's free-body state (13); ``hits`` is ``HitState``.
     """
 
-    def __init__(self, *, z_plane: float, reach: float, period: float = 1 / 60, zone: float = 0.2):
+    def __init__(self, *, z_plane: float, reach: float, period: float = 1 / 60, zone: float = 0.2,
+                 gravity: float = 9.81):
         super().__init__()
         self.ball_state_port = self.DeclareVectorInputPort("ball_state", 13)
         initial = HitState(np.full(_N, np.nan))
@@ -59,6 +62,7 @@ class HitMonitor(LeafSystem):
         self.hits_port = self.DeclareStateOutputPort("hits", self._state)
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
         self.z_plane, self.reach, self.zone, self.period = z_plane, reach, zone, period
+        self.gravity = gravity
 
     def _update(self, context, discrete_state):
         vector = discrete_state.get_mutable_vector(self._state)
@@ -66,19 +70,26 @@ class HitMonitor(LeafSystem):
         if s.status != Juggle.JUGGLING:
             return EventStatus.ReachedTermination(self, "the ball has left the paddle")
         ball = self.ball_state_port.Eval(context)
-        t, (x, y, z), vz = context.get_time(), ball[4:7], ball[12]
+        t, (x, y, z), (vx, vy, vz) = context.get_time(), ball[4:7], ball[10:13]
+        first_since_hit = np.isnan(s.t_cross) or (np.isfinite(s.t_hit) and s.t_cross < s.t_hit)
         if np.isfinite(s.vz_prev) and s.vz_prev < 0 <= vz and z < self.z_plane + self.zone:
+            if first_since_hit:  # the bounce came between frames: from the last one before it
+                tau = (s.vz_prev + np.sqrt(max(s.vz_prev**2 + 2 * self.gravity * (s.z_prev - self.z_plane),
+                                               0.0))) / self.gravity
+                s.t_cross = s.t_prev + tau
+                s.x_cross, s.y_cross = s.x_prev + s.vx_prev * tau, s.y_prev + s.vy_prev * tau
             s.hits += 1
             s.t_hit, s.z_max = t, z
+            first_since_hit = False
         if np.isfinite(s.t_hit):
             s.z_max = max(s.z_max, z)
-        first_since_hit = np.isnan(s.t_cross) or (np.isfinite(s.t_hit) and s.t_cross < s.t_hit)
         if np.isfinite(s.z_prev) and s.z_prev >= self.z_plane > z and vz < 0 and first_since_hit:
             w = (s.z_prev - self.z_plane) / (s.z_prev - z)
             s.t_cross = s.t_prev + w * (t - s.t_prev)
             s.x_cross = s.x_prev + w * (x - s.x_prev)
             s.y_cross = s.y_prev + w * (y - s.y_prev)
-        s.t_prev, s.x_prev, s.y_prev, s.z_prev, s.vz_prev = t, x, y, z, vz
+        s.t_prev, s.x_prev, s.y_prev, s.z_prev = t, x, y, z
+        s.vx_prev, s.vy_prev, s.vz_prev = vx, vy, vz
         left = z < self.z_plane - self.reach
         if left:
             s.status = Juggle.LEFT

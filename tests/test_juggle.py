@@ -1,0 +1,125 @@
+"""The juggle end to end (issue 19): a short juggle, the learners' protocol on it, a ball sent
+out of reach, and the program's output and refusals."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+import diagrams.juggle_task
+from diagrams.juggle import main
+from diagrams.juggle_task import JuggleTask, ModelOnly
+from diagrams.learn import learn
+
+PROG_ERROR = "python -m diagrams.juggle: error:"
+
+
+@pytest.fixture(scope="module")
+def juggle_task() -> JuggleTask:
+    return JuggleTask()
+
+
+def test_a_short_juggle_hits_every_ball_and_the_camera_sees_what_happened(juggle_task):
+    task = juggle_task
+    s = task.begin(seed=1)
+    # The dropped ball comes in at sqrt(2 g 0.7) = 3.71 m/s, at the drop point, on the plane.
+    assert s[5] == pytest.approx(-np.sqrt(2 * 9.81 * 0.7), abs=0.05)
+    np.testing.assert_allclose(s[:3], [0.02, -0.01, 0.0], atol=0.01)
+    results = []
+    for n in range(5):
+        task.model.set_context(s)
+        r = task.attempt(task.model.S_hat_inv(task.p_d), seed=10 + n)
+        results.append(r)
+        assert r.status == "hit" and not r.final and r.hits == n + 1, r.message
+        # The camera's fit of the flight finds the apex the monitor saw, within its noise.
+        assert r.p[0] == pytest.approx(r.apex_true, abs=0.01)
+        s = r.context
+        json.dumps(r.to_json(), allow_nan=False)
+    # Where each ball truly came down is where the camera said it would, within 2 cm.
+    for earlier, later in zip(results, results[1:]):
+        np.testing.assert_allclose(later.incoming_landing_true, earlier.p[1:], atol=0.02)
+    # Without learning, the model's errors show: the true restitution is below the assumed 0.8,
+    # so every apex falls short of 0.5 m, and the encoder offsets push the landing off centre.
+    assert all(r.p[0] < 0.47 for r in results[1:])
+    assert all(np.hypot(*r.p[1:]) > 0.04 for r in results[1:])
+
+
+def test_a_ball_sent_out_of_reach_ends_the_juggle_and_a_bad_command_is_refused(juggle_task):
+    task = juggle_task
+    task.begin(seed=2)
+    hit = task.attempt([0.3, 0.0, 0.3], seed=3)  # 17° about y: the ball flies off sideways
+    assert hit.status == "hit" and hit.p[1] > 0.5  # the camera sees it will land far away
+    gone = task.attempt([0.3, 0.0, 0.0], seed=4)
+    assert gone.status == "dropped" and gone.final and gone.p is None
+    with pytest.raises(RuntimeError, match="begin"):
+        task.attempt([0.3, 0.0, 0.0], seed=5)
+    task.begin(seed=2)
+    refused = task.attempt([0.3, 0.5, 0.0], seed=3)
+    assert refused.status == "out_of_range" and refused.final
+
+
+def test_the_learners_drive_the_juggle_unchanged(juggle_task):
+    task = juggle_task
+    assert task.m == 3 and task.p_d.shape == (3,) and task.sigma > 0
+    none = learn(task, ModelOnly(task.model, task.p_d), max_throws=12, seed=5, stop_rule="never",
+                 divergence_window=0)
+    fixed = learn(task, "fixed", max_throws=12, seed=5, stop_rule="never", divergence_window=0)
+    assert none.result.stop_reason == fixed.result.stop_reason == "budget"
+    assert all(r.status == "hit" for r in fixed.throws)
+    # Each command was the model's for the context the session passed on: the last one is
+    # Ŝ⁻¹(p_d + Δ; s) for the incoming ball of the hit before it.
+    last = fixed.result.history[-1]
+    np.testing.assert_allclose(task.model.context, fixed.throws[-2].context)
+    np.testing.assert_allclose(task.model.S_hat(last.c), task.p_d + last.delta, atol=1e-9)
+    # Fixed-model learning removes the apex's bias that the model alone keeps.
+    bias_none = np.mean([r.e[0] for r in none.throws[6:]])
+    bias_fixed = np.mean([r.e[0] for r in fixed.throws[6:]])
+    assert bias_none < -0.05 and abs(bias_fixed) < 0.02
+
+
+def run(capsys, argv):
+    code = main(argv)
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_the_program_prints_a_juggle_as_json_and_logs_each_hit(capsys, tmp_path):
+    log = tmp_path / "hits.jsonl"
+    code, out, err = run(capsys, ["--hits", "3", "--learn", "fixed", "--json", "--log", str(log),
+                                  "--seed", "7"])
+    assert code == 0, err
+    summary = json.loads(out)
+    assert summary["consecutive_hits"] == 3 and summary["stop_reason"] == "budget"
+    assert [row["n"] for row in summary["hits"]] == [0, 1, 2]
+    assert {"c", "incoming", "p", "e", "status"} <= set(summary["hits"][0])
+    lines = [json.loads(x) for x in log.read_text().splitlines()]
+    assert [x["p"] for x in lines] == [row["p"] for row in summary["hits"]]
+    code, out, _ = run(capsys, ["--hits", "2"])
+    assert code == 0 and "consecutive hits: 2 of 2" in out
+
+
+@pytest.mark.parametrize("argv", [
+    ["--hits", "0"], ["--hits", "1001"], ["--hits", "2.5"], ["--seed", "-1"],
+    ["--seed", str(2**32 - 1), "--hits", "2"], ["--learn", "modular"], ["--learn", "nonsense"],
+    ["--hit", "3"], ["--duration-ms", "140"], ["--scenario", "no-such-file"], ["--scenario", "paper"],
+])
+def test_bad_input_is_one_line_and_exit_2_before_anything_is_simulated(capsys, monkeypatch, argv):
+    def refuse(self, *args, **kwargs):
+        raise AssertionError("simulated before refusing")
+    monkeypatch.setattr(diagrams.juggle_task.JuggleTask, "begin", refuse)
+    code, out, err = run(capsys, argv)
+    lines = err.strip().splitlines()
+    assert code == 2 and len(lines) == 1 and lines[0].startswith(PROG_ERROR) and not out, (argv, err)
+
+
+def test_outputs_that_cannot_be_written_are_refused(capsys, tmp_path, monkeypatch):
+    monkeypatch.setattr(diagrams.juggle_task.JuggleTask, "begin", lambda *a, **k: 1 / 0)
+    for option in ("--log", "--graphviz"):
+        code, _, err = run(capsys, [option, str(tmp_path)])
+        assert code == 2 and "is a folder" in err
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("model: {restitution: 1.5}\n")
+    code, _, err = run(capsys, ["--scenario", str(bad)])
+    assert code == 2 and "model.restitution" in err
