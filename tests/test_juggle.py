@@ -123,3 +123,20 @@ def test_outputs_that_cannot_be_written_are_refused(capsys, tmp_path, monkeypatc
     bad.write_text("model: {restitution: 1.5}\n")
     code, _, err = run(capsys, ["--scenario", str(bad)])
     assert code == 2 and "model.restitution" in err
+
+
+def test_the_hits_study_writes_its_figure_json_and_log(tmp_path, capsys):
+    from analysis import juggle_hits
+
+    code = juggle_hits.main(["--out", str(tmp_path), "--seeds", "1", "--hits", "4",
+                             "--methods", "none,fixed"])
+    assert code == 0
+    data = json.loads((tmp_path / "juggle_hits.json").read_text())
+    assert [r["method"] for r in data["runs"]] == ["none", "fixed"]
+    assert all(r["consecutive_hits"] == 4 for r in data["runs"])
+    # The true errors pair each hit's apex with where its ball came down, read at the next hit.
+    assert len(data["runs"][0]["apex_true_error"]) == 4 and data["runs"][0]["landing_true"][3] is None
+    lines = (tmp_path / "juggle_hits.hits.jsonl").read_text().splitlines()
+    assert len(lines) == 8 and (tmp_path / "juggle_hits.png").stat().st_size > 0
+    assert juggle_hits.main(["--out", str(tmp_path), "--methods", "modular"]) == 2
+    assert "unknown modular" in capsys.readouterr().err
