@@ -140,3 +140,21 @@ def test_the_hits_study_writes_its_figure_json_and_log(tmp_path, capsys):
     assert len(lines) == 8 and (tmp_path / "juggle_hits.png").stat().st_size > 0
     assert juggle_hits.main(["--out", str(tmp_path), "--methods", "modular"]) == 2
     assert "unknown modular" in capsys.readouterr().err
+
+
+def test_the_bounce_map_is_the_issues_analysis_and_the_stability_study_runs(tmp_path):
+    from analysis import juggle_stability as js
+
+    # det M = e², and the trace leaves (−(1 + e²), 1 + e²) exactly at a = −2g(1+e²)/(1+e)² and 0.
+    e = 0.8
+    M = js.bounce_map(e, -3.0)
+    assert np.linalg.det(M) == pytest.approx(e**2)
+    a_star = js.boundary(e)
+    assert a_star == pytest.approx(-2 * 9.81 * 1.64 / 3.24)
+    assert js.predicted_rate(e, a_star) == pytest.approx(1.0)
+    assert js.predicted_rate(e, a_star * 0.9) < 1.0 < js.predicted_rate(e, a_star * 1.1)
+    assert js.main(["--out", str(tmp_path), "--quick"]) == 0
+    data = json.loads((tmp_path / "juggle_stability.json").read_text())
+    assert 0.6 < data["restitution"] < 0.9
+    # A gently decelerating paddle keeps the bounce; one far past the boundary loses the ball.
+    assert data["runs"][0]["kept"] and not data["runs"][-1]["kept"]
