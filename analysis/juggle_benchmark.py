@@ -14,7 +14,7 @@ import sys
 import time
 
 from diagrams.cli import OneLineParser, int_in, run_program
-from diagrams.juggle_task import JuggleTask, ModelOnly
+from diagrams.juggle_task import JUGGLE_LEARNERS, JuggleTask, juggle_learner
 from diagrams.learn import METHODS, learn
 
 PROG = "python -m analysis.juggle_benchmark"
@@ -34,9 +34,9 @@ def measure(*, hits: int, method: str) -> dict:
             advance[0] += time.perf_counter() - t0
 
     task.simulator.AdvanceTo = timed
-    learner = ModelOnly(task.model, task.p_d) if method == "none" else method
     t0 = time.perf_counter()
-    session = learn(task, learner, max_throws=hits, seed=0, stop_rule="never", divergence_window=0)
+    session = learn(task, juggle_learner(task, method), max_throws=hits, seed=0, stop_rule="never",
+                    divergence_window=0)
     wall = time.perf_counter() - t0
     made = sum(1 for r in session.throws if r.status == "hit")
     return dict(hits=made, wall_s=wall, simulated_s=task.context.get_time(), advance_s=advance[0],
@@ -46,7 +46,8 @@ def measure(*, hits: int, method: str) -> dict:
 def _main(argv) -> int:
     p = OneLineParser(prog=PROG, description=__doc__.splitlines()[0])
     p.add_argument("--hits", type=int_in(1, 1000), default=200)
-    p.add_argument("--method", choices=["none"] + [m for m in METHODS if m != "modular"], default="fixed")
+    p.add_argument("--method", choices=["none"] + [m for m in METHODS if m != "modular"]
+                   + list(JUGGLE_LEARNERS), default="fixed")
     p.add_argument("--repeats", type=int_in(1, 20), default=1)
     args = p.parse_args(argv)
     for _ in range(args.repeats):

@@ -23,13 +23,13 @@ import numpy as np
 from diagrams.cli import OneLineParser, check_output_folder, int_in, raise_if_terminated, run_program
 from diagrams.cli import seed as seed_type
 from diagrams.juggle_scenario import load_juggle_scenario
-from diagrams.juggle_task import JuggleTask, ModelOnly
+from diagrams.juggle_task import JUGGLE_LEARNERS, JuggleTask, juggle_learner
 from diagrams.learn import METHODS, learn
 from diagrams.results import ThrowLog
 
 PROG = "python -m analysis.juggle_hits"
 NAME = "juggle_hits"
-METHOD_NAMES = ["none"] + [m for m in METHODS if m != "modular"]
+METHOD_NAMES = ["none"] + [m for m in METHODS if m != "modular"] + list(JUGGLE_LEARNERS)
 SETTLE = 20  # the RMS true errors are over the hits after this one
 
 
@@ -55,9 +55,8 @@ def juggle(task, method: str, *, hits: int, seed: int, log) -> dict:
         log.write(dict(method=method, seed0=seed, n=record.n, **result.to_json()))
         raise_if_terminated()
 
-    learner = ModelOnly(task.model, task.p_d) if method == "none" else method
     t0 = time.perf_counter()
-    session = learn(task, learner, max_throws=hits, seed=seed, stop_rule="never",
+    session = learn(task, juggle_learner(task, method), max_throws=hits, seed=seed, stop_rule="never",
                     divergence_window=0, on_throw=on_throw)
     wall = time.perf_counter() - t0
     consecutive = sum(1 for r in session.throws if r.status == "hit")

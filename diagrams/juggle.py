@@ -27,16 +27,16 @@ from diagrams.cli import (
 from diagrams.cli import seed as seed_type
 from diagrams.diagram import write_graphviz
 from diagrams.juggle_scenario import load_juggle_scenario
-from diagrams.juggle_task import JuggleTask, ModelOnly
+from diagrams.juggle_task import JUGGLE_LEARNERS, JuggleTask, juggle_learner
 from diagrams.learn import METHODS, check_seeds, learn
 from diagrams.results import ThrowLog
 
 PROG = "python -m diagrams.juggle"
 DEFAULT_HITS = 50
 MAX_HITS = 1000
-# The learners of diagrams.learn that take a juggle: all but "modular", whose modules are the
-# throwing arm's release and flight.
-JUGGLE_METHODS = [name for name in METHODS if name != "modular"]
+# The learners of diagrams.learn that take a juggle (all but "modular", whose modules are the
+# throwing arm's release and flight), and the 1989 paper's surface of the errors.
+JUGGLE_METHODS = [name for name in METHODS if name != "modular"] + list(JUGGLE_LEARNERS)
 
 
 def _parse_args(argv):
@@ -48,7 +48,8 @@ def _parse_args(argv):
     parser.add_argument("--seed", type=seed_type, default=0,
                         help="seed of the camera noise (hit n uses seed + n)")
     parser.add_argument("--learn", choices=JUGGLE_METHODS,
-                        help="learn the task with a learner of diagrams.learn (default: none)")
+                        help="learn the task with a learner of diagrams.learn, or 'surface' "
+                             "(systems/context_surface.py; default: no learning)")
     parser.add_argument("--scenario", help="a juggle scenario YAML file (or a name in diagrams/scenarios/)")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     parser.add_argument("--log", metavar="FILE.jsonl", help="append each hit as a JSON line as it lands")
@@ -103,10 +104,9 @@ def _main(argv) -> int:
     if not args.json:
         print(f"juggle, {method} learning, apex {task.p_d[0]:.2f} m, up to {args.hits} hits")
         print("   n  v_p     α°     β°     e_apex  e_x    e_y [cm]  status       rule")
-    learner = "none" if args.learn is None else args.learn
     interrupted = False
     try:
-        session = learn(task, ModelOnly(task.model, task.p_d) if args.learn is None else learner,
+        session = learn(task, juggle_learner(task, method),
                         max_throws=args.hits, seed=args.seed, on_throw=on_throw, stop_rule="never",
                         divergence_window=0)
         stop_reason, message = session.result.stop_reason, session.result.message

@@ -22,6 +22,7 @@ from diagrams.juggle_diagram import build_juggle_diagram, make_juggle_simulator,
 from diagrams.juggle_results import JuggleResult
 from diagrams.juggle_scenario import JuggleScenario, load_juggle_scenario
 from systems.ball_flight import fit_flight
+from systems.context_surface import ContextSurfaceLearner
 from systems.hit_monitor import Juggle
 from systems.juggle_model import GRAVITY, JuggleModel
 from systems.paddle_servo import set_plan
@@ -208,3 +209,18 @@ class ModelOnly:
 
     def observe(self, c, e) -> None:
         pass
+
+
+# The juggle's learners beyond diagrams.learn's: the 1989 paper's surface of the errors over the
+# incoming state and the command (systems/context_surface.py).
+JUGGLE_LEARNERS = {"surface": ContextSurfaceLearner}
+
+
+def juggle_learner(task: JuggleTask, method: str):
+    """What learn() takes for a method name: ModelOnly for "none", a ContextSurfaceLearner for
+    "surface" (its sigma the camera's), else the name of a learner of diagrams.learn."""
+    if method == "none":
+        return ModelOnly(task.model, task.p_d)
+    if method in JUGGLE_LEARNERS:
+        return JUGGLE_LEARNERS[method](task.model, task.p_d, sigma=task.sigma)
+    return method

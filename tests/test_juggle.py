@@ -10,7 +10,7 @@ import pytest
 
 import diagrams.juggle_task
 from diagrams.juggle import main
-from diagrams.juggle_task import JuggleTask, ModelOnly
+from diagrams.juggle_task import JuggleTask, ModelOnly, juggle_learner
 from diagrams.learn import learn
 
 PROG_ERROR = "python -m diagrams.juggle: error:"
@@ -77,6 +77,11 @@ def test_the_learners_drive_the_juggle_unchanged(juggle_task):
     bias_none = np.mean([r.e[0] for r in none.throws[6:]])
     bias_fixed = np.mean([r.e[0] for r in fixed.throws[6:]])
     assert bias_none < -0.05 and abs(bias_fixed) < 0.02
+    # The 1989 surface of the errors over (s, c), through the same session.
+    surface = learn(task, juggle_learner(task, "surface"), max_throws=12, seed=5, stop_rule="never",
+                    divergence_window=0)
+    assert all(r.status == "hit" for r in surface.throws)
+    assert abs(np.mean([r.e[0] for r in surface.throws[6:]])) < 0.02
 
 
 def run(capsys, argv):
