@@ -337,7 +337,7 @@ def throw_many(scenario: Scenario, commands: Sequence[float], seeds: Sequence[in
 class LearnJob:
     """One learning session of ``diagrams.learn.learn``: throw n uses seed seed + n."""
 
-    method: str  # "fixed" or "refined"
+    method: str  # a name of diagrams.learn.METHODS
     seed: int = 0
     max_throws: int = 12
     tolerance: float = TOLERANCE

@@ -1,7 +1,9 @@
 """The program: one throw, or a learning session, on the simulated robot.
 
     python -m diagrams.throw [--duration-ms C] [--seed N] [--scenario FILE] [--json] ...
-    python -m diagrams.throw --learn fixed|refined [--throws N] [--tolerance-cm T] ...
+    python -m diagrams.throw --learn METHOD [--throws N] [--tolerance-cm T] ...
+        (METHOD one of diagrams.learn.METHODS: fixed, refined, fixed_gain, stochastic,
+        kalman, local, modular)
     python -m diagrams.throw --target-lateral-m Y [--azimuth-deg PSI] ...   (m = 2: aim at
         a point on the plate's face with two commands, c and the azimuth ψ)
 
@@ -72,9 +74,11 @@ def _parse_args(argv):
     parser.add_argument("--html", metavar="FILE.html", help="save a standalone Meshcat replay")
     parser.add_argument("--learn",
                         choices=list(METHODS),
-                        help="learn the task: fixed-model (Eq. 6-9), refined-model (Eq. 16-21), "
-                             "a filtering learner of systems/filtering.py, or the local model "
-                             "on Ŝ of systems/local_model.py")
+                        help="learn the task: fixed-model (fixed, Eq. 6-9), refined-model "
+                             "(refined, Eq. 16-21), the filtering learners of systems/filtering.py "
+                             "(fixed_gain, stochastic, kalman), the local model on Ŝ of "
+                             "systems/local_model.py (local), or modular learning of "
+                             "systems/modular.py (modular)")
     parser.add_argument("--throws", type=int_in(1, MAX_THROWS), default=None,
                         help=f"the throw budget of a learning session (default {DEFAULT_THROWS})")
     parser.add_argument("--tolerance-cm", type=positive_float, default=None,
