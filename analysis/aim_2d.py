@@ -174,7 +174,7 @@ def plot(data: dict, path: pathlib.Path) -> None:
     grid = fig.subplots(2, max(len(cases), 2), squeeze=False)
     target, tol = data["target_cm"], data["tolerance_cm"]
     for ax, case in zip(grid[0], cases):
-        ax.add_patch(_circle(target[1], target[0], tol))
+        ax.add_patch(_square(target[1], target[0], tol))
         ax.plot(target[1], target[0], "k+", ms=14, label="target")
         for method, style in METHODS.items():
             hits = [h for h in case["sessions"][method]["hit_cm"] if h is not None]
@@ -194,14 +194,15 @@ def plot(data: dict, path: pathlib.Path) -> None:
     for case, colour in zip(cases, ("tab:blue", "tab:orange", "tab:red", "tab:green")):
         for method, style in METHODS.items():
             s = case["sessions"][method]
-            pts = [(n, math.hypot(*e)) for n, e in zip(s["n"], s["error_cm"]) if e is not None]
+            # the success test's norm: ‖e‖∞ within the tolerance
+            pts = [(n, max(abs(x) for x in e)) for n, e in zip(s["n"], s["error_cm"]) if e is not None]
             if pts:
                 ax.semilogy(*zip(*pts), marker=style["marker"], mfc="none", color=colour,
                             ls="-" if method == "fixed" else "--",
                             label=f"{case['name'].split(':')[0]}, {method}")
     ax.axhline(tol, color="0.4", ls="--", lw=0.9)
     ax.set_xlabel("throw n")
-    ax.set_ylabel(r"$\|e_n\|_2$ [cm]")
+    ax.set_ylabel(r"$\|e_n\|_\infty$ [cm]")
     ax.legend(fontsize=7)
     ax = grid[1][1]
     pred = [c["spectral_radius"] for c in cases]
@@ -227,9 +228,10 @@ def plot(data: dict, path: pathlib.Path) -> None:
     fig.savefig(path, dpi=DPI)
 
 
-def _circle(x, y, r):
-    from matplotlib.patches import Circle
-    return Circle((x, y), r, color="0.85", zorder=0, label=f"±{r:g} cm")
+def _square(x, y, r):
+    """The tolerance ‖e‖∞ ≤ r about (x, y): a square of side 2r, as the success test is."""
+    from matplotlib.patches import Rectangle
+    return Rectangle((x - r, y - r), 2 * r, 2 * r, color="0.85", zorder=0, label=f"±{r:g} cm (‖e‖∞)")
 
 
 def summary(data: dict) -> str:

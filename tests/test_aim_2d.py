@@ -67,3 +67,10 @@ def test_the_seed_study(tmp_path, monkeypatch):
     for method, ks in study["throws_to_success"].items():
         assert len(ks) == 2
         assert study["median"][method] == np.median([4 if k is None else k for k in ks])
+
+
+def test_the_tolerance_drawn_is_the_success_tests_square():
+    # success is ‖e‖∞ ≤ tol: the region is the square |Δy|, |Δz| ≤ tol, corner (x − tol, y − tol)
+    square = aim_2d._square(30.0, -90.0, 2.0)
+    assert (square.get_x(), square.get_y(), square.get_width(), square.get_height()) == (
+        28.0, -92.0, 4.0, 4.0)
