@@ -39,7 +39,7 @@ import sys
 import numpy as np
 from matplotlib.figure import Figure
 
-from analysis.runner import expect_throws, figure_parser, provenance, run_figure
+from analysis.runner import add_throws_option, expect_throws, figure_parser, provenance, run_figure
 from diagrams.cli import float_in, int_in
 from diagrams.learn import TOLERANCE, learn
 from diagrams.results import ThrowLog
@@ -252,8 +252,7 @@ def summary(data: dict) -> str:
 
 def make_arg_parser() -> argparse.ArgumentParser:
     p = figure_parser(PROG, "m = 2: learn (c, ψ) to hit a point on the plate; J, Ĵ, λ.")
-    p.add_argument("--throws", type=int_in(1, 1000), default=None,
-                   help=f"throw budget of each session (default {THROWS}; --quick {QUICK_THROWS})")
+    add_throws_option(p, of="each session", default=THROWS, quick=QUICK_THROWS)
     low, high, _ = RANGES["target.lateral"]
     p.add_argument("--target-lateral-m", type=float_in(low, high, "m"), default=TARGET_LATERAL,
                    help=f"the target's lateral position (default {TARGET_LATERAL} m)")

@@ -23,8 +23,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from analysis.measures import cm, ms
-from analysis.runner import figure_parser, provenance, run_figure
-from diagrams.cli import int_in
+from analysis.runner import add_throws_option, figure_parser, provenance, run_figure
 from diagrams.learn import TOLERANCE, learn
 from diagrams.results import ThrowLog, finite_or_none
 from diagrams.scenario import Scenario
@@ -143,8 +142,7 @@ def plot(data: dict, path: pathlib.Path) -> None:
 def make_arg_parser() -> argparse.ArgumentParser:
     p = figure_parser(PROG, "Memo Fig. 8: desired and actual arm speed on the "
                       "final throw of a fixed-model session.")
-    p.add_argument("--throws", type=int_in(1, 1000), default=None,
-                   help=f"throw budget of the session (default {THROWS}; --quick {QUICK_THROWS})")
+    add_throws_option(p, of="the session", default=THROWS, quick=QUICK_THROWS)
     return p
 
 

@@ -37,9 +37,8 @@ from matplotlib import colormaps
 from matplotlib.figure import Figure
 
 from analysis.convergence import observed_rate, predict
-from analysis.runner import figure_parser, provenance, run_figure
+from analysis.runner import add_throws_option, figure_parser, provenance, run_figure
 from diagrams.batch import run_many
-from diagrams.cli import int_in
 from diagrams.learn import learn
 from diagrams.results import ThrowLog, finite_or_none
 from diagrams.scenario import Scenario
@@ -226,8 +225,7 @@ def make_arg_parser() -> argparse.ArgumentParser:
     p = figure_parser(PROG, "Predicted (Eq. 15) against observed convergence rate of "
                       "fixed-model learning, for models of different link length.",
                       seed_help="seed of the first throw (the camera is off)", workers=True)
-    p.add_argument("--throws", type=int_in(1, 1000), default=None,
-                   help=f"throw budget of each session (default {THROWS}; --quick {QUICK_THROWS})")
+    add_throws_option(p, of="each session", default=THROWS, quick=QUICK_THROWS)
     p.add_argument("--start", choices=["common", "model"], default="common",
                    help="first command: c* − 3 ms for every model (default), or each model's Ŝ⁻¹(p_d)")
     return p

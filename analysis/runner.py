@@ -153,6 +153,12 @@ def add_seeds_option(p: argparse.ArgumentParser, *, per: str, default: int,
                    help=f"sessions per {per} (default {default}; --quick {quick})")
 
 
+def add_throws_option(p: argparse.ArgumentParser, *, of: str, default: int, quick: int) -> None:
+    """--throws N: the throw budget of ``of`` (None in args: the script's default, or quick's)."""
+    p.add_argument("--throws", type=int_in(1, 1000), default=None,
+                   help=f"throw budget of {of} (default {default}; --quick {quick})")
+
+
 def figure_parser(prog: str, description: str, *,
                   seed_help: str = "camera seed of the first throw",
                   workers: bool = False) -> argparse.ArgumentParser:

@@ -661,12 +661,15 @@ def run_session(S: Callable[[np.ndarray], Any], learner: Any, *, tolerance: floa
         if observe_context is not None:
             observe_context(s)
 
-    give_context(context)
+    def propose(ask: Callable[[], Any]):
+        """The learner's command under the current context, with the rule behind it."""
+        give_context(context)
+        return _vec(ask()), learner.last_rule, learner.last_clipped, learner.delta
+
     try:
-        c = _vec(learner.first_command())
+        c, rule, clipped, delta = propose(learner.first_command)
     except ValueError as exc:
         return done("unreachable", message=str(exc))
-    rule, clipped, delta = learner.last_rule, learner.last_clipped, learner.delta
     c_good: Optional[np.ndarray] = None
     failures = 0
     bounds: list[tuple[float, float]] = []  # m = 1: (c_miss, d), the answer is where d (c - c_miss) > 0
@@ -748,12 +751,10 @@ def run_session(S: Callable[[np.ndarray], Any], learner: Any, *, tolerance: floa
                                 "throws")
         if n == max_throws - 1:
             break
-        give_context(context)
         try:
-            c = _vec(learner.next_command())
+            c, rule, clipped, delta = propose(learner.next_command)
         except ValueError as exc:
             return done("unreachable", message=str(exc))
-        rule, clipped, delta = learner.last_rule, learner.last_clipped, learner.delta
         if bounds:
             kept = respect_bounds(c)
             if kept is not None and not np.array_equal(kept, c):
