@@ -19,9 +19,10 @@ from tests.test_systems import (
     Z_TOUCH,
     G,
     R,
-    advance_past,  # noqa: F401
+    advance_past,
     ball_state,
     fix_monitor_inputs,
+    scene,  # noqa: F401  (a fixture: pytest finds it by its name in this module)
 )
 
 
