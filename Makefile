@@ -16,8 +16,12 @@ setup: $(STAMP)
 throw: $(STAMP)
 	MPLBACKEND=Agg $(VENV)/bin/python -m diagrams.throw $(ARGS)
 
+# The suite on two workers (pytest-xdist), one test file per unit of work (tests/conftest.py):
+# two, not -n auto, because this machine has two cores and the suite is measured there; on a
+# bigger one, `make test TEST_WORKERS=4`.
+TEST_WORKERS ?= 2
 test: $(STAMP)
-	MPLBACKEND=Agg $(VENV)/bin/python -m pytest
+	MPLBACKEND=Agg $(VENV)/bin/python -m pytest -n $(TEST_WORKERS) --dist loadgroup --no-loadscope-reorder
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check .

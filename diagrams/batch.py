@@ -120,6 +120,30 @@ def _importable(fn: Callable) -> Callable:
     return getattr(importlib.import_module(spec.name), fn.__qualname__, fn)
 
 
+def _probe_scheduler(address: str, timeout: float) -> None:
+    """OSError at once if nothing listens at a tcp:// (or tls://) scheduler address.
+
+    distributed.Client retries a refused connection until its timeout; one plain TCP
+    connect tells the common case (no scheduler there) in a millisecond, and a malformed
+    tcp address is refused before a Client exists (one left half-made waits 10 s at exit).
+    Other schemes are left to distributed.Client.
+    """
+    import socket
+
+    from distributed.comm.addressing import parse_address, parse_host_port
+    try:
+        scheme, location = parse_address(address)
+        if scheme not in ("tcp", "tls"):
+            return
+        host, port = parse_host_port(location)
+    except Exception as e:  # e.g. no port: bad input all the same
+        raise OSError(f"cannot connect to the dask scheduler {address}: {e}") from None
+    try:
+        socket.create_connection((host, port), timeout=timeout).close()
+    except OSError as e:
+        raise OSError(f"cannot connect to the dask scheduler {address}: {e}") from None
+
+
 # ---------------------------------------------------------------------------------------
 # Where the jobs run
 # ---------------------------------------------------------------------------------------
@@ -156,6 +180,7 @@ class Workers:
         if isinstance(dask, distributed.Client):
             self._client = dask
             return
+        _probe_scheduler(str(dask), timeout)
         try:
             self._client = distributed.Client(str(dask), timeout=timeout, set_as_default=False)
         except OSError:

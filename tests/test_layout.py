@@ -93,6 +93,70 @@ def test_nothing_execs_a_file_by_path():
             assert marker not in text, f"{module}: {marker}"
 
 
+def third_party_imports() -> set[str]:
+    """The modules outside the project (and outside the standard library) that the project's
+    modules import at their top level (not inside functions: those load lazily)."""
+    found = set()
+    for module in modules():
+        package, _, stem = module.partition(".")
+        path = ROOT / package / f"{stem or '__init__'}.py"
+        for node in ast.parse(path.read_text(), str(path)).body:
+            if isinstance(node, ast.Import):
+                names = [alias.name for alias in node.names]
+            elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+                names = [node.module]
+            else:
+                continue
+            found |= {n for n in names if n.split(".")[0] not in PACKAGES + ("__future__",)
+                      and n.split(".")[0] not in sys.stdlib_module_names}
+    return found
+
+
+# One interpreter imports the third-party libraries once (pydrake, numpy, matplotlib: most of
+# an import's second), and forks a child per project module, which imports that module alone:
+# no project module is loaded before it (checked), so each child's import is the module's own,
+# as in a fresh interpreter, and reports what it loaded of the layers above its own.
+FORK_IMPORTS = """
+import importlib, json, os, sys
+spec = json.loads(sys.argv[1])
+for name in spec["preload"]:
+    try:
+        importlib.import_module(name)
+    except ImportError:
+        pass
+early = sorted(k for k in sys.modules if k.split(".")[0] in spec["packages"])
+if early:
+    print(json.dumps({"(before any module)": "loaded " + ", ".join(early)}))
+    sys.exit(0)
+failures = {}
+for m in spec["order"]:
+    r, w = os.pipe()
+    sys.stdout.flush()
+    sys.stderr.flush()
+    pid = os.fork()
+    if pid == 0:
+        os.close(r)
+        try:
+            importlib.import_module(m)
+            bad = spec["bad"].get(m.split(".")[0], [])
+            loaded = sorted(k for k in sys.modules if k.split(".")[0] in bad)
+            message = "loaded " + ", ".join(loaded) if loaded else ""
+        except BaseException as e:
+            message = f"{type(e).__name__}: {e}"
+        os.write(w, message.encode())
+        os._exit(0)
+    os.close(w)
+    with os.fdopen(r, "rb") as f:
+        message = f.read().decode()
+    _, status = os.waitpid(pid, 0)
+    if status and not message:
+        message = f"the import ended with wait status {status}"
+    if message:
+        failures[m] = message
+print(json.dumps(failures))
+"""
+
+
 def test_every_module_imports_alone_in_a_fresh_interpreter_in_dependency_order():
     graph = {m: project_imports(m) for m in modules()}
     order, seen = [], set()
@@ -106,22 +170,15 @@ def test_every_module_imports_alone_in_a_fresh_interpreter_in_dependency_order()
 
     for m in sorted(graph):
         visit(m)
-    check = ("import sys, importlib; m = sys.argv[1]; importlib.import_module(m); "
-             "top = m.split('.')[0]; "
-             "bad = {'sdf': ('systems', 'diagrams', 'analysis'), 'systems': ('diagrams', 'analysis'),"
-             " 'diagrams': ('analysis',)}.get(top, ()); "
-             "loaded = [k for k in sys.modules if k.split('.')[0] in bad]; "
-             "sys.exit('loaded ' + ', '.join(loaded) if loaded else 0)")
+    bad = {"sdf": ["systems", "diagrams", "analysis"], "systems": ["diagrams", "analysis"],
+           "diagrams": ["analysis"]}
+    spec = dict(order=order, preload=sorted(third_party_imports()), packages=list(PACKAGES),
+                bad=bad)
     env = dict(os.environ, MPLBACKEND="Agg", PYTHONPATH=str(ROOT))
-    failures = []
-    for batch in (order[i:i + 2] for i in range(0, len(order), 2)):  # two cores
-        procs = [(m, subprocess.Popen([sys.executable, "-c", check, m], cwd=ROOT, env=env,
-                                      stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True))
-                 for m in batch]
-        for m, proc in procs:
-            _, err = proc.communicate(timeout=120)
-            if proc.returncode != 0:
-                failures.append(f"{m}: {err.strip().splitlines()[-1] if err.strip() else proc.returncode}")
+    run = subprocess.run([sys.executable, "-c", FORK_IMPORTS, json.dumps(spec)], cwd=ROOT, env=env,
+                         capture_output=True, text=True, timeout=300)
+    assert run.returncode == 0, run.stderr[-2000:]
+    failures = json.loads(run.stdout.strip().splitlines()[-1])
     assert not failures, failures
 
 
