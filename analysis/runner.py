@@ -4,9 +4,10 @@ Each figure script (figure5–8, model_family, noise_study) is ``measure(args, s
 -> dict``, ``plot(data, path)``, ``summary(data) -> str`` and a ``main(argv)`` that hands
 them to ``run_figure``. ``run_figure`` parses the options, loads the scenario and checks
 that ``--out`` and ``--log`` can be written, all before the first throw; then it opens one
-``ThrowLog`` (``--log``, default OUT/NAME.throws.jsonl) for the measuring function to pass to
+``ThrowLog`` (``--log``, default OUT/NAME.throws.jsonl.gz) for the measuring function to pass to
 every ``ThrowTask`` it builds, so each throw is appended as it lands and nothing is lost if
-the run is interrupted. It writes OUT/NAME.png and OUT/NAME.json (every plotted number,
+the run is interrupted (gzip-compressed: ``diagrams.results.read_throw_log`` reads it). It
+writes OUT/NAME.png and OUT/NAME.json (every plotted number, compact
 strict JSON) and prints the two paths and a one-line summary. Errors and stopping follow
 ``diagrams.cli.run_program``: one line on stderr and exit code 2; Ctrl-C 130; SIGTERM 143.
 
@@ -158,7 +159,7 @@ def figure_parser(prog: str, description: str, *,
     p.add_argument("--seed", type=seed_type, default=0, help=seed_help)
     p.add_argument("--quick", action="store_true", help="a coarse time step and fewer throws")
     p.add_argument("--log", default=None,
-                   help="append every throw as a JSON line (default OUT/NAME.throws.jsonl)")
+                   help="append every throw as a JSON line (default OUT/NAME.throws.jsonl.gz)")
     p.add_argument("--quiet", action="store_true",
                    help="no progress bar (there is none either when stderr is not a terminal)")
     if workers:
@@ -201,7 +202,7 @@ def run_figure(argv, *, prog: str, parser: argparse.ArgumentParser, name: str,
         args = parser.parse_args(argv)
         scenario = scenario_for_analysis(args.scenario, quick=args.quick)
         out = check_output_folder(args.out, "--out")
-        log_path = check_output_file(args.log or out / f"{name}.throws.jsonl", "--log")
+        log_path = check_output_file(args.log or out / f"{name}.throws.jsonl.gz", "--log")
         # The figure's own log is replaced by this run's throws; a --log of one's own appends.
         with ThrowLog(log_path, replace=args.log is None) as throw_log, open_workers(args) as pool, \
                 ProgressLog(throw_log, desc=name, enabled=progress_wanted(args)) as log:
@@ -211,7 +212,7 @@ def run_figure(argv, *, prog: str, parser: argparse.ArgumentParser, name: str,
             except ValueError as e:
                 raise UsageError(str(e)) from None
         png, js = out / f"{name}.png", out / f"{name}.json"
-        text = json.dumps(data, indent=1, allow_nan=False) + "\n"  # before writing either
+        text = json.dumps(data, separators=(",", ":"), allow_nan=False) + "\n"  # before writing either
         plot(data, png)
         js.write_text(text, encoding="utf-8")
         print(f"wrote {png}\nwrote {js}")

@@ -1,13 +1,17 @@
 """What a throw measured, and where it is written: ``ThrowResult`` (one throw's command and
 outcome, SI units, with its JSON form) and ``ThrowLog`` (a JSON-lines file written as the throws
-land). Free of the diagram: the task fills a ThrowResult, the programs and scripts read it."""
+land, gzip-compressed when its name ends in ``.gz``), read back by ``read_throw_log``. Free of
+the diagram: the task fills a ThrowResult, the programs and scripts read it."""
 
 from __future__ import annotations
 
 import dataclasses
+import gzip
+import io
 import json
 import math
 import pathlib
+import zlib
 
 import numpy as np
 
@@ -122,9 +126,14 @@ class ThrowLog:
     def write(self, record: dict) -> None:
         if self._file is None:
             self.path.parent.mkdir(parents=True, exist_ok=True)
-            self._file = open(self.path, "w" if self.replace else "a", encoding="utf-8")
+            mode = "w" if self.replace else "a"
+            if self.path.suffix == ".gz":  # one gzip member per run; mtime 0: a rerun's bytes
+                self._file = io.TextIOWrapper(gzip.GzipFile(self.path, mode + "b", mtime=0),
+                                              encoding="utf-8")
+            else:
+                self._file = open(self.path, mode, encoding="utf-8")
         self._file.write(json.dumps(record, allow_nan=False) + "\n")
-        self._file.flush()
+        self._file.flush()  # gzip: a sync flush, so every whole line is readable at once
 
     def close(self) -> None:
         if self._file is not None:
@@ -136,3 +145,29 @@ class ThrowLog:
 
     def __exit__(self, *exc):
         self.close()
+
+
+def throw_log_lines(path) -> list[str]:
+    """The lines of a ThrowLog file, plain or ``.gz`` (every gzip member, and of a member
+    that a killed run left unfinished, every line it flushed)."""
+    path = pathlib.Path(path)
+    data = path.read_bytes()
+    if path.suffix == ".gz":
+        text = []
+        while data:
+            member = zlib.decompressobj(wbits=31)
+            text.append(member.decompress(data))
+            if not member.eof:  # cut short: what was flushed is whole lines
+                break
+            data = member.unused_data
+        data = b"".join(text)
+    return data.decode("utf-8").splitlines()
+
+
+def _no_constant(name):
+    raise ValueError(f"{name} in a throw log (its JSON is strict)")
+
+
+def read_throw_log(path) -> list[dict]:
+    """The records of a ThrowLog file (``throw_log_lines``), as strict JSON."""
+    return [json.loads(line, parse_constant=_no_constant) for line in throw_log_lines(path)]

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from analysis import aim_2d
+from diagrams.results import throw_log_lines
 from systems.learning import fixed_model_eigenvalues
 
 
@@ -15,7 +16,7 @@ def data(tmp_path_factory):
     out = tmp_path_factory.mktemp("aim_2d")
     assert aim_2d.main(["--quick", "--quiet", "--out", str(out)]) == 0
     assert (out / "aim_2d.png").stat().st_size > 10_000
-    lines = (out / "aim_2d.throws.jsonl").read_text().splitlines()
+    lines = throw_log_lines(out / "aim_2d.throws.jsonl.gz")
     return json.loads((out / "aim_2d.json").read_text()), lines
 
 

@@ -21,6 +21,7 @@ import pytest
 from matplotlib.image import imread
 
 from analysis import figure5, figure6, figure7, figure8, model_family
+from diagrams.results import throw_log_lines
 from diagrams.scenario import default_scenario
 from diagrams.task import ThrowTask, model_of
 
@@ -86,11 +87,11 @@ def run(tmp_path_factory):
             stdout = io.StringIO()
             with contextlib.redirect_stdout(stdout):
                 code = SCRIPTS[name].main(["--quick", "--out", str(out)])
-            js, log = out / f"{name}.json", out / f"{name}.throws.jsonl"
+            js, log = out / f"{name}.json", out / f"{name}.throws.jsonl.gz"
             cache[name] = dict(
                 code=code, stdout=stdout.getvalue(), out=out,
                 data=_strict_json(js.read_text()) if js.exists() else None,
-                log=[_strict_json(line) for line in log.read_text().splitlines()]
+                log=[_strict_json(line) for line in throw_log_lines(log)]
                 if log.exists() else None)
         return cache[name]
 
@@ -331,7 +332,7 @@ def test_an_unwritable_output_is_exit_code_2_before_any_throw(capsys, tmp_path, 
     line = _one_line_error(capsys, SCRIPTS[name].PROG)
     assert option in line and str(bad) in line
     assert regular.read_text() == "not a folder\n"
-    assert not list(tmp_path.rglob("*.throws.jsonl")) and not list(tmp_path.rglob("*.png"))
+    assert not list(tmp_path.rglob("*.throws.jsonl*")) and not list(tmp_path.rglob("*.png"))
 
 
 def test_a_rerun_replaces_the_figures_log_and_an_own_log_is_appended(tmp_path):
@@ -343,5 +344,5 @@ def test_a_rerun_replaces_the_figures_log_and_an_own_log_is_appended(tmp_path):
             assert SCRIPTS["figure8"].main(["--quick", "--out", str(out)]) == 0
             assert SCRIPTS["figure8"].main(["--quick", "--out", str(tmp_path / "o2"),
                                             "--log", str(own)]) == 0
-    once = (out / "figure8.throws.jsonl").read_text().splitlines()
+    once = throw_log_lines(out / "figure8.throws.jsonl.gz")
     assert once and len(own.read_text().splitlines()) == 2 * len(once)

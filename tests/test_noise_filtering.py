@@ -16,6 +16,7 @@ import pytest
 from matplotlib.image import imread
 
 from analysis import noise_filtering as nf
+from diagrams.results import throw_log_lines
 from systems.filtering import steady_state_rms
 
 
@@ -49,7 +50,7 @@ def test_writes_a_png_and_a_json(quick):
 
 def test_the_sessions_throws_are_the_logged_throws(quick):
     *_, out, data = quick
-    log = [_strict_json(x) for x in (out / "noise_filtering.throws.jsonl").read_text().splitlines()]
+    log = [_strict_json(x) for x in throw_log_lines(out / "noise_filtering.throws.jsonl.gz")]
     for r in data["sessions"]:
         assert len(r["command_ms"]) == data["throw_budget"]  # sessions never stop early
         for n, (c, e, t) in enumerate(zip(r["command_ms"], r["error_cm"], r["true_error_cm"])):

@@ -20,6 +20,7 @@ import pytest
 from matplotlib.image import imread
 
 from analysis import noise_study
+from diagrams.results import throw_log_lines
 from diagrams.task import ThrowTask
 
 LEARNERS = ("fixed", "refined", "refined_safeguarded")
@@ -121,7 +122,7 @@ def test_each_session_record(quick):
 
 def test_the_sessions_throws_are_the_logged_throws(quick):
     *_, out, data = quick
-    log = [_strict_json(line) for line in (out / "noise_study.throws.jsonl").read_text().splitlines()]
+    log = [_strict_json(line) for line in throw_log_lines(out / "noise_study.throws.jsonl.gz")]
     # Shared throws are simulated (and logged) once.
     assert len(log) == data["throws_simulated"]
     for r in data["sessions"]:
@@ -165,7 +166,7 @@ def test_an_unwritable_out_is_exit_2_before_any_throw(tmp_path, capsys, monkeypa
     assert captured.out == ""
     (line,) = captured.err.strip().splitlines()
     assert line.startswith(noise_study.PROG + ": error: --out ")
-    assert not list(tmp_path.rglob("*.throws.jsonl"))
+    assert not list(tmp_path.rglob("*.throws.jsonl*"))
 
 
 def test_missing_scenario_is_exit_2(tmp_path, capsys):

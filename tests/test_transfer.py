@@ -99,11 +99,12 @@ def quick_run(tmp_path_factory):
 
     os.environ.setdefault("MPLBACKEND", "Agg")
     from analysis import transfer
+    from diagrams.results import throw_log_lines
     out = tmp_path_factory.mktemp("transfer")
     with contextlib.redirect_stdout(io.StringIO()):
         code = transfer.main(["--quick", "--out", str(out), "--workers", "1"])
     data = json.loads((out / "transfer.json").read_text())
-    log = [json.loads(x) for x in (out / "transfer.throws.jsonl").read_text().splitlines()]
+    log = [json.loads(x) for x in throw_log_lines(out / "transfer.throws.jsonl.gz")]
     return code, data, log, out
 
 
