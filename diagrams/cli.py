@@ -1,8 +1,10 @@
 """What every program shares on the command line: one policy for bad input and for stopping.
 
-- Bad input (a bad option or value, an invalid scenario, an output path that cannot be
-  written) is one line on stderr, ``PROG: error: ...``, and exit code 2, found before any
-  simulation where it can be known up front.
+- Bad input (a bad option or value, an option given twice, an invalid scenario, an output
+  path that cannot be written: ``diagrams.outputs``) is one line on stderr,
+  ``PROG: error: ...``, and exit code 2, found before any simulation where it can be known
+  up front.
+- Output that stdout cannot encode (a non-UTF-8 locale) is printed as backslash escapes.
 - Ctrl-C ends with exit code 130 and SIGTERM with 143; both reach the program as a
   KeyboardInterrupt, so it prints its summary and its logs are complete.
 - Drake's INFO lines are silent unless the program is asked for them (``--verbose``).
@@ -14,7 +16,6 @@ import argparse
 import contextlib
 import logging
 import math
-import pathlib
 import signal
 import sys
 from typing import Callable
@@ -41,6 +42,33 @@ class OneLineParser(argparse.ArgumentParser):
 
     def error(self, message):
         raise UsageError(message)
+
+    def parse_known_args(self, args=None, namespace=None):
+        self._refuse_repeats(sys.argv[1:] if args is None else list(args))
+        return super().parse_known_args(args, namespace)
+
+    def _refuse_repeats(self, argv) -> None:
+        """An option given twice is refused, unless it accumulates (append, count, extend):
+        argparse would keep the last and drop the first unchecked."""
+        seen: dict[str, str] = {}
+        for arg in argv:
+            if arg == "--":
+                break
+            if not isinstance(arg, str) or not arg.startswith(tuple(self.prefix_chars)):
+                continue
+            flag = arg.split("=", 1)[0]
+            action = self._option_string_actions.get(flag)
+            if action is None or isinstance(action, _ACCUMULATING):
+                continue
+            if action.dest in seen:
+                first = seen[action.dest]
+                again = flag if flag == first else f"{first} and {flag}"
+                raise UsageError(f"{again} given more than once (it takes one value)")
+            seen[action.dest] = flag
+
+
+_ACCUMULATING = (argparse._AppendAction, argparse._AppendConstAction, argparse._CountAction,
+                 argparse._ExtendAction)
 
 
 def positive_int(text: str) -> int:
@@ -102,39 +130,6 @@ def int_in(low: int, high: int) -> Callable[[str], int]:
     return parse
 
 
-def check_output_file(path, option: str) -> pathlib.Path:
-    """Refuses (UsageError) an output file that cannot be written, before any work is done.
-
-    Creates the file's folder; leaves no file behind where there was none.
-    """
-    p = pathlib.Path(path)
-    if p.is_dir():
-        raise UsageError(f"{option} {path} is a folder, not a file")
-    existed = p.exists()
-    try:
-        p.parent.mkdir(parents=True, exist_ok=True)
-        with open(p, "a", encoding="utf-8"):
-            pass
-    except OSError as e:
-        raise UsageError(f"{option} {path} cannot be written: {e.strerror or e}") from None
-    if not existed:
-        p.unlink()
-    return p
-
-
-def check_output_folder(path, option: str) -> pathlib.Path:
-    """Refuses (UsageError) an output folder that cannot be created or written."""
-    p = pathlib.Path(path)
-    try:
-        p.mkdir(parents=True, exist_ok=True)
-        probe = p / ".write-check"
-        probe.write_text("")
-        probe.unlink()
-    except OSError as e:
-        raise UsageError(f"{option} {path} cannot be written: {e.strerror or e}") from None
-    return p
-
-
 def quiet_drake(verbose: bool = False) -> None:
     """Drake's INFO lines (e.g. Meshcat's 'listening') only when asked for."""
     logging.getLogger("drake").setLevel(logging.INFO if verbose else logging.WARNING)
@@ -168,8 +163,22 @@ def _sigterm_as_interrupt(received: list):
         signal.signal(signal.SIGTERM, previous)
 
 
+def _printable_streams() -> None:
+    """On a stdout or stderr that cannot encode every character (PYTHONIOENCODING=ascii, a
+    C locale), what it cannot encode is printed as a backslash escape (``\\u0394`` for Δ)
+    instead of failing the program."""
+    for stream in (sys.stdout, sys.stderr):
+        encoding = (getattr(stream, "encoding", None) or "").lower().replace("-", "")
+        if encoding not in ("utf8", "utf_8") and hasattr(stream, "reconfigure"):
+            try:
+                stream.reconfigure(errors="backslashreplace")
+            except (ValueError, OSError):  # a closed or detached stream: nothing to print on
+                pass
+
+
 def run_program(body: Callable[[], int], *, prog: str) -> int:
     """Runs a program's body under the policy above; returns its exit code."""
+    _printable_streams()
     received: list = []
     _terminated.clear()
     try:

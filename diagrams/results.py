@@ -5,9 +5,12 @@ land). Free of the diagram: the task fills a ThrowResult, the programs and scrip
 from __future__ import annotations
 
 import dataclasses
+import fcntl
 import json
 import math
+import os
 import pathlib
+import tempfile
 
 import numpy as np
 
@@ -108,31 +111,62 @@ class ThrowResult:
 
 
 class ThrowLog:
-    """A JSON-lines file of throws, opened at its first line and flushed after each.
+    """A JSON-lines file of throws, opened at its first line and written as each lands.
 
     A run that throws nothing writes nothing; an interrupted one keeps every throw it made.
-    An existing file is appended to, or with ``replace`` (a figure's own log, which must
-    hold that figure's throws and no others) replaced at the first line.
+    The path is resolved (a symlink is written through to its target, never replaced).
+    An existing file is appended to, each line whole under an exclusive ``fcntl.flock`` (so
+    runs sharing one log never break a line). With ``replace`` (a figure's own log, which must
+    hold that figure's throws and no others) the lines go to a temporary beside the file as
+    they land, renamed over it when the log is closed, also after Ctrl-C or SIGTERM; closed
+    by an error (``close(keep=False)``), the old file stays as it was.
     Use it as a context manager, or call close().
     """
 
     def __init__(self, path, *, replace: bool = False):
-        self.path, self._file, self.replace = pathlib.Path(path), None, replace
+        self.path = pathlib.Path(os.path.realpath(os.fspath(path)))
+        self.replace, self._fd, self._temp = replace, None, None
+
+    def _open(self) -> None:
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        if self.replace:
+            fd, name = tempfile.mkstemp(dir=self.path.parent, prefix=f".{self.path.name}.",
+                                        suffix=".tmp")
+            umask = os.umask(0)
+            os.umask(umask)
+            os.fchmod(fd, 0o666 & ~umask)
+            self._fd, self._temp = fd, name
+        else:
+            self._fd = os.open(self.path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o666)
 
     def write(self, record: dict) -> None:
-        if self._file is None:
-            self.path.parent.mkdir(parents=True, exist_ok=True)
-            self._file = open(self.path, "w" if self.replace else "a", encoding="utf-8")
-        self._file.write(json.dumps(record, allow_nan=False) + "\n")
-        self._file.flush()
+        data = (json.dumps(record, allow_nan=False) + "\n").encode("utf-8")
+        if self._fd is None:
+            self._open()
+        fcntl.flock(self._fd, fcntl.LOCK_EX)
+        try:
+            view = memoryview(data)
+            while view:
+                view = view[os.write(self._fd, view):]
+        finally:
+            fcntl.flock(self._fd, fcntl.LOCK_UN)
 
-    def close(self) -> None:
-        if self._file is not None:
-            self._file.close()
-            self._file = None
+    def close(self, *, keep: bool = True) -> None:
+        """Closes the file; with ``replace``, renames this run's lines into place (keep) or
+        drops them (the old file stays)."""
+        if self._fd is None:
+            return
+        os.close(self._fd)
+        self._fd = None
+        if self._temp is not None:
+            temp, self._temp = self._temp, None
+            if keep:
+                os.replace(temp, self.path)
+            else:
+                os.unlink(temp)
 
     def __enter__(self):
         return self
 
-    def __exit__(self, *exc):
-        self.close()
+    def __exit__(self, exc_type, *exc):
+        self.close(keep=exc_type is None or issubclass(exc_type, KeyboardInterrupt))

@@ -16,6 +16,7 @@ import dataclasses
 import functools
 import math
 import pathlib
+import stat
 
 import yaml
 from pydrake.common.yaml import yaml_load_typed
@@ -256,9 +257,13 @@ def scenario_path(name_or_path: str | pathlib.Path) -> pathlib.Path:
 
 def _read(path: pathlib.Path) -> str:
     try:
-        size = path.stat().st_size
-        if path.is_dir():
+        st = path.stat()  # decided from stat alone: a FIFO or a device is never opened
+        size = st.st_size
+        if stat.S_ISDIR(st.st_mode):
             raise ScenarioError(f"scenario {path} is a folder, not a file")
+        if not stat.S_ISREG(st.st_mode):
+            raise ScenarioError(f"scenario {path} is not a regular file (a FIFO, a device or "
+                                "a socket)")
         if size > MAX_FILE_BYTES:
             raise ScenarioError(f"scenario file {path} is {size} bytes; the limit is "
                                 f"{MAX_FILE_BYTES} bytes")

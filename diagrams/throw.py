@@ -11,18 +11,30 @@ input follows ``diagrams.cli``: one line on stderr, exit code 2.
 
 from __future__ import annotations
 
+import signal
+import sys
+
+if __name__ == "__main__":  # Ctrl-C or SIGTERM while pydrake loads: 130 or 143, no traceback
+    signal.signal(signal.SIGINT, lambda *_: sys.exit(130))
+    signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))
+
 import dataclasses
 import html
+import ipaddress
 import json
 import math
-import sys
+import pathlib
+import re
+import shutil
+import socket
+import subprocess
+import threading
 
 from pydrake.geometry import Meshcat, MeshcatParams
 
 from diagrams.cli import (
     OneLineParser,
     UsageError,
-    check_output_file,
     float_in,
     int_in,
     positive_float,
@@ -31,11 +43,26 @@ from diagrams.cli import (
     run_program,
 )
 from diagrams.cli import seed as seed_type  # not to shadow the local name `seed`
-from diagrams.diagram import write_graphviz
+from diagrams.diagram import block_diagram_dot
 from diagrams.learn import METHODS, TOLERANCE, check_seeds, learn
-from diagrams.replay import draw_throw, frame_scene, session_colour, session_table, throw_lines, with_overlay
+from diagrams.outputs import RunFiles, resolve, write_text, writing
+from diagrams.replay import (
+    draw_throw,
+    frame_scene,
+    session_colour,
+    session_table,
+    throw_lines,
+    with_overlay,
+)
 from diagrams.results import ThrowLog, ThrowResult
-from diagrams.scenario import RANGES, ScenarioError, load_scenario, validate
+from diagrams.scenario import (
+    DEFAULT_SCENARIO,
+    RANGES,
+    ScenarioError,
+    load_scenario,
+    scenario_path,
+    validate,
+)
 from diagrams.task import COMMAND_RANGE, ThrowTask
 
 PROG = "python -m diagrams.throw"
@@ -46,6 +73,46 @@ LEARNING_OPTIONS = {"throws": "--throws", "tolerance_cm": "--tolerance-cm",
                     "max_step_ms": "--max-step-ms", "bracket": "--bracket",
                     "stall_window": "--stall-window"}
 DEFAULT_STALL_WINDOW = 3  # the 0.40 m model's oscillating session stops at its 8th throw
+RESOLVE_TIMEOUT = 3.0  # [s] to resolve --meshcat-host before it is refused
+_HOSTNAME = re.compile(r"(?!-)[A-Za-z0-9-]{1,63}(?<!-)(\.(?!-)[A-Za-z0-9-]{1,63}(?<!-))*\.?")
+
+
+def check_meshcat_host(host: str) -> str:
+    """The host Meshcat is to listen on, refused (UsageError) unless it is '*' (every
+    interface), an IP address, or a hostname (no port, no spaces) that resolves within
+    RESOLVE_TIMEOUT. Resolved in a worker thread, so a resolver that hangs cannot hang the
+    program, and Ctrl-C or SIGTERM still end it."""
+    if host == "*":
+        return host
+    try:
+        ipaddress.ip_address(host)
+        return host
+    except ValueError:
+        pass
+    if not _HOSTNAME.fullmatch(host) or len(host) > 253:
+        raise UsageError(f"--meshcat-host {host!r} is not a hostname or an IP address (no port, "
+                         "no spaces; '*' for every interface)")
+    outcome: list = []
+
+    def lookup():
+        try:
+            outcome.append(socket.getaddrinfo(host, None))
+        except OSError as e:
+            outcome.append(e)
+
+    worker = threading.Thread(target=lookup, daemon=True, name="meshcat-host")
+    worker.start()
+    worker.join(RESOLVE_TIMEOUT)
+    if not outcome:
+        raise UsageError(f"--meshcat-host {host}: not resolved within {RESOLVE_TIMEOUT:g} s")
+    if isinstance(outcome[0], OSError):
+        raise UsageError(f"--meshcat-host {host} cannot be resolved: "
+                         f"{outcome[0].strerror or outcome[0]}")
+    return host
+
+
+def _svg_beside(dot_path) -> "str":
+    return str(resolve(dot_path).with_suffix(".svg"))
 
 
 def _parse_args(argv):
@@ -67,8 +134,9 @@ def _parse_args(argv):
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     parser.add_argument("--graphviz", metavar="FILE.dot", help="write the diagram's graphviz")
     parser.add_argument("--meshcat", action="store_true", help="show the throw in Meshcat")
-    parser.add_argument("--meshcat-host", default="localhost",
-                        help="the address Meshcat listens on (default localhost only; '*': all)")
+    parser.add_argument("--meshcat-host", default=None,
+                        help="with --meshcat: the address Meshcat listens on (default localhost "
+                             "only; '*': every interface)")
     parser.add_argument("--html", metavar="FILE.html", help="save a standalone Meshcat replay")
     parser.add_argument("--learn",
                         choices=list(METHODS),
@@ -110,12 +178,51 @@ def _parse_args(argv):
     if args.azimuth_deg is not None and args.learn:
         raise UsageError("--azimuth-deg does not apply with --learn: a session starts at "
                          "the inverse model's command")
-    if args.meshcat_host != "localhost" and not (args.meshcat or args.html):
-        raise UsageError("--meshcat-host applies with --meshcat or --html")
-    for option in ("graphviz", "html", "log"):
-        if getattr(args, option):
-            check_output_file(getattr(args, option), f"--{option}")
+    if args.meshcat_host is not None and not args.meshcat:
+        raise UsageError("--meshcat-host applies with --meshcat only (an --html page is "
+                         "recorded on localhost)")
+    args.meshcat_host = "localhost" if args.meshcat_host is None else \
+        check_meshcat_host(args.meshcat_host)
+    _check_files(args)
     return args
+
+
+def _check_files(args) -> None:
+    """The scenario and every output, each a file of its own (diagrams.outputs)."""
+    files = RunFiles()
+    if args.scenario is None:
+        files.input(scenario_path(DEFAULT_SCENARIO), "the default scenario")
+    else:
+        files.input(scenario_path(args.scenario), "--scenario")
+    for option in ("graphviz", "html", "log"):
+        if getattr(args, option) is not None:
+            files.output(getattr(args, option), f"--{option}")
+    if args.graphviz is not None:
+        svg = _svg_beside(args.graphviz)
+        if pathlib.Path(svg) == resolve(args.graphviz):
+            raise UsageError(f"--graphviz {args.graphviz}: name the .dot file (its SVG is "
+                             "written beside it, as FILE.svg)")
+        if shutil.which("dot"):
+            files.output(svg, "--graphviz's SVG")
+
+
+def _write_graphviz(task: ThrowTask, path) -> None:
+    """FILE.dot, and FILE.svg beside it where Graphviz's `dot` exists: both or neither."""
+    dot = shutil.which("dot")
+    with writing(path, *([_svg_beside(path)] if dot else [])) as temps:
+        temps[0].write_text(block_diagram_dot(task.diagram), encoding="utf-8")
+        if dot:
+            done = subprocess.run([dot, "-Tsvg", str(temps[0]), "-o", str(temps[1])],
+                                  capture_output=True, text=True, errors="replace")
+            if done.returncode != 0:
+                raise UsageError(f"--graphviz {path}: dot failed: "
+                                 f"{done.stderr.strip() or done.returncode}")
+    print(f"wrote {path}", file=sys.stderr)
+    if dot:
+        print(f"wrote {_svg_beside(path)}", file=sys.stderr)
+    else:
+        print("no SVG: Graphviz's `dot` is not installed (apt-get install graphviz, or "
+              f"render it with: dot -Tsvg {path} -o FILE.svg)", file=sys.stderr)
 
 
 def _first_command(task: ThrowTask):
@@ -163,8 +270,7 @@ def _print_throw(result: ThrowResult) -> None:
 
 
 def _write_html(meshcat, path, overlay_html: str, title: str) -> None:
-    with open(path, "w", encoding="utf-8") as f:
-        f.write(with_overlay(meshcat.StaticHtml(), overlay_html, title))
+    write_text(path, with_overlay(meshcat.StaticHtml(), overlay_html, title))
     print(f"wrote {path}", file=sys.stderr)
 
 
@@ -261,18 +367,17 @@ def _main(argv) -> int:
     scenario = _scenario(args)
     meshcat = None
     if args.meshcat or args.html:
-        meshcat = Meshcat(MeshcatParams(host=args.meshcat_host))
-        if args.meshcat:
-            print(f"Meshcat: {meshcat.web_url()}", file=sys.stderr)
+        try:
+            meshcat = Meshcat(MeshcatParams(host=args.meshcat_host))
+        except RuntimeError as e:
+            raise UsageError(f"Meshcat cannot listen on {args.meshcat_host}: {e}") from None
     task = ThrowTask(scenario, meshcat=meshcat)
+    c = _first_command(task)  # refused (out of reach) before anything is written or shown
+    if args.meshcat:
+        where = " (on every interface)" if args.meshcat_host == "*" else ""
+        print(f"Meshcat: {meshcat.web_url()}{where}", file=sys.stderr)
     if args.graphviz:
-        written = write_graphviz(task.diagram, args.graphviz)
-        for name in written:
-            print(f"wrote {name}", file=sys.stderr)
-        if len(written) == 1:
-            print("no SVG: Graphviz's `dot` is not installed (apt-get install graphviz, or "
-                  f"render it with: dot -Tsvg {args.graphviz} -o FILE.svg)", file=sys.stderr)
-    c = _first_command(task)
+        _write_graphviz(task, args.graphviz)
     if args.duration_ms is not None:
         if task.m == 2:
             c[0] = args.duration_ms * 1e-3
@@ -317,6 +422,9 @@ def _wait_for_viewer(args) -> None:
 
 
 def main(argv=None) -> int:
+    if signal.getsignal(signal.SIGINT) is not signal.default_int_handler and \
+            threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGINT, signal.default_int_handler)  # Ctrl-C: KeyboardInterrupt again
     return run_program(lambda: _main(argv), prog=PROG)
 
 
