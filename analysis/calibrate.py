@@ -38,14 +38,17 @@ from pydrake.common.yaml import yaml_dump_typed
 from scipy.optimize import least_squares
 
 from analysis.convergence import linear_fit, true_heights
-from analysis.runner import QUICK_TIME_STEP, add_worker_options, open_workers
+from analysis.runner import QUICK_TIME_STEP, add_worker_options, open_workers, scenario_input
 from diagrams.batch import Workers, run_many, throw_many
-from diagrams.cli import OneLineParser, UsageError, check_output_file, int_in, positive_float, run_program
+from diagrams.cli import OneLineParser, UsageError, int_in, positive_float, run_program
+from diagrams.outputs import RunFiles, resolve, write_text
 from diagrams.results import finite_or_none
 from diagrams.scenario import SCENARIO_DIR, Scenario, load_scenario
 from diagrams.task import ThrowTask, model_of
 
 PROG = "python -m analysis.calibrate"
+DEFAULT_EVALUATIONS = 40
+QUICK_EVALUATIONS = 2  # --quick: a smoke fit, unless --max-evaluations says otherwise
 
 PAPER = dict(first_error=0.28, eigenvalue=0.69, J_system=-17.0)  # m, 1, m/s (−1.70 cm/ms)
 PARAMETERS = ("servo.kp", "truth.link_inertia", "truth.inverse_no_load_speed")
@@ -170,29 +173,44 @@ def write_scenario(base: Scenario, x, target: str, m: Measured, fit, path, comma
         f"{m.slope * 0.1:.2f} cm/ms over {', '.join(f'{c * 1e3:.1f}' for c in m.commands)} ms,",
         f"# model slope J_hat = {m.J_hat * 0.1:.2f} cm/ms there. Every other value is the default.",
     ]
-    path.write_text("\n".join(header) + "\n" + yaml_dump_typed(s))
+    write_text(path, "\n".join(header) + "\n" + yaml_dump_typed(s))
 
 
 def _main(argv) -> int:
     parser = OneLineParser(prog=PROG, description=__doc__.split("\n")[0])
     parser.add_argument("--target", choices=["paper", "paper-system"], required=True)
     parser.add_argument("--start", help="scenario to start from (default: the default, paper.yaml)")
-    parser.add_argument("--max-evaluations", type=int_in(1, 1000), default=40)
-    parser.add_argument("--out", help="where to write the fitted scenario "
-                        "(default diagrams/scenarios/TARGET.yaml)")
+    parser.add_argument("--max-evaluations", type=int_in(1, 1000), default=None,
+                        help=f"least_squares' budget (default {DEFAULT_EVALUATIONS}; --quick "
+                             f"{QUICK_EVALUATIONS})")
+    parser.add_argument("--out", help="where to write the fitted scenario (default "
+                        "diagrams/scenarios/TARGET.yaml; with --quick, required and outside "
+                        "diagrams/scenarios/)")
     parser.add_argument("--xtol", type=positive_float, default=1e-3, help="least_squares' xtol")
     parser.add_argument("--diff-step", type=positive_float, default=0.02,
                         help="relative finite-difference step (wide: S is rough at ~1 cm)")
-    parser.add_argument("--quick", action="store_true", help="a coarse step and two evaluations")
+    parser.add_argument("--quick", action="store_true",
+                        help=f"a smoke fit: a coarse step and {QUICK_EVALUATIONS} evaluations")
     add_worker_options(parser)
     args = parser.parse_args(argv)
+    files = RunFiles()
+    scenario_input(files, args.start, "--start")
     base = load_scenario(args.start)
-    out = check_output_file(SCENARIO_DIR / f"{args.target}.yaml" if args.out is None
-                            else args.out, "--out")
+    if args.quick:
+        # A smoke fit never replaces the package's fitted scenarios (the home of its numbers).
+        if args.out is None:
+            raise UsageError(f"--quick writes a smoke fit: give --out FILE (it does not replace "
+                             f"diagrams/scenarios/{args.target}.yaml)")
+        if resolve(args.out).parent == resolve(SCENARIO_DIR):
+            raise UsageError(f"--quick writes a smoke fit, not a scenario of the package: "
+                             f"--out {args.out} is in diagrams/scenarios/")
+    out = files.output(SCENARIO_DIR / f"{args.target}.yaml" if args.out is None else args.out,
+                       "--out")
     time_step = base.simulation.time_step
+    if args.max_evaluations is None:
+        args.max_evaluations = QUICK_EVALUATIONS if args.quick else DEFAULT_EVALUATIONS
     if args.quick:
         base.simulation.time_step = QUICK_TIME_STEP
-        args.max_evaluations = 2
     try:
         with open_workers(args) as workers:
             fit = calibrate(base, args.target, max_evaluations=args.max_evaluations,

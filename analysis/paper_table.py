@@ -63,11 +63,13 @@ from analysis.runner import (
     open_workers,
     progress_wanted,
     scenario_for_analysis,
+    scenario_input,
 )
 from diagrams.batch import run_many
-from diagrams.cli import OneLineParser, UsageError, check_output_file, int_in, run_program
+from diagrams.cli import OneLineParser, UsageError, int_in, run_program
 from diagrams.cli import seed as seed_type  # not to shadow the local name `seed`
 from diagrams.learn import TOLERANCE, learn
+from diagrams.outputs import RunFiles, check_input_file, write_text
 from diagrams.results import ThrowLog, finite_or_none
 from diagrams.scenario import SCENARIO_DIR, Scenario, scenario_path
 from diagrams.task import ThrowTask
@@ -257,8 +259,9 @@ def _label(name: str | None, scenario: Scenario) -> str:
 
 
 def _check_readme(path: str) -> str:
-    """The README's text, refused (UsageError) unless it is readable, writable and has both
-    markers in order."""
+    """The README's text, refused (UsageError) unless it is a regular file, readable and has
+    both markers in order (that it can be written is RunFiles.output's check)."""
+    check_input_file(path, "--readme")
     try:
         text = pathlib.Path(path).read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as e:
@@ -268,19 +271,23 @@ def _check_readme(path: str) -> str:
         replace_block(text, "")
     except ValueError as e:
         raise UsageError(f"--readme {path}: {e}") from None
-    check_output_file(path, "--readme")
     return text
 
 
 def _main(argv) -> int:
     args = _parse_args(argv)
-    # Everything that can be refused is refused here, before the first throw.
+    # Everything that can be refused is refused here, before the first throw: each output
+    # can be written, and none is an input (a scenario) or another output.
+    files = RunFiles()
+    scenario_input(files, args.scenario)
+    scenario_input(files, args.system_scenario, "--system-scenario")
     if args.readme:
-        _check_readme(args.readme)
+        _check_readme(args.readme)  # read, then updated in place: an output
+        files.output(args.readme, "--readme")
     if args.markdown:
-        check_output_file(args.markdown, "--markdown")
+        files.output(args.markdown, "--markdown")
     if args.log:
-        check_output_file(args.log, "--log")
+        files.output(args.log, "--log")
     ours_scenario = scenario_for_analysis(args.scenario, quick=args.quick)
     system_scenario, system_missing = None, None
     system_path = scenario_path(args.system_scenario)
@@ -327,12 +334,12 @@ def _main(argv) -> int:
               system_missing=system_missing, **labels)
     if args.markdown:
         path = pathlib.Path(args.markdown)
-        path.write_text(markdown(rows, **md), encoding="utf-8")
+        write_text(path, markdown(rows, **md))
         print(f"wrote {path}", file=sys.stderr)
     if args.readme:
         text = _check_readme(args.readme)  # again: it may have changed while measuring
         block = markdown(rows, with_differences=False, **md)
-        pathlib.Path(args.readme).write_text(replace_block(text, block), encoding="utf-8")
+        write_text(args.readme, replace_block(text, block))
         print(f"updated {args.readme}", file=sys.stderr)
     return 0
 

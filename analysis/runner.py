@@ -3,12 +3,15 @@
 Each figure script (figure5–8, model_family, noise_study) is ``measure(args, scenario, log)
 -> dict``, ``plot(data, path)``, ``summary(data) -> str`` and a ``main(argv)`` that hands
 them to ``run_figure``. ``run_figure`` parses the options, loads the scenario and checks
-that ``--out`` and ``--log`` can be written, all before the first throw; then it opens one
+its outputs (``diagrams.outputs``: OUT/NAME.png, OUT/NAME.json and the log can be written,
+and none is the scenario or another of them), all before the first throw; then it opens one
 ``ThrowLog`` (``--log``, default OUT/NAME.throws.jsonl) for the measuring function to pass to
 every ``ThrowTask`` it builds, so each throw is appended as it lands and nothing is lost if
 the run is interrupted. It writes OUT/NAME.png and OUT/NAME.json (every plotted number,
-strict JSON) and prints the two paths and a one-line summary. Errors and stopping follow
-``diagrams.cli.run_program``: one line on stderr and exit code 2; Ctrl-C 130; SIGTERM 143.
+strict JSON), both through temporaries renamed into place together, under a lock
+(OUT/.NAME.lock: one run at a time writes a figure into a folder), and prints the two
+paths and a one-line summary. Errors and stopping follow ``diagrams.cli.run_program``: one
+line on stderr and exit code 2; Ctrl-C 130; SIGTERM 143.
 
 The sweeping scripts take ``--workers N`` (default: the machine's cores) and ``--dask
 ADDRESS`` (``add_worker_options``); ``run_figure`` opens the ``diagrams.batch.Workers``
@@ -32,15 +35,14 @@ from diagrams.batch import Workers
 from diagrams.cli import (
     OneLineParser,
     UsageError,
-    check_output_file,
-    check_output_folder,
     int_in,
     raise_if_terminated,
     run_program,
 )
 from diagrams.cli import seed as seed_type  # not to shadow the local name `seed`
+from diagrams.outputs import RunFiles, folder_lock, writing
 from diagrams.results import ThrowLog
-from diagrams.scenario import Scenario, load_scenario
+from diagrams.scenario import DEFAULT_SCENARIO, Scenario, load_scenario, scenario_path
 
 __all__ = ["MAX_WORKERS", "QUICK_TIME_STEP", "ProgressLog", "add_worker_options", "command_line",
            "expect_throws", "figure_parser", "open_workers", "progress_wanted", "provenance",
@@ -131,6 +133,14 @@ def progress_wanted(args) -> bool:
     return not getattr(args, "quiet", False) and sys.stderr.isatty()
 
 
+def scenario_input(files: RunFiles, name_or_path: str | None, option: str = "--scenario") -> None:
+    """Adds the scenario file a script reads (the default one if none) to its RunFiles."""
+    if name_or_path is None:
+        files.input(scenario_path(DEFAULT_SCENARIO), "the default scenario")
+    else:
+        files.input(scenario_path(name_or_path), option)
+
+
 def scenario_for_analysis(name_or_path: str | None, quick: bool = False) -> Scenario:
     """The scenario a script studies (default paper.yaml); --quick coarsens its time step."""
     scenario = load_scenario(name_or_path)
@@ -199,21 +209,30 @@ def run_figure(argv, *, prog: str, parser: argparse.ArgumentParser, name: str,
     """
     def body() -> int:
         args = parser.parse_args(argv)
+        files = RunFiles()
+        scenario_input(files, args.scenario)
         scenario = scenario_for_analysis(args.scenario, quick=args.quick)
-        out = check_output_folder(args.out, "--out")
-        log_path = check_output_file(args.log or out / f"{name}.throws.jsonl", "--log")
-        # The figure's own log is replaced by this run's throws; a --log of one's own appends.
-        with ThrowLog(log_path, replace=args.log is None) as throw_log, open_workers(args) as pool, \
+        out = pathlib.Path(args.out)
+        files.folder(out, "--out")
+        png, js = out / f"{name}.png", out / f"{name}.json"
+        files.output(png, "--out")
+        files.output(js, "--out")
+        log_path = files.output(args.log or out / f"{name}.throws.jsonl",
+                                "--log" if args.log else "--out")
+        # One run at a time writes this figure's files into OUT; the figure's own log is
+        # replaced by this run's throws; a --log of one's own appends.
+        with folder_lock(out, name), \
+                ThrowLog(log_path, replace=args.log is None) as throw_log, open_workers(args) as pool, \
                 ProgressLog(throw_log, desc=name, enabled=progress_wanted(args)) as log:
             args.pool = pool
             try:
                 data = measure(args, scenario, log)
             except ValueError as e:
                 raise UsageError(str(e)) from None
-        png, js = out / f"{name}.png", out / f"{name}.json"
-        text = json.dumps(data, indent=1, allow_nan=False) + "\n"  # before writing either
-        plot(data, png)
-        js.write_text(text, encoding="utf-8")
+            text = json.dumps(data, indent=1, allow_nan=False) + "\n"  # before writing either
+            with writing(png, js) as (png_temp, js_temp):  # both, or neither
+                plot(data, png_temp)
+                js_temp.write_text(text, encoding="utf-8")
         print(f"wrote {png}\nwrote {js}")
         print(summary(data))
         return 0

@@ -132,23 +132,23 @@ class RunFiles:
     """The files one run reads and writes; refuses (UsageError) two that are one file."""
 
     def __init__(self):
-        self._files: list[tuple[pathlib.Path, str, str]] = []  # (resolved, option, given)
+        self._files: list[tuple[pathlib.Path, str, str, bool]] = []  # (resolved, option, given, output)
 
-    def _add(self, resolved: pathlib.Path, option: str, given) -> pathlib.Path:
-        for other, other_option, other_given in self._files:
-            if other == resolved or _same_inode(other, resolved):
+    def _add(self, resolved: pathlib.Path, option: str, given, output: bool) -> pathlib.Path:
+        for other, other_option, other_given, other_output in self._files:
+            if (output or other_output) and (other == resolved or _same_inode(other, resolved)):
                 raise UsageError(f"{option} {given} is the same file as {other_option} "
                                  f"{other_given}")
-        self._files.append((resolved, option, str(given)))
+        self._files.append((resolved, option, str(given), output))
         return resolved
 
     def input(self, path, option: str) -> pathlib.Path:
-        """An input file (refused if special: see check_input_file)."""
-        return self._add(check_input_file(path, option), option, path)
+        """An input file (refused if special: see check_input_file); inputs may coincide."""
+        return self._add(check_input_file(path, option), option, path, False)
 
     def output(self, path, option: str) -> pathlib.Path:
         """An output file, checked (check_output_file) and compared with every other file."""
-        return self._add(check_output_file(path, option), option, path)
+        return self._add(check_output_file(path, option), option, path, True)
 
     def folder(self, path, option: str) -> pathlib.Path:
         """An output folder (check_output_folder); the files in it are added one by one."""
