@@ -20,7 +20,7 @@ ALLOWED = {"sdf": {"sdf"}, "systems": {"systems"}, "diagrams": {"diagrams", "sys
            "analysis": {"analysis", "diagrams", "systems", "sdf"}}
 # Inside diagrams/, the order of the layers: a module imports only those before it.
 DIAGRAMS_ORDER = ["scenario", "results", "robot", "diagram", "task", "replay", "learn", "batch", "cli",
-                  "throw"]
+                  "outputs", "throw"]
 
 
 def modules() -> list[str]:
