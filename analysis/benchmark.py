@@ -315,6 +315,8 @@ def make_arg_parser() -> argparse.ArgumentParser:
 
 def _main(argv) -> int:
     args = make_arg_parser().parse_args(argv)
+    if args.batch == 0 and args.workers is not None:
+        raise UsageError("--workers applies to the batch timing: not with --batch 0")
     task = ThrowTask(load_scenario(args.scenario))
     try:
         c = task.c0 if args.duration_ms is None else args.duration_ms * 1e-3

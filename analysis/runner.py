@@ -26,6 +26,7 @@ import argparse
 import json
 import os
 import pathlib
+import re
 import sys
 from typing import Callable
 
@@ -69,12 +70,28 @@ def open_workers(args) -> Workers:
         return Workers(1)
     if args.dask is None:
         return Workers(args.workers)
+    if args.workers is not None:
+        raise UsageError("--workers does not apply with --dask (the cluster has its own)")
+    check_dask_address(args.dask)
     try:
         return Workers(dask=args.dask)
     except ImportError:
         raise UsageError("--dask needs dask.distributed (pip install 'dask[distributed]')") from None
     except OSError as e:
         raise UsageError(f"--dask {args.dask}: cannot connect: {e}") from None
+
+
+_DASK_ADDRESS = re.compile(r"(?:(?:tcp|tls|ws|wss|ucx)://)?(\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9._-]+):(\d{1,5})")
+
+
+def check_dask_address(address: str) -> str:
+    """A dask scheduler's address, [PROTOCOL://]HOST:PORT; UsageError otherwise (before a
+    Client is made: a malformed one leaves a Client that hangs 10 s as it is collected)."""
+    match = _DASK_ADDRESS.fullmatch(address)
+    if match is None or not 1 <= int(match.group(2)) <= 65535:
+        raise UsageError(f"--dask {address!r} is not a scheduler address "
+                         "([tcp://]HOST:PORT, e.g. tcp://127.0.0.1:8786)")
+    return address
 
 
 class ProgressLog:

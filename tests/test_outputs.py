@@ -27,7 +27,7 @@ import pytest
 
 import diagrams.task
 import diagrams.throw
-from analysis import calibrate, figure5, figure8, paper_table, runner
+from analysis import calibrate, figure5, figure6, figure8, paper_table, runner
 from diagrams import outputs
 from diagrams.cli import OneLineParser, UsageError, run_program
 from diagrams.results import ThrowLog
@@ -668,3 +668,33 @@ def test_graphviz_writes_both_files_and_nothing_before_a_refusal(capsys, fake_do
     err = capsys.readouterr().err
     assert dot.read_text().startswith("digraph") and (tmp_path / "g" / "g.svg").read_text() == "<svg/>\n"
     assert err.count("wrote") == 2
+
+
+# -- pools: refused in one line, before any Client or process ------------------------------
+@pytest.mark.parametrize("argv,says", [
+    (["--dask", "garbage"], "not a scheduler address"),
+    (["--dask", ""], "not a scheduler address"),
+    (["--dask", "tcp://127.0.0.1"], "not a scheduler address"),
+    (["--dask", "tcp://127.0.0.1:99999"], "not a scheduler address"),
+    (["--dask", "tcp://host:8786 "], "not a scheduler address"),
+    (["--dask", "tcp://127.0.0.1:8786", "--workers", "2"], "--workers"),
+])
+def test_a_malformed_dask_address_is_one_line_at_once(capfd, no_robot, tmp_path, monkeypatch,
+                                                      argv, says):
+    """No Client is made for it (one was, and its collection printed a 10-line traceback
+    after a 10 s hang)."""
+    import distributed
+
+    def no_client(*args, **kwargs):
+        raise AssertionError("a dask Client was made for a malformed address")
+    monkeypatch.setattr(distributed, "Client", no_client)
+    start = time.monotonic()
+    code = figure6.main(["--quick", "--out", str(tmp_path / "o"), *argv])
+    err = capfd.readouterr().err
+    assert code == 2 and len(err.strip().splitlines()) == 1 and says in err, err
+    assert time.monotonic() - start < 2
+
+
+def test_benchmark_refuses_workers_without_a_batch(capsys, no_robot):
+    from analysis import benchmark
+    assert "--batch 0" in refused(capsys, benchmark.main, ["--batch", "0", "--workers", "2"])
