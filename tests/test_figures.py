@@ -327,7 +327,7 @@ def test_an_unwritable_output_is_exit_code_2_before_any_throw(capsys, tmp_path, 
     regular = tmp_path / "a-file"
     regular.write_text("not a folder\n")
     bad = regular / ("figures" if option == "--out" else "throws.jsonl")
-    argv = ["--quick", "--out", str(tmp_path / "out"), option, str(bad)]
+    argv = ["--quick", option, str(bad)] + (["--out", str(tmp_path / "out")] if option == "--log" else [])
     assert SCRIPTS[name].main(argv) == 2
     line = _one_line_error(capsys, SCRIPTS[name].PROG)
     assert option in line and str(bad) in line
