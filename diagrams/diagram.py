@@ -64,10 +64,10 @@ class ThrowDiagram:
     yaw_log: object = None  # m = 2 only: VectorLogSink of the yaw's true [ψ, ψ̇]
 
 
-def _add_drag(builder, scenario: Scenario, plant, ball, ball_body, radius):
+def _add_drag(builder, scenario: Scenario, plant, ball, ball_body, radius, state_view):
     truth = scenario.truth
     drag = builder.AddNamedSystem("drag", QuadraticDrag(
-        body_index=ball_body.index(), air_density=truth.air_density,
+        body_index=ball_body.index(), state_view=state_view, air_density=truth.air_density,
         drag_coefficient=truth.drag_coefficient, radius=radius,
         period=scenario.simulation.sample_period, wind=[0.0, truth.wind_y, 0.0]))
     builder.Connect(plant.get_state_output_port(ball), drag.ball_state_port)
@@ -75,7 +75,8 @@ def _add_drag(builder, scenario: Scenario, plant, ball, ball_body, radius):
     return drag
 
 
-def _add_monitor(builder, scenario: Scenario, plant, ball, ball_body, plate_body, radius):
+def _add_monitor(builder, scenario: Scenario, plant, ball, ball_body, plate_body, radius,
+                 state_view):
     """The plate monitor and its camera noise sources (the lateral one only for m = 2)."""
     truth, sim = scenario.truth, scenario.simulation
     lateral = scenario.target.commands == 2
@@ -84,7 +85,7 @@ def _add_monitor(builder, scenario: Scenario, plant, ball, ball_body, plate_body
     noise = builder.AddNamedSystem("camera_noise", RandomSource(
         RandomDistribution.kGaussian, 1, 1e3))
     monitor = builder.AddNamedSystem("plate_monitor", PlateImpactMonitor(
-        ball_body=ball_body.index(), plate_body=plate_body.index(),
+        ball_body=ball_body.index(), plate_body=plate_body.index(), state_view=state_view,
         plate_face_x=scenario.target.plate_x, ball_radius=radius,
         camera_sigma=truth.camera_noise_sigma, period=sim.sample_period,
         lateral_sigma=truth.camera_noise_sigma if lateral else None))
@@ -155,7 +156,8 @@ def build_diagram(scenario: Scenario, *, meshcat: Meshcat | None = None) -> Thro
 
     drag = None
     if truth.drag:
-        drag = _add_drag(builder, scenario, plant, ball, robot.ball_body, robot.ball_radius)
+        drag = _add_drag(builder, scenario, plant, ball, robot.ball_body, robot.ball_radius,
+                         robot.ball_state)
 
     release = builder.AddNamedSystem("release_detector", ReleaseDetector(
         ball_body=robot.ball_body.index(), link_body=robot.link_body.index(),
@@ -165,7 +167,8 @@ def build_diagram(scenario: Scenario, *, meshcat: Meshcat | None = None) -> Thro
     builder.Connect(ball_state, release.ball_state_port)
 
     noise, monitor, lateral_noise = _add_monitor(
-        builder, scenario, plant, ball, robot.ball_body, robot.plate_body, robot.ball_radius)
+        builder, scenario, plant, ball, robot.ball_body, robot.plate_body, robot.ball_radius,
+        robot.ball_state)
 
     arm_log = LogVectorOutput(arm_state, builder, LOG_PERIOD)
     arm_log.set_name("arm_log")
@@ -215,9 +218,11 @@ def build_flight_diagram(scenario: Scenario) -> FlightDiagram:
     plant, ball = flight.plant, flight.ball
     drag = None
     if truth.drag:
-        drag = _add_drag(builder, scenario, plant, ball, flight.ball_body, flight.ball_radius)
+        drag = _add_drag(builder, scenario, plant, ball, flight.ball_body, flight.ball_radius,
+                         flight.ball_state)
     noise, monitor, lateral_noise = _add_monitor(
-        builder, scenario, plant, ball, flight.ball_body, flight.plate_body, flight.ball_radius)
+        builder, scenario, plant, ball, flight.ball_body, flight.plate_body, flight.ball_radius,
+        flight.ball_state)
     diagram = builder.Build()
     diagram.set_name("ball_flight")
     return FlightDiagram(diagram=diagram, flight=flight, drag=drag, camera_noise=noise,

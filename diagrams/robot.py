@@ -26,6 +26,7 @@ from pydrake.multibody.tree import RotationalInertia, SpatialInertia
 from diagrams.scenario import Scenario, ScenarioError
 from sdf import make_parser
 from sdf.make_arm import SEAT_FRAME
+from systems.body_state import body_state_view
 from systems.release_detector import seat_in_world
 from systems.swing import START_ANGLE
 
@@ -44,6 +45,7 @@ class RobotPlant:
     shoulder: object  # the revolute joint; its angle is the memo's θ
     seat_in_link: np.ndarray  # the ball's seated centre in the link frame [m], from the SDF
     ball_radius: float  # [m], from the ball's collision sphere
+    ball_state: type  # namedview of the ball's state, from the plant's state names
     yaw: object = None  # the base's yaw joint (m = 2 only); its angle is the azimuth ψ
     turntable_body: object = None  # the base that yaws (m = 2 only)
 
@@ -125,6 +127,7 @@ def add_robot_plant(builder, scenario: Scenario) -> RobotPlant:
                       shoulder=plant.GetJointByName("shoulder", arm),
                       seat_in_link=seat.GetFixedPoseInBodyFrame().translation().copy(),
                       ball_radius=ball_radius,
+                      ball_state=body_state_view(plant, ball_body, "BallState"),
                       yaw=plant.GetJointByName("yaw", arm) if yawing else None,
                       turntable_body=plant.GetBodyByName("turntable", arm) if yawing else None)
 
@@ -139,6 +142,7 @@ class FlightPlant:
     ball_body: object
     plate_body: object
     ball_radius: float
+    ball_state: type  # namedview of the ball's state, from the plant's state names
 
 
 def add_flight_plant(builder, scenario: Scenario) -> FlightPlant:
@@ -150,7 +154,8 @@ def add_flight_plant(builder, scenario: Scenario) -> FlightPlant:
         plant, scene_graph, make_parser(plant), scenario, [])
     plant.Finalize()
     return FlightPlant(plant=plant, scene_graph=scene_graph, ball=ball, ball_body=ball_body,
-                       plate_body=plate_body, ball_radius=ball_radius)
+                       plate_body=plate_body, ball_radius=ball_radius,
+                       ball_state=body_state_view(plant, ball_body, "BallState"))
 
 
 def set_initial_state(robot: RobotPlant, plant_context, scenario: Scenario) -> None:

@@ -421,4 +421,5 @@ class ThrowTask:
         task with a Meshcat has (None without one)."""
         if self.parts.ball_log is None:
             return None
-        return self.parts.ball_log.FindLog(context).data()[4:7].copy()
+        ball = self.parts.robot.ball_state(self.parts.ball_log.FindLog(context).data())
+        return np.array([ball.x, ball.y, ball.z])

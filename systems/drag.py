@@ -8,6 +8,8 @@ from pydrake.multibody.math import SpatialForce
 from pydrake.multibody.plant import ExternallyAppliedSpatialForce
 from pydrake.systems.framework import LeafSystem
 
+from systems.body_state import require_fields
+
 
 def drag_force(v: np.ndarray, *, air_density: float, drag_coefficient: float,
                radius: float, wind=None) -> np.ndarray:
@@ -35,14 +37,20 @@ class QuadraticDrag(LeafSystem):
         output_ports:
         - spatial_forces
 
-    ``ball_state`` is the ball's free-body state [quaternion, position, ω, v] (13);
-    ``spatial_forces`` is a list of one ExternallyAppliedSpatialForce.
+    ``ball_state`` is the ball's state as the plant gives it, read through ``state_view``
+    (``systems.body_state.body_state_view``: the plant's own state names; the velocity
+    ``vx``, ``vy``, ``vz`` in the world); ``spatial_forces`` is a list of one
+    ExternallyAppliedSpatialForce.
     """
 
-    def __init__(self, *, body_index, air_density: float = 1.2, drag_coefficient: float = 0.47,
-                 radius: float = 0.02, period: float = 1e-3, wind=(0.0, 0.0, 0.0)):
+    def __init__(self, *, body_index, state_view, air_density: float = 1.2,
+                 drag_coefficient: float = 0.47, radius: float = 0.02, period: float = 1e-3,
+                 wind=(0.0, 0.0, 0.0)):
         super().__init__()
-        self.ball_state_port = self.DeclareVectorInputPort("ball_state", 13)
+        require_fields(state_view, ("vx", "vy", "vz"), "QuadraticDrag")
+        self._view = state_view
+        self.ball_state_port = self.DeclareVectorInputPort(
+            "ball_state", len(state_view.get_fields()))
         self._forces = self.DeclareAbstractState(
             AbstractValue.Make([self._applied(body_index, np.zeros(3))]))
         self.spatial_forces_port = self.DeclareStateOutputPort("spatial_forces", self._forces)
@@ -75,7 +83,8 @@ class QuadraticDrag(LeafSystem):
             [self._applied(self.body_index, np.asarray(force, dtype=float))])
 
     def calc_force(self, context) -> np.ndarray:
-        v = self.ball_state_port.Eval(context)[10:13]
+        ball = self._view(self.ball_state_port.Eval(context))
+        v = np.array([ball.vx, ball.vy, ball.vz])
         if self.wind is not None:
             v = v - self.wind
         return self._k * np.linalg.norm(v) * v

@@ -10,6 +10,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.multibody.plant import ContactResults
 from pydrake.systems.framework import EventStatus, LeafSystem
 
+from systems.body_state import require_fields
 from systems.contacts import find_contact
 
 
@@ -63,19 +64,25 @@ class PlateImpactMonitor(LeafSystem):
         output_ports:
         - impact
 
+    ``ball_state`` is the ball's state as the plant gives it, read through ``state_view``
+    (``systems.body_state.body_state_view``: the plant's own state names; the position
+    ``x``, ``y``, ``z`` and velocity ``vx``, ``vy``, ``vz`` in the world).
     ``impact`` is the state, laid out as ``ImpactState`` (status, t_hit, z_true, z_measured,
     contact_z, then the last frame); use ``read(context)`` for a dict, which for a miss also
     gives ``crossing_z``: the height at which the ball crossed the plane of a touch, from the
     last frame under gravity (the side it passed the plate on; below the floor if it fell).
     """
 
-    def __init__(self, *, ball_body, plate_body, plate_face_x: float, ball_radius: float,
-                 camera_sigma: float, gravity: float = 9.81, period: float = 1e-3,
-                 floor_z: float = -4.5, lateral_sigma: float | None = None):
+    def __init__(self, *, ball_body, plate_body, state_view, plate_face_x: float,
+                 ball_radius: float, camera_sigma: float, gravity: float = 9.81,
+                 period: float = 1e-3, floor_z: float = -4.5, lateral_sigma: float | None = None):
         super().__init__()
+        require_fields(state_view, ("x", "y", "z", "vx", "vy", "vz"), "PlateImpactMonitor")
+        self._view = state_view
         self.contact_results_port = self.DeclareAbstractInputPort(
             "contact_results", AbstractValue.Make(ContactResults()))
-        self.ball_state_port = self.DeclareVectorInputPort("ball_state", 13)
+        self.ball_state_port = self.DeclareVectorInputPort(
+            "ball_state", len(state_view.get_fields()))
         self.camera_noise_port = self.DeclareVectorInputPort("camera_noise", 1)
         self.lateral_noise_port = None
         if lateral_sigma is not None:
@@ -107,18 +114,18 @@ class PlateImpactMonitor(LeafSystem):
         s = discrete_state.get_mutable_vector(self._state)
         if s.GetAtIndex(_STATUS) != _FLYING:
             return EventStatus.ReachedTermination(self, "the throw has ended")
-        ball = self.ball_state_port.Eval(context)
+        ball = self._view(self.ball_state_port.Eval(context))
         t = context.get_time()
         contact = find_contact(self.contact_results_port.Eval(context), self._ball, self._plate)
-        if contact is None and not (ball[4] > self.plate_face_x or ball[6] < self.floor_z):
+        if contact is None and not (ball.x > self.plate_face_x or ball.z < self.floor_z):
             # In flight (the common case, every frame): keep this frame for the camera.
             s.SetAtIndex(_T_PREV, t)
-            s.SetAtIndex(_X_PREV, ball[4])
-            s.SetAtIndex(_Z_PREV, ball[6])
-            s.SetAtIndex(_VX_PREV, ball[10])
-            s.SetAtIndex(_VZ_PREV, ball[12])
-            s.SetAtIndex(_Y_PREV, ball[5])
-            s.SetAtIndex(_VY_PREV, ball[11])
+            s.SetAtIndex(_X_PREV, ball.x)
+            s.SetAtIndex(_Z_PREV, ball.z)
+            s.SetAtIndex(_VX_PREV, ball.vx)
+            s.SetAtIndex(_VZ_PREV, ball.vz)
+            s.SetAtIndex(_Y_PREV, ball.y)
+            s.SetAtIndex(_VY_PREV, ball.vy)
             return EventStatus.Succeeded()
         x = ImpactState(s.CopyToVector())
         if contact is not None:

@@ -12,6 +12,7 @@ from pydrake.systems.analysis import Simulator
 from systems.drag import QuadraticDrag, drag_force
 from systems.plate_monitor import Impact, ImpactState, PlateImpactMonitor
 from tests.test_systems import (
+    BALL_STATE,
     COEFFICIENTS,
     FACE,
     NOISE,
@@ -22,6 +23,7 @@ from tests.test_systems import (
     advance_past,  # noqa: F401
     ball_state,
     fix_monitor_inputs,
+    scene,  # noqa: F401 (a fixture)
 )
 
 
@@ -37,11 +39,12 @@ def test_drag_on_the_velocity_relative_to_the_air_by_hand():
 
 @pytest.mark.parametrize("v", [[3.0, 0.1, 4.0], [-0.3, 1e-9, 7.123456789]])
 def test_still_air_is_bit_identical(v):
-    still = QuadraticDrag(body_index=BodyIndex(7), period=1e-3, **COEFFICIENTS)
-    zero = QuadraticDrag(body_index=BodyIndex(7), period=1e-3, wind=[0.0, 0.0, 0.0],
-                         **COEFFICIENTS)
-    windy = QuadraticDrag(body_index=BodyIndex(7), period=1e-3, wind=[0.0, 2.0, 0.0],
+    still = QuadraticDrag(body_index=BodyIndex(7), state_view=BALL_STATE, period=1e-3,
                           **COEFFICIENTS)
+    zero = QuadraticDrag(body_index=BodyIndex(7), state_view=BALL_STATE, period=1e-3,
+                         wind=[0.0, 0.0, 0.0], **COEFFICIENTS)
+    windy = QuadraticDrag(body_index=BodyIndex(7), state_view=BALL_STATE, period=1e-3,
+                          wind=[0.0, 2.0, 0.0], **COEFFICIENTS)
     forces = []
     for drag in (still, zero, windy):
         context = drag.CreateDefaultContext()
@@ -58,7 +61,7 @@ def test_monitor_reads_the_lateral_hit(scene, lateral):  # noqa: F811
     # The last frame at y = 0.3 m moving at vy = 2 m/s: τ = 1 ms, so y = 0.302 m; the
     # lateral camera (m = 2) reads 0.302 + 0.02 · (−0.5) = 0.292 m.
     monitor = PlateImpactMonitor(ball_body=scene.ball.index(), plate_body=scene.plate.index(),
-                                 plate_face_x=FACE, ball_radius=R, camera_sigma=SIGMA,
+                                 state_view=BALL_STATE, plate_face_x=FACE, ball_radius=R, camera_sigma=SIGMA,
                                  gravity=G, period=1e-3, floor_z=-3.0,
                                  lateral_sigma=0.02 if lateral else None)
     context = monitor.CreateDefaultContext()

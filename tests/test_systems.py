@@ -19,9 +19,11 @@ import math
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
+from pydrake.common.containers import namedview
 from pydrake.common.value import AbstractValue
 from pydrake.geometry import AddContactMaterial, Box, ProximityProperties, Sphere
-from pydrake.math import RigidTransform
+from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
+from pydrake.multibody.math import SpatialVelocity
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, ContactModel, CoulombFriction, MultibodyPlant
 from pydrake.multibody.tree import BodyIndex, SpatialInertia
 from pydrake.systems.analysis import Simulator
@@ -29,6 +31,7 @@ from pydrake.systems.framework import DiagramBuilder
 
 from sdf import make_parser
 from sdf.make_arm import LINK_LENGTH, SEAT_FRAME
+from systems.body_state import body_state_view
 from systems.controller import PdFeedforwardController
 from systems.drag import QuadraticDrag, drag_force
 from systems.plate_monitor import Impact, ImpactState, PlateImpactMonitor
@@ -41,9 +44,65 @@ FACE = 5.75  # the plate's face [m]
 G = 9.81
 
 
-def ball_state(p, v, w=(0.0, 0.0, 0.0)) -> np.ndarray:
-    """A free body's state [quaternion, position, ω, v] (13), identity orientation."""
-    return np.r_[1.0, 0.0, 0.0, 0.0, p, w, v]
+def _ball_plant():
+    plant = MultibodyPlant(0.0)
+    (ball,) = make_parser(plant).AddModelsFromUrl("package://throwing/ball.sdf")
+    plant.Finalize()
+    return plant, plant.GetBodyByName("ball", ball)
+
+
+# The view the robot's LeafSystems read the ball's state through: the plant's own names.
+BALL_STATE = body_state_view(*_ball_plant(), "BallState")
+# A unit quaternion and a spin that are not zero, so that reading the wrong slice shows.
+Q_TILTED = (0.5, 0.5, -0.5, 0.5)
+W_SPIN = (10.0, -20.0, 30.0)
+
+
+def ball_state(p, v, w=W_SPIN, quaternion=Q_TILTED) -> np.ndarray:
+    """The ball's state, set field by field through the plant's names."""
+    x = BALL_STATE(np.full(len(BALL_STATE.get_fields()), np.nan))
+    x.qw, x.qx, x.qy, x.qz = quaternion
+    x.x, x.y, x.z = p
+    x.wx, x.wy, x.wz = w
+    x.vx, x.vy, x.vz = v
+    assert np.all(np.isfinite(x[:]))  # every field set
+    return x[:]
+
+
+def test_the_ball_state_view_reads_what_the_plant_reads():
+    # A ball turned and spinning: the view's position and velocity are the plant's own
+    # pose and spatial velocity of the body, its quaternion the pose's rotation.
+    plant, ball = _ball_plant()
+    context = plant.CreateDefaultContext()
+    R_WB = RotationMatrix(RollPitchYaw(0.3, -1.1, 2.0))
+    plant.SetFreeBodyPose(context, ball, RigidTransform(R_WB, [1.0, -2.0, 3.0]))
+    plant.SetFreeBodySpatialVelocity(context, ball, SpatialVelocity([4.0, -5.0, 6.0], [7.0, 8.0, -9.0]))
+    assert BALL_STATE.get_fields() == ("qw", "qx", "qy", "qz", "x", "y", "z",
+                                       "wx", "wy", "wz", "vx", "vy", "vz")
+    x = BALL_STATE(plant.get_state_output_port().Eval(context))
+    X_WB = plant.EvalBodyPoseInWorld(context, ball)
+    V_WB = plant.EvalBodySpatialVelocityInWorld(context, ball)
+    assert_allclose([x.x, x.y, x.z], X_WB.translation(), rtol=0, atol=0)
+    assert_allclose([x.wx, x.wy, x.wz], V_WB.rotational(), rtol=0, atol=1e-15)
+    assert_allclose([x.vx, x.vy, x.vz], V_WB.translational(), rtol=0, atol=0)
+    q = X_WB.rotation().ToQuaternion()
+    assert_allclose(np.abs([x.qw, x.qx, x.qy, x.qz]), np.abs([q.w(), q.x(), q.y(), q.z()]),
+                    atol=1e-15)
+
+
+def test_a_state_view_without_the_fields_a_system_reads_is_refused():
+    with pytest.raises(ValueError, match="lacks \\['vx', 'vy', 'vz'\\]"):
+        QuadraticDrag(body_index=BodyIndex(1), state_view=namedview("V", ["x", "y", "z"]))
+    with pytest.raises(ValueError, match="PlateImpactMonitor"):
+        PlateImpactMonitor(ball_body=BodyIndex(1), plate_body=BodyIndex(2),
+                           state_view=namedview("V", ["vx", "vy", "vz"]), plate_face_x=FACE,
+                           ball_radius=R, camera_sigma=0.0)
+    with pytest.raises(ValueError, match="not its joint's alone"):
+        plant = MultibodyPlant(0.0)
+        plant.AddRigidBody("one", SpatialInertia.SolidSphereWithMass(1.0, 0.1))
+        two = plant.AddRigidBody("two", SpatialInertia.SolidSphereWithMass(1.0, 0.1))
+        plant.Finalize()
+        body_state_view(plant, two)
 
 
 def advance_past(simulator: Simulator, t: float):
@@ -221,10 +280,11 @@ def test_drag_force_by_hand():
 
 
 def forces_after_one_update(v, *, body_index=7):
-    drag = QuadraticDrag(body_index=BodyIndex(body_index), period=1e-3, **COEFFICIENTS)
+    drag = QuadraticDrag(body_index=BodyIndex(body_index), state_view=BALL_STATE, period=1e-3,
+                         **COEFFICIENTS)
     context = drag.CreateDefaultContext()
-    # Position and spin are non-zero so that reading the wrong slice shows.
-    drag.ball_state_port.FixValue(context, ball_state([1.0, 2.0, -0.5], v, w=[10.0, -20.0, 30.0]))
+    # Orientation, position and spin are non-zero so that reading the wrong slice shows.
+    drag.ball_state_port.FixValue(context, ball_state([1.0, 2.0, -0.5], v))
     (before,) = drag.spatial_forces_port.Eval(context)
     assert_allclose(before.F_Bq_W.get_coeffs(), np.zeros(6))  # zero before the first update
     assert_allclose(drag.calc_force(context), drag_force(np.asarray(v), **COEFFICIENTS))
@@ -325,7 +385,7 @@ CONTACT = dict(p=[FACE - R + 1e-3, 0.0, -0.856], v=[5.0, 0.0, -3.01])
 @pytest.fixture
 def monitor(scene):
     monitor = PlateImpactMonitor(ball_body=scene.ball.index(), plate_body=scene.plate.index(),
-                                 plate_face_x=FACE, ball_radius=R, camera_sigma=SIGMA,
+                                 state_view=BALL_STATE, plate_face_x=FACE, ball_radius=R, camera_sigma=SIGMA,
                                  gravity=G, period=1e-3, floor_z=-3.0)
     context = monitor.CreateDefaultContext()
     monitor.camera_noise_port.FixValue(context, [NOISE])

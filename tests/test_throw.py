@@ -221,3 +221,25 @@ def test_a_command_outside_the_robots_range_is_an_outcome_not_simulated(task, c)
     assert r.status == "out_of_range" and context is None and r.p is None
     assert "10 ms to 5000 ms" in r.message
     json.dumps(r.to_json(), allow_nan=False)  # strict JSON, whatever c was
+
+
+def test_the_replays_ball_path_is_the_balls_centre():
+    # The path (from the ball logger, read by the plant's state names) starts where the plant
+    # places the ball's body at t = 0 (its seat), and ends within one logger period (1 ms at
+    # under 10 m/s: < 1 cm) of where the plant has the ball at the throw's end, on the plate.
+    from pydrake.geometry import Meshcat
+
+    from diagrams.robot import set_initial_state
+    task = ThrowTask(meshcat=Meshcat())
+    result, context = task.simulate(0.150, seed=2)
+    path = task.ball_path(context)
+    robot = task.parts.robot
+    start = robot.plant.CreateDefaultContext()
+    set_initial_state(robot, start, task.scenario)
+    assert path.shape[0] == 3 and path.shape[1] > 100
+    assert np.array_equal(path[:, 0],
+                          robot.plant.EvalBodyPoseInWorld(start, robot.ball_body).translation())
+    end = robot.plant.EvalBodyPoseInWorld(robot.plant.GetMyContextFromRoot(context),
+                                          robot.ball_body).translation()
+    assert result.status == "hit" and abs(end[0] - 5.73) < 0.01
+    assert np.linalg.norm(path[:, -1] - end) < 0.01
