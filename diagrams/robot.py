@@ -18,7 +18,7 @@ import itertools
 
 import numpy as np
 from pydrake.geometry import ProximityProperties, RoleAssign
-from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.math import RigidTransform
 from pydrake.multibody.math import SpatialVelocity
 from pydrake.multibody.plant import AddMultibodyPlant, CoulombFriction, MultibodyPlantConfig
 from pydrake.multibody.tree import RotationalInertia, SpatialInertia
@@ -27,7 +27,6 @@ from diagrams.scenario import Scenario, ScenarioError
 from sdf import make_parser
 from sdf.make_arm import SEAT_FRAME
 from systems.body_state import body_state_view
-from systems.release_detector import seat_in_world
 from systems.swing import START_ANGLE
 
 
@@ -43,7 +42,8 @@ class RobotPlant:
     ball_body: object
     plate_body: object
     shoulder: object  # the revolute joint; its angle is the memo's θ
-    seat_in_link: np.ndarray  # the ball's seated centre in the link frame [m], from the SDF
+    seat_frame: object  # the SDF's frame ball_seat on the link: the ball's seated centre
+    seat_in_link: np.ndarray  # that frame's origin in the link frame [m]
     ball_radius: float  # [m], from the ball's collision sphere
     ball_state: type  # namedview of the ball's state, from the plant's state names
     yaw: object = None  # the base's yaw joint (m = 2 only); its angle is the azimuth ψ
@@ -125,7 +125,7 @@ def add_robot_plant(builder, scenario: Scenario) -> RobotPlant:
     return RobotPlant(plant=plant, scene_graph=scene_graph, arm=arm, ball=ball,
                       link_body=link_body, ball_body=ball_body, plate_body=plate_body,
                       shoulder=plant.GetJointByName("shoulder", arm),
-                      seat_in_link=seat.GetFixedPoseInBodyFrame().translation().copy(),
+                      seat_frame=seat, seat_in_link=seat.GetFixedPoseInBodyFrame().translation().copy(),
                       ball_radius=ball_radius,
                       ball_state=body_state_view(plant, ball_body, "BallState"),
                       yaw=plant.GetJointByName("yaw", arm) if yawing else None,
@@ -178,7 +178,6 @@ def set_initial_state(robot: RobotPlant, plant_context, scenario: Scenario) -> N
         plant_context, SpatialInertia.SolidSphereWithMass(truth.ball_mass, robot.ball_radius))
     robot.shoulder.set_angle(plant_context, START_ANGLE)
     robot.shoulder.set_angular_rate(plant_context, 0.0)
-    seat = seat_in_world(robot.seat_in_link, START_ANGLE)
     if robot.yaw is not None:
         # The turntable's truth inertia about the axis (the link's own is the SDF's and the
         # truth's above); at rest where the encoder reads 0, truly at ψ = δ.
@@ -190,6 +189,7 @@ def set_initial_state(robot: RobotPlant, plant_context, scenario: Scenario) -> N
         psi0 = truth.yaw_encoder_offset
         robot.yaw.set_angle(plant_context, psi0)
         robot.yaw.set_angular_rate(plant_context, 0.0)
-        seat = RotationMatrix.MakeZRotation(psi0) @ seat
+    # The ball at rest in its seat: the SDF frame ball_seat where the plant has it now.
+    seat = robot.seat_frame.CalcPoseInWorld(plant_context).translation()
     robot.plant.SetFreeBodyPose(plant_context, robot.ball_body, RigidTransform(seat))
     robot.plant.SetFreeBodySpatialVelocity(plant_context, robot.ball_body, SpatialVelocity.Zero())

@@ -1,5 +1,7 @@
 """The m = 2 robot's pieces: the yawing arm's SDF, its scenario fields, and its plant."""
 
+import re
+
 import numpy as np
 import pytest
 from pydrake.systems.framework import DiagramBuilder
@@ -7,7 +9,6 @@ from pydrake.systems.framework import DiagramBuilder
 from diagrams.robot import add_robot_plant, set_initial_state
 from diagrams.scenario import ScenarioError, default_scenario, load_scenario
 from sdf import SDF_DIR, make_arm
-from systems.release_detector import seat_in_world
 from systems.swing import START_ANGLE
 
 
@@ -63,6 +64,34 @@ def test_m2_plant_yaws_the_whole_arm_from_its_encoder_zero():
         context, plant.world_frame(), plant.GetFrameByName(make_arm.SEAT_FRAME, robot.arm))
     ball = plant.EvalBodyPoseInWorld(context, robot.ball_body)
     np.testing.assert_allclose(ball.translation(), seat.translation(), atol=1e-15)
-    x, y, z = seat_in_world(robot.seat_in_link, START_ANGLE)
-    np.testing.assert_allclose(seat.translation(), [x * np.cos(offset), x * np.sin(offset), z],
-                               atol=1e-15)
+    np.testing.assert_allclose(ball.translation(), _seat_by_hand("arm_yaw.sdf", START_ANGLE, offset),
+                               rtol=0, atol=1e-15)
+
+
+def _seat_by_hand(sdf: str, q: float, psi: float) -> np.ndarray:
+    """The SDF's ball_seat (its pose in the link, as written) turned by q about the shoulder's
+    −y (x' = cos q·x − sin q·z, z' = sin q·x + cos q·z), then by ψ about +z."""
+    text = (SDF_DIR / sdf).read_text()
+    pose = re.search(r'<frame name="ball_seat" attached_to="link">\s*<pose relative_to="link">'
+                     r'([^<]+)</pose>', text).group(1).split()
+    x, y, z, *rpy = map(float, pose)
+    assert y == 0.0 and rpy == [0.0, 0.0, 0.0]
+    x1, z1 = np.cos(q) * x - np.sin(q) * z, np.sin(q) * x + np.cos(q) * z
+    return np.array([np.cos(psi) * x1, np.sin(psi) * x1, z1])
+
+
+@pytest.mark.parametrize("data, psi", [("name: m1", 0.0),
+                                       ("target: {commands: 2, lateral: 0.2}", 0.0),
+                                       ("target: {commands: 2, lateral: 0.2}\n"
+                                        "truth: {yaw_encoder_offset: -0.15}", -0.15)])
+def test_the_ball_starts_in_the_sdfs_seat_pitched_and_yawed(data, psi):
+    # θ = 225°, seat (0.164, 0, −0.0204283) in the link: cos θ = sin θ = −√2/2, so
+    # x' = −√2/2 · 0.164 − (−√2/2)(−0.0204283) = −√2/2 · 0.1844283 = −0.1304105 m,
+    # z' = −√2/2 · (0.164 − 0.0204283) = −√2/2 · 0.1435717 = −0.1015205 m; yawed by ψ.
+    scenario, robot, context = _plant(data)
+    p = robot.plant.EvalBodyPoseInWorld(context, robot.ball_body).translation()
+    sdf = "arm.sdf" if robot.yaw is None else "arm_yaw.sdf"
+    np.testing.assert_allclose(p, _seat_by_hand(sdf, START_ANGLE, psi), rtol=0, atol=1e-15)
+    r = np.hypot(p[0], p[1])
+    np.testing.assert_allclose([r, p[2]], [0.1304105, -0.1015205], atol=1e-7)
+    np.testing.assert_allclose(p[:2] / r, [-np.cos(psi), -np.sin(psi)], atol=1e-12)
