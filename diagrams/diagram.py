@@ -9,9 +9,10 @@ second half: the ball's flight alone, with the same drag, camera noise and plate
 
 The m = 2 robot (``target.commands: 2``) adds the yaw servo on the arm's turntable (the arm's
 state split into the shoulder's [θ, θ̇] and the yaw's [ψ, ψ̇] by selector gains, the two
-torques multiplexed into the arm's actuation), the ball's state turned into the swing plane
-for the release detector, and a second camera noise source for the hit's lateral reading,
-in both diagrams. The m = 1 diagram has none of these.
+torques multiplexed into the arm's actuation) and a second camera noise source for the hit's
+lateral reading, in both diagrams. The m = 1 diagram has none of these. The release detector
+is the same on both arms: it reads the plant's body poses and velocities, so the seat and the
+swing plane turn with the link whatever the joints above it.
 """
 
 from __future__ import annotations
@@ -35,7 +36,6 @@ from systems.motor import make_motor
 from systems.plate_monitor import PlateImpactMonitor
 from systems.release_detector import ReleaseDetector
 from systems.swing import END_ANGLE, START_ANGLE
-from systems.swing_plane import BallInSwingPlane
 from systems.trajectory import QuinticTrajectory
 from systems.yaw_servo import YawServo
 
@@ -108,7 +108,6 @@ def build_diagram(scenario: Scenario, *, meshcat: Meshcat | None = None) -> Thro
     plant, arm, ball = robot.plant, robot.arm, robot.ball
 
     yaw_servo = yaw_log = None
-    ball_state = plant.get_state_output_port(ball)
     if robot.yaw is None:
         arm_state = plant.get_state_output_port(arm)
         shoulder_actuation = plant.get_actuation_input_port(arm)
@@ -133,10 +132,6 @@ def build_diagram(scenario: Scenario, *, meshcat: Meshcat | None = None) -> Thro
         builder.Connect(yaw_servo.torque_port, actuation.get_input_port(starts["yaw"]))
         builder.Connect(actuation.get_output_port(), plant.get_actuation_input_port(arm))
         shoulder_actuation = actuation.get_input_port(starts["shoulder"])
-        in_plane = builder.AddNamedSystem("ball_in_swing_plane", BallInSwingPlane())
-        builder.Connect(plant.get_state_output_port(ball), in_plane.ball_state_port)
-        builder.Connect(yaw_sel.get_output_port(), in_plane.yaw_state_port)
-        ball_state = in_plane.output_port
         yaw_log = LogVectorOutput(yaw_sel.get_output_port(), builder, LOG_PERIOD)
         yaw_log.set_name("yaw_log")
 
@@ -161,10 +156,13 @@ def build_diagram(scenario: Scenario, *, meshcat: Meshcat | None = None) -> Thro
 
     release = builder.AddNamedSystem("release_detector", ReleaseDetector(
         ball_body=robot.ball_body.index(), link_body=robot.link_body.index(),
-        seat_in_link=robot.seat_in_link, period=sim.sample_period))
+        seat_in_link=robot.seat_in_link, swing_axis_in_link=robot.swing_axis_in_link,
+        period=sim.sample_period))
     builder.Connect(plant.get_contact_results_output_port(), release.contact_results_port)
     builder.Connect(arm_state, release.arm_state_port)
-    builder.Connect(ball_state, release.ball_state_port)
+    builder.Connect(plant.get_body_poses_output_port(), release.body_poses_port)
+    builder.Connect(plant.get_body_spatial_velocities_output_port(),
+                    release.body_spatial_velocities_port)
 
     noise, monitor, lateral_noise = _add_monitor(
         builder, scenario, plant, ball, robot.ball_body, robot.plate_body, robot.ball_radius,

@@ -44,6 +44,7 @@ class RobotPlant:
     shoulder: object  # the revolute joint; its angle is the memo's θ
     seat_frame: object  # the SDF's frame ball_seat on the link: the ball's seated centre
     seat_in_link: np.ndarray  # that frame's origin in the link frame [m]
+    swing_axis_in_link: np.ndarray  # the shoulder's axis in the link frame (the SDF's −y)
     ball_radius: float  # [m], from the ball's collision sphere
     ball_state: type  # namedview of the ball's state, from the plant's state names
     yaw: object = None  # the base's yaw joint (m = 2 only); its angle is the azimuth ψ
@@ -122,9 +123,15 @@ def add_robot_plant(builder, scenario: Scenario) -> RobotPlant:
     if seat.body().index() != link_body.index():
         raise RuntimeError(f"the arm's {SEAT_FRAME} frame is not on its link")
     plant.Finalize()
+    shoulder = plant.GetJointByName("shoulder", arm)
+    if shoulder.frame_on_child().body().index() != link_body.index():
+        raise RuntimeError("the arm's shoulder does not turn its link")
+    # The joint turns about its axis, the same in its frames on the parent and on the child.
+    axis_in_link = shoulder.frame_on_child().GetFixedPoseInBodyFrame().rotation().multiply(
+        shoulder.revolute_axis())
     return RobotPlant(plant=plant, scene_graph=scene_graph, arm=arm, ball=ball,
                       link_body=link_body, ball_body=ball_body, plate_body=plate_body,
-                      shoulder=plant.GetJointByName("shoulder", arm),
+                      shoulder=shoulder, swing_axis_in_link=axis_in_link,
                       seat_frame=seat, seat_in_link=seat.GetFixedPoseInBodyFrame().translation().copy(),
                       ball_radius=ball_radius,
                       ball_state=body_state_view(plant, ball_body, "BallState"),

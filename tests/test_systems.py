@@ -510,52 +510,116 @@ def test_the_arm_models_seat_frame_is_the_seat_by_hand():
 @pytest.fixture
 def detector(scene):
     detector = ReleaseDetector(ball_body=scene.ball.index(), link_body=scene.link.index(),
-                               seat_in_link=SEAT, period=1e-3, release_distance=0.05,
-                               deadline=10.0)
+                               seat_in_link=SEAT, swing_axis_in_link=[0.0, -1.0, 0.0],
+                               period=1e-3, release_distance=0.05, deadline=10.0)
     return detector, detector.CreateDefaultContext()
 
 
-def test_seat_in_world_by_hand(detector):
-    detector, _ = detector
-    # The joint turns about −y: x_W = cos q·x − sin q·z, z_W = sin q·x + cos q·z.
-    # q = 90°: (−z, 0, x) = (0.0204283, 0, L); q = 180°: (−x, 0, −z).
-    assert_allclose(detector.seat_in_world(90 * DEG), [-SEAT_Z, 0, L], atol=1e-12)
-    assert_allclose(detector.seat_in_world(180 * DEG), [-L, 0, -SEAT_Z], atol=1e-12)
-    # q = 0: the link along +x, the seat as in the link frame.
-    assert_allclose(detector.seat_in_world(0.0), SEAT, atol=1e-12)
+def link_pose(q: float, psi: float = 0.0) -> RigidTransform:
+    """The link turned by q about the shoulder's −y, on a base yawed by ψ about +z."""
+    return RigidTransform(RotationMatrix.MakeZRotation(psi) @ RotationMatrix.MakeYRotation(-q))
 
 
-def test_seat_in_world_matches_the_arm_model(detector):
-    detector, _ = detector
-    plant = MultibodyPlant(0.0)
-    (arm,) = make_parser(plant).AddModelsFromUrl("package://throwing/arm.sdf")
-    plant.Finalize()
-    plant_context = plant.CreateDefaultContext()
-    link = plant.GetBodyByName("link", arm)
-    for q in np.radians([225.0, 135.0, 90.0, 45.0]):
-        plant.GetJointByName("shoulder", arm).set_angle(plant_context, q)
-        X_WL = plant.EvalBodyPoseInWorld(plant_context, link)
-        assert_allclose(detector.seat_in_world(q), X_WL @ SEAT, atol=1e-12)
+def seat_at(q: float, psi: float = 0.0) -> np.ndarray:
+    return link_pose(q, psi).multiply(SEAT)
 
 
-def fix_detector_inputs(detector, context, scene, *, q, p, v, touching):
+def fix_detector_inputs(detector, context, scene, *, q, p, v, touching, psi=0.0):
+    """The shoulder at q (on a base yawed by ψ), the ball at p moving at v, spinning."""
     detector.arm_state_port.FixValue(context, [q, -40.0])
-    detector.ball_state_port.FixValue(context, ball_state(p, v))
+    poses = [RigidTransform([7.0, 8.0, 9.0])] * scene.plant.num_bodies()  # the others: far off
+    velocities = [SpatialVelocity([1.0, 2.0, 3.0], [4.0, 5.0, 6.0])] * scene.plant.num_bodies()
+    poses[int(scene.link.index())] = link_pose(q, psi)
+    poses[int(scene.ball.index())] = RigidTransform(RotationMatrix(RollPitchYaw(0.4, 0.5, 0.6)), p)
+    velocities[int(scene.ball.index())] = SpatialVelocity(W_SPIN, v)
+    velocities[int(scene.link.index())] = SpatialVelocity([0.0, 40.0, 0.0], [9.0, 9.0, 9.0])
+    detector.body_poses_port.FixValue(context, poses)
+    detector.body_spatial_velocities_port.FixValue(context, velocities)
     # Touching: the ball 1 mm into the link's top face; otherwise in free air.
     detector.contact_results_port.FixValue(
         context, scene.contact_results([0, 0, 0.05 + R - 1e-3] if touching else [3.0, 0, 0]))
 
 
-def test_release_sequence(detector, scene):
+def test_seat_by_hand():
+    # The joint turns about −y: x_W = cos q·x − sin q·z, z_W = sin q·x + cos q·z.
+    # q = 90°: (−z, 0, x) = (0.0204283, 0, L); q = 180°: (−x, 0, −z); q = 0: as in the link.
+    assert_allclose(seat_at(90 * DEG), [-SEAT_Z, 0, L], atol=1e-12)
+    assert_allclose(seat_at(180 * DEG), [-L, 0, -SEAT_Z], atol=1e-12)
+    assert_allclose(seat_at(0.0), SEAT, atol=1e-12)
+    # Yawed by 90° about +z: (x, y) → (−y, x).
+    assert_allclose(seat_at(90 * DEG, 90 * DEG), [0, -SEAT_Z, L], atol=1e-12)
+
+
+@pytest.mark.parametrize("psi", [0.0, 30 * DEG, -100 * DEG])
+def test_the_seat_and_the_swing_plane_turn_with_the_link(detector, scene, psi):
+    detector, context = detector
+    q = 90 * DEG
+    # At the seat (−SEAT_Z, 0, L) yawed by ψ: distance 0; 3 cm above it (along the world's z,
+    # in the swing plane whatever ψ): 0.03; 3 cm across the swing plane: 0.03 too.
+    across = np.array([-math.sin(psi), math.cos(psi), 0.0])
+    for offset, distance in [(np.zeros(3), 0.0), (np.array([0, 0, 0.03]), 0.03),
+                             (0.03 * across, 0.03)]:
+        p = RotationMatrix.MakeZRotation(psi) @ np.array([-SEAT_Z, 0, L]) + offset
+        fix_detector_inputs(detector, context, scene, q=q, psi=psi, p=p, v=[0, 0, 0],
+                            touching=False)
+        assert detector.seat_distance(context) == pytest.approx(distance, abs=1e-12)
+    # A velocity (3, 0, 4) in the yawed swing plane flies atan2(4, 3) = 53.130° above its
+    # horizontal; a sideways part (across the plane) does not change that angle.
+    for v_plane in ([3.0, 0.0, 4.0], [3.0, 2.5, 4.0]):
+        v = RotationMatrix.MakeZRotation(psi) @ np.array(v_plane)
+        assert detector.flight_angle(context, v) == pytest.approx(math.radians(53.130102354),
+                                                                   rel=1e-9)
+    # Straight back along the plane, rising: 180° − 53.130°.
+    v = RotationMatrix.MakeZRotation(psi) @ np.array([-3.0, 0.0, 4.0])
+    assert detector.flight_angle(context, v) == pytest.approx(math.radians(126.869897646),
+                                                               rel=1e-9)
+
+
+def test_the_detector_reads_the_robots_own_seat_frame():
+    # The m = 2 robot's plant, yawed and pitched: its body poses put the ball, placed at the
+    # SDF frame ball_seat, at distance 0 from the detector's seat; 4 cm up, at 0.04.
+    import yaml
+
+    from diagrams.robot import add_robot_plant
+    from diagrams.scenario import load_scenario
+    scenario = load_scenario(data=yaml.safe_dump({"target": {"commands": 2, "lateral": 0.3}}))
+    robot = add_robot_plant(DiagramBuilder(), scenario)
+    plant = robot.plant
+    assert_allclose(robot.swing_axis_in_link, [0.0, -1.0, 0.0], atol=0)  # the SDF's axis
+    assert_allclose(robot.seat_in_link, SEAT, atol=1e-9)
+    detector = ReleaseDetector(ball_body=robot.ball_body.index(), link_body=robot.link_body.index(),
+                               seat_in_link=robot.seat_in_link,
+                               swing_axis_in_link=robot.swing_axis_in_link)
+    context = detector.CreateDefaultContext()
+    plant_context = plant.CreateDefaultContext()
+    for q, psi in [(225 * DEG, 0.0), (140 * DEG, 20 * DEG), (60 * DEG, -35 * DEG)]:
+        robot.shoulder.set_angle(plant_context, q)
+        robot.yaw.set_angle(plant_context, psi)
+        seat = plant.GetFrameByName(SEAT_FRAME).CalcPoseInWorld(plant_context).translation()
+        assert_allclose(seat, seat_at(q, psi), atol=1e-15)
+        for up, distance in [(0.0, 0.0), (0.04, 0.04)]:
+            plant.SetFreeBodyPose(plant_context, robot.ball_body,
+                                  RigidTransform(seat + [0.0, 0.0, up]))
+            detector.body_poses_port.FixValue(
+                context, plant.get_body_poses_output_port().Eval(plant_context))
+            assert detector.seat_distance(context) == pytest.approx(distance, abs=1e-15)
+        # The swing plane's horizontal is (cos ψ, sin ψ, 0): a ball moving along it at 45°.
+        v = np.array([math.cos(psi), math.sin(psi), 1.0])
+        assert detector.flight_angle(context, v) == pytest.approx(math.pi / 4, rel=1e-12)
+
+
+@pytest.mark.parametrize("psi", [0.0, 30 * DEG], ids=["m1", "yawed"])
+def test_release_sequence(detector, scene, psi):
     detector, context = detector
     simulator = Simulator(detector, context)
     assert detector.read(context)["phase"] == Release.SEATED
     up = np.array([0.0, 0.0, 1.0])
+    Rz = RotationMatrix.MakeZRotation(psi)  # the base yawed by ψ: the same release
 
     # t = 0: in contact, at the seat.
     q = 200 * DEG
-    fix_detector_inputs(detector, context, scene, q=q, p=detector.seat_in_world(q),
-                        v=[1.0, 0, -2.0], touching=True)
+    fix_detector_inputs(detector, context, scene, q=q, p=seat_at(q, psi),
+                        v=Rz @ np.array([1.0, 0, -2.0], dtype=float), touching=True, psi=psi)
     advance_past(simulator, 0.0)
     assert detector.read(context)["phase"] == Release.SEATED
     assert ReleaseState(context.get_discrete_state(0).CopyToVector()).had_contact == 1.0
@@ -563,8 +627,8 @@ def test_release_sequence(detector, scene):
     # t = 1 ms: first sample without contact, 1 cm from the seat. It records θ = 140°,
     # |v| = |(3, 0, 4)| = 5 m/s and the flight angle atan2(4, 3) = 53.130°.
     q = 140 * DEG
-    fix_detector_inputs(detector, context, scene, q=q, p=detector.seat_in_world(q) + 0.01 * up,
-                        v=[3.0, 0, 4.0], touching=False)
+    fix_detector_inputs(detector, context, scene, q=q, p=seat_at(q, psi) + 0.01 * up,
+                        v=Rz @ np.array([3.0, 0, 4.0], dtype=float), touching=False, psi=psi)
     advance_past(simulator, 1e-3)
     release = detector.read(context)
     assert release["phase"] == Release.LEAVING
@@ -573,16 +637,16 @@ def test_release_sequence(detector, scene):
 
     # t = 2 ms: still 3 cm (< 5 cm) from the seat, faster: leaving, the record unchanged.
     q = 139 * DEG
-    fix_detector_inputs(detector, context, scene, q=q, p=detector.seat_in_world(q) + 0.03 * up,
-                        v=[6.0, 0, 8.0], touching=False)
+    fix_detector_inputs(detector, context, scene, q=q, p=seat_at(q, psi) + 0.03 * up,
+                        v=Rz @ np.array([6.0, 0, 8.0], dtype=float), touching=False, psi=psi)
     advance_past(simulator, 2e-3)
     assert detector.read(context)["phase"] == Release.LEAVING
     assert detector.read(context)["speed"] == pytest.approx(5.0)
 
     # t = 3 ms: 6 cm from the seat: released, with the first no-contact sample's values.
     q = 138 * DEG
-    fix_detector_inputs(detector, context, scene, q=q, p=detector.seat_in_world(q) + 0.06 * up,
-                        v=[6.0, 0, 8.0], touching=False)
+    fix_detector_inputs(detector, context, scene, q=q, p=seat_at(q, psi) + 0.06 * up,
+                        v=Rz @ np.array([6.0, 0, 8.0], dtype=float), touching=False, psi=psi)
     status = advance_past(simulator, 3e-3)
     assert status.reason() == status.reason().kReachedBoundaryTime  # a release does not stop
     release = detector.read(context)
@@ -592,8 +656,8 @@ def test_release_sequence(detector, scene):
 
     # Afterwards nothing changes, even back in contact.
     before = context.get_discrete_state(0).CopyToVector()
-    fix_detector_inputs(detector, context, scene, q=q, p=detector.seat_in_world(q),
-                        v=[0, 0, 0], touching=True)
+    fix_detector_inputs(detector, context, scene, q=q, p=seat_at(q, psi),
+                        v=Rz @ np.array([0, 0, 0], dtype=float), touching=True, psi=psi)
     advance_past(simulator, 4e-3)
     assert_allclose(context.get_discrete_state(0).CopyToVector(), before)
 
@@ -602,7 +666,7 @@ def test_release_candidate_cleared_by_a_bounce(detector, scene):
     detector, context = detector
     simulator = Simulator(detector, context)
     q = 150 * DEG
-    seat = detector.seat_in_world(q)
+    seat = seat_at(q)
     for t, touching, v in [(0.0, True, [1, 0, 1]), (1e-3, False, [3, 0, 4]),
                            (2e-3, True, [2, 0, 2]), (3e-3, False, [0, 0, 2])]:
         fix_detector_inputs(detector, context, scene, q=q, p=seat, v=v, touching=touching)
@@ -619,7 +683,7 @@ def test_release_deadline_never(detector, scene):
     detector, context = detector
     detector.set_deadline(context, 1.5e-3)
     q = 225 * DEG
-    fix_detector_inputs(detector, context, scene, q=q, p=detector.seat_in_world(q),
+    fix_detector_inputs(detector, context, scene, q=q, p=seat_at(q),
                         v=[0, 0, 0], touching=True)
     simulator = Simulator(detector, context)
     status = simulator.AdvanceTo(1.2e-3)  # samples at 0 and 1 ms: before the deadline
