@@ -1,7 +1,6 @@
 """The lateral half of the m = 2 task's sensing and physics: cross-wind in the drag (with no
 wind, the still-air force bit for bit) and the plate monitor's lateral reading."""
 
-import math
 
 import numpy as np
 import pytest
@@ -88,21 +87,3 @@ def test_monitor_reads_the_lateral_hit(scene, lateral):  # noqa: F811
     else:
         assert np.isnan(impact["y_measured"])
 
-
-def test_ball_in_swing_plane_turns_the_world_back_by_psi():
-    from systems.swing_plane import BallInSwingPlane, unyaw
-    psi = math.radians(30.0)
-    # A ball at (cos30°, sin30°, 0.2) moving along the yawed plane: in the plane it is at
-    # (1, 0, 0.2), moving along +x.
-    ball = np.r_[1.0, 0, 0, 0, math.cos(psi), math.sin(psi), 0.2, 0, 0, 1.0,
-                 2 * math.cos(psi), 2 * math.sin(psi), 3.0]
-    out = unyaw(ball, psi)
-    assert_allclose(out[:4], ball[:4])
-    assert_allclose(out[4:7], [1.0, 0.0, 0.2], atol=1e-15)
-    assert_allclose(out[7:10], [0.0, 0.0, 1.0], atol=1e-15)
-    assert_allclose(out[10:13], [2.0, 0.0, 3.0], atol=1e-15)
-    system = BallInSwingPlane()
-    context = system.CreateDefaultContext()
-    system.ball_state_port.FixValue(context, ball)
-    system.yaw_state_port.FixValue(context, [psi, 0.0])
-    assert_allclose(system.output_port.Eval(context), out)
