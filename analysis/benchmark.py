@@ -43,6 +43,7 @@ import sys
 import time
 
 import numpy as np
+from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import TrajectorySource
@@ -123,14 +124,17 @@ class BarePlant:
         set_initial_state(robot, plant_context, scenario)
 
         # The torque that holds the arm still: minus the gravity torques about the joint,
-        # the link's own (from the plant) and the seated ball's. About the joint's axis −y,
-        # a weight m·g at horizontal position x exerts τ = −m·g·x.
+        # the link's own (from the plant) and the seated ball's weight m·g carried at the
+        # seat, τ = J_vᵀ·(m·g) with J_v the seat's translational Jacobian (the plant's, for
+        # whatever axis the joint has).
         joint = robot.shoulder
         tau_link = plant.CalcGravityGeneralizedForces(plant_context)[joint.velocity_start()]
-        g = -plant.gravity_field().gravity_vector()[2]
         m_ball = robot.ball_body.CalcSpatialInertiaInBodyFrame(plant_context).get_mass()
-        seat_x = plant.EvalBodyPoseInWorld(plant_context, robot.ball_body).translation()[0]
-        self.hold_torque = float(-(tau_link - m_ball * g * seat_x))
+        world = plant.world_frame()
+        J_seat = plant.CalcJacobianTranslationalVelocity(
+            plant_context, JacobianWrtVariable.kV, robot.seat_frame, np.zeros(3), world, world)
+        tau_ball = J_seat[:, joint.velocity_start()] @ (m_ball * plant.gravity_field().gravity_vector())
+        self.hold_torque = float(-(tau_link + tau_ball))
         if replay is None:
             plant.get_actuation_input_port(arm).FixValue(plant_context, [self.hold_torque])
         self._default_context = context
