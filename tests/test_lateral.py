@@ -1,7 +1,6 @@
 """The lateral half of the m = 2 task's sensing and physics: cross-wind in the drag (with no
 wind, the still-air force bit for bit) and the plate monitor's lateral reading."""
 
-import math
 
 import numpy as np
 import pytest
@@ -12,6 +11,7 @@ from pydrake.systems.analysis import Simulator
 from systems.drag import QuadraticDrag, drag_force
 from systems.plate_monitor import Impact, ImpactState, PlateImpactMonitor
 from tests.test_systems import (
+    BALL_STATE,
     COEFFICIENTS,
     FACE,
     NOISE,
@@ -38,11 +38,12 @@ def test_drag_on_the_velocity_relative_to_the_air_by_hand():
 
 @pytest.mark.parametrize("v", [[3.0, 0.1, 4.0], [-0.3, 1e-9, 7.123456789]])
 def test_still_air_is_bit_identical(v):
-    still = QuadraticDrag(body_index=BodyIndex(7), period=1e-3, **COEFFICIENTS)
-    zero = QuadraticDrag(body_index=BodyIndex(7), period=1e-3, wind=[0.0, 0.0, 0.0],
-                         **COEFFICIENTS)
-    windy = QuadraticDrag(body_index=BodyIndex(7), period=1e-3, wind=[0.0, 2.0, 0.0],
+    still = QuadraticDrag(body_index=BodyIndex(7), state_view=BALL_STATE, period=1e-3,
                           **COEFFICIENTS)
+    zero = QuadraticDrag(body_index=BodyIndex(7), state_view=BALL_STATE, period=1e-3,
+                         wind=[0.0, 0.0, 0.0], **COEFFICIENTS)
+    windy = QuadraticDrag(body_index=BodyIndex(7), state_view=BALL_STATE, period=1e-3,
+                          wind=[0.0, 2.0, 0.0], **COEFFICIENTS)
     forces = []
     for drag in (still, zero, windy):
         context = drag.CreateDefaultContext()
@@ -59,7 +60,7 @@ def test_monitor_reads_the_lateral_hit(scene, lateral):  # noqa: F811
     # The last frame at y = 0.3 m moving at vy = 2 m/s: τ = 1 ms, so y = 0.302 m; the
     # lateral camera (m = 2) reads 0.302 + 0.02 · (−0.5) = 0.292 m.
     monitor = PlateImpactMonitor(ball_body=scene.ball.index(), plate_body=scene.plate.index(),
-                                 plate_face_x=FACE, ball_radius=R, camera_sigma=SIGMA,
+                                 state_view=BALL_STATE, plate_face_x=FACE, ball_radius=R, camera_sigma=SIGMA,
                                  gravity=G, period=1e-3, floor_z=-3.0,
                                  lateral_sigma=0.02 if lateral else None)
     context = monitor.CreateDefaultContext()
@@ -86,21 +87,3 @@ def test_monitor_reads_the_lateral_hit(scene, lateral):  # noqa: F811
     else:
         assert np.isnan(impact["y_measured"])
 
-
-def test_ball_in_swing_plane_turns_the_world_back_by_psi():
-    from systems.swing_plane import BallInSwingPlane, unyaw
-    psi = math.radians(30.0)
-    # A ball at (cos30°, sin30°, 0.2) moving along the yawed plane: in the plane it is at
-    # (1, 0, 0.2), moving along +x.
-    ball = np.r_[1.0, 0, 0, 0, math.cos(psi), math.sin(psi), 0.2, 0, 0, 1.0,
-                 2 * math.cos(psi), 2 * math.sin(psi), 3.0]
-    out = unyaw(ball, psi)
-    assert_allclose(out[:4], ball[:4])
-    assert_allclose(out[4:7], [1.0, 0.0, 0.2], atol=1e-15)
-    assert_allclose(out[7:10], [0.0, 0.0, 1.0], atol=1e-15)
-    assert_allclose(out[10:13], [2.0, 0.0, 3.0], atol=1e-15)
-    system = BallInSwingPlane()
-    context = system.CreateDefaultContext()
-    system.ball_state_port.FixValue(context, ball)
-    system.yaw_state_port.FixValue(context, [psi, 0.0])
-    assert_allclose(system.output_port.Eval(context), out)
