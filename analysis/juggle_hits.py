@@ -20,11 +20,12 @@ import time
 
 import numpy as np
 
-from diagrams.cli import OneLineParser, check_output_folder, int_in, raise_if_terminated, run_program
+from diagrams.cli import OneLineParser, int_in, raise_if_terminated, run_program
 from diagrams.cli import seed as seed_type
 from diagrams.juggle_scenario import load_juggle_scenario
 from diagrams.juggle_task import JUGGLE_LEARNERS, JuggleTask, juggle_learner
 from diagrams.learn import METHODS, learn
+from diagrams.outputs import check_output_folder, writing
 from diagrams.results import ThrowLog
 
 PROG = "python -m analysis.juggle_hits"
@@ -155,8 +156,9 @@ def _main(argv) -> int:
     out = check_output_folder(args.out, "--out")
     with ThrowLog(out / f"{NAME}.hits.jsonl", replace=True) as log:
         data = measure(args, log)
-    (out / f"{NAME}.json").write_text(json.dumps(data, allow_nan=False, indent=1))
-    plot(data, out / f"{NAME}.png")
+    with writing(out / f"{NAME}.json", out / f"{NAME}.png") as (json_temp, png_temp):
+        json_temp.write_text(json.dumps(data, allow_nan=False, indent=1), encoding="utf-8")
+        plot(data, png_temp)
     print(f"wrote {out / (NAME + '.png')} and {out / (NAME + '.json')}")
     def cm(x):
         return "—" if x is None else f"{100 * x:.1f} cm"

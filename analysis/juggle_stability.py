@@ -31,9 +31,10 @@ from pydrake.math import RigidTransform
 from pydrake.multibody.math import SpatialVelocity
 from pydrake.trajectories import PiecewisePolynomial
 
-from diagrams.cli import OneLineParser, check_output_folder, int_in, run_program
+from diagrams.cli import OneLineParser, int_in, run_program
 from diagrams.juggle_diagram import build_juggle_diagram, make_juggle_simulator, set_juggle_initial_state
 from diagrams.juggle_scenario import load_juggle_scenario
+from diagrams.outputs import check_output_folder, writing
 from systems.paddle_servo import set_plan
 
 PROG = "python -m analysis.juggle_stability"
@@ -218,8 +219,9 @@ def _main(argv) -> int:
     load_juggle_scenario(args.scenario)
     out = check_output_folder(args.out, "--out")
     data = measure(args)
-    (out / f"{NAME}.json").write_text(json.dumps(data, allow_nan=False, indent=1))
-    plot(data, out / f"{NAME}.png")
+    with writing(out / f"{NAME}.json", out / f"{NAME}.png") as (json_temp, png_temp):
+        json_temp.write_text(json.dumps(data, allow_nan=False, indent=1), encoding="utf-8")
+        plot(data, png_temp)
     print(f"wrote {out / (NAME + '.png')} and {out / (NAME + '.json')}")
     err, b = data["boundary_error"], data["boundary_measured"]
     text = (f"e = {data['restitution']:.3f}; stability boundary predicted "

@@ -18,7 +18,6 @@ import sys
 from diagrams.cli import (
     OneLineParser,
     UsageError,
-    check_output_file,
     int_in,
     quiet_drake,
     raise_if_terminated,
@@ -26,10 +25,12 @@ from diagrams.cli import (
 )
 from diagrams.cli import seed as seed_type
 from diagrams.diagram import write_graphviz
-from diagrams.juggle_scenario import load_juggle_scenario
+from diagrams.juggle_scenario import DEFAULT_JUGGLE_SCENARIO, load_juggle_scenario
 from diagrams.juggle_task import JUGGLE_LEARNERS, JuggleTask, juggle_learner
 from diagrams.learn import METHODS, check_seeds, learn
+from diagrams.outputs import RunFiles
 from diagrams.results import ThrowLog
+from diagrams.scenario import scenario_path
 
 PROG = "python -m diagrams.juggle"
 DEFAULT_HITS = 50
@@ -60,9 +61,13 @@ def _parse_args(argv):
         check_seeds(args.seed, args.hits)
     except ValueError as e:
         raise UsageError(str(e)) from None
+    # The scenario and every output, each a file of its own (diagrams.outputs).
+    files = RunFiles()
+    files.input(scenario_path(args.scenario or DEFAULT_JUGGLE_SCENARIO),
+                "--scenario" if args.scenario else "the default scenario")
     for option in ("graphviz", "log"):
-        if getattr(args, option):
-            check_output_file(getattr(args, option), f"--{option}")
+        if getattr(args, option) is not None:
+            files.output(getattr(args, option), f"--{option}")
     return args
 
 

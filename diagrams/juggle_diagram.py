@@ -29,6 +29,7 @@ from pydrake.systems.primitives import LogVectorOutput, RandomSource
 from diagrams.juggle_scenario import JuggleScenario
 from sdf import make_parser
 from systems.ball_camera import BallCamera
+from systems.body_state import body_state_view
 from systems.drag import QuadraticDrag
 from systems.hit_monitor import HitMonitor
 from systems.paddle_servo import JOINTS, make_paddle_servo
@@ -118,23 +119,24 @@ def build_juggle_diagram(scenario: JuggleScenario) -> JuggleDiagram:
     builder.Connect(plant.get_state_output_port(paddle), servo.get_input_port())
     builder.Connect(servo.get_output_port(), plant.get_actuation_input_port(paddle))
 
+    ball_state = body_state_view(plant, ball_body, "BallState")
     period = 1.0 / sim.camera_rate
     noise = builder.AddNamedSystem("camera_noise", RandomSource(
         RandomDistribution.kGaussian, 3, period))
     camera = builder.AddNamedSystem("camera", BallCamera(sigma=truth.camera_noise_sigma,
-                                                         period=period))
+                                                         state_view=ball_state, period=period))
     builder.Connect(plant.get_state_output_port(ball), camera.ball_state_port)
     builder.Connect(noise.get_output_port(0), camera.camera_noise_port)
     camera_log = LogVectorOutput(camera.frame_port, builder, period)
     camera_log.set_name("camera_log")
     monitor = builder.AddNamedSystem("hit_monitor", HitMonitor(
-        z_plane=surface_home + ball_radius, reach=sim.reach, period=period))
+        z_plane=surface_home + ball_radius, reach=sim.reach, state_view=ball_state, period=period))
     builder.Connect(plant.get_state_output_port(ball), monitor.ball_state_port)
 
     drag = None
     if truth.drag:
         drag = builder.AddNamedSystem("drag", QuadraticDrag(
-            body_index=ball_body.index(), air_density=truth.air_density,
+            body_index=ball_body.index(), state_view=ball_state, air_density=truth.air_density,
             drag_coefficient=truth.drag_coefficient, radius=ball_radius, period=sim.drag_period))
         builder.Connect(plant.get_state_output_port(ball), drag.ball_state_port)
         builder.Connect(drag.spatial_forces_port, plant.get_applied_spatial_force_input_port())

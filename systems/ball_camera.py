@@ -6,6 +6,8 @@ import numpy as np
 from pydrake.common.containers import namedview
 from pydrake.systems.framework import LeafSystem
 
+from systems.body_state import require_fields
+
 # One frame: its time and the ball centre's measured position in the world [s, m].
 CameraFrame = namedview("CameraFrame", ["t", "x", "y", "z"])
 
@@ -28,13 +30,16 @@ class BallCamera(LeafSystem):
         output_ports:
         - frame
 
-    ``ball_state`` is the ball's free-body state [quaternion, position, ω, v] (13);
+    ``ball_state`` is the ball's state as the plant gives it, read through ``state_view``
+    (``systems.body_state.body_state_view``: the position ``x``, ``y``, ``z`` in the world);
     ``camera_noise`` is [n_x, n_y, n_z]; ``frame`` is ``CameraFrame`` [t, x, y, z].
     """
 
-    def __init__(self, *, sigma: float, period: float = 1 / 60):
+    def __init__(self, *, sigma: float, state_view, period: float = 1 / 60):
         super().__init__()
-        self.ball_state_port = self.DeclareVectorInputPort("ball_state", 13)
+        require_fields(state_view, ("x", "y", "z"), "BallCamera")
+        self._view = state_view
+        self.ball_state_port = self.DeclareVectorInputPort("ball_state", len(state_view.get_fields()))
         self.camera_noise_port = self.DeclareVectorInputPort("camera_noise", 3)
         self._frame = self.DeclareDiscreteState(np.full(4, np.nan))
         self.frame_port = self.DeclareStateOutputPort("frame", self._frame)
@@ -42,7 +47,8 @@ class BallCamera(LeafSystem):
         self.sigma, self.period = sigma, period
 
     def _update(self, context, discrete_state):
-        position = self.ball_state_port.Eval(context)[4:7]
+        ball = self._view(self.ball_state_port.Eval(context))
+        position = np.array([ball.x, ball.y, ball.z])
         noise = self.camera_noise_port.Eval(context)
         frame = np.concatenate([[context.get_time()], position + self.sigma * noise])
         discrete_state.get_mutable_vector(self._frame).SetFromVector(frame)

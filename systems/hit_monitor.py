@@ -8,6 +8,8 @@ import numpy as np
 from pydrake.common.containers import namedview
 from pydrake.systems.framework import EventStatus, LeafSystem
 
+from systems.body_state import require_fields
+
 
 class Juggle(enum.IntEnum):
     JUGGLING = 0
@@ -49,13 +51,17 @@ class HitMonitor(LeafSystem):
         output_ports:
         - hits
 
-    ``ball_state`` is the ball's free-body state (13); ``hits`` is ``HitState``.
+    ``ball_state`` is the ball's state as the plant gives it, read through ``state_view``
+    (``systems.body_state.body_state_view``: ``x``, ``y``, ``z``, ``vx``, ``vy``, ``vz`` in the
+    world); ``hits`` is ``HitState``.
     """
 
-    def __init__(self, *, z_plane: float, reach: float, period: float = 1 / 60, zone: float = 0.2,
-                 gravity: float = 9.81):
+    def __init__(self, *, z_plane: float, reach: float, state_view, period: float = 1 / 60,
+                 zone: float = 0.2, gravity: float = 9.81):
         super().__init__()
-        self.ball_state_port = self.DeclareVectorInputPort("ball_state", 13)
+        require_fields(state_view, ("x", "y", "z", "vx", "vy", "vz"), "HitMonitor")
+        self._view = state_view
+        self.ball_state_port = self.DeclareVectorInputPort("ball_state", len(state_view.get_fields()))
         initial = HitState(np.full(_N, np.nan))
         initial.status, initial.hits = Juggle.JUGGLING, 0
         self._state = self.DeclareDiscreteState(initial[:])
@@ -69,8 +75,8 @@ class HitMonitor(LeafSystem):
         s = HitState(vector.CopyToVector())
         if s.status != Juggle.JUGGLING:
             return EventStatus.ReachedTermination(self, "the ball has left the paddle")
-        ball = self.ball_state_port.Eval(context)
-        t, (x, y, z), (vx, vy, vz) = context.get_time(), ball[4:7], ball[10:13]
+        ball = self._view(self.ball_state_port.Eval(context))
+        t, x, y, z, vx, vy, vz = context.get_time(), ball.x, ball.y, ball.z, ball.vx, ball.vy, ball.vz
         first_since_hit = np.isnan(s.t_cross) or (np.isfinite(s.t_hit) and s.t_cross < s.t_hit)
         if np.isfinite(s.vz_prev) and s.vz_prev < 0 <= vz and z < self.z_plane + self.zone:
             if first_since_hit:  # the bounce came between frames: from the last one before it

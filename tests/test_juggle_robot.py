@@ -6,6 +6,7 @@ parameter of a bounce law: measured here from drops, against the issue's prototy
 
 import numpy as np
 import pytest
+from pydrake.common.containers import namedview
 from pydrake.geometry import AddContactMaterial, Box, ProximityProperties, RoleAssign
 from pydrake.math import RigidTransform
 from pydrake.multibody.plant import AddMultibodyPlant, CoulombFriction, MultibodyPlantConfig
@@ -25,6 +26,9 @@ from systems.ball_camera import BallCamera
 from systems.hit_monitor import HitMonitor, HitState, Juggle
 
 G = 9.81
+# A free body's state names, as body_state_view gives them for the ball.
+BALL_STATE = namedview("BallState", ["qw", "qx", "qy", "qz", "x", "y", "z", "wx", "wy", "wz",
+                                     "vx", "vy", "vz"])
 
 
 def test_the_models_parse_strictly_with_the_issues_numbers():
@@ -124,6 +128,8 @@ def _drop_on_the_robot(height: float, dissipation: float):
     simulator.Initialize()
     simulator.AdvanceTo(np.sqrt(2 * height / G) + 0.05)
     e = _restitution(juggle.plant, pc, juggle.ball_body, juggle.z_plane, height)
+    # The camera and the monitor read the ball by the plant's own state names.
+    assert juggle.camera._view.get_fields() == BALL_STATE.get_fields()
     return e, juggle.monitor.read(juggle.monitor.GetMyContextFromRoot(context))
 
 
@@ -140,7 +146,7 @@ def test_on_the_servoed_paddle_the_ball_meets_a_free_3_kg_mass():
 
 
 def test_the_camera_adds_its_noise_to_the_true_position():
-    camera = BallCamera(sigma=0.01, period=1 / 60)
+    camera = BallCamera(sigma=0.01, state_view=BALL_STATE, period=1 / 60)
     context = camera.CreateDefaultContext()
     ball = np.zeros(13)
     ball[4:7] = [0.1, -0.2, 1.3]
@@ -154,7 +160,7 @@ def test_the_camera_adds_its_noise_to_the_true_position():
 
 
 def test_the_monitor_counts_a_bounce_finds_the_crossing_and_ends_when_the_ball_has_left():
-    monitor = HitMonitor(z_plane=1.0, reach=0.1, period=0.01)
+    monitor = HitMonitor(z_plane=1.0, reach=0.1, state_view=BALL_STATE, period=0.01)
     context = monitor.CreateDefaultContext()
     frames = [(0.00, 1.05, -1.0, 0.0), (0.01, 1.01, -1.2, 0.0),  # coming down
               (0.02, 1.02, 2.0, 0.1),  # moving up near the paddle: a hit
