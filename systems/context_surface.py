@@ -6,11 +6,15 @@ For a contextual task p = S(c; s) (every attempt starts from another measured st
 structural model Ŝ(c; s) misses by r = p − Ŝ(c; s). ``ContextSurfaceLearner`` ("surface")
 fits r ≈ W φ(s, c), φ the monomials up to ``degree`` of z = (s − s₀, c − c₀) (s₀, c₀: the
 first hit's), by ridge least squares over every hit so far (the ridge: a Gaussian prior of
-standard deviation ``prior_std`` on each coefficient against readings of noise ``sigma``, so
-one hit moves only the intercept, as a fixed-model step does). The next command solves the
-corrected model Ŝ(c; s) + W φ(s, c) = p_d for the incoming s by the fixed-point iteration
-c ← Ŝ⁻¹(p_d − W φ(s, c)) from the last command. Degree 1 (the default) is an affine surface in
-the 9 numbers (s, c); degree 2 adds their products (55 coefficients per component of p).
+standard deviation ``intercept_std`` on the intercepts and ``slope_std`` on every other
+coefficient, against readings of noise ``sigma``; while the hits are fewer than the
+coefficients, the prior keeps the surface near a constant, so the first steps are close to
+fixed-model steps). The next command solves the corrected model Ŝ(c; s) + W φ(s, c) = p_d for
+the incoming s by the fixed-point iteration c ← Ŝ⁻¹(p_d − W φ(s, c)) from the last command;
+where that fails (an aim Ŝ cannot reach, or no convergence) the command corrects by the
+surface's value at the last command alone, and then by the mean residual (rule "fallback").
+Degree 1 (the default) is an affine surface in the 9 numbers (s, c); degree 2 adds their
+products (55 coefficients per component of p).
 
 The learner API is ``systems.learning``'s, with ``observe_context(s)`` (the session passes
 each attempt's context before asking for its command).
@@ -23,7 +27,7 @@ from typing import Any, Optional
 
 import numpy as np
 
-ITERATIONS = 8
+ITERATIONS = 30
 
 
 class ContextSurfaceLearner:
@@ -32,14 +36,15 @@ class ContextSurfaceLearner:
     name = "context surface (1989)"
 
     def __init__(self, model: Any, p_d: Any, *, degree: int = 1, sigma: float = 0.003,
-                 prior_std: float = 1.0) -> None:
+                 intercept_std: float = 0.3, slope_std: float = 0.05) -> None:
         if degree not in (1, 2):
             raise ValueError(f"degree must be 1 or 2, got {degree!r}")
-        if not sigma > 0 or not prior_std > 0:
-            raise ValueError("sigma and prior_std must be positive")
+        if not (sigma > 0 and intercept_std > 0 and slope_std > 0):
+            raise ValueError("sigma, intercept_std and slope_std must be positive")
+        self.intercept_std, self.slope_std = float(intercept_std), float(slope_std)
         self.model, self.p_d = model, np.asarray(p_d, dtype=float).reshape(-1)
         self.m = self.p_d.size
-        self.degree, self.sigma, self.prior_std = degree, float(sigma), float(prior_std)
+        self.degree, self.sigma = degree, float(sigma)
         self._s: Optional[np.ndarray] = None
         self._origin: Optional[np.ndarray] = None
         self._rows: list[np.ndarray] = []
@@ -66,11 +71,29 @@ class ContextSurfaceLearner:
             return np.zeros(self.m)
         return self._W @ self.features(s, c)
 
+    def _solve(self, c: np.ndarray) -> np.ndarray:
+        s = self._s
+        for _ in range(ITERATIONS):
+            c_next = np.asarray(self.model.S_hat_inv(self.p_d - self._correction(s, c)), dtype=float)
+            done = np.max(np.abs(c_next - c)) < 1e-6
+            c = c_next
+            if done:
+                return c
+        raise ValueError("the corrected model's fixed point did not converge")
+
     def _propose(self, c_start: np.ndarray) -> np.ndarray:
         s = self._s
         c = c_start
-        for _ in range(ITERATIONS if self._W is not None else 0):
-            c = np.asarray(self.model.S_hat_inv(self.p_d - self._correction(s, c)), dtype=float)
+        if self._W is not None:
+            try:
+                c = self._solve(c_start)
+            except ValueError:
+                self.last_rule = "fallback"
+                try:
+                    c = np.asarray(self.model.S_hat_inv(self.p_d - self._correction(s, c_start)), dtype=float)
+                except ValueError:
+                    mean = np.mean(self._residuals, axis=0)
+                    c = np.asarray(self.model.S_hat_inv(self.p_d - mean), dtype=float)
         self.delta = -self._correction(s, c)
         self._proposed = (c.copy(), None if s is None else s.copy())
         return c.copy()
@@ -87,8 +110,6 @@ class ContextSurfaceLearner:
         start = self._last_c
         if start is None:
             start = np.asarray(self.model.S_hat_inv(self.p_d), dtype=float)
-        if self._W is not None:
-            start = np.asarray(self.model.S_hat_inv(self.p_d - self._correction(self._s, start)), dtype=float)
         return self._propose(start)
 
     def observe(self, c: Any, e: Any) -> None:
@@ -111,7 +132,9 @@ class ContextSurfaceLearner:
         self._rows.append(self.features(s, c))
         self._residuals.append(residual)
         Phi, R = np.array(self._rows), np.array(self._residuals)
-        ridge = (self.sigma / self.prior_std) ** 2
-        self._W = np.linalg.solve(Phi.T @ Phi + ridge * np.eye(Phi.shape[1]), Phi.T @ R).T
+        prior = np.full(Phi.shape[1], self.slope_std)
+        prior[0] = self.intercept_std
+        ridge = np.diag((self.sigma / prior) ** 2)
+        self._W = np.linalg.solve(Phi.T @ Phi + ridge, Phi.T @ R).T
         self._last_c = c.copy()
         self._proposed = None
