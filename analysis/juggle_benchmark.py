@@ -24,7 +24,7 @@ GOAL_S = 20.0  # the issue's goal for 200 hits [s]
 def measure(*, hits: int, method: str) -> dict:
     task = JuggleTask()
     advance = [0.0]
-    original = task.simulator.AdvanceTo
+    original = task._advance  # the one caller of Simulator.AdvanceTo in a juggle
 
     def timed(t):
         t0 = time.perf_counter()
@@ -33,7 +33,7 @@ def measure(*, hits: int, method: str) -> dict:
         finally:
             advance[0] += time.perf_counter() - t0
 
-    task.simulator.AdvanceTo = timed
+    task._advance = timed
     t0 = time.perf_counter()
     session = learn(task, juggle_learner(task, method), max_throws=hits, seed=0, stop_rule="never",
                     divergence_window=0)

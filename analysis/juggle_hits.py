@@ -5,7 +5,7 @@ apex error and landing point hit by hit.
     python -m analysis.juggle_hits [--out docs/figures] [--seeds 20] [--hits 200] [--quick]
 
 Writes OUT/juggle_hits.png, OUT/juggle_hits.json (every plotted number) and
-OUT/juggle_hits.hits.jsonl (every hit as it lands). A juggle is ``learn(task, METHOD,
+OUT/juggle_hits.hits.jsonl.gz (every hit as it lands). A juggle is ``learn(task, METHOD,
 stop_rule="never", divergence_window=0)``: it runs its budget or until the ball leaves.
 "The true error" of hit n is the monitor's: the apex the ball truly reached above the impact
 plane against p_d, and where it truly came down (read at the next hit) from the paddle's centre.
@@ -109,7 +109,10 @@ def plot(data: dict, path: pathlib.Path) -> None:
     ax.set_yscale("log")
     ax.set_ylabel("consecutive hits (budget %d)" % data["hits_budget"])
     ax.set_title("hits before the ball leaves the paddle")
-    best = max(methods, key=lambda m: data["summary"][m]["median_hits"])
+    # The best learner: the most hits, then the smallest landing error.
+    learners = [m for m in methods if m != "none"] or methods
+    best = max(learners, key=lambda m: (data["summary"][m]["median_hits"],
+                                        -(data["summary"][m]["median_landing_rms_after_m"] or np.inf)))
     for m, colour in (("none", "tab:red"), (best, "tab:blue")):
         for r in [r for r in data["runs"] if r["method"] == m][:5]:
             apex = [np.nan if a is None else a * 100 for a in r["apex_true_error"]]
@@ -154,7 +157,7 @@ def _main(argv) -> int:
         p.error("the seeds would pass 2^32 - 1")
     load_juggle_scenario(args.scenario)  # a bad scenario is refused before any juggle
     out = check_output_folder(args.out, "--out")
-    with ThrowLog(out / f"{NAME}.hits.jsonl", replace=True) as log:
+    with ThrowLog(out / f"{NAME}.hits.jsonl.gz", replace=True) as log:
         data = measure(args, log)
     with writing(out / f"{NAME}.json", out / f"{NAME}.png") as (json_temp, png_temp):
         json_temp.write_text(json.dumps(data, allow_nan=False, indent=1), encoding="utf-8")

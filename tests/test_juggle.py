@@ -3,6 +3,7 @@ out of reach, and the program's output and refusals."""
 
 from __future__ import annotations
 
+import gzip
 import json
 
 import numpy as np
@@ -141,7 +142,7 @@ def test_the_hits_study_writes_its_figure_json_and_log(tmp_path, capsys):
     assert all(r["consecutive_hits"] == 4 for r in data["runs"])
     # The true errors pair each hit's apex with where its ball came down, read at the next hit.
     assert len(data["runs"][0]["apex_true_error"]) == 4 and data["runs"][0]["landing_true"][3] is None
-    lines = (tmp_path / "juggle_hits.hits.jsonl").read_text().splitlines()
+    lines = gzip.decompress((tmp_path / "juggle_hits.hits.jsonl.gz").read_bytes()).decode().splitlines()
     assert len(lines) == 8 and (tmp_path / "juggle_hits.png").stat().st_size > 0
     assert juggle_hits.main(["--out", str(tmp_path), "--methods", "modular"]) == 2
     assert "unknown modular" in capsys.readouterr().err
