@@ -125,7 +125,8 @@ def measure(args, scenario: Scenario, log: ThrowLog) -> dict:
         s = case_scenario(scenario, changes, args.target_lateral_m, args.camera_noise_cm / 100)
         task = ThrowTask(s, log=log)
         c0 = task.model.S_hat_inv(task.p_d)
-        sessions = {m: learn(task, m, max_throws=budget, tolerance=TOLERANCE, seed=args.seed)
+        sessions = {m: learn(task, m, max_throws=budget, tolerance=TOLERANCE, seed=args.seed,
+                             stop_rule="first", stall_window=0)
                     for m in METHODS}
         refined = sessions["refined"].result
         c_star = refined.history[-1].c if refined.converged else c0
@@ -155,8 +156,8 @@ def measure(args, scenario: Scenario, log: ThrowLog) -> dict:
                           throws_to_success={m: [] for m in METHODS})
         for seed in seed_study["seeds"]:
             for m in METHODS:
-                k = learn(task, m, max_throws=budget, tolerance=TOLERANCE,
-                          seed=seed).throws_to_success
+                k = learn(task, m, max_throws=budget, tolerance=TOLERANCE, seed=seed,
+                          stop_rule="first", stall_window=0).throws_to_success
                 seed_study["throws_to_success"][m].append(k)
         seed_study["median"] = {
             m: float(np.median([budget + 1 if k is None else k for k in v]))

@@ -39,7 +39,8 @@ def measure(args, scenario: Scenario, log: ThrowLog) -> dict:
     """A fixed- and a refined-model session on one task, from the same seeds."""
     budget = args.throws or (QUICK_THROWS if args.quick else THROWS)
     task = ThrowTask(scenario, log=log)
-    sessions = {m: learn(task, m, max_throws=budget, tolerance=TOLERANCE, seed=args.seed)
+    sessions = {m: learn(task, m, max_throws=budget, tolerance=TOLERANCE, seed=args.seed,
+                         stop_rule="first", stall_window=0)
                 for m in ("fixed", "refined")}
     return dict(
         figure="memo Fig. 5: learning performance", **provenance(args, scenario),

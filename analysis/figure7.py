@@ -41,7 +41,8 @@ def measure(args, scenario: Scenario, log: ThrowLog) -> dict:
     budget = args.throws or (QUICK_THROWS if args.quick else THROWS)
     task = ThrowTask(scenario, log=log)
     conv = predict(task)
-    session = learn(task, "fixed", max_throws=budget, tolerance=TOLERANCE, seed=args.seed)
+    session = learn(task, "fixed", max_throws=budget, tolerance=TOLERANCE, seed=args.seed,
+                    stop_rule="first", stall_window=0)
     if not session.throws:
         raise ValueError(f"the session made no throw ({session.result.stop_reason}: "
                          f"{session.result.message})")

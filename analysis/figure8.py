@@ -60,7 +60,8 @@ def measure(args, scenario: Scenario, log: ThrowLog) -> dict:
     """A fixed-model session, then its final throw again, read from the throw's loggers."""
     budget = args.throws or (QUICK_THROWS if args.quick else THROWS)
     task = ThrowTask(scenario, log=log)
-    session = learn(task, "fixed", max_throws=budget, tolerance=TOLERANCE, seed=args.seed)
+    session = learn(task, "fixed", max_throws=budget, tolerance=TOLERANCE, seed=args.seed,
+                    stop_rule="first", stall_window=0)
     if not session.throws:
         raise ValueError(f"the session made no throw ({session.result.stop_reason}: "
                          f"{session.result.message})")

@@ -99,7 +99,8 @@ def _member_session(task: ThrowTask, job: tuple) -> dict:
         learner = FixedModelLearner(task.model, p_d, delta_0=delta_0)
     else:
         learner = FixedModelLearner(task.model, p_d)
-    session = learn(task, learner, max_throws=max_throws, tolerance=SESSION_TOLERANCE, seed=seed)
+    session = learn(task, learner, max_throws=max_throws, tolerance=SESSION_TOLERANCE, seed=seed,
+                    stop_rule="first", stall_window=0)
     rate = observed_rate(session.errors, floor=RATE_FLOOR)
     return dict(
         ratio_target=ratio, link_length_m=s.model.link_length, J_hat_cm_per_ms=J_hat * 0.1,

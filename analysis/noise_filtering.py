@@ -130,7 +130,7 @@ def _sessions_of_seed(task: ThrowTask, job: tuple) -> dict:
         def make(method=method, options=options):
             return make_learner(task, method, tolerance=TOLERANCE, **options)
         session = learn(shared, make(), max_throws=budget, tolerance=0.0, seed=seed,
-                        divergence_window=0)
+                        divergence_window=0, stop_rule="first", stall_window=0)
         true_e = [None if t.hit_height_true is None else t.hit_height_true - t.target_height
                   for t in session.throws]
         declared = {}
@@ -181,7 +181,7 @@ def linear_mc(sigma: float, gain: float, J: float, J_hat: float, e0: float, budg
             true.append(t)
             return np.array([t + sigma * rng.standard_normal()])
         run_session(S, GainLearner(model, [0.0], gain=gain), tolerance=-1.0, max_throws=budget,
-                    divergence_window=0)
+                    divergence_window=0, stop_rule="first", stall_window=0)
         squares += [t * t for t in true[first - 1:]]
     return finite_or_none(math.sqrt(float(np.mean(squares)))) if squares else None
 

@@ -112,7 +112,7 @@ def _sessions_of_seed(task: ThrowTask, job: tuple) -> tuple[dict, int]:
     rows = {}
     for key, (method, options, *_) in LEARNERS.items():
         session = learn(shared, method, max_throws=budget, tolerance=TOLERANCE, seed=seed,
-                        **options)
+                        stop_rule="first", stall_window=0, **options)
         final = session.throws[-1] if session.throws else None
         e_final = None if final is None else final.error
         true_e = (None if final is None or final.hit_height_true is None

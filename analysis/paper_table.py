@@ -105,7 +105,8 @@ def measure(scenario: Scenario, *, seed: int = 0, budget: Budget = FULL,
     notes: dict = {}
     budget_text = f"not within {tolerance * 100:g} cm in {budget.max_throws} throws"
 
-    fixed = learn(task, "fixed", max_throws=budget.max_throws, tolerance=tolerance, seed=seed)
+    fixed = learn(task, "fixed", max_throws=budget.max_throws, tolerance=tolerance, seed=seed,
+                  stop_rule="first", stall_window=0)
     history, throws = fixed.result.history, fixed.throws
     for i, (c_key, e_key) in enumerate([("first_command", "first_error"),
                                         ("second_command", "second_error")]):
@@ -132,7 +133,7 @@ def measure(scenario: Scenario, *, seed: int = 0, budget: Budget = FULL,
         notes["throws_fixed"] = f"{budget_text} ({fixed.result.stop_reason})"
 
     refined = learn(task, "refined", max_throws=budget.max_throws, tolerance=tolerance,
-                    seed=seed)
+                    seed=seed, stop_rule="first", stall_window=0)
     values["throws_refined"] = refined.throws_to_success
     if refined.throws_to_success is None:
         notes["throws_refined"] = f"{budget_text} ({refined.result.stop_reason})"

@@ -127,7 +127,7 @@ def _chain(task: ThrowTask, job: tuple) -> dict:
 
     learner = make_learner(task, method)
     start = learn(task, learner, max_throws=start_throws, tolerance=0.0, seed=seed,
-                  divergence_window=0)
+                  divergence_window=0, stop_rule="first", stall_window=0)
     out = dict(learner=key, k=k, start=_record(start, task.scenario.target.height, seed),
                carried=[], cold=[])
     for j, (plate_x, height) in enumerate(targets, start=1):
@@ -137,7 +137,8 @@ def _chain(task: ThrowTask, job: tuple) -> dict:
             learner = learner.carry_to(t.model, t.p_d)
             for mode, start in (("carried", learner), ("cold", make_learner(t, method))):
                 session = learn(t, start, max_throws=target_throws, tolerance=0.0,
-                                seed=seed_j, divergence_window=0)
+                                seed=seed_j, divergence_window=0, stop_rule="first",
+                                stall_window=0)
                 out[mode].append(_record(session, height, seed_j))
         finally:
             t.log = None

@@ -112,7 +112,7 @@ def _sessions_of_seed(task: ThrowTask, job: tuple) -> dict:
     for key, method, options in specs:
         learner = make_learner(task, method, **options)
         session = learn(shared, learner, max_throws=budget, tolerance=0.0, seed=seed,
-                        divergence_window=0)
+                        divergence_window=0, stop_rule="first", stall_window=0)
         throws = session.throws
         true_e = [None if t.hit_height_true is None else t.hit_height_true - t.target_height
                   for t in throws]

@@ -47,7 +47,7 @@ from typing import Any, Callable, Optional, Sequence
 
 from pydrake.common.yaml import yaml_dump_typed
 
-from diagrams.learn import TOLERANCE, Session, check_seeds, learn
+from diagrams.learn import DEFAULT_THROWS, TOLERANCE, Session, check_seeds, learn
 from diagrams.results import ThrowResult
 from diagrams.scenario import Scenario, load_scenario
 from diagrams.task import ThrowTask
@@ -335,13 +335,15 @@ def throw_many(scenario: Scenario, commands: Sequence[float], seeds: Sequence[in
 
 @dataclasses.dataclass(frozen=True)
 class LearnJob:
-    """One learning session of ``diagrams.learn.learn``: throw n uses seed seed + n."""
+    """One learning session of ``diagrams.learn.learn`` with its defaults (``options`` may also
+    hold learn()'s ``stop_rule``, ``stall_window``, ``divergence_window``): throw n uses seed
+    seed + n."""
 
-    method: str  # "fixed" or "refined"
+    method: str  # a name of diagrams.learn.METHODS
     seed: int = 0
-    max_throws: int = 12
+    max_throws: int = DEFAULT_THROWS
     tolerance: float = TOLERANCE
-    options: dict = dataclasses.field(default_factory=dict)  # the learner's options
+    options: dict = dataclasses.field(default_factory=dict)  # the learner's (and learn()'s) options
 
     def check(self) -> None:
         check_seeds(self.seed, self.max_throws)

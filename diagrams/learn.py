@@ -12,8 +12,11 @@ import numpy as np
 
 from systems.filtering import GainLearner, KalmanLearner, StochasticLearner
 from systems.learning import (
+    DEFAULT_STALL_WINDOW,
+    DEFAULT_STOP_RULE,
     STOP_RULES,
     FixedModelLearner,
+    Learner,
     RefinedModelLearner,
     SessionResult,
     Task,
@@ -28,6 +31,11 @@ METHODS = {"fixed": FixedModelLearner, "refined": RefinedModelLearner,
            "fixed_gain": GainLearner, "stochastic": StochasticLearner, "kalman": KalmanLearner,
            "local": LocalModelLearner, "modular": ModularLearner}
 TOLERANCE = 0.02  # the memo's success: within ±2 cm, half its 4 cm noise range [m]
+DEFAULT_THROWS = 12  # a session's budget, learn()'s and the program's
+# learn()'s other defaults, shared with the program (diagrams.throw reads them): the stall
+# window DEFAULT_STALL_WINDOW (3) and the stop rule DEFAULT_STOP_RULE ("filtered" at the task's
+# σ), both systems.learning's. The memo's figures and table ask for its "first" rule by name.
+MEMO_STOP_RULE = "first"  # the memo's rule: the first reading within tolerance
 MAX_SEED = 2**32 - 1  # the largest camera seed (Drake's RandomGenerator takes 32 bits)
 
 
@@ -59,7 +67,7 @@ def check_seeds(seed: int, max_throws: int) -> None:
 
 
 def make_learner(task: Task, method: str, *, tolerance: float = TOLERANCE,
-                 **options):
+                 **options) -> Learner:
     """The learner ``METHODS[method]`` on the task's model and p_d, with ``options``; the
     stochastic learner's ``tolerance`` (where its gain starts to fall) defaults to the given
     one, the Kalman and local learners' ``sigma`` to the task's measurement noise."""
@@ -72,26 +80,30 @@ def make_learner(task: Task, method: str, *, tolerance: float = TOLERANCE,
     return METHODS[method](task.model, np.asarray(task.p_d, dtype=float), **options)
 
 
-def learn(task: Task, method, *, max_throws: int = 12, tolerance: float = TOLERANCE,
+def learn(task: Task, method, *, max_throws: int = DEFAULT_THROWS, tolerance: float = TOLERANCE,
           seed: int = 0,
           on_throw: Optional[Callable[[ThrowRecord, object], None]] = None,
-          throws: Optional[list] = None, stop_rule="first", stall_window: int = 0,
+          throws: Optional[list] = None, stop_rule=DEFAULT_STOP_RULE,
+          stall_window: int = DEFAULT_STALL_WINDOW,
           divergence_window: int = 3, **learner_options) -> Session:
     """Runs a learner on the task's S(c): ``task.begin(seed=seed)`` gives the first context,
     and attempt n is ``task.attempt(c, seed=seed + n)`` (for the throw, the camera's seed).
 
     ``method`` is one of METHODS -- "fixed", "refined", or the filtering learners of
     systems/filtering.py "fixed_gain", "stochastic" (its ``tolerance`` defaults to the
-    session's) and "kalman" (its ``sigma`` defaults to the scenario's camera noise), and
+    session's) and "kalman" (its ``sigma`` defaults to the task's measurement noise), and
     "local", systems/local_model.py's Ŝ plus an RLS-fitted correction (its ``sigma`` too), and
     "modular", systems/modular.py's modules learned from the encoders and the camera -- built
-    from the task's model with ``learner_options``, or a learner object of one's own.
-    ``stop_rule`` (a systems.learning.StopRule or one of STOP_RULES; "filtered" assumes the
-    scenario's camera noise), ``stall_window`` (the "not_converging" rule, 0: off) and
-    ``divergence_window`` (the "diverged" rule, 0: off) go to run_session.
-    A learner with ``observe_release(c, angle, rate)`` gets each throw's release as the
-    arm's encoders saw it (link angle [rad] and rate θ̇ [rad/s], None if it never
-    released), misses included, before the session sees the outcome.
+    from the task's model with ``learner_options``, or a learner object of one's own (a
+    ``systems.learning.Learner``).
+    The defaults are honest at the task's noise: ``stop_rule`` (a systems.learning.StopRule
+    or one of STOP_RULES; a kind named gets the task's σ) is "filtered", which declares
+    success only when the readings near the last command put the miss within tolerance by
+    1.645 σ/√k (at σ = 0 it is "first"; the memo's figures ask for MEMO_STOP_RULE, "first");
+    ``stall_window`` (the "not_converging" rule, 0: off) is 3, so a session that oscillates
+    stops within 8 throws; ``divergence_window`` (the "diverged" rule, 0: off) is 3. All go
+    to run_session, which gives a learner with ``observe_attempt(c, result)`` each attempt's
+    full result (the modular learner reads a throw's release from it), misses included.
     ``on_throw(record, result)`` is called as each throw lands. ``throws`` may be a list the
     caller owns, so the throws made so far survive a KeyboardInterrupt.
     """
@@ -102,18 +114,14 @@ def learn(task: Task, method, *, max_throws: int = 12, tolerance: float = TOLERA
         learner, method = method, getattr(method, "name", type(method).__name__)
     throws = [] if throws is None else throws
 
-    observe_release = getattr(learner, "observe_release", None)
-
     def S(c):
         result = task.attempt(c, seed=seed + len(throws))
         throws.append(result)
-        if observe_release is not None:  # the encoders' view of the release, hit or miss
-            observe_release(c, result.release_angle, result.release_rate)
         return result
 
     if isinstance(stop_rule, str) and stop_rule not in STOP_RULES:
         raise ValueError(f"unknown stop rule {stop_rule!r}; use one of {list(STOP_RULES)}")
-    rule = stop_rule_of(stop_rule, **({"sigma": task.sigma} if stop_rule == "filtered" else {}))
+    rule = stop_rule_of(stop_rule, sigma=task.sigma)
     context = task.begin(seed=seed)
     result = run_session(
         S, learner, tolerance=tolerance, max_throws=max_throws, stop_rule=rule, context=context,

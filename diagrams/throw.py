@@ -32,20 +32,28 @@ from diagrams.cli import (
 )
 from diagrams.cli import seed as seed_type  # not to shadow the local name `seed`
 from diagrams.diagram import write_graphviz
-from diagrams.learn import METHODS, TOLERANCE, check_seeds, learn
+from diagrams.learn import (
+    DEFAULT_STALL_WINDOW,
+    DEFAULT_THROWS,
+    MEMO_STOP_RULE,
+    METHODS,
+    TOLERANCE,
+    check_seeds,
+    learn,
+)
 from diagrams.replay import draw_throw, frame_scene, session_colour, session_table, throw_lines, with_overlay
 from diagrams.results import ThrowLog, ThrowResult
 from diagrams.scenario import RANGES, ScenarioError, load_scenario, validate
 from diagrams.task import COMMAND_RANGE, ThrowTask
 
 PROG = "python -m diagrams.throw"
-DEFAULT_THROWS = 12
 MAX_THROWS = 1000
 # Options that only a learning session uses (dest: the flag).
 LEARNING_OPTIONS = {"throws": "--throws", "tolerance_cm": "--tolerance-cm",
                     "max_step_ms": "--max-step-ms", "bracket": "--bracket",
                     "stall_window": "--stall-window"}
-DEFAULT_STALL_WINDOW = 3  # the 0.40 m model's oscillating session stops at its 8th throw
+# The budget and the stall window are the library's (diagrams.learn); the program's success
+# is the memo's: the first reading within tolerance.
 
 
 def _parse_args(argv):
@@ -230,7 +238,7 @@ def _learn(task: ThrowTask, args) -> int:
                            max_step=None if args.max_step_ms is None else args.max_step_ms * 1e-3)
         session = learn(task, args.learn, max_throws=args.throws, tolerance=tolerance,
                         seed=args.seed, on_throw=on_throw, stall_window=args.stall_window,
-                        **options)
+                        stop_rule=MEMO_STOP_RULE, **options)
         stop_reason, converged_at = session.result.stop_reason, session.result.converged_at
     except KeyboardInterrupt:
         interrupted, stop_reason = True, "interrupted"

@@ -52,13 +52,13 @@ class ThrowModel:
         xr, zr = self.release_point
         return self.plate_x - xr, zr, self.flight_angle
 
-    def _speed_factor(self) -> float:
+    def speed_factor(self) -> float:
         """k such that the release speed is v = L·k / c."""
         sweep = np.radians(abs(self.end_angle_deg - self.start_angle_deg))
         return QUINTIC_PEAK_VELOCITY * sweep
 
     def release_speed(self, c: float) -> float:
-        return self.link_length * self._speed_factor() / c
+        return self.link_length * self.speed_factor() / c
 
     # -- Ŝ, Ŝ⁻¹, Ĵ --------------------------------------------------------------
     @staticmethod
@@ -85,11 +85,11 @@ class ThrowModel:
                 f"the model cannot reach a height of {p} m at {self.plate_x} m: a "
                 f"{np.degrees(a):.0f}° throw cannot hit above {zr + X * np.tan(a):.3f} m")
         v = np.sqrt(self.gravity * X**2 / (2 * np.cos(a) ** 2 * rise))
-        return self.link_length * self._speed_factor() / v
+        return self.link_length * self.speed_factor() / v
 
     def J_hat(self, c: np.ndarray) -> np.ndarray:
         """Model Jacobian dp/dc at c, analytic (1×1)."""
         c = self._command(c)
         X, _, a = self._flight()
-        Lk = self.link_length * self._speed_factor()
+        Lk = self.link_length * self.speed_factor()
         return np.atleast_2d(-self.gravity * X**2 * c / (np.cos(a) ** 2 * Lk**2))

@@ -95,7 +95,7 @@ class ThrowModel2D:
         a, g = plane.flight_angle, plane.gravity
         D = self.distance(psi)
         v = plane.release_speed(duration)
-        Lk = plane.link_length * plane._speed_factor()
+        Lk = plane.link_length * plane.speed_factor()
         dh_dc = -g * D**2 * duration / (np.cos(a) ** 2 * Lk**2)
         dh_dD = np.tan(a) - g * D / (v**2 * np.cos(a) ** 2)
         dD_dpsi = self.plate_x * np.sin(psi) / np.cos(psi) ** 2

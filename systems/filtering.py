@@ -52,7 +52,7 @@ from typing import Any, Optional
 
 import numpy as np
 
-from systems.learning import FixedModelLearner, TaskModel, _check_finite, _vec
+from systems.learning import FixedModelLearner, TaskModel, as_vector, check_finite
 
 __all__ = ["GainLearner", "StochasticLearner", "KalmanLearner", "steady_state_rms",
            "gain_eigenvalue"]
@@ -88,10 +88,10 @@ class GainLearner(FixedModelLearner):
         return self.gain
 
     def observe(self, c: Any, e: Any) -> None:
-        c, e = _vec(c), _vec(e)
-        _check_finite(c, e)
+        c, e = as_vector(c), as_vector(e)
+        check_finite(c, e)
         if self._proposed is None or not np.array_equal(c, self._proposed):
-            self._delta = _vec(self.model.S_hat(c)) - self.p_d
+            self._delta = as_vector(self.model.S_hat(c)) - self.p_d
         self.last_gain = self._gain_for(e)
         self._delta = self._delta - self.last_gain * e
         self._proposed = None
@@ -128,7 +128,7 @@ class KalmanLearner:
     def __init__(self, model: TaskModel, p_d: Any, *, sigma: float, process_std: float = 0.0,
                  gate: Optional[float] = 4.0, drift_gate: Optional[float] = 2.5) -> None:
         self.model = model
-        self.p_d = _vec(p_d)
+        self.p_d = as_vector(p_d)
         self.m = self.p_d.size
         if sigma < 0 or process_std < 0:
             raise ValueError("sigma and process_std must be non-negative")
@@ -145,12 +145,12 @@ class KalmanLearner:
     def first_command(self) -> np.ndarray:
         self.x, self.P, self.restarts, self._drift = None, None, 0, []
         self.last_rule = "model"
-        return _vec(self.model.S_hat_inv(self.p_d))
+        return as_vector(self.model.S_hat_inv(self.p_d))
 
     def observe(self, c: Any, e: Any) -> None:
-        c, e = _vec(c), _vec(e)
-        _check_finite(c, e)
-        z = _vec(self.model.S_hat_inv(_vec(self.model.S_hat(c)) - e))
+        c, e = as_vector(c), as_vector(e)
+        check_finite(c, e)
+        z = as_vector(self.model.S_hat_inv(as_vector(self.model.S_hat(c)) - e))
         H = np.linalg.inv(np.atleast_2d(self.model.J_hat(c)))
         R = self.sigma ** 2 * (H @ H.T)
         if self.P is None:
@@ -184,7 +184,7 @@ class KalmanLearner:
 
     def miss_estimate(self, c: Any) -> tuple[np.ndarray, np.ndarray]:
         """The predicted true miss at c, Ĵ(c - ĉ*), and its standard deviation."""
-        c = _vec(c)
+        c = as_vector(c)
         J = np.atleast_2d(self.model.J_hat(c))
         if self.x is None:
             return np.full(self.m, np.inf), np.full(self.m, np.inf)

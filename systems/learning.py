@@ -12,9 +12,10 @@ J and J_hat are m×m. SI units throughout.
   m+1 measured attempts, c_{n+1} = c_n - ΔC ΔE⁻¹ e_n, with optional safeguards.
 * `run_session` -- throws until a stop rule fires, keeping a history.
 * `StopRule` -- when a session declares success, from the camera's readings only:
-  "first" (the first reading within tolerance, the default), "consecutive" (k readings in a
+  "first" (the first reading within tolerance: the memo's), "consecutive" (k readings in a
   row within tolerance) or "filtered" (a filtered estimate of the miss at the last command,
-  widened by z times its standard deviation, within tolerance).
+  widened by z times its standard deviation, within tolerance: the default,
+  `DEFAULT_STOP_RULE`, at the noise σ the caller gives; σ = 0 makes it "first").
 
 Honest stopping. The robot sees only the camera, so every stop rule here is a function of
 the readings (and of the learner's own state, itself built from readings); none looks at
@@ -31,7 +32,8 @@ one before the last ``stall_window`` readings by the factor ``stall_factor`` and
 them exceed ``stall_floor`` tolerances -- an oscillation bounded by S's curvature, or a
 stall, which the "diverged" rule (monotone growth) never sees.
 
-Learner API: ``first_command()`` gives c_0; ``observe(c, e)`` feeds one measured
+Learner API (the protocol `Learner`; its optional parts `AttemptObserver`, `ContextObserver`,
+`MissEstimator`, `CarriesTo`): ``first_command()`` gives c_0; ``observe(c, e)`` feeds one measured
 attempt (finite arrays only); ``next_command()`` proposes the next command (it may
 be called repeatedly without changing state; it raises ValueError when the model
 cannot reach the aim). After each proposal ``last_rule`` says which rule produced
@@ -44,20 +46,23 @@ from __future__ import annotations
 
 import copy
 import dataclasses
-from typing import Any, Callable, Optional, Protocol, Sequence
+from typing import Any, Callable, Optional, Protocol, Sequence, runtime_checkable
 
 import numpy as np
 
 __all__ = [
-    "Task", "TaskModel", "LinearModel", "ScalarModel", "Outcome", "as_outcome",
+    "Task", "TaskModel", "Learner", "AttemptObserver", "ContextObserver", "MissEstimator",
+    "CarriesTo", "as_vector", "check_finite", "condition_number",
+    "DEFAULT_STOP_RULE", "DEFAULT_STALL_WINDOW", "LinearModel", "ScalarModel", "Outcome", "as_outcome",
     "FixedModelLearner", "RefinedModelLearner", "ThrowRecord", "SessionResult",
     "run_session", "StopRule", "STOP_RULES", "stop_rule_of", "declares_success",
     "first_declared", "fixed_model_eigenvalues", "error_ratios", "error_norm",
 ]
 
 
-def _vec(x: Any) -> np.ndarray:
-    """A copy of x as a 1-D float array."""
+def as_vector(x: Any) -> np.ndarray:
+    """A copy of x (a number, a sequence or an array) as a 1-D float array: how every learner
+    and model here takes its c, p and e."""
     return np.array(x, dtype=float).reshape(-1)
 
 
@@ -112,6 +117,85 @@ class Task(Protocol):
         ...
 
 
+@runtime_checkable
+class Learner(Protocol):
+    """What every learner provides, and all that `run_session` and ``diagrams.learn.learn``
+    ask of one (the learners of this module, `systems.filtering`, `systems.local_model` and
+    `systems.modular` satisfy it; ``isinstance(x, Learner)`` checks that the names exist).
+
+    ``name`` is how sessions and logs name it; ``model`` the Ŝ it starts from (the session's
+    "bound" step after a first miss and the "filtered" stop rule use its Ŝ, Ŝ⁻¹ and Ĵ);
+    ``p_d`` the desired performance (length m). After each proposal ``last_rule`` names the
+    rule that made it ("model", "fixed", "secant", "bracket", "fallback", "kalman", ...),
+    ``last_clipped`` says whether a step limit shortened it, and ``delta`` is the fixed-model
+    correction Delta behind it (None when the command did not come from that rule).
+
+    The optional parts are protocols of their own, each a single method a learner may have:
+    `AttemptObserver` (``observe_attempt``), `ContextObserver` (``observe_context``),
+    `MissEstimator` (``miss_estimate``) and `CarriesTo` (``carry_to``).
+    """
+
+    name: str
+    model: TaskModel
+    p_d: np.ndarray
+    last_rule: str
+    last_clipped: bool
+    delta: Optional[np.ndarray]
+
+    def first_command(self) -> np.ndarray:
+        """c_0, the session's first command; restarts the learner's proposals."""
+        ...
+
+    def observe(self, c: Any, e: Any) -> None:
+        """One measured attempt: command c and its error e = p − p_d (finite arrays only;
+        ValueError otherwise)."""
+        ...
+
+    def next_command(self) -> np.ndarray:
+        """The next command from what was observed; calling it again without a new
+        observation gives the same command. ValueError when the model cannot reach the aim."""
+        ...
+
+
+@runtime_checkable
+class AttemptObserver(Protocol):
+    """A learner that reads more of an attempt than its error: `run_session` gives it each
+    attempt's full result (what S returned), measured or not, right after the attempt and
+    before the session judges it. The learner picks what it knows how to read (the modular
+    learner: a throw's release as the arm's encoders saw it) and ignores the rest, so the
+    session never knows the task's field names."""
+
+    def observe_attempt(self, c: np.ndarray, result: Any) -> None:
+        ...
+
+
+@runtime_checkable
+class ContextObserver(Protocol):
+    """A learner that uses the context (see `Task`): `run_session` gives it the current
+    context before each command is asked for."""
+
+    def observe_context(self, s: np.ndarray) -> None:
+        ...
+
+
+@runtime_checkable
+class MissEstimator(Protocol):
+    """A learner with its own estimate of the true miss at a command, ``(mean, std)`` arrays
+    of length m: the "filtered" stop rule with ``use_learner`` asks it."""
+
+    def miss_estimate(self, c: Any) -> tuple[np.ndarray, np.ndarray]:
+        ...
+
+
+@runtime_checkable
+class CarriesTo(Protocol):
+    """A learner that carries what it learned to a related task (another Ŝ, another p_d): a new
+    learner of the same kind (``analysis.transfer``)."""
+
+    def carry_to(self, model: TaskModel, p_d: Any) -> Learner:
+        ...
+
+
 @dataclasses.dataclass
 class LinearModel:
     """Ŝ(c) = J_hat c + b_hat (useful for tests and linear analysis)."""
@@ -121,13 +205,13 @@ class LinearModel:
 
     def __post_init__(self) -> None:
         self.J = np.atleast_2d(np.asarray(self.J, dtype=float))
-        self.b = _vec(self.b)
+        self.b = as_vector(self.b)
 
     def S_hat(self, c: np.ndarray) -> np.ndarray:
-        return self.J @ _vec(c) + self.b
+        return self.J @ as_vector(c) + self.b
 
     def S_hat_inv(self, p: np.ndarray) -> np.ndarray:
-        return np.linalg.solve(self.J, _vec(p) - self.b)
+        return np.linalg.solve(self.J, as_vector(p) - self.b)
 
     def J_hat(self, c: np.ndarray) -> np.ndarray:
         return self.J.copy()
@@ -142,13 +226,13 @@ class ScalarModel:
     df: Callable[[float], float]
 
     def S_hat(self, c: np.ndarray) -> np.ndarray:
-        return np.array([float(self.f(float(_vec(c)[0])))])
+        return np.array([float(self.f(float(as_vector(c)[0])))])
 
     def S_hat_inv(self, p: np.ndarray) -> np.ndarray:
-        return np.array([float(self.f_inv(float(_vec(p)[0])))])
+        return np.array([float(self.f_inv(float(as_vector(p)[0])))])
 
     def J_hat(self, c: np.ndarray) -> np.ndarray:
-        return np.array([[float(self.df(float(_vec(c)[0])))]])
+        return np.array([[float(self.df(float(as_vector(c)[0])))]])
 
 
 # ---------------------------------------------------------------------------
@@ -199,15 +283,15 @@ def as_outcome(result: Any) -> Outcome:
         p, status = result.p, str(result.status)
         bound = getattr(result, "p_limit", None)
         if bound is not None:
-            limit, sign = _vec(bound[0]), _vec(bound[1])
+            limit, sign = as_vector(bound[0]), as_vector(bound[1])
         context = getattr(result, "context", None)
-        context = None if context is None else _vec(context)
+        context = None if context is None else as_vector(context)
         final = bool(getattr(result, "final", False))
     else:
         p, status = result, "ok"
     if p is None:
         return Outcome(None, status, limit, sign, context, final)
-    p = _vec(p)
+    p = as_vector(p)
     if p.size == 0 or not np.all(np.isfinite(p)):
         return Outcome(None, "invalid_measurement" if status in ("ok", "hit") else status,
                        context=context, final=final)
@@ -217,7 +301,9 @@ def as_outcome(result: Any) -> Outcome:
 # ---------------------------------------------------------------------------
 # Learners
 # ---------------------------------------------------------------------------
-def _check_finite(c: np.ndarray, e: np.ndarray) -> None:
+def check_finite(c: np.ndarray, e: np.ndarray) -> None:
+    """ValueError unless the command c and the error e are all finite: what every learner's
+    ``observe`` checks first (a failed attempt is never observed)."""
     if not (np.all(np.isfinite(c)) and np.all(np.isfinite(e))):
         raise ValueError(f"learners only take finite data, got c={c}, e={e}")
 
@@ -239,10 +325,10 @@ class FixedModelLearner:
 
     def __init__(self, model: TaskModel, p_d: Any, *, delta_0: Any = None) -> None:
         self.model = model
-        self.p_d = _vec(p_d)
+        self.p_d = as_vector(p_d)
         self.m = self.p_d.size
         # The memo defines Delta_0 = 0; a non-zero Delta_0 starts from another aim.
-        self.delta_0 = np.zeros(self.m) if delta_0 is None else _vec(delta_0)
+        self.delta_0 = np.zeros(self.m) if delta_0 is None else as_vector(delta_0)
         if self.delta_0.shape != self.p_d.shape:
             raise ValueError(f"delta_0 must have the shape of p_d, {self.p_d.shape}")
         self._delta = self.delta_0.copy()
@@ -257,21 +343,21 @@ class FixedModelLearner:
 
     def first_command(self) -> np.ndarray:
         self._delta = self.delta_0.copy()
-        self._proposed = _vec(self.model.S_hat_inv(self.p_d + self._delta))
+        self._proposed = as_vector(self.model.S_hat_inv(self.p_d + self._delta))
         self.last_rule = "model"
         return self._proposed.copy()
 
     def observe(self, c: Any, e: Any) -> None:
-        c, e = _vec(c), _vec(e)
-        _check_finite(c, e)
+        c, e = as_vector(c), as_vector(e)
+        check_finite(c, e)
         if self._proposed is None or not np.array_equal(c, self._proposed):
-            self._delta = _vec(self.model.S_hat(c)) - self.p_d
+            self._delta = as_vector(self.model.S_hat(c)) - self.p_d
         self._delta = self._delta - e  # Eq. 8
         self._proposed = None
 
     def next_command(self) -> np.ndarray:
         if self._proposed is None:
-            self._proposed = _vec(self.model.S_hat_inv(self.p_d + self._delta))  # Eq. 9
+            self._proposed = as_vector(self.model.S_hat_inv(self.p_d + self._delta))  # Eq. 9
         self.last_rule = "fixed"
         return self._proposed.copy()
 
@@ -280,14 +366,16 @@ class FixedModelLearner:
         the correction Delta behind its next command becomes the new learner's Delta_0, so
         its first command is Ŝ'⁻¹(p_d' + Delta). A copy: subclasses keep their options."""
         new = copy.copy(self)
-        new.model, new.p_d = model, _vec(p_d)
+        new.model, new.p_d = model, as_vector(p_d)
         if new.p_d.shape != self.p_d.shape:
             raise ValueError(f"p_d must keep its shape {self.p_d.shape}")
         new.delta_0, new._delta, new._proposed = self.delta, self.delta, None
         return new
 
 
-def _condition(M: np.ndarray) -> float:
+def condition_number(M: np.ndarray) -> float:
+    """The 2-norm condition number of M (largest over smallest singular value); inf when M is
+    singular or not finite. The learners' guard before they trust a fitted slope."""
     s = np.linalg.svd(M, compute_uv=False)
     if not np.all(np.isfinite(s)) or s[-1] == 0.0:
         return float("inf")
@@ -325,7 +413,7 @@ class RefinedModelLearner:
     def __init__(self, model: TaskModel, p_d: Any, *, max_step: Optional[float] = None,
                  bracket: bool = False, max_condition: float = 1e8) -> None:
         self.model = model
-        self.p_d = _vec(p_d)
+        self.p_d = as_vector(p_d)
         self.m = self.p_d.size
         if bracket and self.m != 1:
             raise ValueError("bracket=True is only defined for scalar tasks (m = 1)")
@@ -360,8 +448,8 @@ class RefinedModelLearner:
         return self._fixed.first_command()
 
     def observe(self, c: Any, e: Any) -> None:
-        c, e = _vec(c), _vec(e)
-        _check_finite(c, e)
+        c, e = as_vector(c), as_vector(e)
+        check_finite(c, e)
         self._fixed.observe(c, e)
         self._cs.append(c)
         self._es.append(e)
@@ -403,7 +491,7 @@ class RefinedModelLearner:
             return np.array([cb - eb * (ca - cb) / (ea - eb)]), "bracket", False
         dC = np.column_stack([ci - c_n for ci in self._cs[-self.m - 1:-1]])  # Eq. 19
         dE = np.column_stack([ei - e_n for ei in self._es[-self.m - 1:-1]])  # Eq. 20
-        if max(_condition(dE), _condition(dC)) > self.max_condition:
+        if max(condition_number(dE), condition_number(dC)) > self.max_condition:
             self.fallbacks += 1
             step = -np.linalg.solve(np.atleast_2d(self.model.J_hat(c_n)), e_n)
             rule = "fallback"
@@ -473,6 +561,14 @@ class SessionResult:
 
 
 STOP_RULES = ("first", "consecutive", "filtered", "never")
+# The library's defaults (run_session's, and diagrams.learn.learn's, which gives "filtered" the
+# task's noise σ). "filtered" declares success only when the readings near the last command
+# put the miss within tolerance by 1.645 σ/√k; at σ = 0 it is "first". Measured on the default
+# scenario (σ = 1 cm), 20 seeds: "first" declared 3–5 false successes in 20 for fixed, refined
+# and local learning; see README ("Bad input"). A stall window of 3 stops the 0.40 m model's
+# oscillating fixed-model session (±7 cm) at its 8th throw, as the program does.
+DEFAULT_STOP_RULE = "filtered"
+DEFAULT_STALL_WINDOW = 3
 
 
 @dataclasses.dataclass(frozen=True)
@@ -509,9 +605,10 @@ class StopRule:
 
 
 def stop_rule_of(rule: Any, **defaults: Any) -> StopRule:
-    """A StopRule from a StopRule, a kind name (with ``defaults``, e.g. sigma) or None."""
+    """A StopRule from a StopRule (kept as it is), a kind name (with ``defaults``, e.g. sigma)
+    or None (`DEFAULT_STOP_RULE` with ``defaults``)."""
     if rule is None:
-        return StopRule()
+        return StopRule(DEFAULT_STOP_RULE, **defaults)
     if isinstance(rule, StopRule):
         return rule
     if isinstance(rule, str):
@@ -530,8 +627,8 @@ def declares_success(rule: StopRule, history: Sequence[ThrowRecord], tolerance: 
     if rule.kind == "never" or not history or history[-1].e is None:
         return False
     last = history[-1]
-    if rule.kind == "first":
-        return last.error_norm <= tolerance
+    if rule.kind == "first" or (rule.kind == "filtered" and rule.sigma == 0 and not rule.use_learner):
+        return last.error_norm <= tolerance  # σ = 0: a reading is exact, "filtered" is "first"
     if rule.kind == "consecutive":
         tail = history[-rule.count:]
         return (len(tail) == rule.count
@@ -540,9 +637,9 @@ def declares_success(rule: StopRule, history: Sequence[ThrowRecord], tolerance: 
     estimate = getattr(learner, "miss_estimate", None) if rule.use_learner else None
     if estimate is not None:
         mean, std = estimate(last.c)
-        mean, std = _vec(mean), _vec(std)
+        mean, std = as_vector(mean), as_vector(std)
     else:
-        c_n = _vec(last.c)
+        c_n = as_vector(last.c)
         model = getattr(learner, "model", None)
         J = None if model is None else np.atleast_2d(model.J_hat(c_n))
         moved = []
@@ -551,7 +648,7 @@ def declares_success(rule: StopRule, history: Sequence[ThrowRecord], tolerance: 
                 break
             if r.e is None:
                 continue
-            shift = np.zeros_like(r.e) if J is None else J @ (c_n - _vec(r.c))
+            shift = np.zeros_like(r.e) if J is None else J @ (c_n - as_vector(r.c))
             if error_norm(shift) > tolerance:
                 break  # readings from far away say little about the miss at c_n
             moved.append(r.e + shift)
@@ -595,12 +692,13 @@ def _diverging(norms: Sequence[float], k: int) -> bool:
     return all(b > a for a, b in zip(tail, tail[1:])) and norms[-1] > norms[0]
 
 
-def run_session(S: Callable[[np.ndarray], Any], learner: Any, *, tolerance: float = 0.02,
+def run_session(S: Callable[[np.ndarray], Any], learner: Learner, *, tolerance: float = 0.02,
                 max_throws: int = 20, on_throw: Optional[Callable[[ThrowRecord], None]] = None,
                 divergence_window: int = 3, max_failures: int = 3,
-                retreat_fraction: float = 0.5, stop_rule: Any = "first",
-                stall_window: int = 0, stall_factor: float = 0.8,
-                stall_floor: float = 2.0, context: Any = None) -> SessionResult:
+                retreat_fraction: float = 0.5, stop_rule: Any = DEFAULT_STOP_RULE,
+                sigma: float = 0.0, stall_window: int = DEFAULT_STALL_WINDOW,
+                stall_factor: float = 0.8, stall_floor: float = 2.0,
+                context: Any = None) -> SessionResult:
     """Throw c_0, c_1, ... with S until the stop rule declares success or another rule fires.
 
     S(c) gets a 1-D command array and returns p or an object with `p` and `status`
@@ -608,11 +706,13 @@ def run_session(S: Callable[[np.ndarray], Any], learner: Any, *, tolerance: floa
 
     Stop rules, checked after each throw in this order:
       "converged"       `stop_rule` declares success (a `StopRule` or its kind; default
-                        "first": max-abs error <= tolerance, default 0.02 m: half the
-                        memo's 4 cm noise range);
+                        "filtered" at the readings' noise ``sigma`` [units of p], which is
+                        "first", max-abs error <= tolerance, at the default σ = 0: readings
+                        taken as exact; tolerance default 0.02 m: half the memo's 4 cm noise
+                        range). A kind given by name gets ``sigma``; a StopRule keeps its own;
       "diverged"        the error norm grew on each of the last `divergence_window`
                         measured throws and exceeds the first error (0 disables);
-      "not_converging"  (`stall_window` > 0, default off) none of the last
+      "not_converging"  (`stall_window` > 0, default 3; 0: off) none of the last
                         `stall_window` error norms is below `stall_factor` times the best
                         before them, and all exceed `stall_floor` · tolerance;
       "failed_attempts" an attempt gave no measurement and no earlier one did, or
@@ -620,6 +720,8 @@ def run_session(S: Callable[[np.ndarray], Any], learner: Any, *, tolerance: floa
       "unreachable"     the learner's model raised ValueError (aim out of reach);
       "ended"           the attempt's outcome was ``final``: the task cannot go on;
       "budget"          max_throws throws were made.
+    A learner with ``observe_attempt(c, result)`` (`AttemptObserver`) gets each attempt's full
+    result, whatever S returned, measured or not, before the session judges it.
     ``context`` is the first attempt's context (see `Task`). Before the learner is asked for a
     command, the current context goes to ``learner.model.set_context(s)`` and to
     ``learner.observe_context(s)``, where they exist; an outcome's context becomes the current
@@ -639,8 +741,8 @@ def run_session(S: Callable[[np.ndarray], Any], learner: Any, *, tolerance: floa
     on the wrong side is replaced by the midpoint between the last measured command and
     the bound (rule "bound").
     """
-    p_d = _vec(learner.p_d)
-    rule_ = stop_rule_of(stop_rule)
+    p_d = as_vector(learner.p_d)
+    rule_ = stop_rule_of(stop_rule, sigma=sigma)
     history: list[ThrowRecord] = []
     norms: list[float] = []
 
@@ -649,13 +751,14 @@ def run_session(S: Callable[[np.ndarray], Any], learner: Any, *, tolerance: floa
 
     model = getattr(learner, "model", None)
     set_context = getattr(model, "set_context", None)
-    observe_context = getattr(learner, "observe_context", None)
+    observe_context = learner.observe_context if isinstance(learner, ContextObserver) else None
+    observe_attempt = learner.observe_attempt if isinstance(learner, AttemptObserver) else None
 
     def give_context(s: Any) -> None:
         """The context of the attempt about to be chosen, to the model and the learner."""
         if s is None:
             return
-        s = _vec(s)
+        s = as_vector(s)
         if set_context is not None:
             set_context(s)
         if observe_context is not None:
@@ -663,7 +766,7 @@ def run_session(S: Callable[[np.ndarray], Any], learner: Any, *, tolerance: floa
 
     give_context(context)
     try:
-        c = _vec(learner.first_command())
+        c = as_vector(learner.first_command())
     except ValueError as exc:
         return done("unreachable", message=str(exc))
     rule, clipped, delta = learner.last_rule, learner.last_clipped, learner.delta
@@ -677,7 +780,7 @@ def run_session(S: Callable[[np.ndarray], Any], learner: Any, *, tolerance: floa
             return None
         known = (out.sign != 0) & np.isfinite(out.limit)
         e_lim = np.where(known, np.where(known, out.limit, 0.0) - p_d, 0.0)
-        return _vec(model.S_hat_inv(_vec(model.S_hat(c_miss)) - e_lim))
+        return as_vector(model.S_hat_inv(as_vector(model.S_hat(c_miss)) - e_lim))
 
     def respect_bounds(c_next: np.ndarray) -> Optional[np.ndarray]:
         """c_next, or a replacement if it lies on the wrong side of a miss (m = 1)."""
@@ -689,10 +792,13 @@ def run_session(S: Callable[[np.ndarray], Any], learner: Any, *, tolerance: floa
         return c_next
 
     for n in range(max_throws):
-        out = as_outcome(S(c.copy()))
+        result = S(c.copy())
+        if observe_attempt is not None:  # e.g. the encoders' view of the release, hit or miss
+            observe_attempt(c.copy(), result)
+        out = as_outcome(result)
         e = None if out.p is None else out.p - p_d
         norm = None if e is None else error_norm(e)
-        record = ThrowRecord(n, c, out.p, e, None if delta is None else _vec(delta),
+        record = ThrowRecord(n, c, out.p, e, None if delta is None else as_vector(delta),
                              out.status, rule, norm, clipped)
         history.append(record)
         if on_throw is not None:
@@ -750,7 +856,7 @@ def run_session(S: Callable[[np.ndarray], Any], learner: Any, *, tolerance: floa
             break
         give_context(context)
         try:
-            c = _vec(learner.next_command())
+            c = as_vector(learner.next_command())
         except ValueError as exc:
             return done("unreachable", message=str(exc))
         rule, clipped, delta = learner.last_rule, learner.last_clipped, learner.delta
@@ -776,7 +882,7 @@ def error_ratios(errors: Sequence[Any]) -> np.ndarray:
     Entries may be floats, length-1 arrays or None (failed attempt); a ratio with a
     None or zero denominator is NaN. Returns an array of length len(errors) - 1.
     """
-    vals = [np.nan if x is None else float(_vec(x)[0]) for x in errors]
+    vals = [np.nan if x is None else float(as_vector(x)[0]) for x in errors]
     out = np.full(max(len(vals) - 1, 0), np.nan)
     for i, (a, b) in enumerate(zip(vals, vals[1:])):
         if np.isfinite(a) and np.isfinite(b) and a != 0.0:

@@ -48,7 +48,7 @@ from typing import Any, Optional
 
 import numpy as np
 
-from systems.learning import TaskModel, _check_finite, _condition, _vec
+from systems.learning import TaskModel, as_vector, check_finite, condition_number
 
 __all__ = ["LocalModelLearner", "BASES"]
 
@@ -70,7 +70,7 @@ class LocalModelLearner:
                  min_slope_fraction: float = 0.1, max_step: Optional[float] = None,
                  max_condition: float = 1e8, c_0: Any = None) -> None:
         self.model = model
-        self.p_d = _vec(p_d)
+        self.p_d = as_vector(p_d)
         self.m = self.p_d.size
         if not 0 < forgetting <= 1:
             raise ValueError("the forgetting factor ρ must be in (0, 1]")
@@ -81,7 +81,7 @@ class LocalModelLearner:
         if basis not in BASES:
             raise ValueError(f"unknown basis {basis!r}; use one of {list(BASES)}")
         self.basis = basis
-        self.c_0 = None if c_0 is None else _vec(c_0)  # the first command (None: Ŝ⁻¹(p_d))
+        self.c_0 = None if c_0 is None else as_vector(c_0)  # the first command (None: Ŝ⁻¹(p_d))
         self.sigma = float(sigma)
         self.forgetting = float(forgetting)
         self.offset_std, self.slope_std = float(offset_std), float(slope_std)
@@ -111,7 +111,7 @@ class LocalModelLearner:
     def _x(self, c: np.ndarray) -> np.ndarray:
         """The basis' coordinate of c: Ŝ(c) − Ŝ(c̄) or c − c̄."""
         if self.basis == "model":
-            return _vec(self.model.S_hat(c)) - self._S_bar
+            return as_vector(self.model.S_hat(c)) - self._S_bar
         return c - self.c_bar
 
     def _phi(self, c: np.ndarray) -> np.ndarray:
@@ -119,14 +119,14 @@ class LocalModelLearner:
 
     def predict(self, c: Any) -> np.ndarray:
         """The corrected model's performance at c, Ŝ(c) + a + B x(c)."""
-        c = _vec(c)
+        c = as_vector(c)
         if self.theta is None:
-            return _vec(self.model.S_hat(c))
-        return _vec(self.model.S_hat(c)) + self.theta @ self._phi(c)
+            return as_vector(self.model.S_hat(c))
+        return as_vector(self.model.S_hat(c)) + self.theta @ self._phi(c)
 
     def miss_estimate(self, c: Any) -> tuple[np.ndarray, np.ndarray]:
         """The predicted true miss at c and its standard deviation (from P)."""
-        c = _vec(c)
+        c = as_vector(c)
         if self.readings == 0:
             return np.full(self.m, np.inf), np.full(self.m, np.inf)
         phi = self._phi(c)
@@ -161,15 +161,15 @@ class LocalModelLearner:
         if self._carried is not None and self._carried[3] > 0:
             theta, P, c_bar, readings, last_c = self._carried
             self.theta, self.P, self.c_bar, self.readings = theta.copy(), P.copy(), c_bar.copy(), readings
-            self._S_bar = _vec(self.model.S_hat(self.c_bar))
+            self._S_bar = as_vector(self.model.S_hat(self.c_bar))
             self._last_c, self._cached = last_c.copy(), None
             c, rule, clipped = self._propose()
             self.last_rule, self.last_clipped = rule, clipped
             return c
-        c0 = _vec(self.model.S_hat_inv(self.p_d)) if self.c_0 is None else self.c_0.copy()
+        c0 = as_vector(self.model.S_hat_inv(self.p_d)) if self.c_0 is None else self.c_0.copy()
         J0 = np.atleast_2d(self.model.J_hat(c0))
         self.c_bar = c0.copy()
-        self._S_bar = _vec(self.model.S_hat(c0))
+        self._S_bar = as_vector(self.model.S_hat(c0))
         self.theta = np.zeros((self.m, 1 + self.m))
         # The prior, in units of the reading's variance (the rows share P: P·σ² is θ's
         # covariance). B is a fraction of Ŝ's change ("model") or a slope like Ĵ ("command").
@@ -182,13 +182,13 @@ class LocalModelLearner:
         return c0
 
     def observe(self, c: Any, e: Any) -> None:
-        c, e = _vec(c), _vec(e)
-        _check_finite(c, e)
+        c, e = as_vector(c), as_vector(e)
+        check_finite(c, e)
         if self.theta is None:
             raise ValueError("call first_command() before observe()")
         if self.readings == 0:  # c̄ is the first measured command (the first may have missed)
-            self.c_bar, self._S_bar = c.copy(), _vec(self.model.S_hat(c))
-        r = e + self.p_d - _vec(self.model.S_hat(c))  # what Ŝ missed
+            self.c_bar, self._S_bar = c.copy(), as_vector(self.model.S_hat(c))
+        r = e + self.p_d - as_vector(self.model.S_hat(c))  # what Ŝ missed
         phi = self._phi(c)
         P = self.P / self.forgetting
         k = P @ phi / (1.0 + float(phi @ P @ phi))  # unit reading variance (P is scaled by σ²)
@@ -211,7 +211,7 @@ class LocalModelLearner:
         J = np.atleast_2d(self.model.J_hat(c))
         B = self.theta[:, 1:]
         G = (np.eye(self.m) + B) @ J if self.basis == "model" else J + B
-        if _condition(G) > self.max_condition:
+        if condition_number(G) > self.max_condition:
             return J, False
         if self.m == 1:
             j, g = float(J[0, 0]), float(G[0, 0])
@@ -232,7 +232,7 @@ class LocalModelLearner:
             if trusted:
                 a, B = self.theta[:, 0], self.theta[:, 1:]
                 aim = np.linalg.solve(np.eye(self.m) + B, self.p_d - a + B @ self._S_bar)
-                c = _vec(self.model.S_hat_inv(aim))
+                c = as_vector(self.model.S_hat_inv(aim))
             else:
                 c, rule = self._fallback(c_n), "fallback"
             return self._clip(c_n, c, rule)

@@ -38,8 +38,9 @@ The next command is c_{n+1} = Ŝ_mod⁻¹(p_d) (rule "modular"). Nothing is an o
 the data, only θ_r, s, r and β change.
 
 Names follow the memo: command c (throw duration, s), performance p (hit height, m), desired
-performance p_d, error e = p − p_d. SI units. Learner API of `systems.learning`, plus
-``observe_release(c, angle, rate)`` for the encoders.
+performance p_d, error e = p − p_d. SI units. The `systems.learning.Learner` protocol, plus
+``observe_attempt(c, result)`` (`systems.learning.AttemptObserver`: a throw's result carries
+its release) and ``observe_release(c, angle, rate)`` for the encoders.
 """
 
 from __future__ import annotations
@@ -52,7 +53,7 @@ from typing import Any, Optional
 import numpy as np
 
 from systems.ballistic_model import ThrowModel
-from systems.learning import _check_finite, _vec
+from systems.learning import as_vector, check_finite
 
 __all__ = ["ModularLearner", "FlightParameters", "flight_height", "ModularModel"]
 
@@ -100,12 +101,12 @@ class ModularModel:
 
     def arm(self, c: float) -> tuple[float, float]:
         """(θ_r [rad], ω_r [rad/s]) the arm module predicts at release for command c."""
-        theta, swing = self._l._arm(float(c))
+        theta, swing = self._l.arm_fit(float(c))
         return theta, -swing / float(c)
 
     def flight(self, c: float) -> FlightParameters:
         """The flight parameters fitted around command c."""
-        return self._l._flight_fit(float(c))
+        return self._l.flight_fit(float(c))
 
     def height(self, c: float) -> float:
         theta, omega = self.arm(c)
@@ -114,15 +115,15 @@ class ModularModel:
                                    gravity=self._l.model.gravity))
 
     def S_hat(self, c: Any) -> np.ndarray:
-        return np.array([self.height(float(_vec(c)[0]))])
+        return np.array([self.height(float(as_vector(c)[0]))])
 
     def J_hat(self, c: Any) -> np.ndarray:
-        c = float(_vec(c)[0])
+        c = float(as_vector(c)[0])
         h = 1e-4 * c
         return np.array([[(self.height(c + h) - self.height(c - h)) / (2 * h)]])
 
     def S_hat_inv(self, p: Any, near: Optional[float] = None) -> np.ndarray:
-        return np.array([self._l._invert(float(_vec(p)[0]), near)[0]])
+        return np.array([self._l.invert(float(as_vector(p)[0]), near)[0]])
 
 
 class ModularLearner:
@@ -153,7 +154,7 @@ class ModularLearner:
                  command_range: tuple[float, float] = (0.02, 2.0),
                  fit_beta: bool = False) -> None:
         self.model = model
-        self.p_d = _vec(p_d)
+        self.p_d = as_vector(p_d)
         if self.p_d.size != 1:
             raise ValueError("ModularLearner is for the m = 1 throwing task")
         if not (arm_bandwidth > 0 and flight_bandwidth > 0 and sigma > 0 and r_sd > 0
@@ -168,7 +169,7 @@ class ModularLearner:
         self.fit_beta = fit_beta
         # The model's beliefs: θ_r = release angle, s = the quintic's peak rate times c.
         self.theta_model = math.radians(model.release_angle_deg)
-        self.swing_model = model._speed_factor()
+        self.swing_model = model.speed_factor()
         self.releases: list[_Release] = []
         # (c, p, plate_x, weight): each hit with the plate distance it was thrown at and its
         # weight in the flight fit (1; carry_to lowers the old task's, see there)
@@ -184,19 +185,29 @@ class ModularLearner:
         self.delta = None  # no fixed-model correction behind these commands
 
     # -- data ----------------------------------------------------------------------------
+    def observe_attempt(self, c: Any, result: Any) -> None:
+        """One attempt's full result (`systems.learning.AttemptObserver`): a result that carries
+        the release as the encoders saw it (``release_angle`` [rad] and ``release_rate``
+        [rad/s], as ``diagrams.results.ThrowResult`` does) goes to `observe_release`; any
+        other result teaches the arm module nothing."""
+        angle = getattr(result, "release_angle", None)
+        rate = getattr(result, "release_rate", None)
+        if angle is not None and rate is not None:
+            self.observe_release(c, angle, rate)
+
     def observe_release(self, c: Any, angle: Optional[float], rate: Optional[float]) -> None:
         """One throw's release as the encoders saw it: θ [rad], θ̇ [rad/s]; None: no release."""
         if angle is None or rate is None:
             return
-        c = float(_vec(c)[0])
+        c = float(as_vector(c)[0])
         if not (math.isfinite(angle) and math.isfinite(rate) and rate < 0 and c > 0):
             return
         self.releases.append(_Release(c, float(angle), -float(rate) * c))
         self._changed()
 
     def observe(self, c: Any, e: Any) -> None:
-        c, e = _vec(c), _vec(e)
-        _check_finite(c, e)
+        c, e = as_vector(c), as_vector(e)
+        check_finite(c, e)
         self.hits.append((float(c[0]), float((self.p_d + e)[0]), float(self.model.plate_x), 1.0))
         self._last_c = float(c[0])
         self._changed()
@@ -206,8 +217,9 @@ class ModularLearner:
         self._proposed = None
 
     # -- the arm module ------------------------------------------------------------------
-    def _arm(self, c: float) -> tuple[float, float]:
-        """(θ_r, s) at c by locally weighted linear regression with the model's belief."""
+    def arm_fit(self, c: float) -> tuple[float, float]:
+        """The arm module at command c: (θ_r [rad], s = −ω_r c [rad]) by locally weighted linear
+        regression on the releases, with the model's belief as a weak prior."""
         key = ("arm", c)
         if key not in self._cache:
             self._cache[key] = self._arm_uncached(c)
@@ -229,8 +241,9 @@ class ModularLearner:
         return float(coef[0, 0]), float(coef[0, 1])
 
     # -- the flight module ---------------------------------------------------------------
-    def _flight_fit(self, c: float) -> FlightParameters:
-        """r, β fitted to the hits weighted around c (the priors alone without hits)."""
+    def flight_fit(self, c: float) -> FlightParameters:
+        """The flight module around command c: r, β fitted to the hits weighted around c (the
+        priors alone without hits)."""
         key = ("flight", c)
         if key not in self._cache:
             self._cache[key] = self._flight_uncached(c)
@@ -298,9 +311,10 @@ class ModularLearner:
         return FlightParameters(float(q[0]), float(q[1]) if n_q == 2 else 0.0)
 
     # -- Ŝ_mod⁻¹ ---------------------------------------------------------------------------
-    def _invert(self, p: float, near: Optional[float] = None) -> tuple[float, str]:
-        """(c, how): a root of Ŝ_mod(c) = p on a falling branch nearest ``near`` ("root"),
-        any root ("root"), or the closest prediction ("closest")."""
+    def invert(self, p: float, near: Optional[float] = None) -> tuple[float, str]:
+        """Ŝ_mod⁻¹(p) as (c, how): a root of Ŝ_mod(c) = p on a falling branch nearest ``near``
+        (default the last measured command) ("root"), any root ("root"), or the command of the
+        closest prediction ("closest"). ValueError if Ŝ_mod predicts no hit anywhere."""
         lo, hi = self.command_range
         if near is None:
             near = self._last_c if self._last_c is not None else float(
@@ -357,7 +371,7 @@ class ModularLearner:
         a release that depends on c near where it was fitted), so at the new target its
         own hits must soon outweigh them."""
         new = copy.copy(self)
-        new.model, new.p_d = model, _vec(p_d)
+        new.model, new.p_d = model, as_vector(p_d)
         if new.p_d.size != 1:
             raise ValueError("ModularLearner is for the m = 1 throwing task")
         if not 0 < old_weight <= 1:
@@ -367,7 +381,7 @@ class ModularLearner:
         new.composed = ModularModel(new)
         new._cache, new._proposed = {}, None
         new.theta_model = math.radians(model.release_angle_deg)
-        new.swing_model = model._speed_factor()
+        new.swing_model = model.speed_factor()
         new._carried = bool(self.hits)
         # Of Ŝ_mod's roots for the new task, take the one nearest the model's own answer
         # Ŝ'⁻¹(p_d'), not the old task's last command (the old region may hold spurious roots).
@@ -382,12 +396,12 @@ class ModularLearner:
             self._carried = False
             return self.next_command()
         self.last_rule = "model"
-        self._proposed = _vec(self.model.S_hat_inv(self.p_d))
+        self._proposed = as_vector(self.model.S_hat_inv(self.p_d))
         return self._proposed.copy()
 
     def next_command(self) -> np.ndarray:
         if self._proposed is None:
-            c, how = self._invert(float(self.p_d[0]))
+            c, how = self.invert(float(self.p_d[0]))
             self._proposed = np.array([c])
             self._how = how
         self.last_rule = "modular" if self._how == "root" else "modular_closest"
@@ -402,9 +416,9 @@ class ModularLearner:
             c = self._last_c if self._last_c is not None else float(
                 self.model.S_hat_inv(self.p_d)[0])
         if self.hits and ("global",) not in self._cache:
-            self._invert(float(self.p_d[0]))  # sets up the global start of the local fits
-        theta, swing = self._arm(c)
-        q = self._flight_fit(c)
+            self.invert(float(self.p_d[0]))  # sets up the global start of the local fits
+        theta, swing = self.arm_fit(c)
+        q = self.flight_fit(c)
         return dict(c_ms=c * 1e3, release_angle_deg=math.degrees(theta),
                     release_rate_rad_s=-swing / c, swing_factor_rad=swing, r_m=q.r,
                     beta_deg=math.degrees(q.beta), releases=len(self.releases),

@@ -58,7 +58,7 @@ def test_rms_formula_against_monte_carlo(gain, ratio):
     true = []
     S = linear_S(ratio * 1.0, sigma, seed=int(100 * gain + 10 * ratio), true=true)
     res = run_session(S, GainLearner(model(1.0), [0.0], gain=gain), tolerance=0.0,
-                      max_throws=n, divergence_window=0)
+                      max_throws=n, divergence_window=0, stall_window=0)
     assert res.stop_reason == "budget" and len(true) == n
     mc = math.sqrt(np.mean(np.square(true[burn:])))
     theory = steady_state_rms(sigma, gain, ratio, 1.0)
@@ -89,7 +89,7 @@ def test_stochastic_and_kalman_average_the_noise_away():
                     KalmanLearner(model(), [0.0], sigma=sigma)):
         true = []
         run_session(linear_S(1.0, sigma, 7, true), learner, tolerance=0.0, max_throws=n,
-                    divergence_window=0)
+                    divergence_window=0, stall_window=0)
         # 0.1σ for the 1/k gain; the Kalman filter's drift gate, tested at every throw,
         # restarts it now and then by chance (about 0.11σ here): 0.2σ, against σ for g = 1.
         assert math.sqrt(np.mean(np.square(true[500:]))) < 0.2 * sigma, learner.name
@@ -206,7 +206,7 @@ def test_kalman_restarts_on_a_drift():
         true = []
         L = KalmanLearner(model(3.0), [0.0], sigma=0.01, drift_gate=gate)
         run_session(linear_S(1.0, 0.01, 5, true), L, tolerance=0.0, max_throws=60,
-                    divergence_window=0)
+                    divergence_window=0, stall_window=0)
         rms[gate] = math.sqrt(np.mean(np.square(true[30:])))
         if gate:
             assert L.restarts > 0
@@ -236,11 +236,14 @@ def oscillating_S(c):
 
 def test_an_oscillation_stops_as_not_converging_within_8_throws():
     M = LinearModel([[1.0]], [0.0])
-    old = run_session(oscillating_S, FixedModelLearner(M, [0.0]), max_throws=20)
+    old = run_session(oscillating_S, FixedModelLearner(M, [0.0]), max_throws=20, stall_window=0)
     assert old.stop_reason == "budget"  # the divergence rule never sees a bounded oscillation
     res = run_session(oscillating_S, FixedModelLearner(M, [0.0]), max_throws=20, stall_window=4)
     assert res.stop_reason == "not_converging" and len(res.history) <= 8
     assert "did not improve" in res.message
+    # run_session's defaults (a stall window of 3) stop it within 8 throws too
+    default = run_session(oscillating_S, FixedModelLearner(M, [0.0]), max_throws=20)
+    assert default.stop_reason == "not_converging" and len(default.history) <= 8
 
 
 def test_not_converging_leaves_a_converging_session_alone():

@@ -74,7 +74,7 @@ def test_noise_is_averaged_with_no_forgetting():
     for _ in range(400):
         learner = LocalModelLearner(model, P_D, sigma=sigma, forgetting=1.0, slope_std=1e-6)
         result = run_session(lambda c: linear_S(c) + sigma * rng.standard_normal(), learner,
-                             tolerance=0.0, max_throws=20, divergence_window=0)
+                             tolerance=0.0, max_throws=20, divergence_window=0, stall_window=0)
         misses.append(float(linear_S(result.history[-1].c)[0] - P_D[0]))
     rms = float(np.sqrt(np.mean(np.square(misses))))
     # the 20th throw's command comes from 19 readings: σ/√19 = 0.229 cm; the sampling

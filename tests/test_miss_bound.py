@@ -142,5 +142,5 @@ def test_the_040_m_models_oscillation_stops_itself_within_8_throws(task_040):
     assert len(session.throws) == 8
     norms = [r.error_norm for r in session.result.history if r.error_norm is not None]
     assert min(norms[-3:]) > 0.8 * min(norms[:-3]) and min(norms[-3:]) > 0.04
-    without = learn(task_040, "fixed", max_throws=12)
+    without = learn(task_040, "fixed", max_throws=12, stall_window=0)
     assert without.result.stop_reason == "budget"

@@ -35,7 +35,7 @@ def analytic_robot(truth: ThrowModel, learner, *, sigma=0.0, seed=0):
         learner_release = getattr(learner, "observe_release", None)
         if learner_release is not None:
             learner_release(c, math.radians(truth.release_angle_deg),
-                            -truth._speed_factor() / float(c[0]))
+                            -truth.speed_factor() / float(c[0]))
         true_misses.append(p - P_D)
         if not PLATE[0] <= p <= PLATE[1]:
             above = p > PLATE[1]
@@ -48,7 +48,7 @@ def analytic_robot(truth: ThrowModel, learner, *, sigma=0.0, seed=0):
 def test_the_flight_module_at_the_models_beliefs_is_the_memos_model():
     model = ThrowModel(0.164, PLATE_X)
     c = np.array([0.12, 0.138, 0.16])
-    p = flight_height(np.radians(135.0), -model._speed_factor() / c, 0.164, 0.0, plate_x=PLATE_X)
+    p = flight_height(np.radians(135.0), -model.speed_factor() / c, 0.164, 0.0, plate_x=PLATE_X)
     assert_allclose(p, model.S_hat(c), rtol=0, atol=1e-12)
 
 

@@ -69,7 +69,7 @@ def test_modular_learning_carries_its_modules_to_another_plate():
     def robot(truth, learner):
         def S(c):
             learner.observe_release(c, math.radians(truth.release_angle_deg),
-                                    -truth._speed_factor() / float(c[0]))
+                                    -truth.speed_factor() / float(c[0]))
             return truth.S_hat(c)
         return S
 
