@@ -78,7 +78,7 @@ def test_a_later_proposal_beyond_a_miss_is_moved_inside():
     # either miss is replaced by the midpoint between the last measured command and the miss.
     model = LinearModel([[-5.0]], [0.0])
     result = run_session(plated(truth), FixedModelLearner(model, P_D), tolerance=0.02,
-                         max_throws=20)
+                         max_throws=20, stall_window=0)
     misses = [float(r.c[0]) for r in result.history if r.status == "missed_plate"]
     assert misses == pytest.approx([0.5, -0.22])
     later = [float(r.c[0]) for r in result.history[5:]]
@@ -86,6 +86,10 @@ def test_a_later_proposal_beyond_a_miss_is_moved_inside():
     assert [r.rule for r in result.history][5:8] == ["retreat", "bound", "bound"]
     # a safety net, not a cure: the divergent learner is held between the misses
     assert result.stop_reason == "budget"
+    # ... which the default stall window (3) ends as not converging
+    stalled = run_session(plated(truth), FixedModelLearner(model, P_D), tolerance=0.02,
+                          max_throws=20)
+    assert stalled.stop_reason == "not_converging" and len(stalled.history) < 20
 
 
 def test_as_outcome_reads_a_p_limit():
