@@ -564,8 +564,9 @@ STOP_RULES = ("first", "consecutive", "filtered", "never")
 # The library's defaults (run_session's, and diagrams.learn.learn's, which gives "filtered" the
 # task's noise σ). "filtered" declares success only when the readings near the last command
 # put the miss within tolerance by 1.645 σ/√k; at σ = 0 it is "first". Measured on the default
-# scenario (σ = 1 cm), 20 seeds: "first" declared 3–5 false successes in 20 for fixed, refined
-# and local learning; see README ("Bad input"). A stall window of 3 stops the 0.40 m model's
+# scenario (σ = 1 cm, 20 seeds, 12 throws): of the declared successes of fixed, refined and
+# local learning, "first" made 7, 2 and 1 in 20 false (a true miss beyond ±2 cm), "filtered"
+# 1, 0 and 1; see README ("Bad input"). A stall window of 3 stops the 0.40 m model's
 # oscillating fixed-model session (±7 cm) at its 8th throw, as the program does.
 DEFAULT_STOP_RULE = "filtered"
 DEFAULT_STALL_WINDOW = 3
