@@ -112,7 +112,8 @@ M1_WIRES = {
     (("drag", "spatial_forces"), ("plant", "applied_spatial_force")),
     (("plant", "contact_results"), ("release_detector", "contact_results")),
     (("plant", "arm_state"), ("release_detector", "arm_state")),
-    (("plant", "ball_state"), ("release_detector", "ball_state")),
+    (("plant", "body_poses"), ("release_detector", "body_poses")),
+    (("plant", "body_spatial_velocities"), ("release_detector", "body_spatial_velocities")),
     (("plant", "contact_results"), ("plate_monitor", "contact_results")),
     (("plant", "ball_state"), ("plate_monitor", "ball_state")),
     (("camera_noise", "output"), ("plate_monitor", "camera_noise")),
@@ -162,13 +163,12 @@ def test_without_drag_there_is_no_drag_block(tmp_path):
 def test_the_m2_diagram_adds_the_yaw_servo_and_the_lateral_camera(tmp_path):
     name, systems, wires, parts = _export(tmp_path, "target: {commands: 2, lateral: 0.3}\n")
     assert name == "ball_throwing_robot"
-    yaw = {"shoulder_state", "yaw_state", "yaw_servo", "actuation", "ball_in_swing_plane",
-           "lateral_noise", "yaw_log"}
+    yaw = {"shoulder_state", "yaw_state", "yaw_servo", "actuation", "lateral_noise", "yaw_log"}
     assert set(systems) == DESIGN_CARD | yaw | {"scene_graph", "motor", "arm_log", "desired_log",
                                                 "torque_log"}
     # The arm's state reaches the controller, motor, release detector and logger through the
     # shoulder's selector; the plant's actuation is the multiplexed [shoulder, yaw] torques; the
-    # release detector sees the ball in the swing plane. The multiplexer's inputs are in the
+    # release detector reads the bodies' poses, whatever the yaw. The multiplexer's inputs are in the
     # order of the arm's actuators (the model's, read from the plant).
     plant, arm = parts.robot.plant, parts.robot.arm
     into = {joint: f"u{plant.GetJointActuatorByName(joint, arm).input_start()}"
@@ -181,8 +181,6 @@ def test_the_m2_diagram_adds_the_yaw_servo_and_the_lateral_camera(tmp_path):
             a = shoulder
         if a == ("motor", "torque"):
             b = ("actuation", into["shoulder"])
-        if b == ("release_detector", "ball_state"):
-            a = ("ball_in_swing_plane", "ball_state_in_plane")
         expected.add((a, b))
     expected |= {
         (("plant", "state"), ("shoulder_state", "u0")),
@@ -190,8 +188,6 @@ def test_the_m2_diagram_adds_the_yaw_servo_and_the_lateral_camera(tmp_path):
         (("yaw_state", "y0"), ("yaw_servo", "yaw_state")),
         (("yaw_servo", "torque"), ("actuation", into["yaw"])),
         (("actuation", "y0"), ("plant", "arm_actuation")),
-        (("plant", "ball_state"), ("ball_in_swing_plane", "ball_state")),
-        (("yaw_state", "y0"), ("ball_in_swing_plane", "yaw_state")),
         (("yaw_state", "y0"), ("yaw_log", "data")),
         (("lateral_noise", "output"), ("plate_monitor", "lateral_noise")),
     }
