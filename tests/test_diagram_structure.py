@@ -151,7 +151,8 @@ def test_the_m1_diagram_has_the_design_cards_systems_and_wires(tmp_path):
     # the plant's inputs and outputs, only those in use
     assert sorted(systems["plant"].values()) == sorted([
         "geometry_query", "applied_spatial_force", "arm_actuation", "geometry_pose",
-        "deformable_body_configuration", "contact_results", "arm_state", "ball_state"])
+        "deformable_body_configuration", "contact_results", "arm_state", "ball_state",
+        "body_poses", "body_spatial_velocities"])
 
 
 def test_without_drag_there_is_no_drag_block(tmp_path):
