@@ -2,6 +2,11 @@
 
     python -m analysis.calibrate --target paper          # writes diagrams/scenarios/paper.yaml
     python -m analysis.calibrate --target paper-system   # writes diagrams/scenarios/paper-system.yaml
+    python -m analysis.calibrate --target paper --quick --out out/smoke.yaml   # a smoke fit
+
+``--quick`` (a coarse step and two evaluations, unless ``--max-evaluations`` says otherwise)
+writes only the ``--out`` it is given, never a file in ``diagrams/scenarios/``: the package's
+fitted scenarios are replaced only by a full fit asked for by its ``--target``.
 
 The model's beliefs (Ŝ⁻¹, Î) stay as the memo states them; only the *truth* of the robot is
 fitted, by least squares (scipy.optimize.least_squares) over simulated, noise-free throws.

@@ -238,8 +238,8 @@ def run_figure(argv, *, prog: str, parser: argparse.ArgumentParser, name: str,
                                 "--log" if args.log else "--out")
         # One run at a time writes this figure's files into OUT; the figure's own log is
         # replaced by this run's throws; a --log of one's own appends.
-        with folder_lock(out, name), \
-                ThrowLog(log_path, replace=args.log is None) as throw_log, open_workers(args) as pool, \
+        with open_workers(args) as pool, folder_lock(out, name), \
+                ThrowLog(log_path, replace=args.log is None) as throw_log, \
                 ProgressLog(throw_log, desc=name, enabled=progress_wanted(args)) as log:
             args.pool = pool
             try:

@@ -326,7 +326,8 @@ def test_an_unwritable_output_is_exit_code_2_before_any_throw(capsys, tmp_path, 
     regular = tmp_path / "a-file"
     regular.write_text("not a folder\n")
     bad = regular / ("figures" if option == "--out" else "throws.jsonl")
-    argv = ["--quick", "--out", str(tmp_path / "out"), option, str(bad)]
+    out = [] if option == "--out" else ["--out", str(tmp_path / "out")]  # no option twice
+    argv = ["--quick", *out, option, str(bad)]
     assert SCRIPTS[name].main(argv) == 2
     line = _one_line_error(capsys, SCRIPTS[name].PROG)
     assert option in line and str(bad) in line

@@ -42,7 +42,7 @@ class Hung(BaseException):
     """Raised by the alarm: something blocked (no program catches a BaseException)."""
 
 
-@pytest.fixture(autouse=True)
+@pytest.fixture
 def alarm():
     """A test that blocks (open() of a FIFO) fails after 20 s instead of hanging."""
     def ring(signum, frame):
@@ -253,6 +253,16 @@ def test_a_refused_run_keeps_a_dangling_log_link_and_creates_nothing(capsys, tmp
         assert sorted(p.name for p in tmp_path.iterdir()) == ["log.jsonl"]
 
 
+def test_a_throw_appends_through_a_dangling_log_link(capsys, tmp_path):
+    link, target = tmp_path / "log.jsonl", tmp_path / "logs" / "target.jsonl"
+    link.symlink_to(target)
+    for n in (1, 2):
+        assert main(["--duration-ms", "400", "--seed", str(n), "--log", str(link)]) == 0
+        assert link.is_symlink() and os.readlink(link) == str(target)
+        assert [json.loads(x)["seed"] for x in target.read_text().splitlines()] == list(range(1, n + 1))
+    assert sorted(p.name for p in tmp_path.rglob("*")) == ["log.jsonl", "logs", "target.jsonl"]
+
+
 def test_checking_an_output_creates_nothing(tmp_path):
     deep = tmp_path / "a" / "b" / "log.jsonl"
     assert outputs.check_output_file(deep, "--log") == deep
@@ -405,7 +415,7 @@ def test_a_figure_writes_png_and_json_together(capsys, tmp_path):
 
 # -- special files: refused from stat, never opened ---------------------------------------
 @pytest.fixture
-def fifo(tmp_path):
+def fifo(tmp_path, alarm):
     path = tmp_path / "fifo"
     os.mkfifo(path)
     return str(path)
@@ -451,7 +461,7 @@ def test_the_scripts_refuse_special_files_without_blocking(capsys, no_robot, fif
     assert "FIFO" in line or "device" in line or "not a regular file" in line
 
 
-def test_a_fifo_where_a_figure_goes_is_refused(capsys, no_robot, tmp_path):
+def test_a_fifo_where_a_figure_goes_is_refused(capsys, no_robot, tmp_path, alarm):
     (tmp_path / "out").mkdir()
     os.mkfifo(tmp_path / "out" / "figure8.json")
     assert "FIFO" in refused(capsys, figure8.main, ["--quick", "--out", str(tmp_path / "out")])
