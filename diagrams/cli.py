@@ -18,6 +18,7 @@ import logging
 import math
 import signal
 import sys
+import threading
 from typing import Callable
 
 from diagrams.scenario import ScenarioError
@@ -179,6 +180,8 @@ def _printable_streams() -> None:
 def run_program(body: Callable[[], int], *, prog: str) -> int:
     """Runs a program's body under the policy above; returns its exit code."""
     _printable_streams()
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGINT, signal.default_int_handler)  # Ctrl-C: KeyboardInterrupt
     received: list = []
     _terminated.clear()
     try:

@@ -11,13 +11,6 @@ input follows ``diagrams.cli``: one line on stderr, exit code 2.
 
 from __future__ import annotations
 
-import signal
-import sys
-
-if __name__ == "__main__":  # Ctrl-C or SIGTERM while pydrake loads: 130 or 143, no traceback
-    signal.signal(signal.SIGINT, lambda *_: sys.exit(130))
-    signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))
-
 import dataclasses
 import html
 import ipaddress
@@ -28,6 +21,7 @@ import re
 import shutil
 import socket
 import subprocess
+import sys
 import threading
 
 from pydrake.geometry import Meshcat, MeshcatParams
@@ -422,9 +416,6 @@ def _wait_for_viewer(args) -> None:
 
 
 def main(argv=None) -> int:
-    if signal.getsignal(signal.SIGINT) is not signal.default_int_handler and \
-            threading.current_thread() is threading.main_thread():
-        signal.signal(signal.SIGINT, signal.default_int_handler)  # Ctrl-C: KeyboardInterrupt again
     return run_program(lambda: _main(argv), prog=PROG)
 
 

@@ -595,9 +595,12 @@ def test_good_meshcat_hosts_pass(host):
 
 
 # -- start-up signals ---------------------------------------------------------------------
+@pytest.mark.parametrize("program", ["diagrams.throw", "analysis.figure5"])
 @pytest.mark.parametrize("signum,code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
-def test_a_signal_while_pydrake_loads_is_its_exit_code_without_a_traceback(signum, code):
-    proc = subprocess.Popen([sys.executable, "-m", "diagrams.throw"], cwd=ROOT,
+def test_a_signal_while_pydrake_loads_is_its_exit_code_without_a_traceback(tmp_path, program,
+                                                                           signum, code):
+    proc = subprocess.Popen([sys.executable, "-m", program, "--out", str(tmp_path)][
+        :None if program.startswith("analysis") else 3], cwd=ROOT,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     # Wait until the program catches SIGTERM (its first lines), at most 1 s: pydrake, which
     # takes longer than that to load, is then still loading.
