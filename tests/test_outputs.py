@@ -711,3 +711,14 @@ def test_a_malformed_dask_address_is_one_line_at_once(capfd, no_robot, tmp_path,
 def test_benchmark_refuses_workers_without_a_batch(capsys, no_robot):
     from analysis import benchmark
     assert "--batch 0" in refused(capsys, benchmark.main, ["--batch", "0", "--workers", "2"])
+
+
+def test_an_unwritable_home_adds_no_lines_to_a_refusal(tmp_path):
+    """matplotlib warned in two lines (its config folder) before the one line of a refusal."""
+    env = {k: v for k, v in os.environ.items() if k not in ("MPLCONFIGDIR", "XDG_CONFIG_HOME")}
+    env["HOME"] = "/proc/no-home"
+    done = subprocess.run([sys.executable, "-m", "analysis.figure5", "--seed", "x", "--out",
+                           str(tmp_path)], cwd=ROOT, env=env, capture_output=True, text=True,
+                          timeout=120)
+    assert done.returncode == 2
+    assert len(done.stderr.strip().splitlines()) == 1, done.stderr
