@@ -199,7 +199,8 @@ def _main(argv) -> int:
     add_worker_options(parser)
     args = parser.parse_args(argv)
     files = RunFiles()
-    scenario_input(files, args.start, "--start")
+    if args.start is not None:  # (the default start, paper.yaml, is what --target paper refits)
+        scenario_input(files, args.start, "--start")
     base = load_scenario(args.start)
     if args.quick:
         # A smoke fit never replaces the package's fitted scenarios (the home of its numbers).

@@ -201,6 +201,17 @@ def test_calibrate_quick_never_writes_the_packages_scenarios(capsys, no_robot, a
     assert snapshot(SCENARIO_DIR) == before
 
 
+def test_calibrate_by_target_name_may_refit_the_packages_scenario(capsys, monkeypatch):
+    """`--target paper` (no --start, no --quick) is the documented way to refit paper.yaml:
+    it starts from that file and replaces it, when the fit is done."""
+    def fit(*args, **kwargs):
+        raise ValueError("stop here")
+    monkeypatch.setattr(calibrate, "calibrate", fit)
+    before = snapshot(SCENARIO_DIR)
+    assert "stop here" in refused(capsys, calibrate.main, ["--target", "paper", "--workers", "1"])
+    assert snapshot(SCENARIO_DIR) == before
+
+
 def test_calibrate_quick_runs_the_evaluations_it_is_given(capsys, tmp_path, monkeypatch):
     asked = []
 
