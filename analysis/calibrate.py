@@ -2,6 +2,11 @@
 
     python -m analysis.calibrate --target paper          # writes diagrams/scenarios/paper.yaml
     python -m analysis.calibrate --target paper-system   # writes diagrams/scenarios/paper-system.yaml
+    python -m analysis.calibrate --target paper --quick --out out/smoke.yaml   # a smoke fit
+
+``--quick`` (a coarse step and two evaluations, unless ``--max-evaluations`` says otherwise)
+writes only the ``--out`` it is given, never a file in ``diagrams/scenarios/``: the package's
+fitted scenarios are replaced only by a full fit asked for by its ``--target``.
 
 The model's beliefs (Ŝ⁻¹, Î) stay as the memo states them; only the *truth* of the robot is
 fitted, by least squares (scipy.optimize.least_squares) over simulated, noise-free throws.
@@ -194,7 +199,8 @@ def _main(argv) -> int:
     add_worker_options(parser)
     args = parser.parse_args(argv)
     files = RunFiles()
-    scenario_input(files, args.start, "--start")
+    if args.start is not None:  # (the default start, paper.yaml, is what --target paper refits)
+        scenario_input(files, args.start, "--start")
     base = load_scenario(args.start)
     if args.quick:
         # A smoke fit never replaces the package's fitted scenarios (the home of its numbers).

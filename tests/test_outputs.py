@@ -42,17 +42,13 @@ class Hung(BaseException):
     """Raised by the alarm: something blocked (no program catches a BaseException)."""
 
 
-@pytest.fixture(autouse=True)
-def alarm(request):
-    """A test that blocks (open() of a FIFO) fails after 20 s instead of hanging (one that
-    runs the robot in a child process, marked ``alarm(seconds)``, after that long)."""
-    marker = request.node.get_closest_marker("alarm")
-    seconds = marker.args[0] if marker else 20
-
+@pytest.fixture
+def alarm():
+    """A test that blocks (open() of a FIFO) fails after 20 s instead of hanging."""
     def ring(signum, frame):
-        raise Hung(f"blocked for {seconds} s")
+        raise Hung("blocked for 20 s")
     previous = signal.signal(signal.SIGALRM, ring)
-    signal.alarm(seconds)
+    signal.alarm(20)
     yield
     signal.alarm(0)
     signal.signal(signal.SIGALRM, previous)
@@ -202,6 +198,17 @@ def test_calibrate_quick_never_writes_the_packages_scenarios(capsys, no_robot, a
     assert snapshot(SCENARIO_DIR) == before
 
 
+def test_calibrate_by_target_name_may_refit_the_packages_scenario(capsys, monkeypatch):
+    """`--target paper` (no --start, no --quick) is the documented way to refit paper.yaml:
+    it starts from that file and replaces it, when the fit is done."""
+    def fit(*args, **kwargs):
+        raise ValueError("stop here")
+    monkeypatch.setattr(calibrate, "calibrate", fit)
+    before = snapshot(SCENARIO_DIR)
+    assert "stop here" in refused(capsys, calibrate.main, ["--target", "paper", "--workers", "1"])
+    assert snapshot(SCENARIO_DIR) == before
+
+
 def test_calibrate_quick_runs_the_evaluations_it_is_given(capsys, tmp_path, monkeypatch):
     asked = []
 
@@ -252,6 +259,16 @@ def test_a_refused_run_keeps_a_dangling_log_link_and_creates_nothing(capsys, tmp
         refused(capsys, main, [*argv, "--log", str(link), "--html", str(tmp_path / "a" / "x.html")])
         assert link.is_symlink() and not (tmp_path / "logs").exists()
         assert sorted(p.name for p in tmp_path.iterdir()) == ["log.jsonl"]
+
+
+def test_a_throw_appends_through_a_dangling_log_link(capsys, tmp_path):
+    link, target = tmp_path / "log.jsonl", tmp_path / "logs" / "target.jsonl"
+    link.symlink_to(target)
+    for n in (1, 2):
+        assert main(["--duration-ms", "400", "--seed", str(n), "--log", str(link)]) == 0
+        assert link.is_symlink() and os.readlink(link) == str(target)
+        assert [json.loads(x)["seed"] for x in target.read_text().splitlines()] == list(range(1, n + 1))
+    assert sorted(p.name for p in tmp_path.rglob("*")) == ["log.jsonl", "logs", "target.jsonl"]
 
 
 def test_checking_an_output_creates_nothing(tmp_path):
@@ -405,7 +422,7 @@ def test_a_figure_writes_png_and_json_together(capsys, tmp_path):
 
 # -- special files: refused from stat, never opened ---------------------------------------
 @pytest.fixture
-def fifo(tmp_path):
+def fifo(tmp_path, alarm):
     path = tmp_path / "fifo"
     os.mkfifo(path)
     return str(path)
@@ -451,7 +468,7 @@ def test_the_scripts_refuse_special_files_without_blocking(capsys, no_robot, fif
     assert "FIFO" in line or "device" in line or "not a regular file" in line
 
 
-def test_a_fifo_where_a_figure_goes_is_refused(capsys, no_robot, tmp_path):
+def test_a_fifo_where_a_figure_goes_is_refused(capsys, no_robot, tmp_path, alarm):
     (tmp_path / "out").mkdir()
     os.mkfifo(tmp_path / "out" / "figure8.json")
     assert "FIFO" in refused(capsys, figure8.main, ["--quick", "--out", str(tmp_path / "out")])
@@ -585,9 +602,12 @@ def test_good_meshcat_hosts_pass(host):
 
 
 # -- start-up signals ---------------------------------------------------------------------
+@pytest.mark.parametrize("program", ["diagrams.throw", "analysis.figure5"])
 @pytest.mark.parametrize("signum,code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
-def test_a_signal_while_pydrake_loads_is_its_exit_code_without_a_traceback(signum, code):
-    proc = subprocess.Popen([sys.executable, "-m", "diagrams.throw"], cwd=ROOT,
+def test_a_signal_while_pydrake_loads_is_its_exit_code_without_a_traceback(tmp_path, program,
+                                                                           signum, code):
+    proc = subprocess.Popen([sys.executable, "-m", program, "--out", str(tmp_path)][
+        :None if program.startswith("analysis") else 3], cwd=ROOT,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     # Wait until the program catches SIGTERM (its first lines), at most 1 s: pydrake, which
     # takes longer than that to load, is then still loading.
@@ -619,7 +639,6 @@ def test_a_non_utf8_stdout_gets_escapes_not_a_traceback(monkeypatch):
     assert raw.getvalue() == b"\\u0394 3\\xb0 \\u03c8 \\u2014\n"
 
 
-@pytest.mark.alarm(150)  # a throw in a fresh interpreter, on a loaded machine
 @pytest.mark.parametrize("argv", [["--learn", "fixed", "--throws", "1"],
                                   ["--learn", "fixed", "--throws", "1", "--target-lateral-m", "0.3"]])
 def test_the_program_runs_on_an_ascii_stdout(argv):
@@ -699,3 +718,14 @@ def test_a_malformed_dask_address_is_one_line_at_once(capfd, no_robot, tmp_path,
 def test_benchmark_refuses_workers_without_a_batch(capsys, no_robot):
     from analysis import benchmark
     assert "--batch 0" in refused(capsys, benchmark.main, ["--batch", "0", "--workers", "2"])
+
+
+def test_an_unwritable_home_adds_no_lines_to_a_refusal(tmp_path):
+    """matplotlib warned in two lines (its config folder) before the one line of a refusal."""
+    env = {k: v for k, v in os.environ.items() if k not in ("MPLCONFIGDIR", "XDG_CONFIG_HOME")}
+    env["HOME"] = "/proc/no-home"
+    done = subprocess.run([sys.executable, "-m", "analysis.figure5", "--seed", "x", "--out",
+                           str(tmp_path)], cwd=ROOT, env=env, capture_output=True, text=True,
+                          timeout=120)
+    assert done.returncode == 2
+    assert len(done.stderr.strip().splitlines()) == 1, done.stderr
