@@ -11,16 +11,21 @@ session-scoped run share a group (``SHARED``). The heaviest files go first (``HE
 from __future__ import annotations
 
 import os
+import pathlib
+import pty
+import subprocess
+import sys
 
 os.environ.setdefault("MPLBACKEND", "Agg")  # before any test imports matplotlib
 
 import pytest  # noqa: E402
 
+from analysis.paper_table_render import BEGIN_MARKER, END_MARKER  # noqa: E402
 from diagrams.scenario import load_scenario  # noqa: E402
 from diagrams.task import ThrowTask  # noqa: E402
 
 # Files that read one session-scoped fixture: one worker runs them all, and the fixture once.
-SHARED: dict[str, str] = {}
+SHARED = {"test_paper_table.py": "paper_table", "test_progress.py": "paper_table"}
 # The files that take longest, heaviest first (seconds of a -n 2 run, measured with
 # --durations=0); the rest follow in their collection order.
 HEAVY = [
@@ -62,3 +67,45 @@ def task() -> ThrowTask:
 def first_throw(task):
     """The inverse model's first command c₀, camera seed 3."""
     return task.throw(task.c0, seed=3)
+
+
+ROOT = pathlib.Path(__file__).resolve().parent.parent
+
+
+def run_with_a_terminal_for_stderr(*argv, cwd):
+    """Runs a program with stderr on a pseudo-terminal; returns (code, stdout, terminal text)."""
+    master, slave = pty.openpty()
+    env = dict(os.environ, MPLBACKEND="Agg", PYTHONPATH=str(ROOT), COLUMNS="100")
+    proc = subprocess.Popen([sys.executable, *argv], cwd=cwd, env=env, stdout=subprocess.PIPE,
+                            stderr=slave, stdin=subprocess.DEVNULL)
+    os.close(slave)
+    chunks = []
+    while True:
+        try:
+            data = os.read(master, 4096)
+        except OSError:  # the program closed the terminal
+            break
+        if not data:
+            break
+        chunks.append(data)
+    out = proc.stdout.read().decode()
+    code = proc.wait(timeout=300)
+    os.close(master)
+    return code, out, b"".join(chunks).decode(errors="replace")
+
+
+PAPER_TABLE_README = f"# Project\n\nintro\n\n{BEGIN_MARKER}\nold table\n{END_MARKER}\n\nthe rest\n"
+
+
+@pytest.fixture(scope="session")
+def paper_table_run(tmp_path_factory):
+    """One quick run of ``python -m analysis.paper_table --json`` with its stderr on a terminal,
+    writing a markdown file, a README block and a throw log: tests/test_paper_table.py checks
+    what it wrote, tests/test_progress.py that its JSON stayed clean beside the progress bar."""
+    tmp = tmp_path_factory.mktemp("paper_table")
+    markdown, readme, log = tmp / "out" / "table.md", tmp / "README.md", tmp / "throws.jsonl"
+    readme.write_text(PAPER_TABLE_README)
+    code, out, terminal = run_with_a_terminal_for_stderr(
+        "-m", "analysis.paper_table", "--quick", "--json", "--markdown", str(markdown),
+        "--readme", str(readme), "--log", str(log), cwd=tmp)
+    return dict(code=code, out=out, terminal=terminal, markdown=markdown, readme=readme, log=log)

@@ -11,6 +11,7 @@ import math
 import re
 
 import pytest
+from conftest import PAPER_TABLE_README
 
 from analysis import paper_table
 from analysis.paper_table import PROG, main
@@ -31,7 +32,7 @@ UNITS = {
     "throws_refined": "throws", "J": "cm/ms", "J_hat": "cm/ms", "eigenvalue": "1",
     "eigenvalue_c_star": "1", "noise_range": "m",
 }
-README = f"# Project\n\nintro\n\n{BEGIN_MARKER}\nold table\n{END_MARKER}\n\nthe rest\n"
+README = PAPER_TABLE_README  # what the session's run finds in its README before it writes
 QUICK_NOISE_THROWS, QUICK_MAX_THROWS = 4, 10
 COLUMNS = ("paper", "ours", "paper_system")
 LABELS = {"ours": "paper", "paper_system": "paper-system"}
@@ -45,17 +46,14 @@ def _run(argv):
 
 
 @pytest.fixture(scope="module")
-def run(tmp_path_factory):
-    """One quick run writing JSON, a markdown file, a README block and a throw log."""
-    tmp = tmp_path_factory.mktemp("paper_table")
-    markdown, readme = tmp / "out" / "table.md", tmp / "README.md"
-    readme.write_text(README)
-    log = tmp / "throws.jsonl"
-    code, out, err = _run(["--quick", "--json", "--markdown", str(markdown),
-                           "--readme", str(readme), "--log", str(log)])
-    assert code == 0, err
-    lines = [json.loads(line) for line in log.read_text().splitlines()]
-    return dict(rows=json.loads(out), markdown=markdown, readme=readme, err=err,
+def run(paper_table_run):
+    """One quick run writing JSON, a markdown file, a README block and a throw log (the
+    session's run, conftest.paper_table_run: its stderr on a terminal)."""
+    r = paper_table_run
+    assert r["code"] == 0, r["terminal"]
+    lines = [json.loads(line) for line in r["log"].read_text().splitlines()]
+    return dict(rows=json.loads(r["out"]), markdown=r["markdown"], readme=r["readme"],
+                err=r["terminal"],
                 log={name: [x for x in lines if x["scenario"] == name]
                      for name in ("paper", "paper-system")})
 

@@ -6,41 +6,19 @@ from __future__ import annotations
 import json
 import os
 import pathlib
-import pty
 import subprocess
 import sys
 
 import pytest
+from conftest import run_with_a_terminal_for_stderr
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
-
-
-def _run_with_a_terminal_for_stderr(*argv, cwd):
-    """Runs a program with stderr on a pseudo-terminal; returns (code, stdout, terminal text)."""
-    master, slave = pty.openpty()
-    env = dict(os.environ, MPLBACKEND="Agg", PYTHONPATH=str(ROOT), COLUMNS="100")
-    proc = subprocess.Popen([sys.executable, *argv], cwd=cwd, env=env, stdout=subprocess.PIPE,
-                            stderr=slave, stdin=subprocess.DEVNULL)
-    os.close(slave)
-    chunks = []
-    while True:
-        try:
-            data = os.read(master, 4096)
-        except OSError:  # the program closed the terminal
-            break
-        if not data:
-            break
-        chunks.append(data)
-    out = proc.stdout.read().decode()
-    code = proc.wait(timeout=300)
-    os.close(master)
-    return code, out, b"".join(chunks).decode(errors="replace")
 
 
 @pytest.mark.parametrize("quiet", [False, True])
 def test_figure6_shows_throws_done_and_time_left_unless_quiet(tmp_path, quiet):
     argv = ["-m", "analysis.figure6", "--quick", "--workers", "1", "--out", str(tmp_path)]
-    code, out, terminal = _run_with_a_terminal_for_stderr(*argv, *(["--quiet"] if quiet else []),
+    code, out, terminal = run_with_a_terminal_for_stderr(*argv, *(["--quiet"] if quiet else []),
                                                           cwd=tmp_path)
     assert code == 0, terminal
     assert "throw/s" not in out and "%|" not in out  # stdout keeps only what it printed
@@ -60,10 +38,9 @@ def test_no_bar_when_stderr_is_not_a_terminal(tmp_path):
     assert "throw/s" not in run.stderr and "%|" not in run.stderr
 
 
-def test_paper_table_json_stays_clean_with_a_bar(tmp_path):
-    code, out, terminal = _run_with_a_terminal_for_stderr(
-        "-m", "analysis.paper_table", "--quick", "--json", "--workers", "1", "--max-throws", "2",
-        cwd=tmp_path)
+def test_paper_table_json_stays_clean_with_a_bar(paper_table_run):
+    """The session's quick paper_table run (conftest.paper_table_run), stderr on a terminal."""
+    code, out, terminal = (paper_table_run[k] for k in ("code", "out", "terminal"))
     assert code == 0, terminal
     rows = json.loads(out)  # one strict JSON document, no bar in it
     assert isinstance(rows, list) and rows
