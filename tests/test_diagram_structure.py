@@ -22,8 +22,6 @@ from diagrams.diagram import build_diagram, write_graphviz
 from diagrams.scenario import default_scenario, load_scenario
 
 pydot = pytest.importorskip("pydot")
-# pydot's parser calls pyparsing's old camelCase names, deprecated in pyparsing 3.
-pytestmark = pytest.mark.filterwarnings("ignore::DeprecationWarning")
 
 LOGGERS = {"arm_log", "desired_log", "torque_log", "yaw_log"}
 
