@@ -29,7 +29,10 @@ SHARED = {"test_paper_table.py": "paper_table", "test_progress.py": "paper_table
 # The files that take longest, heaviest first (seconds of a -n 2 run, measured with
 # --durations=0); the rest follow in their collection order.
 HEAVY = [
-    "test_aim_2d.py",
+    "test_aim_2d.py", "test_task_2d.py", "test_batch.py", "paper_table", "test_figures.py",
+    "test_fast_path.py", "test_transfer.py", "test_noise_filtering.py", "test_replay.py",
+    "test_miss_bound.py", "test_modular.py", "test_hostile.py", "test_benchmark.py",
+    "test_noise_study.py", "test_numerics.py", "test_learning_cli.py", "test_convergence.py",
 ]
 
 
