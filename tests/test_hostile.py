@@ -106,7 +106,7 @@ def test_unwritable_outputs_are_refused_before_any_throw(capsys, no_simulation, 
         assert option in refused(capsys, main, [option, str(a_file / "under.x")])
         assert option in refused(capsys, main, [option, "/proc/no/such.x"])
         assert "folder" in refused(capsys, main, [option, str(tmp_path)])
-    assert not list(tmp_path.glob("**/*.jsonl"))
+    assert not list(tmp_path.glob("**/*.jsonl*"))  # plain or gzip
 
 
 # -- scenarios ----------------------------------------------------------------------------
@@ -209,7 +209,7 @@ def test_the_analysis_scripts_refuse_bad_input_before_any_throw(capsys, no_simul
                                                                 monkeypatch, name, argv, says):
     monkeypatch.chdir(tmp_path)  # a default --out lands here
     assert says in refused(capsys, _analysis(name), argv)
-    assert not list(tmp_path.glob("**/*.jsonl"))
+    assert not list(tmp_path.glob("**/*.jsonl*"))  # plain or gzip
 
 
 @pytest.mark.parametrize("name", ["figure5", "figure6", "benchmark", "paper_table"])

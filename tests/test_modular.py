@@ -151,6 +151,7 @@ def _run_two_model_study(script, name, tmp_path):
     from matplotlib.image import imread
 
     from analysis import two_models
+    from diagrams.results import throw_log_lines
     stdout = io.StringIO()
     with contextlib.redirect_stdout(stdout):
         code = script.main(["--quick", "--out", str(tmp_path), "--workers", "1"])
@@ -161,7 +162,7 @@ def _run_two_model_study(script, name, tmp_path):
     assert abs(image.shape[0] - height) <= 1 and abs(image.shape[1] - width) <= 1
     assert len(data["sessions"]) == 2 * len(script.LEARNERS)
     assert data["models"]["model-0.40"]["link_length_m"] == 0.40
-    log = [_strict_json(x) for x in (tmp_path / f"{name}.throws.jsonl").read_text().splitlines()]
+    log = [_strict_json(x) for x in throw_log_lines(tmp_path / f"{name}.throws.jsonl.gz")]
     for r in data["sessions"]:
         assert len(r["command_ms"]) == data["throw_budget"] == script.QUICK_THROWS
         for n, (c, e, t) in enumerate(zip(r["command_ms"], r["error_cm"], r["true_error_cm"])):
