@@ -15,7 +15,6 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from diagrams.results import throw_log_lines
 from systems.ballistic_model import ThrowModel
 from systems.learning import FixedModelLearner, Outcome, run_session
 from systems.modular import ModularLearner, flight_height
@@ -152,6 +151,7 @@ def _run_two_model_study(script, name, tmp_path):
     from matplotlib.image import imread
 
     from analysis import two_models
+    from diagrams.results import throw_log_lines
     stdout = io.StringIO()
     with contextlib.redirect_stdout(stdout):
         code = script.main(["--quick", "--out", str(tmp_path), "--workers", "1"])
