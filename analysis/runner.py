@@ -3,18 +3,27 @@
 Each figure script (figure5–8, model_family, noise_study) is ``measure(args, scenario, log)
 -> dict``, ``plot(data, path)``, ``summary(data) -> str`` and a ``main(argv)`` that hands
 them to ``run_figure``. ``run_figure`` parses the options, loads the scenario and checks
-that ``--out`` and ``--log`` can be written, all before the first throw; then it opens one
-``ThrowLog`` (``--log``, default OUT/NAME.throws.jsonl) for the measuring function to pass to
+its outputs (``diagrams.outputs``: OUT/NAME.png, OUT/NAME.json and the log can be written,
+and none is the scenario or another of them), all before the first throw; then it opens one
+``ThrowLog`` (``--log``, default OUT/NAME.throws.jsonl.gz) for the measuring function to pass to
 every ``ThrowTask`` it builds, so each throw is appended as it lands and nothing is lost if
-the run is interrupted. It writes OUT/NAME.png and OUT/NAME.json (every plotted number,
-strict JSON) and prints the two paths and a one-line summary. Errors and stopping follow
-``diagrams.cli.run_program``: one line on stderr and exit code 2; Ctrl-C 130; SIGTERM 143.
+the run is interrupted (gzip-compressed: ``diagrams.results.read_throw_log`` reads it). It
+writes OUT/NAME.png and OUT/NAME.json (every plotted number, compact strict JSON), both
+through temporaries renamed into place together, under a lock (OUT/.NAME.lock: one run at a
+time writes a figure into a folder), and prints the two paths and a one-line summary. Errors
+and stopping follow ``diagrams.cli.run_program``: one line on stderr and exit code 2; Ctrl-C
+130; SIGTERM 143.
 
 The sweeping scripts take ``--workers N`` (default: the machine's cores) and ``--dask
 ADDRESS`` (``add_worker_options``); ``run_figure`` opens the ``diagrams.batch.Workers``
 they ask for before the first throw (a dask scheduler that cannot be reached is exit code
 2) and hands it to the measuring function as ``args.pool``. Where the batches run changes
 no number in any output, nor the order of the throws log.
+
+``SharedThrows`` is a ThrowTask whose throws are remembered by (c, seed), for studies whose
+learners share their first throws. The small measures (units, medians, intervals, the first
+true success) are ``analysis.measures``. A script imports these shared modules, never
+another script.
 """
 
 from __future__ import annotations
@@ -23,24 +32,26 @@ import argparse
 import json
 import os
 import pathlib
+import re
 import sys
 from typing import Callable
 
+import numpy as np
 from tqdm import tqdm
 
 from diagrams.batch import Workers
 from diagrams.cli import (
     OneLineParser,
     UsageError,
-    check_output_file,
-    check_output_folder,
     int_in,
     raise_if_terminated,
     run_program,
 )
 from diagrams.cli import seed as seed_type  # not to shadow the local name `seed`
-from diagrams.results import ThrowLog
-from diagrams.scenario import Scenario, load_scenario
+from diagrams.outputs import RunFiles, folder_lock, writing
+from diagrams.results import ThrowLog, ThrowResult
+from diagrams.scenario import DEFAULT_SCENARIO, Scenario, load_scenario, scenario_path
+from diagrams.task import ThrowTask
 
 __all__ = ["MAX_WORKERS", "QUICK_TIME_STEP", "ProgressLog", "add_worker_options", "command_line",
            "expect_throws", "figure_parser", "open_workers", "progress_wanted", "provenance",
@@ -67,12 +78,28 @@ def open_workers(args) -> Workers:
         return Workers(1)
     if args.dask is None:
         return Workers(args.workers)
+    if args.workers is not None:
+        raise UsageError("--workers does not apply with --dask (the cluster has its own)")
+    check_dask_address(args.dask)
     try:
         return Workers(dask=args.dask)
     except ImportError:
         raise UsageError("--dask needs dask.distributed (pip install 'dask[distributed]')") from None
     except OSError as e:
         raise UsageError(f"--dask {args.dask}: cannot connect: {e}") from None
+
+
+_DASK_ADDRESS = re.compile(r"(?:(?:tcp|tls|ws|wss|ucx)://)?(\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9._-]+):(\d{1,5})")
+
+
+def check_dask_address(address: str) -> str:
+    """A dask scheduler's address, [PROTOCOL://]HOST:PORT; UsageError otherwise (before a
+    Client is made: a malformed one leaves a Client that hangs 10 s as it is collected)."""
+    match = _DASK_ADDRESS.fullmatch(address)
+    if match is None or not 1 <= int(match.group(2)) <= 65535:
+        raise UsageError(f"--dask {address!r} is not a scheduler address "
+                         "([tcp://]HOST:PORT, e.g. tcp://127.0.0.1:8786)")
+    return address
 
 
 class ProgressLog:
@@ -131,6 +158,14 @@ def progress_wanted(args) -> bool:
     return not getattr(args, "quiet", False) and sys.stderr.isatty()
 
 
+def scenario_input(files: RunFiles, name_or_path: str | None, option: str = "--scenario") -> None:
+    """Adds the scenario file a script reads (the default one if none) to its RunFiles."""
+    if name_or_path is None:
+        files.input(scenario_path(DEFAULT_SCENARIO), "the default scenario")
+    else:
+        files.input(scenario_path(name_or_path), option)
+
+
 def scenario_for_analysis(name_or_path: str | None, quick: bool = False) -> Scenario:
     """The scenario a script studies (default paper.yaml); --quick coarsens its time step."""
     scenario = load_scenario(name_or_path)
@@ -146,6 +181,12 @@ def add_seeds_option(p: argparse.ArgumentParser, *, per: str, default: int,
                    help=f"sessions per {per} (default {default}; --quick {quick})")
 
 
+def add_throws_option(p: argparse.ArgumentParser, *, of: str, default: int, quick: int) -> None:
+    """--throws N: the throw budget of ``of`` (None in args: the script's default, or quick's)."""
+    p.add_argument("--throws", type=int_in(1, 1000), default=None,
+                   help=f"throw budget of {of} (default {default}; --quick {quick})")
+
+
 def figure_parser(prog: str, description: str, *,
                   seed_help: str = "camera seed of the first throw",
                   workers: bool = False) -> argparse.ArgumentParser:
@@ -158,7 +199,7 @@ def figure_parser(prog: str, description: str, *,
     p.add_argument("--seed", type=seed_type, default=0, help=seed_help)
     p.add_argument("--quick", action="store_true", help="a coarse time step and fewer throws")
     p.add_argument("--log", default=None,
-                   help="append every throw as a JSON line (default OUT/NAME.throws.jsonl)")
+                   help="append every throw as a JSON line (default OUT/NAME.throws.jsonl.gz)")
     p.add_argument("--quiet", action="store_true",
                    help="no progress bar (there is none either when stderr is not a terminal)")
     if workers:
@@ -199,23 +240,60 @@ def run_figure(argv, *, prog: str, parser: argparse.ArgumentParser, name: str,
     """
     def body() -> int:
         args = parser.parse_args(argv)
+        files = RunFiles()
+        scenario_input(files, args.scenario)
         scenario = scenario_for_analysis(args.scenario, quick=args.quick)
-        out = check_output_folder(args.out, "--out")
-        log_path = check_output_file(args.log or out / f"{name}.throws.jsonl", "--log")
-        # The figure's own log is replaced by this run's throws; a --log of one's own appends.
-        with ThrowLog(log_path, replace=args.log is None) as throw_log, open_workers(args) as pool, \
+        out = pathlib.Path(args.out)
+        files.folder(out, "--out")
+        png, js = out / f"{name}.png", out / f"{name}.json"
+        files.output(png, "--out")
+        files.output(js, "--out")
+        log_path = files.output(args.log or out / f"{name}.throws.jsonl.gz",
+                                "--log" if args.log else "--out")
+        # One run at a time writes this figure's files into OUT; the figure's own log is
+        # replaced by this run's throws; a --log of one's own appends.
+        with open_workers(args) as pool, folder_lock(out, name), \
+                ThrowLog(log_path, replace=args.log is None) as throw_log, \
                 ProgressLog(throw_log, desc=name, enabled=progress_wanted(args)) as log:
             args.pool = pool
             try:
                 data = measure(args, scenario, log)
             except ValueError as e:
                 raise UsageError(str(e)) from None
-        png, js = out / f"{name}.png", out / f"{name}.json"
-        text = json.dumps(data, indent=1, allow_nan=False) + "\n"  # before writing either
-        plot(data, png)
-        js.write_text(text, encoding="utf-8")
+            text = json.dumps(data, separators=(",", ":"), allow_nan=False) + "\n"  # before writing either
+            with writing(png, js) as (png_temp, js_temp):  # both, or neither
+                plot(data, png_temp)
+                js_temp.write_text(text, encoding="utf-8")
         print(f"wrote {png}\nwrote {js}")
         print(summary(data))
         return 0
 
     return run_program(body, prog=prog)
+
+
+class SharedThrows:
+    """A ThrowTask whose throws are remembered by (c, seed), so learners share them.
+
+    A throw is a deterministic function of its command and seed, and all three learners
+    start with the same fixed-model commands (the refined learners take fixed-model steps
+    until they have two measurements), so the first throws of each seed are simulated once.
+    """
+
+    def __init__(self, task: ThrowTask):
+        self.task, self.scenario, self.model = task, task.scenario, task.model
+        self.m, self.p_d, self.sigma = task.m, task.p_d, task.sigma
+        self._done: dict[tuple[float, int], ThrowResult] = {}
+        self.simulated = 0
+
+    def begin(self, *, seed: int = 0) -> None:
+        return self.task.begin(seed=seed)
+
+    def throw(self, c, *, seed: int = 0) -> ThrowResult:
+        c = float(np.asarray(c).reshape(-1)[0])
+        key = (c, int(seed))
+        if key not in self._done:
+            self._done[key] = self.task.throw(c, seed=seed)
+            self.simulated += 1
+        return self._done[key]
+
+    __call__ = attempt = throw

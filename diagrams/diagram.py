@@ -9,16 +9,16 @@ second half: the ball's flight alone, with the same drag, camera noise and plate
 
 The m = 2 robot (``target.commands: 2``) adds the yaw servo on the arm's turntable (the arm's
 state split into the shoulder's [θ, θ̇] and the yaw's [ψ, ψ̇] by selector gains, the two
-torques multiplexed into the arm's actuation), the ball's state turned into the swing plane
-for the release detector, and a second camera noise source for the hit's lateral reading,
-in both diagrams. The m = 1 diagram has none of these.
+torques multiplexed into the arm's actuation) and a second camera noise source for the hit's
+lateral reading, in both diagrams. The m = 1 diagram has none of these. The release detector
+is the same on both arms: it reads the plant's body poses and velocities, so the seat and the
+swing plane turn with the link whatever the joints above it.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import pathlib
-import re
 import shutil
 import subprocess
 
@@ -35,7 +35,6 @@ from systems.motor import make_motor
 from systems.plate_monitor import PlateImpactMonitor
 from systems.release_detector import ReleaseDetector
 from systems.swing import END_ANGLE, START_ANGLE
-from systems.swing_plane import BallInSwingPlane
 from systems.trajectory import QuinticTrajectory
 from systems.yaw_servo import YawServo
 
@@ -64,10 +63,10 @@ class ThrowDiagram:
     yaw_log: object = None  # m = 2 only: VectorLogSink of the yaw's true [ψ, ψ̇]
 
 
-def _add_drag(builder, scenario: Scenario, plant, ball, ball_body, radius):
+def _add_drag(builder, scenario: Scenario, plant, ball, ball_body, radius, state_view):
     truth = scenario.truth
     drag = builder.AddNamedSystem("drag", QuadraticDrag(
-        body_index=ball_body.index(), air_density=truth.air_density,
+        body_index=ball_body.index(), state_view=state_view, air_density=truth.air_density,
         drag_coefficient=truth.drag_coefficient, radius=radius,
         period=scenario.simulation.sample_period, wind=[0.0, truth.wind_y, 0.0]))
     builder.Connect(plant.get_state_output_port(ball), drag.ball_state_port)
@@ -75,7 +74,8 @@ def _add_drag(builder, scenario: Scenario, plant, ball, ball_body, radius):
     return drag
 
 
-def _add_monitor(builder, scenario: Scenario, plant, ball, ball_body, plate_body, radius):
+def _add_monitor(builder, scenario: Scenario, plant, ball, ball_body, plate_body, radius,
+                 state_view):
     """The plate monitor and its camera noise sources (the lateral one only for m = 2)."""
     truth, sim = scenario.truth, scenario.simulation
     lateral = scenario.target.commands == 2
@@ -84,7 +84,7 @@ def _add_monitor(builder, scenario: Scenario, plant, ball, ball_body, plate_body
     noise = builder.AddNamedSystem("camera_noise", RandomSource(
         RandomDistribution.kGaussian, 1, 1e3))
     monitor = builder.AddNamedSystem("plate_monitor", PlateImpactMonitor(
-        ball_body=ball_body.index(), plate_body=plate_body.index(),
+        ball_body=ball_body.index(), plate_body=plate_body.index(), state_view=state_view,
         plate_face_x=scenario.target.plate_x, ball_radius=radius,
         camera_sigma=truth.camera_noise_sigma, period=sim.sample_period,
         lateral_sigma=truth.camera_noise_sigma if lateral else None))
@@ -107,7 +107,6 @@ def build_diagram(scenario: Scenario, *, meshcat: Meshcat | None = None) -> Thro
     plant, arm, ball = robot.plant, robot.arm, robot.ball
 
     yaw_servo = yaw_log = None
-    ball_state = plant.get_state_output_port(ball)
     if robot.yaw is None:
         arm_state = plant.get_state_output_port(arm)
         shoulder_actuation = plant.get_actuation_input_port(arm)
@@ -132,10 +131,6 @@ def build_diagram(scenario: Scenario, *, meshcat: Meshcat | None = None) -> Thro
         builder.Connect(yaw_servo.torque_port, actuation.get_input_port(starts["yaw"]))
         builder.Connect(actuation.get_output_port(), plant.get_actuation_input_port(arm))
         shoulder_actuation = actuation.get_input_port(starts["shoulder"])
-        in_plane = builder.AddNamedSystem("ball_in_swing_plane", BallInSwingPlane())
-        builder.Connect(plant.get_state_output_port(ball), in_plane.ball_state_port)
-        builder.Connect(yaw_sel.get_output_port(), in_plane.yaw_state_port)
-        ball_state = in_plane.output_port
         yaw_log = LogVectorOutput(yaw_sel.get_output_port(), builder, LOG_PERIOD)
         yaw_log.set_name("yaw_log")
 
@@ -155,17 +150,22 @@ def build_diagram(scenario: Scenario, *, meshcat: Meshcat | None = None) -> Thro
 
     drag = None
     if truth.drag:
-        drag = _add_drag(builder, scenario, plant, ball, robot.ball_body, robot.ball_radius)
+        drag = _add_drag(builder, scenario, plant, ball, robot.ball_body, robot.ball_radius,
+                         robot.ball_state)
 
     release = builder.AddNamedSystem("release_detector", ReleaseDetector(
         ball_body=robot.ball_body.index(), link_body=robot.link_body.index(),
-        seat_in_link=robot.seat_in_link, period=sim.sample_period))
+        seat_in_link=robot.seat_in_link, swing_axis_in_link=robot.swing_axis_in_link,
+        period=sim.sample_period))
     builder.Connect(plant.get_contact_results_output_port(), release.contact_results_port)
     builder.Connect(arm_state, release.arm_state_port)
-    builder.Connect(ball_state, release.ball_state_port)
+    builder.Connect(plant.get_body_poses_output_port(), release.body_poses_port)
+    builder.Connect(plant.get_body_spatial_velocities_output_port(),
+                    release.body_spatial_velocities_port)
 
     noise, monitor, lateral_noise = _add_monitor(
-        builder, scenario, plant, ball, robot.ball_body, robot.plate_body, robot.ball_radius)
+        builder, scenario, plant, ball, robot.ball_body, robot.plate_body, robot.ball_radius,
+        robot.ball_state)
 
     arm_log = LogVectorOutput(arm_state, builder, LOG_PERIOD)
     arm_log.set_name("arm_log")
@@ -215,47 +215,80 @@ def build_flight_diagram(scenario: Scenario) -> FlightDiagram:
     plant, ball = flight.plant, flight.ball
     drag = None
     if truth.drag:
-        drag = _add_drag(builder, scenario, plant, ball, flight.ball_body, flight.ball_radius)
+        drag = _add_drag(builder, scenario, plant, ball, flight.ball_body, flight.ball_radius,
+                         flight.ball_state)
     noise, monitor, lateral_noise = _add_monitor(
-        builder, scenario, plant, ball, flight.ball_body, flight.plate_body, flight.ball_radius)
+        builder, scenario, plant, ball, flight.ball_body, flight.plate_body, flight.ball_radius,
+        flight.ball_state)
     diagram = builder.Build()
     diagram.set_name("ball_flight")
     return FlightDiagram(diagram=diagram, flight=flight, drag=drag, camera_noise=noise,
                          monitor=monitor, lateral_noise=lateral_noise)
 
 
-_EDGE = re.compile(r"^(s\w+):([uy]\d+):e -> (s\w+):([uy]\d+):w$", re.M)
-_NODE = re.compile(r"^(s\w+) \[shape=none.*?^>\];$", re.M | re.S)
-_ROW = re.compile(r'<TR>\n<TD PORT="([uy]\d+)" BORDER="1" >.*?</TR>\n', re.S)
-_SPLIT_CELL = re.compile(r'<TD BORDER="1" STYLE="dotted" COLOR="cadetblue" ROWSPAN="\d+">\n'
-                         r'<FONT COLOR="cadetblue">\(split\)</FONT>\n</TD>\n')
+def _port_end(end: str) -> tuple[str, str]:
+    """A DOT edge end ``node:port:compass`` (Drake writes ``s7:y0:e -> s9:u1:w``)."""
+    node, port, _compass = end.split(":")
+    return node, port
+
+
+def _system_name(table) -> str:
+    """The system's name in a Drake node label: its header cell's ``name=...`` line."""
+    header = "".join(table.find("TR/TD").itertext())
+    return next(line.strip()[len("name="):] for line in header.splitlines()
+                if line.strip().startswith("name="))
 
 
 def block_diagram_dot(diagram) -> str:
     """The diagram's graphviz, drawn like the memo's block diagram: left to right, the plant
     split into its inputs and its outputs with only the ports in use, the loggers at the far
-    right on dashed grey wires."""
-    dot = diagram.GetGraphvizString(max_depth=1, options={"plant/split": "I/O"})
-    used = {(a, pa) for a, pa, _, _ in _EDGE.findall(dot)}
-    used |= {(b, pb) for _, _, b, pb in _EDGE.findall(dot)}
-    loggers = []
+    right on dashed grey wires.
 
-    def trim(match):
-        node, text = match.group(1), match.group(0)
-        if "name=plant\n" in text:
-            text = _SPLIT_CELL.sub("", text).replace('COLSPAN="2"', 'COLSPAN="1"')
-            text = _ROW.sub(lambda r: r.group(0) if (node, r.group(1)) in used else "", text)
-        if re.search(r"name=\w+_log\n", text):
-            loggers.append(node)
-        return text
+    An edit of Drake's DOT as a graph (pydot), its node labels as the HTML tables they are
+    (ElementTree): Drake's graphviz has no option to hide unused ports or to style one
+    system's wires.
+    """
+    import xml.etree.ElementTree as ET
 
-    dot = _NODE.sub(trim, dot)
-    dot = _EDGE.sub(lambda m: m.group(0) + (" [style=dashed, color=grey60]"
-                                             if m.group(3) in loggers else ""), dot)
+    import pydot  # only the export needs it
+
+    text = diagram.GetGraphvizString(max_depth=1, options={"plant/split": "I/O"})
+    (graph,) = pydot.graph_from_dot_data(text)
+    cluster = graph.get_subgraphs()[0]  # the diagram: a cluster around its subsystems' cluster
+    subsystems = cluster.get_subgraphs()[0]
+    wires = [(edge, _port_end(edge.get_source()), _port_end(edge.get_destination()))
+             for edge in subsystems.get_edges()]
+    used = {end for _, a, b in wires for end in (a, b)}
+    loggers = set()
+    for node in subsystems.get_nodes():
+        label = node.get("label") or ""
+        if not label.startswith("<"):
+            continue
+        table = ET.fromstring(label[1:-1])  # an HTML label <...>: its inside is XML
+        name = _system_name(table)
+        if name.endswith("_log"):
+            loggers.add(node.get_name())
+        if name != "plant":
+            continue
+        table.find("TR/TD").set("COLSPAN", "1")
+        for row in table.findall("TR")[1:]:
+            for cell in row.findall("TD"):
+                if cell.get("STYLE") == "dotted":  # the "(split)" cell
+                    row.remove(cell)
+            ports = [cell.get("PORT") for cell in row.findall("TD") if cell.get("PORT")]
+            if ports and all((node.get_name(), p) not in used for p in ports):
+                table.remove(row)
+        node.set("label", "<" + ET.tostring(table, encoding="unicode") + ">")
+    for edge, _, (to, _) in wires:
+        if to in loggers:
+            edge.set("style", "dashed")
+            edge.set("color", "grey60")
     if loggers:  # the loggers in one column at the right, out of the signal's way
-        at = dot.rfind("}\n}")
-        dot = dot[:at] + "{rank=sink; " + "; ".join(loggers) + "}\n" + dot[at:]
-    return dot
+        sink = pydot.Subgraph(rank="sink")
+        for name in sorted(loggers):
+            sink.add_node(pydot.Node(name))
+        cluster.add_subgraph(sink)
+    return graph.to_string()
 
 
 def write_graphviz(diagram, path) -> list[str]:

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from analysis import aim_2d
+from diagrams.results import throw_log_lines
 from systems.learning import fixed_model_eigenvalues
 
 
@@ -15,7 +16,7 @@ def data(tmp_path_factory):
     out = tmp_path_factory.mktemp("aim_2d")
     assert aim_2d.main(["--quick", "--quiet", "--out", str(out)]) == 0
     assert (out / "aim_2d.png").stat().st_size > 10_000
-    lines = (out / "aim_2d.throws.jsonl").read_text().splitlines()
+    lines = throw_log_lines(out / "aim_2d.throws.jsonl.gz")
     return json.loads((out / "aim_2d.json").read_text()), lines
 
 
@@ -67,3 +68,10 @@ def test_the_seed_study(tmp_path, monkeypatch):
     for method, ks in study["throws_to_success"].items():
         assert len(ks) == 2
         assert study["median"][method] == np.median([4 if k is None else k for k in ks])
+
+
+def test_the_tolerance_drawn_is_the_success_tests_square():
+    # success is ‖e‖∞ ≤ tol: the region is the square |Δy|, |Δz| ≤ tol, corner (x − tol, y − tol)
+    square = aim_2d._square(30.0, -90.0, 2.0)
+    assert (square.get_x(), square.get_y(), square.get_width(), square.get_height()) == (
+        28.0, -92.0, 4.0, 4.0)

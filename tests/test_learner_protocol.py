@@ -167,15 +167,24 @@ def test_no_module_imports_a_private_name_of_another_project_module():
 NAMEDTUPLE_API = {"_asdict", "_replace", "_fields", "_make", "_field_defaults"}
 
 
+def _outside_modules(tree):
+    """Names bound by ``import X`` (or ``import X as Y``) to modules outside the project: what
+    they expose privately (argparse's action classes) is not this project's business."""
+    return {a.asname or a.name.split(".")[0] for node in ast.walk(tree)
+            if isinstance(node, ast.Import) for a in node.names
+            if a.name.split(".")[0] not in PROJECT}
+
+
 def test_no_module_reaches_into_another_objects_private_attributes():
-    # Private attributes are read on self or cls only (and `new`, the copy of self that a
-    # carry_to makes): ModularModel once called its learner's private methods.
+    # Private attributes of the project's objects are read on self or cls only (and `new`, the
+    # copy of self that a carry_to makes): ModularModel once called its learner's private methods.
     found = []
     for path, tree in _modules():
+        outside = _outside_modules(tree)
         for node in ast.walk(tree):
             if isinstance(node, ast.Attribute) and node.attr.startswith("_") \
                     and not node.attr.startswith("__") and node.attr not in NAMEDTUPLE_API:
-                if isinstance(node.value, ast.Name) and node.value.id in ("self", "cls", "new"):
+                if isinstance(node.value, ast.Name) and node.value.id in ("self", "cls", "new", *outside):
                     continue
                 found.append(f"{path.relative_to(ROOT)}:{node.lineno}: {ast.unparse(node)}")
     assert found == []
