@@ -191,8 +191,8 @@ def measure(task: ThrowTask, c: float, repeats: int) -> dict:
     if torque is None:
         raise ValueError(f"the throw at c = {c * 1e3:.3f} ms logged no servo torque")
     plant = BarePlant(reference, replay=torque)
-    settled = plant.start_from(task, task.settled_context()) if task.fast else None
-    swing_start = task.scenario.simulation.settle_time if task.fast else 0.0
+    settled = plant.start_from(task, task.settled_context()) if task.path.name == "fast" else None
+    swing_start = task.scenario.simulation.settle_time if task.path.name == "fast" else 0.0
     end = plant.run(sim_time)  # warm-up
     replay_ball_x = float(plant.ball_position(end)[0])
     plant.run(handoff, settled)  # warm-up

@@ -201,13 +201,18 @@ class FlightDiagram:
     camera_noise: RandomSource
     monitor: PlateImpactMonitor
     lateral_noise: RandomSource | None = None  # m = 2 only
+    meshcat_visualizer: object = None
+    ball_log: object = None  # VectorLogSink of the ball's state, only with a Meshcat (a replay)
 
 
-def build_flight_diagram(scenario: Scenario) -> FlightDiagram:
+def build_flight_diagram(scenario: Scenario, *, meshcat: Meshcat | None = None) -> FlightDiagram:
     """The ball (free), the plate, drag and the plate monitor with its camera noise.
 
     The same LeafSystems as the throw's diagram, wired the same way, on a continuous plant:
-    a throw hands its ball over to this diagram once the release is final.
+    a throw hands its ball over to this diagram once the release is final. With a Meshcat,
+    a visualizer draws the flight into the scene the throw's diagram drew (the same paths,
+    nothing deleted), and a logger keeps the ball's path; both sample at the sensors'
+    instants, so the integrator's steps, and the numbers, stay those of the flight without.
     """
     truth = scenario.truth
     builder = DiagramBuilder()
@@ -218,10 +223,19 @@ def build_flight_diagram(scenario: Scenario) -> FlightDiagram:
         drag = _add_drag(builder, scenario, plant, ball, flight.ball_body, flight.ball_radius)
     noise, monitor, lateral_noise = _add_monitor(
         builder, scenario, plant, ball, flight.ball_body, flight.plate_body, flight.ball_radius)
+    visualizer = ball_log = None
+    if meshcat is not None:
+        period = scenario.simulation.sample_period
+        visualizer = MeshcatVisualizer.AddToBuilder(
+            builder, flight.scene_graph, meshcat, MeshcatVisualizerParams(
+                publish_period=period, delete_on_initialization_event=False))
+        ball_log = LogVectorOutput(plant.get_state_output_port(ball), builder, period)
+        ball_log.set_name("ball_log")
     diagram = builder.Build()
     diagram.set_name("ball_flight")
     return FlightDiagram(diagram=diagram, flight=flight, drag=drag, camera_noise=noise,
-                         monitor=monitor, lateral_noise=lateral_noise)
+                         monitor=monitor, lateral_noise=lateral_noise,
+                         meshcat_visualizer=visualizer, ball_log=ball_log)
 
 
 _EDGE = re.compile(r"^(s\w+):([uy]\d+):e -> (s\w+):([uy]\d+):w$", re.M)

@@ -6,8 +6,9 @@ on the plate. ``draw_throw`` draws one throw's ball path as a ribbon in the flig
 plane and marks its hit on the plate. ``with_overlay`` puts the readings in a text overlay
 of the page that ``Meshcat.StaticHtml()`` returns (Meshcat has no text primitive).
 
-The ball's path comes from the throw diagram's ball logger (``ThrowTask.last_ball_path``),
-which exists only when the task has a Meshcat: the default diagram is unchanged.
+The ball's path comes from the ball loggers (``ThrowTask.last_ball_path``: on the fast path
+the swing diagram's, then the flight diagram's), which exist only when the task has a
+Meshcat; they sample at the sensors' instants, so the numbers are those of the task without.
 """
 
 from __future__ import annotations

@@ -6,8 +6,9 @@ import math
 
 import pytest
 
+from diagrams.paths import lateral_seed
 from diagrams.scenario import load_scenario
-from diagrams.task import ThrowTask, lateral_seed
+from diagrams.task import ThrowTask
 
 M2 = "target: {commands: 2, lateral: 0.3}\n"
 

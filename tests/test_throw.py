@@ -203,14 +203,14 @@ class _FailingSimulator:
 
 @pytest.mark.parametrize("path", ["fast", "reference"])
 def test_only_a_solver_failure_is_an_arm_failure_and_a_bug_propagates(monkeypatch, path):
-    import diagrams.task as task_module
+    import diagrams.paths as paths_module
     task = ThrowTask(scenario_from_yaml(f"simulation:\n  path: {path}\n"))
     task.throw(0.150)  # the fast path's settle, computed once, with the real Simulator
-    monkeypatch.setattr(task_module, "Simulator",
+    monkeypatch.setattr(paths_module, "Simulator",
                         _FailingSimulator(task, RuntimeError("SapSolver failed to converge")))
     r = task.throw(0.150)
     assert r.status == "arm_failure" and "SapSolver" in r.message and r.p is None
-    monkeypatch.setattr(task_module, "Simulator", _FailingSimulator(task, RuntimeError("a bug")))
+    monkeypatch.setattr(paths_module, "Simulator", _FailingSimulator(task, RuntimeError("a bug")))
     with pytest.raises(RuntimeError, match="a bug"):
         task.throw(0.150)
 

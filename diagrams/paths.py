@@ -1,0 +1,341 @@
+"""The two ways a throw is simulated, each returning one ``RunRecord``.
+
+``ReferencePath`` steps the throw's diagram (``diagrams.diagram.build_diagram``) at the
+plant's time step through the whole throw. ``FastPath`` steps the same diagram, from a
+settle computed once, until the release is final and the swing over, then hands the ball to
+the flight diagram (``build_flight_diagram``: the ball alone on a continuous plant, with the
+same drag, camera noise and plate monitor) and flies it with an error-controlled integrator.
+``tests/test_fast_path.py`` proves one against the other.
+
+Either path's ``run(c, psi, seed)`` returns a ``RunRecord``: what the plate monitor and the
+release detector measured, the arm's logs, the ball's path (with a Meshcat), the end
+message and the throw diagram's final Context. Scoring (``diagrams.task``) reads only the
+record, never which path made it. With a Meshcat both paths record the simulation they run
+into the Meshcat's one recording; the fast path records its swing, then its flight.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+from pydrake.common import RandomDistribution, RandomGenerator
+from pydrake.geometry import Meshcat
+from pydrake.multibody.tree import SpatialInertia
+from pydrake.systems.analysis import ResetIntegratorFromFlags, Simulator
+from pydrake.systems.primitives import RandomSource
+
+from diagrams.diagram import FlightDiagram, ThrowDiagram, build_flight_diagram
+from diagrams.scenario import Scenario
+from systems.plate_monitor import Impact
+from systems.release_detector import Release
+
+RELEASE_GRACE = 0.5  # after the swing, a ball still seated is "never released" [s]
+# The fast path hands the ball to the flight diagram once the release is final and this long
+# after the swing's end (so the arm's logs hold the whole swing) [s].
+HANDOFF_AFTER_SWING = 0.02
+HANDOFF_POLL = 0.01  # while the release is not yet final, look again this much later [s]
+# The flight's error-controlled integrator (RK3): its target accuracy, and a step no longer
+# than the sensors' sample period (which bounds it anyway).
+FLIGHT_INTEGRATOR = "runge_kutta3"
+FLIGHT_ACCURACY = 1e-6
+REPLAY_FPS = 120  # the Meshcat recording's frames per second
+
+# The simulator's failures that mean the arm failed: its contact solver could not follow a
+# state that left every physical bound. Any other exception is a bug, and propagates.
+ARM_FAILURE_MESSAGES = ("failed to converge", "did not converge", "contact solver",
+                        "SapSolver", "not finite", "NaN")
+
+
+def is_arm_failure(error: RuntimeError) -> bool:
+    return any(marker in str(error) for marker in ARM_FAILURE_MESSAGES)
+
+
+def lateral_seed(seed: int) -> int:
+    """The lateral camera's seed for a throw's seed: an independent 32-bit stream."""
+    return int(np.random.SeedSequence([int(seed), 1]).generate_state(1)[0])
+
+
+def swing_start(scenario: Scenario) -> float:
+    """When the swing starts [s]: after the settle, and for m = 2 the yaw's move and hold."""
+    sim, servo = scenario.simulation, scenario.servo
+    if scenario.target.commands == 1:
+        return sim.settle_time
+    return sim.settle_time + servo.yaw_move_time + servo.yaw_hold_time
+
+
+@dataclasses.dataclass
+class ArmLogs:
+    """The arm's logged swing: measured (t, θ, θ̇) and desired (t_d, θd, θ̇d)."""
+
+    t: np.ndarray
+    q: np.ndarray
+    v: np.ndarray
+    t_desired: np.ndarray
+    q_desired: np.ndarray
+    v_desired: np.ndarray
+
+    def pairs(self):
+        """((t, θ, θ̇), (t, θd, θ̇d)), as ``ThrowTask.arm_logs`` gives them."""
+        return (self.t, self.q, self.v), (self.t_desired, self.q_desired, self.v_desired)
+
+
+@dataclasses.dataclass
+class RunRecord:
+    """One simulated throw, whichever path ran it.
+
+    ``failure`` is set (and the readings are None) when the simulator gave up on the arm
+    (``ARM_FAILURE_MESSAGES``); ``message`` is then its first line, else the simulator's
+    termination message ("" when the throw ran to its end time)."""
+
+    context: object  # the throw diagram's Context at its end (its loggers)
+    message: str = ""
+    failure: bool = False
+    impact: dict | None = None  # PlateImpactMonitor.read
+    release: dict | None = None  # ReleaseDetector.read
+    arm: ArmLogs | None = None
+    final_angle: float = math.nan  # the shoulder's θ at the end of the throw diagram [rad]
+    ball_path: np.ndarray | None = None  # 3×N, the ball's centre [m] (with a Meshcat only)
+
+
+def arm_logs(parts: ThrowDiagram, context) -> ArmLogs:
+    """The arm's and the desired trajectory's VectorLogSinks in a throw diagram's Context."""
+    arm = parts.arm_log.FindLog(context)
+    desired = parts.desired_log.FindLog(context)
+    return ArmLogs(arm.sample_times(), arm.data()[0], arm.data()[1],
+                   desired.sample_times(), desired.data()[0], desired.data()[1])
+
+
+def _status_message(status) -> str:
+    return "" if status.reason() == status.reason().kReachedBoundaryTime else status.FormatMessage()
+
+
+class _Path:
+    """What both paths share: the throw's diagram, its prepared Context, the commands."""
+
+    name = ""
+
+    def __init__(self, parts: ThrowDiagram, scenario: Scenario, default_context,
+                 meshcat: Meshcat | None = None):
+        self.parts, self.scenario, self.meshcat = parts, scenario, meshcat
+        self._default_context = default_context
+        self.swing_start = swing_start(scenario)
+
+    def set_command(self, context, c: float, psi: float | None = None) -> None:
+        """The swing's duration c, the yaw's azimuth ψ (m = 2) and the release's deadline."""
+        p, t0 = self.parts, self.swing_start
+        p.trajectory.set_command(p.trajectory.GetMyMutableContextFromRoot(context), c, t0)
+        if p.yaw_servo is not None:
+            p.yaw_servo.set_command(p.yaw_servo.GetMyMutableContextFromRoot(context),
+                                    0.0 if psi is None else psi,
+                                    self.scenario.simulation.settle_time)
+        p.release.set_deadline(p.release.GetMyMutableContextFromRoot(context),
+                               t0 + c + RELEASE_GRACE)
+
+    def end_time(self, c: float) -> float:
+        return self.swing_start + c + self.scenario.simulation.max_flight_time
+
+    def run(self, c: float, psi: float | None, seed: int) -> RunRecord:
+        """Simulates one throw of duration c [s] (and azimuth ψ [rad], m = 2) with the
+        camera noise of seed."""
+        context = self.start(c, psi, seed)
+        if self.meshcat is not None:
+            self.meshcat.DeleteRecording()  # each throw's animation is that throw's alone
+            self.meshcat.StartRecording(frames_per_second=REPLAY_FPS)
+        flight_context = None
+        try:
+            message, flight_context = self.simulate(context, c, self.end_time(c))
+        except RuntimeError as e:
+            if not is_arm_failure(e):
+                raise
+            return RunRecord(context=context, message=str(e).strip().splitlines()[0],
+                             failure=True, ball_path=self._ball_path(context, flight_context))
+        finally:
+            if self.meshcat is not None:
+                self.meshcat.StopRecording()
+                self.meshcat.PublishRecording()
+        return self._record(context, message, flight_context)
+
+    def _monitor(self, context, flight_context):
+        if flight_context is None:
+            return self.parts.monitor, context
+        return self._flight.monitor, flight_context
+
+    def _record(self, context, message: str, flight_context=None) -> RunRecord:
+        p = self.parts
+        monitor, monitor_context = self._monitor(context, flight_context)
+        robot = p.robot
+        return RunRecord(
+            context=context, message=message,
+            impact=monitor.read(monitor.GetMyContextFromRoot(monitor_context)),
+            release=p.release.read(p.release.GetMyContextFromRoot(context)),
+            arm=arm_logs(p, context),
+            final_angle=robot.shoulder.get_angle(robot.plant.GetMyContextFromRoot(context)),
+            ball_path=self._ball_path(context, flight_context))
+
+    def _ball_path(self, context, flight_context=None):
+        """The ball's centre [m], 3×N, from the ball loggers a Meshcat brings (else None)."""
+        if self.parts.ball_log is None:
+            return None
+        return self.parts.ball_log.FindLog(context).data()[4:7].copy()
+
+
+class ReferencePath(_Path):
+    """One diagram stepped at the plant's time step through the whole throw."""
+
+    name = "reference"
+
+    def start(self, c: float, psi: float | None, seed: int):
+        context = self._default_context.Clone()
+        # The seed draws the camera's noise; only the noise sources are randomized, so the
+        # prepared plant state stays as it is.
+        noise = self.parts.camera_noise
+        noise.SetRandomContext(noise.GetMyMutableContextFromRoot(context),
+                               RandomGenerator(int(seed)))
+        if self.parts.lateral_noise is not None:
+            lateral = self.parts.lateral_noise
+            lateral.SetRandomContext(lateral.GetMyMutableContextFromRoot(context),
+                                     RandomGenerator(lateral_seed(seed)))
+        self.set_command(context, c, psi)
+        return context
+
+    def simulate(self, context, c: float, end: float):
+        simulator = Simulator(self.parts.diagram, context)
+        simulator.Initialize()
+        return _status_message(simulator.AdvanceTo(end)), None
+
+
+class FastPath(_Path):
+    """The throw's diagram from a settle computed once, to the hand-off; then the flight."""
+
+    name = "fast"
+
+    def __init__(self, parts: ThrowDiagram, scenario: Scenario, default_context,
+                 meshcat: Meshcat | None = None):
+        super().__init__(parts, scenario, default_context, meshcat)
+        self._settled_context = None  # computed at the first throw
+        self._flight: FlightDiagram | None = None
+        self._flight_context = None
+        self._noise_sampler = RandomSource(RandomDistribution.kGaussian, 1, 1e3)
+
+    def settled_context(self):
+        """The prepared Context simulated through the settle, once: before t0 nothing
+        depends on the command or the seed (the trajectory holds θ0)."""
+        if self._settled_context is None:
+            context = self._default_context.Clone()
+            self.set_command(context, 0.010)
+            simulator = Simulator(self.parts.diagram, context)
+            simulator.Initialize()
+            settle = self.scenario.simulation.settle_time
+            simulator.AdvanceTo(settle)
+            # The loggers published at t = settle as this simulation ended; each throw's own
+            # Simulator publishes there again as it starts, so keep only the earlier samples.
+            p = self.parts
+            sinks = [p.arm_log, p.desired_log, p.torque_log, p.yaw_log, p.ball_log]
+            for sink in (s for s in sinks if s is not None):
+                log = sink.FindMutableLog(context)
+                times, data = log.sample_times().copy(), log.data().copy()
+                log.Clear()
+                for k in np.flatnonzero(times < settle):
+                    log.AddData(times[k], data[:, k])
+            self._settled_context = context
+        return self._settled_context
+
+    def start(self, c: float, psi: float | None, seed: int):
+        context = self.settled_context().Clone()
+        self._set_camera_noise(context, seed)
+        self.set_command(context, c, psi)
+        return context
+
+    def _set_camera_noise(self, context, seed: int) -> None:
+        sources = [(self.parts.camera_noise, int(seed))]
+        if self.parts.lateral_noise is not None:
+            sources.append((self.parts.lateral_noise, lateral_seed(seed)))
+        sampler = self._noise_sampler
+        for noise, noise_seed in sources:
+            sampler_context = sampler.CreateDefaultContext()
+            sampler.SetRandomContext(sampler_context, RandomGenerator(noise_seed))
+            Simulator(sampler, sampler_context).AdvanceTo(0.0)  # its update at t = 0
+            noise.GetMyMutableContextFromRoot(context).get_mutable_discrete_state(
+                0).SetFromVector(sampler_context.get_discrete_state(0).CopyToVector())
+
+    def simulate(self, context, c: float, end: float):
+        simulator = Simulator(self.parts.diagram, context)
+        simulator.Initialize()
+        status = self._advance_to_handoff(simulator, self.swing_start + c + HANDOFF_AFTER_SWING, end)
+        if status is not None:
+            return status, None
+        return self._fly(context, end)
+
+    def _advance_to_handoff(self, simulator, handoff: float, end: float) -> str | None:
+        """Steps the throw diagram to the hand-off: the swing over and the release final.
+
+        Returns None when the ball is to be handed over, or the message of a throw that ended
+        in this diagram (hit, missed, never released)."""
+        p = self.parts
+        context = simulator.get_context()
+        t = min(handoff, end)
+        while True:
+            status = simulator.AdvanceTo(t)
+            if status.reason() != status.reason().kReachedBoundaryTime:
+                return status.FormatMessage()
+            if p.monitor.read(p.monitor.GetMyContextFromRoot(context))["status"] != Impact.FLYING:
+                return ""
+            if p.release.read(p.release.GetMyContextFromRoot(context))["phase"] == Release.RELEASED:
+                return None
+            if t >= end:
+                return ""
+            t = min(t + HANDOFF_POLL, end)
+
+    def _flight_parts(self):
+        if self._flight is None:
+            self._flight = build_flight_diagram(self.scenario, meshcat=self.meshcat)
+            context = self._flight.diagram.CreateDefaultContext()
+            f = self._flight.flight
+            f.ball_body.SetSpatialInertiaInBodyFrame(
+                f.plant.GetMyMutableContextFromRoot(context),
+                SpatialInertia.SolidSphereWithMass(self.scenario.truth.ball_mass, f.ball_radius))
+            self._flight_context = context
+        return self._flight, self._flight_context
+
+    def _fly(self, context, end: float):
+        """Hands the ball, the drag's held force, the monitor's frame and the camera's noise
+        over to the flight diagram, and simulates the flight to its end.
+
+        Returns the message of its end and the flight's Context."""
+        p = self.parts
+        flight, prepared = self._flight_parts()
+        fc = prepared.Clone()
+        fc.SetTime(context.get_time())
+        robot, f = p.robot, flight.flight
+        plant_context = robot.plant.GetMyContextFromRoot(context)
+        flight_plant_context = f.plant.GetMyMutableContextFromRoot(fc)
+        f.plant.SetPositionsAndVelocities(
+            flight_plant_context, f.ball,
+            robot.plant.GetPositionsAndVelocities(plant_context, robot.ball))
+        pairs = [(flight.monitor, p.monitor), (flight.camera_noise, p.camera_noise)]
+        if p.lateral_noise is not None:
+            pairs.append((flight.lateral_noise, p.lateral_noise))
+        for mine, theirs in pairs:
+            mine.GetMyMutableContextFromRoot(fc).get_mutable_discrete_state(0).SetFromVector(
+                theirs.GetMyContextFromRoot(context).get_discrete_state(0).CopyToVector())
+        if flight.drag is not None:
+            flight.drag.set_held_force(flight.drag.GetMyMutableContextFromRoot(fc),
+                                       p.drag.held_force(p.drag.GetMyContextFromRoot(context)))
+        simulator = Simulator(flight.diagram, fc)
+        integrator = ResetIntegratorFromFlags(simulator, FLIGHT_INTEGRATOR,
+                                              self.scenario.simulation.sample_period)
+        integrator.set_target_accuracy(FLIGHT_ACCURACY)
+        simulator.Initialize()
+        return _status_message(simulator.AdvanceTo(end)), fc
+
+    def _ball_path(self, context, flight_context=None):
+        swing = super()._ball_path(context)
+        if swing is None or flight_context is None:
+            return swing
+        swing_log = self.parts.ball_log.FindLog(context)
+        flight_log = self._flight.ball_log.FindLog(flight_context)
+        swing_t = swing_log.sample_times()
+        after = flight_log.sample_times() > (swing_t[-1] if len(swing_t) else -np.inf)
+        return np.hstack([swing, flight_log.data()[4:7, after]])
