@@ -20,22 +20,20 @@ import dataclasses
 import math
 
 import numpy as np
-from pydrake.common import RandomDistribution, RandomGenerator
+from pydrake.common import RandomGenerator
 from pydrake.geometry import Meshcat
 from pydrake.multibody.tree import SpatialInertia
 from pydrake.systems.analysis import ResetIntegratorFromFlags, Simulator
-from pydrake.systems.primitives import RandomSource
+from pydrake.systems.framework import EventStatus
 
 from diagrams.diagram import FlightDiagram, ThrowDiagram, build_flight_diagram
 from diagrams.scenario import Scenario
-from systems.plate_monitor import Impact
 from systems.release_detector import Release
 
 RELEASE_GRACE = 0.5  # after the swing, a ball still seated is "never released" [s]
 # The fast path hands the ball to the flight diagram once the release is final and this long
 # after the swing's end (so the arm's logs hold the whole swing) [s].
 HANDOFF_AFTER_SWING = 0.02
-HANDOFF_POLL = 0.01  # while the release is not yet final, look again this much later [s]
 # The flight's error-controlled integrator (RK3): its target accuracy, and a step no longer
 # than the sensors' sample period (which bounds it anyway).
 FLIGHT_INTEGRATOR = "runge_kutta3"
@@ -55,6 +53,44 @@ def is_arm_failure(error: RuntimeError) -> bool:
 def lateral_seed(seed: int) -> int:
     """The lateral camera's seed for a throw's seed: an independent 32-bit stream."""
     return int(np.random.SeedSequence([int(seed), 1]).generate_state(1)[0])
+
+
+def _canonical(generator: RandomGenerator) -> float:
+    """A uniform double in [0, 1) from two 32-bit draws of the Mersenne twister, as
+    ``std::generate_canonical<double, 53>`` makes it."""
+    total = float(generator()) + float(generator()) * 4294967296.0
+    u = total / 18446744073709551616.0
+    return u if u < 1.0 else math.nextafter(1.0, 0.0)
+
+
+def unit_gaussian_draws(seed: int, n: int = 2) -> list[float]:
+    """The first n unit Gaussians of a ``RandomSource(kGaussian)`` whose Context was
+    randomized by ``SetRandomContext(context, RandomGenerator(seed))``, without simulating it.
+
+    The source seeds its own generator with the first draw of ``RandomGenerator(seed)`` and
+    samples ``std::normal_distribution`` (the polar method, which makes its values in pairs:
+    the second of each pair is the one saved for the next call). The first value is what
+    ``SetRandomContext`` leaves in the source's state; the second, what its periodic update
+    at t = 0 puts there. ``tests/test_paths.py`` proves them equal to the source's own."""
+    generator = RandomGenerator(RandomGenerator(int(seed))())
+    values: list[float] = []
+    while len(values) < n:
+        while True:
+            x = 2.0 * _canonical(generator) - 1.0
+            y = 2.0 * _canonical(generator) - 1.0
+            r2 = x * x + y * y
+            if 0.0 < r2 <= 1.0:
+                break
+        scale = math.sqrt(-2.0 * math.log(r2) / r2)
+        values += [y * scale, x * scale]
+    return values[:n]
+
+
+def camera_draws(scenario: Scenario, seed: int) -> np.ndarray:
+    """The camera noise's unit draws of a throw's seed, as the reference path's sources hold
+    them after their update at t = 0: [height] (m = 1) or [height, lateral] (m = 2)."""
+    seeds = [int(seed)] + ([lateral_seed(seed)] if scenario.target.commands == 2 else [])
+    return np.array([unit_gaussian_draws(s)[1] for s in seeds])
 
 
 def swing_start(scenario: Scenario) -> float:
@@ -81,6 +117,18 @@ class ArmLogs:
         return (self.t, self.q, self.v), (self.t_desired, self.q_desired, self.v_desired)
 
 
+@dataclasses.dataclass(frozen=True)
+class Handoff:
+    """What the flight needs from the swing, as plain numbers: the fast path's hand-off."""
+
+    time: float  # [s]
+    ball_q: np.ndarray  # the ball's free-body positions [quaternion wxyz, p_WB] (7)
+    ball_v: np.ndarray  # its velocities [ω_WB, v_WB] (6)
+    monitor_state: np.ndarray  # the plate monitor's state (ImpactState: its last camera frame)
+    noise_draws: np.ndarray  # the camera noise's unit draws: [height] or [height, lateral]
+    drag_force: np.ndarray | None  # the drag's held force in the world [N] (3); None: no drag
+
+
 @dataclasses.dataclass
 class RunRecord:
     """One simulated throw, whichever path ran it.
@@ -97,6 +145,7 @@ class RunRecord:
     arm: ArmLogs | None = None
     final_angle: float = math.nan  # the shoulder's θ at the end of the throw diagram [rad]
     ball_path: np.ndarray | None = None  # 3×N, the ball's centre [m] (with a Meshcat only)
+    handoff: Handoff | None = None  # the fast path's, when the ball was handed to the flight
 
 
 def arm_logs(parts: ThrowDiagram, context) -> ArmLogs:
@@ -157,6 +206,10 @@ class _Path:
                 self.meshcat.PublishRecording()
         return self._record(context, message, flight_context)
 
+    def simulate(self, context, c: float, end: float):
+        """Simulates the prepared context to end: (message, the flight's Context or None)."""
+        raise NotImplementedError
+
     def _monitor(self, context, flight_context):
         if flight_context is None:
             return self.parts.monitor, context
@@ -172,7 +225,8 @@ class _Path:
             release=p.release.read(p.release.GetMyContextFromRoot(context)),
             arm=arm_logs(p, context),
             final_angle=robot.shoulder.get_angle(robot.plant.GetMyContextFromRoot(context)),
-            ball_path=self._ball_path(context, flight_context))
+            ball_path=self._ball_path(context, flight_context),
+            handoff=getattr(self, "last_handoff", None) if flight_context is not None else None)
 
     def _ball_path(self, context, flight_context=None):
         """The ball's centre [m], 3×N, from the ball loggers a Meshcat brings (else None)."""
@@ -207,9 +261,15 @@ class ReferencePath(_Path):
 
 
 class FastPath(_Path):
-    """The throw's diagram from a settle computed once, to the hand-off; then the flight."""
+    """The throw's diagram from a settle computed once, to the hand-off; then the flight.
+
+    A Simulator monitor ends the swing at the first step at which the release is final and
+    the swing over (``handoff_after_swing`` after its end); ``handoff`` reads what the
+    flight needs into a ``Handoff``, and ``fly`` flies it on the flight diagram."""
 
     name = "fast"
+    handoff_after_swing = HANDOFF_AFTER_SWING
+    HANDOFF_MESSAGE = "the release is final and the swing over: the ball goes to the flight"
 
     def __init__(self, parts: ThrowDiagram, scenario: Scenario, default_context,
                  meshcat: Meshcat | None = None):
@@ -217,7 +277,7 @@ class FastPath(_Path):
         self._settled_context = None  # computed at the first throw
         self._flight: FlightDiagram | None = None
         self._flight_context = None
-        self._noise_sampler = RandomSource(RandomDistribution.kGaussian, 1, 1e3)
+        self.last_handoff: Handoff | None = None
 
     def settled_context(self):
         """The prepared Context simulated through the settle, once: before t0 nothing
@@ -242,51 +302,67 @@ class FastPath(_Path):
             self._settled_context = context
         return self._settled_context
 
+    def _noise_sources(self, parts):
+        return [s for s in (parts.camera_noise, parts.lateral_noise) if s is not None]
+
     def start(self, c: float, psi: float | None, seed: int):
         context = self.settled_context().Clone()
-        self._set_camera_noise(context, seed)
+        # The camera's unit draws of this seed, set directly (the settle ran the sources'
+        # update at t = 0 already; these are the values that update gives for this seed).
+        self._draws = camera_draws(self.scenario, seed)
+        for source, draw in zip(self._noise_sources(self.parts), self._draws):
+            source.GetMyMutableContextFromRoot(context).get_mutable_discrete_state_vector(
+                ).SetFromVector([draw])
         self.set_command(context, c, psi)
         return context
 
-    def _set_camera_noise(self, context, seed: int) -> None:
-        sources = [(self.parts.camera_noise, int(seed))]
-        if self.parts.lateral_noise is not None:
-            sources.append((self.parts.lateral_noise, lateral_seed(seed)))
-        sampler = self._noise_sampler
-        for noise, noise_seed in sources:
-            sampler_context = sampler.CreateDefaultContext()
-            sampler.SetRandomContext(sampler_context, RandomGenerator(noise_seed))
-            Simulator(sampler, sampler_context).AdvanceTo(0.0)  # its update at t = 0
-            noise.GetMyMutableContextFromRoot(context).get_mutable_discrete_state(
-                0).SetFromVector(sampler_context.get_discrete_state(0).CopyToVector())
-
     def simulate(self, context, c: float, end: float):
-        simulator = Simulator(self.parts.diagram, context)
-        simulator.Initialize()
-        status = self._advance_to_handoff(simulator, self.swing_start + c + HANDOFF_AFTER_SWING, end)
-        if status is not None:
-            return status, None
-        return self._fly(context, end)
+        self.last_handoff = None
+        message = self.swing(context, self.swing_start + c + self.handoff_after_swing, end)
+        if message is not None:
+            return message, None
+        self.last_handoff = self.handoff(context, self._draws)
+        return self.fly(self.last_handoff, end)
 
-    def _advance_to_handoff(self, simulator, handoff: float, end: float) -> str | None:
-        """Steps the throw diagram to the hand-off: the swing over and the release final.
+    def swing(self, context, handoff: float, end: float) -> str | None:
+        """Steps the throw diagram until its monitor sees the release final at or after the
+        time handoff.
 
         Returns None when the ball is to be handed over, or the message of a throw that ended
-        in this diagram (hit, missed, never released)."""
+        in this diagram (hit, missed, never released, or still seated at end)."""
         p = self.parts
-        context = simulator.get_context()
-        t = min(handoff, end)
-        while True:
-            status = simulator.AdvanceTo(t)
-            if status.reason() != status.reason().kReachedBoundaryTime:
-                return status.FormatMessage()
-            if p.monitor.read(p.monitor.GetMyContextFromRoot(context))["status"] != Impact.FLYING:
-                return ""
-            if p.release.read(p.release.GetMyContextFromRoot(context))["phase"] == Release.RELEASED:
-                return None
-            if t >= end:
-                return ""
-            t = min(t + HANDOFF_POLL, end)
+        simulator = Simulator(p.diagram, context)
+        release_context = p.release.GetMyContextFromRoot(context)
+        released = float(Release.RELEASED)
+        handed = []
+
+        def monitor(root_context):
+            if root_context.get_time() >= handoff and (
+                    release_context.get_discrete_state_vector().GetAtIndex(0) == released):
+                handed.append(root_context.get_time())
+                return EventStatus.ReachedTermination(p.diagram, self.HANDOFF_MESSAGE)
+            return EventStatus.Succeeded()
+
+        simulator.set_monitor(monitor)
+        simulator.Initialize()
+        status = simulator.AdvanceTo(end)
+        return None if handed else _status_message(status)
+
+    def handoff(self, context, noise_draws) -> Handoff:
+        """The ball's state, the monitor's state, the camera's draws and the drag's held
+        force in a throw diagram's Context, as a Handoff."""
+        p = self.parts
+        robot = p.robot
+        plant_context = robot.plant.GetMyContextFromRoot(context)
+        return Handoff(
+            time=context.get_time(),
+            ball_q=robot.plant.GetPositions(plant_context, robot.ball).copy(),
+            ball_v=robot.plant.GetVelocities(plant_context, robot.ball).copy(),
+            monitor_state=p.monitor.GetMyContextFromRoot(
+                context).get_discrete_state_vector().CopyToVector(),
+            noise_draws=np.array(noise_draws, dtype=float),
+            drag_force=None if p.drag is None else p.drag.held_force(
+                p.drag.GetMyContextFromRoot(context)))
 
     def _flight_parts(self):
         if self._flight is None:
@@ -299,30 +375,23 @@ class FastPath(_Path):
             self._flight_context = context
         return self._flight, self._flight_context
 
-    def _fly(self, context, end: float):
-        """Hands the ball, the drag's held force, the monitor's frame and the camera's noise
-        over to the flight diagram, and simulates the flight to its end.
-
-        Returns the message of its end and the flight's Context."""
-        p = self.parts
+    def fly(self, handoff: Handoff, end: float):
+        """Flies a hand-off on the flight diagram to its end: (its end message, its Context)."""
         flight, prepared = self._flight_parts()
         fc = prepared.Clone()
-        fc.SetTime(context.get_time())
-        robot, f = p.robot, flight.flight
-        plant_context = robot.plant.GetMyContextFromRoot(context)
-        flight_plant_context = f.plant.GetMyMutableContextFromRoot(fc)
-        f.plant.SetPositionsAndVelocities(
-            flight_plant_context, f.ball,
-            robot.plant.GetPositionsAndVelocities(plant_context, robot.ball))
-        pairs = [(flight.monitor, p.monitor), (flight.camera_noise, p.camera_noise)]
-        if p.lateral_noise is not None:
-            pairs.append((flight.lateral_noise, p.lateral_noise))
-        for mine, theirs in pairs:
-            mine.GetMyMutableContextFromRoot(fc).get_mutable_discrete_state(0).SetFromVector(
-                theirs.GetMyContextFromRoot(context).get_discrete_state(0).CopyToVector())
+        fc.SetTime(handoff.time)
+        f = flight.flight
+        plant_context = f.plant.GetMyMutableContextFromRoot(fc)
+        f.plant.SetPositions(plant_context, f.ball, handoff.ball_q)
+        f.plant.SetVelocities(plant_context, f.ball, handoff.ball_v)
+        flight.monitor.GetMyMutableContextFromRoot(fc).get_mutable_discrete_state_vector(
+            ).SetFromVector(handoff.monitor_state)
+        for source, draw in zip(self._noise_sources(flight), handoff.noise_draws):
+            source.GetMyMutableContextFromRoot(fc).get_mutable_discrete_state_vector(
+                ).SetFromVector([draw])
         if flight.drag is not None:
             flight.drag.set_held_force(flight.drag.GetMyMutableContextFromRoot(fc),
-                                       p.drag.held_force(p.drag.GetMyContextFromRoot(context)))
+                                       handoff.drag_force)
         simulator = Simulator(flight.diagram, fc)
         integrator = ResetIntegratorFromFlags(simulator, FLIGHT_INTEGRATOR,
                                               self.scenario.simulation.sample_period)

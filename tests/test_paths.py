@@ -4,13 +4,20 @@ numbers come from."""
 
 from __future__ import annotations
 
+import dataclasses
+import math
+
 import numpy as np
 import pytest
 from conftest import scenario_from_yaml
+from pydrake.common import RandomDistribution, RandomGenerator
 from pydrake.geometry import Meshcat
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.primitives import RandomSource
 
-from diagrams.paths import FastPath, ReferencePath, RunRecord
+from diagrams.paths import FastPath, Handoff, ReferencePath, RunRecord, lateral_seed, unit_gaussian_draws
 from diagrams.task import ThrowTask
+from systems.release_detector import Release
 
 
 @pytest.fixture(scope="module")
@@ -47,3 +54,61 @@ def test_a_meshcat_records_the_fast_path_the_numbers_come_from(task, meshcat):
     # The flight's visualizer draws into the swing's scene: the arm is still there.
     assert meshcat.HasPath("/drake/visualizer/arm/link")
     assert meshcat.HasPath("/drake/visualizer/ball/ball")
+
+
+def test_the_unit_draws_are_the_random_sources_own_without_simulating_it():
+    source = RandomSource(RandomDistribution.kGaussian, 1, 1e3)
+    seeds = list(range(200)) + [lateral_seed(s) for s in range(50)] + [2**32 - 1]
+    for seed in seeds:
+        context = source.CreateDefaultContext()
+        source.SetRandomContext(context, RandomGenerator(seed))
+        first = context.get_discrete_state_vector().GetAtIndex(0)
+        Simulator(source, context).AdvanceTo(0.0)  # its periodic update at t = 0
+        second = context.get_discrete_state_vector().GetAtIndex(0)
+        assert unit_gaussian_draws(seed) == [first, second], seed  # bit for bit
+
+
+def test_the_monitor_ends_the_swing_at_the_first_step_past_the_swing_not_on_a_poll(task):
+    c = 0.14731  # the swing's end plus 20 ms is not on the plant's 50 µs grid
+    record = task.path.run(c, None, 3)
+    step = task.scenario.simulation.time_step
+    after_swing = task.swing_start + c + task.path.handoff_after_swing
+    t = record.handoff.time
+    assert after_swing <= t < after_swing + step
+    assert abs(t / step - round(t / step)) < 1e-6  # a step of the plant, not the 20 ms mark
+
+
+def test_a_release_final_late_is_handed_over_at_the_next_step():
+    fresh = ThrowTask()
+    fresh.path.handoff_after_swing = -1.0  # hand over as soon as the release is final
+    c = 0.150
+    record = fresh.path.run(c, None, 3)
+    t, step = record.handoff.time, fresh.scenario.simulation.time_step
+    assert t < fresh.swing_start + c  # within the swing: no 20 ms mark, no 10 ms poll
+
+    def phase_at(when):
+        context = fresh.path.start(c, None, 3)
+        simulator = Simulator(fresh.diagram, context)
+        simulator.Initialize()
+        simulator.AdvanceTo(when)
+        return fresh.parts.release.read(fresh.parts.release.GetMyContextFromRoot(context))["phase"]
+
+    # Final at the step just before the hand-off (its sample lies within the last step).
+    assert phase_at(t) == Release.RELEASED and phase_at(t - 1.5 * step) != Release.RELEASED
+
+
+def test_the_hand_off_is_plain_numbers_and_carries_all_the_flight_needs(task):
+    record = task.path.run(0.150, None, 7)
+    h = record.handoff
+    assert isinstance(h, Handoff) and dataclasses.is_dataclass(h)
+    assert h.ball_q.shape == (7,) and h.ball_v.shape == (6,) and h.drag_force.shape == (3,)
+    assert list(h.noise_draws) == [unit_gaussian_draws(7)[1]]
+    assert h.monitor_state[0] == 0.0 and math.isfinite(h.time)
+    # Rebuilt from plain lists, the hand-off alone flies the same flight, to the bit.
+    plain = Handoff(**{k: (v if np.isscalar(v) else np.array(list(v)))
+                       for k, v in dataclasses.asdict(h).items()})
+    _, flight_context = task.path.fly(plain, task.path.end_time(0.150))
+    monitor = task.path._flight.monitor
+    impact = monitor.read(monitor.GetMyContextFromRoot(flight_context))
+    assert impact["status"] == record.impact["status"]
+    assert impact["z_true"] == record.impact["z_true"] and impact["t"] == record.impact["t"]

@@ -194,6 +194,9 @@ class _FailingSimulator:
     def Initialize(self):
         pass
 
+    def set_monitor(self, monitor):
+        pass
+
     def get_context(self):
         return self.context
 
