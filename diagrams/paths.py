@@ -23,21 +23,17 @@ import numpy as np
 from pydrake.common import RandomGenerator
 from pydrake.geometry import Meshcat
 from pydrake.multibody.tree import SpatialInertia
-from pydrake.systems.analysis import ResetIntegratorFromFlags, Simulator
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
 from pydrake.systems.framework import EventStatus
 
 from diagrams.diagram import FlightDiagram, ThrowDiagram, build_flight_diagram
-from diagrams.scenario import Scenario
+from diagrams.scenario import Scenario, config_values
 from systems.release_detector import Release
 
 RELEASE_GRACE = 0.5  # after the swing, a ball still seated is "never released" [s]
 # The fast path hands the ball to the flight diagram once the release is final and this long
 # after the swing's end (so the arm's logs hold the whole swing) [s].
 HANDOFF_AFTER_SWING = 0.02
-# The flight's error-controlled integrator (RK3): its target accuracy, and a step no longer
-# than the sensors' sample period (which bounds it anyway).
-FLIGHT_INTEGRATOR = "runge_kutta3"
-FLIGHT_ACCURACY = 1e-6
 REPLAY_FPS = 120  # the Meshcat recording's frames per second
 
 # The simulator's failures that mean the arm failed: its contact solver could not follow a
@@ -392,12 +388,19 @@ class FastPath(_Path):
         if flight.drag is not None:
             flight.drag.set_held_force(flight.drag.GetMyMutableContextFromRoot(fc),
                                        handoff.drag_force)
-        simulator = Simulator(flight.diagram, fc)
-        integrator = ResetIntegratorFromFlags(simulator, FLIGHT_INTEGRATOR,
-                                              self.scenario.simulation.sample_period)
-        integrator.set_target_accuracy(FLIGHT_ACCURACY)
+        simulator = self.flight_simulator(fc, handoff.time)
         simulator.Initialize()
         return _status_message(simulator.AdvanceTo(end)), fc
+
+    def flight_simulator(self, flight_context, start: float):
+        """A Simulator of the flight diagram on flight_context with the scenario's
+        ``simulation.flight`` (a SimulatorConfig) applied, starting at start [s]
+        (ApplySimulatorConfig sets the Context's time to the config's start_time)."""
+        flight, _ = self._flight_parts()
+        simulator = Simulator(flight.diagram, flight_context)
+        ApplySimulatorConfig(SimulatorConfig(
+            **{**config_values(self.scenario.simulation.flight), "start_time": start}), simulator)
+        return simulator
 
     def _ball_path(self, context, flight_context=None):
         swing = super()._ball_path(context)

@@ -1,7 +1,9 @@
 """The throwing robot's plant: the arm, the ball and the plate, and their initial state.
 
-``add_robot_plant`` parses the models of ``sdf/`` into a MultibodyPlant with the scenario's
-truth (time step, contact approximation, grip contact, effort limit, plate distance);
+``add_robot_plant`` parses the models of ``sdf/`` into a MultibodyPlant made by Drake's
+``AddMultibodyPlant`` from the scenario's ``simulation.plant`` (a MultibodyPlantConfig: the
+time step, the contact approximation) with its truth (grip contact, effort limit, plate
+distance);
 ``set_initial_state`` gives a plant Context the truth's masses and inertias and the state
 every throw starts from: the arm at rest at 225°, the ball at rest in its seat.
 A scenario with ``target.commands: 2`` gets the yawing arm of ``sdf/arm_yaw.sdf`` (its
@@ -23,7 +25,7 @@ from pydrake.multibody.math import SpatialVelocity
 from pydrake.multibody.plant import AddMultibodyPlant, CoulombFriction, MultibodyPlantConfig
 from pydrake.multibody.tree import RotationalInertia, SpatialInertia
 
-from diagrams.scenario import Scenario, ScenarioError
+from diagrams.scenario import Scenario, ScenarioError, config_values
 from sdf import make_parser
 from sdf.make_arm import SEAT_FRAME
 from systems.release_detector import seat_in_world
@@ -100,10 +102,8 @@ def plate_span(plant, scene_graph, plate_body) -> tuple[float, float]:
 
 def add_robot_plant(builder, scenario: Scenario) -> RobotPlant:
     """Adds the arm, ball and plate (with the scenario's truth) to builder, and finalizes."""
-    truth, sim = scenario.truth, scenario.simulation
-    plant, scene_graph = AddMultibodyPlant(MultibodyPlantConfig(
-        time_step=sim.time_step, discrete_contact_approximation=sim.contact_approximation),
-        builder)
+    truth = scenario.truth
+    plant, scene_graph = AddMultibodyPlant(scenario.simulation.plant, builder)
     plant.set_name("plant")
     scene_graph.set_name("scene_graph")
     parser = make_parser(plant)
@@ -141,9 +141,15 @@ class FlightPlant:
     ball_radius: float
 
 
+def flight_plant_config(scenario: Scenario) -> MultibodyPlantConfig:
+    """The flight's plant: the scenario's plant config, continuous (time_step 0)."""
+    fields = config_values(scenario.simulation.plant)
+    return MultibodyPlantConfig(**{**fields, "time_step": 0.0})
+
+
 def add_flight_plant(builder, scenario: Scenario) -> FlightPlant:
     """Adds the ball and the plate, with the robot plant's contact, on a continuous plant."""
-    plant, scene_graph = AddMultibodyPlant(MultibodyPlantConfig(time_step=0.0), builder)
+    plant, scene_graph = AddMultibodyPlant(flight_plant_config(scenario), builder)
     plant.set_name("flight_plant")
     scene_graph.set_name("flight_scene_graph")
     ball, ball_body, plate_body, ball_radius = _add_ball_and_plate(

@@ -16,9 +16,12 @@ import dataclasses
 import functools
 import math
 import pathlib
+import re
 
 import yaml
 from pydrake.common.yaml import yaml_load_typed
+from pydrake.multibody.plant import MultibodyPlantConfig
+from pydrake.systems.analysis import GetIntegrationSchemes, SimulatorConfig
 
 SCENARIO_DIR = pathlib.Path(__file__).with_name("scenarios")
 DEFAULT_SCENARIO = "paper"
@@ -80,10 +83,25 @@ class Target:
     lateral: float  # the target's lateral position on the plate's face, +y (m = 2) [m]
 
 
-@dataclasses.dataclass
+def config_values(config) -> dict:
+    """A Drake config struct's fields as a dict (pydrake's configs compare by identity)."""
+    return {f.name: getattr(config, f.name) for f in type(config).__fields__}
+
+
+def _with(config, **changes):
+    """A copy of a Drake config struct with some fields changed."""
+    return type(config)(**{**config_values(config), **changes})
+
+
+@dataclasses.dataclass(eq=False)
 class Simulation:
-    time_step: float  # the plant's discrete step [s]
-    contact_approximation: str  # MultibodyPlantConfig.discrete_contact_approximation
+    # The throw plant: Drake's MultibodyPlantConfig (its time_step, the discrete step [s],
+    # and discrete_contact_approximation are the robot's numerics; the flight's plant is the
+    # same config at time_step 0, continuous).
+    plant: MultibodyPlantConfig
+    # The fast path's flight: Drake's SimulatorConfig (an error-controlled integrator; its
+    # start_time is the hand-off's, set by the flight).
+    flight: SimulatorConfig
     sample_period: float  # the monitor's and release detector's sampling [s]
     settle_time: float  # the ball settles in the hole before the throw starts [s]
     max_flight_time: float  # after the swing; a throw still flying then is a miss [s]
@@ -92,6 +110,36 @@ class Simulation:
     # over; then the ball alone (ball, plate, drag, monitor) on a continuous plant with an
     # error-controlled integrator. tests/test_fast_path.py proves one against the other.
     path: str
+
+    @property
+    def time_step(self) -> float:
+        """The throw plant's discrete step [s] (``plant.time_step``)."""
+        return self.plant.time_step
+
+    @time_step.setter
+    def time_step(self, value: float) -> None:
+        self.plant = _with(self.plant, time_step=value)
+
+    @property
+    def contact_approximation(self) -> str:
+        """``plant.discrete_contact_approximation``."""
+        return self.plant.discrete_contact_approximation
+
+    @contact_approximation.setter
+    def contact_approximation(self, value: str) -> None:
+        self.plant = _with(self.plant, discrete_contact_approximation=value)
+
+    def _key(self):
+        return (config_values(self.plant), config_values(self.flight), self.sample_period,
+                self.settle_time, self.max_flight_time, self.path)
+
+    def __eq__(self, other):
+        return isinstance(other, Simulation) and self._key() == other._key()
+
+    def __deepcopy__(self, memo):
+        return Simulation(plant=_with(self.plant), flight=_with(self.flight),
+                          sample_period=self.sample_period, settle_time=self.settle_time,
+                          max_flight_time=self.max_flight_time, path=self.path)
 
 
 @dataclasses.dataclass
@@ -142,13 +190,37 @@ RANGES = {
     "target.plate_x": (0.5, 20.0, "m"),
     "target.height": (-3.9, 3.9, "m (on the 8 m plate, centred at the shoulder's height)"),
     "target.lateral": (-1.4, 1.4, "m (on the 3 m wide plate, centred on the shoulder)"),
-    "simulation.time_step": (1e-5, 1e-3, "s"),
+    "simulation.plant.time_step": (1e-5, 1e-3, "s"),
+    "simulation.plant.penetration_allowance": (1e-6, 0.1, "m"),
+    "simulation.plant.stiction_tolerance": (1e-7, 0.1, "m/s"),
+    "simulation.plant.sap_near_rigid_threshold": (0.0, 1.0, ""),
+    "simulation.flight.max_step_size": (1e-5, 1e-2, "s"),
+    "simulation.flight.accuracy": (1e-10, 1e-2, ""),
     "simulation.sample_period": (1e-4, 1e-2, "s"),
     "simulation.settle_time": (0.0, 0.5, "s"),
     "simulation.max_flight_time": (0.1, 5.0, "s"),
 }
 CONTACT_APPROXIMATIONS = ("sap", "similar", "lagged")  # TAMSI is deprecated in Drake 1.51
 PATHS = ("fast", "reference")
+# The other words of the Drake configs (the SDF models have no hydroelastic properties: a
+# strict "hydroelastic" model could not simulate them).
+CHOICES = {
+    "simulation.plant.discrete_contact_approximation": CONTACT_APPROXIMATIONS,
+    "simulation.plant.contact_model": ("point", "hydroelastic_with_fallback"),
+    "simulation.plant.contact_surface_representation": ("triangle", "polygon"),
+    "simulation.flight.integration_scheme": tuple(GetIntegrationSchemes()),
+    "simulation.path": PATHS,
+}
+FLAGS = ("simulation.plant.use_sampled_output_ports",
+         "simulation.plant.adjacent_bodies_collision_filters",
+         "simulation.flight.use_error_control", "simulation.flight.publish_every_time_step")
+
+
+def _field(scenario, name: str):
+    value = scenario
+    for part in name.split("."):
+        value = getattr(value, part)
+    return value
 
 
 def _number(name: str, value) -> float:
@@ -170,9 +242,23 @@ def validate(scenario: Scenario) -> Scenario:
             or not scenario.name.isprintable():
         raise ScenarioError(f"name must be a printable string of 1 to 100 characters, "
                             f"got {scenario.name!r}")
+    sim = scenario.simulation
+    if not isinstance(sim.plant, MultibodyPlantConfig) or not isinstance(sim.flight, SimulatorConfig):
+        raise ScenarioError("simulation.plant and simulation.flight must be mappings of "
+                            "MultibodyPlantConfig and SimulatorConfig fields")
     for name in RANGES:
-        section, field = name.split(".")
-        _number(name, getattr(getattr(scenario, section), field))
+        _number(name, _field(scenario, name))
+    for name, choices in CHOICES.items():
+        if _field(scenario, name) not in choices:
+            raise ScenarioError(f"{name} must be one of {', '.join(choices)}, "
+                                f"got {_field(scenario, name)!r}")
+    for name in FLAGS:
+        if not isinstance(_field(scenario, name), bool):
+            raise ScenarioError(f"{name} must be true or false, got {_field(scenario, name)!r}")
+    # The throw's own clock: the flight starts at the hand-off, and no throw waits for the wall.
+    if sim.flight.start_time != 0.0 or sim.flight.target_realtime_rate != 0.0:
+        raise ScenarioError("simulation.flight.start_time and target_realtime_rate must be 0 "
+                            "(the hand-off sets the flight's start; throws run as fast as they can)")
     commands = scenario.target.commands
     if isinstance(commands, bool) or commands not in (1, 2):
         raise ScenarioError(f"target.commands must be 1 or 2, got {commands!r}")
@@ -181,17 +267,11 @@ def validate(scenario: Scenario) -> Scenario:
                             f"target.commands: 2 (the m = 1 robot throws straight ahead)")
     if not isinstance(scenario.truth.drag, bool):
         raise ScenarioError(f"truth.drag must be true or false, got {scenario.truth.drag!r}")
-    sim = scenario.simulation
-    if sim.contact_approximation not in CONTACT_APPROXIMATIONS:
-        raise ScenarioError(f"simulation.contact_approximation must be one of "
-                            f"{', '.join(CONTACT_APPROXIMATIONS)}, got {sim.contact_approximation!r}")
-    if sim.path not in PATHS:
-        raise ScenarioError(f"simulation.path must be one of {', '.join(PATHS)}, got {sim.path!r}")
     for name, period in [("servo.period", scenario.servo.period),
                          ("simulation.sample_period", sim.sample_period)]:
         if period < sim.time_step:
             raise ScenarioError(f"{name} ({period:g} s) must not be shorter than "
-                                f"simulation.time_step ({sim.time_step:g} s)")
+                                f"simulation.plant.time_step ({sim.time_step:g} s)")
     return scenario
 
 
@@ -223,7 +303,45 @@ def _from_dict(d: dict) -> Scenario:
     """A complete scenario from a plain dict (every field present)."""
     sections = {f.name: f.type for f in dataclasses.fields(Scenario)}
     types = dict(truth=Truth, model=Model, servo=Servo, target=Target, simulation=Simulation)
+    sim = d["simulation"]
+    d = dict(d, simulation=dict(sim, plant=MultibodyPlantConfig(**sim["plant"]),
+                                flight=SimulatorConfig(**sim["flight"])))
     return Scenario(name=d["name"], **{k: types[k](**d[k]) for k in sections if k != "name"})
+
+
+# The short spellings of the plant's two numerics, which scenario files may keep using.
+ALIASES = {"time_step": "time_step", "contact_approximation": "discrete_contact_approximation"}
+
+
+class _Yaml12Loader(yaml.SafeLoader):
+    """PyYAML's safe loader reading floats as YAML 1.2 (and Drake) do: 1e-5 is a number."""
+
+
+_Yaml12Loader.add_implicit_resolver(
+    "tag:yaml.org,2002:float", re.compile(r"""^(?:[-+]?[0-9][0-9_]*
+    (?:\.[0-9_]*(?:[eE][-+]?[0-9]+)?|[eE][-+]?[0-9]+)
+    |[-+]?\.[0-9_]+(?:[eE][-+]?[0-9]+)?|[-+]?\.(?:inf|Inf|INF)|\.(?:nan|NaN|NAN))$""", re.X),
+    list("-+0123456789."))
+
+
+def _mapped(text: str) -> str:
+    """The YAML text with simulation.time_step and simulation.contact_approximation moved to
+    simulation.plant's time_step and discrete_contact_approximation (the text itself when
+    it uses neither)."""
+    data = yaml.load(text, Loader=_Yaml12Loader)
+    sim = data.get("simulation") if isinstance(data, dict) else None
+    if not isinstance(sim, dict) or not any(key in sim for key in ALIASES):
+        return text
+    plant = sim.setdefault("plant", {})
+    if not isinstance(plant, dict):
+        raise ScenarioError("simulation.plant must be a mapping of MultibodyPlantConfig fields")
+    for short, full in ALIASES.items():
+        if short in sim:
+            if full in plant:
+                raise ScenarioError(f"simulation.{short} and simulation.plant.{full} are one "
+                                    f"field: give one")
+            plant[full] = sim.pop(short)
+    return yaml.safe_dump(data, sort_keys=False)
 
 
 @functools.lru_cache(maxsize=None)
@@ -296,7 +414,7 @@ def load_scenario(filename: str | pathlib.Path | None = None, *, data: str | Non
         raise ScenarioError(f"invalid {where}: it is empty")
     try:
         _check_text(data)
-        scenario = yaml_load_typed(data=data, defaults=default_scenario())
+        scenario = yaml_load_typed(data=_mapped(data), defaults=default_scenario())
     except ScenarioError as e:
         raise ScenarioError(f"invalid {where}: {e}") from None
     except Exception as e:  # yaml_load_typed raises RuntimeError/TypeError with a long message

@@ -112,3 +112,29 @@ def test_the_hand_off_is_plain_numbers_and_carries_all_the_flight_needs(task):
     impact = monitor.read(monitor.GetMyContextFromRoot(flight_context))
     assert impact["status"] == record.impact["status"]
     assert impact["z_true"] == record.impact["z_true"] and impact["t"] == record.impact["t"]
+
+
+def test_the_scenarios_configs_are_applied_to_the_built_plant_and_the_flight(task):
+    from pydrake.systems.analysis import ExtractSimulatorConfig
+
+    from diagrams.scenario import config_values
+    sim = task.scenario.simulation
+    plant = task.parts.robot.plant
+    assert plant.time_step() == sim.plant.time_step == 5e-5
+    assert plant.get_discrete_contact_approximation().name == "kLagged"
+    assert plant.get_contact_model().name == "kHydroelasticWithFallback"
+    flight = task.path._flight_parts()[0].flight.plant
+    assert flight.time_step() == 0.0 and flight.num_continuous_states() == 13  # continuous
+    simulator = task.path.flight_simulator(task.path._flight_parts()[1].Clone(), 0.3)
+    applied = config_values(ExtractSimulatorConfig(simulator))
+    assert applied == {**config_values(sim.flight), "start_time": 0.3}
+    assert type(simulator.get_integrator()).__name__.startswith("RungeKutta3Integrator")
+    assert simulator.get_context().get_time() == 0.3
+
+
+def test_another_flight_integrator_from_the_scenario_flies_the_same_throw():
+    rk5 = ThrowTask(scenario_from_yaml("simulation:\n  flight: {integration_scheme: runge_kutta5}\n"))
+    reference = ThrowTask(scenario_from_yaml("simulation:\n  flight: {integration_scheme: runge_kutta3}\n"))
+    a, b = rk5.throw(0.150, seed=3), reference.throw(0.150, seed=3)
+    assert a.hit_height_true != b.hit_height_true  # the scenario's scheme was applied
+    assert abs(a.hit_height_true - b.hit_height_true) < 1e-5

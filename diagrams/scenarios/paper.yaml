@@ -44,8 +44,26 @@ target:
   commands: 1
   lateral: 0.0
 simulation:
-  time_step: 5.0e-05
-  contact_approximation: lagged
+  # The throw's plant: Drake's MultibodyPlantConfig (applied by AddMultibodyPlant).
+  plant:
+    time_step: 5.0e-05
+    use_sampled_output_ports: true
+    penetration_allowance: 0.001
+    stiction_tolerance: 0.0001
+    contact_model: hydroelastic_with_fallback
+    discrete_contact_approximation: lagged
+    sap_near_rigid_threshold: 1.0
+    contact_surface_representation: polygon
+    adjacent_bodies_collision_filters: true
+  # The fast path's flight: Drake's SimulatorConfig (applied by ApplySimulatorConfig).
+  flight:
+    integration_scheme: runge_kutta3
+    max_step_size: 0.001
+    accuracy: 1.0e-06
+    use_error_control: true
+    start_time: 0.0
+    target_realtime_rate: 0.0
+    publish_every_time_step: false
   sample_period: 0.001
   settle_time: 0.05
   max_flight_time: 3.0
