@@ -22,6 +22,10 @@ warm-up; the tasks and their diagrams are built outside the timing:
   reference's whole simulated time; ``replay_ratio`` = reference_wall_s / replay_wall_s,
   the cost of the LeafSystems and events on top of the same physics.
 
+* ``m2_throw_wall_s``: for an m = 1 scenario, the m = 2 robot's throw (the same scenario
+  with ``target.commands: 2``, aiming ``M2_LATERAL`` beside, at its model's c₀);
+  ``m2_ratio`` = m2_throw_wall_s / throw_wall_s (goal ``target_m2_ratio``).
+
 * ``batch_speedup`` (``--batch N`` throws, default 40; 0 skips it): N throws over
   130–170 ms, one after the other on the task already built, against the same N throws
   through ``diagrams.batch.throw_many`` on ``--workers`` processes (default: the machine's
@@ -57,7 +61,9 @@ from systems.motor import make_motor
 
 PROG = "python -m analysis.benchmark"
 TARGET_SPEEDUP = 5.0
-TARGET_FLOOR_RATIO = 1.3
+TARGET_FLOOR_RATIO = 1.25
+TARGET_M2_RATIO = 1.5  # an m = 2 throw against an m = 1 throw, timed in the same run
+M2_LATERAL = 0.3  # the m = 2 throw's target beside the m = 1 one [m]
 TARGET_BATCH_SPEEDUP = 1.7
 DEFAULT_BATCH = 40
 DEFAULT_REPEATS = 5
@@ -177,9 +183,21 @@ def _reference_of(task: ThrowTask) -> ThrowTask:
     return ThrowTask(scenario)
 
 
+def _m2_of(task: ThrowTask):
+    """The m = 2 robot of an m = 1 task's scenario (aiming M2_LATERAL beside), and its c₀."""
+    scenario = copy.deepcopy(task.scenario)
+    scenario.target.commands, scenario.target.lateral = 2, M2_LATERAL
+    m2 = ThrowTask(scenario)
+    return m2, m2.model.S_hat_inv(m2.p_d)
+
+
 def measure(task: ThrowTask, c: float, repeats: int) -> dict:
-    """Times the reference throw, the task's throw, the swing plant and the replay, interleaved."""
+    """Times the reference throw, the task's throw, the swing plant and the replay (and, for an
+    m = 1 task, the m = 2 robot's throw), interleaved."""
     reference = _reference_of(task)
+    m2, c2 = _m2_of(task) if task.m == 1 else (None, None)
+    if m2 is not None:
+        m2.throw(c2)  # warm-up (and its settle)
     ref_result, ref_context = reference.simulate(c)  # warm-up; the reference's length
     result, context = task.simulate(c)  # warm-up (and the fast path's one-off settle)
     for r, ctx in [(ref_result, ref_context), (result, context)]:
@@ -196,7 +214,7 @@ def measure(task: ThrowTask, c: float, repeats: int) -> dict:
     end = plant.run(sim_time)  # warm-up
     replay_ball_x = float(plant.ball_position(end)[0])
     plant.run(handoff, settled)  # warm-up
-    times = {k: [] for k in ("reference", "throw", "swing", "replay")}
+    times = {k: [] for k in ("reference", "throw", "swing", "replay", "m2")}
     for _ in range(repeats):
         ended = []
         _timed(lambda ended=ended: ended.append(reference.simulate(c)[1]), times["reference"])
@@ -206,7 +224,9 @@ def measure(task: ThrowTask, c: float, repeats: int) -> dict:
                                f"and {handoff} s, then at {[x.get_time() for x in ended]} s")
         _timed(lambda: plant.run(handoff, settled), times["swing"])
         _timed(lambda: plant.run(sim_time), times["replay"])
-    wall = {k: statistics.median(v) for k, v in times.items()}
+        if m2 is not None:
+            _timed(lambda: m2.throw(c2), times["m2"])
+    wall = {k: statistics.median(v) for k, v in times.items() if v}
     time_step = task.scenario.simulation.time_step
     steps = sim_time / time_step
     if abs(steps - round(steps)) < 1e-6:
@@ -237,6 +257,9 @@ def measure(task: ThrowTask, c: float, repeats: int) -> dict:
                           is None else result.hit_height_true - ref_result.hit_height_true),
         replay_ball_x_m=replay_ball_x,
         drake_version=drake_version(),
+        m2_throw_wall_s=wall.get("m2"),
+        m2_ratio=wall["m2"] / wall["throw"] if "m2" in wall else None,
+        target_m2_ratio=TARGET_M2_RATIO,
     )
 
 
@@ -278,6 +301,9 @@ def format_table(r: dict) -> str:
         ("floor ratio", f"{r['floor_ratio']:.2f}  (goal ≤ {r['target_floor_ratio']:g})"),
         ("replay ratio", f"{r['replay_ratio']:.2f}"),
     ]
+    if r.get("m2_ratio") is not None:
+        rows += [("m = 2 throw", f"{r['m2_throw_wall_s'] * 1e3:9.1f} ms  (lateral {M2_LATERAL:g} m, its c₀)"),
+                 ("m = 2 ratio", f"{r['m2_ratio']:.2f}  (goal ≤ {r['target_m2_ratio']:g})")]
     if r.get("batch_speedup") is not None:
         rows += [
             ("batch", f"{r['batch_throws']} throws: {r['batch_serial_wall_s']:.1f} s serial, "

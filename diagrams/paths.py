@@ -339,8 +339,16 @@ class FastPath(_Path):
                 return EventStatus.ReachedTermination(p.diagram, self.HANDOFF_MESSAGE)
             return EventStatus.Succeeded()
 
-        simulator.set_monitor(monitor)
         simulator.Initialize()
+        # Until a step before the hand-off's earliest time nothing can be handed over: no
+        # monitor there (it would be called at each of the plant's steps). Stopping between
+        # steps changes no discrete state, and the monitor then sees every step it could
+        # have fired at.
+        quiet = max(handoff - self.scenario.simulation.time_step, context.get_time())
+        status = simulator.AdvanceTo(min(quiet, end))
+        if status.reason() != status.reason().kReachedBoundaryTime:
+            return status.FormatMessage()
+        simulator.set_monitor(monitor)
         status = simulator.AdvanceTo(end)
         return None if handed else _status_message(status)
 

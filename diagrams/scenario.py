@@ -8,6 +8,12 @@ gives only what it changes; every other field keeps paper.yaml's value. Units ar
 
 Every scenario passes ``validate``: each number finite and inside the range that
 ``RANGES`` states, so that a scenario that loads simulates to an outcome in bounded time.
+
+The numerics are Drake's own configs: ``simulation.plant`` a ``MultibodyPlantConfig``
+(``diagrams.robot`` applies it with ``AddMultibodyPlant``), ``simulation.flight`` a
+``SimulatorConfig`` (the fast path's flight applies it with ``ApplySimulatorConfig``). The
+short keys ``simulation.time_step`` and ``simulation.contact_approximation`` still load,
+into ``simulation.plant``, and read and set it as properties.
 """
 
 

@@ -42,7 +42,9 @@ def test_json_run_reports_every_field_consistently(capsys):
         assert math.isfinite(r[name]) and r[name] > 0, (name, r[name])
     assert isinstance(r["drake_version"], str) and r["drake_version"]
     assert r["repeats"] == 1 and r["path"] == "fast"
-    assert r["target_speedup"] == 5.0 and r["target_floor_ratio"] == 1.3
+    assert r["target_speedup"] == 5.0 and r["target_floor_ratio"] == 1.25
+    assert r["m2_ratio"] == pytest.approx(r["m2_throw_wall_s"] / r["throw_wall_s"], rel=1e-9)
+    assert r["target_m2_ratio"] == 1.5
     assert r["throw_status"] == r["reference_status"] == "hit"
     # The default path hits where the reference does (tests/test_fast_path.py: < 5 mm).
     assert abs(r["hit_difference_m"]) < 0.005
