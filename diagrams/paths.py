@@ -160,6 +160,7 @@ class _Path:
     """What both paths share: the throw's diagram, its prepared Context, the commands."""
 
     name = ""
+    last_handoff: Handoff | None = None  # the fast path's last hand-off
 
     def __init__(self, parts: ThrowDiagram, scenario: Scenario, default_context,
                  meshcat: Meshcat | None = None):
@@ -222,7 +223,7 @@ class _Path:
             arm=arm_logs(p, context),
             final_angle=robot.shoulder.get_angle(robot.plant.GetMyContextFromRoot(context)),
             ball_path=self._ball_path(context, flight_context),
-            handoff=getattr(self, "last_handoff", None) if flight_context is not None else None)
+            handoff=self.last_handoff if flight_context is not None else None)
 
     def _ball_path(self, context, flight_context=None):
         """The ball's centre [m], 3×N, from the ball loggers a Meshcat brings (else None)."""
@@ -368,7 +369,8 @@ class FastPath(_Path):
             drag_force=None if p.drag is None else p.drag.held_force(
                 p.drag.GetMyContextFromRoot(context)))
 
-    def _flight_parts(self):
+    def flight_parts(self):
+        """The flight diagram and its prepared Context (the truth's ball mass), built once."""
         if self._flight is None:
             self._flight = build_flight_diagram(self.scenario, meshcat=self.meshcat)
             context = self._flight.diagram.CreateDefaultContext()
@@ -381,7 +383,7 @@ class FastPath(_Path):
 
     def fly(self, handoff: Handoff, end: float):
         """Flies a hand-off on the flight diagram to its end: (its end message, its Context)."""
-        flight, prepared = self._flight_parts()
+        flight, prepared = self.flight_parts()
         fc = prepared.Clone()
         fc.SetTime(handoff.time)
         f = flight.flight
@@ -404,7 +406,7 @@ class FastPath(_Path):
         """A Simulator of the flight diagram on flight_context with the scenario's
         ``simulation.flight`` (a SimulatorConfig) applied, starting at start [s]
         (ApplySimulatorConfig sets the Context's time to the config's start_time)."""
-        flight, _ = self._flight_parts()
+        flight, _ = self.flight_parts()
         simulator = Simulator(flight.diagram, flight_context)
         ApplySimulatorConfig(SimulatorConfig(
             **{**config_values(self.scenario.simulation.flight), "start_time": start}), simulator)

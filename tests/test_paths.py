@@ -108,7 +108,7 @@ def test_the_hand_off_is_plain_numbers_and_carries_all_the_flight_needs(task):
     plain = Handoff(**{k: (v if np.isscalar(v) else np.array(list(v)))
                        for k, v in dataclasses.asdict(h).items()})
     _, flight_context = task.path.fly(plain, task.path.end_time(0.150))
-    monitor = task.path._flight.monitor
+    monitor = task.path.flight_parts()[0].monitor
     impact = monitor.read(monitor.GetMyContextFromRoot(flight_context))
     assert impact["status"] == record.impact["status"]
     assert impact["z_true"] == record.impact["z_true"] and impact["t"] == record.impact["t"]
@@ -123,9 +123,9 @@ def test_the_scenarios_configs_are_applied_to_the_built_plant_and_the_flight(tas
     assert plant.time_step() == sim.plant.time_step == 5e-5
     assert plant.get_discrete_contact_approximation().name == "kLagged"
     assert plant.get_contact_model().name == "kHydroelasticWithFallback"
-    flight = task.path._flight_parts()[0].flight.plant
+    flight = task.path.flight_parts()[0].flight.plant
     assert flight.time_step() == 0.0 and flight.num_continuous_states() == 13  # continuous
-    simulator = task.path.flight_simulator(task.path._flight_parts()[1].Clone(), 0.3)
+    simulator = task.path.flight_simulator(task.path.flight_parts()[1].Clone(), 0.3)
     applied = config_values(ExtractSimulatorConfig(simulator))
     assert applied == {**config_values(sim.flight), "start_time": 0.3}
     assert type(simulator.get_integrator()).__name__.startswith("RungeKutta3Integrator")
