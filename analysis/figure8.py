@@ -22,8 +22,8 @@ import sys
 import numpy as np
 from matplotlib.figure import Figure
 
-from analysis.runner import figure_parser, provenance, run_figure
-from diagrams.cli import int_in
+from analysis.measures import cm, ms
+from analysis.runner import add_throws_option, figure_parser, provenance, run_figure
 from diagrams.learn import TOLERANCE, learn
 from diagrams.results import ThrowLog, finite_or_none
 from diagrams.scenario import Scenario
@@ -38,14 +38,6 @@ FIGSIZE, DPI = (6.6, 5.6), 120  # [in], [dots/in]
 # ---------------------------------------------------------------------------------------
 # Measuring
 # ---------------------------------------------------------------------------------------
-def _ms(x) -> float | None:
-    return None if x is None else finite_or_none(float(x) * 1e3)
-
-
-def _cm(x) -> float | None:
-    return None if x is None else finite_or_none(x * 100)
-
-
 def _json_list(a) -> list:
     return [finite_or_none(x) for x in a]
 
@@ -76,7 +68,7 @@ def measure(args, scenario: Scenario, log: ThrowLog) -> dict:
     if not (np.any(np.isfinite(speed_d)) and np.any(np.isfinite(speed_a))):
         raise ValueError(f"the final throw ({again.status}) logged no finite arm speed")
     ia, idd = int(np.nanargmax(speed_a)), int(np.nanargmax(speed_d))
-    release = dict(time_ms=_ms(again.release_time),
+    release = dict(time_ms=ms(again.release_time),
                    angle_deg=None if again.release_angle is None else math.degrees(again.release_angle),
                    ball_speed_m_s=finite_or_none(again.release_speed), actual_speed_rad_s=None)
     if again.release_time is not None:
@@ -89,9 +81,9 @@ def measure(args, scenario: Scenario, log: ThrowLog) -> dict:
                      converged_at=session.result.converged_at,
                      throws_to_success=session.throws_to_success,
                      command_ms=[x.command * 1e3 for x in session.throws],
-                     error_cm=[_cm(x.error) for x in session.throws]),
+                     error_cm=[cm(x.error) for x in session.throws]),
         final_throw=dict(n=len(session.throws) - 1, seed=last.seed, status=again.status,
-                         error_cm=_cm(again.error),
+                         error_cm=cm(again.error),
                          hit_height_true_m=again.hit_height_true,
                          reproduced=again.hit_height_true == last.hit_height_true),
         command_ms=again.command * 1e3,
@@ -150,8 +142,7 @@ def plot(data: dict, path: pathlib.Path) -> None:
 def make_arg_parser() -> argparse.ArgumentParser:
     p = figure_parser(PROG, "Memo Fig. 8: desired and actual arm speed on the "
                       "final throw of a fixed-model session.")
-    p.add_argument("--throws", type=int_in(1, 1000), default=None,
-                   help=f"throw budget of the session (default {THROWS}; --quick {QUICK_THROWS})")
+    add_throws_option(p, of="the session", default=THROWS, quick=QUICK_THROWS)
     return p
 
 

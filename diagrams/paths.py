@@ -229,7 +229,8 @@ class _Path:
         """The ball's centre [m], 3×N, from the ball loggers a Meshcat brings (else None)."""
         if self.parts.ball_log is None:
             return None
-        return self.parts.ball_log.FindLog(context).data()[4:7].copy()
+        ball = self.parts.robot.ball_state(self.parts.ball_log.FindLog(context).data())
+        return np.array([ball.x, ball.y, ball.z])
 
 
 class ReferencePath(_Path):
@@ -420,4 +421,5 @@ class FastPath(_Path):
         flight_log = self._flight.ball_log.FindLog(flight_context)
         swing_t = swing_log.sample_times()
         after = flight_log.sample_times() > (swing_t[-1] if len(swing_t) else -np.inf)
-        return np.hstack([swing, flight_log.data()[4:7, after]])
+        ball = self._flight.flight.ball_state(flight_log.data()[:, after])
+        return np.hstack([swing, np.array([ball.x, ball.y, ball.z])])

@@ -1,13 +1,18 @@
 """What a throw measured, and where it is written: ``ThrowResult`` (one throw's command and
 outcome, SI units, with its JSON form) and ``ThrowLog`` (a JSON-lines file written as the throws
-land). Free of the diagram: the task fills a ThrowResult, the programs and scripts read it."""
+land, gzip-compressed when its name ends in ``.gz``), read back by ``read_throw_log``. Free of
+the diagram: the task fills a ThrowResult, the programs and scripts read it."""
 
 from __future__ import annotations
 
 import dataclasses
+import fcntl
 import json
 import math
+import os
 import pathlib
+import tempfile
+import zlib
 
 import numpy as np
 
@@ -108,31 +113,101 @@ class ThrowResult:
 
 
 class ThrowLog:
-    """A JSON-lines file of throws, opened at its first line and flushed after each.
+    """A JSON-lines file of throws, opened at its first line and written as each lands.
 
     A run that throws nothing writes nothing; an interrupted one keeps every throw it made.
-    An existing file is appended to, or with ``replace`` (a figure's own log, which must
-    hold that figure's throws and no others) replaced at the first line.
+    The path is resolved (a symlink is written through to its target, never replaced).
+    An existing file is appended to, each line whole under an exclusive ``fcntl.flock`` (so
+    runs sharing one log never break a line). With ``replace`` (a figure's own log, which must
+    hold that figure's throws and no others) the lines go to a temporary beside the file as
+    they land, renamed over it when the log is closed, also after Ctrl-C or SIGTERM; closed
+    by an error (``close(keep=False)``), the old file stays as it was.
+    A ``.gz`` path is written gzipped, one member per run with a sync flush after each line
+    (``throw_log_lines`` reads every whole line of it, even of a run cut short).
     Use it as a context manager, or call close().
     """
 
     def __init__(self, path, *, replace: bool = False):
-        self.path, self._file, self.replace = pathlib.Path(path), None, replace
+        self.path = pathlib.Path(os.path.realpath(os.fspath(path)))
+        self.replace, self._fd, self._temp = replace, None, None
+        self._gzip = None  # a ``.gz`` log: one gzip member per run (mtime 0), ended at close
+
+    def _open(self) -> None:
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        if self.replace:
+            fd, name = tempfile.mkstemp(dir=self.path.parent, prefix=f".{self.path.name}.",
+                                        suffix=".tmp")
+            umask = os.umask(0)
+            os.umask(umask)
+            os.fchmod(fd, 0o666 & ~umask)
+            self._fd, self._temp = fd, name
+        else:
+            self._fd = os.open(self.path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o666)
+        if self.path.suffix == ".gz":
+            self._gzip = zlib.compressobj(9, zlib.DEFLATED, 31)
 
     def write(self, record: dict) -> None:
-        if self._file is None:
-            self.path.parent.mkdir(parents=True, exist_ok=True)
-            self._file = open(self.path, "w" if self.replace else "a", encoding="utf-8")
-        self._file.write(json.dumps(record, allow_nan=False) + "\n")
-        self._file.flush()
+        data = (json.dumps(record, allow_nan=False) + "\n").encode("utf-8")
+        if self._fd is None:
+            self._open()
+        if self._gzip is not None:  # a sync flush: every whole line is readable at once
+            data = self._gzip.compress(data) + self._gzip.flush(zlib.Z_SYNC_FLUSH)
+        self._write(data)
 
-    def close(self) -> None:
-        if self._file is not None:
-            self._file.close()
-            self._file = None
+    def _write(self, data: bytes) -> None:
+        fcntl.flock(self._fd, fcntl.LOCK_EX)
+        try:
+            view = memoryview(data)
+            while view:
+                view = view[os.write(self._fd, view):]
+        finally:
+            fcntl.flock(self._fd, fcntl.LOCK_UN)
+
+    def close(self, *, keep: bool = True) -> None:
+        """Closes the file; with ``replace``, renames this run's lines into place (keep) or
+        drops them (the old file stays)."""
+        if self._fd is None:
+            return
+        if self._gzip is not None:
+            self._write(self._gzip.flush())  # the member's end and its checksum
+            self._gzip = None
+        os.close(self._fd)
+        self._fd = None
+        if self._temp is not None:
+            temp, self._temp = self._temp, None
+            if keep:
+                os.replace(temp, self.path)
+            else:
+                os.unlink(temp)
 
     def __enter__(self):
         return self
 
-    def __exit__(self, *exc):
-        self.close()
+    def __exit__(self, exc_type, *exc):
+        self.close(keep=exc_type is None or issubclass(exc_type, KeyboardInterrupt))
+
+
+def throw_log_lines(path) -> list[str]:
+    """The lines of a ThrowLog file, plain or ``.gz`` (every gzip member, and of a member
+    that a killed run left unfinished, every line it flushed)."""
+    path = pathlib.Path(path)
+    data = path.read_bytes()
+    if path.suffix == ".gz":
+        text = []
+        while data:
+            member = zlib.decompressobj(wbits=31)
+            text.append(member.decompress(data))
+            if not member.eof:  # cut short: what was flushed is whole lines
+                break
+            data = member.unused_data
+        data = b"".join(text)
+    return data.decode("utf-8").splitlines()
+
+
+def _no_constant(name):
+    raise ValueError(f"{name} in a throw log (its JSON is strict)")
+
+
+def read_throw_log(path) -> list[dict]:
+    """The records of a ThrowLog file (``throw_log_lines``), as strict JSON."""
+    return [json.loads(line, parse_constant=_no_constant) for line in throw_log_lines(path)]
