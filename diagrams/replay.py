@@ -30,6 +30,7 @@ BAND_RGBA = Rgba(0.1, 0.75, 0.2, 0.45)  # the tolerance band: translucent green
 READING_RGBA = Rgba(0.05, 0.05, 0.05, 1.0)  # the camera's reading: a black tick
 PATH_RGBA = Rgba(0.95, 0.45, 0.0, 1.0)  # a single throw's path: orange
 RIBBON_WIDTH = 0.035  # [m]
+TARGET_DOT = 0.02  # the side of the m = 2 target's red point on the plate [m]
 # The session's colours, from the first throw to the last (viridis' anchors).
 SESSION_COLOURS = [(0.267, 0.005, 0.329), (0.230, 0.322, 0.546), (0.128, 0.567, 0.551),
                    (0.369, 0.789, 0.383), (0.993, 0.906, 0.144)]
@@ -75,11 +76,30 @@ def frame_scene(meshcat: Meshcat, scenario: Scenario, *, tolerance: float | None
     # From the front (−y), a little above, looking at the box's centre.
     meshcat.SetCameraPose(np.array([cx, -distance, cz + 0.15 * distance]),
                           np.array([cx, 0.0, cz]))
-    meshcat.SetObject(f"{ROOT}/target", Box(0.004, 1.5, 0.012), TARGET_RGBA)
-    meshcat.SetTransform(f"{ROOT}/target", RigidTransform([plate_x - 0.006, 0.0, target]))
+    for name, size, centre, rgba in plate_marks(scenario, tolerance):
+        meshcat.SetObject(f"{ROOT}/{name}", Box(*size), rgba)
+        meshcat.SetTransform(f"{ROOT}/{name}", RigidTransform(centre))
+
+
+def plate_marks(scenario: Scenario, tolerance: float | None = None):
+    """The target and its tolerance on the plate's face, as boxes: (name, size (x, y, z) [m],
+    centre [m], colour). m = 1: the target height is a red line across the plate, the band
+    |e| ≤ tol a green strip of height 2·tol. m = 2: the target (height, lateral) is a red
+    point and the tolerance ‖e‖∞ ≤ tol a green square of side 2·tol about it, as the success
+    test is."""
+    target = scenario.target
+    plate_x, z = target.plate_x, target.height
+    if target.commands == 2:
+        y = target.lateral
+        marks = [("target", (0.004, TARGET_DOT, TARGET_DOT), (plate_x - 0.006, y, z), TARGET_RGBA)]
+        if tolerance is not None:
+            marks.append(("band", (0.002, 2 * tolerance, 2 * tolerance), (plate_x - 0.002, y, z),
+                          BAND_RGBA))
+        return marks
+    marks = [("target", (0.004, 1.5, 0.012), (plate_x - 0.006, 0.0, z), TARGET_RGBA)]
     if tolerance is not None:
-        meshcat.SetObject(f"{ROOT}/band", Box(0.002, 1.5, 2 * tolerance), BAND_RGBA)
-        meshcat.SetTransform(f"{ROOT}/band", RigidTransform([plate_x - 0.002, 0.0, target]))
+        marks.append(("band", (0.002, 1.5, 2 * tolerance), (plate_x - 0.002, 0.0, z), BAND_RGBA))
+    return marks
 
 
 def ribbon(path: np.ndarray, width: float = RIBBON_WIDTH):
@@ -111,14 +131,20 @@ def draw_throw(meshcat: Meshcat, name: str, path, result: ThrowResult, scenario:
     if path is not None and (mesh := ribbon(path)) is not None:
         meshcat.SetTriangleMesh(f"{ROOT}/{name}/path", mesh[0], mesh[1], rgba)
     plate_x = scenario.target.plate_x
+    m2 = scenario.target.commands == 2  # the hit and the reading where they are across the plate
     if result.hit_height_true is not None:
+        y_true = (result.hit_lateral_true or 0.0) if m2 else 0.0
         meshcat.SetObject(f"{ROOT}/{name}/hit", Sphere(0.06), rgba)
         meshcat.SetTransform(f"{ROOT}/{name}/hit",
-                             RigidTransform([plate_x - 0.03, 0.0, result.hit_height_true]))
+                             RigidTransform([plate_x - 0.03, y_true, result.hit_height_true]))
     if result.hit_height is not None:
-        meshcat.SetObject(f"{ROOT}/{name}/reading", Box(0.01, 0.3, 0.012), READING_RGBA)
-        meshcat.SetTransform(f"{ROOT}/{name}/reading",
-                             RigidTransform([plate_x - 0.01, 0.0, result.hit_height]))
+        # m = 1: a tick across the plate at the reading's height; m = 2: a cross at the reading.
+        y_read = (result.hit_lateral or 0.0) if m2 else 0.0
+        for part, size in ((("reading", (0.01, 0.3, 0.012)),) if not m2 else
+                           (("reading", (0.01, 0.1, 0.012)), ("reading_z", (0.01, 0.012, 0.1)))):
+            meshcat.SetObject(f"{ROOT}/{name}/{part}", Box(*size), READING_RGBA)
+            meshcat.SetTransform(f"{ROOT}/{name}/{part}",
+                                 RigidTransform([plate_x - 0.01, y_read, result.hit_height]))
 
 
 def _cm(x) -> str:
@@ -161,13 +187,150 @@ def session_table(rows: list[dict], *, method: str, target: float, tolerance: fl
             + "".join(body) + "</table><i>the animation replays the last throw</i>")
 
 
-def with_overlay(page: str, overlay_html: str, title: str) -> str:
-    """Meshcat's static page with a text overlay (top left) and a title."""
+CLOSEUP_W, CLOSEUP_H = 330, 250  # the close-up's size on the page [px]
+CLOSEUP_SPAN = 4.0  # the close-up shows the target ± this many tolerances (to scale)
+CLOSEUP_SPAN_ONE = 0.05  # a single throw's (no tolerance): ± this, or its error's 1.3 × [m]
+
+
+def _rgb(c: Rgba) -> str:
+    return f"rgb({c.r() * 255:.0f},{c.g() * 255:.0f},{c.b() * 255:.0f})"
+
+
+def _f(x: float) -> str:
+    return f"{x:.2f}"
+
+
+def closeup(results: list[ThrowResult], scenario: Scenario, *,
+            tolerance: float | None = None, colours=None) -> str:
+    """The close-up of the hits at the plate, an SVG to scale (the same px per metre on both
+    axes): the target and its tolerance (m = 1: the line and the band |e| ≤ tol, the throws
+    side by side by n; m = 2: the plate's face, the target point and the square ‖e‖∞ ≤ tol),
+    each throw's true hit (a dot in its colour) and the camera's reading (black: a tick, or a
+    cross for m = 2). The view spans the target ± CLOSEUP_SPAN·tol; a hit beyond it is drawn
+    hollow on the edge, at its side. Every mark carries its value in metres (data-*)."""
+    target = scenario.target
+    m2 = target.commands == 2
+    z0, y0 = target.height, (target.lateral if m2 else 0.0)
+    if tolerance is not None:
+        span = CLOSEUP_SPAN * tolerance
+    else:
+        errs = [abs(v) for r in results for v in (r.error, r.lateral_error if m2 else None)
+                if v is not None]
+        span = max([CLOSEUP_SPAN_ONE, *[1.3 * e for e in errs]])
+    colours = colours or [PATH_RGBA] * len(results)
+    pad_l, pad_r, pad_t, pad_b = 58, 14, 34, 30 if m2 else 24
+    side = min(CLOSEUP_W - pad_l - pad_r, CLOSEUP_H - pad_t - pad_b)  # the plotted square [px]
+    scale = side / (2 * span)  # [px/m], both axes
+    left, top = pad_l + (CLOSEUP_W - pad_l - pad_r - side) / 2, pad_t
+    n = max(len(results), 1)
+
+    def py(z):  # the pixel row of height z (clipped to the view) and whether it was clipped
+        v = top + (z0 + span - z) * scale
+        return min(max(v, top), top + side), not top <= v <= top + side
+
+    def px_lateral(y):
+        v = left + (y - (y0 - span)) * scale
+        return min(max(v, left), left + side), not left <= v <= left + side
+
+    def px_n(k):  # m = 1: the throws side by side across the view
+        return left + (k + 0.5) * side / n
+
+    out = [f"<svg id='closeup' xmlns='http://www.w3.org/2000/svg' width='{CLOSEUP_W}' "
+           f"height='{CLOSEUP_H}' data-px-per-m='{scale!r}' data-top-z='{z0 + span!r}' "
+           f"data-target-height='{z0!r}' data-span='{span!r}' data-top-px='{top!r}' "
+           f"data-left-px='{left!r}' data-left-y='{y0 - span!r}' "
+           f"font-family='sans-serif' font-size='11'>",
+           f"<rect x='{_f(left)}' y='{_f(top)}' width='{_f(side)}' height='{_f(side)}' "
+           "fill='white' stroke='#444'/>"]
+    band, mid_z = "", py(z0)[0]
+    if tolerance is not None:
+        h = 2 * tolerance * scale
+        if m2:
+            band = (f"<rect id='closeup-band' x='{_f(px_lateral(y0)[0] - h / 2)}' "
+                    f"y='{_f(mid_z - h / 2)}' width='{_f(h)}' height='{_f(h)}' ")
+        else:
+            band = f"<rect id='closeup-band' x='{_f(left)}' y='{_f(mid_z - h / 2)}' " \
+                   f"width='{_f(side)}' height='{_f(h)}' "
+        band += (f"fill='{_rgb(BAND_RGBA)}' fill-opacity='0.35' data-tolerance='{tolerance!r}'/>")
+        out.append(band)
+    red = _rgb(TARGET_RGBA)
+    if m2:
+        cx = px_lateral(y0)[0]
+        out.append(f"<circle id='closeup-target' cx='{_f(cx)}' cy='{_f(mid_z)}' r='3.5' "
+                   f"fill='{red}' data-height='{z0!r}' data-lateral='{y0!r}'/>")
+    else:
+        out.append(f"<line id='closeup-target' x1='{_f(left)}' x2='{_f(left + side)}' "
+                   f"y1='{_f(mid_z)}' y2='{_f(mid_z)}' stroke='{red}' stroke-width='1.5' "
+                   f"data-height='{z0!r}'/>")
+    off = 0
+    for k, (r, c) in enumerate(zip(results, colours)):
+        if r.hit_height_true is not None:
+            cy, clip_z = py(r.hit_height_true)
+            if m2:
+                cx, clip_y = px_lateral(r.hit_lateral_true if r.hit_lateral_true is not None else y0)
+            else:
+                cx, clip_y = px_n(k), False
+            clipped = clip_z or clip_y
+            off += clipped
+            fill = "none" if clipped else _rgb(c)
+            lateral = f" data-lateral='{r.hit_lateral_true!r}'" if m2 else ""
+            out.append(f"<circle class='closeup-hit' cx='{_f(cx)}' cy='{_f(cy)}' r='4' "
+                       f"fill='{fill}' stroke='{_rgb(c)}' stroke-width='1.5' data-n='{k}' "
+                       f"data-height='{r.hit_height_true!r}'{lateral} "
+                       f"data-clipped='{int(clipped)}'/>")
+        if r.hit_height is not None:
+            cy, clip_z = py(r.hit_height)
+            if m2:
+                cx, clip_y = px_lateral(r.hit_lateral if r.hit_lateral is not None else y0)
+                d = "M-4,0H4M0,-4V4"
+            else:
+                cx, clip_y = px_n(k), False
+                d = "M-7,0H7"
+            if not (clip_z or clip_y):
+                lateral = f" data-lateral='{r.hit_lateral!r}'" if m2 else ""
+                out.append(f"<path class='closeup-reading' transform='translate({_f(cx)},{_f(cy)})' "
+                           f"d='{d}' stroke='black' stroke-width='1.5' data-n='{k}' "
+                           f"data-height='{r.hit_height!r}'{lateral}/>")
+    # The axes: e in cm from the target, at −span, −tol, 0, +tol, +span.
+    ticks = sorted({-span, span, 0.0} | ({-tolerance, tolerance} if tolerance else set()))
+    for t in ticks:
+        y = top + (span - t) * scale
+        out.append(f"<text x='{_f(left - 4)}' y='{_f(y + 4)}' text-anchor='end'>"
+                   f"{t * 100:+.0f}</text>")
+        if m2:
+            x = left + (span + t) * scale
+            out.append(f"<text x='{_f(x)}' y='{_f(top + side + 13)}' text-anchor='middle'>"
+                       f"{t * 100:+.0f}</text>")
+    ylabel = "height z − target [cm]"
+    out.append(f"<text transform='translate(12,{_f(top + side / 2)}) rotate(-90)' "
+               f"text-anchor='middle'>{ylabel}</text>")
+    xlabel = "lateral y − target [cm]" if m2 else f"throw n = 0 … {len(results) - 1}"
+    out.append(f"<text x='{_f(left + side / 2)}' y='{_f(CLOSEUP_H - 4)}' "
+               f"text-anchor='middle'>{xlabel}</text>")
+    what = "the plate's face" if m2 else "the hits"
+    tol = "" if tolerance is None else (f", ±{tolerance * 100:g} cm " + ("square" if m2 else "band"))
+    head = f"close-up of {what}, to scale{tol}"
+    out.append(f"<text x='4' y='13' font-weight='bold'>{html.escape(head)}</text>")
+    note = "dot: true hit · black: the camera's reading"
+    if off:
+        note += f" · {off} off the view (hollow, at its edge)"
+    out.append(f"<text x='4' y='27' font-size='10'>{html.escape(note)}</text>")
+    out.append("</svg>")
+    return "".join(out)
+
+
+def with_overlay(page: str, overlay_html: str, title: str, inset_html: str = "") -> str:
+    """Meshcat's static page with a text overlay (bottom left), an inset (top left: the
+    close-up) and a title."""
     style = ("position:fixed;bottom:8px;left:8px;z-index:10;padding:6px 10px;"
              "background:rgba(255,255,255,0.85);border:1px solid #999;"
              "font:14px/1.35 sans-serif;color:#111;pointer-events:none")
     style_cells = "<style>#throw-overlay td, #throw-overlay th {padding:0 0.5em}</style>"
     div = f"{style_cells}<div id='throw-overlay' style='{style}'>{overlay_html}</div>\n"
+    if inset_html:
+        inset = ("position:fixed;top:8px;left:8px;z-index:10;background:rgba(255,255,255,0.92);"
+                 "border:1px solid #999;line-height:0;pointer-events:none")
+        div += f"<div id='throw-inset' style='{inset}'>{inset_html}</div>\n"
     page = page.replace("<title>Drake MeshCat</title>",
                         f"<title>{html.escape(title)}</title>", 1)
     at = page.rfind("</body>")

@@ -51,6 +51,7 @@ from diagrams.learn import (
 )
 from diagrams.outputs import RunFiles, resolve, write_text, writing
 from diagrams.replay import (
+    closeup,
     draw_throw,
     frame_scene,
     session_colour,
@@ -275,8 +276,8 @@ def _print_throw(result: ThrowResult) -> None:
         print(f"note      {result.message}")
 
 
-def _write_html(meshcat, path, overlay_html: str, title: str) -> None:
-    write_text(path, with_overlay(meshcat.StaticHtml(), overlay_html, title))
+def _write_html(meshcat, path, overlay_html: str, title: str, inset_html: str = "") -> None:
+    write_text(path, with_overlay(meshcat.StaticHtml(), overlay_html, title, inset_html))
     print(f"wrote {path}", file=sys.stderr)
 
 
@@ -284,15 +285,17 @@ def _show_session(task: ThrowTask, args, rows, throws, tolerance, stop_reason, c
     """Every throw's path (coloured by n) and hit, the target and its band, in one scene."""
     meshcat, scenario = task.meshcat, task.scenario
     frame_scene(meshcat, scenario, tolerance=tolerance, paths=[p for p, _ in throws])
+    colours = [session_colour(k, len(throws)) for k in range(len(throws))]
     for k, (path, result) in enumerate(throws):
         draw_throw(meshcat, f"throw_{k:03d}", path, result, scenario,
-                   session_colour(k, len(throws)), y=-0.01 * k)  # the last one in front
+                   colours[k], y=-0.01 * k)  # the last one in front
     if args.html:
         table = session_table(rows, method=args.learn, target=scenario.target.height,
                               tolerance=tolerance, stop_reason=stop_reason,
                               converged_at=converged_at)
         _write_html(meshcat, args.html, table,
-                    f"{args.learn}-model learning, {len(rows)} throws: {stop_reason}")
+                    f"{args.learn}-model learning, {len(rows)} throws: {stop_reason}",
+                    closeup([r for _, r in throws], scenario, tolerance=tolerance, colours=colours))
 
 
 def _learn(task: ThrowTask, args) -> int:
@@ -413,7 +416,7 @@ def _main(argv) -> int:
         if args.html:
             lines = throw_lines(result)
             _write_html(meshcat, args.html, "<br>".join(html.escape(x) for x in lines),
-                        " · ".join(lines))
+                        " · ".join(lines), closeup([result], scenario))
     _wait_for_viewer(args)
     return 0
 
