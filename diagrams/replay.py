@@ -31,6 +31,7 @@ READING_RGBA = Rgba(0.05, 0.05, 0.05, 1.0)  # the camera's reading: a black tick
 PATH_RGBA = Rgba(0.95, 0.45, 0.0, 1.0)  # a single throw's path: orange
 RIBBON_WIDTH = 0.035  # [m]
 TARGET_DOT = 0.02  # the side of the m = 2 target's red point on the plate [m]
+TARGET_ARM = 0.3  # the length of the thin red cross through it [m]
 # The session's colours, from the first throw to the last (viridis' anchors).
 SESSION_COLOURS = [(0.267, 0.005, 0.329), (0.230, 0.322, 0.546), (0.128, 0.567, 0.551),
                    (0.369, 0.789, 0.383), (0.993, 0.906, 0.144)]
@@ -91,7 +92,10 @@ def plate_marks(scenario: Scenario, tolerance: float | None = None):
     plate_x, z = target.plate_x, target.height
     if target.commands == 2:
         y = target.lateral
-        marks = [("target", (0.004, TARGET_DOT, TARGET_DOT), (plate_x - 0.006, y, z), TARGET_RGBA)]
+        # The point, and thin red arms through it (they reach past the hits' spheres).
+        marks = [("target", (0.004, TARGET_DOT, TARGET_DOT), (plate_x - 0.006, y, z), TARGET_RGBA),
+                 ("target_arm_y", (0.003, TARGET_ARM, 0.004), (plate_x - 0.005, y, z), TARGET_RGBA),
+                 ("target_arm_z", (0.003, 0.004, TARGET_ARM), (plate_x - 0.005, y, z), TARGET_RGBA)]
         if tolerance is not None:
             marks.append(("band", (0.002, 2 * tolerance, 2 * tolerance), (plate_x - 0.002, y, z),
                           BAND_RGBA))
@@ -176,14 +180,19 @@ def session_table(rows: list[dict], *, method: str, target: float, tolerance: fl
         c = session_colour(k, total)
         swatch = (f"<span style='display:inline-block;width:0.9em;height:0.9em;"
                   f"background:rgb({c.r() * 255:.0f},{c.g() * 255:.0f},{c.b() * 255:.0f})'></span>")
+        lateral = (f"<td>{html.escape(_cm(row['lateral_error_m']))}</td>"
+                   if "lateral_error_m" in row else "")
         body.append(f"<tr><td>{swatch} {row['n']}</td><td>{row['command_ms']:.1f}</td>"
-                    f"<td>{html.escape(_cm(row['error_m']))}</td>"
+                    f"<td>{html.escape(_cm(row['error_m']))}</td>{lateral}"
                     f"<td>{html.escape(row['status'])}</td></tr>")
     done = f"within tolerance at throw {converged_at}" if converged_at else stop_reason
+    m2 = bool(rows) and "lateral_error_m" in rows[0]
+    shape = "green square ‖e‖∞ ≤ tol" if m2 else "green band"
     head = (f"<b>{html.escape(method)}-model learning</b>, target {_m(target)}, "
-            f"tolerance ±{tolerance * 100:.2g} cm (green band): {html.escape(done)}")
+            f"tolerance ±{tolerance * 100:.2g} cm ({shape}): {html.escape(done)}")
+    columns = "<th>e_z</th><th>e_y</th>" if m2 else "<th>e</th>"
     return (f"{head}<table style='border-collapse:collapse'>"
-            "<tr><th>n</th><th>c [ms]</th><th>e</th><th>status</th></tr>"
+            f"<tr><th>n</th><th>c [ms]</th>{columns}<th>status</th></tr>"
             + "".join(body) + "</table><i>the animation replays the last throw</i>")
 
 
@@ -218,10 +227,12 @@ def closeup(results: list[ThrowResult], scenario: Scenario, *,
                 if v is not None]
         span = max([CLOSEUP_SPAN_ONE, *[1.3 * e for e in errs]])
     colours = colours or [PATH_RGBA] * len(results)
-    pad_l, pad_r, pad_t, pad_b = 58, 14, 34, 30 if m2 else 24
-    side = min(CLOSEUP_W - pad_l - pad_r, CLOSEUP_H - pad_t - pad_b)  # the plotted square [px]
-    scale = side / (2 * span)  # [px/m], both axes
-    left, top = pad_l + (CLOSEUP_W - pad_l - pad_r - side) / 2, pad_t
+    pad_l, pad_r, pad_t, pad_b = 40, 10, 54, 30 if m2 else 20
+    side = min(CLOSEUP_W - pad_l - pad_r, CLOSEUP_H - pad_t - pad_b)  # the plotted height [px]
+    scale = side / (2 * span)  # [px/m], both axes (m = 2)
+    # m = 2: a square, the plate's face to scale; m = 1: the throws side by side across the width.
+    width = side if m2 else CLOSEUP_W - pad_l - pad_r
+    left, top = pad_l + (CLOSEUP_W - pad_l - pad_r - width) / 2, pad_t
     n = max(len(results), 1)
 
     def py(z):  # the pixel row of height z (clipped to the view) and whether it was clipped
@@ -233,14 +244,14 @@ def closeup(results: list[ThrowResult], scenario: Scenario, *,
         return min(max(v, left), left + side), not left <= v <= left + side
 
     def px_n(k):  # m = 1: the throws side by side across the view
-        return left + (k + 0.5) * side / n
+        return left + (k + 0.5) * width / n
 
     out = [f"<svg id='closeup' xmlns='http://www.w3.org/2000/svg' width='{CLOSEUP_W}' "
            f"height='{CLOSEUP_H}' data-px-per-m='{scale!r}' data-top-z='{z0 + span!r}' "
            f"data-target-height='{z0!r}' data-span='{span!r}' data-top-px='{top!r}' "
            f"data-left-px='{left!r}' data-left-y='{y0 - span!r}' "
            f"font-family='sans-serif' font-size='11'>",
-           f"<rect x='{_f(left)}' y='{_f(top)}' width='{_f(side)}' height='{_f(side)}' "
+           f"<rect x='{_f(left)}' y='{_f(top)}' width='{_f(width)}' height='{_f(side)}' "
            "fill='white' stroke='#444'/>"]
     band, mid_z = "", py(z0)[0]
     if tolerance is not None:
@@ -250,7 +261,7 @@ def closeup(results: list[ThrowResult], scenario: Scenario, *,
                     f"y='{_f(mid_z - h / 2)}' width='{_f(h)}' height='{_f(h)}' ")
         else:
             band = f"<rect id='closeup-band' x='{_f(left)}' y='{_f(mid_z - h / 2)}' " \
-                   f"width='{_f(side)}' height='{_f(h)}' "
+                   f"width='{_f(width)}' height='{_f(h)}' "
         band += (f"fill='{_rgb(BAND_RGBA)}' fill-opacity='0.35' data-tolerance='{tolerance!r}'/>")
         out.append(band)
     red = _rgb(TARGET_RGBA)
@@ -259,7 +270,7 @@ def closeup(results: list[ThrowResult], scenario: Scenario, *,
         out.append(f"<circle id='closeup-target' cx='{_f(cx)}' cy='{_f(mid_z)}' r='3.5' "
                    f"fill='{red}' data-height='{z0!r}' data-lateral='{y0!r}'/>")
     else:
-        out.append(f"<line id='closeup-target' x1='{_f(left)}' x2='{_f(left + side)}' "
+        out.append(f"<line id='closeup-target' x1='{_f(left)}' x2='{_f(left + width)}' "
                    f"y1='{_f(mid_z)}' y2='{_f(mid_z)}' stroke='{red}' stroke-width='1.5' "
                    f"data-height='{z0!r}'/>")
     off = 0
@@ -301,20 +312,22 @@ def closeup(results: list[ThrowResult], scenario: Scenario, *,
             x = left + (span + t) * scale
             out.append(f"<text x='{_f(x)}' y='{_f(top + side + 13)}' text-anchor='middle'>"
                        f"{t * 100:+.0f}</text>")
-    ylabel = "height z − target [cm]"
-    out.append(f"<text transform='translate(12,{_f(top + side / 2)}) rotate(-90)' "
+    ylabel = "z − target [cm]"
+    out.append(f"<text transform='translate(11,{_f(top + side / 2)}) rotate(-90)' "
                f"text-anchor='middle'>{ylabel}</text>")
     xlabel = "lateral y − target [cm]" if m2 else f"throw n = 0 … {len(results) - 1}"
-    out.append(f"<text x='{_f(left + side / 2)}' y='{_f(CLOSEUP_H - 4)}' "
+    out.append(f"<text x='{_f(left + width / 2)}' y='{_f(CLOSEUP_H - 4)}' "
                f"text-anchor='middle'>{xlabel}</text>")
     what = "the plate's face" if m2 else "the hits"
     tol = "" if tolerance is None else (f", ±{tolerance * 100:g} cm " + ("square" if m2 else "band"))
     head = f"close-up of {what}, to scale{tol}"
     out.append(f"<text x='4' y='13' font-weight='bold'>{html.escape(head)}</text>")
-    note = "dot: true hit · black: the camera's reading"
+    notes = ["dot: where the ball touched · black " + ("cross" if m2 else "tick")
+             + ": the camera's reading"]
     if off:
-        note += f" · {off} off the view (hollow, at its edge)"
-    out.append(f"<text x='4' y='27' font-size='10'>{html.escape(note)}</text>")
+        notes.append(f"{off} hit{'s' if off > 1 else ''} beyond ±{span * 100:g} cm: hollow, at the edge")
+    for i, note in enumerate(notes):
+        out.append(f"<text x='4' y='{27 + 12 * i}' font-size='10'>{html.escape(note)}</text>")
     out.append("</svg>")
     return "".join(out)
 
