@@ -315,7 +315,8 @@ def closeup(results: list[ThrowResult], scenario: Scenario, *,
     ylabel = "z − target [cm]"
     out.append(f"<text transform='translate(11,{_f(top + side / 2)}) rotate(-90)' "
                f"text-anchor='middle'>{ylabel}</text>")
-    xlabel = "lateral y − target [cm]" if m2 else f"throw n = 0 … {len(results) - 1}"
+    xlabel = ("lateral y − target [cm]" if m2 else
+              "the throw" if len(results) == 1 else f"throw n = 0 … {len(results) - 1}")
     out.append(f"<text x='{_f(left + width / 2)}' y='{_f(CLOSEUP_H - 4)}' "
                f"text-anchor='middle'>{xlabel}</text>")
     what = "the plate's face" if m2 else "the hits"
