@@ -227,7 +227,7 @@ def closeup(results: list[ThrowResult], scenario: Scenario, *,
                 if v is not None]
         span = max([CLOSEUP_SPAN_ONE, *[1.3 * e for e in errs]])
     colours = colours or [PATH_RGBA] * len(results)
-    pad_l, pad_r, pad_t, pad_b = 40, 10, 54, 30 if m2 else 20
+    pad_l, pad_r, pad_t, pad_b = 40, 10, 62, 30 if m2 else 20
     side = min(CLOSEUP_W - pad_l - pad_r, CLOSEUP_H - pad_t - pad_b)  # the plotted height [px]
     scale = side / (2 * span)  # [px/m], both axes (m = 2)
     # m = 2: a square, the plate's face to scale; m = 1: the throws side by side across the width.
@@ -325,6 +325,9 @@ def closeup(results: list[ThrowResult], scenario: Scenario, *,
     out.append(f"<text x='4' y='13' font-weight='bold'>{html.escape(head)}</text>")
     notes = ["dot: where the ball touched · black " + ("cross" if m2 else "tick")
              + ": the camera's reading"]
+    missed = [r.status for r in results if r.hit_height_true is None]
+    if missed:  # a miss is an outcome: said in the close-up, not left as an empty view
+        notes.append(f"{len(missed)} without a hit on the plate ({', '.join(sorted(set(missed)))})")
     if off:
         notes.append(f"{off} hit{'s' if off > 1 else ''} beyond ±{span * 100:g} cm: hollow, at the edge")
     for i, note in enumerate(notes):

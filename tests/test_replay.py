@@ -266,12 +266,13 @@ def test_the_page_draws_the_target_and_its_tolerance_on_the_plate(m):
 def test_the_closeup_puts_the_hits_at_their_heights_to_scale():
     """m = 1: a hit at target + tol sits on the band's top edge, one at the target on the
     target line, one at target − 5·tol (beyond the ± 4·tol view) hollow at the bottom edge;
-    the reading is drawn at its own height. The scale by hand: the view's 176 px hold 16 cm."""
+    the reading is drawn at its own height. The scale by hand: the view's 168 px (250 high, less
+    62 above and 20 below) hold 16 cm."""
     scenario, tol = load_scenario(), 0.02
     hits = [result(-0.9 + tol, reading=-0.9 + tol / 2), result(-0.9), result(-0.9 - 5 * tol)]
     svg = closeup_marks(closeup(hits, scenario, tolerance=tol))
     scale = float(svg["svg"]["data-px-per-m"])
-    assert scale == pytest.approx(176 / 0.16)
+    assert scale == pytest.approx(168 / 0.16)
     band = svg["band"]
     top, bottom = float(band["y"]), float(band["y"]) + float(band["height"])
     assert float(band["height"]) == pytest.approx(2 * tol * scale, abs=0.01)
@@ -309,3 +310,10 @@ def test_the_m2_closeup_is_the_plates_face_with_the_square():
     assert float(dot["cx"]) == pytest.approx(band["x"], abs=0.01)
     assert float(dot["cy"]) == pytest.approx(band["y"], abs=0.01)
     assert float(dot["data-lateral"]) == pytest.approx(0.3 - tol)
+
+
+def test_a_miss_is_said_in_the_closeup():
+    scenario = load_scenario()
+    miss = ThrowResult(command=0.4, status="missed_plate", seed=0, target_height=-0.9)
+    page = closeup([miss], scenario)
+    assert closeup_marks(page)["hits"] == [] and "1 without a hit on the plate (missed_plate)" in page
