@@ -131,11 +131,15 @@ def draw_throw(meshcat: Meshcat, name: str, path, result: ThrowResult, scenario:
     """The throw's ball path (a ribbon) and its hit on the plate: a sphere where the ball
     touched, a black tick at the camera's reading. y shifts it all toward the camera (−y),
     so that the paths of a session do not fight for the same pixels."""
-    meshcat.SetTransform(f"{ROOT}/{name}", RigidTransform([0.0, y, 0.0]))
-    if path is not None and (mesh := ribbon(path)) is not None:
-        meshcat.SetTriangleMesh(f"{ROOT}/{name}/path", mesh[0], mesh[1], rgba)
     plate_x = scenario.target.plate_x
     m2 = scenario.target.commands == 2  # the hit and the reading where they are across the plate
+    # m = 1: the whole throw shifted by y (its lateral place means nothing); m = 2: only its
+    # path, the hit and the reading stay at their lateral places on the plate.
+    meshcat.SetTransform(f"{ROOT}/{name}", RigidTransform([0.0, 0.0 if m2 else y, 0.0]))
+    if path is not None and (mesh := ribbon(path)) is not None:
+        meshcat.SetTriangleMesh(f"{ROOT}/{name}/path", mesh[0], mesh[1], rgba)
+        if m2:
+            meshcat.SetTransform(f"{ROOT}/{name}/path", RigidTransform([0.0, y, 0.0]))
     if result.hit_height_true is not None:
         y_true = (result.hit_lateral_true or 0.0) if m2 else 0.0
         meshcat.SetObject(f"{ROOT}/{name}/hit", Sphere(0.06), rgba)

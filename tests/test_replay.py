@@ -317,3 +317,22 @@ def test_a_miss_is_said_in_the_closeup():
     miss = ThrowResult(command=0.4, status="missed_plate", seed=0, target_height=-0.9)
     page = closeup([miss], scenario)
     assert closeup_marks(page)["hits"] == [] and "1 without a hit on the plate (missed_plate)" in page
+
+
+def test_an_m2_hit_is_drawn_at_its_lateral_place_on_the_plate():
+    """The session's small shift toward the camera moves an m = 2 throw's path only: its hit
+    (a sphere) and its reading (a cross) stay where they are across the plate."""
+    from pydrake.geometry import Meshcat
+
+    from diagrams.replay import draw_throw
+    meshcat, scenario = Meshcat(), m2_scenario(0.3)
+    hit = result(-0.88, 0.305, reading=-0.89, lateral_reading=0.31, target_lateral=0.3)
+    draw_throw(meshcat, "throw_003", None, hit, scenario, y=-0.03)
+    commands = scene_commands(meshcat.StaticHtml())
+
+    def at(path):
+        matrix = commands[("set_transform", f"{ROOT}/throw_003{path}")]["matrix"]
+        return matrix[12:15]
+    assert at("") == [0.0, 0.0, 0.0]
+    assert at("/hit")[1:] == pytest.approx([0.305, -0.88]) and at("/hit")[0] < scenario.target.plate_x
+    assert at("/reading")[1:] == pytest.approx([0.31, -0.89]) and at("/reading_z") == at("/reading")
