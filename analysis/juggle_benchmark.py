@@ -36,7 +36,7 @@ def measure(*, hits: int, method: str) -> dict:
     task._advance = timed
     t0 = time.perf_counter()
     session = learn(task, juggle_learner(task, method), max_throws=hits, seed=0, stop_rule="never",
-                    divergence_window=0)
+                    divergence_window=0, stall_window=0)
     wall = time.perf_counter() - t0
     made = sum(1 for r in session.throws if r.status == "hit")
     return dict(hits=made, wall_s=wall, simulated_s=task.context.get_time(), advance_s=advance[0],

@@ -6,7 +6,7 @@ apex error and landing point hit by hit.
 
 Writes OUT/juggle_hits.png, OUT/juggle_hits.json (every plotted number) and
 OUT/juggle_hits.hits.jsonl.gz (every hit as it lands). A juggle is ``learn(task, METHOD,
-stop_rule="never", divergence_window=0)``: it runs its budget or until the ball leaves.
+stop_rule="never", divergence_window=0, stall_window=0)``: it runs its budget or until the ball leaves.
 "The true error" of hit n is the monitor's: the apex the ball truly reached above the impact
 plane against p_d, and where it truly came down (read at the next hit) from the paddle's centre.
 """
@@ -58,7 +58,7 @@ def juggle(task, method: str, *, hits: int, seed: int, log) -> dict:
 
     t0 = time.perf_counter()
     session = learn(task, juggle_learner(task, method), max_throws=hits, seed=seed, stop_rule="never",
-                    divergence_window=0, on_throw=on_throw)
+                    divergence_window=0, stall_window=0, on_throw=on_throw)
     wall = time.perf_counter() - t0
     consecutive = sum(1 for r in session.throws if r.status == "hit")
     errors = true_errors(session.throws, task.p_d)

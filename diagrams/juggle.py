@@ -5,8 +5,8 @@
 
 The robot is ``diagrams.juggle_task.JuggleTask``; a learning juggle is ``diagrams.learn.learn``
 on it with the stop rule "never" (a juggle runs its budget: the count of hits is the result)
-and no divergence rule. Without ``--learn`` every hit is the model's own command for the
-incoming ball. Bad input follows ``diagrams.cli``: one line on stderr, exit code 2.
+and neither the divergence nor the stall rule. Without ``--learn`` every hit is the model's
+own command for the incoming ball. Bad input follows ``diagrams.cli``: one line on stderr, exit code 2.
 """
 
 from __future__ import annotations
@@ -113,7 +113,7 @@ def _main(argv) -> int:
     try:
         session = learn(task, juggle_learner(task, method),
                         max_throws=args.hits, seed=args.seed, on_throw=on_throw, stop_rule="never",
-                        divergence_window=0)
+                        divergence_window=0, stall_window=0)
         stop_reason, message = session.result.stop_reason, session.result.message
     except KeyboardInterrupt:
         interrupted, stop_reason, message = True, "interrupted", ""

@@ -13,13 +13,6 @@ input follows ``diagrams.cli``: one line on stderr, exit code 2.
 
 from __future__ import annotations
 
-import signal
-import sys
-
-if __name__ == "__main__":  # Ctrl-C or SIGTERM while pydrake loads: 130 or 143, no traceback
-    signal.signal(signal.SIGINT, lambda *_: sys.exit(130))
-    signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))
-
 import dataclasses
 import html
 import ipaddress
@@ -30,6 +23,7 @@ import re
 import shutil
 import socket
 import subprocess
+import sys
 import threading
 
 from pydrake.geometry import Meshcat, MeshcatParams
@@ -46,9 +40,18 @@ from diagrams.cli import (
 )
 from diagrams.cli import seed as seed_type  # not to shadow the local name `seed`
 from diagrams.diagram import block_diagram_dot
-from diagrams.learn import METHODS, TOLERANCE, check_seeds, learn
+from diagrams.learn import (
+    DEFAULT_STALL_WINDOW,
+    DEFAULT_THROWS,
+    MEMO_STOP_RULE,
+    METHODS,
+    TOLERANCE,
+    check_seeds,
+    learn,
+)
 from diagrams.outputs import RunFiles, resolve, write_text, writing
 from diagrams.replay import (
+    closeup,
     draw_throw,
     frame_scene,
     session_colour,
@@ -68,13 +71,13 @@ from diagrams.scenario import (
 from diagrams.task import COMMAND_RANGE, ThrowTask
 
 PROG = "python -m diagrams.throw"
-DEFAULT_THROWS = 12
 MAX_THROWS = 1000
 # Options that only a learning session uses (dest: the flag).
 LEARNING_OPTIONS = {"throws": "--throws", "tolerance_cm": "--tolerance-cm",
                     "max_step_ms": "--max-step-ms", "bracket": "--bracket",
                     "stall_window": "--stall-window"}
-DEFAULT_STALL_WINDOW = 3  # the 0.40 m model's oscillating session stops at its 8th throw
+# The budget and the stall window are the library's (diagrams.learn); the program's success
+# is the memo's: the first reading within tolerance.
 RESOLVE_TIMEOUT = 3.0  # [s] to resolve --meshcat-host before it is refused
 _HOSTNAME = re.compile(r"(?!-)[A-Za-z0-9-]{1,63}(?<!-)(\.(?!-)[A-Za-z0-9-]{1,63}(?<!-))*\.?")
 
@@ -273,8 +276,8 @@ def _print_throw(result: ThrowResult) -> None:
         print(f"note      {result.message}")
 
 
-def _write_html(meshcat, path, overlay_html: str, title: str) -> None:
-    write_text(path, with_overlay(meshcat.StaticHtml(), overlay_html, title))
+def _write_html(meshcat, path, overlay_html: str, title: str, inset_html: str = "") -> None:
+    write_text(path, with_overlay(meshcat.StaticHtml(), overlay_html, title, inset_html))
     print(f"wrote {path}", file=sys.stderr)
 
 
@@ -282,15 +285,17 @@ def _show_session(task: ThrowTask, args, rows, throws, tolerance, stop_reason, c
     """Every throw's path (coloured by n) and hit, the target and its band, in one scene."""
     meshcat, scenario = task.meshcat, task.scenario
     frame_scene(meshcat, scenario, tolerance=tolerance, paths=[p for p, _ in throws])
+    colours = [session_colour(k, len(throws)) for k in range(len(throws))]
     for k, (path, result) in enumerate(throws):
         draw_throw(meshcat, f"throw_{k:03d}", path, result, scenario,
-                   session_colour(k, len(throws)), y=-0.01 * k)  # the last one in front
+                   colours[k], y=-0.01 * k)  # the last one in front
     if args.html:
         table = session_table(rows, method=args.learn, target=scenario.target.height,
                               tolerance=tolerance, stop_reason=stop_reason,
                               converged_at=converged_at)
         _write_html(meshcat, args.html, table,
-                    f"{args.learn}-model learning, {len(rows)} throws: {stop_reason}")
+                    f"{args.learn}-model learning, {len(rows)} throws: {stop_reason}",
+                    closeup([r for _, r in throws], scenario, tolerance=tolerance, colours=colours))
 
 
 def _learn(task: ThrowTask, args) -> int:
@@ -340,7 +345,7 @@ def _learn(task: ThrowTask, args) -> int:
                            max_step=None if args.max_step_ms is None else args.max_step_ms * 1e-3)
         session = learn(task, args.learn, max_throws=args.throws, tolerance=tolerance,
                         seed=args.seed, on_throw=on_throw, stall_window=args.stall_window,
-                        **options)
+                        stop_rule=MEMO_STOP_RULE, **options)
         stop_reason, converged_at = session.result.stop_reason, session.result.converged_at
     except KeyboardInterrupt:
         interrupted, stop_reason = True, "interrupted"
@@ -411,7 +416,7 @@ def _main(argv) -> int:
         if args.html:
             lines = throw_lines(result)
             _write_html(meshcat, args.html, "<br>".join(html.escape(x) for x in lines),
-                        " · ".join(lines))
+                        " · ".join(lines), closeup([result], scenario))
     _wait_for_viewer(args)
     return 0
 
@@ -426,9 +431,6 @@ def _wait_for_viewer(args) -> None:
 
 
 def main(argv=None) -> int:
-    if signal.getsignal(signal.SIGINT) is not signal.default_int_handler and \
-            threading.current_thread() is threading.main_thread():
-        signal.signal(signal.SIGINT, signal.default_int_handler)  # Ctrl-C: KeyboardInterrupt again
     return run_program(lambda: _main(argv), prog=PROG)
 
 

@@ -48,7 +48,7 @@ def _session(learner, truth_K, truth_b, contexts, A, B):
         return Result(p=p, context=contexts[k[0]])
 
     return run_session(S, learner, max_throws=len(contexts) - 1, stop_rule="never", divergence_window=0,
-                       context=contexts[0])
+                       stall_window=0, context=contexts[0])
 
 
 def test_the_surface_learns_an_error_that_depends_on_the_context_and_fixed_model_learning_cannot():

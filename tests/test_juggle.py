@@ -65,8 +65,9 @@ def test_the_learners_drive_the_juggle_unchanged(juggle_task):
     task = juggle_task
     assert task.m == 3 and task.p_d.shape == (3,) and task.sigma > 0
     none = learn(task, ModelOnly(task.model, task.p_d), max_throws=12, seed=5, stop_rule="never",
-                 divergence_window=0)
-    fixed = learn(task, "fixed", max_throws=12, seed=5, stop_rule="never", divergence_window=0)
+                 divergence_window=0, stall_window=0)
+    fixed = learn(task, "fixed", max_throws=12, seed=5, stop_rule="never", divergence_window=0,
+                  stall_window=0)
     assert none.result.stop_reason == fixed.result.stop_reason == "budget"
     assert all(r.status == "hit" for r in fixed.throws)
     # Each command was the model's for the context the session passed on: the last one is
@@ -80,7 +81,7 @@ def test_the_learners_drive_the_juggle_unchanged(juggle_task):
     assert bias_none < -0.05 and abs(bias_fixed) < 0.02
     # The 1989 surface of the errors over (s, c), through the same session.
     surface = learn(task, juggle_learner(task, "surface"), max_throws=12, seed=5, stop_rule="never",
-                    divergence_window=0)
+                    divergence_window=0, stall_window=0)
     assert all(r.status == "hit" for r in surface.throws)
     assert abs(np.mean([r.e[0] for r in surface.throws[6:]])) < 0.02
 

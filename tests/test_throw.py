@@ -194,6 +194,9 @@ class _FailingSimulator:
     def Initialize(self):
         pass
 
+    def set_monitor(self, monitor):
+        pass
+
     def get_context(self):
         return self.context
 
@@ -203,14 +206,14 @@ class _FailingSimulator:
 
 @pytest.mark.parametrize("path", ["fast", "reference"])
 def test_only_a_solver_failure_is_an_arm_failure_and_a_bug_propagates(monkeypatch, path):
-    import diagrams.task as task_module
+    import diagrams.paths as paths_module
     task = ThrowTask(scenario_from_yaml(f"simulation:\n  path: {path}\n"))
     task.throw(0.150)  # the fast path's settle, computed once, with the real Simulator
-    monkeypatch.setattr(task_module, "Simulator",
+    monkeypatch.setattr(paths_module, "Simulator",
                         _FailingSimulator(task, RuntimeError("SapSolver failed to converge")))
     r = task.throw(0.150)
     assert r.status == "arm_failure" and "SapSolver" in r.message and r.p is None
-    monkeypatch.setattr(task_module, "Simulator", _FailingSimulator(task, RuntimeError("a bug")))
+    monkeypatch.setattr(paths_module, "Simulator", _FailingSimulator(task, RuntimeError("a bug")))
     with pytest.raises(RuntimeError, match="a bug"):
         task.throw(0.150)
 
@@ -230,9 +233,11 @@ def test_the_replays_ball_path_is_the_balls_centre():
     from pydrake.geometry import Meshcat
 
     from diagrams.robot import set_initial_state
-    task = ThrowTask(meshcat=Meshcat())
+    # The reference path: its one diagram holds the ball to the plate (the fast path's
+    # joined path is tests/test_paths.py's).
+    task = ThrowTask(scenario_from_yaml("simulation:\n  path: reference\n"), meshcat=Meshcat())
     result, context = task.simulate(0.150, seed=2)
-    path = task.ball_path(context)
+    path = task.last_ball_path
     robot = task.parts.robot
     start = robot.plant.CreateDefaultContext()
     set_initial_state(robot, start, task.scenario)

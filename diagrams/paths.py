@@ -1,0 +1,425 @@
+"""The two ways a throw is simulated, each returning one ``RunRecord``.
+
+``ReferencePath`` steps the throw's diagram (``diagrams.diagram.build_diagram``) at the
+plant's time step through the whole throw. ``FastPath`` steps the same diagram, from a
+settle computed once, until the release is final and the swing over, then hands the ball to
+the flight diagram (``build_flight_diagram``: the ball alone on a continuous plant, with the
+same drag, camera noise and plate monitor) and flies it with an error-controlled integrator.
+``tests/test_fast_path.py`` proves one against the other.
+
+Either path's ``run(c, psi, seed)`` returns a ``RunRecord``: what the plate monitor and the
+release detector measured, the arm's logs, the ball's path (with a Meshcat), the end
+message and the throw diagram's final Context. Scoring (``diagrams.task``) reads only the
+record, never which path made it. With a Meshcat both paths record the simulation they run
+into the Meshcat's one recording; the fast path records its swing, then its flight.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+from pydrake.common import RandomGenerator
+from pydrake.geometry import Meshcat
+from pydrake.multibody.tree import SpatialInertia
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
+from pydrake.systems.framework import EventStatus
+
+from diagrams.diagram import FlightDiagram, ThrowDiagram, build_flight_diagram
+from diagrams.scenario import Scenario, config_values
+from systems.release_detector import Release
+
+RELEASE_GRACE = 0.5  # after the swing, a ball still seated is "never released" [s]
+# The fast path hands the ball to the flight diagram once the release is final and this long
+# after the swing's end (so the arm's logs hold the whole swing) [s].
+HANDOFF_AFTER_SWING = 0.02
+REPLAY_FPS = 120  # the Meshcat recording's frames per second
+
+# The simulator's failures that mean the arm failed: its contact solver could not follow a
+# state that left every physical bound. Any other exception is a bug, and propagates.
+ARM_FAILURE_MESSAGES = ("failed to converge", "did not converge", "contact solver",
+                        "SapSolver", "not finite", "NaN")
+
+
+def is_arm_failure(error: RuntimeError) -> bool:
+    return any(marker in str(error) for marker in ARM_FAILURE_MESSAGES)
+
+
+def lateral_seed(seed: int) -> int:
+    """The lateral camera's seed for a throw's seed: an independent 32-bit stream."""
+    return int(np.random.SeedSequence([int(seed), 1]).generate_state(1)[0])
+
+
+def _canonical(generator: RandomGenerator) -> float:
+    """A uniform double in [0, 1) from two 32-bit draws of the Mersenne twister, as
+    ``std::generate_canonical<double, 53>`` makes it."""
+    total = float(generator()) + float(generator()) * 4294967296.0
+    u = total / 18446744073709551616.0
+    return u if u < 1.0 else math.nextafter(1.0, 0.0)
+
+
+def unit_gaussian_draws(seed: int, n: int = 2) -> list[float]:
+    """The first n unit Gaussians of a ``RandomSource(kGaussian)`` whose Context was
+    randomized by ``SetRandomContext(context, RandomGenerator(seed))``, without simulating it.
+
+    The source seeds its own generator with the first draw of ``RandomGenerator(seed)`` and
+    samples ``std::normal_distribution`` (the polar method, which makes its values in pairs:
+    the second of each pair is the one saved for the next call). The first value is what
+    ``SetRandomContext`` leaves in the source's state; the second, what its periodic update
+    at t = 0 puts there. ``tests/test_paths.py`` proves them equal to the source's own."""
+    generator = RandomGenerator(RandomGenerator(int(seed))())
+    values: list[float] = []
+    while len(values) < n:
+        while True:
+            x = 2.0 * _canonical(generator) - 1.0
+            y = 2.0 * _canonical(generator) - 1.0
+            r2 = x * x + y * y
+            if 0.0 < r2 <= 1.0:
+                break
+        scale = math.sqrt(-2.0 * math.log(r2) / r2)
+        values += [y * scale, x * scale]
+    return values[:n]
+
+
+def camera_draws(scenario: Scenario, seed: int) -> np.ndarray:
+    """The camera noise's unit draws of a throw's seed, as the reference path's sources hold
+    them after their update at t = 0: [height] (m = 1) or [height, lateral] (m = 2)."""
+    seeds = [int(seed)] + ([lateral_seed(seed)] if scenario.target.commands == 2 else [])
+    return np.array([unit_gaussian_draws(s)[1] for s in seeds])
+
+
+def swing_start(scenario: Scenario) -> float:
+    """When the swing starts [s]: after the settle, and for m = 2 the yaw's move and hold."""
+    sim, servo = scenario.simulation, scenario.servo
+    if scenario.target.commands == 1:
+        return sim.settle_time
+    return sim.settle_time + servo.yaw_move_time + servo.yaw_hold_time
+
+
+@dataclasses.dataclass
+class ArmLogs:
+    """The arm's logged swing: measured (t, θ, θ̇) and desired (t_d, θd, θ̇d)."""
+
+    t: np.ndarray
+    q: np.ndarray
+    v: np.ndarray
+    t_desired: np.ndarray
+    q_desired: np.ndarray
+    v_desired: np.ndarray
+
+    def pairs(self):
+        """((t, θ, θ̇), (t, θd, θ̇d)), as ``ThrowTask.arm_logs`` gives them."""
+        return (self.t, self.q, self.v), (self.t_desired, self.q_desired, self.v_desired)
+
+
+@dataclasses.dataclass(frozen=True)
+class Handoff:
+    """What the flight needs from the swing, as plain numbers: the fast path's hand-off."""
+
+    time: float  # [s]
+    ball_q: np.ndarray  # the ball's free-body positions [quaternion wxyz, p_WB] (7)
+    ball_v: np.ndarray  # its velocities [ω_WB, v_WB] (6)
+    monitor_state: np.ndarray  # the plate monitor's state (ImpactState: its last camera frame)
+    noise_draws: np.ndarray  # the camera noise's unit draws: [height] or [height, lateral]
+    drag_force: np.ndarray | None  # the drag's held force in the world [N] (3); None: no drag
+
+
+@dataclasses.dataclass
+class RunRecord:
+    """One simulated throw, whichever path ran it.
+
+    ``failure`` is set (and the readings are None) when the simulator gave up on the arm
+    (``ARM_FAILURE_MESSAGES``); ``message`` is then its first line, else the simulator's
+    termination message ("" when the throw ran to its end time)."""
+
+    context: object  # the throw diagram's Context at its end (its loggers)
+    message: str = ""
+    failure: bool = False
+    impact: dict | None = None  # PlateImpactMonitor.read
+    release: dict | None = None  # ReleaseDetector.read
+    arm: ArmLogs | None = None
+    final_angle: float = math.nan  # the shoulder's θ at the end of the throw diagram [rad]
+    ball_path: np.ndarray | None = None  # 3×N, the ball's centre [m] (with a Meshcat only)
+    handoff: Handoff | None = None  # the fast path's, when the ball was handed to the flight
+
+
+def arm_logs(parts: ThrowDiagram, context) -> ArmLogs:
+    """The arm's and the desired trajectory's VectorLogSinks in a throw diagram's Context."""
+    arm = parts.arm_log.FindLog(context)
+    desired = parts.desired_log.FindLog(context)
+    return ArmLogs(arm.sample_times(), arm.data()[0], arm.data()[1],
+                   desired.sample_times(), desired.data()[0], desired.data()[1])
+
+
+def _status_message(status) -> str:
+    return "" if status.reason() == status.reason().kReachedBoundaryTime else status.FormatMessage()
+
+
+class _Path:
+    """What both paths share: the throw's diagram, its prepared Context, the commands."""
+
+    name = ""
+    last_handoff: Handoff | None = None  # the fast path's last hand-off
+
+    def __init__(self, parts: ThrowDiagram, scenario: Scenario, default_context,
+                 meshcat: Meshcat | None = None):
+        self.parts, self.scenario, self.meshcat = parts, scenario, meshcat
+        self._default_context = default_context
+        self.swing_start = swing_start(scenario)
+
+    def set_command(self, context, c: float, psi: float | None = None) -> None:
+        """The swing's duration c, the yaw's azimuth ψ (m = 2) and the release's deadline."""
+        p, t0 = self.parts, self.swing_start
+        p.trajectory.set_command(p.trajectory.GetMyMutableContextFromRoot(context), c, t0)
+        if p.yaw_servo is not None:
+            p.yaw_servo.set_command(p.yaw_servo.GetMyMutableContextFromRoot(context),
+                                    0.0 if psi is None else psi,
+                                    self.scenario.simulation.settle_time)
+        p.release.set_deadline(p.release.GetMyMutableContextFromRoot(context),
+                               t0 + c + RELEASE_GRACE)
+
+    def end_time(self, c: float) -> float:
+        return self.swing_start + c + self.scenario.simulation.max_flight_time
+
+    def run(self, c: float, psi: float | None, seed: int) -> RunRecord:
+        """Simulates one throw of duration c [s] (and azimuth ψ [rad], m = 2) with the
+        camera noise of seed."""
+        context = self.start(c, psi, seed)
+        if self.meshcat is not None:
+            self.meshcat.DeleteRecording()  # each throw's animation is that throw's alone
+            self.meshcat.StartRecording(frames_per_second=REPLAY_FPS)
+        flight_context = None
+        try:
+            message, flight_context = self.simulate(context, c, self.end_time(c))
+        except RuntimeError as e:
+            if not is_arm_failure(e):
+                raise
+            return RunRecord(context=context, message=str(e).strip().splitlines()[0],
+                             failure=True, ball_path=self._ball_path(context, flight_context))
+        finally:
+            if self.meshcat is not None:
+                self.meshcat.StopRecording()
+                self.meshcat.PublishRecording()
+        return self._record(context, message, flight_context)
+
+    def simulate(self, context, c: float, end: float):
+        """Simulates the prepared context to end: (message, the flight's Context or None)."""
+        raise NotImplementedError
+
+    def _monitor(self, context, flight_context):
+        if flight_context is None:
+            return self.parts.monitor, context
+        return self._flight.monitor, flight_context
+
+    def _record(self, context, message: str, flight_context=None) -> RunRecord:
+        p = self.parts
+        monitor, monitor_context = self._monitor(context, flight_context)
+        robot = p.robot
+        return RunRecord(
+            context=context, message=message,
+            impact=monitor.read(monitor.GetMyContextFromRoot(monitor_context)),
+            release=p.release.read(p.release.GetMyContextFromRoot(context)),
+            arm=arm_logs(p, context),
+            final_angle=robot.shoulder.get_angle(robot.plant.GetMyContextFromRoot(context)),
+            ball_path=self._ball_path(context, flight_context),
+            handoff=self.last_handoff if flight_context is not None else None)
+
+    def _ball_path(self, context, flight_context=None):
+        """The ball's centre [m], 3×N, from the ball loggers a Meshcat brings (else None)."""
+        if self.parts.ball_log is None:
+            return None
+        ball = self.parts.robot.ball_state(self.parts.ball_log.FindLog(context).data())
+        return np.array([ball.x, ball.y, ball.z])
+
+
+class ReferencePath(_Path):
+    """One diagram stepped at the plant's time step through the whole throw."""
+
+    name = "reference"
+
+    def start(self, c: float, psi: float | None, seed: int):
+        context = self._default_context.Clone()
+        # The seed draws the camera's noise; only the noise sources are randomized, so the
+        # prepared plant state stays as it is.
+        noise = self.parts.camera_noise
+        noise.SetRandomContext(noise.GetMyMutableContextFromRoot(context),
+                               RandomGenerator(int(seed)))
+        if self.parts.lateral_noise is not None:
+            lateral = self.parts.lateral_noise
+            lateral.SetRandomContext(lateral.GetMyMutableContextFromRoot(context),
+                                     RandomGenerator(lateral_seed(seed)))
+        self.set_command(context, c, psi)
+        return context
+
+    def simulate(self, context, c: float, end: float):
+        simulator = Simulator(self.parts.diagram, context)
+        simulator.Initialize()
+        return _status_message(simulator.AdvanceTo(end)), None
+
+
+class FastPath(_Path):
+    """The throw's diagram from a settle computed once, to the hand-off; then the flight.
+
+    A Simulator monitor ends the swing at the first step at which the release is final and
+    the swing over (``handoff_after_swing`` after its end); ``handoff`` reads what the
+    flight needs into a ``Handoff``, and ``fly`` flies it on the flight diagram."""
+
+    name = "fast"
+    handoff_after_swing = HANDOFF_AFTER_SWING
+    HANDOFF_MESSAGE = "the release is final and the swing over: the ball goes to the flight"
+
+    def __init__(self, parts: ThrowDiagram, scenario: Scenario, default_context,
+                 meshcat: Meshcat | None = None):
+        super().__init__(parts, scenario, default_context, meshcat)
+        self._settled_context = None  # computed at the first throw
+        self._flight: FlightDiagram | None = None
+        self._flight_context = None
+        self.last_handoff: Handoff | None = None
+
+    def settled_context(self):
+        """The prepared Context simulated through the settle, once: before t0 nothing
+        depends on the command or the seed (the trajectory holds θ0)."""
+        if self._settled_context is None:
+            context = self._default_context.Clone()
+            self.set_command(context, 0.010)
+            simulator = Simulator(self.parts.diagram, context)
+            simulator.Initialize()
+            settle = self.scenario.simulation.settle_time
+            simulator.AdvanceTo(settle)
+            # The loggers published at t = settle as this simulation ended; each throw's own
+            # Simulator publishes there again as it starts, so keep only the earlier samples.
+            p = self.parts
+            sinks = [p.arm_log, p.desired_log, p.torque_log, p.yaw_log, p.ball_log]
+            for sink in (s for s in sinks if s is not None):
+                log = sink.FindMutableLog(context)
+                times, data = log.sample_times().copy(), log.data().copy()
+                log.Clear()
+                for k in np.flatnonzero(times < settle):
+                    log.AddData(times[k], data[:, k])
+            self._settled_context = context
+        return self._settled_context
+
+    def _noise_sources(self, parts):
+        return [s for s in (parts.camera_noise, parts.lateral_noise) if s is not None]
+
+    def start(self, c: float, psi: float | None, seed: int):
+        context = self.settled_context().Clone()
+        # The camera's unit draws of this seed, set directly (the settle ran the sources'
+        # update at t = 0 already; these are the values that update gives for this seed).
+        self._draws = camera_draws(self.scenario, seed)
+        for source, draw in zip(self._noise_sources(self.parts), self._draws):
+            source.GetMyMutableContextFromRoot(context).get_mutable_discrete_state_vector(
+                ).SetFromVector([draw])
+        self.set_command(context, c, psi)
+        return context
+
+    def simulate(self, context, c: float, end: float):
+        self.last_handoff = None
+        message = self.swing(context, self.swing_start + c + self.handoff_after_swing, end)
+        if message is not None:
+            return message, None
+        self.last_handoff = self.handoff(context, self._draws)
+        return self.fly(self.last_handoff, end)
+
+    def swing(self, context, handoff: float, end: float) -> str | None:
+        """Steps the throw diagram until its monitor sees the release final at or after the
+        time handoff.
+
+        Returns None when the ball is to be handed over, or the message of a throw that ended
+        in this diagram (hit, missed, never released, or still seated at end)."""
+        p = self.parts
+        simulator = Simulator(p.diagram, context)
+        release_context = p.release.GetMyContextFromRoot(context)
+        released = float(Release.RELEASED)
+        handed = []
+
+        def monitor(root_context):
+            if root_context.get_time() >= handoff and (
+                    release_context.get_discrete_state_vector().GetAtIndex(0) == released):
+                handed.append(root_context.get_time())
+                return EventStatus.ReachedTermination(p.diagram, self.HANDOFF_MESSAGE)
+            return EventStatus.Succeeded()
+
+        simulator.Initialize()
+        # Until a step before the hand-off's earliest time nothing can be handed over: no
+        # monitor there (it would be called at each of the plant's steps). Stopping between
+        # steps changes no discrete state, and the monitor then sees every step it could
+        # have fired at.
+        quiet = max(handoff - self.scenario.simulation.time_step, context.get_time())
+        status = simulator.AdvanceTo(min(quiet, end))
+        if status.reason() != status.reason().kReachedBoundaryTime:
+            return status.FormatMessage()
+        simulator.set_monitor(monitor)
+        status = simulator.AdvanceTo(end)
+        return None if handed else _status_message(status)
+
+    def handoff(self, context, noise_draws) -> Handoff:
+        """The ball's state, the monitor's state, the camera's draws and the drag's held
+        force in a throw diagram's Context, as a Handoff."""
+        p = self.parts
+        robot = p.robot
+        plant_context = robot.plant.GetMyContextFromRoot(context)
+        return Handoff(
+            time=context.get_time(),
+            ball_q=robot.plant.GetPositions(plant_context, robot.ball).copy(),
+            ball_v=robot.plant.GetVelocities(plant_context, robot.ball).copy(),
+            monitor_state=p.monitor.GetMyContextFromRoot(
+                context).get_discrete_state_vector().CopyToVector(),
+            noise_draws=np.array(noise_draws, dtype=float),
+            drag_force=None if p.drag is None else p.drag.held_force(
+                p.drag.GetMyContextFromRoot(context)))
+
+    def flight_parts(self):
+        """The flight diagram and its prepared Context (the truth's ball mass), built once."""
+        if self._flight is None:
+            self._flight = build_flight_diagram(self.scenario, meshcat=self.meshcat)
+            context = self._flight.diagram.CreateDefaultContext()
+            f = self._flight.flight
+            f.ball_body.SetSpatialInertiaInBodyFrame(
+                f.plant.GetMyMutableContextFromRoot(context),
+                SpatialInertia.SolidSphereWithMass(self.scenario.truth.ball_mass, f.ball_radius))
+            self._flight_context = context
+        return self._flight, self._flight_context
+
+    def fly(self, handoff: Handoff, end: float):
+        """Flies a hand-off on the flight diagram to its end: (its end message, its Context)."""
+        flight, prepared = self.flight_parts()
+        fc = prepared.Clone()
+        fc.SetTime(handoff.time)
+        f = flight.flight
+        plant_context = f.plant.GetMyMutableContextFromRoot(fc)
+        f.plant.SetPositions(plant_context, f.ball, handoff.ball_q)
+        f.plant.SetVelocities(plant_context, f.ball, handoff.ball_v)
+        flight.monitor.GetMyMutableContextFromRoot(fc).get_mutable_discrete_state_vector(
+            ).SetFromVector(handoff.monitor_state)
+        for source, draw in zip(self._noise_sources(flight), handoff.noise_draws):
+            source.GetMyMutableContextFromRoot(fc).get_mutable_discrete_state_vector(
+                ).SetFromVector([draw])
+        if flight.drag is not None:
+            flight.drag.set_held_force(flight.drag.GetMyMutableContextFromRoot(fc),
+                                       handoff.drag_force)
+        simulator = self.flight_simulator(fc, handoff.time)
+        simulator.Initialize()
+        return _status_message(simulator.AdvanceTo(end)), fc
+
+    def flight_simulator(self, flight_context, start: float):
+        """A Simulator of the flight diagram on flight_context with the scenario's
+        ``simulation.flight`` (a SimulatorConfig) applied, starting at start [s]
+        (ApplySimulatorConfig sets the Context's time to the config's start_time)."""
+        flight, _ = self.flight_parts()
+        simulator = Simulator(flight.diagram, flight_context)
+        ApplySimulatorConfig(SimulatorConfig(
+            **{**config_values(self.scenario.simulation.flight), "start_time": start}), simulator)
+        return simulator
+
+    def _ball_path(self, context, flight_context=None):
+        swing = super()._ball_path(context)
+        if swing is None or flight_context is None:
+            return swing
+        swing_log = self.parts.ball_log.FindLog(context)
+        flight_log = self._flight.ball_log.FindLog(flight_context)
+        swing_t = swing_log.sample_times()
+        after = flight_log.sample_times() > (swing_t[-1] if len(swing_t) else -np.inf)
+        ball = self._flight.flight.ball_state(flight_log.data()[:, after])
+        return np.hstack([swing, np.array([ball.x, ball.y, ball.z])])
