@@ -13,6 +13,7 @@ import diagrams.juggle_task
 from diagrams.juggle import main
 from diagrams.juggle_task import JuggleTask, ModelOnly, juggle_learner
 from diagrams.learn import learn
+from systems.learning import ContextObserver, Learner
 
 PROG_ERROR = "python -m diagrams.juggle: error:"
 
@@ -64,6 +65,9 @@ def test_a_ball_sent_out_of_reach_ends_the_juggle_and_a_bad_command_is_refused(j
 def test_the_learners_drive_the_juggle_unchanged(juggle_task):
     task = juggle_task
     assert task.m == 3 and task.p_d.shape == (3,) and task.sigma > 0
+    assert isinstance(ModelOnly(task.model, task.p_d), Learner)
+    assert isinstance(juggle_learner(task, "surface"), Learner)
+    assert isinstance(juggle_learner(task, "surface"), ContextObserver)
     none = learn(task, ModelOnly(task.model, task.p_d), max_throws=12, seed=5, stop_rule="never",
                  divergence_window=0, stall_window=0)
     fixed = learn(task, "fixed", max_throws=12, seed=5, stop_rule="never", divergence_window=0,
