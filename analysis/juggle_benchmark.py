@@ -23,23 +23,12 @@ GOAL_S = 20.0  # the issue's goal for 200 hits [s]
 
 def measure(*, hits: int, method: str) -> dict:
     task = JuggleTask()
-    advance = [0.0]
-    original = task._advance  # the one caller of Simulator.AdvanceTo in a juggle
-
-    def timed(t):
-        t0 = time.perf_counter()
-        try:
-            return original(t)
-        finally:
-            advance[0] += time.perf_counter() - t0
-
-    task._advance = timed
     t0 = time.perf_counter()
     session = learn(task, juggle_learner(task, method), max_throws=hits, seed=0, stop_rule="never",
                     divergence_window=0, stall_window=0)
     wall = time.perf_counter() - t0
     made = sum(1 for r in session.throws if r.status == "hit")
-    return dict(hits=made, wall_s=wall, simulated_s=task.context.get_time(), advance_s=advance[0],
+    return dict(hits=made, wall_s=wall, simulated_s=task.context.get_time(), advance_s=task.advance_seconds,
                 steps=task.simulator.get_num_steps_taken())
 
 

@@ -13,6 +13,8 @@ paddle's reach, the result is "dropped" and ``final``.
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 from pydrake.common import RandomGenerator
 from pydrake.systems.analysis import SimulatorStatus
@@ -54,6 +56,7 @@ class JuggleTask:
         self.scenario = load_juggle_scenario() if scenario is None else scenario
         self.juggle = build_juggle_diagram(self.scenario)
         self.simulator = make_juggle_simulator(self.juggle, self.scenario)
+        self.advance_seconds = 0.0  # wall time spent in Simulator.AdvanceTo, all juggles
         self.model = JuggleModel(restitution=self.scenario.model.restitution, gravity=GRAVITY,
                                  max_tilt=float(COMMAND_LIMITS[1]))
         self.p_d = np.array([self.scenario.planner.apex_height, 0.0, 0.0])
@@ -95,9 +98,12 @@ class JuggleTask:
         return flight, t_cross, s
 
     def _advance(self, t: float) -> bool:
-        """Advances to t; False if the ball left (the monitor ended the simulation) first."""
+        """Advances to t; False if the ball left (the monitor ended the simulation) first.
+        Its wall time adds up in ``advance_seconds`` (the benchmark's share in AdvanceTo)."""
         if t > self.context.get_time():
+            start = time.perf_counter()
             status = self.simulator.AdvanceTo(t)
+            self.advance_seconds += time.perf_counter() - start
             if status.reason() == SimulatorStatus.ReturnReason.kReachedTerminationCondition:
                 return False
         return self._monitor()["status"] == Juggle.JUGGLING

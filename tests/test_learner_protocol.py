@@ -177,14 +177,18 @@ def _outside_modules(tree):
 
 def test_no_module_reaches_into_another_objects_private_attributes():
     # Private attributes of the project's objects are read on self or cls only (and `new`, the
-    # copy of self that a carry_to makes): ModularModel once called its learner's private methods.
+    # copy of self that a carry_to makes; `other`, the same class's operand of __eq__; super(),
+    # the class's own base): ModularModel once called its learner's private methods.
     found = []
     for path, tree in _modules():
         outside = _outside_modules(tree)
         for node in ast.walk(tree):
             if isinstance(node, ast.Attribute) and node.attr.startswith("_") \
                     and not node.attr.startswith("__") and node.attr not in NAMEDTUPLE_API:
-                if isinstance(node.value, ast.Name) and node.value.id in ("self", "cls", "new", *outside):
+                if isinstance(node.value, ast.Name) and node.value.id in (
+                        "self", "cls", "new", "other", *outside):
+                    continue
+                if isinstance(node.value, ast.Call) and ast.unparse(node.value.func) == "super":
                     continue
                 found.append(f"{path.relative_to(ROOT)}:{node.lineno}: {ast.unparse(node)}")
     assert found == []
