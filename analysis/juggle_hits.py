@@ -67,8 +67,8 @@ def juggle(task, method: str, *, hits: int, seed: int, log) -> dict:
                 stop_reason=session.result.stop_reason, message=session.result.message,
                 wall_s=wall, simulated_s=float(task.context.get_time()),
                 apex_true_error=errors["apex"], landing_true=errors["landing"],
-                apex_rms_after=_rms(errors["apex"][SETTLE:]), landing_rms_after=_rms(late_land),
-                e=[None if r.e is None else [float(v) for v in r.e] for r in session.throws])
+                apex_rms_after=_rms(errors["apex"][SETTLE:]), landing_rms_after=_rms(late_land))
+    # each hit's measured e is in the hits log (OUT/juggle_hits.hits.jsonl.gz), not here
 
 
 def measure(args, log) -> dict:
@@ -160,7 +160,8 @@ def _main(argv) -> int:
     with ThrowLog(out / f"{NAME}.hits.jsonl.gz", replace=True) as log:
         data = measure(args, log)
     with writing(out / f"{NAME}.json", out / f"{NAME}.png") as (json_temp, png_temp):
-        json_temp.write_text(json.dumps(data, allow_nan=False, indent=1), encoding="utf-8")
+        json_temp.write_text(json.dumps(data, separators=(",", ":"), allow_nan=False) + "\n",
+                             encoding="utf-8")
         plot(data, png_temp)
     print(f"wrote {out / (NAME + '.png')} and {out / (NAME + '.json')}")
     def cm(x):

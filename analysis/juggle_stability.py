@@ -220,7 +220,8 @@ def _main(argv) -> int:
     out = check_output_folder(args.out, "--out")
     data = measure(args)
     with writing(out / f"{NAME}.json", out / f"{NAME}.png") as (json_temp, png_temp):
-        json_temp.write_text(json.dumps(data, allow_nan=False, indent=1), encoding="utf-8")
+        json_temp.write_text(json.dumps(data, separators=(",", ":"), allow_nan=False) + "\n",
+                             encoding="utf-8")
         plot(data, png_temp)
     print(f"wrote {out / (NAME + '.png')} and {out / (NAME + '.json')}")
     err, b = data["boundary_error"], data["boundary_measured"]

@@ -19,16 +19,36 @@ def _strict(text):
     return json.loads(text, parse_constant=lambda name: pytest.fail(f"{name} in JSON"))
 
 
+# The juggle's figures: the study logs every hit (NAME.hits.jsonl.gz); open-loop bouncing has
+# no attempts to log (a fixed stroke), its every bounce is in its JSON.
+JUGGLE_LOGS = {"juggle_hits": "hits", "juggle_stability": None}
+THROW_NAMES = [n for n in NAMES if n not in JUGGLE_LOGS]
+
+
 def test_every_figure_has_its_json_picture_and_compressed_log():
-    assert len(NAMES) >= 10
+    assert len(THROW_NAMES) >= 10 and set(JUGGLE_LOGS) <= set(NAMES)
     for name in NAMES:
         assert (FIGURES / f"{name}.png").exists(), name
-        assert (FIGURES / f"{name}.throws.jsonl.gz").exists(), name
+        kind = JUGGLE_LOGS.get(name, "throws")
+        if kind is not None:
+            assert (FIGURES / f"{name}.{kind}.jsonl.gz").exists(), name
     assert not list(FIGURES.glob("*.jsonl")), "a log left uncompressed"
     assert {p.name.split(".")[0] for p in FIGURES.glob("*.gz")} <= set(NAMES)
 
 
-@pytest.mark.parametrize("name", NAMES)
+@pytest.mark.parametrize("name", sorted(JUGGLE_LOGS))
+def test_the_juggles_json_is_compact_and_strict(name):
+    text = (FIGURES / f"{name}.json").read_text(encoding="utf-8")
+    data = _strict(text)
+    assert text == json.dumps(data, separators=(",", ":"), allow_nan=False) + "\n"
+    assert data["scenario"] == "juggle"
+    if JUGGLE_LOGS[name] == "hits":
+        path = FIGURES / f"{name}.hits.jsonl.gz"
+        assert gzip.decompress(path.read_bytes()).decode("utf-8").splitlines() == throw_log_lines(path)
+        assert read_throw_log(path)
+
+
+@pytest.mark.parametrize("name", THROW_NAMES)
 def test_the_json_is_compact_and_the_log_agrees_with_it(name):
     text = (FIGURES / f"{name}.json").read_text(encoding="utf-8")
     data = _strict(text)
