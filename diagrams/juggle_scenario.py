@@ -22,12 +22,10 @@ import yaml
 from pydrake.common.yaml import yaml_load_typed
 
 from diagrams.scenario import (
-    MAX_FILE_BYTES,
     SCENARIO_DIR,
     ScenarioError,
     check_scenario_text,
-    read_scenario_text,
-    scenario_path,
+    load_typed,
 )
 
 DEFAULT_JUGGLE_SCENARIO = "juggle"
@@ -204,27 +202,5 @@ def default_juggle_scenario() -> JuggleScenario:
 def load_juggle_scenario(filename=None, *, data=None) -> JuggleScenario:
     """The juggling scenario in a YAML file (or NAME in diagrams/scenarios/), in YAML text, or
     the default; fields the YAML leaves out keep the default's values."""
-    if filename is not None and data is not None:
-        raise ValueError("give a scenario file or YAML text, not both")
-    if filename is None and data is None:
-        return default_juggle_scenario()
-    where = "scenario text"
-    if filename is not None:
-        path = scenario_path(filename)
-        where = f"scenario file {path}"
-        data = read_scenario_text(path)
-    elif len(data.encode("utf-8")) > MAX_FILE_BYTES:
-        raise ScenarioError(f"scenario text is over the limit of {MAX_FILE_BYTES} bytes")
-    if not data.strip():
-        raise ScenarioError(f"invalid {where}: it is empty")
-    try:
-        check_scenario_text(data)
-        scenario = yaml_load_typed(data=data, defaults=default_juggle_scenario())
-    except ScenarioError as e:
-        raise ScenarioError(f"invalid {where}: {e}") from None
-    except Exception as e:  # yaml_load_typed raises RuntimeError/TypeError with a long message
-        first = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
-        raise ScenarioError(f"invalid {where}: {first}") from None
-    if not isinstance(scenario, JuggleScenario):
-        raise ScenarioError(f"invalid {where}: not a mapping of scenario fields")
-    return validate_juggle(scenario)
+    return load_typed(filename, data=data, default=default_juggle_scenario, kind=JuggleScenario,
+                      validate=validate_juggle)

@@ -410,10 +410,19 @@ def load_scenario(filename: str | pathlib.Path | None = None, *, data: str | Non
 
     Fields the YAML leaves out keep the default scenario's values.
     """
+    return load_typed(filename, data=data, default=default_scenario, kind=Scenario,
+                      validate=validate, mapped=_mapped)
+
+
+def load_typed(filename, *, data, default, kind, validate, mapped=lambda text: text):
+    """One scenario family's loader: the file (or NAME in diagrams/scenarios/) or the YAML text,
+    read under the file policy (UTF-8, at most MAX_FILE_BYTES, no special file, no repeated
+    key), loaded over ``default()`` as a ``kind`` and validated; ``default()`` if neither is
+    given. Every error is one ScenarioError line."""
     if filename is not None and data is not None:
         raise ValueError("give a scenario file or YAML text, not both")
     if filename is None and data is None:
-        return default_scenario()
+        return default()
     where = "scenario text"
     if filename is not None:
         path = scenario_path(filename)
@@ -425,23 +434,18 @@ def load_scenario(filename: str | pathlib.Path | None = None, *, data: str | Non
         raise ScenarioError(f"invalid {where}: it is empty")
     try:
         _check_text(data)
-        scenario = yaml_load_typed(data=_mapped(data), defaults=default_scenario())
+        scenario = yaml_load_typed(data=mapped(data), defaults=default())
     except ScenarioError as e:
         raise ScenarioError(f"invalid {where}: {e}") from None
     except Exception as e:  # yaml_load_typed raises RuntimeError/TypeError with a long message
         first = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
         raise ScenarioError(f"invalid {where}: {first}") from None
-    if not isinstance(scenario, Scenario):
+    if not isinstance(scenario, kind):
         raise ScenarioError(f"invalid {where}: not a mapping of scenario fields")
     return validate(scenario)
 
 
 # For another task's scenario family (diagrams/juggle_scenario.py): the same file policy.
-def read_scenario_text(path: pathlib.Path) -> str:
-    """A scenario file's text: a UTF-8 file of at most MAX_FILE_BYTES, or ScenarioError."""
-    return _read(path)
-
-
 def check_scenario_text(text: str) -> None:
     """ScenarioError for YAML text that does not parse or repeats a key."""
     _check_text(text)
