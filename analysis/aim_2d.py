@@ -7,7 +7,7 @@ For each model error (the truth's cross-wind and yaw encoder offset, small and l
 yaw encoder whose scale makes an eigenvalue's modulus exceed 1) on the m = 2 robot
 (``target.commands: 2``) it measures
 - J, the 2×2 Jacobian of the real S(c, ψ) = (hit height, lateral), by central differences,
-  and Ĵ, the model's (``systems.ballistic_model_2d``), at c₀ = Ŝ⁻¹(p_d) and at c*, the
+  and Ĵ, the model's (``systems.models.ballistic_model_2d``), at c₀ = Ŝ⁻¹(p_d) and at c*, the
   refined-model session's last command (within the tolerance of S(c*) = p_d when it
   converged: the fixed point that fixed-model learning approaches);
 - the eigenvalues of I − Ĵ⁻¹J (Eq. 15, possibly complex) and their spectral radius ρ at both;
@@ -45,7 +45,7 @@ from diagrams.learn import TOLERANCE, learn
 from diagrams.results import ThrowLog
 from diagrams.scenario import RANGES, Scenario, validate
 from diagrams.task import ThrowTask
-from systems.learning import fixed_model_eigenvalues
+from systems.learners.learning import fixed_model_eigenvalues
 
 PROG = "python -m analysis.aim_2d"
 THROWS, QUICK_THROWS = 10, 5

@@ -14,7 +14,7 @@ import numpy as np
 
 from diagrams.results import finite_or_none
 from diagrams.task import ThrowTask
-from systems.learning import error_ratios, fixed_model_eigenvalues
+from systems.learners.learning import error_ratios, fixed_model_eigenvalues
 
 
 def true_heights(task: ThrowTask, commands) -> np.ndarray:

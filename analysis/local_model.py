@@ -4,7 +4,7 @@
                                    [--seeds K] [--quick] [--workers N] [--dask ADDRESS]
 
 Refined-model learning (Eq. 19–21) keeps only the last m + 1 attempts; the local model
-(`systems.local_model.LocalModelLearner`) keeps Ŝ and fits p ≈ Ŝ(c) + a + B x(c) to *all*
+(`systems.learners.local_model.LocalModelLearner`) keeps Ŝ and fits p ≈ Ŝ(c) + a + B x(c) to *all*
 of them by recursive least squares with forgetting (ρ = 0.9), x(c) = c − c̄ (the command
 basis, the default) or Ŝ(c) − Ŝ(c̄) (the model basis, exact for a wrong link length). The
 study of `analysis.two_models` (the scenario's model and the 0.40 m model, camera noise

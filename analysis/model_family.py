@@ -7,7 +7,7 @@
 A figure the memo lacks: Eq. 15 says fixed-model learning shrinks the command error by
 λ = 1 − Ĵ⁻¹J per throw near c*. Here the *system* stays the same (the scenario's truth, with
 the camera's noise off) while the model's belief about the link length L varies: Ĵ ∝ 1/L²
-(systems/ballistic_model.py), so a family of L gives J/Ĵ from about 0.2 to 2.3, i.e.
+(systems/models/ballistic_model.py), so a family of L gives J/Ĵ from about 0.2 to 2.3, i.e.
 λ from 0.8 down to −1.3. J is measured once, at c* (``analysis.convergence.predict``,
 noise-free); each model's Ĵ is its own at c*. Each model learns in a fixed-model session
 (tolerance 0.1 mm, so that it keeps going) and its observed rate is the geometric mean of
@@ -43,7 +43,7 @@ from diagrams.learn import learn
 from diagrams.results import ThrowLog, finite_or_none
 from diagrams.scenario import Scenario
 from diagrams.task import ThrowTask, model_of
-from systems.learning import FixedModelLearner, fixed_model_eigenvalues
+from systems.learners.learning import FixedModelLearner, fixed_model_eigenvalues
 
 PROG = "python -m analysis.model_family"
 RATIOS = (0.2, 0.5, 0.8, 1.1, 1.4, 1.7, 1.9, 2.3)  # J/Ĵ(c*) of the family

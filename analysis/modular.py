@@ -7,7 +7,7 @@ The memo: "learning can be applied to each module independently. This modular le
 approach can guarantee convergence in certain cases where task-level learning actually
 degrades performance." The study of `analysis.two_models` (the scenario's model and the
 0.40 m model, camera noise σ = 1 cm; K sessions each, default 8, --quick 1, of 15 throws,
---quick 5) with three learners: modular learning (`systems.modular.ModularLearner`: the
+--quick 5) with three learners: modular learning (`systems.learners.modular.ModularLearner`: the
 arm's release angle and rate from the encoders, the flight's radius from the camera, the
 composed Ŝ_mod inverted), fixed-model (Eq. 6–9) and refined-model (Eq. 19–21) learning.
 For the modular learner the fitted modules at its last command are reported beside the

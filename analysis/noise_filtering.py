@@ -8,13 +8,13 @@ command corrections at the cost of reducing the rate of convergence". For each c
 σ in {0, 0.5, 1, 2, 3} cm (--quick: {0, 2}) this runs six learners: fixed-model (Eq. 6–9,
 gain 1), fixed-model with gain 0.4 on the correction, stochastic approximation (gain 1/k from
 the first reading within ±2 cm), a Kalman estimate of the zero-error command
-(systems/filtering.py), refined-model learning (Eq. 19–21) and the local model on Ŝ
-(systems/local_model.py). Each runs K sessions (default 50, --quick 1; σ = 0 one, since
+(systems/learners/filtering.py), refined-model learning (Eq. 19–21) and the local model on Ŝ
+(systems/learners/local_model.py). Each runs K sessions (default 50, --quick 1; σ = 0 one, since
 without noise every seed's session is the same) from base seeds seed,
 seed + 100, …, throw n of a session on camera seed base + n (common random numbers: every
 learner and σ sees the same unit Gaussians). A session never stops by itself (tolerance 0,
 divergence rule off) and makes 20 throws (--quick 8), so that one session answers for every
-stop rule: ``systems.learning.first_declared`` replays it and says at which throw each rule
+stop rule: ``systems.learners.learning.first_declared`` replays it and says at which throw each rule
 ("first" reading within ±2 cm, the memo's and today's default; "consecutive": two readings in
 a row; "filtered": the estimate of the miss from the readings near the last command, widened
 by 1.645 standard deviations, within ±2 cm) would have declared success. The true miss at
@@ -25,7 +25,7 @@ fraction of declared successes that are false, and the throws to declared succes
 95th percentile over all sessions, a session that never declares counting as more than the
 budget: then the percentile is null). Per (σ, learner): the RMS true miss over throws 6–20
 (--quick: 5–8) pooled over sessions (95 % interval from the per-session mean squares), beside
-the constant-gain theory σ g|J/Ĵ|/sqrt(1 − λ²) (systems/filtering.py; J by a central
+the constant-gain theory σ g|J/Ĵ|/sqrt(1 − λ²) (systems/learners/filtering.py; J by a central
 difference of two noise-free throws at ±0.5 ms around the σ = 0 Kalman session's last command,
 Ĵ from the model) and a Monte Carlo of the same learner on the analytic linear S with that J, Ĵ
 and the robot's first error, over the same throws (which keeps the transient the theory leaves
@@ -58,8 +58,8 @@ from diagrams.learn import TOLERANCE, check_seeds, learn, make_learner
 from diagrams.results import ThrowLog, finite_or_none
 from diagrams.scenario import Scenario
 from diagrams.task import ThrowTask
-from systems.filtering import GainLearner, gain_eigenvalue, steady_state_rms
-from systems.learning import LinearModel, StopRule, first_declared, run_session
+from systems.learners.filtering import GainLearner, gain_eigenvalue, steady_state_rms
+from systems.learners.learning import LinearModel, StopRule, first_declared, run_session
 
 PROG = "python -m analysis.noise_filtering"
 SIGMAS_CM, QUICK_SIGMAS_CM = (0.0, 0.5, 1.0, 2.0, 3.0), (0.0, 2.0)
@@ -260,7 +260,7 @@ def measure(args, scenario: Scenario, log: ThrowLog) -> dict:
         notes=[
             "Sessions never stop by themselves (tolerance 0, no divergence rule); each stop "
             "rule's declared throw is found by replaying the session's readings "
-            "(systems.learning.first_declared), so every rule sees the same throws.",
+            "(systems.learners.learning.first_declared), so every rule sees the same throws.",
             "σ = 0 has one session a learner: without noise every seed's is the same.",
             "true_within_*_throws: throws up to the first whose true miss is within ±2 cm "
             "(what the robot cannot see; the goal's measure).",

@@ -8,9 +8,9 @@ scenario's target (START_THROWS throws), each learner visits a sequence of TARGE
 4 to 7 m away, heights −1.5 to 0 m) in turn, carrying what it learned from target to target
 (``carry_to``): fixed-model learning its correction Δ (its first command at a new target is
 Ŝ'⁻¹(p_d' + Δ)), the local model on Ŝ its correction a + B(c − c̄) with the offset's
-uncertainty restored (systems/local_model.py), modular learning its modules (the arm's
+uncertainty restored (systems/learners/local_model.py), modular learning its modules (the arm's
 release as a function of c, the flight's effective radius, the old task's hits weighted
-0.1: systems/modular.py). Beside each, the same learner starts cold at every target (its
+0.1: systems/learners/modular.py). Beside each, the same learner starts cold at every target (its
 first command Ŝ'⁻¹(p_d')), on the same camera seeds. Every session at a new target makes
 TARGET_THROWS throws and never stops by itself (tolerance 0, no divergence rule), so the
 throws to the first *true* miss within ±2 cm (hit_height_true; the goal's measure) and the
@@ -48,7 +48,7 @@ from diagrams.learn import TOLERANCE, check_seeds, learn, make_learner
 from diagrams.results import ThrowLog, finite_or_none
 from diagrams.scenario import Scenario
 from diagrams.task import ThrowTask
-from systems.learning import first_declared
+from systems.learners.learning import first_declared
 
 PROG = "python -m analysis.transfer"
 # (plate distance [m], target height [m]) of the new tasks, visited in this order. The issue

@@ -49,7 +49,7 @@ from diagrams.results import ThrowLog, finite_or_none
 from diagrams.scenario import Scenario
 from diagrams.task import ThrowTask
 from sdf.make_arm import LINK_LENGTH  # the real link: shoulder to the hole's centre [m]
-from systems.learning import first_declared
+from systems.learners.learning import first_declared
 
 SEED_STRIDE = 100
 SIGMA = 0.01  # the camera noise of every session [m]
@@ -218,7 +218,7 @@ def measure(args, scenario: Scenario, log: ThrowLog, *, learners: dict[str, Lear
             "within ±2 cm (null: the last one is not).",
             "median/p95 are over sessions, a session that never gets there counting as more "
             "than the budget (null when the percentile falls there).",
-            "modules: the modular learner's fit at its last command (systems.modular: the "
+            "modules: the modular learner's fit at its last command (systems.learners.modular: the "
             "arm's release angle and rate, the flight's radius r) beside the truth there "
             "(the encoders' release and the ball's real release speed over |θ̇|, which the "
             "learner never sees).",

@@ -31,10 +31,10 @@ from diagrams.robot import FlightPlant, RobotPlant, add_flight_plant, add_robot_
 from diagrams.scenario import Scenario
 from systems.controller import PdFeedforwardController
 from systems.drag import QuadraticDrag
+from systems.models.swing import END_ANGLE, START_ANGLE
 from systems.motor import make_motor
 from systems.plate_monitor import PlateImpactMonitor
 from systems.release_detector import ReleaseDetector
-from systems.swing import END_ANGLE, START_ANGLE
 from systems.trajectory import QuinticTrajectory
 from systems.yaw_servo import YawServo
 

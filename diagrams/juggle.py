@@ -50,7 +50,7 @@ def _parse_args(argv):
                         help="seed of the camera noise (hit n uses seed + n)")
     parser.add_argument("--learn", choices=JUGGLE_METHODS,
                         help="learn the task with a learner of diagrams.learn, or 'surface' "
-                             "(systems/context_surface.py; default: no learning)")
+                             "(systems/learners/context_surface.py; default: no learning)")
     parser.add_argument("--scenario", help="a juggle scenario YAML file (or a name in diagrams/scenarios/)")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     parser.add_argument("--log", metavar="FILE.jsonl", help="append each hit as a JSON line as it lands")

@@ -1,12 +1,12 @@
 """The juggle as a task (issue 19): ``JuggleTask`` implements the task interface of
-``systems.learning`` (``m``, ``model``, ``p_d``, ``sigma``, ``begin``, ``attempt``).
+``systems.learners.learning`` (``m``, ``model``, ``p_d``, ``sigma``, ``begin``, ``attempt``).
 
 One continuous simulation per juggle: ``begin(seed=...)`` drops the ball and returns the first
 incoming state as the camera estimated it; each ``attempt(c, seed=...)`` advances the same
-Simulator through one hit: the planner (``systems.stroke_planner``) picks the impact time and
+Simulator through one hit: the planner (``systems.models.stroke_planner``) picks the impact time and
 height from the estimated incoming ball and plans the stroke to hit it with c = (v_p, α, β);
 the plant's contact makes the bounce; the camera's frames after it, fitted by
-``systems.ball_flight``, give p (the apex, and where the ball will come down through the
+``systems.models.ball_flight``, give p (the apex, and where the ball will come down through the
 impact plane) and the next incoming state, the result's ``context``. When the ball leaves the
 paddle's reach, the result is "dropped" and ``final``.
 """
@@ -23,12 +23,12 @@ from pydrake.trajectories import PiecewisePolynomial
 from diagrams.juggle_diagram import build_juggle_diagram, make_juggle_simulator, set_juggle_initial_state
 from diagrams.juggle_results import JuggleResult
 from diagrams.juggle_scenario import JuggleScenario, load_juggle_scenario
-from systems.ball_flight import fit_flight
-from systems.context_surface import ContextSurfaceLearner
 from systems.hit_monitor import Juggle
-from systems.juggle_model import GRAVITY, JuggleModel
+from systems.learners.context_surface import ContextSurfaceLearner
+from systems.models.ball_flight import fit_flight
+from systems.models.juggle_model import GRAVITY, JuggleModel
+from systems.models.stroke_planner import plan_stroke
 from systems.paddle_servo import set_plan
-from systems.stroke_planner import plan_stroke
 
 # The commands the paddle can give: |v_p| up to 3 m/s, tilts inside the joints' ±0.35 rad.
 COMMAND_LIMITS = np.array([3.0, 0.35, 0.35])
@@ -200,7 +200,7 @@ class JuggleTask:
 
 class ModelOnly:
     """No learning: every hit's command is the model's, c = Ŝ⁻¹(p_d; s) for the incoming ball
-    (the learner protocol of ``systems.learning``; its ``observe`` ignores the errors)."""
+    (the learner protocol of ``systems.learners.learning``; its ``observe`` ignores the errors)."""
 
     name = "no learning"
     last_rule, last_clipped, delta = "model", False, None
@@ -218,7 +218,7 @@ class ModelOnly:
 
 
 # The juggle's learners beyond diagrams.learn's: the 1989 paper's surface of the errors over the
-# incoming state and the command (systems/context_surface.py).
+# incoming state and the command (systems/learners/context_surface.py).
 JUGGLE_LEARNERS = {"surface": ContextSurfaceLearner}
 
 

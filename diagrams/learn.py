@@ -1,6 +1,6 @@
 """Learning sessions: the learners of systems/ driving a task's S(c).
 
-The task is anything that implements ``systems.learning.Task`` (``ThrowTask`` is the throw's):
+The task is anything that implements ``systems.learners.learning.Task`` (``ThrowTask`` is the throw's):
 the session sees its model Ŝ, p_d, the noise σ it assumes, and its attempts' outcomes."""
 
 from __future__ import annotations
@@ -10,8 +10,8 @@ from typing import Callable, Optional
 
 import numpy as np
 
-from systems.filtering import GainLearner, KalmanLearner, StochasticLearner
-from systems.learning import (
+from systems.learners.filtering import GainLearner, KalmanLearner, StochasticLearner
+from systems.learners.learning import (
     DEFAULT_STALL_WINDOW,
     DEFAULT_STOP_RULE,
     STOP_RULES,
@@ -24,8 +24,8 @@ from systems.learning import (
     run_session,
     stop_rule_of,
 )
-from systems.local_model import LocalModelLearner
-from systems.modular import ModularLearner
+from systems.learners.local_model import LocalModelLearner
+from systems.learners.modular import ModularLearner
 
 METHODS = {"fixed": FixedModelLearner, "refined": RefinedModelLearner,
            "fixed_gain": GainLearner, "stochastic": StochasticLearner, "kalman": KalmanLearner,
@@ -34,7 +34,7 @@ TOLERANCE = 0.02  # the memo's success: within ±2 cm, half its 4 cm noise range
 DEFAULT_THROWS = 12  # a session's budget, learn()'s and the program's
 # learn()'s other defaults, shared with the program (diagrams.throw reads them): the stall
 # window DEFAULT_STALL_WINDOW (3) and the stop rule DEFAULT_STOP_RULE ("filtered" at the task's
-# σ), both systems.learning's. The memo's figures and table ask for its "first" rule by name.
+# σ), both systems.learners.learning's. The memo's figures and table ask for its "first" rule by name.
 MEMO_STOP_RULE = "first"  # the memo's rule: the first reading within tolerance
 MAX_SEED = 2**32 - 1  # the largest camera seed (Drake's RandomGenerator takes 32 bits)
 
@@ -90,13 +90,13 @@ def learn(task: Task, method, *, max_throws: int = DEFAULT_THROWS, tolerance: fl
     and attempt n is ``task.attempt(c, seed=seed + n)`` (for the throw, the camera's seed).
 
     ``method`` is one of METHODS -- "fixed", "refined", or the filtering learners of
-    systems/filtering.py "fixed_gain", "stochastic" (its ``tolerance`` defaults to the
+    systems/learners/filtering.py "fixed_gain", "stochastic" (its ``tolerance`` defaults to the
     session's) and "kalman" (its ``sigma`` defaults to the task's measurement noise), and
-    "local", systems/local_model.py's Ŝ plus an RLS-fitted correction (its ``sigma`` too), and
-    "modular", systems/modular.py's modules learned from the encoders and the camera -- built
+    "local", systems/learners/local_model.py's Ŝ plus an RLS-fitted correction (its ``sigma`` too), and
+    "modular", systems/learners/modular.py's modules learned from the encoders and the camera -- built
     from the task's model with ``learner_options``, or a learner object of one's own (a
-    ``systems.learning.Learner``).
-    The defaults are honest at the task's noise: ``stop_rule`` (a systems.learning.StopRule
+    ``systems.learners.learning.Learner``).
+    The defaults are honest at the task's noise: ``stop_rule`` (a systems.learners.learning.StopRule
     or one of STOP_RULES; a kind named gets the task's σ) is "filtered", which declares
     success only when the readings near the last command put the miss within tolerance by
     1.645 σ/√k (at σ = 0 it is "first"; the memo's figures ask for MEMO_STOP_RULE, "first");

@@ -29,7 +29,7 @@ from diagrams.scenario import Scenario, ScenarioError, config_values
 from sdf import make_parser
 from sdf.make_arm import SEAT_FRAME
 from systems.body_state import body_state_view
-from systems.swing import START_ANGLE
+from systems.models.swing import START_ANGLE
 
 
 @dataclasses.dataclass

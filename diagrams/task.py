@@ -13,7 +13,7 @@ m), error e = p − p_d.
 
 With ``target.commands: 2`` the task is the m = 2 one: commands (c, ψ), ψ the azimuth the yaw
 servo is to reach before the swing [rad], and performance p = (hit height, hit lateral
-position) [m]; its model is ``systems.ballistic_model_2d.ThrowModel2D``. The yaw moves after
+position) [m]; its model is ``systems.models.ballistic_model_2d.ThrowModel2D``. The yaw moves after
 the settle (the fast path's cached settle is ψ-free) and the swing starts once it is held.
 """
 
@@ -29,8 +29,8 @@ from diagrams.paths import FastPath, ReferencePath, RunRecord, arm_logs, swing_s
 from diagrams.results import ThrowLog, ThrowResult, finite_or_none
 from diagrams.robot import plate_span, set_initial_state
 from diagrams.scenario import Scenario, default_scenario
-from systems.ballistic_model import ThrowModel
-from systems.ballistic_model_2d import MAX_AZIMUTH, ThrowModel2D
+from systems.models.ballistic_model import ThrowModel
+from systems.models.ballistic_model_2d import MAX_AZIMUTH, ThrowModel2D
 from systems.plate_monitor import Impact
 from systems.release_detector import Release
 
@@ -114,7 +114,7 @@ class ThrowTask:
 
     __call__ = throw
 
-    # -- the task interface (systems.learning.Task) ------------------------------------------
+    # -- the task interface (systems.learners.learning.Task) ------------------------------------------
     @property
     def sigma(self) -> float:
         """The camera noise the robot assumes in its readings [m]."""

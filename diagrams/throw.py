@@ -146,10 +146,10 @@ def _parse_args(argv):
     parser.add_argument("--learn",
                         choices=list(METHODS),
                         help="learn the task: fixed-model (fixed, Eq. 6-9), refined-model "
-                             "(refined, Eq. 16-21), the filtering learners of systems/filtering.py "
+                             "(refined, Eq. 16-21), the filtering learners of systems/learners/filtering.py "
                              "(fixed_gain, stochastic, kalman), the local model on Ŝ of "
-                             "systems/local_model.py (local), or modular learning of "
-                             "systems/modular.py (modular)")
+                             "systems/learners/local_model.py (local), or modular learning of "
+                             "systems/learners/modular.py (modular)")
     parser.add_argument("--throws", type=int_in(1, MAX_THROWS), default=None,
                         help=f"the throw budget of a learning session (default {DEFAULT_THROWS})")
     parser.add_argument("--tolerance-cm", type=positive_float, default=None,

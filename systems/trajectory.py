@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from systems.swing import END_ANGLE, START_ANGLE, quintic
+from systems.models.swing import END_ANGLE, START_ANGLE, quintic
 
 __all__ = ["QuinticTrajectory", "quintic"]
 

@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 
 from sdf import make_arm
-from systems.ballistic_model import ThrowModel
-from systems.ballistic_model_2d import ThrowModel2D
+from systems.models.ballistic_model import ThrowModel
+from systems.models.ballistic_model_2d import ThrowModel2D
 
 PLANE = ThrowModel(link_length=make_arm.LINK_LENGTH, plate_x=5.75)
 MODEL = ThrowModel2D(PLANE)

@@ -1,12 +1,12 @@
-"""The 1989 learner (systems/context_surface.py) on an analytic contextual task, apart from Drake."""
+"""The 1989 learner (systems/learners/context_surface.py) on an analytic contextual task, apart from Drake."""
 
 import dataclasses
 
 import numpy as np
 import pytest
 
-from systems.context_surface import ContextSurfaceLearner
-from systems.learning import FixedModelLearner, run_session
+from systems.learners.context_surface import ContextSurfaceLearner
+from systems.learners.learning import FixedModelLearner, run_session
 
 
 class LinearContextModel:

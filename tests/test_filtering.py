@@ -1,4 +1,4 @@
-"""Honest stopping (systems/learning.py) and the filtering learners (systems/filtering.py),
+"""Honest stopping (systems/learners/learning.py) and the filtering learners (systems/learners/filtering.py),
 on analytic S only: no Drake."""
 
 import math
@@ -6,8 +6,14 @@ import math
 import numpy as np
 import pytest
 
-from systems.filtering import GainLearner, KalmanLearner, StochasticLearner, gain_eigenvalue, steady_state_rms
-from systems.learning import (
+from systems.learners.filtering import (
+    GainLearner,
+    KalmanLearner,
+    StochasticLearner,
+    gain_eigenvalue,
+    steady_state_rms,
+)
+from systems.learners.learning import (
     FixedModelLearner,
     LinearModel,
     Outcome,

@@ -13,7 +13,7 @@ import diagrams.juggle_task
 from diagrams.juggle import main
 from diagrams.juggle_task import JuggleTask, ModelOnly, juggle_learner
 from diagrams.learn import learn
-from systems.learning import ContextObserver, Learner
+from systems.learners.learning import ContextObserver, Learner
 
 PROG_ERROR = "python -m diagrams.juggle: error:"
 

@@ -4,9 +4,9 @@ finite differences, the flight fit on exact parabolas, and the stroke planner al
 import numpy as np
 import pytest
 
-from systems.ball_flight import fit_flight
-from systems.juggle_model import JuggleModel, ideal_impact, paddle_normal
-from systems.stroke_planner import impact_height, plan_stroke, quintic
+from systems.models.ball_flight import fit_flight
+from systems.models.juggle_model import JuggleModel, ideal_impact, paddle_normal
+from systems.models.stroke_planner import impact_height, plan_stroke, quintic
 
 G = 9.81
 

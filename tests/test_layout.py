@@ -27,15 +27,21 @@ DIAGRAMS_ORDER = ["scenario", "juggle_scenario", "results", "juggle_results", "r
 def modules() -> list[str]:
     names = []
     for package in PACKAGES:
-        for path in sorted((ROOT / package).glob("*.py")):
-            names.append(package if path.stem == "__init__" else f"{package}.{path.stem}")
+        for path in sorted((ROOT / package).rglob("*.py")):
+            parts = path.relative_to(ROOT).with_suffix("").parts
+            names.append(".".join(parts[:-1] if parts[-1] == "__init__" else parts))
     return names
+
+
+def module_path(module: str) -> pathlib.Path:
+    """The file of a project module (a package's __init__.py)."""
+    base = ROOT.joinpath(*module.split("."))
+    return base / "__init__.py" if base.is_dir() else base.with_suffix(".py")
 
 
 def project_imports(module: str) -> set[str]:
     """Every project module that module imports, anywhere in it (functions included)."""
-    package, _, stem = module.partition(".")
-    path = ROOT / package / f"{stem or '__init__'}.py"
+    path = module_path(module)
     found = set()
     for node in ast.walk(ast.parse(path.read_text(), str(path))):
         if isinstance(node, ast.Import):
@@ -87,8 +93,7 @@ def test_there_is_no_import_cycle():
 
 def test_nothing_execs_a_file_by_path():
     for module in modules():
-        package, _, stem = module.partition(".")
-        text = (ROOT / package / f"{stem or '__init__'}.py").read_text()
+        text = module_path(module).read_text()
         # importlib.metadata (reading an installed package's version) is allowed.
         for marker in ("importlib.util", "spec_from_file_location", "exec_module", "exec("):
             assert marker not in text, f"{module}: {marker}"
@@ -99,8 +104,7 @@ def third_party_imports() -> set[str]:
     modules import at their top level (not inside functions: those load lazily)."""
     found = set()
     for module in modules():
-        package, _, stem = module.partition(".")
-        path = ROOT / package / f"{stem or '__init__'}.py"
+        path = module_path(module)
         for node in ast.parse(path.read_text(), str(path)).body:
             if isinstance(node, ast.Import):
                 names = [alias.name for alias in node.names]
@@ -209,3 +213,28 @@ def test_a_non_editable_install_runs_a_throw_from_another_folder(tmp_path):
     assert run.returncode == 0, run.stderr
     result = json.loads(run.stdout)
     assert result["status"] == "hit" and result["command_ms"] == 150.0
+
+
+# The kinds apart: the task models Ŝ and the learners are Drake-free (numpy only), so a user can
+# reuse them on a task of their own without Drake; the LeafSystems sit in systems/ itself.
+DRAKE_FREE = ("systems.models", "systems.learners")
+
+
+def test_the_models_and_the_learners_import_no_pydrake():
+    free = [m for m in modules() if m.startswith(DRAKE_FREE)]
+    assert {"systems.models.ballistic_model", "systems.learners.learning"} <= set(free)
+    for module in free:
+        tree = ast.parse(module_path(module).read_text())
+        for node in ast.walk(tree):
+            names = ([a.name for a in node.names] if isinstance(node, ast.Import) else
+                     [node.module or ""] if isinstance(node, ast.ImportFrom) else [])
+            assert not any(n.split(".")[0] == "pydrake" for n in names), f"{module} imports {names}"
+        # and nothing it imports from the project is on the Drake side
+        assert all(m.startswith(DRAKE_FREE) for m in project_imports(module)), module
+
+
+def test_the_leaf_systems_stand_apart_from_the_drake_free_kinds():
+    leaf = [m for m in modules() if m.startswith("systems.") and not m.startswith(DRAKE_FREE)]
+    assert "systems.controller" in leaf and "systems.release_detector" in leaf
+    for module in leaf:
+        assert module.count(".") == 1, f"{module}: a LeafSystem module sits in systems/ itself"

@@ -1,4 +1,4 @@
-"""Tests of systems.learning against values worked out by hand (no Drake)."""
+"""Tests of systems.learners.learning against values worked out by hand (no Drake)."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from systems.learning import (
+from systems.learners.learning import (
     FixedModelLearner,
     LinearModel,
     Outcome,

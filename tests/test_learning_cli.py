@@ -97,11 +97,11 @@ def test_learn_passes_stop_rules_and_the_scenarios_noise(monkeypatch):
     """learn() by name: the Kalman σ and the "filtered" rule's σ are the task's."""
     from diagrams.learn import learn
     from diagrams.scenario import load_scenario
-    from systems.learning import LinearModel
+    from systems.learners.learning import LinearModel
 
     seen = {}
 
-    class Fake:  # a task (systems.learning.Task): a linear S read with no noise, the scenario's numbers
+    class Fake:  # a Task: a linear S read with no noise, the scenario's numbers
         scenario = load_scenario(None)
         m, sigma = 1, scenario.truth.camera_noise_sigma
         p_d = [scenario.target.height]
@@ -113,7 +113,7 @@ def test_learn_passes_stop_rules_and_the_scenarios_noise(monkeypatch):
         def attempt(self, c, *, seed=0):
             return float(c[0] if hasattr(c, "__len__") else c) - 0.31 + self.scenario.target.height
 
-    import systems.learning as learning
+    import systems.learners.learning as learning
     real = learning.declares_success
 
     def spy(rule, history, tolerance, learner=None):

@@ -12,7 +12,7 @@ import pytest
 from conftest import scenario_from_yaml
 
 from diagrams.learn import DEFAULT_THROWS, MEMO_STOP_RULE, learn
-from systems.learning import (
+from systems.learners.learning import (
     DEFAULT_STALL_WINDOW,
     DEFAULT_STOP_RULE,
     FixedModelLearner,
@@ -33,7 +33,7 @@ class Reading:
 
 
 class NoisyLinearTask:
-    """A Task (systems.learning.Task) worked by hand. Ŝ(c) = c, p_d = 0, the truth
+    """A Task (systems.learners.learning.Task) worked by hand. Ŝ(c) = c, p_d = 0, the truth
     S(c) = c − 0.1 (so c* = 0.1), read with the noise NOISE[seed]; σ = 1 cm.
 
     Fixed-model learning: c_0 = 0, and c_{n+1} = c_n − e_n, so the true miss is

@@ -1,11 +1,11 @@
-"""The local model on Ŝ (systems/local_model.py), on analytic tasks whose answers are known."""
+"""The local model on Ŝ (systems/learners/local_model.py), on analytic tasks whose answers are known."""
 
 import numpy as np
 import pytest
 
-from systems.ballistic_model import ThrowModel
-from systems.learning import FixedModelLearner, LinearModel, run_session
-from systems.local_model import LocalModelLearner
+from systems.learners.learning import FixedModelLearner, LinearModel, run_session
+from systems.learners.local_model import LocalModelLearner
+from systems.models.ballistic_model import ThrowModel
 
 P_D = [-0.9]
 

@@ -6,7 +6,7 @@ from conftest import scenario_from_yaml
 
 from diagrams.learn import learn
 from diagrams.task import ThrowTask
-from systems.learning import (
+from systems.learners.learning import (
     FixedModelLearner,
     LinearModel,
     Outcome,

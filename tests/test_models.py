@@ -15,7 +15,7 @@ from diagrams.robot import add_robot_plant
 from diagrams.scenario import default_scenario
 from diagrams.task import model_of
 from sdf import SDF_DIR, make_arm, make_parser
-from systems.ballistic_model import ThrowModel
+from systems.models.ballistic_model import ThrowModel
 
 
 def parse(*names):

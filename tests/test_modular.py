@@ -1,4 +1,4 @@
-"""systems/modular.py: modular learning, first on analytic robots whose modules are known
+"""systems/learners/modular.py: modular learning, first on analytic robots whose modules are known
 (a ThrowModel with another link and release angle, read by perfect encoders), then one short
 session on the simulated robot and analysis/modular in --quick mode."""
 
@@ -15,9 +15,9 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from systems.ballistic_model import ThrowModel
-from systems.learning import FixedModelLearner, Outcome, run_session
-from systems.modular import ModularLearner, flight_height
+from systems.learners.learning import FixedModelLearner, Outcome, run_session
+from systems.learners.modular import ModularLearner, flight_height
+from systems.models.ballistic_model import ThrowModel
 
 PLATE_X, P_D = 5.75, -0.9
 PLATE = (-4.0, 4.0)  # the analytic robots' plate: a hit outside it is a miss seen above/below

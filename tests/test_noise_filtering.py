@@ -17,7 +17,7 @@ from matplotlib.image import imread
 
 from analysis import noise_filtering as nf
 from diagrams.results import throw_log_lines
-from systems.filtering import steady_state_rms
+from systems.learners.filtering import steady_state_rms
 
 
 def _strict_json(text):

@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from systems.filtering import GainLearner
-from systems.learning import FixedModelLearner, LinearModel, RefinedModelLearner, run_session
-from systems.local_model import LocalModelLearner
+from systems.learners.filtering import GainLearner
+from systems.learners.learning import FixedModelLearner, LinearModel, RefinedModelLearner, run_session
+from systems.learners.local_model import LocalModelLearner
 
 
 def S(c):
@@ -63,8 +63,8 @@ def test_modular_learning_carries_its_modules_to_another_plate():
     # command is the truth's own c*' = S'⁻¹(p_d'), while a cold start is Ŝ'⁻¹(p_d').
     import math
 
-    from systems.ballistic_model import ThrowModel
-    from systems.modular import ModularLearner
+    from systems.learners.modular import ModularLearner
+    from systems.models.ballistic_model import ThrowModel
 
     def robot(truth, learner):
         def S(c):

@@ -9,7 +9,7 @@ from pydrake.systems.framework import DiagramBuilder
 from diagrams.robot import add_robot_plant, set_initial_state
 from diagrams.scenario import ScenarioError, default_scenario, load_scenario
 from sdf import SDF_DIR, make_arm
-from systems.swing import START_ANGLE
+from systems.models.swing import START_ANGLE
 
 
 def test_arm_yaw_sdf_is_up_to_date_and_arm_sdf_keeps_its_one_joint():

@@ -25,7 +25,7 @@ the last command c_n from the last readings that lie near it, each moved to c_n 
 the model slope, ê_n = mean_i (e_i + Ĵ(c_n)(c_n − c_i)) over k readings, with standard
 deviation σ/√k, and stops when |ê_n| + z σ/√k ≤ tolerance (z = 1.645: a one-sided 95 %
 bound); with ``use_learner`` a learner with its own estimate (``miss_estimate(c) -> (mean,
-std)``, e.g. `systems.filtering.KalmanLearner`) is asked instead. With σ = 0 it is the
+std)``, e.g. `systems.learners.filtering.KalmanLearner`) is asked instead. With σ = 0 it is the
 "first" rule.
 "not_converging" (``stall_window`` > 0): the error norm has not improved on the best
 one before the last ``stall_window`` readings by the factor ``stall_factor`` and all of
@@ -120,8 +120,8 @@ class Task(Protocol):
 @runtime_checkable
 class Learner(Protocol):
     """What every learner provides, and all that `run_session` and ``diagrams.learn.learn``
-    ask of one (the learners of this module, `systems.filtering`, `systems.local_model` and
-    `systems.modular` satisfy it; ``isinstance(x, Learner)`` checks that the names exist).
+    ask of one (the learners of this module, `systems.learners.filtering`, `systems.learners.local_model` and
+    `systems.learners.modular` satisfy it; ``isinstance(x, Learner)`` checks that the names exist).
 
     ``name`` is how sessions and logs name it; ``model`` the Ŝ it starts from (the session's
     "bound" step after a first miss and the "filtered" stop rule use its Ŝ, Ŝ⁻¹ and Ĵ);
@@ -765,6 +765,17 @@ def run_session(S: Callable[[np.ndarray], Any], learner: Learner, *, tolerance: 
         if observe_context is not None:
             observe_context(s)
 
+    def observed(n: int, c: np.ndarray, e: np.ndarray) -> Optional[SessionResult]:
+        """The learner observes a measured attempt; the session's end if the model cannot go on
+        ("unreachable") or the stop rule declares success, else None."""
+        try:
+            learner.observe(c, e)
+        except ValueError as exc:
+            return done("unreachable", message=str(exc))
+        if declares_success(rule_, history, tolerance, learner):
+            return done("converged", converged_at=n)
+        return None
+
     def propose(ask: Callable[[], Any]):
         """The learner's command under the current context, with the rule behind it."""
         give_context(context)
@@ -810,14 +821,8 @@ def run_session(S: Callable[[np.ndarray], Any], learner: Learner, *, tolerance: 
         if out.context is not None:
             context = out.context
         if out.final:
-            if e is not None:
-                try:
-                    learner.observe(c, e)
-                except ValueError as exc:
-                    return done("unreachable", message=str(exc))
-            if declares_success(rule_, history, tolerance, learner):
-                return done("converged", converged_at=n)
-            return done("ended", message=f"the task ended at attempt {n} ({out.status})")
+            ended = None if e is None else observed(n, c, e)
+            return ended or done("ended", message=f"the task ended at attempt {n} ({out.status})")
         if e is None and out.bounded and model is not None:
             if p_d.size == 1 and out.sign[0] != 0:
                 slope = float(np.atleast_2d(model.J_hat(c))[0, 0])
@@ -844,12 +849,8 @@ def run_session(S: Callable[[np.ndarray], Any], learner: Learner, *, tolerance: 
         failures = 0
         c_good = c
         norms.append(norm)
-        try:
-            learner.observe(c, e)
-        except ValueError as exc:
-            return done("unreachable", message=str(exc))
-        if declares_success(rule_, history, tolerance, learner):
-            return done("converged", converged_at=n)
+        if (ended := observed(n, c, e)) is not None:
+            return ended
         if _diverging(norms, divergence_window):
             return done("diverged", message=f"|e| grew for {divergence_window} throws in a row")
         if _not_converging(norms, stall_window, stall_factor, stall_floor * tolerance):

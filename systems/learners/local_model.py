@@ -37,7 +37,7 @@ miss, c_n − Ĵ(c_n)⁻¹(Ŝ(c_n) + correction − p_d) (rule "fallback"). An a
 raises ValueError, as Ŝ⁻¹ does. ``miss_estimate(c)`` gives the predicted true miss at c and
 its standard deviation from P, which the "filtered" stop rule can use (``use_learner``).
 
-The learner API is `systems.learning`'s (``first_command``, ``observe``, ``next_command``,
+The learner API is `systems.learners.learning`'s (``first_command``, ``observe``, ``next_command``,
 ``last_rule``, ``last_clipped``, ``delta``); ``correction`` gives (a, B, c̄).
 """
 
@@ -48,7 +48,7 @@ from typing import Any, Optional
 
 import numpy as np
 
-from systems.learning import TaskModel, as_vector, check_finite, condition_number
+from systems.learners.learning import TaskModel, as_vector, check_finite, condition_number
 
 __all__ = ["LocalModelLearner", "BASES"]
 

@@ -3,7 +3,7 @@
 The memo: "Instead of applying task-level learning to the system, learning can be applied to
 each module independently. This modular learning approach can guarantee convergence in
 certain cases where task-level learning actually degrades performance." Here the modules are
-the two halves of the memo's model Ŝ (`systems.ballistic_model.ThrowModel`), each learned
+the two halves of the memo's model Ŝ (`systems.models.ballistic_model.ThrowModel`), each learned
 from the sensor between them, the arm's encoders (θ, θ̇ at release):
 
 * the arm module, c -> release (θ_r, ω_r): the link angle θ_r(c) and the "swing factor"
@@ -38,8 +38,8 @@ The next command is c_{n+1} = Ŝ_mod⁻¹(p_d) (rule "modular"). Nothing is an o
 the data, only θ_r, s, r and β change.
 
 Names follow the memo: command c (throw duration, s), performance p (hit height, m), desired
-performance p_d, error e = p − p_d. SI units. The `systems.learning.Learner` protocol, plus
-``observe_attempt(c, result)`` (`systems.learning.AttemptObserver`: a throw's result carries
+performance p_d, error e = p − p_d. SI units. The `systems.learners.learning.Learner` protocol, plus
+``observe_attempt(c, result)`` (`systems.learners.learning.AttemptObserver`: a throw's result carries
 its release) and ``observe_release(c, angle, rate)`` for the encoders.
 """
 
@@ -52,8 +52,8 @@ from typing import Any, Optional
 
 import numpy as np
 
-from systems.ballistic_model import ThrowModel
-from systems.learning import as_vector, check_finite
+from systems.learners.learning import as_vector, check_finite
+from systems.models.ballistic_model import ThrowModel
 
 __all__ = ["ModularLearner", "FlightParameters", "flight_height", "ModularModel"]
 
@@ -186,7 +186,7 @@ class ModularLearner:
 
     # -- data ----------------------------------------------------------------------------
     def observe_attempt(self, c: Any, result: Any) -> None:
-        """One attempt's full result (`systems.learning.AttemptObserver`): a result that carries
+        """One attempt's full result (`systems.learners.learning.AttemptObserver`): a result that carries
         the release as the encoders saw it (``release_angle`` [rad] and ``release_rate``
         [rad/s], as ``diagrams.results.ThrowResult`` does) goes to `observe_release`; any
         other result teaches the arm module nothing."""

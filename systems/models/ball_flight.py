@@ -6,7 +6,7 @@ import dataclasses
 
 import numpy as np
 
-from systems.juggle_model import GRAVITY, flight_time
+from systems.models.juggle_model import GRAVITY, flight_time
 
 
 @dataclasses.dataclass(frozen=True)

@@ -8,7 +8,7 @@ kinematics (release speed v = L·θ̇), and the quintic trajectory's peak veloci
 Names follow the paper: command c (the throw's duration, s), performance p (the ball's
 height where it hits the plate, m, relative to the shoulder), model Jacobian J_hat (Ĵ).
 Commands and performances are 1-D arrays (m = 1 for ball throwing) so the learners in
-`systems.learning` can use this model through its vector interface.
+`systems.learners.learning` can use this model through its vector interface.
 """
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ import dataclasses
 
 import numpy as np
 
-from systems.swing import END_ANGLE_DEG, QUINTIC_PEAK_VELOCITY, START_ANGLE_DEG
+from systems.models.swing import END_ANGLE_DEG, QUINTIC_PEAK_VELOCITY, START_ANGLE_DEG
 
 
 @dataclasses.dataclass(frozen=True)

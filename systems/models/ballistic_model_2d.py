@@ -2,7 +2,7 @@
 
 The arm turns about a vertical axis through the shoulder by the azimuth ψ before it swings,
 so the memo's vertical throwing plane (Sec. 2, Eq. 3–4) is rotated about z by ψ. The model
-believes what the m = 1 model believes (`systems.ballistic_model.ThrowModel`: the release at
+believes what the m = 1 model believes (`systems.models.ballistic_model.ThrowModel`: the release at
 the assumed link angle, v = L·θ̇_peak, gravity only), and that the ball stays in that plane.
 
 Commands c = (c, ψ): the throw's duration [s] and the azimuth [rad], positive toward +y.
@@ -30,7 +30,7 @@ import dataclasses
 
 import numpy as np
 
-from systems.ballistic_model import ThrowModel
+from systems.models.ballistic_model import ThrowModel
 
 MAX_AZIMUTH = np.radians(60.0)  # |ψ| the model accepts [rad]; the plate's face is far wider
 
