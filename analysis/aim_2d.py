@@ -39,7 +39,7 @@ import sys
 import numpy as np
 from matplotlib.figure import Figure
 
-from analysis.runner import add_throws_option, expect_throws, figure_parser, provenance, run_figure
+from analysis.runner import add_throws_option, expect_throws, figure_parser, provenance, reach, run_figure
 from diagrams.cli import float_in, int_in
 from diagrams.learn import TOLERANCE, learn
 from diagrams.results import ThrowLog
@@ -263,9 +263,15 @@ def make_arg_parser() -> argparse.ArgumentParser:
     return p
 
 
+def check(args, scenario: Scenario) -> None:
+    """Before the first throw: every case's model reaches the m = 2 target."""
+    reach(*(case_scenario(scenario, changes, args.target_lateral_m, args.camera_noise_cm / 100)
+            for _, changes in (QUICK_CASES if args.quick else CASES)))
+
+
 def main(argv=None) -> int:
     return run_figure(argv, prog=PROG, parser=make_arg_parser(), name="aim_2d",
-                      measure=measure, plot=plot, summary=summary)
+                      measure=measure, plot=plot, summary=summary, check=check, commands=(1, 2))
 
 
 if __name__ == "__main__":

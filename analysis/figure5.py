@@ -18,7 +18,7 @@ import sys
 
 from matplotlib.figure import Figure
 
-from analysis.runner import add_throws_option, figure_parser, provenance, run_figure
+from analysis.runner import add_throws_option, check_reach_of, figure_parser, provenance, run_figure
 from diagrams.learn import TOLERANCE, Session, learn
 from diagrams.results import ThrowLog, finite_or_none
 from diagrams.scenario import Scenario
@@ -125,7 +125,7 @@ def summary(data: dict) -> str:
 
 def main(argv=None) -> int:
     return run_figure(argv, prog=PROG, parser=make_arg_parser(), name="figure5",
-                      measure=measure, plot=plot, summary=summary)
+                      measure=measure, plot=plot, summary=summary, check=check_reach_of)
 
 
 if __name__ == "__main__":

@@ -21,8 +21,8 @@ import sys
 from matplotlib.figure import Figure
 
 from analysis.convergence import observed_rate, predict
-from analysis.runner import add_throws_option, figure_parser, provenance, run_figure
-from diagrams.learn import TOLERANCE, learn
+from analysis.runner import add_throws_option, figure_parser, provenance, reach, run_figure
+from diagrams.learn import TOLERANCE, check_seeds, learn
 from diagrams.results import ThrowLog, finite_or_none
 from diagrams.scenario import Scenario
 from diagrams.task import ThrowTask
@@ -35,6 +35,12 @@ FIGSIZE, DPI = (6.4, 4.6), 120  # [in], [dots/in]
 # ---------------------------------------------------------------------------------------
 # Measuring
 # ---------------------------------------------------------------------------------------
+def check(args, scenario: Scenario) -> None:
+    """Before the search for c* throws: the session's seeds, and its first command."""
+    check_seeds(args.seed, args.throws or (QUICK_THROWS if args.quick else THROWS))
+    reach(scenario)
+
+
 def measure(args, scenario: Scenario, log: ThrowLog) -> dict:
     """λ predicted at c* (Eq. 15), then a fixed-model session and its observed rate."""
     budget = args.throws or (QUICK_THROWS if args.quick else THROWS)
@@ -121,7 +127,7 @@ def summary(data: dict) -> str:
 
 def main(argv=None) -> int:
     return run_figure(argv, prog=PROG, parser=make_arg_parser(), name="figure7",
-                      measure=measure, plot=plot, summary=summary)
+                      measure=measure, plot=plot, summary=summary, check=check)
 
 
 if __name__ == "__main__":

@@ -23,7 +23,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from analysis.measures import cm, ms
-from analysis.runner import add_throws_option, figure_parser, provenance, run_figure
+from analysis.runner import add_throws_option, check_reach_of, figure_parser, provenance, run_figure
 from diagrams.learn import TOLERANCE, learn
 from diagrams.results import ThrowLog, finite_or_none
 from diagrams.scenario import Scenario
@@ -159,7 +159,7 @@ def summary(data: dict) -> str:
 
 def main(argv=None) -> int:
     return run_figure(argv, prog=PROG, parser=make_arg_parser(), name="figure8",
-                      measure=measure, plot=plot, summary=summary)
+                      measure=measure, plot=plot, summary=summary, check=check_reach_of)
 
 
 if __name__ == "__main__":

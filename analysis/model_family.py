@@ -39,7 +39,7 @@ from matplotlib.figure import Figure
 from analysis.convergence import observed_rate, predict
 from analysis.runner import add_throws_option, figure_parser, provenance, run_figure
 from diagrams.batch import run_many
-from diagrams.learn import learn
+from diagrams.learn import check_seeds, learn
 from diagrams.results import ThrowLog, finite_or_none
 from diagrams.scenario import Scenario
 from diagrams.task import ThrowTask, model_of
@@ -120,6 +120,11 @@ def measure_member(scenario: Scenario, *, J: float, c_star: float, ratio: float,
     """One model of the family, in this process: its Ĵ and λ at c*, and its session."""
     s = member_scenario(scenario, J=J, c_star=c_star, ratio=ratio)
     return _member_session(ThrowTask(s, log=log), (J, c_star, ratio, start, max_throws, seed))
+
+
+def check(args, scenario: Scenario) -> None:
+    """Before the search for c* throws: every member's session seeds (the same seeds)."""
+    check_seeds(args.seed, args.throws or (QUICK_THROWS if args.quick else THROWS))
 
 
 def measure(args, scenario: Scenario, log: ThrowLog) -> dict:
@@ -242,7 +247,7 @@ def summary(data: dict) -> str:
 
 def main(argv=None) -> int:
     return run_figure(argv, prog=PROG, parser=make_arg_parser(), name="model_family",
-                      measure=measure, plot=plot, summary=summary)
+                      measure=measure, plot=plot, summary=summary, check=check)
 
 
 if __name__ == "__main__":

@@ -47,6 +47,7 @@ from analysis.measures import cm, first_within, percentile_or_none, true_misses,
 from analysis.runner import (
     SharedThrows,
     add_seeds_option,
+    check_reach_of,
     command_line,
     expect_throws,
     figure_parser,
@@ -393,7 +394,7 @@ def summary(data: dict) -> str:
 
 def main(argv=None) -> int:
     return run_figure(argv, prog=PROG, parser=make_arg_parser(), name="noise_filtering",
-                      measure=measure, plot=plot, summary=summary)
+                      measure=measure, plot=plot, summary=summary, check=check_reach_of)
 
 
 if __name__ == "__main__":

@@ -36,6 +36,7 @@ from analysis.measures import cm, median_or_none
 from analysis.runner import (
     SharedThrows,
     add_seeds_option,
+    check_reach_of,
     command_line,
     figure_parser,
     provenance,
@@ -245,7 +246,7 @@ def summary(data: dict) -> str:
 
 def main(argv=None) -> int:
     return run_figure(argv, prog=PROG, parser=make_arg_parser(), name="noise_study",
-                      measure=measure, plot=plot, summary=summary)
+                      measure=measure, plot=plot, summary=summary, check=check_reach_of)
 
 
 if __name__ == "__main__":

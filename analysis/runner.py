@@ -40,6 +40,7 @@ import numpy as np
 from tqdm import tqdm
 
 from diagrams.batch import Workers
+from diagrams.checks import check_commands, check_reach
 from diagrams.cli import (
     OneLineParser,
     UsageError,
@@ -54,8 +55,8 @@ from diagrams.scenario import DEFAULT_SCENARIO, Scenario, load_scenario, scenari
 from diagrams.task import ThrowTask
 
 __all__ = ["MAX_WORKERS", "QUICK_TIME_STEP", "ProgressLog", "add_worker_options", "command_line",
-           "expect_throws", "figure_parser", "open_workers", "progress_wanted", "provenance",
-           "run_figure", "scenario_for_analysis"]
+           "check_reach_of", "expect_throws", "figure_parser", "open_workers", "progress_wanted",
+           "provenance", "reach", "run_figure", "scenario_for_analysis"]
 
 QUICK_TIME_STEP = 1e-4  # --quick: a coarse plant step for fast smoke runs [s]
 MAX_WORKERS = 64
@@ -112,6 +113,7 @@ class ProgressLog:
 
     def __init__(self, log: ThrowLog | None = None, *, desc: str, enabled: bool):
         self.log = log
+        self.throws = 0  # the throws written so far
         columns, lines = _stderr_size()
         self._bar = tqdm(desc=desc, unit="throw", file=sys.stderr, disable=not enabled,
                          leave=False, ncols=columns, nrows=lines)
@@ -124,6 +126,7 @@ class ProgressLog:
     def write(self, record: dict) -> None:
         if self.log is not None:
             self.log.write(record)
+        self.throws += 1
         self._bar.update(1)
         raise_if_terminated()  # a SIGTERM stops the run at the next throw at the latest
 
@@ -229,20 +232,43 @@ def provenance(args, scenario: Scenario) -> dict:
                 path=scenario.simulation.path)
 
 
+def reach(*scenarios: Scenario) -> None:
+    """ValueError ("target out of reach: ...") unless every scenario's model reaches its
+    target: a session there would end before its first throw (``diagrams.checks``)."""
+    for scenario in scenarios:
+        check_reach(scenario)
+
+
+def check_reach_of(args, scenario: Scenario) -> None:
+    """The ``check`` of a study whose sessions start at the scenario's own Ŝ⁻¹(p_d)."""
+    reach(scenario)
+
+
 def run_figure(argv, *, prog: str, parser: argparse.ArgumentParser, name: str,
                measure: Callable[[argparse.Namespace, Scenario, ThrowLog], dict],
                plot: Callable[[dict, pathlib.Path], None],
-               summary: Callable[[dict], str]) -> int:
+               summary: Callable[[dict], str],
+               check: Callable[[argparse.Namespace, Scenario], None] | None = None,
+               commands: tuple[int, ...] = (1,)) -> int:
     """Checks the input and outputs, measures, writes NAME.png and NAME.json; the exit code.
 
-    A ValueError while measuring (a figure this scenario cannot give: no hits to fit, a
-    target out of the model's reach, seeds past 2³²) is reported like bad input.
+    Before the first throw (and before a worker starts): the scenario's m (target.commands)
+    is one of ``commands``, and ``check(args, scenario)`` (the script's own: seeds, a target
+    its model cannot reach) raises no ValueError; either is refused like bad input. A
+    ValueError while measuring (a figure this scenario cannot give: no hits to fit) is
+    reported so too, and so is a run that made no throw: nothing is written of it.
     """
     def body() -> int:
         args = parser.parse_args(argv)
         files = RunFiles()
         scenario_input(files, args.scenario)
         scenario = scenario_for_analysis(args.scenario, quick=args.quick)
+        try:
+            check_commands(scenario, commands, prog)
+            if check is not None:
+                check(args, scenario)
+        except ValueError as e:
+            raise UsageError(str(e)) from None
         out = pathlib.Path(args.out)
         files.folder(out, "--out")
         png, js = out / f"{name}.png", out / f"{name}.json"
@@ -260,6 +286,8 @@ def run_figure(argv, *, prog: str, parser: argparse.ArgumentParser, name: str,
                 data = measure(args, scenario, log)
             except ValueError as e:
                 raise UsageError(str(e)) from None
+            if log.throws == 0:  # an empty figure is not a result
+                raise UsageError(f"{name}: the run made no throw: no figure written")
             text = json.dumps(data, separators=(",", ":"), allow_nan=False) + "\n"  # before writing either
             with writing(png, js) as (png_temp, js_temp):  # both, or neither
                 plot(data, png_temp)

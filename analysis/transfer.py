@@ -41,6 +41,7 @@ from analysis.runner import (
     expect_throws,
     figure_parser,
     provenance,
+    reach,
     run_figure,
 )
 from diagrams.batch import run_many
@@ -137,6 +138,12 @@ def _chain(task: ThrowTask, job: tuple) -> dict:
         finally:
             t.log = None
     return out
+
+
+def check(args, scenario: Scenario) -> None:
+    """Before the first throw: the scenario's model reaches its target and every other."""
+    targets = TARGETS[:QUICK_TARGETS] if args.quick else TARGETS
+    reach(scenario, *(target_scenario(scenario, x, h) for x, h in targets))
 
 
 def measure(args, scenario: Scenario, log: ThrowLog) -> dict:
@@ -265,7 +272,7 @@ def summary(data: dict) -> str:
 
 def main(argv=None) -> int:
     return run_figure(argv, prog=PROG, parser=make_arg_parser(), name="transfer",
-                      measure=measure, plot=plot, summary=summary)
+                      measure=measure, plot=plot, summary=summary, check=check)
 
 
 if __name__ == "__main__":

@@ -41,6 +41,7 @@ from analysis.runner import (
     expect_throws,
     figure_parser,
     provenance,
+    reach,
     run_figure,
 )
 from diagrams.batch import run_many
@@ -302,5 +303,12 @@ def main(argv, *, prog: str, name: str, description: str, learners: dict[str, Le
                        n_seeds=args.seeds or (QUICK_SEEDS if args.quick else seeds),
                        figure=figure, title=title, prog=prog)
 
+    def check(args, scenario) -> None:  # before the first throw and the first worker
+        budget = QUICK_THROWS if args.quick else throws
+        for k in range(args.seeds or (QUICK_SEEDS if args.quick else seeds)):
+            check_seeds(args.seed + SEED_STRIDE * k, budget)
+        reach(*models(scenario).values())
+
     return run_figure(argv, prog=prog, parser=parser, name=name, measure=measure_study,
-                      plot=plot, summary=lambda data: summary(name.replace("_", " "), data))
+                      plot=plot, summary=lambda data: summary(name.replace("_", " "), data),
+                      check=check)

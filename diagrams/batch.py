@@ -20,7 +20,8 @@ serial run's. ``Workers`` is where the jobs run:
   log is the serial run's, line for line. Workers ignore Ctrl-C: on KeyboardInterrupt (or
   the SIGTERM that ``diagrams.cli.run_program`` turns into one) the parent writes what has
   landed, cancels what has not started, terminates the workers, waits for them and
-  re-raises, so no process outlives the batch.
+  re-raises, so no process outlives the batch. A worker ends when its parent does, even
+  by SIGKILL (``_end_with_parent``: PR_SET_PDEATHSIG on Linux, and a watch on getppid).
 - ``Workers(dask=ADDRESS)`` or ``Workers(dask=client)``: the jobs go to a
   ``dask.distributed`` cluster (a scheduler address, connected with a short timeout, or a
   ``distributed.Client`` of one's own, which is left open). Each dask worker thread keeps
@@ -43,10 +44,12 @@ import os
 import signal
 import sys
 import threading
+import time
 from typing import Any, Callable, Optional, Sequence
 
 from pydrake.common.yaml import yaml_dump_typed
 
+from diagrams.checks import check_learner
 from diagrams.learn import TOLERANCE, Session, check_seeds, learn
 from diagrams.results import ThrowResult
 from diagrams.scenario import Scenario, load_scenario
@@ -90,8 +93,40 @@ def _task_for(text: str) -> ThrowTask:
     return task
 
 
-def _init_worker(texts: Sequence[str]) -> None:
-    """A pool worker: Ctrl-C is the parent's to handle; Drake is quiet; tasks built once."""
+PR_SET_PDEATHSIG = 1  # prctl(2): the signal this process gets when its parent dies (Linux)
+PARENT_POLL = 0.5  # [s]: how often a worker looks whether its parent is still there
+
+
+def _end_with_parent(parent: int, deathsig: bool) -> None:
+    """This worker ends when the process that started it does, even by SIGKILL (which the
+    parent cannot pass on): on Linux the kernel sends SIGTERM (prctl PR_SET_PDEATHSIG; only
+    if ``deathsig``: the pool was started from the parent's main thread, since the kernel
+    sends it when the starting *thread* ends); everywhere a daemon thread sees the parent
+    gone (this process re-parented: getppid changes) and ends the process."""
+    if deathsig and sys.platform.startswith("linux"):
+        try:
+            import ctypes
+            libc = ctypes.CDLL(None, use_errno=True)
+            libc.prctl(PR_SET_PDEATHSIG, signal.SIGTERM, 0, 0, 0)
+        except (OSError, AttributeError):
+            pass  # the watchdog below still ends it
+    if os.getppid() != parent:  # the parent died before the line above took effect
+        os._exit(1)
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(PARENT_POLL)
+        os.kill(os.getpid(), signal.SIGTERM)
+        time.sleep(2 * PARENT_POLL)
+        os._exit(1)  # if SIGTERM was ignored or handled
+
+    threading.Thread(target=watch, name="end-with-parent", daemon=True).start()
+
+
+def _init_worker(parent: int, deathsig: bool, texts: Sequence[str]) -> None:
+    """A pool worker: it ends with its parent; Ctrl-C is the parent's to handle; Drake is
+    quiet; tasks built once."""
+    _end_with_parent(parent, deathsig)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     logging.getLogger("drake").setLevel(logging.WARNING)
     for text in list(texts)[-TASKS_KEPT:]:
@@ -227,7 +262,8 @@ class Workers:
             unique = list(dict.fromkeys(text for text, _ in keyed))
             self._pool = concurrent.futures.ProcessPoolExecutor(
                 max_workers=self.count, mp_context=multiprocessing.get_context("spawn"),
-                initializer=_init_worker, initargs=(unique,))
+                initializer=_init_worker,
+                initargs=(os.getpid(), threading.current_thread() is threading.main_thread(), unique))
         futures = []
         try:
             futures = [self._pool.submit(_run_job, fn, text, payload) for text, payload in keyed]
@@ -381,10 +417,13 @@ def learn_many(scenario: Scenario, jobs: Sequence[LearnJob], *, workers=None, lo
                dask=None) -> list[Session]:
     """One learning session per job, in input order (each is sequential; many run at once).
 
-    The seeds of every job are checked before any throw. A session's throws reach ``log``
-    when it ends (in the serial case, as they land)."""
+    The seeds of every job, and that its learner learns the scenario's m
+    (``diagrams.checks.check_learner``), are checked before any throw (ValueError). A
+    session's throws reach ``log`` when it ends (in the serial case, as they land)."""
     jobs = list(jobs)
     for job in jobs:
         job.check()
+        check_learner(job.method, scenario.target.commands,
+                      bracket=bool(job.options.get("bracket", False)))
     return run_many(_learn, [(scenario, job) for job in jobs], workers=workers, log=log,
                     dask=dask)

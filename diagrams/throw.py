@@ -28,6 +28,7 @@ import threading
 
 from pydrake.geometry import Meshcat, MeshcatParams
 
+from diagrams.checks import check_learner, first_command
 from diagrams.cli import (
     OneLineParser,
     UsageError,
@@ -223,14 +224,16 @@ def _write_graphviz(task: ThrowTask, path) -> None:
               f"render it with: dot -Tsvg {path} -o FILE.svg)", file=sys.stderr)
 
 
-def _first_command(task: ThrowTask):
-    """c₀ = Ŝ⁻¹(p_d): the duration [s] (m = 1), or the commands [c, ψ] (m = 2)."""
+def _first_command(scenario, args):
+    """c₀ = Ŝ⁻¹(p_d): the duration [s] (m = 1), or the commands [c, ψ] (m = 2); refused (a
+    learner that does not learn the task's m, a target out of the model's reach) before
+    anything is built, shown or written (``diagrams.checks``)."""
     try:
-        if task.m == 2:
-            return task.model.S_hat_inv(task.p_d)
-        return task.c0
+        if args.learn:
+            check_learner(args.learn, scenario.target.commands, bracket=bool(args.bracket))
+        return first_command(scenario)
     except ValueError as e:
-        raise UsageError(f"target out of reach: {e}") from None
+        raise UsageError(str(e)) from None
 
 
 def _scenario(args):
@@ -363,6 +366,7 @@ def _main(argv) -> int:
     args = _parse_args(argv)
     quiet_drake(args.verbose)
     scenario = _scenario(args)
+    c = _first_command(scenario, args)
     meshcat = None
     if args.meshcat or args.html:
         try:
@@ -370,7 +374,6 @@ def _main(argv) -> int:
         except RuntimeError as e:
             raise UsageError(f"Meshcat cannot listen on {args.meshcat_host}: {e}") from None
     task = ThrowTask(scenario, meshcat=meshcat)
-    c = _first_command(task)  # refused (out of reach) before anything is written or shown
     if args.meshcat:
         where = " (on every interface)" if args.meshcat_host == "*" else ""
         print(f"Meshcat: {meshcat.web_url()}{where}", file=sys.stderr)

@@ -19,8 +19,8 @@ PACKAGES = ("sdf", "systems", "diagrams", "analysis")
 ALLOWED = {"sdf": {"sdf"}, "systems": {"systems"}, "diagrams": {"diagrams", "systems", "sdf"},
            "analysis": {"analysis", "diagrams", "systems", "sdf"}}
 # Inside diagrams/, the order of the layers: a module imports only those before it.
-DIAGRAMS_ORDER = ["scenario", "results", "robot", "diagram", "task", "replay", "learn", "batch", "cli",
-                  "outputs", "throw"]
+DIAGRAMS_ORDER = ["scenario", "results", "robot", "diagram", "task", "replay", "learn", "checks", "batch",
+                  "cli", "outputs", "throw"]
 
 
 def modules() -> list[str]:
