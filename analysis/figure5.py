@@ -18,8 +18,8 @@ import sys
 
 from matplotlib.figure import Figure
 
-from analysis.runner import add_throws_option, check_reach_of, figure_parser, provenance, run_figure
-from diagrams.learn import TOLERANCE, Session, learn
+from analysis.runner import add_throws_option, figure_parser, provenance, reach, run_figure
+from diagrams.learn import TOLERANCE, Session, check_seeds, learn
 from diagrams.results import ThrowLog, finite_or_none
 from diagrams.scenario import Scenario
 from diagrams.task import ThrowTask
@@ -34,6 +34,12 @@ STYLE = {"fixed": dict(marker="s", label="fixed-model"),
 # ---------------------------------------------------------------------------------------
 # Measuring
 # ---------------------------------------------------------------------------------------
+def check(args, scenario: Scenario) -> None:
+    """Before the first throw: the sessions' seeds (both the same), and their first command."""
+    check_seeds(args.seed, args.throws or (QUICK_THROWS if args.quick else THROWS))
+    reach(scenario)
+
+
 def measure(args, scenario: Scenario, log: ThrowLog) -> dict:
     """A fixed- and a refined-model session on one task, from the same seeds."""
     budget = args.throws or (QUICK_THROWS if args.quick else THROWS)
@@ -125,7 +131,7 @@ def summary(data: dict) -> str:
 
 def main(argv=None) -> int:
     return run_figure(argv, prog=PROG, parser=make_arg_parser(), name="figure5",
-                      measure=measure, plot=plot, summary=summary, check=check_reach_of)
+                      measure=measure, plot=plot, summary=summary, check=check)
 
 
 if __name__ == "__main__":

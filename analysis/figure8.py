@@ -23,8 +23,8 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from analysis.measures import cm, ms
-from analysis.runner import add_throws_option, check_reach_of, figure_parser, provenance, run_figure
-from diagrams.learn import TOLERANCE, learn
+from analysis.runner import add_throws_option, figure_parser, provenance, reach, run_figure
+from diagrams.learn import TOLERANCE, check_seeds, learn
 from diagrams.results import ThrowLog, finite_or_none
 from diagrams.scenario import Scenario
 from diagrams.task import ThrowTask
@@ -46,6 +46,12 @@ def _window(t, v, t0, t_end):
     """(t − t0 [ms], −v) over the plotted window, as arrays."""
     keep = (t >= t0 - BEFORE - 1e-9) & (t <= t_end + 1e-9)
     return (t[keep] - t0) * 1e3, -v[keep]
+
+
+def check(args, scenario: Scenario) -> None:
+    """Before the first throw: the session's seeds, and its first command."""
+    check_seeds(args.seed, args.throws or (QUICK_THROWS if args.quick else THROWS))
+    reach(scenario)
 
 
 def measure(args, scenario: Scenario, log: ThrowLog) -> dict:
@@ -159,7 +165,7 @@ def summary(data: dict) -> str:
 
 def main(argv=None) -> int:
     return run_figure(argv, prog=PROG, parser=make_arg_parser(), name="figure8",
-                      measure=measure, plot=plot, summary=summary, check=check_reach_of)
+                      measure=measure, plot=plot, summary=summary, check=check)
 
 
 if __name__ == "__main__":
