@@ -50,6 +50,7 @@ from pydrake.systems.primitives import TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
 from diagrams.batch import Workers, throw_many
+from diagrams.checks import first_command
 from diagrams.cli import OneLineParser, UsageError, float_in, int_in, run_program
 from diagrams.robot import add_robot_plant, set_initial_state
 from diagrams.scenario import load_scenario
@@ -321,7 +322,13 @@ def _main(argv) -> int:
     args = make_arg_parser().parse_args(argv)
     if args.batch == 0 and args.workers is not None:
         raise UsageError("--workers applies to the batch timing: not with --batch 0")
-    task = ThrowTask(load_scenario(args.scenario))
+    scenario = load_scenario(args.scenario)
+    try:
+        if args.duration_ms is None:
+            first_command(scenario)  # before the robot is built: the target in reach
+    except ValueError as e:
+        raise UsageError(str(e)) from None
+    task = ThrowTask(scenario)
     try:
         c = task.c0 if args.duration_ms is None else args.duration_ms * 1e-3
         result = measure(task, c, args.repeats)

@@ -45,6 +45,7 @@ from scipy.optimize import least_squares
 from analysis.convergence import linear_fit, true_heights
 from analysis.runner import QUICK_TIME_STEP, add_worker_options, open_workers, scenario_input
 from diagrams.batch import Workers, run_many, throw_many
+from diagrams.checks import check_commands, check_reach
 from diagrams.cli import OneLineParser, UsageError, int_in, positive_float, run_program
 from diagrams.outputs import RunFiles, resolve, write_text
 from diagrams.results import finite_or_none
@@ -202,6 +203,11 @@ def _main(argv) -> int:
     if args.start is not None:  # (the default start, paper.yaml, is what --target paper refits)
         scenario_input(files, args.start, "--start")
     base = load_scenario(args.start)
+    try:  # before the first throw: the memo's m = 1 task, its target in the model's reach
+        check_commands(base, (1,), PROG)
+        check_reach(base)
+    except ValueError as e:
+        raise UsageError(f"cannot calibrate {base.name}: {e}") from None
     if args.quick:
         # A smoke fit never replaces the package's fitted scenarios (the home of its numbers).
         if args.out is None:

@@ -66,6 +66,7 @@ from analysis.runner import (
     scenario_input,
 )
 from diagrams.batch import run_many
+from diagrams.checks import check_commands, check_reach
 from diagrams.cli import OneLineParser, UsageError, int_in, run_program
 from diagrams.cli import seed as seed_type  # not to shadow the local name `seed`
 from diagrams.learn import TOLERANCE, learn
@@ -300,6 +301,13 @@ def _main(argv) -> int:
     budget = QUICK if args.quick else FULL
     if args.max_throws is not None:
         budget = dataclasses.replace(budget, max_throws=args.max_throws)
+    try:  # before the first worker or throw: the memo's m = 1 task, each target in reach
+        for s in (ours_scenario, system_scenario):
+            if s is not None:
+                check_commands(s, (1,), PROG)
+                check_reach(s)
+    except ValueError as e:
+        raise UsageError(str(e)) from None
     ours_label = _label(args.scenario, ours_scenario)
     system_label = pathlib.Path(args.system_scenario).stem
     jobs = [(ours_scenario, (args.seed, budget))]

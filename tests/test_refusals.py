@@ -245,3 +245,35 @@ def test_the_workers_of_a_pool_end_when_their_parent_is_killed(tmp_path):
         for w in workers:
             with contextlib.suppress(psutil.Error):
                 w.kill()
+
+
+# ---------------------------------------------------------------------------------------
+# The programs that do not draw a figure
+# ---------------------------------------------------------------------------------------
+def _not_measured(monkeypatch):
+    from analysis import calibrate, paper_table
+
+    def refuse(*args, **kwargs):
+        raise AssertionError("measured before the refusal")
+    monkeypatch.setattr(paper_table, "_measure_job", refuse)
+    monkeypatch.setattr(calibrate, "calibrate", refuse)
+
+
+@pytest.mark.parametrize("text, says", [(UNREACHABLE, "target out of reach"),
+                                        (M2, "studies the m = 1 task")])
+@pytest.mark.parametrize("name, argv", [
+    ("paper_table", ["--quick", "--scenario"]),
+    ("calibrate", ["--target", "paper", "--quick", "--out", "fit.yaml", "--start"]),
+])
+def test_the_table_and_the_calibration_refuse_up_front(capsys, no_robot, monkeypatch, tmp_path,
+                                                      name, argv, text, says):
+    _not_measured(monkeypatch)
+    monkeypatch.chdir(tmp_path)
+    s = scenario_file(tmp_path, text)
+    assert says in refused(capsys, script(name), [*argv, s])
+    assert not (tmp_path / "fit.yaml").exists()
+
+
+def test_the_benchmark_refuses_an_unreachable_target_before_building(capsys, no_robot, tmp_path):
+    s = scenario_file(tmp_path, UNREACHABLE)
+    assert "target out of reach" in refused(capsys, script("benchmark"), ["--scenario", s])
