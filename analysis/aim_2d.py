@@ -41,7 +41,7 @@ from matplotlib.figure import Figure
 
 from analysis.runner import add_throws_option, expect_throws, figure_parser, provenance, reach, run_figure
 from diagrams.cli import float_in, int_in
-from diagrams.learn import TOLERANCE, learn
+from diagrams.learn import TOLERANCE, check_seeds, learn
 from diagrams.results import ThrowLog
 from diagrams.scenario import RANGES, Scenario, validate
 from diagrams.task import ThrowTask
@@ -50,6 +50,7 @@ from systems.learning import fixed_model_eigenvalues
 PROG = "python -m analysis.aim_2d"
 THROWS, QUICK_THROWS = 10, 5
 TARGET_LATERAL = 0.3  # [m]
+SEED_STUDY_STRIDE = 1000  # the seed study's session k starts at camera seed seed + 1000 k
 TAIL = 3  # the observed contraction's steps, the last of the fixed-model session
 STEP = (2e-3, math.radians(1.0))  # the central differences' half-steps in (c [s], ψ [rad])
 # (name, truth changes): the model ignores all of them.
@@ -151,7 +152,7 @@ def measure(args, scenario: Scenario, log: ThrowLog) -> dict:
         name, changes = cases[0]
         s = case_scenario(scenario, changes, args.target_lateral_m, args.camera_noise_cm / 100)
         task = ThrowTask(s, log=log)
-        seed_study = dict(case=name, seeds=[args.seed + 1000 * k for k in range(args.seeds)],
+        seed_study = dict(case=name, seeds=[args.seed + SEED_STUDY_STRIDE * k for k in range(args.seeds)],
                           throws_to_success={m: [] for m in METHODS})
         for seed in seed_study["seeds"]:
             for m in METHODS:
@@ -264,7 +265,13 @@ def make_arg_parser() -> argparse.ArgumentParser:
 
 
 def check(args, scenario: Scenario) -> None:
-    """Before the first throw: every case's model reaches the m = 2 target."""
+    """Before the first throw: the seed study does something, every session's seeds are
+    camera seeds, and every case's model reaches the m = 2 target."""
+    if args.seeds > 1 and args.camera_noise_cm == 0:
+        raise ValueError("--seeds K > 1 needs --camera-noise-cm above 0 (without camera noise "
+                         "every seed's session is the same)")
+    budget = args.throws or (QUICK_THROWS if args.quick else THROWS)
+    check_seeds(args.seed + SEED_STUDY_STRIDE * (args.seeds - 1), budget)
     reach(*(case_scenario(scenario, changes, args.target_lateral_m, args.camera_noise_cm / 100)
             for _, changes in (QUICK_CASES if args.quick else CASES)))
 

@@ -398,8 +398,11 @@ def test_a_figure_with_numbers_json_cannot_hold_writes_neither_file(capsys, tmp_
     _old_figure(out)
     before = snapshot(tmp_path)
     drawn = []
-    program = _fake_figure(tmp_path, lambda args, scenario, log: {"x": float("nan")},
-                           lambda data, path: drawn.append(path))
+
+    def measure(args, scenario, log):
+        log.write({"n": 1})  # a throw (a run of none is refused before this check)
+        return {"x": float("nan")}
+    program = _fake_figure(tmp_path, measure, lambda data, path: drawn.append(path))
     with pytest.raises(ValueError):
         program(["--out", str(out)])
     assert drawn == [] and snapshot(tmp_path) == before

@@ -190,12 +190,17 @@ def test_a_run_of_no_throw_is_refused_and_writes_no_figure(capsys, tmp_path):
         pathlib.Path(path).write_bytes(b"png")
 
     out = tmp_path / "out"
+    out.mkdir()
+    old = {"empty.png": b"old png", "empty.json": b"{}\n", "empty.throws.jsonl.gz": b"old log"}
+    for name, data in old.items():
+        (out / name).write_bytes(data)
     parser = runner.figure_parser("prog", "a figure of nothing")
     line = refused(capsys, lambda argv: runner.run_figure(
         argv, prog="prog", parser=parser, name="empty", measure=measure, plot=plot,
         summary=lambda data: "nothing"), ["--out", str(out)])
     assert "made no throw" in line
-    assert plotted == [] and not (out / "empty.png").exists() and not (out / "empty.json").exists()
+    assert plotted == []  # and the old figure, and its log, are as they were
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == old
 
 
 # ---------------------------------------------------------------------------------------
@@ -277,3 +282,15 @@ def test_the_table_and_the_calibration_refuse_up_front(capsys, no_robot, monkeyp
 def test_the_benchmark_refuses_an_unreachable_target_before_building(capsys, no_robot, tmp_path):
     s = scenario_file(tmp_path, UNREACHABLE)
     assert "target out of reach" in refused(capsys, script("benchmark"), ["--scenario", s])
+
+
+@pytest.mark.parametrize("argv, says", [
+    (["--seeds", "3"], "needs --camera-noise-cm above 0"),  # does nothing without noise
+    (["--seeds", "3", "--camera-noise-cm", "1", "--seed", str(MAX_SEED - 2000)], "seeds end at"),
+    (["--seed", str(MAX_SEED - 1)], "seeds end at"),
+])
+def test_aim_2d_refuses_a_seed_study_of_nothing_or_past_the_seeds(capsys, no_robot, tmp_path, argv,
+                                                                 says):
+    out = tmp_path / "out"
+    assert says in refused(capsys, script("aim_2d"), ["--quick", "--out", str(out), *argv])
+    assert not out.exists()
