@@ -37,7 +37,7 @@ from matplotlib import colormaps
 from matplotlib.figure import Figure
 
 from analysis.convergence import observed_rate, predict
-from analysis.runner import add_throws_option, figure_parser, provenance, run_figure
+from analysis.runner import add_throws_option, figure_parser, provenance, reach, run_figure
 from diagrams.batch import run_many
 from diagrams.learn import check_seeds, learn
 from diagrams.results import ThrowLog, finite_or_none
@@ -123,8 +123,13 @@ def measure_member(scenario: Scenario, *, J: float, c_star: float, ratio: float,
 
 
 def check(args, scenario: Scenario) -> None:
-    """Before the search for c* throws: every member's session seeds (the same seeds)."""
+    """Before the search for c* throws: every member's session seeds (the same seeds), and
+    with --start model the scenario's model reaching the target (the members differ from it
+    in link length only; one that still cannot reach makes no throw, and if none makes one
+    the run is refused)."""
     check_seeds(args.seed, args.throws or (QUICK_THROWS if args.quick else THROWS))
+    if args.start == "model":
+        reach(scenario)
 
 
 def measure(args, scenario: Scenario, log: ThrowLog) -> dict:
@@ -139,6 +144,9 @@ def measure(args, scenario: Scenario, log: ThrowLog) -> dict:
         (member_scenario(scenario, J=conv.J, c_star=conv.c_star, ratio=r),
          (conv.J, conv.c_star, r, args.start, budget, args.seed)) for r in ratios],
         workers=args.pool, log=log)
+    if not any(m["command_ms"] for m in members):
+        raise ValueError("no model of the family made a throw: "
+                         + "; ".join(sorted({m["message"] or m["stop_reason"] for m in members})))
     return dict(
         figure="predicted against observed convergence rate over a family of models",
         **provenance(args, scenario), camera_noise_sigma_cm=0.0,

@@ -294,3 +294,11 @@ def test_aim_2d_refuses_a_seed_study_of_nothing_or_past_the_seeds(capsys, no_rob
     out = tmp_path / "out"
     assert says in refused(capsys, script("aim_2d"), ["--quick", "--out", str(out), *argv])
     assert not out.exists()
+
+
+def test_model_family_from_each_model_refuses_an_unreachable_target(capsys, no_robot, tmp_path):
+    s = scenario_file(tmp_path, UNREACHABLE)
+    out = tmp_path / "out"
+    argv = ["--scenario", s, "--out", str(out), "--quick", "--start", "model", "--workers", "1"]
+    assert "target out of reach" in refused(capsys, script("model_family"), argv)
+    assert not out.exists()
