@@ -141,7 +141,7 @@ def _parse_args(argv):
                              "(refined, Eq. 16-21), the filtering learners of systems/filtering.py "
                              "(fixed_gain, stochastic, kalman), the local model on Ŝ of "
                              "systems/local_model.py (local), or modular learning of "
-                             "systems/modular.py (modular)")
+                             "systems/modular.py (modular; the m = 1 task only)")
     parser.add_argument("--throws", type=int_in(1, MAX_THROWS), default=None,
                         help=f"the throw budget of a learning session (default {DEFAULT_THROWS})")
     parser.add_argument("--tolerance-cm", type=positive_float, default=None,
