@@ -4,13 +4,16 @@ Each figure script (figure5–8, model_family, noise_study) is ``measure(args, s
 -> dict``, ``plot(data, path)``, ``summary(data) -> str`` and a ``main(argv)`` that hands
 them to ``run_figure``. ``run_figure`` parses the options, loads the scenario and checks
 its outputs (``diagrams.outputs``: OUT/NAME.png, OUT/NAME.json and the log can be written,
-and none is the scenario or another of them), all before the first throw; then it opens one
+and none is the scenario or another of them), the scenario's m (every script but aim_2d
+studies the m = 1 task) and the script's own ``check`` (its seeds, a target its model cannot
+reach: ``reach``, from ``diagrams.checks``), all before the first throw; then it opens one
 ``ThrowLog`` (``--log``, default OUT/NAME.throws.jsonl.gz) for the measuring function to pass to
 every ``ThrowTask`` it builds, so each throw is appended as it lands and nothing is lost if
-the run is interrupted (gzip-compressed: ``diagrams.results.read_throw_log`` reads it). It
-writes OUT/NAME.png and OUT/NAME.json (every plotted number, compact strict JSON), both
-through temporaries renamed into place together, under a lock (OUT/.NAME.lock: one run at a
-time writes a figure into a folder), and prints the two paths and a one-line summary. Errors
+the run is interrupted (gzip-compressed: ``diagrams.results.read_throw_log`` reads it). A
+run that made no throw is refused (never a figure of nothing). It writes OUT/NAME.png and
+OUT/NAME.json (every plotted number, compact strict JSON), both through temporaries renamed
+into place together, under a lock (OUT/.NAME.lock: one run at a time writes a figure into a
+folder), and prints the two paths and a one-line summary. Errors
 and stopping follow ``diagrams.cli.run_program``: one line on stderr and exit code 2; Ctrl-C
 130; SIGTERM 143.
 
