@@ -50,7 +50,7 @@ from pydrake.systems.primitives import TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
 from diagrams.batch import Workers, throw_many
-from diagrams.checks import first_command
+from diagrams.checks import check_commands, first_command
 from diagrams.cli import OneLineParser, UsageError, float_in, int_in, run_program
 from diagrams.robot import add_robot_plant, set_initial_state
 from diagrams.scenario import load_scenario
@@ -323,9 +323,10 @@ def _main(argv) -> int:
     if args.batch == 0 and args.workers is not None:
         raise UsageError("--workers applies to the batch timing: not with --batch 0")
     scenario = load_scenario(args.scenario)
-    try:
+    try:  # before the robot is built: the m = 1 task (its one command c), in reach
+        check_commands(scenario, (1,), PROG)
         if args.duration_ms is None:
-            first_command(scenario)  # before the robot is built: the target in reach
+            first_command(scenario)
     except ValueError as e:
         raise UsageError(str(e)) from None
     task = ThrowTask(scenario)

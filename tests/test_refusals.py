@@ -279,9 +279,14 @@ def test_the_table_and_the_calibration_refuse_up_front(capsys, no_robot, monkeyp
     assert not (tmp_path / "fit.yaml").exists()
 
 
-def test_the_benchmark_refuses_an_unreachable_target_before_building(capsys, no_robot, tmp_path):
-    s = scenario_file(tmp_path, UNREACHABLE)
-    assert "target out of reach" in refused(capsys, script("benchmark"), ["--scenario", s])
+@pytest.mark.parametrize("text, argv, says", [
+    (UNREACHABLE, [], "target out of reach"),
+    (M2, [], "studies the m = 1 task"),
+    (M2, ["--duration-ms", "150"], "studies the m = 1 task"),
+])
+def test_the_benchmark_refuses_up_front(capsys, no_robot, tmp_path, text, argv, says):
+    s = scenario_file(tmp_path, text)
+    assert says in refused(capsys, script("benchmark"), ["--scenario", s, *argv])
 
 
 @pytest.mark.parametrize("argv, says", [
