@@ -37,9 +37,9 @@ from matplotlib import colormaps
 from matplotlib.figure import Figure
 
 from analysis.convergence import observed_rate, predict
-from analysis.runner import add_throws_option, figure_parser, provenance, run_figure
+from analysis.runner import add_throws_option, figure_parser, provenance, reach, run_figure
 from diagrams.batch import run_many
-from diagrams.learn import learn
+from diagrams.learn import check_seeds, learn
 from diagrams.results import ThrowLog, finite_or_none
 from diagrams.scenario import Scenario
 from diagrams.task import ThrowTask, model_of
@@ -123,6 +123,16 @@ def measure_member(scenario: Scenario, *, J: float, c_star: float, ratio: float,
     return _member_session(ThrowTask(s, log=log), (J, c_star, ratio, start, max_throws, seed))
 
 
+def check(args, scenario: Scenario) -> None:
+    """Before the search for c* throws: every member's session seeds (the same seeds), and
+    with --start model the scenario's model reaching the target (the members differ from it
+    in link length only; one that still cannot reach makes no throw, and if none makes one
+    the run is refused)."""
+    check_seeds(args.seed, args.throws or (QUICK_THROWS if args.quick else THROWS))
+    if args.start == "model":
+        reach(scenario)
+
+
 def measure(args, scenario: Scenario, log: ThrowLog) -> dict:
     """J at c* on the system (camera off), then every model of the family learning on it."""
     scenario = copy.deepcopy(scenario)
@@ -135,6 +145,9 @@ def measure(args, scenario: Scenario, log: ThrowLog) -> dict:
         (member_scenario(scenario, J=conv.J, c_star=conv.c_star, ratio=r),
          (conv.J, conv.c_star, r, args.start, budget, args.seed)) for r in ratios],
         workers=args.pool, log=log)
+    if not any(m["command_ms"] for m in members):
+        raise ValueError("no model of the family made a throw: "
+                         + "; ".join(sorted({m["message"] or m["stop_reason"] for m in members})))
     return dict(
         figure="predicted against observed convergence rate over a family of models",
         **provenance(args, scenario), camera_noise_sigma_cm=0.0,
@@ -243,7 +256,7 @@ def summary(data: dict) -> str:
 
 def main(argv=None) -> int:
     return run_figure(argv, prog=PROG, parser=make_arg_parser(), name="model_family",
-                      measure=measure, plot=plot, summary=summary)
+                      measure=measure, plot=plot, summary=summary, check=check)
 
 
 if __name__ == "__main__":

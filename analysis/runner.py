@@ -4,13 +4,16 @@ Each figure script (figure5–8, model_family, noise_study) is ``measure(args, s
 -> dict``, ``plot(data, path)``, ``summary(data) -> str`` and a ``main(argv)`` that hands
 them to ``run_figure``. ``run_figure`` parses the options, loads the scenario and checks
 its outputs (``diagrams.outputs``: OUT/NAME.png, OUT/NAME.json and the log can be written,
-and none is the scenario or another of them), all before the first throw; then it opens one
+and none is the scenario or another of them), the scenario's m (every script but aim_2d
+studies the m = 1 task) and the script's own ``check`` (its seeds, a target its model cannot
+reach: ``reach``, from ``diagrams.checks``), all before the first throw; then it opens one
 ``ThrowLog`` (``--log``, default OUT/NAME.throws.jsonl.gz) for the measuring function to pass to
 every ``ThrowTask`` it builds, so each throw is appended as it lands and nothing is lost if
-the run is interrupted (gzip-compressed: ``diagrams.results.read_throw_log`` reads it). It
-writes OUT/NAME.png and OUT/NAME.json (every plotted number, compact strict JSON), both
-through temporaries renamed into place together, under a lock (OUT/.NAME.lock: one run at a
-time writes a figure into a folder), and prints the two paths and a one-line summary. Errors
+the run is interrupted (gzip-compressed: ``diagrams.results.read_throw_log`` reads it). A
+run that made no throw is refused (never a figure of nothing). It writes OUT/NAME.png and
+OUT/NAME.json (every plotted number, compact strict JSON), both through temporaries renamed
+into place together, under a lock (OUT/.NAME.lock: one run at a time writes a figure into a
+folder), and prints the two paths and a one-line summary. Errors
 and stopping follow ``diagrams.cli.run_program``: one line on stderr and exit code 2; Ctrl-C
 130; SIGTERM 143.
 
@@ -40,6 +43,7 @@ import numpy as np
 from tqdm import tqdm
 
 from diagrams.batch import Workers
+from diagrams.checks import check_commands, check_reach
 from diagrams.cli import (
     OneLineParser,
     UsageError,
@@ -54,8 +58,8 @@ from diagrams.scenario import DEFAULT_SCENARIO, Scenario, load_scenario, scenari
 from diagrams.task import ThrowTask
 
 __all__ = ["MAX_WORKERS", "QUICK_TIME_STEP", "ProgressLog", "add_worker_options", "command_line",
-           "expect_throws", "figure_parser", "open_workers", "progress_wanted", "provenance",
-           "run_figure", "scenario_for_analysis"]
+           "check_reach_of", "expect_throws", "figure_parser", "open_workers", "progress_wanted",
+           "provenance", "reach", "run_figure", "scenario_for_analysis"]
 
 QUICK_TIME_STEP = 1e-4  # --quick: a coarse plant step for fast smoke runs [s]
 MAX_WORKERS = 64
@@ -112,6 +116,7 @@ class ProgressLog:
 
     def __init__(self, log: ThrowLog | None = None, *, desc: str, enabled: bool):
         self.log = log
+        self.throws = 0  # the throws written so far
         columns, lines = _stderr_size()
         self._bar = tqdm(desc=desc, unit="throw", file=sys.stderr, disable=not enabled,
                          leave=False, ncols=columns, nrows=lines)
@@ -124,6 +129,7 @@ class ProgressLog:
     def write(self, record: dict) -> None:
         if self.log is not None:
             self.log.write(record)
+        self.throws += 1
         self._bar.update(1)
         raise_if_terminated()  # a SIGTERM stops the run at the next throw at the latest
 
@@ -229,20 +235,43 @@ def provenance(args, scenario: Scenario) -> dict:
                 path=scenario.simulation.path)
 
 
+def reach(*scenarios: Scenario) -> None:
+    """ValueError ("target out of reach: ...") unless every scenario's model reaches its
+    target: a session there would end before its first throw (``diagrams.checks``)."""
+    for scenario in scenarios:
+        check_reach(scenario)
+
+
+def check_reach_of(args, scenario: Scenario) -> None:
+    """The ``check`` of a study whose sessions start at the scenario's own Ŝ⁻¹(p_d)."""
+    reach(scenario)
+
+
 def run_figure(argv, *, prog: str, parser: argparse.ArgumentParser, name: str,
                measure: Callable[[argparse.Namespace, Scenario, ThrowLog], dict],
                plot: Callable[[dict, pathlib.Path], None],
-               summary: Callable[[dict], str]) -> int:
+               summary: Callable[[dict], str],
+               check: Callable[[argparse.Namespace, Scenario], None] | None = None,
+               commands: tuple[int, ...] = (1,)) -> int:
     """Checks the input and outputs, measures, writes NAME.png and NAME.json; the exit code.
 
-    A ValueError while measuring (a figure this scenario cannot give: no hits to fit, a
-    target out of the model's reach, seeds past 2³²) is reported like bad input.
+    Before the first throw (and before a worker starts): the scenario's m (target.commands)
+    is one of ``commands``, and ``check(args, scenario)`` (the script's own: seeds, a target
+    its model cannot reach) raises no ValueError; either is refused like bad input. A
+    ValueError while measuring (a figure this scenario cannot give: no hits to fit) is
+    reported so too, and so is a run that made no throw: nothing is written of it.
     """
     def body() -> int:
         args = parser.parse_args(argv)
         files = RunFiles()
         scenario_input(files, args.scenario)
         scenario = scenario_for_analysis(args.scenario, quick=args.quick)
+        try:
+            check_commands(scenario, commands, prog)
+            if check is not None:
+                check(args, scenario)
+        except ValueError as e:
+            raise UsageError(str(e)) from None
         out = pathlib.Path(args.out)
         files.folder(out, "--out")
         png, js = out / f"{name}.png", out / f"{name}.json"
@@ -260,6 +289,8 @@ def run_figure(argv, *, prog: str, parser: argparse.ArgumentParser, name: str,
                 data = measure(args, scenario, log)
             except ValueError as e:
                 raise UsageError(str(e)) from None
+            if log.throws == 0:  # an empty figure is not a result
+                raise UsageError(f"{name}: the run made no throw: no figure written")
             text = json.dumps(data, separators=(",", ":"), allow_nan=False) + "\n"  # before writing either
             with writing(png, js) as (png_temp, js_temp):  # both, or neither
                 plot(data, png_temp)
