@@ -2,8 +2,12 @@
 
 import sys as _sys
 
-if _sys.argv[:1] == ["-m"]:  # `python -m diagrams.PROGRAM`, and pydrake is not loaded yet:
-    import signal as _signal  # Ctrl-C or SIGTERM while it loads ends it with 130 or 143,
-    # without a traceback (diagrams.cli.run_program takes over from there)
-    _signal.signal(_signal.SIGINT, lambda *_: _sys.exit(130))
-    _signal.signal(_signal.SIGTERM, lambda *_: _sys.exit(143))
+if _sys.argv[:1] == ["-m"]:  # `python -m diagrams.PROGRAM` or `analysis.PROGRAM`, pydrake not yet loaded:
+    import os as _os
+    import signal as _signal
+
+    # Ctrl-C or SIGTERM while it loads ends it with 130 or 143, without a traceback; nothing is
+    # written yet, so the exit is immediate (an exception raised here could land inside
+    # importlib's own callbacks, which ignore it). diagrams.cli.run_program takes over from there.
+    _signal.signal(_signal.SIGINT, lambda *_: _os._exit(130))
+    _signal.signal(_signal.SIGTERM, lambda *_: _os._exit(143))
