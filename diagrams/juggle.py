@@ -1,12 +1,14 @@
 """The program: a juggle of up to N hits on the simulated paddle, with or without learning.
 
     python -m diagrams.juggle [--hits N] [--seed S] [--learn METHOD] [--json] [--log FILE.jsonl]
-                              [--scenario FILE] [--graphviz FILE.dot]
+                              [--scenario FILE] [--graphviz FILE.dot] [--html FILE.html]
 
 The robot is ``diagrams.juggle_task.JuggleTask``; a learning juggle is ``diagrams.learn.learn``
 on it with the stop rule "never" (a juggle runs its budget: the count of hits is the result)
 and neither the divergence nor the stall rule. Without ``--learn`` every hit is the model's
-own command for the incoming ball. Bad input follows ``diagrams.cli``: one line on stderr, exit code 2.
+own command for the incoming ball. ``--html`` records the whole juggle in a Meshcat (its
+visualizer at the camera's instants: the numbers are those without) and writes a standalone
+replay (``diagrams.juggle_replay``). Bad input follows ``diagrams.cli``: one line on stderr, exit code 2.
 """
 
 from __future__ import annotations
@@ -14,6 +16,8 @@ from __future__ import annotations
 import json
 import math
 import sys
+
+from pydrake.geometry import Meshcat, MeshcatParams
 
 from diagrams.cli import (
     OneLineParser,
@@ -27,14 +31,17 @@ from diagrams.cli import seed as seed_type
 from diagrams.diagram import write_graphviz
 from diagrams.juggle_scenario import DEFAULT_JUGGLE_SCENARIO, load_juggle_scenario
 from diagrams.juggle_task import JUGGLE_LEARNERS, JuggleTask, juggle_learner
+from diagrams.juggle_replay import frame_juggle, juggle_table
 from diagrams.learn import METHODS, check_seeds, learn
-from diagrams.outputs import RunFiles
+from diagrams.outputs import RunFiles, write_text
+from diagrams.replay import with_overlay
 from diagrams.results import ThrowLog
 from diagrams.scenario import scenario_path
 
 PROG = "python -m diagrams.juggle"
 DEFAULT_HITS = 50
 MAX_HITS = 1000
+REPLAY_FPS = 60  # the recording's frames per second (the camera's rate)
 # The learners of diagrams.learn that take a juggle (all but "modular", whose modules are the
 # throwing arm's release and flight), and the 1989 paper's surface of the errors.
 JUGGLE_METHODS = [name for name in METHODS if name != "modular"] + list(JUGGLE_LEARNERS)
@@ -55,6 +62,7 @@ def _parse_args(argv):
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     parser.add_argument("--log", metavar="FILE.jsonl", help="append each hit as a JSON line as it lands")
     parser.add_argument("--graphviz", metavar="FILE.dot", help="write the diagram's graphviz")
+    parser.add_argument("--html", metavar="FILE.html", help="save a standalone Meshcat replay of the juggle")
     parser.add_argument("--verbose", action="store_true", help="show Drake's INFO messages")
     args = parser.parse_args(argv)
     try:
@@ -65,7 +73,7 @@ def _parse_args(argv):
     files = RunFiles()
     files.input(scenario_path(args.scenario or DEFAULT_JUGGLE_SCENARIO),
                 "--scenario" if args.scenario else "the default scenario")
-    for option in ("graphviz", "log"):
+    for option in ("graphviz", "html", "log"):
         if getattr(args, option) is not None:
             files.output(getattr(args, option), f"--{option}")
     return args
@@ -86,7 +94,14 @@ def _fmt(x, scale=100.0, width=6) -> str:
 def _main(argv) -> int:
     args = _parse_args(argv)
     quiet_drake(args.verbose)
-    task = JuggleTask(load_juggle_scenario(args.scenario))
+    scenario = load_juggle_scenario(args.scenario)
+    meshcat = None
+    if args.html:
+        try:
+            meshcat = Meshcat(MeshcatParams(host="localhost"))
+        except RuntimeError as e:
+            raise UsageError(f"Meshcat cannot start on localhost: {e}") from None
+    task = JuggleTask(scenario, meshcat=meshcat)
     if args.graphviz:
         written = write_graphviz(task.juggle.diagram, args.graphviz)
         for name in written:
@@ -110,6 +125,8 @@ def _main(argv) -> int:
         print(f"juggle, {method} learning, apex {task.p_d[0]:.2f} m, up to {args.hits} hits")
         print("   n  v_p     α°     β°     e_apex  e_x    e_y [cm]  status       rule")
     interrupted = False
+    if meshcat is not None:
+        meshcat.StartRecording(frames_per_second=REPLAY_FPS)
     try:
         session = learn(task, juggle_learner(task, method),
                         max_throws=args.hits, seed=args.seed, on_throw=on_throw, stop_rule="never",
@@ -120,6 +137,8 @@ def _main(argv) -> int:
     finally:
         if log is not None:
             log.close()
+        if meshcat is not None:
+            meshcat.StopRecording()
     consecutive = sum(1 for r in rows if r["status"] == "hit")
     summary = dict(method=method, seed=args.seed, budget=args.hits, consecutive_hits=consecutive,
                    stop_reason=stop_reason, message=message, apex_height_m=float(task.p_d[0]),
@@ -129,7 +148,24 @@ def _main(argv) -> int:
     else:
         print(f"consecutive hits: {consecutive} of {args.hits} ({stop_reason}"
               + (f": {message}" if message else "") + ")")
+    if args.html:
+        _write_html(task, args.html, summary)
     return 130 if interrupted else 0
+
+
+def _write_html(task: JuggleTask, path, summary: dict) -> None:
+    """The page: the recording of the whole juggle, framed on the paddle and the highest apex,
+    and the overlay of its hits."""
+    meshcat, juggle = task.meshcat, task.juggle
+    meshcat.PublishRecording()
+    frame_juggle(meshcat, surface_home=juggle.surface_home, half_width=juggle.half_width,
+                 z_plane=juggle.z_plane, apex_height=summary["apex_height_m"], path=task.ball_path())
+    table = juggle_table(summary["hits"], method=summary["method"], budget=summary["budget"],
+                         consecutive=summary["consecutive_hits"], stop_reason=summary["stop_reason"],
+                         message=summary["message"], apex_height=summary["apex_height_m"])
+    title = f"juggle, {summary['method']}: {summary['consecutive_hits']} consecutive hits"
+    write_text(path, with_overlay(meshcat.StaticHtml(), table, title))
+    print(f"wrote {path}", file=sys.stderr)
 
 
 def main(argv=None) -> int:

@@ -5,7 +5,9 @@ stroke and two tilts) and ``sdf/tennis_ball.sdf`` into a *continuous* MultibodyP
 point contact (the bounce's restitution comes from the ball's Hunt–Crossley dissipation; a
 discrete plant damps it), and wires the paddle's servo (``systems.paddle_servo``), the camera
 (``systems.ball_camera``) with its seeded noise, the hit monitor (``systems.hit_monitor``), and
-the throw's air drag (``systems.drag.QuadraticDrag``). ``make_juggle_simulator`` applies the
+the throw's air drag (``systems.drag.QuadraticDrag``); with a Meshcat (a replay), a
+visualizer and a logger of the ball's state, both at the camera's instants, so that the
+integrator's steps, and the numbers, stay those of the juggle without. ``make_juggle_simulator`` applies the
 scenario's ``SimulatorConfig`` (an error-controlled integrator; its max step must stay short
 of the contact, or the ball is stepped through the paddle). ``set_juggle_initial_state`` puts
 the paddle at home and the ball at rest above it.
@@ -17,7 +19,7 @@ import dataclasses
 
 import numpy as np
 from pydrake.common import RandomDistribution
-from pydrake.geometry import ProximityProperties, RoleAssign
+from pydrake.geometry import Meshcat, MeshcatVisualizer, MeshcatVisualizerParams, ProximityProperties, RoleAssign
 from pydrake.math import RigidTransform
 from pydrake.multibody.math import SpatialVelocity
 from pydrake.multibody.plant import AddMultibodyPlant, CoulombFriction, MultibodyPlantConfig
@@ -57,6 +59,9 @@ class JuggleDiagram:
     ball_radius: float  # [m], from the ball's collision sphere
     surface_home: float  # the paddle surface's height with every joint at zero [m], from the SDF
     half_width: float  # half the paddle's side [m], from its collision box
+    ball_state: object = None  # the namedview of the ball's state (systems.body_state)
+    meshcat_visualizer: object = None  # only with a Meshcat (a replay)
+    ball_log: object = None  # VectorLogSink of the ball's state, only with a Meshcat
 
     @property
     def z_plane(self) -> float:
@@ -74,8 +79,8 @@ def _set_contact(scene_graph, plant, geometry_id, values: dict) -> None:
     scene_graph.AssignRole(plant.get_source_id(), geometry_id, props, RoleAssign.kReplace)
 
 
-def build_juggle_diagram(scenario: JuggleScenario) -> JuggleDiagram:
-    """Wires the juggling robot of the scenario."""
+def build_juggle_diagram(scenario: JuggleScenario, *, meshcat: Meshcat | None = None) -> JuggleDiagram:
+    """Wires the juggling robot of the scenario (and a Meshcat visualizer, if given)."""
     truth, sim, servo_cfg, model = scenario.truth, scenario.simulation, scenario.servo, scenario.model
     builder = DiagramBuilder()
     plant, scene_graph = AddMultibodyPlant(MultibodyPlantConfig(
@@ -140,12 +145,20 @@ def build_juggle_diagram(scenario: JuggleScenario) -> JuggleDiagram:
             drag_coefficient=truth.drag_coefficient, radius=ball_radius, period=sim.drag_period))
         builder.Connect(plant.get_state_output_port(ball), drag.ball_state_port)
         builder.Connect(drag.spatial_forces_port, plant.get_applied_spatial_force_input_port())
+    visualizer = ball_log = None
+    if meshcat is not None:
+        # At the camera's period and offset: no instant the juggle without a Meshcat lacks.
+        visualizer = MeshcatVisualizer.AddToBuilder(builder, scene_graph, meshcat, MeshcatVisualizerParams(
+            publish_period=period, delete_on_initialization_event=False))
+        ball_log = LogVectorOutput(plant.get_state_output_port(ball), builder, period)
+        ball_log.set_name("ball_log")
     diagram = builder.Build()
     diagram.set_name("juggling_robot")
     return JuggleDiagram(diagram=diagram, plant=plant, scene_graph=scene_graph, paddle=paddle,
                          ball=ball, ball_body=ball_body, joints=joints, servo=servo, camera=camera,
                          camera_noise=noise, monitor=monitor, camera_log=camera_log, drag=drag,
-                         ball_radius=ball_radius, surface_home=surface_home, half_width=half_width)
+                         ball_radius=ball_radius, surface_home=surface_home, half_width=half_width,
+                         ball_state=ball_state, meshcat_visualizer=visualizer, ball_log=ball_log)
 
 
 def simulator_config(scenario: JuggleScenario) -> SimulatorConfig:

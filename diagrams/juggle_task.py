@@ -17,6 +17,7 @@ import time
 
 import numpy as np
 from pydrake.common import RandomGenerator
+from pydrake.geometry import Meshcat
 from pydrake.systems.analysis import SimulatorStatus
 from pydrake.trajectories import PiecewisePolynomial
 
@@ -52,9 +53,10 @@ class JuggleTask:
 
     m = 3
 
-    def __init__(self, scenario: JuggleScenario | None = None):
+    def __init__(self, scenario: JuggleScenario | None = None, *, meshcat: Meshcat | None = None):
         self.scenario = load_juggle_scenario() if scenario is None else scenario
-        self.juggle = build_juggle_diagram(self.scenario)
+        self.meshcat = meshcat  # with one, the diagram draws into it and logs the ball's path
+        self.juggle = build_juggle_diagram(self.scenario, meshcat=meshcat)
         self.simulator = make_juggle_simulator(self.juggle, self.scenario)
         self.advance_seconds = 0.0  # wall time spent in Simulator.AdvanceTo, all juggles
         self.model = JuggleModel(restitution=self.scenario.model.restitution, gravity=GRAVITY,
@@ -108,6 +110,14 @@ class JuggleTask:
                 return False
         return self._monitor()["status"] == Juggle.JUGGLING
 
+    def ball_path(self) -> np.ndarray | None:
+        """The ball's centre [m], 3×N, at the camera's instants since ``begin`` (with a Meshcat
+        only, else None)."""
+        if self.juggle.ball_log is None:
+            return None
+        ball = self.juggle.ball_state(self.juggle.ball_log.FindLog(self.context).data())
+        return np.array([ball.x, ball.y, ball.z])
+
     # -- the task interface ----------------------------------------------------------------
     def begin(self, *, seed: int) -> np.ndarray:
         """Drops the ball on the paddle at rest; returns the first incoming state, estimated."""
@@ -116,6 +126,8 @@ class JuggleTask:
         self.juggle.diagram.SetDefaultContext(context)
         context.SetTime(0.0)
         self.juggle.camera_log.FindMutableLog(context).Clear()
+        if self.juggle.ball_log is not None:
+            self.juggle.ball_log.FindMutableLog(context).Clear()
         set_juggle_initial_state(self.juggle, self.juggle.plant.GetMyMutableContextFromRoot(context),
                                  self.scenario)
         self._plan = _hold(np.zeros(3))
