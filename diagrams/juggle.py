@@ -29,9 +29,9 @@ from diagrams.cli import (
 )
 from diagrams.cli import seed as seed_type
 from diagrams.diagram import write_graphviz
+from diagrams.juggle_replay import frame_juggle, juggle_table
 from diagrams.juggle_scenario import DEFAULT_JUGGLE_SCENARIO, load_juggle_scenario
 from diagrams.juggle_task import JUGGLE_LEARNERS, JuggleTask, juggle_learner
-from diagrams.juggle_replay import frame_juggle, juggle_table
 from diagrams.learn import METHODS, check_seeds, learn
 from diagrams.outputs import RunFiles, write_text
 from diagrams.replay import with_overlay

@@ -19,7 +19,13 @@ import dataclasses
 
 import numpy as np
 from pydrake.common import RandomDistribution
-from pydrake.geometry import Meshcat, MeshcatVisualizer, MeshcatVisualizerParams, ProximityProperties, RoleAssign
+from pydrake.geometry import (
+    Meshcat,
+    MeshcatVisualizer,
+    MeshcatVisualizerParams,
+    ProximityProperties,
+    RoleAssign,
+)
 from pydrake.math import RigidTransform
 from pydrake.multibody.math import SpatialVelocity
 from pydrake.multibody.plant import AddMultibodyPlant, CoulombFriction, MultibodyPlantConfig

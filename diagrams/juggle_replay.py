@@ -27,6 +27,9 @@ TRAIL_RGBA = Rgba(0.95, 0.45, 0.0, 0.8)  # the ball's path: orange, as the throw
 APEX_LINE = (0.40, 0.004, 0.006)  # the desired apex's red line (x, y, z sizes) [m]
 MOUNT_BELOW = 0.15  # the framing shows this much of the mount below the paddle's surface [m]
 MARGIN = 0.08  # [m] around the paddle and the highest apex
+# The scene is framed in the right of the page (the overlay holds the bottom left): the box's
+# centre at this fraction of the width from the left, its width within SCENE_WIDTH of the page's.
+SCENE_CENTRE, SCENE_WIDTH = 0.72, 0.5
 
 
 def frame_juggle(meshcat: Meshcat, *, surface_home: float, half_width: float, z_plane: float,
@@ -51,9 +54,12 @@ def frame_juggle(meshcat: Meshcat, *, surface_home: float, half_width: float, z_
     z_lo, z_hi = surface_home - MOUNT_BELOW, max(highest, target) + MARGIN
     cx, cz = (x_lo + x_hi) / 2, (z_lo + z_hi) / 2
     tan_v = math.tan(math.radians(FOV_DEG / 2))
-    distance = 1.08 * max((x_hi - x_lo) / 2 / (tan_v * ASPECT), (z_hi - z_lo) / 2 / tan_v)
-    # From the front (−y), a little above the box's centre, looking at it.
-    meshcat.SetCameraPose(np.array([cx, -distance, cz + 0.15 * distance]), np.array([cx, 0.0, cz]))
+    distance = 1.08 * max((x_hi - x_lo) / 2 / (SCENE_WIDTH * tan_v * ASPECT), (z_hi - z_lo) / 2 / tan_v)
+    # From the front (−y), a little above the box's centre, looking straight ahead at a point
+    # left of it, so that the box stands at SCENE_CENTRE of the page's width.
+    look_x = cx - (2 * SCENE_CENTRE - 1) * distance * tan_v * ASPECT
+    meshcat.SetCameraPose(np.array([look_x, -distance, cz + 0.15 * distance]),
+                          np.array([look_x, 0.0, cz]))
     meshcat.SetObject(f"{ROOT}/apex_target", Box(*APEX_LINE), TARGET_RGBA)
     meshcat.SetTransform(f"{ROOT}/apex_target", RigidTransform([0.0, 0.0, target]))
     if path is not None and path.shape[1] >= 2:

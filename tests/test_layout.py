@@ -20,8 +20,8 @@ ALLOWED = {"sdf": {"sdf"}, "systems": {"systems"}, "diagrams": {"diagrams", "sys
            "analysis": {"analysis", "diagrams", "systems", "sdf"}}
 # Inside diagrams/, the order of the layers: a module imports only those before it.
 DIAGRAMS_ORDER = ["scenario", "juggle_scenario", "results", "juggle_results", "robot", "diagram",
-                  "paths", "juggle_diagram", "juggle_task", "task", "replay", "juggle_replay", "learn", "checks", "batch",
-                  "cli", "outputs", "juggle", "throw"]
+                  "paths", "juggle_diagram", "juggle_task", "task", "replay", "juggle_replay", "learn",
+                  "checks", "batch", "cli", "outputs", "juggle", "throw"]
 
 
 def modules() -> list[str]:
