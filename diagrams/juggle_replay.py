@@ -23,7 +23,7 @@ from pydrake.math import RigidTransform
 
 from diagrams.replay import ASPECT, FOV_DEG, LIGHTS, ROOT, TARGET_RGBA, WHITE
 
-TRAIL_RGBA = Rgba(0.95, 0.45, 0.0, 0.8)  # the ball's path: orange, as the throw's
+TRAIL_RGBA = Rgba(0.95, 0.45, 0.0, 0.45)  # the ball's path: orange as the throw's, faint (a long juggle)
 APEX_LINE = (0.40, 0.004, 0.006)  # the desired apex's red line (x, y, z sizes) [m]
 MOUNT_BELOW = 0.15  # the framing shows this much of the mount below the paddle's surface [m]
 MARGIN = 0.08  # [m] around the paddle and the highest apex
