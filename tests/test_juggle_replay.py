@@ -12,6 +12,7 @@ import os
 import pathlib
 import re
 import shutil
+from html import escape
 from html.parser import HTMLParser
 
 import msgpack
@@ -151,3 +152,62 @@ def test_the_juggles_replay_shows_the_paddle_the_ball_and_the_hits(tmp_path, cap
     rows = [line for line in overlay.splitlines() if line.strip()[:1].isdigit()]
     assert len(rows) == len(summary["hits"]), overlay
     assert f"{HITS} consecutive hits of {HITS}" in overlay, overlay
+
+
+def on_screen(commands_: list[dict], point) -> tuple[float, float]:
+    """Where a world point falls on the page (fractions of width and height, from the top left),
+    seen by the camera the page sets: Meshcat's perspective camera (FOV_DEG vertical, the
+    window ASPECT), its position and target in three.js's y-up frame (x, z, −y)."""
+    from diagrams.replay import ASPECT, FOV_DEG
+    position = next(c["value"] for c in commands_ if c.get("path") == "/Cameras/default/rotated/<object>"
+                    and c.get("property") == "position")
+    target = next(c["value"] for c in commands_ if c.get("type") == "set_target")
+    world = lambda v: np.array([v[0], -v[2], v[1]])  # noqa: E731
+    eye, look = world(position), world(target)
+    forward = (look - eye) / np.linalg.norm(look - eye)
+    right = np.cross(forward, [0.0, 0.0, 1.0])
+    right /= np.linalg.norm(right)
+    up = np.cross(right, forward)
+    d = np.asarray(point, dtype=float) - eye
+    depth, tan_v = d @ forward, np.tan(np.radians(FOV_DEG / 2))
+    return 0.5 + (d @ right) / (depth * tan_v * ASPECT) / 2, 0.5 - (d @ up) / (depth * tan_v) / 2
+
+
+@pytest.mark.parametrize("highest", [0.7, 1.4])
+def test_the_camera_frames_the_paddle_and_the_highest_apex_right_of_the_overlay(highest):
+    """The paddle's four corners and the ball's highest point (a drop of 0.7 m, or an apex of
+    1.4 m above the impact plane) fall inside the page, right of its middle (the overlay holds
+    the bottom left), the highest point in the top fifth: the framing is tight. (on_screen checked
+    by hand against the browser's screenshot of a 5-hit juggle: the paddle's corners at (714, 580)
+    and (772, 711) px, the drop's top at (907, 65) px of 1200 × 800, as computed.)"""
+    from pydrake.geometry import Meshcat
+
+    from diagrams.juggle_replay import frame_juggle
+    surface, half, z_plane = 1.0, 0.15, 1.033
+    t = np.linspace(0.0, 1.0, 50)
+    path = np.vstack([0.02 + 0.03 * t, -0.01 + 0.0 * t, z_plane + highest * (1 - t) ** 2])
+    meshcat = Meshcat()
+    framed = frame_juggle(meshcat, surface_home=surface, half_width=half, z_plane=z_plane,
+                          apex_height=0.5, path=path)
+    assert framed["highest"] == pytest.approx(z_plane + highest)
+    cmds = commands(meshcat.StaticHtml())
+    corners = [(sx * half, sy * half, surface) for sx in (-1, 1) for sy in (-1, 1)]
+    for corner in corners:
+        x, y = on_screen(cmds, corner)
+        assert 0.55 < x < 0.98 and 0.5 < y < 1.0, (corner, x, y)
+    x, y = on_screen(cmds, (0.02, -0.01, z_plane + highest + 0.033))
+    assert 0.55 < x < 0.98 and 0.0 < y < 0.2, (x, y)
+
+
+def test_a_dropped_ball_is_a_row_of_the_page_not_a_crash(capsys, tmp_path):
+    """The secant learner loses the ball within a few hits (docs/juggling.md): the page is
+    written, its last row the drop (no apex error, no landing), its result the JSON's."""
+    page = tmp_path / "dropped.html"
+    summary = json.loads(run_json(capsys, ["--learn", "refined", "--hits", "20", "--json",
+                                           "--html", str(page)]))
+    assert summary["hits"][-1]["status"] == "dropped" and summary["consecutive_hits"] < 20
+    table = overlay_rows(page.read_text())
+    assert [r["status"] for r in table["rows"]] == [h["status"] for h in summary["hits"]]
+    assert table["rows"][-1]["e_apex"] is None and table["rows"][-1]["landing"] is None
+    assert table["result"] == (summary["consecutive_hits"], summary["stop_reason"])
+    assert summary["message"] and escape(summary["message"]) in page.read_text()
