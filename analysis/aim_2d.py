@@ -39,7 +39,15 @@ import sys
 import numpy as np
 from matplotlib.figure import Figure
 
-from analysis.runner import add_throws_option, expect_throws, figure_parser, provenance, reach, run_figure
+from analysis.runner import (
+    add_throws_option,
+    budget_of,
+    expect_throws,
+    figure_parser,
+    provenance,
+    reach,
+    run_figure,
+)
 from diagrams.cli import float_in, int_in
 from diagrams.learn import TOLERANCE, check_seeds, learn
 from diagrams.results import ThrowLog
@@ -117,7 +125,7 @@ def session_json(session) -> dict:
 
 
 def measure(args, scenario: Scenario, log: ThrowLog) -> dict:
-    budget = args.throws or (QUICK_THROWS if args.quick else THROWS)
+    budget = budget_of(args, default=THROWS, quick=QUICK_THROWS)
     cases = QUICK_CASES if args.quick else CASES
     expect_throws(log, len(cases) * (8 + 2 * budget)
                   + (2 * budget * args.seeds if args.seeds > 1 else 0))
@@ -271,7 +279,7 @@ def check(args, scenario: Scenario) -> None:
     if args.seeds > 1 and args.camera_noise_cm == 0:
         raise ValueError("--seeds K > 1 needs --camera-noise-cm above 0 (without camera noise "
                          "every seed's session is the same)")
-    budget = args.throws or (QUICK_THROWS if args.quick else THROWS)
+    budget = budget_of(args, default=THROWS, quick=QUICK_THROWS)
     check_seeds(args.seed + SEED_STUDY_STRIDE * (args.seeds - 1), budget)
     reach(*(case_scenario(scenario, changes, args.target_lateral_m, args.camera_noise_cm / 100)
             for _, changes in (QUICK_CASES if args.quick else CASES)))

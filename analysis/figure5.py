@@ -18,8 +18,8 @@ import sys
 
 from matplotlib.figure import Figure
 
-from analysis.runner import add_throws_option, figure_parser, provenance, reach, run_figure
-from diagrams.learn import TOLERANCE, Session, check_seeds, learn
+from analysis.runner import add_throws_option, budget_of, figure_parser, provenance, run_figure, session_check
+from diagrams.learn import TOLERANCE, Session, learn
 from diagrams.results import ThrowLog, finite_or_none
 from diagrams.scenario import Scenario
 from diagrams.task import ThrowTask
@@ -34,15 +34,12 @@ STYLE = {"fixed": dict(marker="s", label="fixed-model"),
 # ---------------------------------------------------------------------------------------
 # Measuring
 # ---------------------------------------------------------------------------------------
-def check(args, scenario: Scenario) -> None:
-    """Before the first throw: the sessions' seeds (both the same), and their first command."""
-    check_seeds(args.seed, args.throws or (QUICK_THROWS if args.quick else THROWS))
-    reach(scenario)
+check = session_check(default=THROWS, quick=QUICK_THROWS)  # seeds and reach, before any throw
 
 
 def measure(args, scenario: Scenario, log: ThrowLog) -> dict:
     """A fixed- and a refined-model session on one task, from the same seeds."""
-    budget = args.throws or (QUICK_THROWS if args.quick else THROWS)
+    budget = budget_of(args, default=THROWS, quick=QUICK_THROWS)
     task = ThrowTask(scenario, log=log)
     sessions = {m: learn(task, m, max_throws=budget, tolerance=TOLERANCE, seed=args.seed,
                          stop_rule="first", stall_window=0)

@@ -21,8 +21,8 @@ import sys
 from matplotlib.figure import Figure
 
 from analysis.convergence import observed_rate, predict
-from analysis.runner import add_throws_option, figure_parser, provenance, reach, run_figure
-from diagrams.learn import TOLERANCE, check_seeds, learn
+from analysis.runner import add_throws_option, budget_of, figure_parser, provenance, run_figure, session_check
+from diagrams.learn import TOLERANCE, learn
 from diagrams.results import ThrowLog, finite_or_none
 from diagrams.scenario import Scenario
 from diagrams.task import ThrowTask
@@ -35,15 +35,12 @@ FIGSIZE, DPI = (6.4, 4.6), 120  # [in], [dots/in]
 # ---------------------------------------------------------------------------------------
 # Measuring
 # ---------------------------------------------------------------------------------------
-def check(args, scenario: Scenario) -> None:
-    """Before the search for c* throws: the session's seeds, and its first command."""
-    check_seeds(args.seed, args.throws or (QUICK_THROWS if args.quick else THROWS))
-    reach(scenario)
+check = session_check(default=THROWS, quick=QUICK_THROWS)  # seeds and reach, before any throw
 
 
 def measure(args, scenario: Scenario, log: ThrowLog) -> dict:
     """λ predicted at c* (Eq. 15), then a fixed-model session and its observed rate."""
-    budget = args.throws or (QUICK_THROWS if args.quick else THROWS)
+    budget = budget_of(args, default=THROWS, quick=QUICK_THROWS)
     task = ThrowTask(scenario, log=log)
     conv = predict(task)
     session = learn(task, "fixed", max_throws=budget, tolerance=TOLERANCE, seed=args.seed,

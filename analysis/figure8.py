@@ -23,8 +23,8 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from analysis.measures import cm, ms
-from analysis.runner import add_throws_option, figure_parser, provenance, reach, run_figure
-from diagrams.learn import TOLERANCE, check_seeds, learn
+from analysis.runner import add_throws_option, budget_of, figure_parser, provenance, run_figure, session_check
+from diagrams.learn import TOLERANCE, learn
 from diagrams.results import ThrowLog, finite_or_none
 from diagrams.scenario import Scenario
 from diagrams.task import ThrowTask
@@ -48,15 +48,12 @@ def _window(t, v, t0, t_end):
     return (t[keep] - t0) * 1e3, -v[keep]
 
 
-def check(args, scenario: Scenario) -> None:
-    """Before the first throw: the session's seeds, and its first command."""
-    check_seeds(args.seed, args.throws or (QUICK_THROWS if args.quick else THROWS))
-    reach(scenario)
+check = session_check(default=THROWS, quick=QUICK_THROWS)  # seeds and reach, before any throw
 
 
 def measure(args, scenario: Scenario, log: ThrowLog) -> dict:
     """A fixed-model session, then its final throw again, read from the throw's loggers."""
-    budget = args.throws or (QUICK_THROWS if args.quick else THROWS)
+    budget = budget_of(args, default=THROWS, quick=QUICK_THROWS)
     task = ThrowTask(scenario, log=log)
     session = learn(task, "fixed", max_throws=budget, tolerance=TOLERANCE, seed=args.seed,
                     stop_rule="first", stall_window=0)

@@ -37,7 +37,7 @@ from matplotlib import colormaps
 from matplotlib.figure import Figure
 
 from analysis.convergence import observed_rate, predict
-from analysis.runner import add_throws_option, figure_parser, provenance, reach, run_figure
+from analysis.runner import add_throws_option, budget_of, figure_parser, provenance, reach, run_figure
 from diagrams.batch import run_many
 from diagrams.learn import check_seeds, learn
 from diagrams.results import ThrowLog, finite_or_none
@@ -128,7 +128,7 @@ def check(args, scenario: Scenario) -> None:
     with --start model the scenario's model reaching the target (the members differ from it
     in link length only; one that still cannot reach makes no throw, and if none makes one
     the run is refused)."""
-    check_seeds(args.seed, args.throws or (QUICK_THROWS if args.quick else THROWS))
+    check_seeds(args.seed, budget_of(args, default=THROWS, quick=QUICK_THROWS))
     if args.start == "model":
         reach(scenario)
 
@@ -137,7 +137,7 @@ def measure(args, scenario: Scenario, log: ThrowLog) -> dict:
     """J at c* on the system (camera off), then every model of the family learning on it."""
     scenario = copy.deepcopy(scenario)
     scenario.truth.camera_noise_sigma = 0.0
-    budget = args.throws or (QUICK_THROWS if args.quick else THROWS)
+    budget = budget_of(args, default=THROWS, quick=QUICK_THROWS)
     ratios = QUICK_RATIOS if args.quick else RATIOS
     conv = predict(ThrowTask(scenario, log=log))  # sequential: a secant search for c*
     # The members' sessions are one batch: each runs on its own model's task.

@@ -52,6 +52,7 @@ from diagrams.cli import (
     run_program,
 )
 from diagrams.cli import seed as seed_type  # not to shadow the local name `seed`
+from diagrams.learn import check_seeds
 from diagrams.outputs import RunFiles, folder_lock, writing
 from diagrams.results import ThrowLog, ThrowResult
 from diagrams.scenario import DEFAULT_SCENARIO, Scenario, load_scenario, scenario_path
@@ -240,6 +241,20 @@ def reach(*scenarios: Scenario) -> None:
     target: a session there would end before its first throw (``diagrams.checks``)."""
     for scenario in scenarios:
         check_reach(scenario)
+
+
+def budget_of(args, *, default: int, quick: int) -> int:
+    """The throw budget a run asked for: --throws, else the script's default (--quick's)."""
+    return args.throws or (quick if args.quick else default)
+
+
+def session_check(*, default: int, quick: int) -> Callable:
+    """The ``check`` of a script of sessions from --seed with a --throws budget: every seed
+    the budget uses is a camera seed, and the model reaches the target (before any throw)."""
+    def check(args, scenario: Scenario) -> None:
+        check_seeds(args.seed, budget_of(args, default=default, quick=quick))
+        reach(scenario)
+    return check
 
 
 def check_reach_of(args, scenario: Scenario) -> None:
