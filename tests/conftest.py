@@ -112,3 +112,16 @@ def paper_table_run(tmp_path_factory):
         "-m", "analysis.paper_table", "--quick", "--json", "--markdown", str(markdown),
         "--readme", str(readme), "--log", str(log), cwd=tmp)
     return dict(code=code, out=out, terminal=terminal, markdown=markdown, readme=readme, log=log)
+
+
+@pytest.fixture
+def no_robot(monkeypatch):
+    """Fails the test if a ThrowTask is built or thrown, or the program opens a Meshcat."""
+    import diagrams.throw
+
+    def refuse(*args, **kwargs):
+        raise AssertionError("the robot was built, thrown or shown before the refusal")
+    monkeypatch.setattr(ThrowTask, "__init__", refuse)
+    monkeypatch.setattr(ThrowTask, "simulate", refuse)
+    monkeypatch.setattr(diagrams.throw, "Meshcat", refuse)
+

@@ -23,7 +23,7 @@ from matplotlib.image import imread
 from analysis import figure5, figure6, figure7, figure8, model_family
 from diagrams.results import throw_log_lines
 from diagrams.scenario import default_scenario
-from diagrams.task import ThrowTask, model_of
+from diagrams.task import model_of
 
 SCRIPTS = {"figure5": figure5, "figure6": figure6, "figure7": figure7, "figure8": figure8,
            "model_family": model_family}
@@ -309,15 +309,6 @@ def test_bad_input_is_one_line_on_stderr_and_exit_code_2(capsys, tmp_path, name,
     assert SCRIPTS[name].main(argv + ["--quick", "--out", str(tmp_path)]) == 2
     _one_line_error(capsys, SCRIPTS[name].PROG)
     assert not list(tmp_path.iterdir())
-
-
-@pytest.fixture
-def no_robot(monkeypatch):
-    """Fails the test if a ThrowTask is built or thrown."""
-    def refuse(*args, **kwargs):
-        raise AssertionError("a ThrowTask was built or thrown before the outputs were checked")
-    monkeypatch.setattr(ThrowTask, "__init__", refuse)
-    monkeypatch.setattr(ThrowTask, "simulate", refuse)
 
 
 @pytest.mark.parametrize("name", sorted(SCRIPTS))

@@ -19,6 +19,7 @@ import pytest
 import diagrams.results
 import diagrams.task
 from diagrams.throw import main
+from tests.refusal import refused
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 
@@ -29,16 +30,6 @@ def no_simulation(monkeypatch):
     def refuse(self, c, *, seed=0):
         raise AssertionError(f"simulated a throw at c = {c} before refusing")
     monkeypatch.setattr(diagrams.task.ThrowTask, "simulate", refuse)
-
-
-def refused(capsys, program, argv) -> str:
-    code = program(argv)
-    err = capsys.readouterr().err
-    assert code == 2, (argv, code, err)
-    lines = err.strip().splitlines()
-    assert len(lines) == 1, (argv, err)
-    assert "Traceback" not in err and "error:" in lines[0], err
-    return lines[0]
 
 
 def scenario_file(tmp_path, text: str, name: str = "s.yaml") -> str:

@@ -33,6 +33,7 @@ from diagrams.cli import OneLineParser, UsageError, run_program
 from diagrams.results import ThrowLog, throw_log_lines
 from diagrams.scenario import SCENARIO_DIR
 from diagrams.throw import main
+from tests.refusal import refused
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 EXAMPLE = (SCENARIO_DIR / "example.yaml").read_text()
@@ -55,25 +56,14 @@ def alarm():
 
 
 @pytest.fixture
-def no_robot(monkeypatch):
-    """Fails the test if a ThrowTask is built or thrown, or a Meshcat is opened."""
+def no_robot(no_robot, monkeypatch):
+    """The shared no_robot (tests/conftest.py), and no paper table measured nor fit run."""
     def refuse(*args, **kwargs):
-        raise AssertionError("the robot was built, thrown or shown before the refusal")
-    monkeypatch.setattr(diagrams.task.ThrowTask, "__init__", refuse)
-    monkeypatch.setattr(diagrams.task.ThrowTask, "simulate", refuse)
-    monkeypatch.setattr(diagrams.throw, "Meshcat", refuse)
+        raise AssertionError("measured before the refusal")
     monkeypatch.setattr(paper_table, "_measure_job", refuse)
     monkeypatch.setattr(calibrate, "calibrate", refuse)
-
-
-def refused(capsys, program, argv) -> str:
-    code = program(argv)
-    err = capsys.readouterr().err
-    assert code == 2, (argv, code, err)
-    lines = err.strip().splitlines()
-    assert len(lines) == 1, (argv, err)
-    assert "Traceback" not in err and "error:" in lines[0], err
-    return lines[0]
+    monkeypatch.setattr(paper_table, "_measure_job", refuse)
+    monkeypatch.setattr(calibrate, "calibrate", refuse)
 
 
 def snapshot(folder: pathlib.Path) -> dict:

@@ -7,7 +7,6 @@ from __future__ import annotations
 
 import contextlib
 import importlib
-import io
 import os
 import pathlib
 import signal
@@ -28,6 +27,7 @@ from diagrams.checks import M1_ONLY, check_learner, first_command
 from diagrams.learn import MAX_SEED, METHODS, make_learner
 from diagrams.scenario import load_scenario
 from diagrams.task import model_of
+from tests.refusal import refused
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 # Every analysis script that hands its measuring to run_figure, and what it studies.
@@ -39,28 +39,6 @@ STARTS_AT_C0 = ["figure5", "figure7", "figure8", "noise_study", "noise_filtering
 # A 100° release throws 10° upward: the model cannot rise to 3 m at the plate.
 UNREACHABLE = "model:\n  release_angle_deg: 100.0\ntarget:\n  height: 3.0\n"
 M2 = "target:\n  commands: 2\n  lateral: 0.3\n"
-
-
-@pytest.fixture
-def no_robot(monkeypatch):
-    """Fails the test if a ThrowTask is built or thrown, or a Meshcat is opened."""
-    def refuse(*args, **kwargs):
-        raise AssertionError("the robot was built, thrown or shown before the refusal")
-    monkeypatch.setattr(diagrams.task.ThrowTask, "__init__", refuse)
-    monkeypatch.setattr(diagrams.task.ThrowTask, "simulate", refuse)
-    monkeypatch.setattr(diagrams.throw, "Meshcat", refuse)
-
-
-def refused(capsys, program, argv) -> str:
-    with contextlib.redirect_stdout(io.StringIO()) as out:
-        code = program(argv)
-    err = capsys.readouterr().err
-    assert code == 2, (argv, code, err)
-    lines = err.strip().splitlines()
-    assert len(lines) == 1, (argv, err)
-    assert "Traceback" not in err and "error:" in lines[0], err
-    assert out.getvalue() == "", out.getvalue()
-    return lines[0]
 
 
 def scenario_file(tmp_path, text: str, name: str = "s.yaml") -> str:
