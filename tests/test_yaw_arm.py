@@ -4,10 +4,12 @@ import re
 
 import numpy as np
 import pytest
+from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
 from diagrams.robot import add_robot_plant, set_initial_state
 from diagrams.scenario import ScenarioError, default_scenario, load_scenario
+from diagrams.task import ThrowTask
 from sdf import SDF_DIR, make_arm
 from systems.models.swing import START_ANGLE
 
@@ -95,3 +97,32 @@ def test_the_ball_starts_in_the_sdfs_seat_pitched_and_yawed(data, psi):
     r = np.hypot(p[0], p[1])
     np.testing.assert_allclose([r, p[2]], [0.1304105, -0.1015205], atol=1e-7)
     np.testing.assert_allclose(p[:2] / r, [-np.cos(psi), -np.sin(psi)], atol=1e-12)
+
+
+def _at_swing_start(task, psi):
+    """The yaw's error ψ − ψ_cmd [rad] and the ball's centre in the seat's frame [m] at the
+    swing's start, after the yaw's move to ψ and its hold (the reference diagram, stepped)."""
+    context = task.path.start(0.138, psi, 0)
+    simulator = Simulator(task.parts.diagram, context)
+    simulator.Initialize()
+    simulator.AdvanceTo(task.swing_start)
+    robot = task.parts.robot
+    plant_context = robot.plant.GetMyContextFromRoot(context)
+    X_SW = robot.plant.CalcRelativeTransform(plant_context, robot.seat_frame, robot.plant.world_frame())
+    ball = X_SW @ robot.plant.EvalBodyPoseInWorld(plant_context, robot.ball_body).translation()
+    return robot.yaw.get_angle(plant_context) - psi, ball
+
+
+def test_the_yaw_move_reaches_the_largest_azimuth_with_the_ball_seated():
+    # The studies' largest true azimuth: analysis.aim_2d's encoder-scale case (k = 0.4,
+    # δ = 0.5°) commands up to 6.1°, so the arm turns to 0.5° + 6.1°/0.4 = 15.8° = 0.28 rad.
+    # The quintic's peak acceleration 5.77 ψ/T² pushes the seated ball sideways at the seat;
+    # too short a move lifts it out of the rim (measured: 0.12 s moves it 10 mm, 0.14 s
+    # 0.4 mm). The move and hold must bring the yaw to ψ and leave the ball where ψ = 0 does.
+    task = ThrowTask(load_scenario(data="target: {commands: 2, lateral: 0.3}"))
+    error0, seated = _at_swing_start(task, 0.0)
+    assert abs(error0) < 1e-15
+    for psi in (0.28, -0.28):
+        error, ball = _at_swing_start(task, psi)
+        assert abs(error) < 5e-4  # 0.5 mrad: 3 mm on the plate, 5.75 m away
+        np.testing.assert_allclose(ball, seated, atol=1e-6)
