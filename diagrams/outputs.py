@@ -74,6 +74,15 @@ def _probe_folder(folder: pathlib.Path, option: str, shown) -> None:
         raise UsageError(f"{option} {shown} cannot be written: {_reason(e)}") from None
 
 
+def _refuse_unless_regular(st, option: str, path) -> None:
+    """UsageError for a folder or a special file (from its stat: nothing is opened)."""
+    if stat.S_ISDIR(st.st_mode):
+        raise UsageError(f"{option} {path} is a folder, not a file")
+    kind = special_kind(st.st_mode)
+    if kind is not None:
+        raise UsageError(f"{option} {path} is {kind}, not a regular file")
+
+
 def check_output_file(path, option: str) -> pathlib.Path:
     """The resolved file an output option names; UsageError unless it can be written
     (a regular file, or a new one in a folder that can be written). Creates nothing."""
@@ -83,11 +92,7 @@ def check_output_file(path, option: str) -> pathlib.Path:
     try:
         st = _stat(target)
         if st is not None:
-            if stat.S_ISDIR(st.st_mode):
-                raise UsageError(f"{option} {path} is a folder, not a file")
-            kind = special_kind(st.st_mode)
-            if kind is not None:
-                raise UsageError(f"{option} {path} is {kind}, not a regular file")
+            _refuse_unless_regular(st, option, path)
             os.close(os.open(target, os.O_WRONLY | os.O_APPEND | os.O_NONBLOCK))
         _probe_folder(target.parent, option, path)
     except OSError as e:
@@ -120,11 +125,7 @@ def check_input_file(path, option: str) -> pathlib.Path:
     except OSError as e:
         raise UsageError(f"{option} {path} cannot be read: {_reason(e)}") from None
     if st is not None:
-        if stat.S_ISDIR(st.st_mode):
-            raise UsageError(f"{option} {path} is a folder, not a file")
-        kind = special_kind(st.st_mode)
-        if kind is not None:
-            raise UsageError(f"{option} {path} is {kind}, not a regular file")
+        _refuse_unless_regular(st, option, path)
     return target
 
 
