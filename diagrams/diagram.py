@@ -174,13 +174,10 @@ def build_diagram(scenario: Scenario, *, meshcat: Meshcat | None = None) -> Thro
     torque_log = LogVectorOutput(controller.torque_port, builder, scenario.servo.period)
     torque_log.set_name("torque_log")
 
-    visualizer = ball_log = None
-    if meshcat is not None:
-        visualizer = MeshcatVisualizer.AddToBuilder(
-            builder, robot.scene_graph, meshcat, MeshcatVisualizerParams(publish_period=1 / 120))
-        # The ball's path, for the replay's trail (at the arm log's instants: no new events).
-        ball_log = LogVectorOutput(plant.get_state_output_port(ball), builder, LOG_PERIOD)
-        ball_log.set_name("ball_log")
+    # The ball's path, for the replay's trail (at the arm log's instants: no new events).
+    visualizer, ball_log = add_recording(builder, robot.scene_graph, meshcat,
+                                         plant.get_state_output_port(ball), publish_period=1 / 120,
+                                         log_period=LOG_PERIOD)
     diagram = builder.Build()
     diagram.set_name("ball_throwing_robot")
     return ThrowDiagram(diagram=diagram, robot=robot, trajectory=trajectory,
@@ -205,6 +202,23 @@ class FlightDiagram:
     ball_log: object = None  # VectorLogSink of the ball's state, only with a Meshcat (a replay)
 
 
+def add_recording(builder, scene_graph, meshcat, ball_state, *, publish_period: float,
+                  log_period: float, keep_scene: bool = False):
+    """With a Meshcat: its visualizer and a logger of the ball's state (``ball_log``), for a
+    replay; (None, None) without one, so that a run without a replay has neither. With
+    ``keep_scene`` the visualizer does not clear the scene as its simulation starts (a second
+    diagram drawn into the same recording)."""
+    if meshcat is None:
+        return None, None
+    params = MeshcatVisualizerParams(publish_period=publish_period)
+    if keep_scene:
+        params.delete_on_initialization_event = False
+    visualizer = MeshcatVisualizer.AddToBuilder(builder, scene_graph, meshcat, params)
+    ball_log = LogVectorOutput(ball_state, builder, log_period)
+    ball_log.set_name("ball_log")
+    return visualizer, ball_log
+
+
 def build_flight_diagram(scenario: Scenario, *, meshcat: Meshcat | None = None) -> FlightDiagram:
     """The ball (free), the plate, drag and the plate monitor with its camera noise.
 
@@ -225,14 +239,10 @@ def build_flight_diagram(scenario: Scenario, *, meshcat: Meshcat | None = None) 
     noise, monitor, lateral_noise = _add_monitor(
         builder, scenario, plant, ball, flight.ball_body, flight.plate_body, flight.ball_radius,
         flight.ball_state)
-    visualizer = ball_log = None
-    if meshcat is not None:
-        period = scenario.simulation.sample_period
-        visualizer = MeshcatVisualizer.AddToBuilder(
-            builder, flight.scene_graph, meshcat, MeshcatVisualizerParams(
-                publish_period=period, delete_on_initialization_event=False))
-        ball_log = LogVectorOutput(plant.get_state_output_port(ball), builder, period)
-        ball_log.set_name("ball_log")
+    period = scenario.simulation.sample_period
+    visualizer, ball_log = add_recording(builder, flight.scene_graph, meshcat,
+                                         plant.get_state_output_port(ball), publish_period=period,
+                                         log_period=period, keep_scene=True)
     diagram = builder.Build()
     diagram.set_name("ball_flight")
     return FlightDiagram(diagram=diagram, flight=flight, drag=drag, camera_noise=noise,

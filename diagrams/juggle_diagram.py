@@ -21,8 +21,6 @@ import numpy as np
 from pydrake.common import RandomDistribution
 from pydrake.geometry import (
     Meshcat,
-    MeshcatVisualizer,
-    MeshcatVisualizerParams,
     ProximityProperties,
     RoleAssign,
 )
@@ -34,6 +32,7 @@ from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorC
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput, RandomSource
 
+from diagrams.diagram import add_recording
 from diagrams.juggle_scenario import JuggleScenario
 from sdf import make_parser
 from systems.ball_camera import BallCamera
@@ -151,13 +150,9 @@ def build_juggle_diagram(scenario: JuggleScenario, *, meshcat: Meshcat | None = 
             drag_coefficient=truth.drag_coefficient, radius=ball_radius, period=sim.drag_period))
         builder.Connect(plant.get_state_output_port(ball), drag.ball_state_port)
         builder.Connect(drag.spatial_forces_port, plant.get_applied_spatial_force_input_port())
-    visualizer = ball_log = None
-    if meshcat is not None:
-        # At the camera's period and offset: no instant the juggle without a Meshcat lacks.
-        visualizer = MeshcatVisualizer.AddToBuilder(builder, scene_graph, meshcat, MeshcatVisualizerParams(
-            publish_period=period, delete_on_initialization_event=False))
-        ball_log = LogVectorOutput(plant.get_state_output_port(ball), builder, period)
-        ball_log.set_name("ball_log")
+    # At the camera's period and offset: no instant the juggle without a Meshcat lacks.
+    visualizer, ball_log = add_recording(builder, scene_graph, meshcat, plant.get_state_output_port(ball),
+                                         publish_period=period, log_period=period, keep_scene=True)
     diagram = builder.Build()
     diagram.set_name("juggling_robot")
     return JuggleDiagram(diagram=diagram, plant=plant, scene_graph=scene_graph, paddle=paddle,

@@ -21,7 +21,7 @@ import numpy as np
 from pydrake.geometry import Box, Meshcat, Rgba
 from pydrake.math import RigidTransform
 
-from diagrams.replay import ASPECT, FOV_DEG, LIGHTS, ROOT, TARGET_RGBA, WHITE
+from diagrams.replay import ASPECT, FOV_DEG, ROOT, TARGET_RGBA, style_scene
 
 TRAIL_RGBA = Rgba(0.95, 0.45, 0.0, 0.45)  # the ball's path: orange as the throw's, faint (a long juggle)
 APEX_LINE = (0.40, 0.004, 0.006)  # the desired apex's red line (x, y, z sizes) [m]
@@ -36,12 +36,7 @@ def frame_juggle(meshcat: Meshcat, *, surface_home: float, half_width: float, z_
                  apex_height: float, path=None) -> dict:
     """The camera on the paddle and the ball's highest point; the trail and the desired apex.
     Returns the box framed (x_lo, x_hi, z_lo, z_hi [m]) and the highest point's height."""
-    meshcat.SetProperty("/Background/<object>", "top_color", WHITE)
-    meshcat.SetProperty("/Background/<object>", "bottom_color", WHITE)
-    meshcat.SetProperty("/Grid", "visible", False)
-    meshcat.SetProperty("/Axes", "visible", False)
-    for light, intensity in LIGHTS.items():
-        meshcat.SetProperty(f"/Lights/{light}/<object>", "intensity", intensity)
+    style_scene(meshcat)
     target = z_plane + apex_height
     highest = target
     x_lo, x_hi = -half_width - MARGIN, half_width + MARGIN

@@ -54,16 +54,21 @@ def session_colour(k: int, total: int) -> Rgba:
     return Rgba(float(r), float(g), float(bl), 1.0)
 
 
-def frame_scene(meshcat: Meshcat, scenario: Scenario, *, tolerance: float | None = None,
-                paths=()) -> None:
-    """The camera on the shoulder, the flight and the plate; the target (and its band)."""
-    plate_x, target = scenario.target.plate_x, scenario.target.height
+def style_scene(meshcat: Meshcat) -> None:
+    """The replays' look: a white background, no grid or axes, soft lights."""
     meshcat.SetProperty("/Background/<object>", "top_color", WHITE)
     meshcat.SetProperty("/Background/<object>", "bottom_color", WHITE)
     meshcat.SetProperty("/Grid", "visible", False)
     meshcat.SetProperty("/Axes", "visible", False)
     for light, intensity in LIGHTS.items():
         meshcat.SetProperty(f"/Lights/{light}/<object>", "intensity", intensity)
+
+
+def frame_scene(meshcat: Meshcat, scenario: Scenario, *, tolerance: float | None = None,
+                paths=()) -> None:
+    """The camera on the shoulder, the flight and the plate; the target (and its band)."""
+    plate_x, target = scenario.target.plate_x, scenario.target.height
+    style_scene(meshcat)
     # The box to frame in the x–z plane: the arm's reach, the plate, the paths' extent.
     x_lo, x_hi, z_lo, z_hi = -1.0, plate_x + 1.0, min(target, -0.9) - 0.6, 1.0
     for p in paths:
