@@ -99,8 +99,10 @@ def _add_monitor(builder, scenario: Scenario, plant, ball, ball_body, plate_body
     return noise, monitor, lateral_noise
 
 
-def build_diagram(scenario: Scenario, *, meshcat: Meshcat | None = None) -> ThrowDiagram:
-    """Wires the throwing robot of the scenario (and a Meshcat visualizer, if given)."""
+def build_diagram(scenario: Scenario, *, meshcat: Meshcat | None = None,
+                  keep_scene: bool = False) -> ThrowDiagram:
+    """Wires the throwing robot of the scenario (and a Meshcat visualizer, if given; with
+    ``keep_scene`` it draws into the scene another diagram made, as ``add_recording`` says)."""
     truth, sim = scenario.truth, scenario.simulation
     builder = DiagramBuilder()
     robot = add_robot_plant(builder, scenario)
@@ -177,7 +179,7 @@ def build_diagram(scenario: Scenario, *, meshcat: Meshcat | None = None) -> Thro
     # The ball's path, for the replay's trail (at the arm log's instants: no new events).
     visualizer, ball_log = add_recording(builder, robot.scene_graph, meshcat,
                                          plant.get_state_output_port(ball), publish_period=1 / 120,
-                                         log_period=LOG_PERIOD)
+                                         log_period=LOG_PERIOD, keep_scene=keep_scene)
     diagram = builder.Build()
     diagram.set_name("ball_throwing_robot")
     return ThrowDiagram(diagram=diagram, robot=robot, trajectory=trajectory,

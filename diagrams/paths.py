@@ -5,7 +5,10 @@ plant's time step through the whole throw. ``FastPath`` steps the same diagram, 
 settle computed once, until the release is final and the swing over, then hands the ball to
 the flight diagram (``build_flight_diagram``: the ball alone on a continuous plant, with the
 same drag, camera noise and plate monitor) and flies it with an error-controlled integrator.
-``tests/test_fast_path.py`` proves one against the other.
+``tests/test_fast_path.py`` proves one against the other. For the m = 2 robot the fast path
+also steps the yaw's move and hold, before the swing, on the same diagram built with a
+coarser plant step (``YawPhase``); ``tests/test_yaw_arm.py`` proves that against the
+reference.
 
 Either path's ``run(c, psi, seed)`` returns a ``RunRecord``: what the plate monitor and the
 release detector measured, the arm's logs, the ball's path (with a Meshcat), the end
@@ -16,6 +19,7 @@ into the Meshcat's one recording; the fast path records its swing, then its flig
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import math
 
@@ -26,7 +30,7 @@ from pydrake.multibody.tree import SpatialInertia
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
 from pydrake.systems.framework import EventStatus
 
-from diagrams.diagram import FlightDiagram, ThrowDiagram, build_flight_diagram
+from diagrams.diagram import FlightDiagram, ThrowDiagram, build_diagram, build_flight_diagram
 from diagrams.scenario import Scenario, config_values
 from systems.release_detector import Release
 
@@ -156,6 +160,79 @@ def _status_message(status) -> str:
     return "" if status.reason() == status.reason().kReachedBoundaryTime else status.FormatMessage()
 
 
+def log_sinks(parts: ThrowDiagram) -> list:
+    """The throw diagram's VectorLogSinks (the ball's only with a Meshcat, the yaw's m = 2)."""
+    sinks = [parts.arm_log, parts.desired_log, parts.torque_log, parts.yaw_log, parts.ball_log]
+    return [s for s in sinks if s is not None]
+
+
+def carry_state(src: ThrowDiagram, src_context, dst: ThrowDiagram, dst_context) -> None:
+    """Sets dst_context to src_context's throw: two throw diagrams of one scenario that differ
+    only in their plant's step (so their states have one layout). Carries the time, every
+    discrete state (the plant's q and v, the servos' held torques, the trajectory, the release
+    detector, the monitor, the camera's draws), every system's numeric parameters (the
+    commands, the truth's inertias) and the drag's held force. Not carried: the geometry (each
+    diagram's own), the loggers' samples, and the noise sources' generators, which next draw
+    at 1000 s."""
+    if [src_context.num_discrete_state_groups(), src_context.num_abstract_states()] != [
+            dst_context.num_discrete_state_groups(), dst_context.num_abstract_states()]:
+        raise ValueError("the two diagrams' states differ in layout: not one robot")
+    dst_context.SetTime(src_context.get_time())
+    dst_context.get_mutable_discrete_state().SetFrom(src_context.get_discrete_state())
+    for system in src.diagram.GetSystems():
+        if system is src.robot.scene_graph:
+            continue
+        mine = system.GetMyContextFromRoot(src_context)
+        theirs = dst.diagram.GetSubsystemByName(system.get_name()).GetMyMutableContextFromRoot(
+            dst_context)
+        for i in range(mine.num_numeric_parameter_groups()):
+            theirs.get_mutable_numeric_parameter(i).SetFrom(mine.get_numeric_parameter(i))
+    if src.drag is not None:
+        dst.drag.set_held_force(dst.drag.GetMyMutableContextFromRoot(dst_context),
+                                src.drag.held_force(src.drag.GetMyContextFromRoot(src_context)))
+
+
+class YawPhase:
+    """The m = 2 robot's yaw move and hold, stepped at ``simulation.yaw_time_step``.
+
+    From the settle to the swing's start the base turns the arm to ψ and holds it there, the
+    shoulder held at θ0 and the ball in its seat: nothing in that motion needs the swing's
+    50 µs step. The fast path runs it on the throw's own diagram built with its plant at the
+    coarser step (every LeafSystem, port and period the same), carrying the throw's Context
+    there and back (``carry_state``); the loggers' samples of the phase join the throw's
+    logs, so the record holds the whole throw. With a Meshcat the phase draws into the
+    throw's recording."""
+
+    def __init__(self, parts: ThrowDiagram, scenario: Scenario, meshcat: Meshcat | None = None):
+        coarse = copy.deepcopy(scenario)
+        coarse.simulation.time_step = scenario.simulation.yaw_time_step
+        self.throw = parts
+        self.parts = build_diagram(coarse, meshcat=meshcat, keep_scene=True)
+        self._context = self.parts.diagram.CreateDefaultContext()
+
+    def run(self, context, end: float) -> str | None:
+        """Simulates the throw's context from its time to end [s] on the coarser plant, and
+        sets context to the result. None, or the message of a throw that ended in the phase."""
+        phase = self._context.Clone()
+        carry_state(self.throw, context, self.parts, phase)
+        simulator = Simulator(self.parts.diagram, phase)
+        try:
+            simulator.Initialize()
+            status = simulator.AdvanceTo(end)
+        finally:  # a failed phase too: the record reads where it stopped
+            carry_state(self.parts, phase, self.throw, context)
+            finished = phase.get_time()
+            for mine, theirs in zip(log_sinks(self.parts), log_sinks(self.throw)):
+                log, into = mine.FindLog(phase), theirs.FindMutableLog(context)
+                times, data = log.sample_times(), log.data()
+                # The throw's own Simulator logs again at the instant the phase ended.
+                for k in np.flatnonzero(times < finished):
+                    into.AddData(times[k], data[:, k])
+        if status.reason() == status.reason().kReachedBoundaryTime:
+            return None
+        return _status_message(status)
+
+
 class _Path:
     """What both paths share: the throw's diagram, its prepared Context, the commands."""
 
@@ -273,6 +350,7 @@ class FastPath(_Path):
                  meshcat: Meshcat | None = None):
         super().__init__(parts, scenario, default_context, meshcat)
         self._settled_context = None  # computed at the first throw
+        self._yaw_phase: YawPhase | None = None  # m = 2, built at the first throw
         self._flight: FlightDiagram | None = None
         self._flight_context = None
         self.last_handoff: Handoff | None = None
@@ -289,9 +367,7 @@ class FastPath(_Path):
             simulator.AdvanceTo(settle)
             # The loggers published at t = settle as this simulation ended; each throw's own
             # Simulator publishes there again as it starts, so keep only the earlier samples.
-            p = self.parts
-            sinks = [p.arm_log, p.desired_log, p.torque_log, p.yaw_log, p.ball_log]
-            for sink in (s for s in sinks if s is not None):
+            for sink in log_sinks(self.parts):
                 log = sink.FindMutableLog(context)
                 times, data = log.sample_times().copy(), log.data().copy()
                 log.Clear()
@@ -314,8 +390,23 @@ class FastPath(_Path):
         self.set_command(context, c, psi)
         return context
 
+    def yaw_phase(self) -> YawPhase | None:
+        """The m = 2 robot's yaw move and hold at the coarser step (None: m = 1, or a
+        yaw_time_step equal to the plant's, which steps it in the swing's diagram)."""
+        sim = self.scenario.simulation
+        if self.parts.yaw_servo is None or sim.yaw_time_step == sim.time_step:
+            return None
+        if self._yaw_phase is None:
+            self._yaw_phase = YawPhase(self.parts, self.scenario, meshcat=self.meshcat)
+        return self._yaw_phase
+
     def simulate(self, context, c: float, end: float):
         self.last_handoff = None
+        phase = self.yaw_phase()
+        if phase is not None:
+            message = phase.run(context, self.swing_start)
+            if message is not None:
+                return message, None
         message = self.swing(context, self.swing_start + c + self.handoff_after_swing, end)
         if message is not None:
             return message, None

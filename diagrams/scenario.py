@@ -112,6 +112,12 @@ class Simulation:
     sample_period: float  # the monitor's and release detector's sampling [s]
     settle_time: float  # the ball settles in the hole before the throw starts [s]
     max_flight_time: float  # after the swing; a throw still flying then is a miss [s]
+    # The fast path's plant step through the m = 2 robot's yaw move and hold, while the ball
+    # sits in its seat and only the base turns [s]: the same diagram with its plant at this
+    # step (the servos' period), handed back to the plant's time_step for the swing. The
+    # reference path steps the whole throw at time_step; tests/test_yaw_arm.py proves one
+    # against the other. Equal to time_step: no separate phase. m = 1 ignores it.
+    yaw_time_step: float
     # "reference": one diagram stepped at time_step through the whole flight. "fast": the
     # same diagram from a settle computed once, until the release is final and the swing
     # over; then the ball alone (ball, plate, drag, monitor) on a continuous plant with an
@@ -138,7 +144,7 @@ class Simulation:
 
     def _key(self):
         return (config_values(self.plant), config_values(self.flight), self.sample_period,
-                self.settle_time, self.max_flight_time, self.path)
+                self.settle_time, self.max_flight_time, self.yaw_time_step, self.path)
 
     def __eq__(self, other):
         return isinstance(other, Simulation) and self._key() == other._key()
@@ -146,7 +152,8 @@ class Simulation:
     def __deepcopy__(self, memo):
         return Simulation(plant=_with(self.plant), flight=_with(self.flight),
                           sample_period=self.sample_period, settle_time=self.settle_time,
-                          max_flight_time=self.max_flight_time, path=self.path)
+                          max_flight_time=self.max_flight_time,
+                          yaw_time_step=self.yaw_time_step, path=self.path)
 
 
 @dataclasses.dataclass
@@ -206,6 +213,7 @@ RANGES = {
     "simulation.sample_period": (1e-4, 1e-2, "s"),
     "simulation.settle_time": (0.0, 0.5, "s"),
     "simulation.max_flight_time": (0.1, 5.0, "s"),
+    "simulation.yaw_time_step": (1e-5, 1e-3, "s"),
 }
 CONTACT_APPROXIMATIONS = ("sap", "similar", "lagged")  # TAMSI is deprecated in Drake 1.51
 PATHS = ("fast", "reference")
@@ -275,7 +283,8 @@ def validate(scenario: Scenario) -> Scenario:
     if not isinstance(scenario.truth.drag, bool):
         raise ScenarioError(f"truth.drag must be true or false, got {scenario.truth.drag!r}")
     for name, period in [("servo.period", scenario.servo.period),
-                         ("simulation.sample_period", sim.sample_period)]:
+                         ("simulation.sample_period", sim.sample_period),
+                         ("simulation.yaw_time_step", sim.yaw_time_step)]:
         if period < sim.time_step:
             raise ScenarioError(f"{name} ({period:g} s) must not be shorter than "
                                 f"simulation.plant.time_step ({sim.time_step:g} s)")

@@ -22,9 +22,12 @@ def test_the_yaw_joint_at_zero_throws_as_the_m1_arm(path, tolerance):
     # The same swing start: m = 1 settles 0.5 s; m = 2 settles 0, moves its yaw 0.3 s, holds
     # it 0.2 s. The reference path agrees to ~1e-14 m; the fast path's error-controlled
     # flight integrator (accuracy 1e-6) to ~5e-8 m, its release to ~1e-8 rad (the m = 1
-    # task's cached settle restarts its Simulator at 0.5 s, the m = 2 one's at 0).
+    # task's cached settle restarts its Simulator at 0.5 s, the m = 2 one's at 0). The m = 2
+    # fast path's yaw phase at the plant's own step here (its 1 ms default moves this hit by
+    # 1.3 µm: tests/test_yaw_arm.py bounds that phase against the reference).
     m1 = ThrowTask(load_scenario(data=f"simulation: {{path: {path}, settle_time: 0.5}}"))
-    m2 = ThrowTask(load_scenario(data=f"simulation: {{path: {path}, settle_time: 0.0}}\n" + M2
+    m2 = ThrowTask(load_scenario(data=f"simulation: {{path: {path}, settle_time: 0.0, "
+                                      f"yaw_time_step: 5.0e-5}}\n" + M2
                                  + "servo: {yaw_move_time: 0.3, yaw_hold_time: 0.2}"))
     assert m2.swing_start == m1.swing_start == 0.5
     r1, r2 = m1.throw(0.138), m2.throw([0.138, 0.0])

@@ -29,7 +29,9 @@ def test_default_is_m1_and_m2_fields_validate():
     assert m2.target.commands == 2 and m2.target.lateral == 0.3
     for bad in ["target: {commands: 3}", "target: {lateral: 0.3}", "target: {commands: true}",
                 "target: {commands: 2, lateral: 1.5}", "truth: {yaw_encoder_offset: 0.5}",
-                "servo: {yaw_move_time: 0.0}", "servo: {yaw_hold_time: 1.0}"]:
+                "servo: {yaw_move_time: 0.0}", "servo: {yaw_hold_time: 1.0}",
+                "simulation: {yaw_time_step: 2.0e-3}",  # coarser than the servos' period
+                "simulation: {yaw_time_step: 2.0e-5}"]:  # finer than the plant's own step
         with pytest.raises(ScenarioError):
             load_scenario(data=bad)
 
@@ -126,3 +128,36 @@ def test_the_yaw_move_reaches_the_largest_azimuth_with_the_ball_seated():
         error, ball = _at_swing_start(task, psi)
         assert abs(error) < 5e-4  # 0.5 mrad: 3 mm on the plate, 5.75 m away
         np.testing.assert_allclose(ball, seated, atol=1e-6)
+
+
+def _m2_task(**simulation):
+    scenario = load_scenario(data="target: {commands: 2, lateral: 0.3}")
+    for name, value in simulation.items():
+        setattr(scenario.simulation, name, value)
+    return ThrowTask(scenario)
+
+
+def test_the_fast_paths_coarser_yaw_phase_throws_where_the_reference_does():
+    # The fast path steps the yaw's move and hold (ball seated) at yaw_time_step = 1 ms; the
+    # reference steps them at the plant's 50 µs, as does the fast path given yaw_time_step =
+    # time_step. Measured: the coarser phase moves the hit by 2–21 µm against the fast path
+    # stepped finely (the phase's own error), the fast path's hits are 0.35 mm from the
+    # reference's (its flight's error, as for m = 1); the memo's tolerance is 2 cm.
+    fast = _m2_task()
+    assert fast.scenario.simulation.yaw_time_step == 1e-3
+    assert fast.path.yaw_phase() is not None
+    fine = _m2_task(yaw_time_step=fast.scenario.simulation.time_step)
+    assert fine.path.yaw_phase() is None
+    reference = _m2_task(path="reference")
+    c0 = fast.model.S_hat_inv(fast.p_d)[0]
+    for c in ([c0, 0.05], [c0 + 0.01, -0.2]):
+        p_fast, p_fine, p_ref = (task.throw(np.array(c), seed=3).p for task in (fast, fine, reference))
+        np.testing.assert_allclose(p_fast, p_fine, rtol=0, atol=5e-5)
+        np.testing.assert_allclose(p_fast, p_ref, rtol=0, atol=5e-4)
+        assert not np.array_equal(p_fast, p_fine)  # the phase did run at its own step
+    # The phase's logs joined the throw's: one sample every log period, none twice.
+    record = fast.path.run(c0, 0.05, 3)
+    times = record.arm.t
+    assert times[0] == 0.0 and np.all(np.diff(times) > 0)
+    np.testing.assert_allclose(np.diff(times), np.diff(times)[0], rtol=1e-9)
+    assert times[-1] > fast.swing_start + c0
