@@ -114,7 +114,7 @@ class Simulation:
     max_flight_time: float  # after the swing; a throw still flying then is a miss [s]
     # The fast path's plant step through the m = 2 robot's yaw move and hold, while the ball
     # sits in its seat and only the base turns [s]: the same diagram with its plant at this
-    # step (the servos' period), handed back to the plant's time_step for the swing. The
+    # step (at most the servos' period), handed back to the plant's time_step for the swing. The
     # reference path steps the whole throw at time_step; tests/test_yaw_arm.py proves one
     # against the other. Equal to time_step: no separate phase. m = 1 ignores it.
     yaw_time_step: float

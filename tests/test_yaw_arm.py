@@ -1,5 +1,6 @@
 """The m = 2 robot's pieces: the yawing arm's SDF, its scenario fields, and its plant."""
 
+import math
 import re
 
 import numpy as np
@@ -130,34 +131,49 @@ def test_the_yaw_move_reaches_the_largest_azimuth_with_the_ball_seated():
         np.testing.assert_allclose(ball, seated, atol=1e-6)
 
 
-def _m2_task(**simulation):
+def _m2_task(truth=(), **simulation):
     scenario = load_scenario(data="target: {commands: 2, lateral: 0.3}")
+    for name, value in dict(truth).items():
+        setattr(scenario.truth, name, value)
     for name, value in simulation.items():
         setattr(scenario.simulation, name, value)
     return ThrowTask(scenario)
 
 
-def test_the_fast_paths_coarser_yaw_phase_throws_where_the_reference_does():
-    # The fast path steps the yaw's move and hold (ball seated) at yaw_time_step = 1 ms; the
-    # reference steps them at the plant's 50 µs, as does the fast path given yaw_time_step =
-    # time_step. Measured: the coarser phase moves the hit by 2–21 µm against the fast path
-    # stepped finely (the phase's own error), the fast path's hits are 0.35 mm from the
-    # reference's (its flight's error, as for m = 1); the memo's tolerance is 2 cm.
-    fast = _m2_task()
-    assert fast.scenario.simulation.yaw_time_step == 1e-3
-    assert fast.path.yaw_phase() is not None
-    fine = _m2_task(yaw_time_step=fast.scenario.simulation.time_step)
+# analysis.aim_2d's third case: the encoder reads k = 0.4 of the yaw, so the servo's loop is
+# 0.4 as stiff and the yaw still settles at the swing's start; its study commands up to
+# −6.15°, the arm turning to 0.5° − 6.15°/0.4 = −14.9°.
+SCALE_CASE = dict(wind_y=1.0, yaw_encoder_offset=math.radians(0.5), yaw_encoder_scale=0.4)
+
+
+@pytest.mark.parametrize("truth, c, tolerance", [
+    ((), (0.1378, 0.05), 2e-5), ((), (0.1478, -0.2), 5e-5),
+    (SCALE_CASE, (0.14051625620042267, math.radians(-6.147489727577786)), 3e-4)])
+def test_the_fast_paths_coarser_yaw_phase_moves_a_hit_by_a_fraction_of_a_millimetre(truth, c, tolerance):
+    # The fast path steps the yaw's move and hold (ball seated) at yaw_time_step = 0.5 ms; the
+    # reference steps them at the plant's 50 µs, as the fast path does given yaw_time_step =
+    # time_step (tests/test_task_2d.py compares the fast path with the reference path).
+    # The phase's error is first order in its step: the servo's new torque reaches the plant
+    # one plant step after the servo's sample. Measured against the phase at 50 µs: 2 and
+    # 10 µm at k = 1 (the yaw settled by the swing), 0.10 / 0.24 mm (height / lateral) in the
+    # scale case (1 ms gave 0.22 / 0.53 mm, 0.25 ms 0.04 / 0.10 mm).
+    coarse = _m2_task(truth)
+    assert coarse.scenario.simulation.yaw_time_step == 5e-4
+    assert coarse.path.yaw_phase() is not None
+    fine = _m2_task(truth, yaw_time_step=coarse.scenario.simulation.time_step)
     assert fine.path.yaw_phase() is None
-    reference = _m2_task(path="reference")
-    c0 = fast.model.S_hat_inv(fast.p_d)[0]
-    for c in ([c0, 0.05], [c0 + 0.01, -0.2]):
-        p_fast, p_fine, p_ref = (task.throw(np.array(c), seed=3).p for task in (fast, fine, reference))
-        np.testing.assert_allclose(p_fast, p_fine, rtol=0, atol=5e-5)
-        np.testing.assert_allclose(p_fast, p_ref, rtol=0, atol=5e-4)
-        assert not np.array_equal(p_fast, p_fine)  # the phase did run at its own step
-    # The phase's logs joined the throw's: one sample every log period, none twice.
-    record = fast.path.run(c0, 0.05, 3)
-    times = record.arm.t
-    assert times[0] == 0.0 and np.all(np.diff(times) > 0)
+    r_coarse, r_fine = (task.throw(np.array(c), seed=3) for task in (coarse, fine))
+    assert r_coarse.status == r_fine.status == "hit"
+    p_coarse = [r_coarse.hit_height_true, r_coarse.hit_lateral_true]
+    p_fine = [r_fine.hit_height_true, r_fine.hit_lateral_true]
+    np.testing.assert_allclose(p_coarse, p_fine, rtol=0, atol=tolerance)
+    assert not np.array_equal(p_coarse, p_fine)  # the phase did run at its own step
+
+
+def test_the_yaw_phases_logs_join_the_throws():
+    task = _m2_task()
+    c0 = task.model.S_hat_inv(task.p_d)[0]
+    record = task.path.run(c0, 0.05, 3)
+    times = record.arm.t  # one sample every log period from 0, none twice, none missing
+    assert times[0] == 0.0 and times[-1] > task.swing_start + c0
     np.testing.assert_allclose(np.diff(times), np.diff(times)[0], rtol=1e-9)
-    assert times[-1] > fast.swing_start + c0

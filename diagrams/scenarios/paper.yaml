@@ -67,8 +67,8 @@ simulation:
   sample_period: 0.001
   settle_time: 0.05
   max_flight_time: 3.0
-  # m = 2: the fast path steps the yaw's move and hold (the ball seated) at the servos'
-  # period, then the swing at plant.time_step (tests/test_yaw_arm.py: within 0.5 mm of the
-  # reference path, which steps it all at plant.time_step).
-  yaw_time_step: 1.0e-3
+  # m = 2: the fast path steps the yaw's move and hold (the ball seated) at 0.5 ms, then the
+  # swing at plant.time_step; the reference path steps it all at plant.time_step
+  # (tests/test_yaw_arm.py: the phase moves a hit by at most 0.25 mm in the studies' cases).
+  yaw_time_step: 5.0e-4
   path: fast
