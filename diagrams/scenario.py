@@ -288,6 +288,10 @@ def validate(scenario: Scenario) -> Scenario:
         if period < sim.time_step:
             raise ScenarioError(f"{name} ({period:g} s) must not be shorter than "
                                 f"simulation.plant.time_step ({sim.time_step:g} s)")
+    if commands == 2 and sim.yaw_time_step > scenario.servo.period:
+        raise ScenarioError(f"simulation.yaw_time_step ({sim.yaw_time_step:g} s) must not be longer "
+                            f"than servo.period ({scenario.servo.period:g} s): the m = 2 yaw "
+                            f"phase would step past the servos' samples")
     return scenario
 
 

@@ -31,8 +31,10 @@ def test_default_is_m1_and_m2_fields_validate():
     for bad in ["target: {commands: 3}", "target: {lateral: 0.3}", "target: {commands: true}",
                 "target: {commands: 2, lateral: 1.5}", "truth: {yaw_encoder_offset: 0.5}",
                 "servo: {yaw_move_time: 0.0}", "servo: {yaw_hold_time: 1.0}",
-                "simulation: {yaw_time_step: 2.0e-3}",  # coarser than the servos' period
-                "simulation: {yaw_time_step: 2.0e-5}"]:  # finer than the plant's own step
+                "simulation: {yaw_time_step: 2.0e-3}",  # above its range
+                "simulation: {yaw_time_step: 2.0e-5}",  # finer than the plant's own step
+                "target: {commands: 2, lateral: 0.3}\nservo: {period: 5.0e-4}\n"
+                "simulation: {yaw_time_step: 1.0e-3}"]:  # coarser than the servo's samples
         with pytest.raises(ScenarioError):
             load_scenario(data=bad)
 
