@@ -4,29 +4,30 @@ apex error and landing point hit by hit.
 
     python -m analysis.juggle_hits [--out docs/figures] [--seeds 20] [--hits 200] [--quick]
 
-Writes OUT/juggle_hits.png, OUT/juggle_hits.json (every plotted number) and
-OUT/juggle_hits.hits.jsonl.gz (every hit as it lands). A juggle is ``learn(task, METHOD,
-stop_rule="never", divergence_window=0, stall_window=0)``: it runs its budget or until the ball leaves.
+Writes OUT/juggle_hits.png, OUT/juggle_hits.json.xz (every plotted number, xz-compressed) and
+OUT/juggle_hits.hits.jsonl.xz (every hit as it lands: ``diagrams.results.ThrowLog``). A juggle
+is ``learn(task, METHOD, stop_rule="never", divergence_window=0, stall_window=0)``: it runs its
+budget or until the ball leaves.
 "The true error" of hit n is the monitor's: the apex the ball truly reached above the impact
 plane against p_d, and where it truly came down (read at the next hit) from the paddle's centre.
 """
 
 from __future__ import annotations
 
-import json
 import pathlib
 import sys
 import time
 
 import numpy as np
 
+from analysis.runner import figure_json_path, figure_log_path
 from diagrams.cli import OneLineParser, int_in, raise_if_terminated, run_program
 from diagrams.cli import seed as seed_type
 from diagrams.juggle_scenario import load_juggle_scenario
 from diagrams.juggle_task import JUGGLE_LEARNERS, JuggleTask, juggle_learner
 from diagrams.learn import METHODS, learn
 from diagrams.outputs import check_output_folder, writing
-from diagrams.results import ThrowLog
+from diagrams.results import ThrowLog, json_file_bytes
 
 PROG = "python -m analysis.juggle_hits"
 NAME = "juggle_hits"
@@ -68,7 +69,7 @@ def juggle(task, method: str, *, hits: int, seed: int, log) -> dict:
                 wall_s=wall, simulated_s=float(task.context.get_time()),
                 apex_true_error=errors["apex"], landing_true=errors["landing"],
                 apex_rms_after=_rms(errors["apex"][SETTLE:]), landing_rms_after=_rms(late_land))
-    # each hit's measured e is in the hits log (OUT/juggle_hits.hits.jsonl.gz), not here
+    # each hit's measured e is in the hits log (OUT/juggle_hits.hits.jsonl.xz), not here
 
 
 def measure(args, log) -> dict:
@@ -157,13 +158,14 @@ def _main(argv) -> int:
         p.error("the seeds would pass 2^32 - 1")
     load_juggle_scenario(args.scenario)  # a bad scenario is refused before any juggle
     out = check_output_folder(args.out, "--out")
-    with ThrowLog(out / f"{NAME}.hits.jsonl.gz", replace=True) as log:
+    js = figure_json_path(out, NAME)
+    with ThrowLog(figure_log_path(out, NAME, "hits"), replace=True) as log:
         data = measure(args, log)
-    with writing(out / f"{NAME}.json", out / f"{NAME}.png") as (json_temp, png_temp):
-        json_temp.write_text(json.dumps(data, separators=(",", ":"), allow_nan=False) + "\n",
-                             encoding="utf-8")
+    payload = json_file_bytes(data, js)
+    with writing(js, out / f"{NAME}.png") as (json_temp, png_temp):
+        json_temp.write_bytes(payload)
         plot(data, png_temp)
-    print(f"wrote {out / (NAME + '.png')} and {out / (NAME + '.json')}")
+    print(f"wrote {out / (NAME + '.png')} and {js}")
     def cm(x):
         return "—" if x is None else f"{100 * x:.1f} cm"
 

@@ -289,7 +289,7 @@ def _main(argv) -> int:
     if args.markdown:
         files.output(args.markdown, "--markdown")
     if args.log:
-        files.output(args.log, "--log")
+        files.log(args.log, "--log")
     ours_scenario = scenario_for_analysis(args.scenario, quick=args.quick)
     system_scenario, system_missing = None, None
     system_path = scenario_path(args.system_scenario)

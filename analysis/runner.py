@@ -7,11 +7,12 @@ its outputs (``diagrams.outputs``: OUT/NAME.png, OUT/NAME.json and the log can b
 and none is the scenario or another of them), the scenario's m (every script but aim_2d
 studies the m = 1 task) and the script's own ``check`` (its seeds, a target its model cannot
 reach: ``reach``, from ``diagrams.checks``), all before the first throw; then it opens one
-``ThrowLog`` (``--log``, default OUT/NAME.throws.jsonl.gz) for the measuring function to pass to
-every ``ThrowTask`` it builds, so each throw is appended as it lands and nothing is lost if
-the run is interrupted (gzip-compressed: ``diagrams.results.read_throw_log`` reads it). A
-run that made no throw is refused (never a figure of nothing). It writes OUT/NAME.png and
-OUT/NAME.json (every plotted number, compact strict JSON), both through temporaries renamed
+``ThrowLog`` (``--log``, default OUT/NAME.throws.jsonl.xz) for the measuring function to pass to
+every ``ThrowTask`` it builds, so each throw is written as it lands and nothing is lost if
+the run is interrupted (a sync-flushed gzip temporary, then one xz stream:
+``diagrams.results.read_throw_log`` reads either). A run that made no throw is refused (never
+a figure of nothing). It writes OUT/NAME.png and OUT/NAME.json (every plotted number, compact
+strict JSON; OUT/NAME.json.xz for the studies of ``XZ_JSON``), both through temporaries renamed
 into place together, under a lock (OUT/.NAME.lock: one run at a time writes a figure into a
 folder), and prints the two paths and a one-line summary. Errors
 and stopping follow ``diagrams.cli.run_program``: one line on stderr and exit code 2; Ctrl-C
@@ -32,7 +33,6 @@ another script.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import pathlib
 import re
@@ -54,7 +54,7 @@ from diagrams.cli import (
 from diagrams.cli import seed as seed_type  # not to shadow the local name `seed`
 from diagrams.learn import check_seeds
 from diagrams.outputs import RunFiles, folder_lock, writing
-from diagrams.results import ThrowLog, ThrowResult
+from diagrams.results import ThrowLog, ThrowResult, json_file_bytes, read_json_file
 from diagrams.scenario import DEFAULT_SCENARIO, Scenario, load_scenario, scenario_path
 from diagrams.task import ThrowTask
 
@@ -206,7 +206,8 @@ def figure_parser(prog: str, description: str, *,
     p.add_argument("--seed", type=seed_type, default=0, help=seed_help)
     p.add_argument("--quick", action="store_true", help="a coarse time step and fewer throws")
     p.add_argument("--log", default=None,
-                   help="append every throw as a JSON line (default OUT/NAME.throws.jsonl.gz)")
+                   help="append every throw as a JSON line, plain or .gz (default: the figure's "
+                        "own OUT/NAME.throws.jsonl.xz)")
     p.add_argument("--quiet", action="store_true",
                    help="no progress bar (there is none either when stderr is not a terminal)")
     if workers:
@@ -262,6 +263,27 @@ def check_reach_of(args, scenario: Scenario) -> None:
     reach(scenario)
 
 
+# The studies whose JSON holds every session's throws (0.1–2 MB at full size): written as
+# NAME.json.xz. The others' NAME.json (at most 37 kB) stays plain. Every figure's own log is
+# NAME.throws.jsonl.xz (``ThrowLog``: a sync-flushed gzip temporary as the throws land).
+XZ_JSON = ("juggle_hits", "local_model", "modular", "noise_filtering", "transfer")
+
+
+def figure_json_path(folder, name: str) -> pathlib.Path:
+    """Where the figure NAME's JSON is in folder: NAME.json.xz for ``XZ_JSON``, else NAME.json."""
+    return pathlib.Path(folder) / (f"{name}.json.xz" if name in XZ_JSON else f"{name}.json")
+
+
+def figure_log_path(folder, name: str, kind: str = "throws") -> pathlib.Path:
+    """The figure's own log in folder: NAME.throws.jsonl.xz (the juggle's NAME.hits.jsonl.xz)."""
+    return pathlib.Path(folder) / f"{name}.{kind}.jsonl.xz"
+
+
+def read_figure_json(folder, name: str):
+    """The figure NAME's JSON in folder (``figure_json_path``), strict."""
+    return read_json_file(figure_json_path(folder, name))
+
+
 def run_figure(argv, *, prog: str, parser: argparse.ArgumentParser, name: str,
                measure: Callable[[argparse.Namespace, Scenario, ThrowLog], dict],
                plot: Callable[[dict, pathlib.Path], None],
@@ -289,11 +311,11 @@ def run_figure(argv, *, prog: str, parser: argparse.ArgumentParser, name: str,
             raise UsageError(str(e)) from None
         out = pathlib.Path(args.out)
         files.folder(out, "--out")
-        png, js = out / f"{name}.png", out / f"{name}.json"
+        png, js = out / f"{name}.png", figure_json_path(out, name)
         files.output(png, "--out")
         files.output(js, "--out")
-        log_path = files.output(args.log or out / f"{name}.throws.jsonl.gz",
-                                "--log" if args.log else "--out")
+        log_path = (files.log(args.log, "--log") if args.log else
+                    files.output(figure_log_path(out, name), "--out"))
         # One run at a time writes this figure's files into OUT; the figure's own log is
         # replaced by this run's throws; a --log of one's own appends.
         with open_workers(args) as pool, folder_lock(out, name), \
@@ -306,10 +328,10 @@ def run_figure(argv, *, prog: str, parser: argparse.ArgumentParser, name: str,
                 raise UsageError(str(e)) from None
             if log.throws == 0:  # an empty figure is not a result
                 raise UsageError(f"{name}: the run made no throw: no figure written")
-            text = json.dumps(data, separators=(",", ":"), allow_nan=False) + "\n"  # before writing either
+            payload = json_file_bytes(data, js)  # before writing either
             with writing(png, js) as (png_temp, js_temp):  # both, or neither
                 plot(data, png_temp)
-                js_temp.write_text(text, encoding="utf-8")
+                js_temp.write_bytes(payload)
         print(f"wrote {png}\nwrote {js}")
         print(summary(data))
         return 0

@@ -73,9 +73,11 @@ def _parse_args(argv):
     files = RunFiles()
     files.input(scenario_path(args.scenario or DEFAULT_JUGGLE_SCENARIO),
                 "--scenario" if args.scenario else "the default scenario")
-    for option in ("graphviz", "html", "log"):
+    for option in ("graphviz", "html"):
         if getattr(args, option) is not None:
             files.output(getattr(args, option), f"--{option}")
+    if args.log is not None:
+        files.log(args.log, "--log")
     return args
 
 

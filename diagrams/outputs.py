@@ -29,6 +29,7 @@ import tempfile
 from typing import Iterator
 
 from diagrams.cli import UsageError
+from diagrams.results import APPEND_XZ_REFUSAL
 
 _KINDS = ((stat.S_ISFIFO, "a FIFO"), (stat.S_ISCHR, "a character device"),
           (stat.S_ISBLK, "a block device"), (stat.S_ISSOCK, "a socket"))
@@ -150,6 +151,13 @@ class RunFiles:
     def output(self, path, option: str) -> pathlib.Path:
         """An output file, checked (check_output_file) and compared with every other file."""
         return self._add(check_output_file(path, option), option, path, True)
+
+    def log(self, path, option: str) -> pathlib.Path:
+        """A log the run appends to (``--log``): an output (``output``), never ``.xz``, which
+        cannot be appended line by line (``diagrams.results.ThrowLog``)."""
+        if pathlib.Path(path).suffix == ".xz":
+            raise UsageError(f"{option} {path}: {APPEND_XZ_REFUSAL}")
+        return self.output(path, option)
 
     def folder(self, path, option: str) -> pathlib.Path:
         """An output folder (check_output_folder); the files in it are added one by one."""

@@ -1,13 +1,17 @@
 """What a throw measured, and where it is written: ``ThrowResult`` (one throw's command and
 outcome, SI units, with its JSON form) and ``ThrowLog`` (a JSON-lines file written as the throws
-land, gzip-compressed when its name ends in ``.gz``), read back by ``read_throw_log``. Free of
-the diagram: the task fills a ThrowResult, the programs and scripts read it."""
+land, gzip-compressed when its name ends in ``.gz``, xz-compressed at its end when it ends in
+``.xz``), read back by ``read_throw_log``; a figure's JSON is written and read by
+``write_json_file`` and ``read_json_file`` (xz-compressed when its name ends in ``.xz``). Free
+of the diagram: the task fills a ThrowResult, the programs and scripts read it."""
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import fcntl
 import json
+import lzma
 import math
 import os
 import pathlib
@@ -18,6 +22,57 @@ import numpy as np
 
 # A throw's outcomes. "out_of_range": a command outside the robot's range, not simulated.
 STATUSES = ("hit", "missed_plate", "never_released", "arm_failure", "out_of_range")
+
+# xz for the committed data (logs, large JSONs): on the 17 MB juggle log 2.78 MB against
+# gzip -9's 3.66 MB; preset 6 (8 MiB dictionary, about 94 MiB to compress) with the extreme
+# flag, as small as preset 9 there and 17 s for that log, against preset 6's 2.83 MB in 12 s.
+XZ_PRESET = 6 | lzma.PRESET_EXTREME
+
+
+def xz_compress(data: bytes) -> bytes:
+    """One xz stream (CRC64) of data, at ``XZ_PRESET``."""
+    return lzma.compress(data, format=lzma.FORMAT_XZ, check=lzma.CHECK_CRC64, preset=XZ_PRESET)
+
+
+def xz_decompress(data: bytes) -> tuple[bytes, bool]:
+    """Every xz stream of data, concatenated, and whether the last one ended (False: the data
+    was cut short, and the bytes are what its blocks gave up to the cut)."""
+    out = []
+    while data:
+        stream = lzma.LZMADecompressor(format=lzma.FORMAT_XZ)
+        out.append(stream.decompress(data))
+        if not stream.eof:
+            return b"".join(out), False
+        data = stream.unused_data
+    return b"".join(out), True
+
+
+def json_text(data) -> str:
+    """A figure's JSON as it is written: compact (one line) and strict."""
+    return json.dumps(data, separators=(",", ":"), allow_nan=False) + "\n"
+
+
+def json_file_bytes(data, path) -> bytes:
+    """The bytes of ``json_text(data)`` as a file at path holds them: UTF-8, one xz stream if
+    the name ends in ``.xz``."""
+    raw = json_text(data).encode("utf-8")
+    return xz_compress(raw) if pathlib.Path(path).suffix == ".xz" else raw
+
+
+def write_json_file(path, data) -> None:
+    """Writes ``json_file_bytes(data, path)`` to path."""
+    pathlib.Path(path).write_bytes(json_file_bytes(data, path))
+
+
+def read_json_file(path):
+    """A figure's JSON, plain or ``.xz``, as strict JSON (NaN or ±Infinity is a ValueError)."""
+    path = pathlib.Path(path)
+    raw = path.read_bytes()
+    if path.suffix == ".xz":
+        raw, whole = xz_decompress(raw)
+        if not whole:
+            raise ValueError(f"{path}: the xz stream is cut short")
+    return json.loads(raw.decode("utf-8"), parse_constant=_no_constant)
 
 
 def finite_or_none(x) -> float | None:
@@ -124,6 +179,11 @@ class ThrowLog:
     by an error (``close(keep=False)``), the old file stays as it was.
     A ``.gz`` path is written gzipped, one member per run with a sync flush after each line
     (``throw_log_lines`` reads every whole line of it, even of a run cut short).
+    A ``.xz`` path (only with ``replace``: a figure's own log) grows as a sync-flushed gzip
+    temporary (``.NAME.*.live.gz``, readable line by line after a crash, as a ``.gz`` log):
+    Python's lzma has no sync flush, so an xz stream cannot be read up to its last line before
+    it ends. Closed with keep, the lines are written as one xz stream (``xz_compress``) renamed
+    into place and the temporary removed; a run killed outright leaves the temporary.
     Use it as a context manager, or call close().
     """
 
@@ -131,19 +191,22 @@ class ThrowLog:
         self.path = pathlib.Path(os.path.realpath(os.fspath(path)))
         self.replace, self._fd, self._temp = replace, None, None
         self._gzip = None  # a ``.gz`` log: one gzip member per run (mtime 0), ended at close
+        self._xz = self.path.suffix == ".xz"
+        if self._xz and not replace:
+            raise ValueError(APPEND_XZ_REFUSAL)
 
     def _open(self) -> None:
         self.path.parent.mkdir(parents=True, exist_ok=True)
         if self.replace:
             fd, name = tempfile.mkstemp(dir=self.path.parent, prefix=f".{self.path.name}.",
-                                        suffix=".tmp")
+                                        suffix=".live.gz" if self._xz else ".tmp")
             umask = os.umask(0)
             os.umask(umask)
             os.fchmod(fd, 0o666 & ~umask)
             self._fd, self._temp = fd, name
         else:
             self._fd = os.open(self.path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o666)
-        if self.path.suffix == ".gz":
+        if self.path.suffix == ".gz" or self._xz:
             self._gzip = zlib.compressobj(9, zlib.DEFLATED, 31)
 
     def write(self, record: dict) -> None:
@@ -175,10 +238,29 @@ class ThrowLog:
         self._fd = None
         if self._temp is not None:
             temp, self._temp = self._temp, None
-            if keep:
+            if keep and self._xz:
+                self._write_xz(pathlib.Path(temp))
+            elif keep:
                 os.replace(temp, self.path)
             else:
                 os.unlink(temp)
+
+    def _write_xz(self, live: pathlib.Path) -> None:
+        """The live gzip temporary's lines as one xz stream, renamed into place; then the
+        temporary is removed (it stays if the xz could not be written)."""
+        lines = throw_log_lines(live)
+        data = xz_compress("".join(line + "\n" for line in lines).encode("utf-8"))
+        fd, name = tempfile.mkstemp(dir=self.path.parent, prefix=f".{self.path.name}.", suffix=".tmp")
+        try:
+            os.fchmod(fd, os.stat(live).st_mode & 0o777)
+            with os.fdopen(fd, "wb") as f:
+                f.write(data)
+            os.replace(name, self.path)
+        except BaseException:
+            with contextlib.suppress(OSError):
+                os.unlink(name)
+            raise
+        os.unlink(live)
 
     def __enter__(self):
         return self
@@ -187,12 +269,21 @@ class ThrowLog:
         self.close(keep=exc_type is None or issubclass(exc_type, KeyboardInterrupt))
 
 
+APPEND_XZ_REFUSAL = ("an .xz log cannot be appended to as the throws land (xz has no sync flush "
+                     "here); name it .jsonl.gz or .jsonl")
+
+
 def throw_log_lines(path) -> list[str]:
-    """The lines of a ThrowLog file, plain or ``.gz`` (every gzip member, and of a member
-    that a killed run left unfinished, every line it flushed)."""
+    """The lines of a ThrowLog file, plain, ``.gz`` (every gzip member, and of a member
+    that a killed run left unfinished, every line it flushed) or ``.xz`` (every stream; of
+    one cut short, its whole lines)."""
     path = pathlib.Path(path)
     data = path.read_bytes()
-    if path.suffix == ".gz":
+    if path.suffix == ".xz":
+        data, whole = xz_decompress(data)
+        if not whole:
+            data = data[:data.rfind(b"\n") + 1]
+    elif path.suffix == ".gz":
         text = []
         while data:
             member = zlib.decompressobj(wbits=31)
@@ -205,7 +296,7 @@ def throw_log_lines(path) -> list[str]:
 
 
 def _no_constant(name):
-    raise ValueError(f"{name} in a throw log (its JSON is strict)")
+    raise ValueError(f"{name} in a throw log or a figure's JSON (both are strict JSON)")
 
 
 def read_throw_log(path) -> list[dict]:

@@ -202,9 +202,11 @@ def _check_files(args) -> None:
         files.input(scenario_path(DEFAULT_SCENARIO), "the default scenario")
     else:
         files.input(scenario_path(args.scenario), "--scenario")
-    for option in ("graphviz", "html", "log"):
+    for option in ("graphviz", "html"):
         if getattr(args, option) is not None:
             files.output(getattr(args, option), f"--{option}")
+    if args.log is not None:
+        files.log(args.log, "--log")
     if args.graphviz is not None:
         svg = _svg_beside(args.graphviz)
         if pathlib.Path(svg) == resolve(args.graphviz):
