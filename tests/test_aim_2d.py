@@ -16,7 +16,7 @@ def data(tmp_path_factory):
     out = tmp_path_factory.mktemp("aim_2d")
     assert aim_2d.main(["--quick", "--quiet", "--out", str(out)]) == 0
     assert (out / "aim_2d.png").stat().st_size > 10_000
-    lines = throw_log_lines(out / "aim_2d.throws.jsonl.gz")
+    lines = throw_log_lines(out / "aim_2d.throws.jsonl.xz")
     return json.loads((out / "aim_2d.json").read_text()), lines
 
 

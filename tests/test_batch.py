@@ -198,7 +198,7 @@ def _run(module, tmp_path, argv):
     code = module.main(["--quick", "--out", str(out), *argv])
     assert code == 0
     return (out / f"{module.__name__.split('.')[-1]}.json").read_text(), \
-        (out / f"{module.__name__.split('.')[-1]}.throws.jsonl.gz").read_bytes()
+        (out / f"{module.__name__.split('.')[-1]}.throws.jsonl.xz").read_bytes()
 
 
 def test_figure6_is_the_same_with_one_worker_and_two(tmp_path, capsys):

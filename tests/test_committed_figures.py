@@ -1,61 +1,87 @@
-"""The committed figures in docs/figures/: each NAME.json (compact, strict) has its picture and
-its throws log (NAME.throws.jsonl.gz) beside it, the log loads, and the two agree."""
+"""The committed figures in docs/figures/: each figure's JSON (compact, strict: NAME.json, or
+NAME.json.xz for the studies of ``analysis.runner.XZ_JSON``) has its picture and its log
+(NAME.throws.jsonl.xz) beside it, every compressed file is one whole xz stream, the log loads,
+and the two agree."""
 
 from __future__ import annotations
 
-import gzip
 import json
+import lzma
 import pathlib
 
 import pytest
 
-from diagrams.results import STATUSES, read_throw_log, throw_log_lines
+from analysis.runner import XZ_JSON, figure_json_path, figure_log_path, read_figure_json
+from diagrams.results import STATUSES, json_text, read_throw_log, throw_log_lines
 
 FIGURES = pathlib.Path(__file__).resolve().parent.parent / "docs" / "figures"
-NAMES = sorted(p.stem for p in FIGURES.glob("*.json"))
+NAMES = sorted({p.name.split(".")[0] for p in FIGURES.glob("*.json*")})
 
 
 def _strict(text):
     return json.loads(text, parse_constant=lambda name: pytest.fail(f"{name} in JSON"))
 
 
-# The juggle's figures: the study logs every hit (NAME.hits.jsonl.gz); open-loop bouncing has
+# The juggle's figures: the study logs every hit (NAME.hits.jsonl.xz); open-loop bouncing has
 # no attempts to log (a fixed stroke), its every bounce is in its JSON.
 JUGGLE_LOGS = {"juggle_hits": "hits", "juggle_stability": None}
 THROW_NAMES = [n for n in NAMES if n not in JUGGLE_LOGS]
 
 
+def _json_text(name) -> str:
+    """The JSON's text, decompressed by lzma itself (not by the project's reader)."""
+    path = figure_json_path(FIGURES, name)
+    raw = path.read_bytes()
+    return (lzma.decompress(raw, format=lzma.FORMAT_XZ) if name in XZ_JSON else raw).decode("utf-8")
+
+
 def test_every_figure_has_its_json_picture_and_compressed_log():
-    assert len(THROW_NAMES) >= 10 and set(JUGGLE_LOGS) <= set(NAMES)
+    assert len(THROW_NAMES) >= 10 and set(JUGGLE_LOGS) <= set(NAMES) and set(XZ_JSON) <= set(NAMES)
     for name in NAMES:
+        assert figure_json_path(FIGURES, name).exists(), name
         assert (FIGURES / f"{name}.png").exists(), name
         kind = JUGGLE_LOGS.get(name, "throws")
         if kind is not None:
-            assert (FIGURES / f"{name}.{kind}.jsonl.gz").exists(), name
+            assert figure_log_path(FIGURES, name, kind).exists(), name
     assert not list(FIGURES.glob("*.jsonl")), "a log left uncompressed"
-    assert {p.name.split(".")[0] for p in FIGURES.glob("*.gz")} <= set(NAMES)
+    assert not list(FIGURES.glob("*.gz")), "a log left in gzip (the figures' logs are .xz)"
+    assert not [n for n in XZ_JSON if (FIGURES / f"{n}.json").exists()], "a JSON stored twice"
+    assert {p.name.split(".")[0] for p in FIGURES.glob("*.xz")} <= set(NAMES)
+    for path in FIGURES.glob("*.xz"):  # each one whole xz stream, as the writers end it
+        assert path.read_bytes()[:6] == b"\xfd7zXZ\x00", path.name
+        lzma.decompress(path.read_bytes(), format=lzma.FORMAT_XZ)
 
 
 @pytest.mark.parametrize("name", sorted(JUGGLE_LOGS))
 def test_the_juggles_json_is_compact_and_strict(name):
-    text = (FIGURES / f"{name}.json").read_text(encoding="utf-8")
+    text = _json_text(name)
     data = _strict(text)
     assert text == json.dumps(data, separators=(",", ":"), allow_nan=False) + "\n"
+    assert read_figure_json(FIGURES, name) == data and json_text(data) == text
     assert data["scenario"] == "juggle"
     if JUGGLE_LOGS[name] == "hits":
-        path = FIGURES / f"{name}.hits.jsonl.gz"
-        assert gzip.decompress(path.read_bytes()).decode("utf-8").splitlines() == throw_log_lines(path)
-        assert read_throw_log(path)
+        path = figure_log_path(FIGURES, name, "hits")
+        assert lzma.decompress(path.read_bytes()).decode("utf-8").splitlines() == throw_log_lines(path)
+        log = read_throw_log(path)
+        # every juggle's hits are in the log (and the attempt that lost the ball, if one did)
+        runs = [(r["method"], r["seed"], r["consecutive_hits"]) for r in data["runs"]]
+        assert all(len(r["apex_true_error"]) == r["consecutive_hits"] for r in data["runs"])
+        hits = {}
+        for record in log:
+            key = (record["method"], record["seed0"])
+            hits[key] = hits.get(key, 0) + (record["status"] == "hit")
+        assert [(m, s, hits.get((m, s))) for m, s, _ in runs] == runs
 
 
 @pytest.mark.parametrize("name", THROW_NAMES)
 def test_the_json_is_compact_and_the_log_agrees_with_it(name):
-    text = (FIGURES / f"{name}.json").read_text(encoding="utf-8")
+    text = _json_text(name)
     data = _strict(text)
     assert text.count("\n") == 1 and text.endswith("\n"), "written compactly, on one line"
     assert text == json.dumps(data, separators=(",", ":"), allow_nan=False) + "\n"
-    path = FIGURES / f"{name}.throws.jsonl.gz"
-    assert gzip.decompress(path.read_bytes()).decode("utf-8").splitlines() == throw_log_lines(path)
+    assert read_figure_json(FIGURES, name) == data
+    path = figure_log_path(FIGURES, name)
+    assert lzma.decompress(path.read_bytes()).decode("utf-8").splitlines() == throw_log_lines(path)
     log = read_throw_log(path)
     assert log, name
     for record in log:
@@ -70,8 +96,8 @@ def test_the_json_is_compact_and_the_log_agrees_with_it(name):
 
 
 def test_the_m2_log_holds_every_throw_of_its_sessions_and_jacobians():
-    data = _strict((FIGURES / "aim_2d.json").read_text(encoding="utf-8"))
-    log = read_throw_log(FIGURES / "aim_2d.throws.jsonl.gz")
+    data = read_figure_json(FIGURES, "aim_2d")
+    log = read_throw_log(figure_log_path(FIGURES, "aim_2d"))
     # per case: 8 central-difference throws (two points, two commands, ±) and both sessions
     n = sum(8 + len(c["sessions"]["fixed"]["n"]) + len(c["sessions"]["refined"]["n"])
             for c in data["cases"])
@@ -87,5 +113,5 @@ def test_the_m2_log_holds_every_throw_of_its_sessions_and_jacobians():
 
 
 def test_transfer_logs_every_throw_it_made():
-    data = _strict((FIGURES / "transfer.json").read_text(encoding="utf-8"))
-    assert len(read_throw_log(FIGURES / "transfer.throws.jsonl.gz")) == data["throws_made"]
+    data = read_figure_json(FIGURES, "transfer")
+    assert len(read_throw_log(figure_log_path(FIGURES, "transfer"))) == data["throws_made"]

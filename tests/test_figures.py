@@ -87,7 +87,7 @@ def run(tmp_path_factory):
             stdout = io.StringIO()
             with contextlib.redirect_stdout(stdout):
                 code = SCRIPTS[name].main(["--quick", "--out", str(out)])
-            js, log = out / f"{name}.json", out / f"{name}.throws.jsonl.gz"
+            js, log = out / f"{name}.json", out / f"{name}.throws.jsonl.xz"
             cache[name] = dict(
                 code=code, stdout=stdout.getvalue(), out=out,
                 data=_strict_json(js.read_text()) if js.exists() else None,
@@ -336,5 +336,5 @@ def test_a_rerun_replaces_the_figures_log_and_an_own_log_is_appended(tmp_path):
             assert SCRIPTS["figure8"].main(["--quick", "--out", str(out)]) == 0
             assert SCRIPTS["figure8"].main(["--quick", "--out", str(tmp_path / "o2"),
                                             "--log", str(own)]) == 0
-    once = throw_log_lines(out / "figure8.throws.jsonl.gz")
+    once = throw_log_lines(out / "figure8.throws.jsonl.xz")
     assert once and len(own.read_text().splitlines()) == 2 * len(once)

@@ -3,8 +3,8 @@ out of reach, and the program's output and refusals."""
 
 from __future__ import annotations
 
-import gzip
 import json
+import lzma
 
 import numpy as np
 import pytest
@@ -13,6 +13,7 @@ import diagrams.juggle_task
 from diagrams.juggle import main
 from diagrams.juggle_task import JuggleTask, ModelOnly, juggle_learner
 from diagrams.learn import learn
+from diagrams.results import read_json_file
 from systems.learners.learning import ContextObserver, Learner
 
 PROG_ERROR = "python -m diagrams.juggle: error:"
@@ -142,12 +143,12 @@ def test_the_hits_study_writes_its_figure_json_and_log(tmp_path, capsys):
     code = juggle_hits.main(["--out", str(tmp_path), "--seeds", "1", "--hits", "4",
                              "--methods", "none,fixed"])
     assert code == 0
-    data = json.loads((tmp_path / "juggle_hits.json").read_text())
+    data = read_json_file(tmp_path / "juggle_hits.json.xz")
     assert [r["method"] for r in data["runs"]] == ["none", "fixed"]
     assert all(r["consecutive_hits"] == 4 for r in data["runs"])
     # The true errors pair each hit's apex with where its ball came down, read at the next hit.
     assert len(data["runs"][0]["apex_true_error"]) == 4 and data["runs"][0]["landing_true"][3] is None
-    lines = gzip.decompress((tmp_path / "juggle_hits.hits.jsonl.gz").read_bytes()).decode().splitlines()
+    lines = lzma.decompress((tmp_path / "juggle_hits.hits.jsonl.xz").read_bytes()).decode().splitlines()
     assert len(lines) == 8 and (tmp_path / "juggle_hits.png").stat().st_size > 0
     assert juggle_hits.main(["--out", str(tmp_path), "--methods", "modular"]) == 2
     assert "unknown modular" in capsys.readouterr().err

@@ -156,13 +156,15 @@ def _run_two_model_study(script, name, tmp_path):
     with contextlib.redirect_stdout(stdout):
         code = script.main(["--quick", "--out", str(tmp_path), "--workers", "1"])
     assert code == 0
-    data = _strict_json((tmp_path / f"{name}.json").read_text())
+    from analysis.runner import read_figure_json
+    assert not (tmp_path / f"{name}.json").exists()  # written xz-compressed (runner.XZ_JSON)
+    data = read_figure_json(tmp_path, name)
     image = imread(tmp_path / f"{name}.png")
     width, height = (x * two_models.DPI for x in two_models.FIGSIZE)
     assert abs(image.shape[0] - height) <= 1 and abs(image.shape[1] - width) <= 1
     assert len(data["sessions"]) == 2 * len(script.LEARNERS)
     assert data["models"]["model-0.40"]["link_length_m"] == 0.40
-    log = [_strict_json(x) for x in throw_log_lines(tmp_path / f"{name}.throws.jsonl.gz")]
+    log = [_strict_json(x) for x in throw_log_lines(tmp_path / f"{name}.throws.jsonl.xz")]
     for r in data["sessions"]:
         assert len(r["command_ms"]) == data["throw_budget"] == script.QUICK_THROWS
         for n, (c, e, t) in enumerate(zip(r["command_ms"], r["error_cm"], r["true_error_cm"])):

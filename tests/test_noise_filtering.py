@@ -16,7 +16,7 @@ import pytest
 from matplotlib.image import imread
 
 from analysis import noise_filtering as nf
-from diagrams.results import throw_log_lines
+from diagrams.results import read_json_file, throw_log_lines
 from systems.learners.filtering import steady_state_rms
 
 
@@ -32,8 +32,8 @@ def quick(tmp_path_factory):
     stdout = io.StringIO()
     with contextlib.redirect_stdout(stdout):
         code = nf.main(["--quick", "--out", str(out), "--workers", "1"])
-    js = out / "noise_filtering.json"
-    return code, stdout.getvalue(), out, _strict_json(js.read_text()) if js.exists() else None
+    js = out / "noise_filtering.json.xz"  # xz-compressed (runner.XZ_JSON), read strict
+    return code, stdout.getvalue(), out, read_json_file(js) if js.exists() else None
 
 
 def test_writes_a_png_and_a_json(quick):
@@ -50,7 +50,7 @@ def test_writes_a_png_and_a_json(quick):
 
 def test_the_sessions_throws_are_the_logged_throws(quick):
     *_, out, data = quick
-    log = [_strict_json(x) for x in throw_log_lines(out / "noise_filtering.throws.jsonl.gz")]
+    log = [_strict_json(x) for x in throw_log_lines(out / "noise_filtering.throws.jsonl.xz")]
     for r in data["sessions"]:
         assert len(r["command_ms"]) == data["throw_budget"]  # sessions never stop early
         for n, (c, e, t) in enumerate(zip(r["command_ms"], r["error_cm"], r["true_error_cm"])):

@@ -122,7 +122,7 @@ def test_each_session_record(quick):
 
 def test_the_sessions_throws_are_the_logged_throws(quick):
     *_, out, data = quick
-    log = [_strict_json(line) for line in throw_log_lines(out / "noise_study.throws.jsonl.gz")]
+    log = [_strict_json(line) for line in throw_log_lines(out / "noise_study.throws.jsonl.xz")]
     # Shared throws are simulated (and logged) once.
     assert len(log) == data["throws_simulated"]
     for r in data["sessions"]:

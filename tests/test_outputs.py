@@ -232,7 +232,7 @@ def test_a_figures_outputs_are_not_its_inputs(capsys, files, no_robot, argv):
     assert snapshot(files) == before
 
 
-@pytest.mark.parametrize("name", ["figure8.png", "figure8.json", "figure8.throws.jsonl.gz"])
+@pytest.mark.parametrize("name", ["figure8.png", "figure8.json", "figure8.throws.jsonl.xz"])
 def test_a_folder_where_a_figure_goes_is_refused_before_simulating(capsys, files, no_robot, name):
     (files / "out" / name).mkdir(parents=True)
     before = snapshot(files)
@@ -348,7 +348,7 @@ def _fake_figure(tmp_path, measure, plot):
 def _old_figure(out: pathlib.Path):
     out.mkdir()
     for name, text in (("fake.png", "old png"), ("fake.json", "{}\n"),
-                       ("fake.throws.jsonl.gz", '{"old": 1}\n')):
+                       ("fake.throws.jsonl.xz", '{"old": 1}\n')):
         (out / name).write_text(text)
 
 
@@ -409,8 +409,8 @@ def test_a_figure_writes_png_and_json_together(capsys, tmp_path):
     assert program(["--out", str(out)]) == 0
     assert (out / "fake.png").read_text() == "png"
     assert json.loads((out / "fake.json").read_text()) == {"x": 2.0}
-    assert throw_log_lines(out / "fake.throws.jsonl.gz") == ['{"n": 1}']
-    assert sorted(p.name for p in out.iterdir()) == ["fake.json", "fake.png", "fake.throws.jsonl.gz"]
+    assert throw_log_lines(out / "fake.throws.jsonl.xz") == ['{"n": 1}']
+    assert sorted(p.name for p in out.iterdir()) == ["fake.json", "fake.png", "fake.throws.jsonl.xz"]
 
 
 # -- special files: refused from stat, never opened ---------------------------------------

@@ -151,7 +151,7 @@ def test_seeds_past_the_last_are_refused_before_the_first_throw(capsys, no_robot
     out = tmp_path / "out"
     line = refused(capsys, script(name), ["--seed", str(MAX_SEED - 1), "--out", str(out), "--quick"])
     assert f"seeds end at {MAX_SEED}" in line
-    assert not (out / f"{name}.png").exists() and not (out / f"{name}.json").exists()
+    assert not out.exists() or not list(out.iterdir())  # no PNG, no JSON (plain or .xz), no log
 
 
 # ---------------------------------------------------------------------------------------
@@ -169,7 +169,7 @@ def test_a_run_of_no_throw_is_refused_and_writes_no_figure(capsys, tmp_path):
 
     out = tmp_path / "out"
     out.mkdir()
-    old = {"empty.png": b"old png", "empty.json": b"{}\n", "empty.throws.jsonl.gz": b"old log"}
+    old = {"empty.png": b"old png", "empty.json": b"{}\n", "empty.throws.jsonl.xz": b"old log"}
     for name, data in old.items():
         (out / name).write_bytes(data)
     parser = runner.figure_parser("prog", "a figure of nothing")

@@ -103,8 +103,9 @@ def quick_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("transfer")
     with contextlib.redirect_stdout(io.StringIO()):
         code = transfer.main(["--quick", "--out", str(out), "--workers", "1"])
-    data = json.loads((out / "transfer.json").read_text())
-    log = [json.loads(x) for x in throw_log_lines(out / "transfer.throws.jsonl.gz")]
+    from analysis.runner import read_figure_json
+    data = read_figure_json(out, "transfer")  # transfer.json.xz
+    log = [json.loads(x) for x in throw_log_lines(out / "transfer.throws.jsonl.xz")]
     return code, data, log, out
 
 

@@ -1,0 +1,160 @@
+"""The writers and readers of the committed data agree: a figure's own log (``ThrowLog`` on a
+``.xz`` path: a sync-flushed gzip temporary as the throws land, one xz stream at its end), the
+figures' JSON (``json_file_bytes`` / ``read_json_file``, plain or ``.xz``), and the names the
+scripts give them (``analysis.runner``). Every value here is written by hand."""
+
+from __future__ import annotations
+
+import gzip
+import json
+import lzma
+import os
+import pathlib
+import subprocess
+import sys
+
+import pytest
+from refusal import refused
+
+import diagrams.juggle
+import diagrams.throw
+from analysis import figure8, paper_table
+from analysis.runner import XZ_JSON, figure_json_path, figure_log_path, read_figure_json
+from diagrams.results import (
+    ThrowLog,
+    json_file_bytes,
+    read_json_file,
+    read_throw_log,
+    throw_log_lines,
+    write_json_file,
+    xz_compress,
+    xz_decompress,
+)
+
+ROOT = pathlib.Path(__file__).resolve().parent.parent
+RECORDS = [{"n": 1, "command_ms": 137.93552797443465, "miss_side": None},
+           {"n": 2, "x": 1e-300, "e": [-0.0, 0.1]},
+           {"n": 3, "message": "Δψ°"}]
+# json.dumps of each, as a log line holds it (ASCII escapes, ", " and ": " separators):
+LINES = ['{"n": 1, "command_ms": 137.93552797443465, "miss_side": null}',
+         '{"n": 2, "x": 1e-300, "e": [-0.0, 0.1]}',
+         '{"n": 3, "message": "\\u0394\\u03c8\\u00b0"}']
+
+
+def _live(folder: pathlib.Path) -> list[pathlib.Path]:
+    return sorted(folder.glob(".*.live.gz"))
+
+
+def test_an_xz_log_grows_as_readable_gzip_and_ends_as_one_xz_stream(tmp_path):
+    path = tmp_path / "fig.throws.jsonl.xz"
+    log = ThrowLog(path, replace=True)
+    for record in RECORDS[:2]:
+        log.write(record)
+    # mid-run: the lines so far, whole, in the live temporary; the log itself not yet there
+    (live,) = _live(tmp_path)
+    assert live.name.startswith(".fig.throws.jsonl.xz.") and not path.exists()
+    assert throw_log_lines(live) == LINES[:2]
+    log.write(RECORDS[2])
+    assert throw_log_lines(live) == LINES
+    log.close()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["fig.throws.jsonl.xz"]
+    data = path.read_bytes()
+    assert data[:6] == b"\xfd7zXZ\x00"  # xz's magic
+    assert lzma.decompress(data, format=lzma.FORMAT_XZ).decode() == "".join(x + "\n" for x in LINES)
+    assert throw_log_lines(path) == LINES and read_throw_log(path) == RECORDS
+
+
+def test_an_xz_log_is_written_after_ctrl_c_and_dropped_after_an_error(tmp_path):
+    path = tmp_path / "fig.throws.jsonl.xz"
+    with pytest.raises(KeyboardInterrupt), ThrowLog(path, replace=True) as log:
+        log.write(RECORDS[0])
+        raise KeyboardInterrupt
+    assert throw_log_lines(path) == LINES[:1] and not _live(tmp_path)
+    with pytest.raises(ValueError), ThrowLog(path, replace=True) as log:
+        log.write(RECORDS[1])
+        raise ValueError("a failed run")
+    assert throw_log_lines(path) == LINES[:1] and not _live(tmp_path)  # the old log stays
+
+
+KILLED = """
+import os, signal, sys
+from diagrams.results import ThrowLog
+log = ThrowLog(sys.argv[1], replace=True)
+log.write({"n": 1, "x": 0.5})
+log.write({"n": 2, "x": 0.25})
+os.kill(os.getpid(), signal.SIGKILL)
+"""
+
+
+def test_a_run_killed_outright_leaves_its_live_log_readable_to_the_last_line(tmp_path):
+    path = tmp_path / "fig.throws.jsonl.xz"
+    run = subprocess.run([sys.executable, "-c", KILLED, str(path)], cwd=ROOT, timeout=120,
+                         env=dict(os.environ, PYTHONPATH=str(ROOT)))
+    assert run.returncode == -9 and not path.exists()
+    (live,) = _live(tmp_path)
+    assert throw_log_lines(live) == ['{"n": 1, "x": 0.5}', '{"n": 2, "x": 0.25}']
+    with pytest.raises(EOFError):  # the gzip member was never ended: gzip itself says so
+        gzip.decompress(live.read_bytes())
+
+
+def test_the_xz_reader_reads_every_stream_and_the_whole_lines_of_one_cut_short(tmp_path):
+    text = "".join(f'{{"n": {n}, "x": {n / 7!r}}}\n' for n in range(20000)).encode()
+    path = tmp_path / "log.jsonl.xz"
+    path.write_bytes(xz_compress(b'{"n": -1}\n') + xz_compress(text))
+    assert throw_log_lines(path) == ['{"n": -1}'] + text.decode().splitlines()
+    whole = xz_compress(text)
+    assert xz_decompress(whole) == (text, True)
+    path.write_bytes(whole[:len(whole) // 2])
+    lines = throw_log_lines(path)
+    assert xz_decompress(path.read_bytes())[1] is False
+    assert 0 < len(lines) < 20000 and lines == text.decode().splitlines()[:len(lines)]
+
+
+def test_an_xz_log_cannot_be_appended_to(tmp_path):
+    with pytest.raises(ValueError, match="cannot be appended"):
+        ThrowLog(tmp_path / "mine.jsonl.xz")
+    assert not list(tmp_path.iterdir())
+
+
+@pytest.mark.parametrize("program", [diagrams.throw.main, diagrams.juggle.main, figure8.main,
+                                     paper_table.main])
+def test_every_program_refuses_an_xz_log_before_anything_runs(capsys, tmp_path, program):
+    log = tmp_path / "mine.jsonl.xz"
+    argv = ["--log", str(log)] + (["--out", str(tmp_path / "out")] if program is figure8.main else [])
+    line = refused(capsys, program, argv)
+    assert "--log" in line and "cannot be appended" in line
+    assert not list(tmp_path.iterdir())
+
+
+DATA = {"a": [0.1, 1e-300, -0.0], "s": "ψ", "none": None}
+TEXT = '{"a":[0.1,1e-300,-0.0],"s":"\\u03c8","none":null}\n'
+
+
+def test_a_figures_json_is_written_compact_plain_or_xz_and_read_back(tmp_path):
+    plain, packed = tmp_path / "f.json", tmp_path / "f.json.xz"
+    assert json_file_bytes(DATA, plain) == TEXT.encode()
+    write_json_file(plain, DATA)
+    write_json_file(packed, DATA)
+    assert plain.read_text() == TEXT
+    assert lzma.decompress(packed.read_bytes(), format=lzma.FORMAT_XZ).decode() == TEXT
+    assert read_json_file(plain) == DATA and read_json_file(packed) == DATA
+    with pytest.raises(ValueError):
+        json_file_bytes({"x": float("nan")}, packed)
+    packed.write_bytes(xz_compress(b'{"x":NaN}\n'))
+    with pytest.raises(ValueError, match="NaN"):
+        read_json_file(packed)
+    packed.write_bytes(xz_compress(TEXT.encode())[:-12])
+    with pytest.raises(ValueError, match="cut short"):
+        read_json_file(packed)
+
+
+def test_the_scripts_name_their_files_and_read_them_by_the_same_names(tmp_path):
+    assert figure_json_path(tmp_path, "figure5") == tmp_path / "figure5.json"
+    assert figure_json_path(tmp_path, "noise_filtering") == tmp_path / "noise_filtering.json.xz"
+    assert figure_log_path(tmp_path, "figure5") == tmp_path / "figure5.throws.jsonl.xz"
+    assert figure_log_path(tmp_path, "juggle_hits", "hits") == tmp_path / "juggle_hits.hits.jsonl.xz"
+    assert set(XZ_JSON) == {"juggle_hits", "local_model", "modular", "noise_filtering", "transfer"}
+    for name in ("figure5", "transfer"):
+        write_json_file(figure_json_path(tmp_path, name), DATA)
+        assert read_figure_json(tmp_path, name) == DATA
+    assert json.loads((tmp_path / "figure5.json").read_text()) == DATA
