@@ -4,8 +4,10 @@ apex error and landing point hit by hit.
 
     python -m analysis.juggle_hits [--out docs/figures] [--seeds 20] [--hits 200] [--quick]
 
-Writes OUT/juggle_hits.png, OUT/juggle_hits.json.xz (every plotted number, xz-compressed) and
-OUT/juggle_hits.hits.jsonl.xz (every hit as it lands: ``diagrams.results.ThrowLog``). A juggle
+Writes OUT/juggle_hits.png, OUT/juggle_hits.json and OUT/juggle_hits.hits.jsonl.xz (every hit as
+it lands: ``diagrams.results.ThrowLog``); the two hold every plotted number once: each run's
+per-hit true errors are the log's own numbers, which the JSON does not repeat (``PER_HIT``),
+and ``read_figure`` puts them back, bit for bit. A juggle
 is ``learn(task, METHOD, stop_rule="never", divergence_window=0, stall_window=0)``: it runs its
 budget or until the ball leaves.
 "The true error" of hit n is the monitor's: the apex the ball truly reached above the impact
@@ -27,7 +29,7 @@ from diagrams.juggle_scenario import load_juggle_scenario
 from diagrams.juggle_task import JUGGLE_LEARNERS, JuggleTask, juggle_learner
 from diagrams.learn import METHODS, learn
 from diagrams.outputs import check_output_folder, writing
-from diagrams.results import ThrowLog, json_file_bytes
+from diagrams.results import ThrowLog, json_file_bytes, read_json_file, read_throw_log
 
 PROG = "python -m analysis.juggle_hits"
 NAME = "juggle_hits"
@@ -37,14 +39,49 @@ SETTLE = 20  # the RMS true errors are over the hits after this one
 
 def true_errors(throws, p_d) -> dict:
     """Per hit: the true apex error [m] and the true landing point (x, y) [m] (None: unknown)."""
+    return _true_errors([(r.status, r.apex_true, r.incoming_landing_true) for r in throws], p_d)
+
+
+def _true_errors(hits, p_d) -> dict:
+    """``true_errors`` of (status, true apex, true incoming landing) per attempt, in order."""
     apex, landing = [], []
-    for n, r in enumerate(throws):
-        if r.status != "hit":
+    for n, (status, apex_true, _) in enumerate(hits):
+        if status != "hit":
             break
-        apex.append(None if r.apex_true is None else float(r.apex_true - p_d[0]))
-        nxt = throws[n + 1].incoming_landing_true if n + 1 < len(throws) else None
+        apex.append(None if apex_true is None else float(apex_true - p_d[0]))
+        nxt = hits[n + 1][2] if n + 1 < len(hits) else None
         landing.append(None if nxt is None else [float(v) for v in nxt])
     return dict(apex=apex, landing=landing)
+
+
+# A run's per-hit arrays that are the hits log's numbers (apex_true_m, and the next hit's
+# incoming_landing_true_m): the written JSON leaves them out, ``read_figure`` derives them.
+PER_HIT = ("apex_true_error", "landing_true")
+
+
+def stored(data: dict) -> dict:
+    """The JSON as written: ``data`` without each run's ``PER_HIT`` arrays."""
+    return dict(data, runs=[{k: v for k, v in r.items() if k not in PER_HIT} for r in data["runs"]])
+
+
+def read_figure(folder) -> dict:
+    """The study's data as ``measure`` returned it: OUT/juggle_hits.json with each run's
+    ``PER_HIT`` arrays derived from OUT/juggle_hits.hits.jsonl.xz (ValueError if a run's hits
+    are not in the log, in order)."""
+    data = read_json_file(figure_json_path(folder, NAME))
+    attempts: dict[tuple[str, int], list] = {}
+    for x in read_throw_log(figure_log_path(folder, NAME, "hits")):
+        mine = attempts.setdefault((x["method"], x["seed0"]), [])
+        if x["n"] != len(mine):
+            raise ValueError(f"{NAME}: the log's {x['method']} seed {x['seed0']} skips to hit {x['n']}")
+        mine.append((x["status"], x["apex_true_m"], x["incoming_landing_true_m"]))
+    runs = []
+    for r in data["runs"]:
+        errors = _true_errors(attempts.get((r["method"], r["seed"]), []), data["p_d"])
+        if len(errors["apex"]) != r["consecutive_hits"]:
+            raise ValueError(f"{NAME}: the log lacks {r['method']} seed {r['seed']}'s hits")
+        runs.append(dict(r, apex_true_error=errors["apex"], landing_true=errors["landing"]))
+    return dict(data, runs=runs)
 
 
 def _rms(values) -> float | None:
@@ -67,8 +104,8 @@ def juggle(task, method: str, *, hits: int, seed: int, log) -> dict:
     return dict(method=method, seed=seed, consecutive_hits=consecutive,
                 stop_reason=session.result.stop_reason, message=session.result.message,
                 wall_s=wall, simulated_s=float(task.context.get_time()),
-                apex_true_error=errors["apex"], landing_true=errors["landing"],
-                apex_rms_after=_rms(errors["apex"][SETTLE:]), landing_rms_after=_rms(late_land))
+                apex_rms_after=_rms(errors["apex"][SETTLE:]), landing_rms_after=_rms(late_land),
+                apex_true_error=errors["apex"], landing_true=errors["landing"])  # PER_HIT, last
     # each hit's measured e is in the hits log (OUT/juggle_hits.hits.jsonl.xz), not here
 
 
@@ -161,7 +198,7 @@ def _main(argv) -> int:
     js = figure_json_path(out, NAME)
     with ThrowLog(figure_log_path(out, NAME, "hits"), replace=True) as log:
         data = measure(args, log)
-    payload = json_file_bytes(data, js)
+    payload = json_file_bytes(stored(data), js)
     with writing(js, out / f"{NAME}.png") as (json_temp, png_temp):
         json_temp.write_bytes(payload)
         plot(data, png_temp)

@@ -10,8 +10,8 @@ basis, the default) or Ŝ(c) − Ŝ(c̄) (the model basis, exact for a wrong lin
 study of `analysis.two_models` (the scenario's model and the 0.40 m model, camera noise
 σ = 1 cm; K sessions each, default 8, --quick 1, of 20 throws, --quick 5) with both bases
 beside refined- and fixed-model learning; the RMS true miss over throws 6–20 says what
-using every attempt buys against noise. Writes DIR/local_model.png, DIR/local_model.json
-(every session's throws) and DIR/local_model.throws.jsonl.gz.
+using every attempt buys against noise. Writes DIR/local_model.png, DIR/local_model.json.xz
+(every session's throws) and DIR/local_model.throws.jsonl.xz.
 """
 
 from __future__ import annotations

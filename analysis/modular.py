@@ -12,7 +12,7 @@ arm's release angle and rate from the encoders, the flight's radius from the cam
 composed Ŝ_mod inverted), fixed-model (Eq. 6–9) and refined-model (Eq. 19–21) learning.
 For the modular learner the fitted modules at its last command are reported beside the
 truth there. Writes DIR/modular.png (|true miss| against throw, per learner, both models),
-DIR/modular.json (every session's throws) and DIR/modular.throws.jsonl.gz.
+DIR/modular.json.xz (every session's throws) and DIR/modular.throws.jsonl.xz.
 """
 
 from __future__ import annotations

@@ -29,7 +29,7 @@ the constant-gain theory σ g|J/Ĵ|/sqrt(1 − λ²) (systems/learners/filtering
 difference of two noise-free throws at ±0.5 ms around the σ = 0 Kalman session's last command,
 Ĵ from the model) and a Monte Carlo of the same learner on the analytic linear S with that J, Ĵ
 and the robot's first error, over the same throws (which keeps the transient the theory leaves
-out). Writes DIR/noise_filtering.png and DIR/noise_filtering.json (every session's throws).
+out). Writes DIR/noise_filtering.png and DIR/noise_filtering.json.xz (every session's throws).
 """
 
 from __future__ import annotations

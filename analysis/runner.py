@@ -264,9 +264,9 @@ def check_reach_of(args, scenario: Scenario) -> None:
 
 
 # The studies whose JSON holds every session's throws (0.1–2 MB at full size): written as
-# NAME.json.xz. The others' NAME.json (at most 37 kB) stays plain. Every figure's own log is
+# NAME.json.xz. The others' NAME.json (at most 40 kB) stays plain. Every figure's own log is
 # NAME.throws.jsonl.xz (``ThrowLog``: a sync-flushed gzip temporary as the throws land).
-XZ_JSON = ("juggle_hits", "local_model", "modular", "noise_filtering", "transfer")
+XZ_JSON = ("local_model", "modular", "noise_filtering", "transfer")
 
 
 def figure_json_path(folder, name: str) -> pathlib.Path:

@@ -19,7 +19,7 @@ throw at which a reading-only rule would declare success ("first" reading within
 
 K sessions (default 10, --quick 1, with 3 targets, 3 throws each and 4 at the start), session
 k's throws at target j on camera seeds seed + 100 (k (len(TARGETS) + 1) + j) + n.
-Writes DIR/transfer.png and DIR/transfer.json (every session's throws) and a throws log.
+Writes DIR/transfer.png and DIR/transfer.json.xz (every session's throws) and a throws log.
 """
 
 from __future__ import annotations

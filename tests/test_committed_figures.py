@@ -60,12 +60,17 @@ def test_the_juggles_json_is_compact_and_strict(name):
     assert read_figure_json(FIGURES, name) == data and json_text(data) == text
     assert data["scenario"] == "juggle"
     if JUGGLE_LOGS[name] == "hits":
+        from analysis import juggle_hits
+        assert not any(set(juggle_hits.PER_HIT) & set(r) for r in data["runs"])  # the log's
+        full = juggle_hits.read_figure(FIGURES)
+        assert juggle_hits.stored(full) == data
         path = figure_log_path(FIGURES, name, "hits")
         assert lzma.decompress(path.read_bytes()).decode("utf-8").splitlines() == throw_log_lines(path)
         log = read_throw_log(path)
         # every juggle's hits are in the log (and the attempt that lost the ball, if one did)
         runs = [(r["method"], r["seed"], r["consecutive_hits"]) for r in data["runs"]]
-        assert all(len(r["apex_true_error"]) == r["consecutive_hits"] for r in data["runs"])
+        assert all(len(r["apex_true_error"]) == len(r["landing_true"]) == r["consecutive_hits"]
+                   for r in full["runs"])
         hits = {}
         for record in log:
             key = (record["method"], record["seed0"])

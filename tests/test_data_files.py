@@ -153,8 +153,35 @@ def test_the_scripts_name_their_files_and_read_them_by_the_same_names(tmp_path):
     assert figure_json_path(tmp_path, "noise_filtering") == tmp_path / "noise_filtering.json.xz"
     assert figure_log_path(tmp_path, "figure5") == tmp_path / "figure5.throws.jsonl.xz"
     assert figure_log_path(tmp_path, "juggle_hits", "hits") == tmp_path / "juggle_hits.hits.jsonl.xz"
-    assert set(XZ_JSON) == {"juggle_hits", "local_model", "modular", "noise_filtering", "transfer"}
+    assert set(XZ_JSON) == {"local_model", "modular", "noise_filtering", "transfer"}
     for name in ("figure5", "transfer"):
         write_json_file(figure_json_path(tmp_path, name), DATA)
         assert read_figure_json(tmp_path, name) == DATA
     assert json.loads((tmp_path / "figure5.json").read_text()) == DATA
+
+
+def _hit(n, status, apex, incoming):
+    return dict(method="fixed", seed0=7, n=n, status=status, p_d=[0.5, 0.0, 0.0], apex_true_m=apex,
+                incoming_landing_true_m=incoming)
+
+
+def test_the_juggles_json_leaves_out_what_its_log_holds_and_gets_it_back(tmp_path):
+    from analysis import juggle_hits
+    # three attempts: two hits (true apexes 0.75 and 0.25 m), then the ball is lost
+    with ThrowLog(figure_log_path(tmp_path, "juggle_hits", "hits"), replace=True) as log:
+        log.write(_hit(0, "hit", 0.75, [0.0, 0.0]))
+        log.write(_hit(1, "hit", 0.25, [0.125, -0.5]))
+        log.write(_hit(2, "dropped", None, [0.375, 0.0]))
+    run = dict(method="fixed", seed=7, consecutive_hits=2, apex_true_error=[0.25, -0.25],
+               landing_true=[[0.125, -0.5], [0.375, 0.0]])
+    data = dict(p_d=[0.5, 0.0, 0.0], runs=[run])
+    assert juggle_hits.stored(data) == dict(p_d=[0.5, 0.0, 0.0],
+                                            runs=[dict(method="fixed", seed=7, consecutive_hits=2)])
+    write_json_file(figure_json_path(tmp_path, "juggle_hits"), juggle_hits.stored(data))
+    assert (tmp_path / "juggle_hits.json").read_text() == (
+        '{"p_d":[0.5,0.0,0.0],"runs":[{"method":"fixed","seed":7,"consecutive_hits":2}]}\n')
+    assert juggle_hits.read_figure(tmp_path) == data
+    write_json_file(figure_json_path(tmp_path, "juggle_hits"),
+                    juggle_hits.stored(dict(data, runs=[dict(run, seed=8)])))
+    with pytest.raises(ValueError, match="lacks fixed seed 8"):  # a run the log does not hold
+        juggle_hits.read_figure(tmp_path)

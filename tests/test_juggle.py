@@ -143,7 +143,10 @@ def test_the_hits_study_writes_its_figure_json_and_log(tmp_path, capsys):
     code = juggle_hits.main(["--out", str(tmp_path), "--seeds", "1", "--hits", "4",
                              "--methods", "none,fixed"])
     assert code == 0
-    data = read_json_file(tmp_path / "juggle_hits.json.xz")
+    stored = read_json_file(tmp_path / "juggle_hits.json")
+    assert not any(set(juggle_hits.PER_HIT) & set(r) for r in stored["runs"])  # they are the log's
+    data = juggle_hits.read_figure(tmp_path)
+    assert juggle_hits.stored(data) == stored
     assert [r["method"] for r in data["runs"]] == ["none", "fixed"]
     assert all(r["consecutive_hits"] == 4 for r in data["runs"])
     # The true errors pair each hit's apex with where its ball came down, read at the next hit.
