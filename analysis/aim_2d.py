@@ -47,6 +47,7 @@ from analysis.runner import (
     provenance,
     reach,
     run_figure,
+    save_png,
 )
 from diagrams.cli import float_in, int_in
 from diagrams.learn import TOLERANCE, check_seeds, learn
@@ -235,7 +236,7 @@ def plot(data: dict, path: pathlib.Path) -> None:
         extra.text(0, 1, "\n".join(lines), va="top", fontsize=8, family="monospace")
     fig.suptitle(f"Two commands (c, ψ) → (height, lateral): scenario {data['scenario']}, "
                  f"seed {data['seed']}, camera σ {data['camera_noise_cm']:g} cm")
-    fig.savefig(path, dpi=DPI)
+    save_png(fig, path, dpi=DPI)
 
 
 def _square(x, y, r):

@@ -18,7 +18,15 @@ import sys
 
 from matplotlib.figure import Figure
 
-from analysis.runner import add_throws_option, budget_of, figure_parser, provenance, run_figure, session_check
+from analysis.runner import (
+    add_throws_option,
+    budget_of,
+    figure_parser,
+    provenance,
+    run_figure,
+    save_png,
+    session_check,
+)
 from diagrams.learn import TOLERANCE, Session, learn
 from diagrams.results import ThrowLog, finite_or_none
 from diagrams.scenario import Scenario
@@ -105,7 +113,7 @@ def plot(data: dict, path: pathlib.Path) -> None:
     axes[1].set_title(f"near the target (±{5 * tol:g} cm)")
     fig.suptitle(f"Learning performance (memo Fig. 5): scenario {data['scenario']}, "
                  f"seed {data['seed']}")
-    fig.savefig(path, dpi=DPI)
+    save_png(fig, path, dpi=DPI)
 
 
 # ---------------------------------------------------------------------------------------

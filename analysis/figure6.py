@@ -23,7 +23,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from analysis.convergence import linear_fit
-from analysis.runner import expect_throws, figure_parser, provenance, run_figure
+from analysis.runner import expect_throws, figure_parser, provenance, run_figure, save_png
 from diagrams.batch import throw_many
 from diagrams.cli import int_in
 from diagrams.results import ThrowLog, finite_or_none
@@ -113,7 +113,7 @@ def plot(data: dict, path: pathlib.Path) -> None:
     ax.set_ylabel("performance $p$: hit height [m]")
     ax.set_title(f"Command–performance behaviour (memo Fig. 6): scenario {data['scenario']}")
     ax.legend(fontsize=8)
-    fig.savefig(path, dpi=DPI)
+    save_png(fig, path, dpi=DPI)
 
 
 # ---------------------------------------------------------------------------------------

@@ -21,7 +21,15 @@ import sys
 from matplotlib.figure import Figure
 
 from analysis.convergence import observed_rate, predict
-from analysis.runner import add_throws_option, budget_of, figure_parser, provenance, run_figure, session_check
+from analysis.runner import (
+    add_throws_option,
+    budget_of,
+    figure_parser,
+    provenance,
+    run_figure,
+    save_png,
+    session_check,
+)
 from diagrams.learn import TOLERANCE, learn
 from diagrams.results import ThrowLog, finite_or_none
 from diagrams.scenario import Scenario
@@ -100,7 +108,7 @@ def plot(data: dict, path: pathlib.Path) -> None:
     ax.set_xticks(data["n"])
     ax.set_title(f"Convergence of fixed-model learning (memo Fig. 7): {data['scenario']}")
     ax.legend(fontsize=8)
-    fig.savefig(path, dpi=DPI)
+    save_png(fig, path, dpi=DPI)
 
 
 # ---------------------------------------------------------------------------------------

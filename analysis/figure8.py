@@ -23,7 +23,15 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from analysis.measures import cm, ms
-from analysis.runner import add_throws_option, budget_of, figure_parser, provenance, run_figure, session_check
+from analysis.runner import (
+    add_throws_option,
+    budget_of,
+    figure_parser,
+    provenance,
+    run_figure,
+    save_png,
+    session_check,
+)
 from diagrams.learn import TOLERANCE, learn
 from diagrams.results import ThrowLog, finite_or_none
 from diagrams.scenario import Scenario
@@ -137,7 +145,7 @@ def plot(data: dict, path: pathlib.Path) -> None:
                  f"throw {data['final_throw']['n']} of a fixed-model session, e = "
                  + ("no hit" if e is None else f"{e:+.1f} cm"), fontsize=10)
     ax.legend(fontsize=8, loc="upper right")
-    fig.savefig(path, dpi=DPI)
+    save_png(fig, path, dpi=DPI)
 
 
 # ---------------------------------------------------------------------------------------

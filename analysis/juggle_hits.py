@@ -22,7 +22,7 @@ import time
 
 import numpy as np
 
-from analysis.runner import figure_json_path, figure_log_path
+from analysis.runner import figure_json_path, figure_log_path, save_png
 from diagrams.cli import OneLineParser, int_in, raise_if_terminated, run_program
 from diagrams.cli import seed as seed_type
 from diagrams.juggle_scenario import load_juggle_scenario
@@ -170,7 +170,7 @@ def plot(data: dict, path: pathlib.Path) -> None:
     axes[2].set_title("where the ball truly came down (the 30 cm paddle)")
     axes[2].legend()
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    save_png(fig, path, dpi=110)
     plt.close(fig)
 
 

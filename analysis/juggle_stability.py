@@ -31,6 +31,7 @@ from pydrake.math import RigidTransform
 from pydrake.multibody.math import SpatialVelocity
 from pydrake.trajectories import PiecewisePolynomial
 
+from analysis.runner import save_png
 from diagrams.cli import OneLineParser, int_in, run_program
 from diagrams.juggle_diagram import build_juggle_diagram, make_juggle_simulator, set_juggle_initial_state
 from diagrams.juggle_scenario import load_juggle_scenario
@@ -198,7 +199,7 @@ def plot(data: dict, path: pathlib.Path) -> None:
     ax.set_title(f"open-loop period-one bounce, e = {data['restitution']:.3f}, {data['frequency_hz']} Hz")
     ax.legend(fontsize=8)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    save_png(fig, path, dpi=110)
     plt.close(fig)
 
 

@@ -37,7 +37,15 @@ from matplotlib import colormaps
 from matplotlib.figure import Figure
 
 from analysis.convergence import observed_rate, predict
-from analysis.runner import add_throws_option, budget_of, figure_parser, provenance, reach, run_figure
+from analysis.runner import (
+    add_throws_option,
+    budget_of,
+    figure_parser,
+    provenance,
+    reach,
+    run_figure,
+    save_png,
+)
 from diagrams.batch import run_many
 from diagrams.learn import check_seeds, learn
 from diagrams.results import ThrowLog, finite_or_none
@@ -229,7 +237,7 @@ def plot(data: dict, path: pathlib.Path) -> None:
     bx.set_title(f"each model's session (start: {data['start']})", fontsize=9)
     bx.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     fig.suptitle(f"Fixed-model learning over a family of models: scenario {data['scenario']}")
-    fig.savefig(path, dpi=DPI)
+    save_png(fig, path, dpi=DPI)
 
 
 # ---------------------------------------------------------------------------------------

@@ -53,6 +53,7 @@ from analysis.runner import (
     figure_parser,
     provenance,
     run_figure,
+    save_png,
 )
 from diagrams.batch import run_many
 from diagrams.learn import TOLERANCE, check_seeds, learn, make_learner
@@ -360,7 +361,7 @@ def plot(data: dict, path: pathlib.Path) -> None:
     fig.suptitle(f"Noise and filtering (memo Sec. 3): scenario {data['scenario']}, {n} "
                  f"session{'s' * (n != 1)} a point, budget {data['throw_budget']}, tolerance "
                  f"±{data['tolerance_cm']:g} cm; J/Ĵ = {data['J_ratio']:.2f}", fontsize=10)
-    fig.savefig(path, dpi=DPI)
+    save_png(fig, path, dpi=DPI)
 
 
 # ---------------------------------------------------------------------------------------

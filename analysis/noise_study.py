@@ -41,6 +41,7 @@ from analysis.runner import (
     figure_parser,
     provenance,
     run_figure,
+    save_png,
 )
 from diagrams.batch import run_many
 from diagrams.learn import TOLERANCE, check_seeds, learn
@@ -214,7 +215,7 @@ def plot(data: dict, path: pathlib.Path) -> None:
     bx.set_xlabel(r"camera noise $\sigma$ [cm]  (the memo's robot: about 1 cm)")
     bx.set_xticks(sig)
     fig.legend(*ax.get_legend_handles_labels(), loc="outside lower center", ncol=2, fontsize=8)
-    fig.savefig(path, dpi=DPI)
+    save_png(fig, path, dpi=DPI)
 
 
 # ---------------------------------------------------------------------------------------

@@ -40,7 +40,7 @@ from matplotlib.figure import Figure
 from matplotlib.text import Text
 from matplotlib.transforms import Bbox
 
-from analysis.runner import figure_parser, provenance, run_figure
+from analysis.runner import figure_parser, provenance, run_figure, save_png
 from diagrams.results import ThrowLog, finite_or_none
 from diagrams.scenario import Scenario, load_scenario, validate
 from diagrams.task import ThrowTask
@@ -233,7 +233,7 @@ def plot(data: dict, path: pathlib.Path) -> None:
     fig.suptitle(f"Numerical settings against the reference path: scenario {data['scenario']}"
                  f"{' (quick)' if data['quick'] else ''}, camera noise off")
     _spread(fig, notes)
-    fig.savefig(path, dpi=DPI)
+    save_png(fig, path, dpi=DPI)
 
 
 def _spread(fig: Figure, notes: list) -> None:

@@ -43,6 +43,7 @@ from analysis.runner import (
     provenance,
     reach,
     run_figure,
+    save_png,
 )
 from diagrams.batch import run_many
 from diagrams.learn import TOLERANCE, check_seeds, learn, make_learner
@@ -244,7 +245,7 @@ def plot(data: dict, path: pathlib.Path) -> None:
                  f"{data['start_throws']} throws at {data['start_target']['plate_x_m']:g} m, "
                  f"{data['start_target']['height_m']:+g} m, {budget} throws a target",
                  fontsize=10)
-    fig.savefig(path, dpi=DPI)
+    save_png(fig, path, dpi=DPI)
 
 
 # ---------------------------------------------------------------------------------------

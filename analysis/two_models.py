@@ -43,6 +43,7 @@ from analysis.runner import (
     provenance,
     reach,
     run_figure,
+    save_png,
 )
 from diagrams.batch import run_many
 from diagrams.learn import TOLERANCE, check_seeds, learn, make_learner
@@ -270,7 +271,7 @@ def plot(data: dict, path: pathlib.Path) -> None:
     fig.suptitle(f"{data['title']}: scenario "
                  f"{data['scenario']}, σ = {data['camera_noise_sigma_cm']:g} cm, {n} "
                  f"session{'s' * (n != 1)} each (thin), median (thick)", fontsize=10)
-    fig.savefig(path, dpi=DPI)
+    save_png(fig, path, dpi=DPI)
 
 
 

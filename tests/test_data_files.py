@@ -6,6 +6,7 @@ scripts give them (``analysis.runner``). Every value here is written by hand."""
 from __future__ import annotations
 
 import gzip
+import io
 import json
 import lzma
 import os
@@ -13,6 +14,7 @@ import pathlib
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 from refusal import refused
 
@@ -185,3 +187,41 @@ def test_the_juggles_json_leaves_out_what_its_log_holds_and_gets_it_back(tmp_pat
                     juggle_hits.stored(dict(data, runs=[dict(run, seed=8)])))
     with pytest.raises(ValueError, match="lacks fixed seed 8"):  # a run the log does not hold
         juggle_hits.read_figure(tmp_path)
+
+
+def _png(mode, pixels, dpi=110) -> bytes:
+    from PIL import Image, PngImagePlugin
+    info = PngImagePlugin.PngInfo()
+    info.add_text("Software", "by hand")
+    out = io.BytesIO()
+    Image.fromarray(np.array(pixels, dtype=np.uint8), mode).save(out, format="PNG", pnginfo=info,
+                                                                   dpi=(dpi, dpi))
+    return out.getvalue()
+
+
+def test_a_png_is_stored_with_the_same_pixels_and_no_alpha_where_all_are_opaque():
+    from PIL import Image
+
+    from analysis.runner import compact_png
+    opaque = [[[255, 0, 0, 255], [0, 128, 255, 255]], [[1, 2, 3, 255], [250, 251, 252, 255]]]
+    out = Image.open(io.BytesIO(compact_png(_png("RGBA", opaque))))
+    assert out.mode == "RGB" and np.asarray(out).tolist() == [[p[:3] for p in row] for row in opaque]
+    assert out.text == {"Software": "by hand"} and round(out.info["dpi"][0]) == 110
+    seen = [[[255, 0, 0, 255], [0, 128, 255, 128]], [[1, 2, 3, 0], [250, 251, 252, 255]]]
+    out = Image.open(io.BytesIO(compact_png(_png("RGBA", seen))))  # alpha that says something
+    assert out.mode == "RGBA" and np.asarray(out).tolist() == seen
+
+
+def test_save_png_writes_what_matplotlib_drew(tmp_path):
+    from matplotlib.figure import Figure
+    from PIL import Image
+
+    from analysis.runner import save_png
+    fig = Figure(figsize=(2, 1))
+    fig.add_subplot().plot([0, 1], [1, 0])
+    drawn = io.BytesIO()
+    fig.savefig(drawn, format="png", dpi=50)
+    save_png(fig, tmp_path / "f.png", dpi=50)
+    saved = Image.open(tmp_path / "f.png")
+    assert saved.size == (100, 50) and saved.mode == "RGB"
+    assert (np.asarray(saved) == np.asarray(Image.open(drawn).convert("RGB"))).all()
