@@ -24,8 +24,9 @@ import numpy as np
 STATUSES = ("hit", "missed_plate", "never_released", "arm_failure", "out_of_range")
 
 # xz for the committed data (logs, large JSONs): on the 17 MB juggle log 2.78 MB against
-# gzip -9's 3.66 MB; preset 6 (8 MiB dictionary, about 94 MiB to compress) with the extreme
-# flag, as small as preset 9 there and 17 s for that log, against preset 6's 2.83 MB in 12 s.
+# gzip -9's 3.66 MB. Preset 6 (8 MiB dictionary, about 94 MiB to compress) with the extreme
+# flag: 2.78 MB in 17 s there, as small as 9 extreme (64 MiB dictionary); preset 6 or 9
+# alone gave 2.83 MB in 12 s.
 XZ_PRESET = 6 | lzma.PRESET_EXTREME
 
 
