@@ -29,7 +29,7 @@ the constant-gain theory σ g|J/Ĵ|/sqrt(1 − λ²) (systems/learners/filtering
 difference of two noise-free throws at ±0.5 ms around the σ = 0 Kalman session's last command,
 Ĵ from the model) and a Monte Carlo of the same learner on the analytic linear S with that J, Ĵ
 and the robot's first error, over the same throws (which keeps the transient the theory leaves
-out). Writes DIR/noise_filtering.png and DIR/noise_filtering.json (every session's throws).
+out). Writes DIR/noise_filtering.png and DIR/noise_filtering.json.xz (every session's throws).
 """
 
 from __future__ import annotations
@@ -53,6 +53,7 @@ from analysis.runner import (
     figure_parser,
     provenance,
     run_figure,
+    save_png,
 )
 from diagrams.batch import run_many
 from diagrams.learn import TOLERANCE, check_seeds, learn, make_learner
@@ -360,7 +361,7 @@ def plot(data: dict, path: pathlib.Path) -> None:
     fig.suptitle(f"Noise and filtering (memo Sec. 3): scenario {data['scenario']}, {n} "
                  f"session{'s' * (n != 1)} a point, budget {data['throw_budget']}, tolerance "
                  f"±{data['tolerance_cm']:g} cm; J/Ĵ = {data['J_ratio']:.2f}", fontsize=10)
-    fig.savefig(path, dpi=DPI)
+    save_png(fig, path, dpi=DPI)
 
 
 # ---------------------------------------------------------------------------------------

@@ -19,7 +19,7 @@ throw at which a reading-only rule would declare success ("first" reading within
 
 K sessions (default 10, --quick 1, with 3 targets, 3 throws each and 4 at the start), session
 k's throws at target j on camera seeds seed + 100 (k (len(TARGETS) + 1) + j) + n.
-Writes DIR/transfer.png and DIR/transfer.json (every session's throws) and a throws log.
+Writes DIR/transfer.png and DIR/transfer.json.xz (every session's throws) and a throws log.
 """
 
 from __future__ import annotations
@@ -43,6 +43,7 @@ from analysis.runner import (
     provenance,
     reach,
     run_figure,
+    save_png,
 )
 from diagrams.batch import run_many
 from diagrams.learn import TOLERANCE, check_seeds, learn, make_learner
@@ -244,7 +245,7 @@ def plot(data: dict, path: pathlib.Path) -> None:
                  f"{data['start_throws']} throws at {data['start_target']['plate_x_m']:g} m, "
                  f"{data['start_target']['height_m']:+g} m, {budget} throws a target",
                  fontsize=10)
-    fig.savefig(path, dpi=DPI)
+    save_png(fig, path, dpi=DPI)
 
 
 # ---------------------------------------------------------------------------------------

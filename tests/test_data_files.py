@@ -1,0 +1,227 @@
+"""The writers and readers of the committed data agree: a figure's own log (``ThrowLog`` on a
+``.xz`` path: a sync-flushed gzip temporary as the throws land, one xz stream at its end), the
+figures' JSON (``json_file_bytes`` / ``read_json_file``, plain or ``.xz``), and the names the
+scripts give them (``analysis.runner``). Every value here is written by hand."""
+
+from __future__ import annotations
+
+import gzip
+import io
+import json
+import lzma
+import os
+import pathlib
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from refusal import refused
+
+import diagrams.juggle
+import diagrams.throw
+from analysis import figure8, paper_table
+from analysis.runner import XZ_JSON, figure_json_path, figure_log_path, read_figure_json
+from diagrams.results import (
+    ThrowLog,
+    json_file_bytes,
+    read_json_file,
+    read_throw_log,
+    throw_log_lines,
+    write_json_file,
+    xz_compress,
+    xz_decompress,
+)
+
+ROOT = pathlib.Path(__file__).resolve().parent.parent
+RECORDS = [{"n": 1, "command_ms": 137.93552797443465, "miss_side": None},
+           {"n": 2, "x": 1e-300, "e": [-0.0, 0.1]},
+           {"n": 3, "message": "Δψ°"}]
+# json.dumps of each, as a log line holds it (ASCII escapes, ", " and ": " separators):
+LINES = ['{"n": 1, "command_ms": 137.93552797443465, "miss_side": null}',
+         '{"n": 2, "x": 1e-300, "e": [-0.0, 0.1]}',
+         '{"n": 3, "message": "\\u0394\\u03c8\\u00b0"}']
+
+
+def _live(folder: pathlib.Path) -> list[pathlib.Path]:
+    return sorted(folder.glob(".*.live.gz"))
+
+
+def test_an_xz_log_grows_as_readable_gzip_and_ends_as_one_xz_stream(tmp_path):
+    path = tmp_path / "fig.throws.jsonl.xz"
+    log = ThrowLog(path, replace=True)
+    for record in RECORDS[:2]:
+        log.write(record)
+    # mid-run: the lines so far, whole, in the live temporary; the log itself not yet there
+    (live,) = _live(tmp_path)
+    assert live.name.startswith(".fig.throws.jsonl.xz.") and not path.exists()
+    assert throw_log_lines(live) == LINES[:2]
+    log.write(RECORDS[2])
+    assert throw_log_lines(live) == LINES
+    log.close()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["fig.throws.jsonl.xz"]
+    data = path.read_bytes()
+    assert data[:6] == b"\xfd7zXZ\x00"  # xz's magic
+    assert lzma.decompress(data, format=lzma.FORMAT_XZ).decode() == "".join(x + "\n" for x in LINES)
+    assert throw_log_lines(path) == LINES and read_throw_log(path) == RECORDS
+
+
+def test_an_xz_log_is_written_after_ctrl_c_and_dropped_after_an_error(tmp_path):
+    path = tmp_path / "fig.throws.jsonl.xz"
+    with pytest.raises(KeyboardInterrupt), ThrowLog(path, replace=True) as log:
+        log.write(RECORDS[0])
+        raise KeyboardInterrupt
+    assert throw_log_lines(path) == LINES[:1] and not _live(tmp_path)
+    with pytest.raises(ValueError), ThrowLog(path, replace=True) as log:
+        log.write(RECORDS[1])
+        raise ValueError("a failed run")
+    assert throw_log_lines(path) == LINES[:1] and not _live(tmp_path)  # the old log stays
+
+
+KILLED = """
+import os, signal, sys
+from diagrams.results import ThrowLog
+log = ThrowLog(sys.argv[1], replace=True)
+log.write({"n": 1, "x": 0.5})
+log.write({"n": 2, "x": 0.25})
+os.kill(os.getpid(), signal.SIGKILL)
+"""
+
+
+def test_a_run_killed_outright_leaves_its_live_log_readable_to_the_last_line(tmp_path):
+    path = tmp_path / "fig.throws.jsonl.xz"
+    run = subprocess.run([sys.executable, "-c", KILLED, str(path)], cwd=ROOT, timeout=120,
+                         env=dict(os.environ, PYTHONPATH=str(ROOT)))
+    assert run.returncode == -9 and not path.exists()
+    (live,) = _live(tmp_path)
+    assert throw_log_lines(live) == ['{"n": 1, "x": 0.5}', '{"n": 2, "x": 0.25}']
+    with pytest.raises(EOFError):  # the gzip member was never ended: gzip itself says so
+        gzip.decompress(live.read_bytes())
+
+
+def test_the_xz_reader_reads_every_stream_and_the_whole_lines_of_one_cut_short(tmp_path):
+    text = "".join(f'{{"n": {n}, "x": {n / 7!r}}}\n' for n in range(20000)).encode()
+    path = tmp_path / "log.jsonl.xz"
+    path.write_bytes(xz_compress(b'{"n": -1}\n') + xz_compress(text))
+    assert throw_log_lines(path) == ['{"n": -1}'] + text.decode().splitlines()
+    whole = xz_compress(text)
+    assert xz_decompress(whole) == (text, True)
+    path.write_bytes(whole[:len(whole) // 2])
+    lines = throw_log_lines(path)
+    assert xz_decompress(path.read_bytes())[1] is False
+    assert 0 < len(lines) < 20000 and lines == text.decode().splitlines()[:len(lines)]
+
+
+def test_an_xz_log_cannot_be_appended_to(tmp_path):
+    with pytest.raises(ValueError, match="cannot be appended"):
+        ThrowLog(tmp_path / "mine.jsonl.xz")
+    assert not list(tmp_path.iterdir())
+
+
+@pytest.mark.parametrize("program", [diagrams.throw.main, diagrams.juggle.main, figure8.main,
+                                     paper_table.main])
+def test_every_program_refuses_an_xz_log_before_anything_runs(capsys, tmp_path, program):
+    log = tmp_path / "mine.jsonl.xz"
+    argv = ["--log", str(log)] + (["--out", str(tmp_path / "out")] if program is figure8.main else [])
+    line = refused(capsys, program, argv)
+    assert "--log" in line and "cannot be appended" in line
+    assert not list(tmp_path.iterdir())
+
+
+DATA = {"a": [0.1, 1e-300, -0.0], "s": "ψ", "none": None}
+TEXT = '{"a":[0.1,1e-300,-0.0],"s":"\\u03c8","none":null}\n'
+
+
+def test_a_figures_json_is_written_compact_plain_or_xz_and_read_back(tmp_path):
+    plain, packed = tmp_path / "f.json", tmp_path / "f.json.xz"
+    assert json_file_bytes(DATA, plain) == TEXT.encode()
+    write_json_file(plain, DATA)
+    write_json_file(packed, DATA)
+    assert plain.read_text() == TEXT
+    assert lzma.decompress(packed.read_bytes(), format=lzma.FORMAT_XZ).decode() == TEXT
+    assert read_json_file(plain) == DATA and read_json_file(packed) == DATA
+    with pytest.raises(ValueError):
+        json_file_bytes({"x": float("nan")}, packed)
+    packed.write_bytes(xz_compress(b'{"x":NaN}\n'))
+    with pytest.raises(ValueError, match="NaN"):
+        read_json_file(packed)
+    packed.write_bytes(xz_compress(TEXT.encode())[:-12])
+    with pytest.raises(ValueError, match="cut short"):
+        read_json_file(packed)
+
+
+def test_the_scripts_name_their_files_and_read_them_by_the_same_names(tmp_path):
+    assert figure_json_path(tmp_path, "figure5") == tmp_path / "figure5.json"
+    assert figure_json_path(tmp_path, "noise_filtering") == tmp_path / "noise_filtering.json.xz"
+    assert figure_log_path(tmp_path, "figure5") == tmp_path / "figure5.throws.jsonl.xz"
+    assert figure_log_path(tmp_path, "juggle_hits", "hits") == tmp_path / "juggle_hits.hits.jsonl.xz"
+    assert set(XZ_JSON) == {"local_model", "modular", "noise_filtering", "transfer"}
+    for name in ("figure5", "transfer"):
+        write_json_file(figure_json_path(tmp_path, name), DATA)
+        assert read_figure_json(tmp_path, name) == DATA
+    assert json.loads((tmp_path / "figure5.json").read_text()) == DATA
+
+
+def _hit(n, status, apex, incoming):
+    return dict(method="fixed", seed0=7, n=n, status=status, p_d=[0.5, 0.0, 0.0], apex_true_m=apex,
+                incoming_landing_true_m=incoming)
+
+
+def test_the_juggles_json_leaves_out_what_its_log_holds_and_gets_it_back(tmp_path):
+    from analysis import juggle_hits
+    # three attempts: two hits (true apexes 0.75 and 0.25 m), then the ball is lost
+    with ThrowLog(figure_log_path(tmp_path, "juggle_hits", "hits"), replace=True) as log:
+        log.write(_hit(0, "hit", 0.75, [0.0, 0.0]))
+        log.write(_hit(1, "hit", 0.25, [0.125, -0.5]))
+        log.write(_hit(2, "dropped", None, [0.375, 0.0]))
+    run = dict(method="fixed", seed=7, consecutive_hits=2, apex_true_error=[0.25, -0.25],
+               landing_true=[[0.125, -0.5], [0.375, 0.0]])
+    data = dict(p_d=[0.5, 0.0, 0.0], runs=[run])
+    assert juggle_hits.stored(data) == dict(p_d=[0.5, 0.0, 0.0],
+                                            runs=[dict(method="fixed", seed=7, consecutive_hits=2)])
+    write_json_file(figure_json_path(tmp_path, "juggle_hits"), juggle_hits.stored(data))
+    assert (tmp_path / "juggle_hits.json").read_text() == (
+        '{"p_d":[0.5,0.0,0.0],"runs":[{"method":"fixed","seed":7,"consecutive_hits":2}]}\n')
+    assert juggle_hits.read_figure(tmp_path) == data
+    write_json_file(figure_json_path(tmp_path, "juggle_hits"),
+                    juggle_hits.stored(dict(data, runs=[dict(run, seed=8)])))
+    with pytest.raises(ValueError, match="lacks fixed seed 8"):  # a run the log does not hold
+        juggle_hits.read_figure(tmp_path)
+
+
+def _png(mode, pixels, dpi=110) -> bytes:
+    from PIL import Image, PngImagePlugin
+    info = PngImagePlugin.PngInfo()
+    info.add_text("Software", "by hand")
+    out = io.BytesIO()
+    Image.fromarray(np.array(pixels, dtype=np.uint8), mode).save(out, format="PNG", pnginfo=info,
+                                                                   dpi=(dpi, dpi))
+    return out.getvalue()
+
+
+def test_a_png_is_stored_with_the_same_pixels_and_no_alpha_where_all_are_opaque():
+    from PIL import Image
+
+    from analysis.runner import compact_png
+    opaque = [[[255, 0, 0, 255], [0, 128, 255, 255]], [[1, 2, 3, 255], [250, 251, 252, 255]]]
+    out = Image.open(io.BytesIO(compact_png(_png("RGBA", opaque))))
+    assert out.mode == "RGB" and np.asarray(out).tolist() == [[p[:3] for p in row] for row in opaque]
+    assert out.text == {"Software": "by hand"} and round(out.info["dpi"][0]) == 110
+    seen = [[[255, 0, 0, 255], [0, 128, 255, 128]], [[1, 2, 3, 0], [250, 251, 252, 255]]]
+    out = Image.open(io.BytesIO(compact_png(_png("RGBA", seen))))  # alpha that says something
+    assert out.mode == "RGBA" and np.asarray(out).tolist() == seen
+
+
+def test_save_png_writes_what_matplotlib_drew(tmp_path):
+    from matplotlib.figure import Figure
+    from PIL import Image
+
+    from analysis.runner import save_png
+    fig = Figure(figsize=(2, 1))
+    fig.add_subplot().plot([0, 1], [1, 0])
+    drawn = io.BytesIO()
+    fig.savefig(drawn, format="png", dpi=50)
+    save_png(fig, tmp_path / "f.png", dpi=50)
+    saved = Image.open(tmp_path / "f.png")
+    assert saved.size == (100, 50) and saved.mode == "RGB"
+    assert (np.asarray(saved) == np.asarray(Image.open(drawn).convert("RGB"))).all()
