@@ -282,9 +282,10 @@ def validate(scenario: Scenario) -> Scenario:
                             f"target.commands: 2 (the m = 1 robot throws straight ahead)")
     if not isinstance(scenario.truth.drag, bool):
         raise ScenarioError(f"truth.drag must be true or false, got {scenario.truth.drag!r}")
+    # The yaw phase's step only where there is a yaw (m = 1 ignores it).
     for name, period in [("servo.period", scenario.servo.period),
-                         ("simulation.sample_period", sim.sample_period),
-                         ("simulation.yaw_time_step", sim.yaw_time_step)]:
+                         ("simulation.sample_period", sim.sample_period)] + (
+            [("simulation.yaw_time_step", sim.yaw_time_step)] if commands == 2 else []):
         if period < sim.time_step:
             raise ScenarioError(f"{name} ({period:g} s) must not be shorter than "
                                 f"simulation.plant.time_step ({sim.time_step:g} s)")

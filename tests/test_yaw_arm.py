@@ -32,11 +32,19 @@ def test_default_is_m1_and_m2_fields_validate():
                 "target: {commands: 2, lateral: 1.5}", "truth: {yaw_encoder_offset: 0.5}",
                 "servo: {yaw_move_time: 0.0}", "servo: {yaw_hold_time: 1.0}",
                 "simulation: {yaw_time_step: 2.0e-3}",  # above its range
+                "target: {commands: 2, lateral: 0.3}\n"
                 "simulation: {yaw_time_step: 2.0e-5}",  # finer than the plant's own step
                 "target: {commands: 2, lateral: 0.3}\nservo: {period: 5.0e-4}\n"
                 "simulation: {yaw_time_step: 1.0e-3}"]:  # coarser than the servo's samples
         with pytest.raises(ScenarioError):
             load_scenario(data=bad)
+
+
+def test_m1_ignores_the_yaw_phases_step():
+    # The m = 1 robot has no yaw: its coarsest step (1 ms, above the yaw phase's 0.5 ms) loads.
+    assert load_scenario(data="simulation: {time_step: 0.001}").simulation.time_step == 0.001
+    with pytest.raises(ScenarioError, match="yaw_time_step"):
+        load_scenario(data="target: {commands: 2, lateral: 0.3}\nsimulation: {time_step: 0.001}")
 
 
 def _plant(data):
