@@ -118,3 +118,29 @@ def test_max_step_clips():
     steps = np.diff([float(r.c[0]) for r in result.history])
     assert steps == pytest.approx([0.005, 0.005])
     assert [r.clipped for r in result.history] == [False, True, True]
+
+
+@pytest.mark.parametrize("side", [+1.0, -1.0])
+def test_the_m2_throw_is_learned_to_either_side(side):
+    # m = 2, c = (duration, ψ): ψ < 0 aims toward −y, as valid a command as ψ > 0 (the model
+    # takes |ψ| ≤ 60°). The truth's link is 10 % short, its release at 130°, and a cross-wind
+    # carries the ball 5 cm toward +y; aimed 0.3 m to either side, the ψ the answer needs has
+    # the side's sign, and the local model reaches it as it does on the +y side (Newton used
+    # to refuse every command with a component ≤ 0, a duration's rule, so ψ < 0 was
+    # "unreachable" on its first step).
+    from sdf import make_arm
+    from systems.models.ballistic_model_2d import ThrowModel2D
+
+    model = ThrowModel2D(ThrowModel(link_length=make_arm.LINK_LENGTH, plate_x=5.75))
+    truth = ThrowModel2D(ThrowModel(link_length=0.9 * make_arm.LINK_LENGTH, plate_x=5.75,
+                                    release_angle_deg=130.0))
+
+    def S(c):
+        return truth.S_hat(c) + np.array([0.0, 0.05])
+
+    p_d = [-0.9, 0.3 * side]
+    result = run_session(S, LocalModelLearner(model, p_d), tolerance=1e-6, max_throws=10)
+    assert result.stop_reason == "converged"
+    c = result.history[-1].c
+    assert np.sign(c[1]) == side
+    np.testing.assert_allclose(S(c), p_d, atol=1e-6)

@@ -237,7 +237,7 @@ class LocalModelLearner:
                 c, rule = self._fallback(c_n), "fallback"
             return self._clip(c_n, c, rule)
         for _ in range(NEWTON_ITERATIONS):
-            residual = self.predict(c) - self.p_d
+            residual = self._newton_residual(c)
             if float(np.max(np.abs(residual))) <= NEWTON_TOLERANCE:
                 break
             G, trusted = self._slope(c)
@@ -246,10 +246,23 @@ class LocalModelLearner:
                 c, rule = self._fallback(c_n), "fallback"
                 break
             c = c - np.linalg.solve(G, residual)
-            if not np.all(np.isfinite(c)) or np.any(c <= 0):
-                raise ValueError(f"the local model cannot reach p_d = {self.p_d} "
-                                 f"(Newton left the commands at {c})")
+            self._newton_residual(c)  # a step out of the model's commands ends here
         return self._clip(c_n, c, rule)
+
+    def _newton_residual(self, c: np.ndarray) -> np.ndarray:
+        """The corrected model's miss at a Newton iterate c. Which commands exist is the
+        model's to say (Ŝ raises ValueError outside them: the throw's duration must be
+        positive, its azimuth within ±60°; a tilt or an azimuth may be negative); an iterate
+        it refuses, or one not finite, means the corrected model cannot reach p_d."""
+        if np.all(np.isfinite(c)):
+            try:
+                return self.predict(c) - self.p_d
+            except ValueError as exc:
+                reason = f": {exc}"
+        else:
+            reason = ""
+        raise ValueError(f"the local model cannot reach p_d = {self.p_d} "
+                         f"(Newton left the commands at {c}{reason})")
 
     def _clip(self, c_n: np.ndarray, c: np.ndarray, rule: str) -> tuple[np.ndarray, str, bool]:
         if not np.all(np.isfinite(c)):
