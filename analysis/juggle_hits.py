@@ -3,9 +3,12 @@ without learning and with each learner of diagrams.learn, over seeds, and each j
 apex error and landing point hit by hit.
 
     python -m analysis.juggle_hits [--out docs/figures] [--seeds 20] [--hits 200] [--quick]
+                                   [--scenario NAME_OR_FILE] [--methods none,fixed,...]
 
-Writes OUT/juggle_hits.png, OUT/juggle_hits.json (every plotted number) and
-OUT/juggle_hits.hits.jsonl.gz (every hit as it lands). A juggle is ``learn(task, METHOD,
+Writes OUT/NAME.png, OUT/NAME.json (every plotted number) and OUT/NAME.hits.jsonl.gz (every
+hit as it lands), NAME ``juggle_hits`` for the default scenario (juggle.yaml) and
+``juggle_hits-STEM`` for another (STEM its file's name without ``.yaml``), so that a study of
+another scenario never replaces the default's in the same folder. A juggle is ``learn(task, METHOD,
 stop_rule="never", divergence_window=0, stall_window=0)``: it runs its budget or until the ball leaves.
 "The true error" of hit n is the monitor's: the apex the ball truly reached above the impact
 plane against p_d, and where it truly came down (read at the next hit) from the paddle's centre.
@@ -22,16 +25,25 @@ import numpy as np
 
 from diagrams.cli import OneLineParser, int_in, raise_if_terminated, run_program
 from diagrams.cli import seed as seed_type
-from diagrams.juggle_scenario import load_juggle_scenario
+from diagrams.juggle_scenario import DEFAULT_JUGGLE_SCENARIO, load_juggle_scenario
 from diagrams.juggle_task import JUGGLE_LEARNERS, JuggleTask, juggle_learner
 from diagrams.learn import METHODS, learn
 from diagrams.outputs import check_output_folder, writing
 from diagrams.results import ThrowLog
+from diagrams.scenario import scenario_path
 
 PROG = "python -m analysis.juggle_hits"
 NAME = "juggle_hits"
 METHOD_NAMES = ["none"] + [m for m in METHODS if m != "modular"] + list(JUGGLE_LEARNERS)
 SETTLE = 20  # the RMS true errors are over the hits after this one
+
+
+def study_name(scenario: str | None) -> str:
+    """The outputs' NAME: ``juggle_hits`` for the default scenario, ``juggle_hits-STEM`` else."""
+    default = scenario_path(DEFAULT_JUGGLE_SCENARIO).resolve()
+    if scenario is None or scenario_path(scenario).resolve() == default:
+        return NAME
+    return f"{NAME}-{scenario_path(scenario).stem}"
 
 
 def true_errors(throws, p_d) -> dict:
@@ -157,13 +169,14 @@ def _main(argv) -> int:
         p.error("the seeds would pass 2^32 - 1")
     load_juggle_scenario(args.scenario)  # a bad scenario is refused before any juggle
     out = check_output_folder(args.out, "--out")
-    with ThrowLog(out / f"{NAME}.hits.jsonl.gz", replace=True) as log:
+    name = study_name(args.scenario)
+    with ThrowLog(out / f"{name}.hits.jsonl.gz", replace=True) as log:
         data = measure(args, log)
-    with writing(out / f"{NAME}.json", out / f"{NAME}.png") as (json_temp, png_temp):
+    with writing(out / f"{name}.json", out / f"{name}.png") as (json_temp, png_temp):
         json_temp.write_text(json.dumps(data, separators=(",", ":"), allow_nan=False) + "\n",
                              encoding="utf-8")
         plot(data, png_temp)
-    print(f"wrote {out / (NAME + '.png')} and {out / (NAME + '.json')}")
+    print(f"wrote {out / (name + '.png')} and {out / (name + '.json')}")
     def cm(x):
         return "—" if x is None else f"{100 * x:.1f} cm"
 

@@ -153,6 +153,28 @@ def test_the_hits_study_writes_its_figure_json_and_log(tmp_path, capsys):
     assert "unknown modular" in capsys.readouterr().err
 
 
+def test_a_study_of_another_scenario_keeps_the_default_studys_files(tmp_path):
+    from analysis import juggle_hits
+
+    # The default study in the folder (as docs/figures holds the committed one): a study of
+    # another scenario writes its own NAME, juggle_hits-STEM, and leaves these as they were.
+    default = {f"juggle_hits.{ext}": f"the default study's {ext}\n"
+               for ext in ("json", "png", "hits.jsonl.gz")}
+    for name, text in default.items():
+        (tmp_path / name).write_text(text)
+    other = tmp_path / "tilted.yaml"
+    other.write_text("name: tilted\ntruth: {tilt_encoder_offset_x: 0.0}\n")
+    assert juggle_hits.main(["--out", str(tmp_path), "--scenario", str(other), "--seeds", "1",
+                             "--hits", "2", "--methods", "none"]) == 0
+    assert {name: (tmp_path / name).read_text() for name in default} == default
+    data = json.loads((tmp_path / "juggle_hits-tilted.json").read_text())
+    assert data["scenario"] == "tilted" and data["runs"][0]["consecutive_hits"] == 2
+    assert (tmp_path / "juggle_hits-tilted.png").stat().st_size > 0
+    assert (tmp_path / "juggle_hits-tilted.hits.jsonl.gz").exists()
+    # The default scenario by its name or its file is the default study.
+    assert juggle_hits.study_name("juggle") == juggle_hits.study_name(None) == "juggle_hits"
+
+
 def test_the_bounce_map_is_the_issues_analysis_and_the_stability_study_runs(tmp_path):
     from analysis import juggle_stability as js
 
