@@ -107,6 +107,13 @@ def measure(args, log) -> dict:
                 settle=SETTLE, p_d=[float(x) for x in task.p_d], summary=summary, runs=runs)
 
 
+def best_learner(summary: dict, learners: list[str]) -> str:
+    """The learner with the most hits (the median), then the most juggles that reached the
+    budget (a median of 200 hits may hide 6 of 20 dropped), then the smallest landing error."""
+    return max(learners, key=lambda m: (summary[m]["median_hits"], summary[m]["budget_reached"],
+                                        -(summary[m]["median_landing_rms_after_m"] or np.inf)))
+
+
 def plot(data: dict, path: pathlib.Path) -> None:
     import matplotlib.pyplot as plt
 
@@ -121,10 +128,8 @@ def plot(data: dict, path: pathlib.Path) -> None:
     ax.set_yscale("log")
     ax.set_ylabel("consecutive hits (budget %d)" % data["hits_budget"])
     ax.set_title("hits before the ball leaves the paddle")
-    # The best learner: the most hits, then the smallest landing error.
     learners = [m for m in methods if m != "none"] or methods
-    best = max(learners, key=lambda m: (data["summary"][m]["median_hits"],
-                                        -(data["summary"][m]["median_landing_rms_after_m"] or np.inf)))
+    best = best_learner(data["summary"], learners)
     for m, colour in (("none", "tab:red"), (best, "tab:blue")):
         for r in [r for r in data["runs"] if r["method"] == m][:5]:
             apex = [np.nan if a is None else a * 100 for a in r["apex_true_error"]]

@@ -191,3 +191,15 @@ def test_the_bounce_map_is_the_issues_analysis_and_the_stability_study_runs(tmp_
     assert 0.6 < data["restitution"] < 0.9
     # A gently decelerating paddle keeps the bounce; one far past the boundary loses the ball.
     assert data["runs"][0]["kept"] and not data["runs"][-1]["kept"]
+
+
+def test_the_best_learner_is_the_one_that_keeps_the_ball_most_often():
+    from analysis.juggle_hits import best_learner
+
+    # Both have a median of 200 hits; 6 of 20 dropped by the first outweighs its smaller landing error.
+    summary = dict(surface=dict(median_hits=200.0, budget_reached=14, median_landing_rms_after_m=0.011),
+                   stochastic=dict(median_hits=200.0, budget_reached=20, median_landing_rms_after_m=0.014),
+                   local=dict(median_hits=6.0, budget_reached=4, median_landing_rms_after_m=0.012))
+    assert best_learner(summary, ["surface", "stochastic", "local"]) == "stochastic"
+    summary["surface"]["budget_reached"] = 20
+    assert best_learner(summary, ["surface", "stochastic", "local"]) == "surface"
