@@ -19,9 +19,11 @@ def _strict(text):
     return json.loads(text, parse_constant=lambda name: pytest.fail(f"{name} in JSON"))
 
 
-# The juggle's figures: the study logs every hit (NAME.hits.jsonl.gz); open-loop bouncing has
-# no attempts to log (a fixed stroke), its every bounce is in its JSON.
-JUGGLE_LOGS = {"juggle_hits": "hits", "juggle_stability": None}
+# The juggle's figures: the study logs every hit (NAME.hits.jsonl.gz), on the default scenario
+# and on juggle-upper (juggle_hits-STEM); open-loop bouncing has no attempts to log (a fixed
+# stroke), its every bounce is in its JSON; juggle_context's three juggles are in its JSON.
+JUGGLE_LOGS = {"juggle_hits": "hits", "juggle_hits-juggle-upper": "hits", "juggle_stability": None,
+               "juggle_context": None}
 THROW_NAMES = [n for n in NAMES if n not in JUGGLE_LOGS]
 
 
@@ -41,7 +43,7 @@ def test_the_juggles_json_is_compact_and_strict(name):
     text = (FIGURES / f"{name}.json").read_text(encoding="utf-8")
     data = _strict(text)
     assert text == json.dumps(data, separators=(",", ":"), allow_nan=False) + "\n"
-    assert data["scenario"] == "juggle"
+    assert data["scenario"] == (name.split("-", 1)[1] if "-" in name else "juggle")
     if JUGGLE_LOGS[name] == "hits":
         path = FIGURES / f"{name}.hits.jsonl.gz"
         assert gzip.decompress(path.read_bytes()).decode("utf-8").splitlines() == throw_log_lines(path)
