@@ -145,6 +145,24 @@ def test_on_the_servoed_paddle_the_ball_meets_a_free_3_kg_mass():
     assert state0["hits"] == state1["hits"] == 1 and state1["status"] == Juggle.JUGGLING
 
 
+def test_juggle_upper_is_juggle_with_the_errors_its_comment_states():
+    # diagrams/scenarios/juggle-upper.yaml: the tilt encoders 2.0° and −2.0° off, the ball's
+    # dissipation 0.25 s/m, which on the paddle gives e = 0.68, 0.63, 0.60 at impacts of 2.5,
+    # 3.1 and 3.5 m/s against the model's 0.80 (two tenths off at the juggle's 3.5 m/s); all
+    # else is juggle.yaml's.
+    upper, default = load_juggle_scenario("juggle-upper"), load_juggle_scenario()
+    assert np.degrees([upper.truth.tilt_encoder_offset_x, upper.truth.tilt_encoder_offset_y]) \
+        == pytest.approx([2.0, -2.0], abs=1e-3)
+    upper.name, upper.truth.tilt_encoder_offset_x, upper.truth.tilt_encoder_offset_y = \
+        default.name, default.truth.tilt_encoder_offset_x, default.truth.tilt_encoder_offset_y
+    d = upper.truth.ball_dissipation
+    upper.truth.ball_dissipation = default.truth.ball_dissipation
+    assert upper == default
+    e = [_drop_on_the_robot(v * v / (2 * G), d)[0] for v in (2.5, 3.1, 3.5)]
+    assert e == pytest.approx([0.68, 0.63, 0.60], abs=0.01)
+    assert default.model.restitution - e[2] == pytest.approx(0.2, abs=0.01)
+
+
 def test_the_camera_adds_its_noise_to_the_true_position():
     camera = BallCamera(sigma=0.01, state_view=BALL_STATE, period=1 / 60)
     context = camera.CreateDefaultContext()
