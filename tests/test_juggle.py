@@ -203,3 +203,14 @@ def test_the_best_learner_is_the_one_that_keeps_the_ball_most_often():
     assert best_learner(summary, ["surface", "stochastic", "local"]) == "stochastic"
     summary["surface"]["budget_reached"] = 20
     assert best_learner(summary, ["surface", "stochastic", "local"]) == "surface"
+
+
+def test_the_local_model_takes_a_negative_tilt(juggle_task):
+    # The local model's Newton step used to refuse any command with a component ≤ 0 (a throw
+    # duration's rule): the juggle's second command has a negative tilt in every seed, so the
+    # juggle ended "unreachable" at hit 1 with the ball in play. Now it goes on.
+    session = learn(juggle_task, "local", max_throws=4, seed=0, stop_rule="never",
+                    divergence_window=0, stall_window=0)
+    assert session.result.stop_reason == "budget", session.result.message
+    assert all(r.status == "hit" for r in session.throws)
+    assert min(float(np.min(r.command[1:])) for r in session.throws[1:]) < 0.0
