@@ -3,11 +3,14 @@ without learning and with each learner of diagrams.learn, over seeds, and each j
 apex error and landing point hit by hit.
 
     python -m analysis.juggle_hits [--out docs/figures] [--seeds 20] [--hits 200] [--quick]
+                                   [--scenario NAME_OR_FILE] [--methods none,fixed,...]
 
-Writes OUT/juggle_hits.png, OUT/juggle_hits.json and OUT/juggle_hits.hits.jsonl.xz (every hit as
-it lands: ``diagrams.results.ThrowLog``); the two hold every plotted number once: each run's
-per-hit true errors are the log's own numbers, which the JSON does not repeat (``PER_HIT``),
-and ``read_figure`` puts them back, bit for bit. A juggle
+Writes OUT/NAME.png, OUT/NAME.json and OUT/NAME.hits.jsonl.xz (every hit as it lands:
+``diagrams.results.ThrowLog``), NAME ``juggle_hits`` for the default scenario (juggle.yaml) and
+``juggle_hits-STEM`` for another (STEM its file's name without ``.yaml``), so that a study of
+another scenario never replaces the default's in the same folder. The JSON and the log hold
+every plotted number once: each run's per-hit true errors are the log's own numbers, which the
+JSON does not repeat (``PER_HIT``), and ``read_figure`` puts them back, bit for bit. A juggle
 is ``learn(task, METHOD, stop_rule="never", divergence_window=0, stall_window=0)``: it runs its
 budget or until the ball leaves.
 "The true error" of hit n is the monitor's: the apex the ball truly reached above the impact
@@ -25,16 +28,25 @@ import numpy as np
 from analysis.runner import figure_json_path, figure_log_path, save_png
 from diagrams.cli import OneLineParser, int_in, raise_if_terminated, run_program
 from diagrams.cli import seed as seed_type
-from diagrams.juggle_scenario import load_juggle_scenario
+from diagrams.juggle_scenario import DEFAULT_JUGGLE_SCENARIO, load_juggle_scenario
 from diagrams.juggle_task import JUGGLE_LEARNERS, JuggleTask, juggle_learner
 from diagrams.learn import METHODS, learn
 from diagrams.outputs import check_output_folder, writing
 from diagrams.results import ThrowLog, json_file_bytes, read_json_file, read_throw_log
+from diagrams.scenario import scenario_path
 
 PROG = "python -m analysis.juggle_hits"
 NAME = "juggle_hits"
 METHOD_NAMES = ["none"] + [m for m in METHODS if m != "modular"] + list(JUGGLE_LEARNERS)
 SETTLE = 20  # the RMS true errors are over the hits after this one
+
+
+def study_name(scenario: str | None) -> str:
+    """The outputs' NAME: ``juggle_hits`` for the default scenario, ``juggle_hits-STEM`` else."""
+    default = scenario_path(DEFAULT_JUGGLE_SCENARIO).resolve()
+    if scenario is None or scenario_path(scenario).resolve() == default:
+        return NAME
+    return f"{NAME}-{scenario_path(scenario).stem}"
 
 
 def true_errors(throws, p_d) -> dict:
@@ -64,22 +76,22 @@ def stored(data: dict) -> dict:
     return dict(data, runs=[{k: v for k, v in r.items() if k not in PER_HIT} for r in data["runs"]])
 
 
-def read_figure(folder) -> dict:
-    """The study's data as ``measure`` returned it: OUT/juggle_hits.json with each run's
-    ``PER_HIT`` arrays derived from OUT/juggle_hits.hits.jsonl.xz (ValueError if a run's hits
-    are not in the log, in order)."""
-    data = read_json_file(figure_json_path(folder, NAME))
+def read_figure(folder, name: str = NAME) -> dict:
+    """The study's data as ``measure`` returned it: OUT/NAME.json with each run's ``PER_HIT``
+    arrays derived from OUT/NAME.hits.jsonl.xz (ValueError if a run's hits are not in the
+    log, in order); NAME as ``study_name`` gives it."""
+    data = read_json_file(figure_json_path(folder, name))
     attempts: dict[tuple[str, int], list] = {}
-    for x in read_throw_log(figure_log_path(folder, NAME, "hits")):
+    for x in read_throw_log(figure_log_path(folder, name, "hits")):
         mine = attempts.setdefault((x["method"], x["seed0"]), [])
         if x["n"] != len(mine):
-            raise ValueError(f"{NAME}: the log's {x['method']} seed {x['seed0']} skips to hit {x['n']}")
+            raise ValueError(f"{name}: the log's {x['method']} seed {x['seed0']} skips to hit {x['n']}")
         mine.append((x["status"], x["apex_true_m"], x["incoming_landing_true_m"]))
     runs = []
     for r in data["runs"]:
         errors = _true_errors(attempts.get((r["method"], r["seed"]), []), data["p_d"])
         if len(errors["apex"]) != r["consecutive_hits"]:
-            raise ValueError(f"{NAME}: the log lacks {r['method']} seed {r['seed']}'s hits")
+            raise ValueError(f"{name}: the log lacks {r['method']} seed {r['seed']}'s hits")
         runs.append(dict(r, apex_true_error=errors["apex"], landing_true=errors["landing"]))
     return dict(data, runs=runs)
 
@@ -133,6 +145,13 @@ def measure(args, log) -> dict:
                 settle=SETTLE, p_d=[float(x) for x in task.p_d], summary=summary, runs=runs)
 
 
+def best_learner(summary: dict, learners: list[str]) -> str:
+    """The learner with the most hits (the median), then the most juggles that reached the
+    budget (a median of 200 hits may hide 6 of 20 dropped), then the smallest landing error."""
+    return max(learners, key=lambda m: (summary[m]["median_hits"], summary[m]["budget_reached"],
+                                        -(summary[m]["median_landing_rms_after_m"] or np.inf)))
+
+
 def plot(data: dict, path: pathlib.Path) -> None:
     import matplotlib.pyplot as plt
 
@@ -147,10 +166,8 @@ def plot(data: dict, path: pathlib.Path) -> None:
     ax.set_yscale("log")
     ax.set_ylabel("consecutive hits (budget %d)" % data["hits_budget"])
     ax.set_title("hits before the ball leaves the paddle")
-    # The best learner: the most hits, then the smallest landing error.
     learners = [m for m in methods if m != "none"] or methods
-    best = max(learners, key=lambda m: (data["summary"][m]["median_hits"],
-                                        -(data["summary"][m]["median_landing_rms_after_m"] or np.inf)))
+    best = best_learner(data["summary"], learners)
     for m, colour in (("none", "tab:red"), (best, "tab:blue")):
         for r in [r for r in data["runs"] if r["method"] == m][:5]:
             apex = [np.nan if a is None else a * 100 for a in r["apex_true_error"]]
@@ -195,14 +212,15 @@ def _main(argv) -> int:
         p.error("the seeds would pass 2^32 - 1")
     load_juggle_scenario(args.scenario)  # a bad scenario is refused before any juggle
     out = check_output_folder(args.out, "--out")
-    js = figure_json_path(out, NAME)
-    with ThrowLog(figure_log_path(out, NAME, "hits"), replace=True) as log:
+    name = study_name(args.scenario)
+    js = figure_json_path(out, name)
+    with ThrowLog(figure_log_path(out, name, "hits"), replace=True) as log:
         data = measure(args, log)
     payload = json_file_bytes(stored(data), js)
-    with writing(js, out / f"{NAME}.png") as (json_temp, png_temp):
+    with writing(js, out / f"{name}.png") as (json_temp, png_temp):
         json_temp.write_bytes(payload)
         plot(data, png_temp)
-    print(f"wrote {out / (NAME + '.png')} and {js}")
+    print(f"wrote {out / (name + '.png')} and {js}")
     def cm(x):
         return "—" if x is None else f"{100 * x:.1f} cm"
 

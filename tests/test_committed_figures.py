@@ -22,9 +22,13 @@ def _strict(text):
     return json.loads(text, parse_constant=lambda name: pytest.fail(f"{name} in JSON"))
 
 
-# The juggle's figures: the study logs every hit (NAME.hits.jsonl.xz); open-loop bouncing has
-# no attempts to log (a fixed stroke), its every bounce is in its JSON.
-JUGGLE_LOGS = {"juggle_hits": "hits", "juggle_stability": None}
+# The juggle's figures: the study logs every hit (NAME.hits.jsonl.xz); the study on
+# juggle-upper (juggle_hits-STEM) is committed as its JSON and picture, its 2.4 MB log left to
+# its command (docs/juggling.md), to keep docs/figures lean; open-loop bouncing has no attempts
+# to log (a fixed stroke), its every bounce is in its JSON; juggle_context's three juggles are
+# in its JSON.
+JUGGLE_LOGS = {"juggle_hits": "hits", "juggle_hits-juggle-upper": None, "juggle_stability": None,
+               "juggle_context": None}
 THROW_NAMES = [n for n in NAMES if n not in JUGGLE_LOGS]
 
 
@@ -58,11 +62,11 @@ def test_the_juggles_json_is_compact_and_strict(name):
     data = _strict(text)
     assert text == json.dumps(data, separators=(",", ":"), allow_nan=False) + "\n"
     assert read_figure_json(FIGURES, name) == data and json_text(data) == text
-    assert data["scenario"] == "juggle"
+    assert data["scenario"] == (name.split("-", 1)[1] if "-" in name else "juggle")
     if JUGGLE_LOGS[name] == "hits":
         from analysis import juggle_hits
         assert not any(set(juggle_hits.PER_HIT) & set(r) for r in data["runs"])  # the log's
-        full = juggle_hits.read_figure(FIGURES)
+        full = juggle_hits.read_figure(FIGURES, name)
         assert juggle_hits.stored(full) == data
         path = figure_log_path(FIGURES, name, "hits")
         assert lzma.decompress(path.read_bytes()).decode("utf-8").splitlines() == throw_log_lines(path)

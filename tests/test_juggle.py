@@ -157,6 +157,28 @@ def test_the_hits_study_writes_its_figure_json_and_log(tmp_path, capsys):
     assert "unknown modular" in capsys.readouterr().err
 
 
+def test_a_study_of_another_scenario_keeps_the_default_studys_files(tmp_path):
+    from analysis import juggle_hits
+
+    # The default study in the folder (as docs/figures holds the committed one): a study of
+    # another scenario writes its own NAME, juggle_hits-STEM, and leaves these as they were.
+    default = {f"juggle_hits.{ext}": f"the default study's {ext}\n"
+               for ext in ("json", "png", "hits.jsonl.xz")}
+    for name, text in default.items():
+        (tmp_path / name).write_text(text)
+    other = tmp_path / "tilted.yaml"
+    other.write_text("name: tilted\ntruth: {tilt_encoder_offset_x: 0.0}\n")
+    assert juggle_hits.main(["--out", str(tmp_path), "--scenario", str(other), "--seeds", "1",
+                             "--hits", "2", "--methods", "none"]) == 0
+    assert {name: (tmp_path / name).read_text() for name in default} == default
+    data = json.loads((tmp_path / "juggle_hits-tilted.json").read_text())
+    assert data["scenario"] == "tilted" and data["runs"][0]["consecutive_hits"] == 2
+    assert (tmp_path / "juggle_hits-tilted.png").stat().st_size > 0
+    assert (tmp_path / "juggle_hits-tilted.hits.jsonl.xz").exists()
+    # The default scenario by its name or its file is the default study.
+    assert juggle_hits.study_name("juggle") == juggle_hits.study_name(None) == "juggle_hits"
+
+
 def test_the_bounce_map_is_the_issues_analysis_and_the_stability_study_runs(tmp_path):
     from analysis import juggle_stability as js
 
@@ -173,3 +195,26 @@ def test_the_bounce_map_is_the_issues_analysis_and_the_stability_study_runs(tmp_
     assert 0.6 < data["restitution"] < 0.9
     # A gently decelerating paddle keeps the bounce; one far past the boundary loses the ball.
     assert data["runs"][0]["kept"] and not data["runs"][-1]["kept"]
+
+
+def test_the_best_learner_is_the_one_that_keeps_the_ball_most_often():
+    from analysis.juggle_hits import best_learner
+
+    # Both have a median of 200 hits; 6 of 20 dropped by the first outweighs its smaller landing error.
+    summary = dict(surface=dict(median_hits=200.0, budget_reached=14, median_landing_rms_after_m=0.011),
+                   stochastic=dict(median_hits=200.0, budget_reached=20, median_landing_rms_after_m=0.014),
+                   local=dict(median_hits=6.0, budget_reached=4, median_landing_rms_after_m=0.012))
+    assert best_learner(summary, ["surface", "stochastic", "local"]) == "stochastic"
+    summary["surface"]["budget_reached"] = 20
+    assert best_learner(summary, ["surface", "stochastic", "local"]) == "surface"
+
+
+def test_the_local_model_takes_a_negative_tilt(juggle_task):
+    # The local model's Newton step used to refuse any command with a component ≤ 0 (a throw
+    # duration's rule): the juggle's second command has a negative tilt in every seed, so the
+    # juggle ended "unreachable" at hit 1 with the ball in play. Now it goes on.
+    session = learn(juggle_task, "local", max_throws=4, seed=0, stop_rule="never",
+                    divergence_window=0, stall_window=0)
+    assert session.result.stop_reason == "budget", session.result.message
+    assert all(r.status == "hit" for r in session.throws)
+    assert min(float(np.min(r.command[1:])) for r in session.throws[1:]) < 0.0
