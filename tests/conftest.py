@@ -26,30 +26,36 @@ from diagrams.task import ThrowTask  # noqa: E402
 
 # Files that read one session-scoped fixture: one worker runs them all, and the fixture once.
 SHARED = {"test_paper_table.py": "paper_table", "test_progress.py": "paper_table"}
-# The files that take longest, heaviest first (seconds of a -n 2 run, measured with
-# --durations=0); the rest follow in their collection order.
+# The units that take longest, heaviest first (seconds of a -n 2 run on a fresh clone,
+# measured with --durations=0, 2026-12-15: 36 to 17 s each); the rest follow in their
+# collection order. test_aim_2d's seed study reads no module fixture: a unit of its own.
 HEAVY = [
-    "test_aim_2d.py", "test_task_2d.py", "test_batch.py", "paper_table", "test_figures.py",
-    "test_fast_path.py", "test_transfer.py", "test_noise_filtering.py", "test_replay.py",
-    "test_miss_bound.py", "test_modular.py", "test_hostile.py", "test_benchmark.py",
-    "test_noise_study.py", "test_numerics.py", "test_learning_cli.py", "test_convergence.py",
+    "test_figures.py", "test_fast_path.py", "test_aim_2d.py", "test_modular.py",
+    "test_transfer.py", "test_task_2d.py", "test_noise_filtering.py", "paper_table",
+    "test_batch.py", "test_learning_cli.py", "aim_2d_seed_study", "test_yaw_arm.py",
+    "test_replay.py", "test_benchmark.py", "test_throw.py", "test_miss_bound.py",
+    "test_layout.py", "test_paths.py", "test_outputs.py", "test_numerics.py",
 ]
+# Single tests that are a unit of their own (their file's module fixtures unused).
+OWN_UNIT = {"tests/test_aim_2d.py::test_the_seed_study": "aim_2d_seed_study"}
 
 
 def pytest_collection_modifyitems(session, config, items):
-    """Under xdist: one group per file (or per SHARED name), the HEAVY files first."""
+    """Under xdist: one group per file (or per SHARED or OWN_UNIT name), the HEAVY first."""
     if not os.environ.get("PYTEST_XDIST_WORKER"):
         return
     rank = {name: i for i, name in enumerate(HEAVY)}
     groups = {}
+    def unit(item):
+        return OWN_UNIT.get(item.nodeid) or SHARED.get(item.path.name, item.path.name)
+
     for item in items:
-        name = item.path.name
-        group = SHARED.get(name, name)
+        group = unit(item)
         groups.setdefault(group, len(groups))
         item.add_marker(pytest.mark.xdist_group(group))
 
     def order(item):
-        group = SHARED.get(item.path.name, item.path.name)
+        group = unit(item)
         return (rank.get(group, len(HEAVY)), groups[group])
 
     items.sort(key=order)  # stable: a file's tests keep their order

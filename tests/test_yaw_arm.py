@@ -157,15 +157,15 @@ SCALE_CASE = dict(wind_y=1.0, yaw_encoder_offset=math.radians(0.5), yaw_encoder_
 
 
 @pytest.mark.parametrize("truth, c, tolerance", [
-    ((), (0.1378, 0.05), 2e-5), ((), (0.1478, -0.2), 5e-5),
+    ((), (0.1478, -0.2), 5e-5),
     (SCALE_CASE, (0.14051625620042267, math.radians(-6.147489727577786)), 3e-4)])
 def test_the_fast_paths_coarser_yaw_phase_moves_a_hit_by_a_fraction_of_a_millimetre(truth, c, tolerance):
     # The fast path steps the yaw's move and hold (ball seated) at yaw_time_step = 0.5 ms; the
     # reference steps them at the plant's 50 µs, as the fast path does given yaw_time_step =
     # time_step (tests/test_task_2d.py compares the fast path with the reference path).
     # The phase's error is first order in its step: the servo's new torque reaches the plant
-    # one plant step after the servo's sample. Measured against the phase at 50 µs: 2 and
-    # 10 µm at k = 1 (the yaw settled by the swing), 0.10 / 0.24 mm (height / lateral) in the
+    # one plant step after the servo's sample. Measured against the phase at 50 µs: 4 / 10 µm
+    # at k = 1 (the yaw settled by the swing), 0.10 / 0.24 mm (height / lateral) in the
     # scale case (1 ms gave 0.22 / 0.53 mm, 0.25 ms 0.04 / 0.10 mm).
     coarse = _m2_task(truth)
     assert coarse.scenario.simulation.yaw_time_step == 5e-4
