@@ -19,6 +19,7 @@ into the Meshcat's one recording; the fast path records its swing, then its flig
 
 from __future__ import annotations
 
+import collections
 import copy
 import dataclasses
 import math
@@ -39,6 +40,10 @@ RELEASE_GRACE = 0.5  # after the swing, a ball still seated is "never released" 
 # after the swing's end (so the arm's logs hold the whole swing) [s].
 HANDOFF_AFTER_SWING = 0.02
 REPLAY_FPS = 120  # the Meshcat recording's frames per second
+# Settled Contexts kept per process, by scenario (FastPath.settled_context): a task built
+# again on a scenario it has seen carries the settle over instead of simulating it.
+SETTLE_CACHE_SIZE = 4
+_SETTLED: collections.OrderedDict = collections.OrderedDict()
 
 # The simulator's failures that mean the arm failed: its contact solver could not follow a
 # state that left every physical bound. Any other exception is a bug, and propagates.
@@ -350,6 +355,12 @@ class FastPath(_Path):
                  meshcat: Meshcat | None = None):
         super().__init__(parts, scenario, default_context, meshcat)
         self._settled_context = None  # computed at the first throw
+        # The settle depends on the scenario alone (and on the diagram's layout, a yaw): its
+        # exact text (floats repr'd exactly) names it. A diagram with a Meshcat is not kept
+        # (it would keep the Meshcat's server alive) and takes no other's settle.
+        self._settle_key = None if parts.meshcat_visualizer is not None else (
+            repr(scenario), parts.yaw_servo is not None)
+        self.settle_carried = False  # whether the settle came from another task's
         self._yaw_phase: YawPhase | None = None  # m = 2, built at the first throw
         self._flight: FlightDiagram | None = None
         self._flight_context = None
@@ -357,22 +368,41 @@ class FastPath(_Path):
 
     def settled_context(self):
         """The prepared Context simulated through the settle, once: before t0 nothing
-        depends on the command or the seed (the trajectory holds θ0)."""
+        depends on the command or the seed (the trajectory holds θ0). A settle this process
+        made for the same scenario in another task's diagram (the last ``SETTLE_CACHE_SIZE``
+        kept) is carried over with its log samples (``carry_state``): the same numbers, bit
+        for bit (tests/test_paths.py)."""
         if self._settled_context is None:
             context = self._default_context.Clone()
             self.set_command(context, 0.010)
-            simulator = Simulator(self.parts.diagram, context)
-            simulator.Initialize()
             settle = self.scenario.simulation.settle_time
-            simulator.AdvanceTo(settle)
-            # The loggers published at t = settle as this simulation ended; each throw's own
-            # Simulator publishes there again as it starts, so keep only the earlier samples.
-            for sink in log_sinks(self.parts):
-                log = sink.FindMutableLog(context)
-                times, data = log.sample_times().copy(), log.data().copy()
-                log.Clear()
-                for k in np.flatnonzero(times < settle):
-                    log.AddData(times[k], data[:, k])
+            cached = None if self._settle_key is None else _SETTLED.get(self._settle_key)
+            if cached is not None:
+                _SETTLED.move_to_end(self._settle_key)
+                parts, settled = cached
+                carry_state(parts, settled, self.parts, context)
+                for mine, theirs in zip(log_sinks(parts), log_sinks(self.parts)):
+                    log, into = mine.FindLog(settled), theirs.FindMutableLog(context)
+                    for k in range(log.num_samples()):
+                        into.AddData(log.sample_times()[k], log.data()[:, k])
+                self.settle_carried = True
+            else:
+                simulator = Simulator(self.parts.diagram, context)
+                simulator.Initialize()
+                simulator.AdvanceTo(settle)
+                # The loggers published at t = settle as this simulation ended; each throw's
+                # own Simulator publishes there again as it starts, so keep only the earlier
+                # samples.
+                for sink in log_sinks(self.parts):
+                    log = sink.FindMutableLog(context)
+                    times, data = log.sample_times().copy(), log.data().copy()
+                    log.Clear()
+                    for k in np.flatnonzero(times < settle):
+                        log.AddData(times[k], data[:, k])
+                if self._settle_key is not None:
+                    _SETTLED[self._settle_key] = (self.parts, context)
+                    while len(_SETTLED) > SETTLE_CACHE_SIZE:
+                        _SETTLED.popitem(last=False)
             self._settled_context = context
         return self._settled_context
 

@@ -138,3 +138,26 @@ def test_another_flight_integrator_from_the_scenario_flies_the_same_throw():
     a, b = rk5.throw(0.150, seed=3), reference.throw(0.150, seed=3)
     assert a.hit_height_true != b.hit_height_true  # the scenario's scheme was applied
     assert abs(a.hit_height_true - b.hit_height_true) < 1e-5
+
+
+def test_a_second_task_of_a_scenario_carries_the_first_ones_settle_bit_for_bit():
+    import diagrams.paths as paths
+
+    paths._SETTLED.clear()
+    for data in ("simulation: {settle_time: 0.04}",
+                 "target: {commands: 2, lateral: 0.3}\nsimulation: {settle_time: 0.04}"):
+        first, second = (ThrowTask(scenario_from_yaml(data)) for _ in range(2))
+        c = 0.142 if first.m == 1 else np.array([0.142, 0.06])
+        r1 = first.throw(c, seed=4)
+        r2 = second.throw(c, seed=4)
+        assert not first.path.settle_carried and second.path.settle_carried
+        assert r1.to_json() == r2.to_json()  # every number, bit for bit
+        logs = [s.FindLog(t.path.settled_context()) for t in (first, second)
+                for s in (t.parts.arm_log,)]
+        assert np.array_equal(logs[0].sample_times(), logs[1].sample_times())
+        assert np.array_equal(logs[0].data(), logs[1].data())
+    # another scenario (a settle 1 ms longer) simulates its own
+    other = ThrowTask(scenario_from_yaml("simulation: {settle_time: 0.041}"))
+    other.path.settled_context()
+    assert not other.path.settle_carried
+    assert len(paths._SETTLED) <= paths.SETTLE_CACHE_SIZE
