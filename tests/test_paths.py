@@ -161,3 +161,12 @@ def test_a_second_task_of_a_scenario_carries_the_first_ones_settle_bit_for_bit()
     other.path.settled_context()
     assert not other.path.settle_carried
     assert len(paths._SETTLED) <= paths.SETTLE_CACHE_SIZE
+
+
+def test_carry_state_refuses_two_diagrams_that_are_not_one_robot():
+    from diagrams.paths import carry_state
+
+    m1 = ThrowTask()
+    m2 = ThrowTask(scenario_from_yaml("target: {commands: 2, lateral: 0.3}"))
+    with pytest.raises(ValueError, match="not one robot"):
+        carry_state(m1.parts, m1.default_context(), m2.parts, m2.default_context())
