@@ -171,6 +171,21 @@ def log_sinks(parts: ThrowDiagram) -> list:
     return [s for s in sinks if s is not None]
 
 
+def _add_samples(log, times, data, before: float) -> None:
+    """Appends to a VectorLog the samples (times, data) taken before the time before [s]."""
+    for k in np.flatnonzero(times < before):
+        log.AddData(times[k], data[:, k])
+
+
+def join_logs(src: ThrowDiagram, src_context, dst: ThrowDiagram, dst_context,
+              before: float) -> None:
+    """Appends the loggers' samples in src_context taken before the time before [s] to the
+    same loggers' in dst_context (two diagrams of one scenario, as ``carry_state`` takes)."""
+    for mine, theirs in zip(log_sinks(src), log_sinks(dst)):
+        log = mine.FindLog(src_context)
+        _add_samples(theirs.FindMutableLog(dst_context), log.sample_times(), log.data(), before)
+
+
 def carry_state(src: ThrowDiagram, src_context, dst: ThrowDiagram, dst_context) -> None:
     """Sets dst_context to src_context's throw: two throw diagrams of one scenario that differ
     only in their plant's step (so their states have one layout). Carries the time, every
@@ -226,13 +241,8 @@ class YawPhase:
             status = simulator.AdvanceTo(end)
         finally:  # a failed phase too: the record reads where it stopped
             carry_state(self.parts, phase, self.throw, context)
-            finished = phase.get_time()
-            for mine, theirs in zip(log_sinks(self.parts), log_sinks(self.throw)):
-                log, into = mine.FindLog(phase), theirs.FindMutableLog(context)
-                times, data = log.sample_times(), log.data()
-                # The throw's own Simulator logs again at the instant the phase ended.
-                for k in np.flatnonzero(times < finished):
-                    into.AddData(times[k], data[:, k])
+            # The throw's own Simulator logs again at the instant the phase ended.
+            join_logs(self.parts, phase, self.throw, context, before=phase.get_time())
         if status.reason() == status.reason().kReachedBoundaryTime:
             return None
         return _status_message(status)
@@ -355,11 +365,10 @@ class FastPath(_Path):
                  meshcat: Meshcat | None = None):
         super().__init__(parts, scenario, default_context, meshcat)
         self._settled_context = None  # computed at the first throw
-        # The settle depends on the scenario alone (and on the diagram's layout, a yaw): its
-        # exact text (floats repr'd exactly) names it. A diagram with a Meshcat is not kept
-        # (it would keep the Meshcat's server alive) and takes no other's settle.
-        self._settle_key = None if parts.meshcat_visualizer is not None else (
-            repr(scenario), parts.yaw_servo is not None)
+        # The settle, and the diagram's layout, depend on the scenario alone: its exact text
+        # (floats repr'd exactly) names them. A diagram with a Meshcat is not kept (it would
+        # keep the Meshcat's server alive) and takes no other's settle.
+        self._settle_key = None if parts.meshcat_visualizer is not None else repr(scenario)
         self.settle_carried = False  # whether the settle came from another task's
         self._yaw_phase: YawPhase | None = None  # m = 2, built at the first throw
         self._flight: FlightDiagram | None = None
@@ -381,10 +390,7 @@ class FastPath(_Path):
                 _SETTLED.move_to_end(self._settle_key)
                 parts, settled = cached
                 carry_state(parts, settled, self.parts, context)
-                for mine, theirs in zip(log_sinks(parts), log_sinks(self.parts)):
-                    log, into = mine.FindLog(settled), theirs.FindMutableLog(context)
-                    for k in range(log.num_samples()):
-                        into.AddData(log.sample_times()[k], log.data()[:, k])
+                join_logs(parts, settled, self.parts, context, before=settle)
                 self.settle_carried = True
             else:
                 simulator = Simulator(self.parts.diagram, context)
@@ -397,8 +403,7 @@ class FastPath(_Path):
                     log = sink.FindMutableLog(context)
                     times, data = log.sample_times().copy(), log.data().copy()
                     log.Clear()
-                    for k in np.flatnonzero(times < settle):
-                        log.AddData(times[k], data[:, k])
+                    _add_samples(log, times, data, before=settle)
                 if self._settle_key is not None:
                     _SETTLED[self._settle_key] = (self.parts, context)
                     while len(_SETTLED) > SETTLE_CACHE_SIZE:
