@@ -31,8 +31,8 @@ import sys
 
 import numpy as np
 
-from analysis.runner import save_png
-from diagrams.cli import OneLineParser, int_in, run_program
+from analysis.runner import juggle_parser, save_png
+from diagrams.cli import int_in, run_program
 from diagrams.cli import seed as seed_type
 from diagrams.juggle_scenario import load_juggle_scenario
 from diagrams.juggle_task import JuggleTask
@@ -209,9 +209,7 @@ def plot(data: dict, path: pathlib.Path) -> None:
 
 
 def _main(argv) -> int:
-    p = OneLineParser(prog=PROG, description=__doc__.splitlines()[0])
-    p.add_argument("--out", default="out", help="output folder (default out/)")
-    p.add_argument("--scenario", default=None, help="a juggle scenario (default juggle.yaml)")
+    p = juggle_parser(PROG, __doc__.splitlines()[0])
     p.add_argument("--seed", type=seed_type, default=0, help="seed of the juggles (local: then +1000 each)")
     p.add_argument("--hits", type=int_in(5, 1000), default=None, help="the budget (default 30)")
     p.add_argument("--quick", action="store_true", help="a budget of 8 hits")

@@ -25,8 +25,8 @@ import time
 
 import numpy as np
 
-from analysis.runner import figure_json_path, figure_log_path, save_png
-from diagrams.cli import OneLineParser, int_in, raise_if_terminated, run_program
+from analysis.runner import figure_json_path, figure_log_path, juggle_parser, save_png
+from diagrams.cli import int_in, raise_if_terminated, run_program
 from diagrams.cli import seed as seed_type
 from diagrams.juggle_scenario import DEFAULT_JUGGLE_SCENARIO, load_juggle_scenario
 from diagrams.juggle_task import JUGGLE_LEARNERS, JuggleTask, juggle_learner
@@ -192,9 +192,7 @@ def plot(data: dict, path: pathlib.Path) -> None:
 
 
 def _main(argv) -> int:
-    p = OneLineParser(prog=PROG, description=__doc__.splitlines()[0])
-    p.add_argument("--out", default="out", help="output folder (default out/)")
-    p.add_argument("--scenario", default=None, help="a juggle scenario (default juggle.yaml)")
+    p = juggle_parser(PROG, __doc__.splitlines()[0])
     p.add_argument("--seed", type=seed_type, default=0, help="seed of the first juggle (then +1000 each)")
     p.add_argument("--seeds", type=int_in(1, 100), default=None, help="juggles per method (default 20)")
     p.add_argument("--hits", type=int_in(1, 1000), default=None, help="the budget (default 200)")

@@ -31,8 +31,8 @@ from pydrake.math import RigidTransform
 from pydrake.multibody.math import SpatialVelocity
 from pydrake.trajectories import PiecewisePolynomial
 
-from analysis.runner import save_png
-from diagrams.cli import OneLineParser, int_in, run_program
+from analysis.runner import juggle_parser, save_png
+from diagrams.cli import int_in, run_program
 from diagrams.juggle_diagram import build_juggle_diagram, make_juggle_simulator, set_juggle_initial_state
 from diagrams.juggle_scenario import load_juggle_scenario
 from diagrams.outputs import check_output_folder, writing
@@ -204,9 +204,7 @@ def plot(data: dict, path: pathlib.Path) -> None:
 
 
 def _main(argv) -> int:
-    p = OneLineParser(prog=PROG, description=__doc__.splitlines()[0])
-    p.add_argument("--out", default="out", help="output folder (default out/)")
-    p.add_argument("--scenario", default=None, help="a juggle scenario (default juggle.yaml)")
+    p = juggle_parser(PROG, __doc__.splitlines()[0])
     p.add_argument("--bounces", type=int_in(6, 200), default=None, help="bounces a stroke (default 24)")
     p.add_argument("--points", type=int_in(3, 100), default=None, help="accelerations (default 17)")
     p.add_argument("--bisections", type=int_in(0, 20), default=None,

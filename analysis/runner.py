@@ -216,6 +216,15 @@ def figure_parser(prog: str, description: str, *,
     return p
 
 
+def juggle_parser(prog: str, description: str) -> argparse.ArgumentParser:
+    """The juggle studies' parser: --out and --scenario (a juggle scenario); scripts add
+    their own."""
+    p = OneLineParser(prog=prog, description=description)
+    p.add_argument("--out", default="out", help="output folder (default out/)")
+    p.add_argument("--scenario", default=None, help="a juggle scenario (default juggle.yaml)")
+    return p
+
+
 def command_line(prog: str, args) -> str:
     """The command that reproduces a run: --out, and the --scenario, --seed, --seeds and
     --quick it was given."""
