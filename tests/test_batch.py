@@ -78,11 +78,19 @@ def test_workers_are_checked():
         throw_many(default_scenario(), [0.15], [0, 1], workers=1)
 
 
-def test_dask_cluster_gives_the_serial_results(scenario, serial, tmp_path):
+@pytest.fixture(scope="module")
+def cluster():
+    """One local cluster of two worker processes for the module's dask tests (each start costs
+    a second or two): a test connects a client of its own, or gives a program the address."""
     distributed = pytest.importorskip("distributed")
     with distributed.LocalCluster(n_workers=2, processes=True, threads_per_worker=1,
-                                  dashboard_address=None) as cluster, \
-            distributed.Client(cluster) as client:
+                                  dashboard_address=None) as cluster:
+        yield cluster
+
+
+def test_dask_cluster_gives_the_serial_results(scenario, serial, cluster, tmp_path):
+    distributed = pytest.importorskip("distributed")
+    with distributed.Client(cluster) as client:
         path = tmp_path / "throws.jsonl"
         with ThrowLog(path) as log:
             results = throw_many(scenario, COMMANDS, SEEDS, dask=client, log=log)
@@ -91,13 +99,10 @@ def test_dask_cluster_gives_the_serial_results(scenario, serial, tmp_path):
         assert client.status == "running"  # a client of one's own is left open
 
 
-def test_dask_by_address_from_a_program(serial, tmp_path):
+def test_dask_by_address_from_a_program(cluster, figure6_one_worker, tmp_path):
     """figure6 --dask ADDRESS (no client of its own before it connects): as --workers 1."""
-    distributed = pytest.importorskip("distributed")
-    with distributed.LocalCluster(n_workers=2, processes=True, threads_per_worker=1,
-                                  dashboard_address=None) as cluster:
-        on_dask = _run(figure6, tmp_path, ["--dask", cluster.scheduler_address])
-    assert on_dask == _run(figure6, tmp_path, ["--workers", "1"])
+    on_dask = _run(figure6, tmp_path, ["--dask", cluster.scheduler_address])
+    assert on_dask == figure6_one_worker
 
 
 def test_learn_many_gives_the_sequential_sessions(scenario, tmp_path):
@@ -201,10 +206,15 @@ def _run(module, tmp_path, argv):
         (out / f"{module.__name__.split('.')[-1]}.throws.jsonl.xz").read_bytes()
 
 
-def test_figure6_is_the_same_with_one_worker_and_two(tmp_path, capsys):
-    one = _run(figure6, tmp_path, ["--workers", "1"])
+@pytest.fixture(scope="module")
+def figure6_one_worker(tmp_path_factory):
+    """figure6 --quick on one worker: its JSON text and its log's bytes."""
+    return _run(figure6, tmp_path_factory.mktemp("figure6"), ["--workers", "1"])
+
+
+def test_figure6_is_the_same_with_one_worker_and_two(figure6_one_worker, tmp_path, capsys):
     two = _run(figure6, tmp_path, ["--workers", "2"])
-    assert one == two  # the JSON (no workers count is recorded) and the log, byte for byte
+    assert figure6_one_worker == two  # the JSON (no workers count is recorded) and the log, byte for byte
 
 
 def _prefix(module, tmp_path):
