@@ -17,7 +17,7 @@ throws to the first *true* miss within ±2 cm (hit_height_true; the goal's measu
 throw at which a reading-only rule would declare success ("first" reading within ±2 cm;
 "consecutive": two in a row) are read off the same sessions.
 
-K sessions (default 10, --quick 1, with 3 targets, 3 throws each and 4 at the start), session
+K sessions (default 10, --quick 1, with 2 targets, 2 throws each and 3 at the start), session
 k's throws at target j on camera seeds seed + 100 (k (len(TARGETS) + 1) + j) + n.
 Writes DIR/transfer.png and DIR/transfer.json.xz (every session's throws) and a throws log.
 """
@@ -63,9 +63,11 @@ TARGETS = ((5.75, -1.5), (4.0, 0.0), (6.0, -1.5), (5.0, 0.0), (7.0, -3.2), (4.5,
            (5.75, -1.2), (6.5, -2.2), (4.0, -1.5), (5.0, -1.5))
 HIGHEST_HIT_M = {4.0: 1.29, 4.5: 0.92, 5.0: 0.44, 5.75: -0.52, 6.0: -0.90, 6.5: -1.76,
                  7.0: -2.75}  # measured as above, for the figure and the JSON
-QUICK_TARGETS = 3
-START_THROWS, QUICK_START_THROWS = 10, 4
-TARGET_THROWS, QUICK_TARGET_THROWS = 6, 3
+# --quick: two targets (the second is reached from the first: a carried learner carried
+# again), two throws at each (a learning step after the first), three at the start
+QUICK_TARGETS = 2
+START_THROWS, QUICK_START_THROWS = 10, 3
+TARGET_THROWS, QUICK_TARGET_THROWS = 6, 2
 SEEDS, QUICK_SEEDS = 10, 1
 SEED_STRIDE = 100
 RULES = ("first", "consecutive")
