@@ -13,7 +13,7 @@ the first reading within ±2 cm), a Kalman estimate of the zero-error command
 without noise every seed's session is the same) from base seeds seed,
 seed + 100, …, throw n of a session on camera seed base + n (common random numbers: every
 learner and σ sees the same unit Gaussians). A session never stops by itself (tolerance 0,
-divergence rule off) and makes 20 throws (--quick 8), so that one session answers for every
+divergence rule off) and makes 20 throws (--quick 6), so that one session answers for every
 stop rule: ``systems.learners.learning.first_declared`` replays it and says at which throw each rule
 ("first" reading within ±2 cm, the memo's and today's default; "consecutive": two readings in
 a row; "filtered": the estimate of the miss from the readings near the last command, widened
@@ -24,7 +24,7 @@ Per (σ, learner, rule): the declared and true success fractions (95 % Wilson in
 fraction of declared successes that are false, and the throws to declared success (median and
 95th percentile over all sessions, a session that never declares counting as more than the
 budget: then the percentile is null). Per (σ, learner): the RMS true miss over throws 6–20
-(--quick: 5–8) pooled over sessions (95 % interval from the per-session mean squares), beside
+(--quick: 4–6) pooled over sessions (95 % interval from the per-session mean squares), beside
 the constant-gain theory σ g|J/Ĵ|/sqrt(1 − λ²) (systems/learners/filtering.py; J by a central
 difference of two noise-free throws at ±0.5 ms around the σ = 0 Kalman session's last command,
 Ĵ from the model) and a Monte Carlo of the same learner on the analytic linear S with that J, Ĵ
@@ -65,8 +65,8 @@ from systems.learners.learning import LinearModel, StopRule, first_declared, run
 
 PROG = "python -m analysis.noise_filtering"
 SIGMAS_CM, QUICK_SIGMAS_CM = (0.0, 0.5, 1.0, 2.0, 3.0), (0.0, 2.0)
-THROWS, QUICK_THROWS = 20, 8
-RMS_FROM, QUICK_RMS_FROM = 6, 5  # the RMS true miss is over throws RMS_FROM … budget (1-based)
+THROWS, QUICK_THROWS = 20, 6
+RMS_FROM, QUICK_RMS_FROM = 6, 4  # the RMS true miss is over throws RMS_FROM … budget (1-based)
 SEEDS, QUICK_SEEDS = 50, 1
 SEED_STRIDE = 100
 GAIN = 0.4  # the fixed-gain learner's g: RMS = σ sqrt(a/(2 − a)) ≤ σ/2 for a = g J/Ĵ ≤ 0.4

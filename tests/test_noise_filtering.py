@@ -1,5 +1,5 @@
 """analysis/noise_filtering, run once through main() in --quick mode (σ ∈ {0, 2} cm, one seed,
-8 throws a session). Nothing here asserts how well a learner does: only that the JSON's
+6 throws a session). Nothing here asserts how well a learner does: only that the JSON's
 numbers are those of its sessions, and the sessions' throws the logged ones."""
 
 import os
@@ -44,7 +44,7 @@ def test_writes_a_png_and_a_json(quick):
     assert abs(image.shape[0] - height) <= 1 and abs(image.shape[1] - width) <= 1
     assert len(stdout.strip().splitlines()) == 3
     assert data["sigmas_cm"] == [0.0, 2.0] and data["seeds"] == [0]
-    assert data["throw_budget"] == 8 and data["rms_throws"] == [5, 8]
+    assert data["throw_budget"] == 6 and data["rms_throws"] == [4, 6]
     assert len(data["sessions"]) == 2 * len(nf.LEARNERS)
 
 
