@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 from conftest import scenario_from_yaml
 
+from analysis.runner import SharedThrows
 from diagrams.learn import learn
 from diagrams.task import ThrowTask
 from systems.learners.learning import (
@@ -121,8 +122,10 @@ def test_the_encoders_give_the_release_rate(task, first_throw):
 
 @pytest.fixture(scope="module")
 def task_040():
-    """The robot with the 0.40 m model (the real link is 0.164 m)."""
-    return ThrowTask(scenario_from_yaml("name: model-0.40\nmodel:\n  link_length: 0.40\n"))
+    """The robot with the 0.40 m model (the real link is 0.164 m), its throws remembered by
+    (c, seed) (a throw is a deterministic function of both): the fixed-model sessions below
+    all start from c0 on seed 0, so the 3-, 8- and 12-throw sessions simulate 12 throws."""
+    return SharedThrows(ThrowTask(scenario_from_yaml("name: model-0.40\nmodel:\n  link_length: 0.40\n")))
 
 
 def test_the_040_m_model_steps_from_its_misses_to_the_plate(task_040):
