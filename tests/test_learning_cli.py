@@ -6,6 +6,16 @@ import pytest
 
 import diagrams.throw as throw
 from diagrams.throw import main
+from tests.shared_throws import each_throw_simulated_once
+
+
+@pytest.fixture(scope="module", autouse=True)
+def throws_simulated_once():
+    """The sessions below start alike (every learner's first command is c0 on seed 0, and
+    most take a fixed-model step from it: 35 throws, 20 of them different), so each throw
+    is simulated once for the module; each program run still scores and prints its own."""
+    with each_throw_simulated_once() as done:
+        yield done
 
 
 def _learn(capsys, method, *extra):
