@@ -18,8 +18,20 @@ from numpy.testing import assert_allclose
 from systems.learners.learning import FixedModelLearner, Outcome, run_session
 from systems.learners.modular import ModularLearner, flight_height
 from systems.models.ballistic_model import ThrowModel
+from tests.shared_throws import each_throw_simulated_once
 
 PLATE_X, P_D = 5.75, -0.9
+
+
+@pytest.fixture(scope="module", autouse=True)
+def throws_simulated_once():
+    """analysis.local_model and analysis.modular run the same study (two_models) on the
+    same two quick scenarios and seeds, both with fixed- and refined-model learning, and all
+    their sessions start from c0 (on the 0.40 m model three alike throws): each throw is
+    simulated once for the module (after local_model's 25, modular's 20 throws need 6
+    simulations), while each script still scores and logs every throw it makes."""
+    with each_throw_simulated_once() as done:
+        yield done
 PLATE = (-4.0, 4.0)  # the analytic robots' plate: a hit outside it is a miss seen above/below
 
 
