@@ -6,6 +6,7 @@ import pytest
 from systems.learners.filtering import GainLearner
 from systems.learners.learning import FixedModelLearner, LinearModel, RefinedModelLearner, run_session
 from systems.learners.local_model import LocalModelLearner
+from tests.shared_throws import each_throw_simulated_once
 
 
 def S(c):
@@ -91,7 +92,10 @@ def test_modular_learning_carries_its_modules_to_another_plate():
 
 @pytest.fixture(scope="module")
 def quick_run(tmp_path_factory):
-    """analysis/transfer in --quick mode, once: (exit code, its JSON, its throws log)."""
+    """analysis/transfer in --quick mode, once: (exit code, its JSON, its throws log). Its
+    learners' chains start alike (c0 on the start's seed, c0' on each target's for the cold
+    starts), so the throws are simulated once each (tests/shared_throws.py: 27 of 33); the
+    script still scores and logs every throw its sessions make."""
     import contextlib
     import io
     import json
@@ -101,7 +105,7 @@ def quick_run(tmp_path_factory):
     from analysis import transfer
     from diagrams.results import throw_log_lines
     out = tmp_path_factory.mktemp("transfer")
-    with contextlib.redirect_stdout(io.StringIO()):
+    with contextlib.redirect_stdout(io.StringIO()), each_throw_simulated_once():
         code = transfer.main(["--quick", "--out", str(out), "--workers", "1"])
     from analysis.runner import read_figure_json
     data = read_figure_json(out, "transfer")  # transfer.json.xz
