@@ -13,13 +13,15 @@ from diagrams import paths
 def each_throw_simulated_once():
     """Within it, a throw path's run (``diagrams.paths``: the fast and the reference path) is
     simulated once per (path, the scenario's exact repr, c, ψ, seed) and its RunRecord reused:
-    a throw is a deterministic function of those (what ``analysis.runner.SharedThrows`` and
-    the fast path's carried settle rely on). Only the simulation is reused: every ThrowTask
-    still scores the record, logs the throw to its own log and returns a new ThrowResult,
-    so a program or script run inside it does and writes all it does outside. A path with a
-    Meshcat simulates every throw (the animation is the throw's own). The RunRecord's Context
-    is the first run's, from another task's diagram perhaps: nothing run inside should read a
-    throw's Context (figure8's arm logs do). Yields the records, by key."""
+    a throw is a deterministic function of those, on any task of the scenario (what
+    ``analysis.runner.SharedThrows`` relies on; tests/test_throw.py's same-seed test and
+    tests/test_paths.py's second task of a scenario, bit for bit, check it). Only the
+    simulation is reused: every ThrowTask still scores the record, logs the throw to its own
+    log and returns a new ThrowResult, so a program or script run inside it does and writes
+    all it does outside. A path with a Meshcat simulates every throw (the animation is the
+    throw's own). The RunRecord's Context is the first run's, from another task's diagram
+    perhaps: nothing run inside should read a throw's Context (figure8's arm logs do).
+    Yields the records, by key."""
     done: dict[tuple, paths.RunRecord] = {}
 
     def once(real):
