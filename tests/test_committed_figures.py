@@ -124,3 +124,18 @@ def test_the_m2_log_holds_every_throw_of_its_sessions_and_jacobians():
 def test_transfer_logs_every_throw_it_made():
     data = read_figure_json(FIGURES, "transfer")
     assert len(read_throw_log(figure_log_path(FIGURES, "transfer"))) == data["throws_made"]
+
+
+# The SHA-256 of the committed juggle hits log's records, one JSON line each (json.dumps), as
+# the study wrote them (main at 93e86b8, every field of every hit): the log may be stored
+# leaner, but its reader gives back these records, bit for bit.
+JUGGLE_HITS_RECORDS_SHA256 = "9e38ddc44d4d619696a342edc04761f91611d579f8073d00a48acd1e0b0a88f5"
+
+
+def test_the_juggle_hits_log_gives_back_every_record_the_study_wrote():
+    import hashlib
+
+    records = read_throw_log(figure_log_path(FIGURES, "juggle_hits", "hits"))
+    text = "".join(json.dumps(r) + "\n" for r in records)
+    assert len(records) == 23836
+    assert hashlib.sha256(text.encode("utf-8")).hexdigest() == JUGGLE_HITS_RECORDS_SHA256
