@@ -6,7 +6,8 @@ apex error and landing point hit by hit.
                                    [--scenario NAME_OR_FILE] [--methods none,fixed,...]
 
 Writes OUT/NAME.png, OUT/NAME.json and OUT/NAME.hits.jsonl.xz (every hit as it lands:
-``diagrams.results.ThrowLog``), NAME ``juggle_hits`` for the default scenario (juggle.yaml) and
+``HitsLog``, each line without what it can recompute exactly; ``read_hits`` reads every record
+back), NAME ``juggle_hits`` for the default scenario (juggle.yaml) and
 ``juggle_hits-STEM`` for another (STEM its file's name without ``.yaml``), so that a study of
 another scenario never replaces the default's in the same folder. The JSON and the log hold
 every plotted number once: each run's per-hit true errors are the log's own numbers, which the
@@ -19,6 +20,7 @@ plane against p_d, and where it truly came down (read at the next hit) from the 
 
 from __future__ import annotations
 
+import json
 import pathlib
 import sys
 import time
@@ -28,11 +30,12 @@ import numpy as np
 from analysis.runner import figure_json_path, figure_log_path, juggle_parser, save_png
 from diagrams.cli import int_in, raise_if_terminated, run_program
 from diagrams.cli import seed as seed_type
+from diagrams.juggle_results import JuggleResult
 from diagrams.juggle_scenario import DEFAULT_JUGGLE_SCENARIO, load_juggle_scenario
 from diagrams.juggle_task import JUGGLE_LEARNERS, JuggleTask, juggle_learner
 from diagrams.learn import METHODS, learn
 from diagrams.outputs import check_output_folder, writing
-from diagrams.results import ThrowLog, json_file_bytes, read_json_file, read_throw_log
+from diagrams.results import ThrowLog, json_file_bytes, read_json_file, throw_log_lines
 from diagrams.scenario import scenario_path
 
 PROG = "python -m analysis.juggle_hits"
@@ -76,13 +79,117 @@ def stored(data: dict) -> dict:
     return dict(data, runs=[{k: v for k, v in r.items() if k not in PER_HIT} for r in data["runs"]])
 
 
+# The hits log: one line a hit, each the study's record, ``FIELDS`` in order (the run's method
+# and first seed, the attempt n, then ``JuggleResult.to_json``). A line leaves out what the
+# line itself and the run's previous line (the last one before it of the same method and
+# seed0) give exactly (the same JSON text, so -0.0 is not 0.0), and ``read_hits`` puts it back:
+# p_d (the previous line's), e = p − p_d, seed = seed0 + n, hits = n + 1 after a hit (n else),
+# incoming (the previous line's context); context's first two entries are p's landing (x, y),
+# and the line holds the rest as ``context_rest``. Where a recomputation differs (a run's first
+# line, a kept 0 hits after out_of_range), the line keeps the field.
+FIELDS = ("method", "seed0", "n",
+          *JuggleResult(command=np.zeros(3), status="hit", seed=0, p_d=np.zeros(3), incoming=None).to_json())
+DERIVED = (  # in the order read_hits puts them back (e needs p_d)
+    ("p_d", lambda r, previous: previous["p_d"]),
+    ("e", lambda r, previous: None if r["p"] is None else [p - d for p, d in zip(r["p"], r["p_d"],
+                                                                                 strict=True)]),
+    ("seed", lambda r, previous: r["seed0"] + r["n"]),
+    ("hits", lambda r, previous: r["n"] + (r["status"] == "hit")),
+    ("incoming", lambda r, previous: previous["context"]),
+)
+
+
+def _derive(rule, record, previous):
+    """The rule's value, or ``_UNKNOWN`` where record and previous do not give one."""
+    try:
+        return rule(record, previous)
+    except (KeyError, TypeError, ValueError):
+        return _UNKNOWN
+
+
+_UNKNOWN = object()
+
+
+def _same(a, b) -> bool:
+    return b is not _UNKNOWN and json.dumps(a) == json.dumps(b)
+
+
+def lean_hit(record: dict, previous: dict | None) -> dict:
+    """The hits log's line of record (a study record: ``FIELDS``; previous: the run's previous
+    record, or None), without what ``full_hit`` recomputes exactly."""
+    if tuple(record) != FIELDS:
+        raise ValueError(f"not a juggle study's hit record: {', '.join(record)}")
+    dropped = {name for name, rule in DERIVED if _same(record[name], _derive(rule, record, previous))}
+    line = {}
+    for k, v in record.items():
+        if k == "context" and _landing_first(v, record["p"]):
+            line["context_rest"] = v[2:]
+        elif k not in dropped:
+            line[k] = v
+    return line
+
+
+def _landing_first(context, p) -> bool:
+    return isinstance(context, list) and isinstance(p, list) and len(p) == 3 and _same(context[:2], p[1:])
+
+
+def full_hit(line: dict, previous: dict | None) -> dict:
+    """The study's record of a hits log line (``lean_hit``'s inverse; previous: the run's
+    previous record, or None). ValueError if line lacks a field it cannot give back."""
+    record = dict(line)
+    if "context_rest" in record:
+        if not isinstance(record.get("p"), list):
+            raise ValueError("a hits log line holds context_rest without p")
+        record["context"] = record["p"][1:] + record.pop("context_rest")
+    for name, rule in DERIVED:
+        if name not in record:
+            value = _derive(rule, record, previous)
+            if value is _UNKNOWN:
+                raise ValueError(f"a hits log line lacks {name} and cannot give it back")
+            record[name] = value
+    if set(record) != set(FIELDS):
+        raise ValueError(f"not a juggle study's hit line: {', '.join(line)}")
+    return {k: record[k] for k in FIELDS}
+
+
+class HitsLog(ThrowLog):
+    """The study's hits log (a figure's own ``ThrowLog``: replaced at its close): each record
+    written as it lands, as its ``lean_hit`` line."""
+
+    def __init__(self, path):
+        super().__init__(path, replace=True)
+        self._previous: dict[tuple, dict] = {}
+
+    def write(self, record: dict) -> None:
+        key = (record.get("method"), record.get("seed0"))
+        line = lean_hit(record, self._previous.get(key))
+        super().write(line)
+        self._previous[key] = record
+
+
+def read_hits(path) -> list[dict]:
+    """The study's records of a hits log (as ``throw_log_lines`` reads it: of a run cut
+    short, its whole lines), every field back (``full_hit``)."""
+    records, previous = [], {}
+    for text in throw_log_lines(path):
+        line = json.loads(text, parse_constant=_no_constant)
+        key = (line.get("method"), line.get("seed0"))
+        previous[key] = full_hit(line, previous.get(key))
+        records.append(previous[key])
+    return records
+
+
+def _no_constant(name):
+    raise ValueError(f"{name} in a hits log (strict JSON)")
+
+
 def read_figure(folder, name: str = NAME) -> dict:
     """The study's data as ``measure`` returned it: OUT/NAME.json with each run's ``PER_HIT``
     arrays derived from OUT/NAME.hits.jsonl.xz (ValueError if a run's hits are not in the
     log, in order); NAME as ``study_name`` gives it."""
     data = read_json_file(figure_json_path(folder, name))
     attempts: dict[tuple[str, int], list] = {}
-    for x in read_throw_log(figure_log_path(folder, name, "hits")):
+    for x in read_hits(figure_log_path(folder, name, "hits")):
         mine = attempts.setdefault((x["method"], x["seed0"]), [])
         if x["n"] != len(mine):
             raise ValueError(f"{name}: the log's {x['method']} seed {x['seed0']} skips to hit {x['n']}")
@@ -212,7 +319,7 @@ def _main(argv) -> int:
     out = check_output_folder(args.out, "--out")
     name = study_name(args.scenario)
     js = figure_json_path(out, name)
-    with ThrowLog(figure_log_path(out, name, "hits"), replace=True) as log:
+    with HitsLog(figure_log_path(out, name, "hits")) as log:
         data = measure(args, log)
     payload = json_file_bytes(stored(data), js)
     with writing(js, out / f"{name}.png") as (json_temp, png_temp):

@@ -70,7 +70,7 @@ def test_the_juggles_json_is_compact_and_strict(name):
         assert juggle_hits.stored(full) == data
         path = figure_log_path(FIGURES, name, "hits")
         assert lzma.decompress(path.read_bytes()).decode("utf-8").splitlines() == throw_log_lines(path)
-        log = read_throw_log(path)
+        log = juggle_hits.read_hits(path)
         # every juggle's hits are in the log (and the attempt that lost the ball, if one did)
         runs = [(r["method"], r["seed"], r["consecutive_hits"]) for r in data["runs"]]
         assert all(len(r["apex_true_error"]) == len(r["landing_true"]) == r["consecutive_hits"]
@@ -127,15 +127,29 @@ def test_transfer_logs_every_throw_it_made():
 
 
 # The SHA-256 of the committed juggle hits log's records, one JSON line each (json.dumps), as
-# the study wrote them (main at 93e86b8, every field of every hit): the log may be stored
-# leaner, but its reader gives back these records, bit for bit.
+# the study wrote them (main at 93e86b8, every field of every hit): the log is stored leaner
+# (analysis.juggle_hits.lean_hit), and its reader gives back these records, bit for bit.
 JUGGLE_HITS_RECORDS_SHA256 = "9e38ddc44d4d619696a342edc04761f91611d579f8073d00a48acd1e0b0a88f5"
 
 
 def test_the_juggle_hits_log_gives_back_every_record_the_study_wrote():
     import hashlib
 
-    records = read_throw_log(figure_log_path(FIGURES, "juggle_hits", "hits"))
+    from analysis import juggle_hits
+
+    path = figure_log_path(FIGURES, "juggle_hits", "hits")
+    records = juggle_hits.read_hits(path)
     text = "".join(json.dumps(r) + "\n" for r in records)
     assert len(records) == 23836
     assert hashlib.sha256(text.encode("utf-8")).hexdigest() == JUGGLE_HITS_RECORDS_SHA256
+    # and the committed lines are the lean ones: written again, the same lines
+    lines, previous = [], {}
+    for r in records:
+        lines.append(json.dumps(juggle_hits.lean_hit(r, previous.get((r["method"], r["seed0"])))))
+        previous[(r["method"], r["seed0"])] = r
+    assert lines == throw_log_lines(path)
+    kept = [set(json.loads(x)) & {"e", "p_d", "incoming", "context"} for x in lines]
+    assert not any("e" in k for k in kept)  # e = p − p_d, bit for bit, on every line
+    # a hit's context begins with its landing (x, y), p's; a lost ball's is None, kept
+    assert [r["status"] == "hit" for r in records] == ["context" not in k for k in kept]
+    assert sum("incoming" in k for k in kept) == sum("p_d" in k for k in kept) == 160  # the runs' first

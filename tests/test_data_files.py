@@ -162,15 +162,66 @@ def test_the_scripts_name_their_files_and_read_them_by_the_same_names(tmp_path):
     assert json.loads((tmp_path / "figure5.json").read_text()) == DATA
 
 
-def _hit(n, status, apex, incoming):
-    return dict(method="fixed", seed0=7, n=n, status=status, p_d=[0.5, 0.0, 0.0], apex_true_m=apex,
-                incoming_landing_true_m=incoming)
+def _hit(n, status, apex=None, landing=None, *, method="fixed", seed0=7, p=None, incoming=None,
+         context=None, hits=None, e=None) -> dict:
+    """A juggle study's record, as analysis.juggle_hits.juggle writes it."""
+    from diagrams.juggle_results import JuggleResult
+    result = JuggleResult(command=np.array([2.5, 0.0, 0.0]), status=status, seed=seed0 + n,
+                          p_d=np.array([0.5, 0.0, 0.0]), incoming=incoming, p=p, context=context,
+                          final=status != "hit", apex_true=apex, incoming_landing_true=landing,
+                          hits=n + (status == "hit") if hits is None else hits)
+    record = dict(method=method, seed0=seed0, n=n, **result.to_json())
+    if e is not None:
+        record["e"] = e
+    return record
+
+
+def test_the_juggle_hits_log_leaves_out_what_it_can_recompute_and_gives_it_back(tmp_path):
+    from analysis import juggle_hits
+    s0, s1 = [0.0, 0.0, 0.0, 0.0, 0.0, -3.0], [0.125, -0.5, 0.0, 0.25, 0.5, -3.0]
+    z = [-0.0, 0.0, 0.0, 0.0, 0.0, -2.0]
+    records = [
+        _hit(0, "hit", p=[0.75, 0.125, -0.5], incoming=s0, context=s1),
+        _hit(0, "hit", method="none", p=[0.25, 0.0, 0.0], incoming=s0, context=z),
+        _hit(1, "hit", p=[0.375, 0.25, 0.0], incoming=s1, context=[0.25, 0.0, 1e-16, 0.0, 0.0, -2.5]),
+        _hit(2, "hit", p=[0.8, 0.0, 0.0], incoming=s1, context=None, e=[0.3, 0.0, 0.0]),
+        _hit(3, "out_of_range", hits=0),
+        _hit(1, "dropped", method="none", incoming=z),
+    ]
+    path = figure_log_path(tmp_path, "juggle_hits", "hits")
+    with juggle_hits.HitsLog(path) as log:
+        for r in records:
+            log.write(r)
+    lines = [json.loads(x) for x in throw_log_lines(path)]
+    # the fields each line keeps, beside method, seed0, n, c, status, final, the times, the
+    # true apex and landing, frames and message: a run's first line keeps p_d and incoming;
+    # the landing (x, y) is p's, so the context keeps the rest: not where it is -0.0 against
+    # p's 0.0; a second line's incoming is the previous context (not s1 at n = 2: that line's
+    # previous is n = 1's); e = p − p_d (not 0.3 where p − p_d is 0.30000000000000004); seed
+    # = seed0 + n, hits = n + 1 after a hit, n else (0 kept at an out_of_range).
+    kept = [{k: x[k] for k in ("p", "e", "p_d", "incoming", "context", "context_rest", "seed", "hits")
+             if k in x} for x in lines]
+    assert kept == [
+        dict(p=[0.75, 0.125, -0.5], p_d=[0.5, 0.0, 0.0], incoming=s0, context_rest=[0.0, 0.25, 0.5, -3.0]),
+        dict(p=[0.25, 0.0, 0.0], p_d=[0.5, 0.0, 0.0], incoming=s0, context=z),
+        dict(p=[0.375, 0.25, 0.0], context_rest=[1e-16, 0.0, 0.0, -2.5]),
+        dict(p=[0.8, 0.0, 0.0], e=[0.3, 0.0, 0.0], incoming=s1, context=None),
+        dict(p=None, context=None, hits=0),  # incoming None: n = 2's context
+        dict(p=None, context=None),
+    ]
+    assert juggle_hits.read_hits(path) == records
+    assert [list(r) for r in juggle_hits.read_hits(path)] == [list(juggle_hits.FIELDS)] * 6
+    with pytest.raises(ValueError, match="not a juggle study's hit record"):
+        juggle_hits.lean_hit(dict(records[0], extra=1), None)
+    with pytest.raises(ValueError, match="lacks p_d"):  # a later line read without its run's first
+        juggle_hits.full_hit(lines[2], None)
+    assert records[3]["p"][0] - 0.5 == 0.30000000000000004
 
 
 def test_the_juggles_json_leaves_out_what_its_log_holds_and_gets_it_back(tmp_path):
     from analysis import juggle_hits
     # three attempts: two hits (true apexes 0.75 and 0.25 m), then the ball is lost
-    with ThrowLog(figure_log_path(tmp_path, "juggle_hits", "hits"), replace=True) as log:
+    with juggle_hits.HitsLog(figure_log_path(tmp_path, "juggle_hits", "hits")) as log:
         log.write(_hit(0, "hit", 0.75, [0.0, 0.0]))
         log.write(_hit(1, "hit", 0.25, [0.125, -0.5]))
         log.write(_hit(2, "dropped", None, [0.375, 0.0]))

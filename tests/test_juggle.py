@@ -153,6 +153,11 @@ def test_the_hits_study_writes_its_figure_json_and_log(tmp_path, capsys):
     assert len(data["runs"][0]["apex_true_error"]) == 4 and data["runs"][0]["landing_true"][3] is None
     lines = lzma.decompress((tmp_path / "juggle_hits.hits.jsonl.xz").read_bytes()).decode().splitlines()
     assert len(lines) == 8 and (tmp_path / "juggle_hits.png").stat().st_size > 0
+    # each line lean (no e, which is p − p_d), each record whole again as read_hits gives it
+    records = juggle_hits.read_hits(tmp_path / "juggle_hits.hits.jsonl.xz")
+    assert not any("e" in json.loads(x) for x in lines) and [r["hits"] for r in records] == [1, 2, 3, 4] * 2
+    assert all(r["e"] == [p - d for p, d in zip(r["p"], data["p_d"])] for r in records)
+    assert all(b["incoming"] == a["context"] for a, b in zip(records, records[1:]) if b["n"])
     assert juggle_hits.main(["--out", str(tmp_path), "--methods", "modular"]) == 2
     assert "unknown modular" in capsys.readouterr().err
 
