@@ -29,13 +29,16 @@ the constant-gain theory σ g|J/Ĵ|/sqrt(1 − λ²) (systems/learners/filtering
 difference of two noise-free throws at ±0.5 ms around the σ = 0 Kalman session's last command,
 Ĵ from the model) and a Monte Carlo of the same learner on the analytic linear S with that J, Ĵ
 and the robot's first error, over the same throws (which keeps the transient the theory leaves
-out). Writes DIR/noise_filtering.png and DIR/noise_filtering.json.xz (every session's throws).
+out). Writes DIR/noise_filtering.png, DIR/noise_filtering.json.xz and the throws log; the JSON's
+sessions leave out their throws' numbers, which are the log's (``stored``), and ``read_figure``
+gives back the whole JSON, every session's throws in it.
 """
 
 from __future__ import annotations
 
 import argparse
 import dataclasses
+import json
 import math
 import pathlib
 import sys
@@ -50,20 +53,23 @@ from analysis.runner import (
     check_reach_of,
     command_line,
     expect_throws,
+    figure_log_path,
     figure_parser,
     provenance,
+    read_figure_json,
     run_figure,
     save_png,
 )
 from diagrams.batch import run_many
 from diagrams.learn import TOLERANCE, check_seeds, learn, make_learner
-from diagrams.results import ThrowLog, finite_or_none
+from diagrams.results import ThrowLog, finite_or_none, read_throw_log
 from diagrams.scenario import Scenario
 from diagrams.task import ThrowTask
 from systems.learners.filtering import GainLearner, gain_eigenvalue, steady_state_rms
 from systems.learners.learning import LinearModel, StopRule, first_declared, run_session
 
 PROG = "python -m analysis.noise_filtering"
+NAME = "noise_filtering"
 SIGMAS_CM, QUICK_SIGMAS_CM = (0.0, 0.5, 1.0, 2.0, 3.0), (0.0, 2.0)
 THROWS, QUICK_THROWS = 20, 8
 RMS_FROM, QUICK_RMS_FROM = 6, 5  # the RMS true miss is over throws RMS_FROM … budget (1-based)
@@ -279,6 +285,96 @@ def measure(args, scenario: Scenario, log: ThrowLog) -> dict:
 
 
 # ---------------------------------------------------------------------------------------
+# The JSON as written: each session's throws are the log's
+# ---------------------------------------------------------------------------------------
+# A session's per-throw arrays, each a number of one line of the figure's throws log
+# (OUT/noise_filtering.throws.jsonl.xz): the written JSON leaves them out, ``read_figure``
+# puts them back. The log holds each job's (σ, base seed) simulated throws in the order they
+# were made (the learners in turn, a throw their SharedThrows had made once), then the local
+# slope's SLOPE_THROWS; a session's throw is a new line of its job or, where it is the same
+# throw as an earlier learner's throw n (the same numbers, bit for bit), that learner's.
+PER_THROW = ("command_ms", "seeds", "status", "error_cm", "true_error_cm")
+SLOPE_THROWS = 2  # _local_slope's two throws, the log's last lines
+
+
+def _per_throw(record: dict) -> tuple:
+    """A log record's numbers as a session holds them (PER_THROW)."""
+    true = record["hit_height_true_m"]
+    return (record["command_ms"], record["seed"], record["status"], cm(record["error_m"]),
+            None if true is None else cm(true - record["target_height_m"]))
+
+
+def _jobs(data: dict) -> list[list[dict]]:
+    """The sessions, job by job in the order run (σ, then base seed), each job's in the
+    learners' order."""
+    by = {(r["sigma_cm"], r["learner"], r["seed"]): r for r in data["sessions"]}
+    return [[by[s, key, seed] for key in data["summary"]]
+            for s in data["sigmas_cm"] for seed in (data["seeds"] if s > 0 else data["seeds"][:1])]
+
+
+def stored(data: dict) -> dict:
+    """The JSON as written: each session's PER_THROW arrays replaced by ``throws`` (how many)
+    and ``shared`` ([n, learner]: throw n is that earlier learner's throw n)."""
+    lean = {}
+    for job in _jobs(data):
+        for k, r in enumerate(job):
+            shared = []
+            for n in range(len(r["command_ms"])):
+                mine = json.dumps([r[f][n] for f in PER_THROW])
+                earlier = [o["learner"] for o in job[:k] if n < len(o["command_ms"])
+                           and json.dumps([o[f][n] for f in PER_THROW]) == mine]
+                if earlier:
+                    shared.append([n, earlier[0]])
+            row = {}
+            for key, value in r.items():
+                if key == PER_THROW[0]:
+                    row.update(throws=len(value), shared=shared)
+                elif key not in PER_THROW:
+                    row[key] = value
+            lean[id(r)] = row
+    return dict(data, sessions=[lean[id(r)] for r in data["sessions"]])
+
+
+def read_figure(folder) -> dict:
+    """The study's data as ``measure`` returned it: OUT/noise_filtering.json.xz with each
+    session's PER_THROW arrays from the figure's throws log (a JSON that holds them, as
+    ``--log`` writes it, is returned as it is). ValueError if the log does not hold the
+    sessions' throws."""
+    data = read_figure_json(folder, NAME)
+    if all(PER_THROW[0] in r for r in data["sessions"]):
+        return data
+    log = read_throw_log(figure_log_path(folder, NAME))
+    full, at = {}, 0
+    for job in _jobs(data):
+        lines: dict[tuple[str, int], int] = {}
+        for r in job:
+            shared = dict((n, learner) for n, learner in r["shared"])
+            numbers = []
+            for n in range(r["throws"]):
+                if n in shared:
+                    line = lines[shared[n], n]
+                else:
+                    line, at = at, at + 1
+                if line >= len(log) or log[line]["seed"] != r["seed"] + n:
+                    raise ValueError(f"{NAME}: the log does not hold {r['learner']} σ = "
+                                     f"{r['sigma_cm']:g} cm seed {r['seed']}'s throw {n}")
+                lines[r["learner"], n] = line
+                numbers.append(_per_throw(log[line]))
+            row = {}
+            for key, value in r.items():
+                if key == "throws":
+                    row.update(zip(PER_THROW, map(list, zip(*numbers)) if numbers
+                                          else [[] for _ in PER_THROW]))
+                elif key != "shared":
+                    row[key] = value
+            full[id(r)] = row
+    if at + SLOPE_THROWS != len(log):
+        raise ValueError(f"{NAME}: the log holds {len(log)} throws, the sessions {at} and the slope "
+                         f"{SLOPE_THROWS}")
+    return dict(data, sessions=[full[id(r)] for r in data["sessions"]])
+
+
+# ---------------------------------------------------------------------------------------
 # Plotting
 # ---------------------------------------------------------------------------------------
 def plot(data: dict, path: pathlib.Path) -> None:
@@ -394,8 +490,8 @@ def summary(data: dict) -> str:
 
 
 def main(argv=None) -> int:
-    return run_figure(argv, prog=PROG, parser=make_arg_parser(), name="noise_filtering",
-                      measure=measure, plot=plot, summary=summary, check=check_reach_of)
+    return run_figure(argv, prog=PROG, parser=make_arg_parser(), name=NAME, measure=measure,
+                      plot=plot, summary=summary, check=check_reach_of, stored=stored)
 
 
 if __name__ == "__main__":

@@ -273,7 +273,8 @@ def check_reach_of(args, scenario: Scenario) -> None:
     reach(scenario)
 
 
-# The studies whose JSON holds every session's throws (0.1–2 MB at full size): written as
+# The studies whose JSON holds every session's throws (0.1–2 MB at full size; noise_filtering's
+# through its log: ``analysis.noise_filtering.read_figure``): written as
 # NAME.json.xz. The others' NAME.json (at most 40 kB) stays plain. Every figure's own log is
 # NAME.throws.jsonl.xz (``ThrowLog``: a sync-flushed gzip temporary as the throws land).
 XZ_JSON = ("local_model", "modular", "noise_filtering", "transfer")
@@ -326,7 +327,8 @@ def run_figure(argv, *, prog: str, parser: argparse.ArgumentParser, name: str,
                plot: Callable[[dict, pathlib.Path], None],
                summary: Callable[[dict], str],
                check: Callable[[argparse.Namespace, Scenario], None] | None = None,
-               commands: tuple[int, ...] = (1,)) -> int:
+               commands: tuple[int, ...] = (1,),
+               stored: Callable[[dict], dict] | None = None) -> int:
     """Checks the input and outputs, measures, writes NAME.png and NAME.json; the exit code.
 
     Before the first throw (and before a worker starts): the scenario's m (target.commands)
@@ -334,6 +336,8 @@ def run_figure(argv, *, prog: str, parser: argparse.ArgumentParser, name: str,
     its model cannot reach) raises no ValueError; either is refused like bad input. A
     ValueError while measuring (a figure this scenario cannot give: no hits to fit) is
     reported so too, and so is a run that made no throw: nothing is written of it.
+    ``stored(data)``, where given, is the JSON as written when the figure's own log is (not
+    with ``--log``): the data without what the log holds, which the script's reader puts back.
     """
     def body() -> int:
         args = parser.parse_args(argv)
@@ -365,7 +369,8 @@ def run_figure(argv, *, prog: str, parser: argparse.ArgumentParser, name: str,
                 raise UsageError(str(e)) from None
             if log.throws == 0:  # an empty figure is not a result
                 raise UsageError(f"{name}: the run made no throw: no figure written")
-            payload = json_file_bytes(data, js)  # before writing either
+            lean = stored is not None and args.log is None  # the log beside it holds the rest
+            payload = json_file_bytes(stored(data) if lean else data, js)  # before writing either
             with writing(png, js) as (png_temp, js_temp):  # both, or neither
                 plot(data, png_temp)
                 js_temp.write_bytes(payload)

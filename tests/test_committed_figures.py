@@ -153,3 +153,22 @@ def test_the_juggle_hits_log_gives_back_every_record_the_study_wrote():
     # a hit's context begins with its landing (x, y), p's; a lost ball's is None, kept
     assert [r["status"] == "hit" for r in records] == ["context" not in k for k in kept]
     assert sum("incoming" in k for k in kept) == sum("p_d" in k for k in kept) == 160  # the runs' first
+
+
+# The SHA-256 of the committed noise_filtering JSON's text (json_text) as the study wrote it
+# (main at 93e86b8: every session's throws in it): the JSON is stored without the sessions'
+# per-throw arrays, which analysis.noise_filtering.read_figure gives back from the log.
+NOISE_FILTERING_JSON_SHA256 = "b03f73e9711b68a076dbd8a2cc8d4f499e46b5f33f1eb00b6d3f58a4dfaaf877"
+
+
+def test_the_noise_filtering_json_gives_back_every_session_throw_from_its_log():
+    import hashlib
+
+    from analysis import noise_filtering as nf
+
+    written = read_figure_json(FIGURES, "noise_filtering")
+    assert not any(set(nf.PER_THROW) & set(r) for r in written["sessions"])  # the log's
+    full = nf.read_figure(FIGURES)
+    assert hashlib.sha256(json_text(full).encode("utf-8")).hexdigest() == NOISE_FILTERING_JSON_SHA256
+    assert nf.stored(full) == written
+    assert sum(len(r["command_ms"]) for r in full["sessions"]) == full["throws_made"] == 24084

@@ -276,3 +276,42 @@ def test_save_png_writes_what_matplotlib_drew(tmp_path):
     saved = Image.open(tmp_path / "f.png")
     assert saved.size == (100, 50) and saved.mode == "RGB"
     assert (np.asarray(saved) == np.asarray(Image.open(drawn).convert("RGB"))).all()
+
+
+def _throw(c_ms, seed, status, error, true):
+    return dict(scenario="paper", command_ms=c_ms, status=status, seed=seed, target_height_m=-1.0,
+                error_m=error, hit_height_true_m=None if true is None else -1.0 + true)
+
+
+def test_the_noise_filtering_json_leaves_out_its_sessions_throws_and_gets_them_back(tmp_path):
+    from analysis import noise_filtering as nf
+    # one job (σ = 1 cm, base seed 7): fixed makes throws 0 and 1; kalman's throw 0 is the
+    # same throw (SharedThrows), its throw 1 has fixed's command in ms but is another throw
+    # (another c in s: it missed), so the log holds it too; then the local slope's two throws.
+    log = [_throw(140.0, 7, "hit", 0.25, 0.25), _throw(141.0, 8, "hit", 0.125, 0.125),
+           _throw(141.0, 8, "missed_plate", None, None), _throw(146.5, 0, "hit", 0.0, 0.0),
+           _throw(147.5, 0, "hit", -0.0625, -0.0625)]
+    def session(learner, status, error):
+        return dict(sigma_cm=1.0, learner=learner, seed=7, stop_reason="budget",
+                    command_ms=[140.0, 141.0], seeds=[7, 8], status=["hit", status],
+                    error_cm=[25.0, error], true_error_cm=[25.0, error], true_within=None, declared={})
+    data = dict(sigmas_cm=[1.0], seeds=[7], summary=dict(fixed={}, kalman={}),
+                sessions=[session("fixed", "hit", 12.5), session("kalman", "missed_plate", None)])
+    written = nf.stored(data)
+    assert [{k: r[k] for k in ("throws", "shared")} for r in written["sessions"]] == [
+        dict(throws=2, shared=[]), dict(throws=2, shared=[[0, "fixed"]])]
+    assert list(written["sessions"][0]) == ["sigma_cm", "learner", "seed", "stop_reason", "throws", "shared",
+                                           "true_within", "declared"]
+    with ThrowLog(figure_log_path(tmp_path, "noise_filtering"), replace=True) as throw_log:
+        for record in log:
+            throw_log.write(record)
+    write_json_file(figure_json_path(tmp_path, "noise_filtering"), written)
+    back = nf.read_figure(tmp_path)
+    assert back == data and [list(r) for r in back["sessions"]] == [list(r) for r in data["sessions"]]
+    with ThrowLog(figure_log_path(tmp_path, "noise_filtering"), replace=True) as throw_log:
+        for record in log[:3] + log[4:]:  # a slope throw lost
+            throw_log.write(record)
+    with pytest.raises(ValueError, match="the log holds 4 throws, the sessions 3 and the slope 2"):
+        nf.read_figure(tmp_path)
+    write_json_file(figure_json_path(tmp_path, "noise_filtering"), data)  # as --log writes it
+    assert nf.read_figure(tmp_path) == data

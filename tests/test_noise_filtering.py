@@ -33,7 +33,8 @@ def quick(tmp_path_factory):
     with contextlib.redirect_stdout(stdout):
         code = nf.main(["--quick", "--out", str(out), "--workers", "1"])
     js = out / "noise_filtering.json.xz"  # xz-compressed (runner.XZ_JSON), read strict
-    return code, stdout.getvalue(), out, read_json_file(js) if js.exists() else None
+    # the sessions' throws from the log beside it (the JSON as written leaves them out)
+    return code, stdout.getvalue(), out, nf.read_figure(out) if js.exists() else None
 
 
 def test_writes_a_png_and_a_json(quick):
@@ -50,6 +51,8 @@ def test_writes_a_png_and_a_json(quick):
 
 def test_the_sessions_throws_are_the_logged_throws(quick):
     *_, out, data = quick
+    written = read_json_file(out / "noise_filtering.json.xz")
+    assert not any(set(nf.PER_THROW) & set(r) for r in written["sessions"]) and nf.stored(data) == written
     log = [_strict_json(x) for x in throw_log_lines(out / "noise_filtering.throws.jsonl.xz")]
     for r in data["sessions"]:
         assert len(r["command_ms"]) == data["throw_budget"]  # sessions never stop early
