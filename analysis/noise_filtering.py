@@ -292,7 +292,9 @@ def measure(args, scenario: Scenario, log: ThrowLog) -> dict:
 # puts them back. The log holds each job's (σ, base seed) simulated throws in the order they
 # were made (the learners in turn, a throw their SharedThrows had made once), then the local
 # slope's SLOPE_THROWS; a session's throw is a new line of its job or, where it is the same
-# throw as an earlier learner's throw n (the same numbers, bit for bit), that learner's.
+# throw as an earlier learner's throw n (the same numbers, bit for bit), that learner's. (Two
+# throws simulated apart to the same numbers would leave the log a line over: read_figure
+# refuses it, as any log that does not hold the sessions' throws line for line.)
 PER_THROW = ("command_ms", "seeds", "status", "error_cm", "true_error_cm")
 SLOPE_THROWS = 2  # _local_slope's two throws, the log's last lines
 

@@ -297,9 +297,12 @@ def read_figure_json(folder, name: str):
 
 def compact_png(png: bytes) -> bytes:
     """The same picture, smaller: matplotlib writes RGBA; where every pixel is opaque the alpha
-    channel says nothing and is dropped (RGB), and Pillow's ``optimize`` picks the smallest
-    deflate. The pixels, the text chunks (matplotlib's Software) and the dpi are kept: on the
-    committed figures 2066085 bytes became 1823712."""
+    channel says nothing and is dropped (RGB); a picture of at most 256 colours is stored as a
+    palette of exactly its colours (``exact_palette``), and Pillow's ``optimize`` picks the
+    smallest deflate. The pixels, the text chunks (matplotlib's Software) and the dpi are kept:
+    on the committed figures 2066085 bytes became 1823712 (RGB), and figure5's 76721 became
+    32155 as a palette; the others have 300 to 15000 colours (anti-aliasing), which no palette
+    holds."""
     from PIL import Image, PngImagePlugin
 
     image = Image.open(io.BytesIO(png))
@@ -307,12 +310,30 @@ def compact_png(png: bytes) -> bytes:
     info = PngImagePlugin.PngInfo()
     for key, value in image.text.items():
         info.add_text(key, value)
+    extra = {"dpi": image.info["dpi"]} if "dpi" in image.info else {}
     if image.mode == "RGBA" and image.getextrema()[3] == (255, 255):
         image = image.convert("RGB")
+    if image.mode == "RGB":
+        image = exact_palette(image) or image
     out = io.BytesIO()
-    extra = {"dpi": image.info["dpi"]} if "dpi" in image.info else {}
     image.save(out, format="PNG", optimize=True, pnginfo=info, **extra)
     return out.getvalue()
+
+
+def exact_palette(image):
+    """An RGB image as a palette ("P") image of exactly its colours, pixel for pixel, or None
+    where it has more than 256 (no quantizing: a palette that would change a pixel is None)."""
+    from PIL import Image
+
+    if image.getcolors(256) is None:
+        return None
+    rgb = np.asarray(image, dtype=np.uint8)
+    colours, index = np.unique(rgb.reshape(-1, 3), axis=0, return_inverse=True)
+    palette = Image.fromarray(index.reshape(rgb.shape[:2]).astype(np.uint8), "P")
+    palette.putpalette(colours.astype(np.uint8).tobytes())
+    if not np.array_equal(np.asarray(palette.convert("RGB")), rgb):
+        return None
+    return palette
 
 
 def save_png(fig, path, *, dpi: float) -> None:

@@ -255,8 +255,9 @@ def test_a_png_is_stored_with_the_same_pixels_and_no_alpha_where_all_are_opaque(
 
     from analysis.runner import compact_png
     opaque = [[[255, 0, 0, 255], [0, 128, 255, 255]], [[1, 2, 3, 255], [250, 251, 252, 255]]]
-    out = Image.open(io.BytesIO(compact_png(_png("RGBA", opaque))))
-    assert out.mode == "RGB" and np.asarray(out).tolist() == [[p[:3] for p in row] for row in opaque]
+    out = Image.open(io.BytesIO(compact_png(_png("RGBA", opaque))))  # 4 colours: a palette, no alpha
+    assert out.mode == "P" and "transparency" not in out.info
+    assert np.asarray(out.convert("RGB")).tolist() == [[p[:3] for p in row] for row in opaque]
     assert out.text == {"Software": "by hand"} and round(out.info["dpi"][0]) == 110
     seen = [[[255, 0, 0, 255], [0, 128, 255, 128]], [[1, 2, 3, 0], [250, 251, 252, 255]]]
     out = Image.open(io.BytesIO(compact_png(_png("RGBA", seen))))  # alpha that says something
@@ -274,8 +275,26 @@ def test_save_png_writes_what_matplotlib_drew(tmp_path):
     fig.savefig(drawn, format="png", dpi=50)
     save_png(fig, tmp_path / "f.png", dpi=50)
     saved = Image.open(tmp_path / "f.png")
-    assert saved.size == (100, 50) and saved.mode == "RGB"
-    assert (np.asarray(saved) == np.asarray(Image.open(drawn).convert("RGB"))).all()
+    assert saved.size == (100, 50) and saved.mode in ("RGB", "P")  # P: at most 256 colours
+    assert (np.asarray(saved.convert("RGB")) == np.asarray(Image.open(drawn).convert("RGB"))).all()
+
+
+def test_a_png_of_at_most_256_colours_is_stored_as_a_palette_of_exactly_them():
+    from PIL import Image
+
+    from analysis.runner import compact_png
+    three = [[[255, 0, 0, 255], [0, 128, 255, 255]], [[1, 2, 3, 255], [255, 0, 0, 255]]]
+    out = Image.open(io.BytesIO(compact_png(_png("RGBA", three))))
+    assert out.mode == "P" and len(out.getpalette()) // 3 <= 256
+    assert np.asarray(out.convert("RGB")).tolist() == [[p[:3] for p in row] for row in three]
+    assert out.text == {"Software": "by hand"} and round(out.info["dpi"][0]) == 110
+    # 257 colours (grey levels 0-255 and one red pixel): no palette holds them, RGB is kept
+    many = [[[v, v, v] for v in range(256)] + [[255, 0, 0]]]
+    out = Image.open(io.BytesIO(compact_png(_png("RGB", many))))
+    assert out.mode == "RGB" and np.asarray(out).tolist() == many
+    exactly = [[[v, v, v] for v in range(256)]]  # 256: the palette, every grey kept
+    out = Image.open(io.BytesIO(compact_png(_png("RGB", exactly))))
+    assert out.mode == "P" and np.asarray(out.convert("RGB")).tolist() == exactly
 
 
 def _throw(c_ms, seed, status, error, true):
