@@ -211,6 +211,13 @@ def test_the_juggle_hits_log_leaves_out_what_it_can_recompute_and_gives_it_back(
     ]
     assert juggle_hits.read_hits(path) == records
     assert [list(r) for r in juggle_hits.read_hits(path)] == [list(juggle_hits.FIELDS)] * 6
+    # as they land: the live temporary's lean lines read back whole, before the log is closed
+    log = juggle_hits.HitsLog(tmp_path / "again.hits.jsonl.xz")
+    for r in records[:3]:
+        log.write(r)
+    assert [juggle_hits.read_hits(live) for live in _live(tmp_path)] == [records[:3]]
+    log.close()
+    assert juggle_hits.read_hits(tmp_path / "again.hits.jsonl.xz") == records[:3] and not _live(tmp_path)
     with pytest.raises(ValueError, match="not a juggle study's hit record"):
         juggle_hits.lean_hit(dict(records[0], extra=1), None)
     with pytest.raises(ValueError, match="lacks p_d"):  # a later line read without its run's first
