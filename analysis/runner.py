@@ -273,7 +273,8 @@ def check_reach_of(args, scenario: Scenario) -> None:
     reach(scenario)
 
 
-# The studies whose JSON holds every session's throws (0.1–2 MB at full size): written as
+# The studies whose JSON holds every session's throws (0.1–2 MB at full size; noise_filtering's
+# through its log: ``analysis.noise_filtering.read_figure``): written as
 # NAME.json.xz. The others' NAME.json (at most 40 kB) stays plain. Every figure's own log is
 # NAME.throws.jsonl.xz (``ThrowLog``: a sync-flushed gzip temporary as the throws land).
 XZ_JSON = ("local_model", "modular", "noise_filtering", "transfer")
@@ -296,9 +297,12 @@ def read_figure_json(folder, name: str):
 
 def compact_png(png: bytes) -> bytes:
     """The same picture, smaller: matplotlib writes RGBA; where every pixel is opaque the alpha
-    channel says nothing and is dropped (RGB), and Pillow's ``optimize`` picks the smallest
-    deflate. The pixels, the text chunks (matplotlib's Software) and the dpi are kept: on the
-    committed figures 2066085 bytes became 1823712."""
+    channel says nothing and is dropped (RGB); a picture of at most 256 colours is stored as a
+    palette of exactly its colours (``exact_palette``), and Pillow's ``optimize`` picks the
+    smallest deflate. The pixels, the text chunks (matplotlib's Software) and the dpi are kept:
+    on the committed figures 2066085 bytes became 1823712 (RGB), and figure5's 76721 became
+    32155 as a palette; the others have 300 to 15000 colours (anti-aliasing), which no palette
+    holds."""
     from PIL import Image, PngImagePlugin
 
     image = Image.open(io.BytesIO(png))
@@ -306,12 +310,30 @@ def compact_png(png: bytes) -> bytes:
     info = PngImagePlugin.PngInfo()
     for key, value in image.text.items():
         info.add_text(key, value)
+    extra = {"dpi": image.info["dpi"]} if "dpi" in image.info else {}
     if image.mode == "RGBA" and image.getextrema()[3] == (255, 255):
         image = image.convert("RGB")
+    if image.mode == "RGB":
+        image = exact_palette(image) or image
     out = io.BytesIO()
-    extra = {"dpi": image.info["dpi"]} if "dpi" in image.info else {}
     image.save(out, format="PNG", optimize=True, pnginfo=info, **extra)
     return out.getvalue()
+
+
+def exact_palette(image):
+    """An RGB image as a palette ("P") image of exactly its colours, pixel for pixel, or None
+    where it has more than 256 (no quantizing: a palette that would change a pixel is None)."""
+    from PIL import Image
+
+    if image.getcolors(256) is None:
+        return None
+    rgb = np.asarray(image, dtype=np.uint8)
+    colours, index = np.unique(rgb.reshape(-1, 3), axis=0, return_inverse=True)
+    palette = Image.fromarray(index.reshape(rgb.shape[:2]).astype(np.uint8), "P")
+    palette.putpalette(colours.astype(np.uint8).tobytes())
+    if not np.array_equal(np.asarray(palette.convert("RGB")), rgb):
+        return None
+    return palette
 
 
 def save_png(fig, path, *, dpi: float) -> None:
@@ -326,7 +348,8 @@ def run_figure(argv, *, prog: str, parser: argparse.ArgumentParser, name: str,
                plot: Callable[[dict, pathlib.Path], None],
                summary: Callable[[dict], str],
                check: Callable[[argparse.Namespace, Scenario], None] | None = None,
-               commands: tuple[int, ...] = (1,)) -> int:
+               commands: tuple[int, ...] = (1,),
+               stored: Callable[[dict], dict] | None = None) -> int:
     """Checks the input and outputs, measures, writes NAME.png and NAME.json; the exit code.
 
     Before the first throw (and before a worker starts): the scenario's m (target.commands)
@@ -334,6 +357,8 @@ def run_figure(argv, *, prog: str, parser: argparse.ArgumentParser, name: str,
     its model cannot reach) raises no ValueError; either is refused like bad input. A
     ValueError while measuring (a figure this scenario cannot give: no hits to fit) is
     reported so too, and so is a run that made no throw: nothing is written of it.
+    ``stored(data)``, where given, is the JSON as written when the figure's own log is (not
+    with ``--log``): the data without what the log holds, which the script's reader puts back.
     """
     def body() -> int:
         args = parser.parse_args(argv)
@@ -365,7 +390,8 @@ def run_figure(argv, *, prog: str, parser: argparse.ArgumentParser, name: str,
                 raise UsageError(str(e)) from None
             if log.throws == 0:  # an empty figure is not a result
                 raise UsageError(f"{name}: the run made no throw: no figure written")
-            payload = json_file_bytes(data, js)  # before writing either
+            lean = stored is not None and args.log is None  # the log beside it holds the rest
+            payload = json_file_bytes(stored(data) if lean else data, js)  # before writing either
             with writing(png, js) as (png_temp, js_temp):  # both, or neither
                 plot(data, png_temp)
                 js_temp.write_bytes(payload)
