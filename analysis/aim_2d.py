@@ -9,7 +9,8 @@ yaw encoder whose scale makes an eigenvalue's modulus exceed 1) on the m = 2 rob
 - J, the 2×2 Jacobian of the real S(c, ψ) = (hit height, lateral), by central differences,
   and Ĵ, the model's (``systems.models.ballistic_model_2d``), at c₀ = Ŝ⁻¹(p_d) and at c*, the
   refined-model session's last command (within the tolerance of S(c*) = p_d when it
-  converged: the fixed point that fixed-model learning approaches);
+  converged: the fixed point that fixed-model learning approaches; when it did not, c* is
+  c₀, and J there is the one measured at c₀, not thrown again);
 - the eigenvalues of I − Ĵ⁻¹J (Eq. 15, possibly complex) and their spectral radius ρ at both;
   ρ at c* is the prediction of the fixed-model contraction;
 - a fixed-model (Eq. 8–9) and a refined-model (Eq. 19–21, the secant from m + 1 = 3 throws)
@@ -20,8 +21,10 @@ yaw encoder whose scale makes an eigenvalue's modulus exceed 1) on the m = 2 rob
   commands there are nearest c*. JSON also gives the mean over every step after the first.
 
 With ``--seeds N`` (N > 1) it also runs, for the first model error only, N seeded pairs of
-sessions (camera seeds seed + 1000 k) and reports the median throws to success of each
-learner (a session that never succeeds counts as budget + 1); use it with camera noise.
+sessions (camera seeds seed + 1000 k; the first pair, k = 0, is that model error's own pair of
+sessions, not run again) and reports the median throws to success of each learner (a session
+that never succeeds counts as budget + 1); use it with camera noise. JSON's
+``throws_simulated`` counts the throws made (and logged).
 
 The camera is noise-free by default (``--camera-noise-cm`` sets it), so the contraction is
 the physics'. Writes DIR/aim_2d.png (the learning paths on the plate's face, |e_n| against n,
@@ -128,9 +131,11 @@ def session_json(session) -> dict:
 def measure(args, scenario: Scenario, log: ThrowLog) -> dict:
     budget = budget_of(args, default=THROWS, quick=QUICK_THROWS)
     cases = QUICK_CASES if args.quick else CASES
+    # at most: per case 8 Jacobian throws and two sessions; the seed study's first pair is the
+    # first case's own
     expect_throws(log, len(cases) * (8 + 2 * budget)
-                  + (2 * budget * args.seeds if args.seeds > 1 else 0))
-    out = []
+                  + (2 * budget * (args.seeds - 1) if args.seeds > 1 else 0))
+    out, first_sessions, simulated = [], None, 0
     for name, changes in cases:
         s = case_scenario(scenario, changes, args.target_lateral_m, args.camera_noise_cm / 100)
         task = ThrowTask(s, log=log)
@@ -138,11 +143,18 @@ def measure(args, scenario: Scenario, log: ThrowLog) -> dict:
         sessions = {m: learn(task, m, max_throws=budget, tolerance=TOLERANCE, seed=args.seed,
                              stop_rule="first", stall_window=0)
                     for m in METHODS}
+        if first_sessions is None:
+            first_sessions = sessions
+        simulated += sum(len(v.throws) for v in sessions.values())
         refined = sessions["refined"].result
         c_star = refined.history[-1].c if refined.converged else c0
         local = {}
         for where, c in (("c0", c0), ("c_star", c_star)):
-            J, _ = measured_jacobian(task, c, args.seed)
+            if where == "c_star" and not refined.converged:
+                local[where] = local["c0"]  # c* is c₀: the same throws, the same J
+                continue
+            J, throws = measured_jacobian(task, c, args.seed)
+            simulated += len(throws)
             J_hat = task.model.J_hat(c)
             lam = fixed_model_eigenvalues(J, J_hat)
             local[where] = dict(c=[float(x) for x in c], J=J.tolist(), J_hat=J_hat.tolist(),
@@ -166,14 +178,18 @@ def measure(args, scenario: Scenario, log: ThrowLog) -> dict:
                           throws_to_success={m: [] for m in METHODS})
         for seed in seed_study["seeds"]:
             for m in METHODS:
-                k = learn(task, m, max_throws=budget, tolerance=TOLERANCE, seed=seed,
-                          stop_rule="first", stall_window=0).throws_to_success
-                seed_study["throws_to_success"][m].append(k)
+                if seed == args.seed:  # the first case's own session, from the same seed
+                    session = first_sessions[m]
+                else:
+                    session = learn(task, m, max_throws=budget, tolerance=TOLERANCE, seed=seed,
+                                    stop_rule="first", stall_window=0)
+                    simulated += len(session.throws)
+                seed_study["throws_to_success"][m].append(session.throws_to_success)
         seed_study["median"] = {
             m: float(np.median([budget + 1 if k is None else k for k in v]))
             for m, v in seed_study["throws_to_success"].items()}
     return dict(figure="m = 2: aiming at a point on the plate", **provenance(args, scenario),
-                seed_study=seed_study,
+                seed_study=seed_study, throws_simulated=simulated,
                 throw_budget=budget, tolerance_cm=TOLERANCE * 100,
                 target_cm=[scenario.target.height * 100, args.target_lateral_m * 100],
                 camera_noise_cm=args.camera_noise_cm, jacobian_steps=list(STEP), cases=out)

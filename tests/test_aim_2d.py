@@ -25,10 +25,14 @@ def test_three_model_errors_and_their_eigenvalues(data):
     cases = data["cases"]
     assert len(cases) >= 3 and data["quick"] is True
     budget = data["throw_budget"]
-    n_throws = sum(8 + len(c["sessions"]["fixed"]["n"]) + len(c["sessions"]["refined"]["n"])
-                   for c in cases)
-    assert len(lines) == n_throws  # every throw logged
+    # per case: 4 central-difference throws at c0, 4 more at c* unless c* is c0 (the refined
+    # session did not converge), and both sessions
+    n_throws = sum(4 * (1 + c["c_star_converged"]) + len(c["sessions"]["fixed"]["n"])
+                   + len(c["sessions"]["refined"]["n"]) for c in cases)
+    assert len(lines) == data["throws_simulated"] == n_throws  # every throw logged, once
     for c in cases:
+        if not c["c_star_converged"]:
+            assert c["at"]["c_star"] == c["at"]["c0"]
         for where in ("c0", "c_star"):
             local = c["at"][where]
             lam = fixed_model_eigenvalues(local["J"], local["J_hat"])
@@ -68,6 +72,9 @@ def test_the_seed_study(tmp_path, monkeypatch):
     for method, ks in study["throws_to_success"].items():
         assert len(ks) == 2
         assert study["median"][method] == np.median([4 if k is None else k for k in ks])
+        # seed 0's session is the case's own (the same task and seed), made once
+        assert ks[0] == data["cases"][0]["sessions"][method]["throws_to_success"]
+    assert len(throw_log_lines(tmp_path / "aim_2d.throws.jsonl.xz")) == data["throws_simulated"]
 
 
 def test_the_tolerance_drawn_is_the_success_tests_square():
