@@ -24,7 +24,8 @@ With ``--seeds N`` (N > 1) it also runs, for the first model error only, N seede
 sessions (camera seeds seed + 1000 k; the first pair, k = 0, is that model error's own pair of
 sessions, not run again) and reports the median throws to success of each learner (a session
 that never succeeds counts as budget + 1); use it with camera noise. JSON's
-``throws_simulated`` counts the throws made (and logged).
+``throws_simulated`` counts the throws made (and logged): the sessions of one seed share the
+throws they have in common (the refined learner's first three are fixed-model steps).
 
 The camera is noise-free by default (``--camera-noise-cm`` sets it), so the contraction is
 the physics'. Writes DIR/aim_2d.png (the learning paths on the plate's face, |e_n| against n,
@@ -43,6 +44,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from analysis.runner import (
+    SharedThrows,
     add_throws_option,
     budget_of,
     expect_throws,
@@ -140,12 +142,14 @@ def measure(args, scenario: Scenario, log: ThrowLog) -> dict:
         s = case_scenario(scenario, changes, args.target_lateral_m, args.camera_noise_cm / 100)
         task = ThrowTask(s, log=log)
         c0 = task.model.S_hat_inv(task.p_d)
-        sessions = {m: learn(task, m, max_throws=budget, tolerance=TOLERANCE, seed=args.seed,
+        # the refined session's first m + 1 = 3 throws are the fixed session's: made once
+        shared = SharedThrows(task)
+        sessions = {m: learn(shared, m, max_throws=budget, tolerance=TOLERANCE, seed=args.seed,
                              stop_rule="first", stall_window=0)
                     for m in METHODS}
         if first_sessions is None:
             first_sessions = sessions
-        simulated += sum(len(v.throws) for v in sessions.values())
+        case_simulated = shared.simulated
         refined = sessions["refined"].result
         c_star = refined.history[-1].c if refined.converged else c0
         local = {}
@@ -154,7 +158,7 @@ def measure(args, scenario: Scenario, log: ThrowLog) -> dict:
                 local[where] = local["c0"]  # c* is c₀: the same throws, the same J
                 continue
             J, throws = measured_jacobian(task, c, args.seed)
-            simulated += len(throws)
+            case_simulated += len(throws)
             J_hat = task.model.J_hat(c)
             lam = fixed_model_eigenvalues(J, J_hat)
             local[where] = dict(c=[float(x) for x in c], J=J.tolist(), J_hat=J_hat.tolist(),
@@ -162,8 +166,10 @@ def measure(args, scenario: Scenario, log: ThrowLog) -> dict:
                                 spectral_radius=float(np.max(np.abs(lam))))
         fixed_errors = [r.e for r in sessions["fixed"].result.history]
         observed = contraction(fixed_errors)
+        simulated += case_simulated
         out.append(dict(
             name=name, truth=changes, at=local, c_star_converged=refined.converged,
+            throws_simulated=case_simulated,
             eigenvalues=local["c_star"]["eigenvalues"],
             spectral_radius=local["c_star"]["spectral_radius"],
             observed_contraction=observed,
@@ -173,7 +179,7 @@ def measure(args, scenario: Scenario, log: ThrowLog) -> dict:
     if args.seeds > 1:
         name, changes = cases[0]
         s = case_scenario(scenario, changes, args.target_lateral_m, args.camera_noise_cm / 100)
-        task = ThrowTask(s, log=log)
+        shared = SharedThrows(ThrowTask(s, log=log))
         seed_study = dict(case=name, seeds=[args.seed + SEED_STUDY_STRIDE * k for k in range(args.seeds)],
                           throws_to_success={m: [] for m in METHODS})
         for seed in seed_study["seeds"]:
@@ -181,10 +187,10 @@ def measure(args, scenario: Scenario, log: ThrowLog) -> dict:
                 if seed == args.seed:  # the first case's own session, from the same seed
                     session = first_sessions[m]
                 else:
-                    session = learn(task, m, max_throws=budget, tolerance=TOLERANCE, seed=seed,
+                    session = learn(shared, m, max_throws=budget, tolerance=TOLERANCE, seed=seed,
                                     stop_rule="first", stall_window=0)
-                    simulated += len(session.throws)
                 seed_study["throws_to_success"][m].append(session.throws_to_success)
+        simulated += shared.simulated
         seed_study["median"] = {
             m: float(np.median([budget + 1 if k is None else k for k in v]))
             for m, v in seed_study["throws_to_success"].items()}

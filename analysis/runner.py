@@ -379,9 +379,10 @@ def run_figure(argv, *, prog: str, parser: argparse.ArgumentParser, name: str,
 class SharedThrows:
     """A ThrowTask whose throws are remembered by (c, seed), so learners share them.
 
-    A throw is a deterministic function of its command and seed, and all three learners
-    start with the same fixed-model commands (the refined learners take fixed-model steps
-    until they have two measurements), so the first throws of each seed are simulated once.
+    A throw is a deterministic function of its command and seed, and the learners start with
+    the same fixed-model commands (the refined learners take fixed-model steps until they
+    have m + 1 measurements: two for m = 1, three for m = 2), so the first throws of each
+    seed are simulated once. For m = 2 the command c is (c, ψ), remembered exactly.
     """
 
     def __init__(self, task: ThrowTask):
@@ -394,8 +395,9 @@ class SharedThrows:
         return self.task.begin(seed=seed)
 
     def throw(self, c, *, seed: int = 0) -> ThrowResult:
-        c = float(np.asarray(c).reshape(-1)[0])
-        key = (c, int(seed))
+        commands = np.asarray(c, dtype=float).reshape(-1)
+        c = float(commands[0]) if self.m == 1 else commands.copy()
+        key = (tuple(float(x) for x in np.reshape(c, -1)), int(seed))
         if key not in self._done:
             self._done[key] = self.task.throw(c, seed=seed)
             self.simulated += 1

@@ -26,13 +26,19 @@ def test_three_model_errors_and_their_eigenvalues(data):
     assert len(cases) >= 3 and data["quick"] is True
     budget = data["throw_budget"]
     # per case: 4 central-difference throws at c0, 4 more at c* unless c* is c0 (the refined
-    # session did not converge), and both sessions
-    n_throws = sum(4 * (1 + c["c_star_converged"]) + len(c["sessions"]["fixed"]["n"])
-                   + len(c["sessions"]["refined"]["n"]) for c in cases)
-    assert len(lines) == data["throws_simulated"] == n_throws  # every throw logged, once
+    # session did not converge), and both sessions' throws, those they share (the same
+    # command and seed: the refined learner's first m + 1 = 3 are fixed-model steps) once
     for c in cases:
+        f, r = c["sessions"]["fixed"], c["sessions"]["refined"]
+        shared = [a for a in zip(f["n"], f["command_ms"], f["azimuth_deg"])
+                  if a in zip(r["n"], r["command_ms"], r["azimuth_deg"])]
+        assert [n for n, *_ in shared] == [0, 1, 2]
+        assert c["throws_simulated"] == (4 * (1 + c["c_star_converged"]) + len(f["n"]) + len(r["n"])
+                                         - len(shared))
         if not c["c_star_converged"]:
             assert c["at"]["c_star"] == c["at"]["c0"]
+    assert len(lines) == data["throws_simulated"] == sum(c["throws_simulated"] for c in cases)
+    for c in cases:
         for where in ("c0", "c_star"):
             local = c["at"][where]
             lam = fixed_model_eigenvalues(local["J"], local["J_hat"])

@@ -107,12 +107,13 @@ def test_the_json_is_compact_and_the_log_agrees_with_it(name):
 def test_the_m2_log_holds_every_throw_of_its_sessions_and_jacobians():
     data = read_figure_json(FIGURES, "aim_2d")
     log = read_throw_log(figure_log_path(FIGURES, "aim_2d"))
-    # per case: 8 central-difference throws (two points, two commands, ±; 4 where c* is c0, the
-    # refined session unconverged) and both sessions
-    def jacobian_throws(c):
-        return 4 * (1 + c["c_star_converged"])
-    n = sum(jacobian_throws(c) + len(c["sessions"]["fixed"]["n"]) + len(c["sessions"]["refined"]["n"])
-            for c in data["cases"])
+    # per case: 8 central-difference throws (two points, two commands, ±) and both sessions;
+    # a run that counts its throws (throws_simulated) made those the sessions share and J at
+    # c* = c0 (the refined session unconverged) once
+    def simulated(c):
+        return c.get("throws_simulated", 8 + len(c["sessions"]["fixed"]["n"])
+                     + len(c["sessions"]["refined"]["n"]))
+    n = sum(simulated(c) for c in data["cases"])
     assert len(log) == n
     # the sessions' first throws are the log's: each case starts with its fixed session
     at = 0
@@ -121,7 +122,7 @@ def test_the_m2_log_holds_every_throw_of_its_sessions_and_jacobians():
         first = log[at]
         assert first["command_ms"] == pytest.approx(fixed["command_ms"][0], abs=1e-9)
         assert first["azimuth_deg"] == pytest.approx(fixed["azimuth_deg"][0], abs=1e-9)
-        at += jacobian_throws(c) + len(fixed["n"]) + len(c["sessions"]["refined"]["n"])
+        at += simulated(c)
 
 
 def test_transfer_logs_every_throw_it_made():
