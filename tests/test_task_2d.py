@@ -17,6 +17,12 @@ def task(text="", path="fast"):
     return ThrowTask(load_scenario(data=f"simulation: {{path: {path}}}\n" + text))
 
 
+@pytest.fixture(scope="module")
+def m2():
+    """The default m = 2 task on the fast path, built once for the tests that throw on it."""
+    return task(M2)
+
+
 @pytest.mark.parametrize("path, tolerance", [("reference", 1e-9), ("fast", 1e-6)])
 def test_the_yaw_joint_at_zero_throws_as_the_m1_arm(path, tolerance):
     # The same swing start: m = 1 settles 0.5 s; m = 2 settles 0, moves its yaw 0.3 s, holds
@@ -38,9 +44,10 @@ def test_the_yaw_joint_at_zero_throws_as_the_m1_arm(path, tolerance):
                                              else 1e-7)
 
 
-def test_m2_result_and_json():
-    t = task(M2 + "truth: {camera_noise_sigma: 0.01}")
+def test_m2_result_and_json(m2):
+    t = m2
     assert list(t.p_d) == [-0.9, 0.3] and t.m == 2
+    assert t.sigma == 0.01  # the default camera noise, which the draws below are scaled by
     r = t.throw([0.138, 0.05], seed=3)
     assert r.status == "hit"
     assert r.commands.tolist() == [0.138, 0.05]
@@ -59,8 +66,8 @@ def test_m2_result_and_json():
     assert "hit_lateral_m" not in m1 and "azimuth_deg" not in m1
 
 
-def test_the_encoder_offset_and_the_wind_move_the_hit_sideways():
-    base = task(M2).throw([0.138, 0.0])
+def test_the_encoder_offset_and_the_wind_move_the_hit_sideways(m2):
+    base = m2.throw([0.138, 0.0])
     offset = task(M2 + "truth: {yaw_encoder_offset: 0.02}").throw([0.138, 0.0])
     # The arm stands at δ = 0.02 rad: the ball lands ≈ 5.73 tan δ to the side, and lower.
     assert offset.hit_lateral_true == pytest.approx(5.73 * math.tan(0.02), abs=1e-3)
@@ -71,8 +78,9 @@ def test_the_encoder_offset_and_the_wind_move_the_hit_sideways():
     assert calm.hit_lateral_true == pytest.approx(-windy.hit_lateral_true, rel=1e-3)
 
 
-def test_fast_path_agrees_with_the_reference_in_two_dimensions():
-    fast = task(M2).throw([0.14, 0.08], seed=1)
+def test_fast_path_agrees_with_the_reference_in_two_dimensions(m2):
+    assert m2.scenario.simulation.path == "fast"
+    fast = m2.throw([0.14, 0.08], seed=1)
     ref = task(M2, "reference").throw([0.14, 0.08], seed=1)
     assert abs(fast.hit_height_true - ref.hit_height_true) < 1e-3
     assert abs(fast.hit_lateral_true - ref.hit_lateral_true) < 1e-4
@@ -80,8 +88,8 @@ def test_fast_path_agrees_with_the_reference_in_two_dimensions():
         ref.hit_lateral - ref.hit_lateral_true, abs=1e-15)  # the same lateral noise
 
 
-def test_m2_refuses_a_wild_azimuth_and_a_one_command_throw():
-    t = task(M2)
+def test_m2_refuses_a_wild_azimuth_and_a_one_command_throw(m2):
+    t = m2
     r = t.throw([0.138, 1.5])
     assert r.status == "out_of_range" and "yaws" in r.message
     with pytest.raises(ValueError):
