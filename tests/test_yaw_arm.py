@@ -8,6 +8,7 @@ import pytest
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
+from diagrams.paths import arm_logs
 from diagrams.robot import add_robot_plant, set_initial_state
 from diagrams.scenario import ScenarioError, default_scenario, load_scenario
 from diagrams.task import ThrowTask
@@ -126,19 +127,34 @@ def _at_swing_start(task, psi):
     return robot.yaw.get_angle(plant_context) - psi, ball
 
 
-def test_the_yaw_move_reaches_the_largest_azimuth_with_the_ball_seated():
+@pytest.fixture(scope="module")
+def m2_task():
+    """The default m = 2 task (the fast path), built once for the tests below that use it."""
+    return ThrowTask(load_scenario(data="target: {commands: 2, lateral: 0.3}"))
+
+
+def test_the_yaw_move_reaches_the_largest_azimuth_with_the_ball_seated(m2_task):
     # The studies' largest true azimuth: analysis.aim_2d's encoder-scale case (k = 0.4,
     # δ = 0.5°) commands up to 6.1°, so the arm turns to 0.5° + 6.1°/0.4 = 15.8° = 0.28 rad.
     # The quintic's peak acceleration 5.77 ψ/T² pushes the seated ball sideways at the seat;
     # too short a move lifts it out of the rim (measured: 0.12 s moves it 10 mm, 0.14 s
     # 0.4 mm). The move and hold must bring the yaw to ψ and leave the ball where ψ = 0 does.
-    task = ThrowTask(load_scenario(data="target: {commands: 2, lateral: 0.3}"))
-    error0, seated = _at_swing_start(task, 0.0)
+    error0, seated = _at_swing_start(m2_task, 0.0)
     assert abs(error0) < 1e-15
     for psi in (0.28, -0.28):
-        error, ball = _at_swing_start(task, psi)
+        error, ball = _at_swing_start(m2_task, psi)
         assert abs(error) < 5e-4  # 0.5 mrad: 3 mm on the plate, 5.75 m away
         np.testing.assert_allclose(ball, seated, atol=1e-6)
+
+
+DEFAULT_CASE = (0.1478, -0.2)  # a command of the default truth below, seed 3
+
+
+@pytest.fixture(scope="module")
+def default_throw(m2_task):
+    """The default m = 2 task's throw at DEFAULT_CASE, seed 3: (ThrowResult, the throw
+    diagram's Context at the hand-off), made once for the two tests that read it."""
+    return m2_task.simulate(np.array(DEFAULT_CASE), seed=3)
 
 
 def _m2_task(truth=(), **simulation):
@@ -157,9 +173,10 @@ SCALE_CASE = dict(wind_y=1.0, yaw_encoder_offset=math.radians(0.5), yaw_encoder_
 
 
 @pytest.mark.parametrize("truth, c, tolerance", [
-    ((), (0.1478, -0.2), 5e-5),
+    ((), DEFAULT_CASE, 5e-5),
     (SCALE_CASE, (0.14051625620042267, math.radians(-6.147489727577786)), 3e-4)])
-def test_the_fast_paths_coarser_yaw_phase_moves_a_hit_by_a_fraction_of_a_millimetre(truth, c, tolerance):
+def test_the_fast_paths_coarser_yaw_phase_moves_a_hit_by_a_fraction_of_a_millimetre(truth, c, tolerance,
+                                                                                   request):
     # The fast path steps the yaw's move and hold (ball seated) at yaw_time_step = 0.5 ms; the
     # reference steps them at the plant's 50 µs, as the fast path does given yaw_time_step =
     # time_step (tests/test_task_2d.py compares the fast path with the reference path).
@@ -167,12 +184,15 @@ def test_the_fast_paths_coarser_yaw_phase_moves_a_hit_by_a_fraction_of_a_millime
     # one plant step after the servo's sample. Measured against the phase at 50 µs: 4 / 10 µm
     # at k = 1 (the yaw settled by the swing), 0.10 / 0.24 mm (height / lateral) in the
     # scale case (1 ms gave 0.22 / 0.53 mm, 0.25 ms 0.04 / 0.10 mm).
-    coarse = _m2_task(truth)
+    # the default truth's coarse throw is the module's (default_throw, the same command and seed)
+    coarse = request.getfixturevalue("m2_task") if not truth else _m2_task(truth)
     assert coarse.scenario.simulation.yaw_time_step == 5e-4
     assert coarse.path.yaw_phase() is not None
     fine = _m2_task(truth, yaw_time_step=coarse.scenario.simulation.time_step)
     assert fine.path.yaw_phase() is None
-    r_coarse, r_fine = (task.throw(np.array(c), seed=3) for task in (coarse, fine))
+    r_coarse = (request.getfixturevalue("default_throw")[0] if not truth
+                else coarse.throw(np.array(c), seed=3))
+    r_fine = fine.throw(np.array(c), seed=3)
     assert r_coarse.status == r_fine.status == "hit"
     p_coarse = [r_coarse.hit_height_true, r_coarse.hit_lateral_true]
     p_fine = [r_fine.hit_height_true, r_fine.hit_lateral_true]
@@ -180,10 +200,11 @@ def test_the_fast_paths_coarser_yaw_phase_moves_a_hit_by_a_fraction_of_a_millime
     assert not np.array_equal(p_coarse, p_fine)  # the phase did run at its own step
 
 
-def test_the_yaw_phases_logs_join_the_throws():
-    task = _m2_task()
-    c0 = task.model.S_hat_inv(task.p_d)[0]
-    record = task.path.run(c0, 0.05, 3)
-    times = record.arm.t  # one sample every log period from 0, none twice, none missing
-    assert times[0] == 0.0 and times[-1] > task.swing_start + c0
+def test_the_yaw_phases_logs_join_the_throws(m2_task, default_throw):
+    # a throw with its yaw phase (a move to ψ = −0.2 and the hold) at the coarser step
+    assert m2_task.path.yaw_phase() is not None
+    _, context = default_throw
+    c = DEFAULT_CASE[0]
+    times = arm_logs(m2_task.parts, context).t  # one sample every log period from 0, none twice, none missing
+    assert times[0] == 0.0 and times[-1] > m2_task.swing_start + c
     np.testing.assert_allclose(np.diff(times), np.diff(times)[0], rtol=1e-9)
