@@ -44,7 +44,7 @@ def test_the_yaw_joint_at_zero_throws_as_the_m1_arm(path, tolerance):
                                              else 1e-7)
 
 
-def test_m2_result_and_json(m2):
+def test_m2_result_and_json(m2, first_throw):
     t = m2
     assert list(t.p_d) == [-0.9, 0.3] and t.m == 2
     assert t.sigma == 0.01  # the default camera noise, which the draws below are scaled by
@@ -62,7 +62,8 @@ def test_m2_result_and_json(m2):
     n_z = (r.hit_height - r.hit_height_true) / 0.01
     n_y = (r.hit_lateral - r.hit_lateral_true) / 0.01
     assert abs(n_z - n_y) > 1e-3 and lateral_seed(3) != 3
-    m1 = task().throw(0.138).to_json()
+    m1 = first_throw.to_json()  # the default m = 1 task's throw at c0 (conftest's, shared)
+    assert first_throw.status == "hit" and first_throw.azimuth is None
     assert "hit_lateral_m" not in m1 and "azimuth_deg" not in m1
 
 
