@@ -379,10 +379,10 @@ def run_figure(argv, *, prog: str, parser: argparse.ArgumentParser, name: str,
 class SharedThrows:
     """A ThrowTask whose throws are remembered by (c, seed), so learners share them.
 
-    A throw is a deterministic function of its command and seed, and the learners start with
-    the same fixed-model commands (the refined learners take fixed-model steps until they
-    have m + 1 measurements: two for m = 1, three for m = 2), so the first throws of each
-    seed are simulated once. For m = 2 the command c is (c, ψ), remembered exactly.
+    A throw is a deterministic function of its command and seed, and learners that start with
+    fixed-model steps make the same first throws (the refined learners take them until they
+    have m + 1 measurements: two for m = 1, three for m = 2), so those throws of each seed are
+    simulated once. For m = 2 the command c is (c, ψ), remembered exactly.
     """
 
     def __init__(self, task: ThrowTask):
