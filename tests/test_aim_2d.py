@@ -25,9 +25,19 @@ def test_three_model_errors_and_their_eigenvalues(data):
     cases = data["cases"]
     assert len(cases) >= 3 and data["quick"] is True
     budget = data["throw_budget"]
-    n_throws = sum(8 + len(c["sessions"]["fixed"]["n"]) + len(c["sessions"]["refined"]["n"])
-                   for c in cases)
-    assert len(lines) == n_throws  # every throw logged
+    # per case: 4 central-difference throws at c0, 4 more at c* unless c* is c0 (the refined
+    # session did not converge), and both sessions' throws, those they share (the same
+    # command and seed: the refined learner's first m + 1 = 3 are fixed-model steps) once
+    for c in cases:
+        f, r = c["sessions"]["fixed"], c["sessions"]["refined"]
+        shared = [a for a in zip(f["n"], f["command_ms"], f["azimuth_deg"])
+                  if a in zip(r["n"], r["command_ms"], r["azimuth_deg"])]
+        assert [n for n, *_ in shared] == [0, 1, 2]
+        assert c["throws_simulated"] == (4 * (1 + c["c_star_converged"]) + len(f["n"]) + len(r["n"])
+                                         - len(shared))
+        if not c["c_star_converged"]:
+            assert c["at"]["c_star"] == c["at"]["c0"]
+    assert len(lines) == data["throws_simulated"] == sum(c["throws_simulated"] for c in cases)
     for c in cases:
         for where in ("c0", "c_star"):
             local = c["at"][where]
@@ -68,6 +78,9 @@ def test_the_seed_study(tmp_path, monkeypatch):
     for method, ks in study["throws_to_success"].items():
         assert len(ks) == 2
         assert study["median"][method] == np.median([4 if k is None else k for k in ks])
+        # seed 0's session is the case's own (the same task and seed), made once
+        assert ks[0] == data["cases"][0]["sessions"][method]["throws_to_success"]
+    assert len(throw_log_lines(tmp_path / "aim_2d.throws.jsonl.xz")) == data["throws_simulated"]
 
 
 def test_the_tolerance_drawn_is_the_success_tests_square():
