@@ -16,6 +16,9 @@ from diagrams.results import finite_or_none
 from diagrams.task import ThrowTask
 from systems.learners.learning import error_ratios, fixed_model_eigenvalues
 
+C_STAR_TOL = 1e-4  # [m]: the |S(c*) − p_d| that ends the search for c*
+QUICK_C_STAR_TOL = 2e-2  # [m]: a quick run's (a smoke test): within the learners' ±2 cm
+
 
 def true_heights(task: ThrowTask, commands) -> np.ndarray:
     """The noise-free hit heights S(c) for each command (NaN where the ball did not hit)."""
@@ -46,7 +49,7 @@ def estimate_J(task: ThrowTask, c: float, *, dc: float = 4e-3) -> float:
     return float((hi - lo) / (2 * dc))
 
 
-def zero_error_command(task: ThrowTask, *, c_lo: float, c_hi: float, tol: float = 1e-4,
+def zero_error_command(task: ThrowTask, *, c_lo: float, c_hi: float, tol: float = C_STAR_TOL,
                        max_throws: int = 12) -> float:
     """The command c* with S(c*) = p_d, by the secant/bisection method on the noise-free S."""
     p_d = task.scenario.target.height
@@ -83,9 +86,13 @@ class Convergence:
                     eigenvalue=finite_or_none(self.eigenvalue))
 
 
-def predict(task: ThrowTask, *, c_lo: float = 0.130, c_hi: float = 0.175) -> Convergence:
-    """J and Ĵ at c*, and the eigenvalue of I − Ĵ⁻¹J that governs fixed-model learning."""
-    c_star = zero_error_command(task, c_lo=c_lo, c_hi=c_hi)
+def predict(task: ThrowTask, *, c_lo: float = 0.130, c_hi: float = 0.175,
+            tol: float = C_STAR_TOL) -> Convergence:
+    """J and Ĵ at c*, and the eigenvalue of I − Ĵ⁻¹J that governs fixed-model learning.
+
+    c* is searched until |S(c*) − p_d| < tol (``zero_error_command``); a quick run passes
+    QUICK_C_STAR_TOL, about half the throws of the search."""
+    c_star = zero_error_command(task, c_lo=c_lo, c_hi=c_hi, tol=tol)
     J = estimate_J(task, c_star)
     J_hat = float(task.model.J_hat(c_star)[0, 0])
     (lam,) = fixed_model_eigenvalues(J, J_hat)

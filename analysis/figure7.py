@@ -4,12 +4,12 @@
 
 Predicts the geometric rate of fixed-model learning, the eigenvalue λ of I − Ĵ⁻¹J (Eq. 15),
 with J measured on the simulated robot by a central difference of the noise-free S at the
-zero-error command c* (``analysis.convergence.predict``) and Ĵ the model's at c*. Then runs a
-fixed-model session (Eq. 6–9, tolerance ±2 cm; throw n uses camera seed seed + n) and plots
-its observed |e_n| [cm] (open boxes) against the theoretical |e_0|·|λ|^n (small filled
-squares) from the same first error. The observed rate is the geometric mean of
-e_{n+1}/e_n over the errors above twice the camera's σ (``observed_rate``). Writes
-DIR/figure7.png and DIR/figure7.json (every plotted number).
+zero-error command c* (``analysis.convergence.predict``: |S(c*) − p_d| < 0.1 mm, --quick
+2 cm) and Ĵ the model's at c*. Then runs a fixed-model session (Eq. 6–9, tolerance ±2 cm;
+throw n uses camera seed seed + n) and plots its observed |e_n| [cm] (open boxes) against
+the theoretical |e_0|·|λ|^n (small filled squares) from the same first error. The observed
+rate is the geometric mean of e_{n+1}/e_n over the errors above twice the camera's σ
+(``observed_rate``). Writes DIR/figure7.png and DIR/figure7.json (every plotted number).
 """
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ import sys
 
 from matplotlib.figure import Figure
 
-from analysis.convergence import observed_rate, predict
+from analysis.convergence import C_STAR_TOL, QUICK_C_STAR_TOL, observed_rate, predict
 from analysis.runner import (
     add_throws_option,
     budget_of,
@@ -50,7 +50,7 @@ def measure(args, scenario: Scenario, log: ThrowLog) -> dict:
     """λ predicted at c* (Eq. 15), then a fixed-model session and its observed rate."""
     budget = budget_of(args, default=THROWS, quick=QUICK_THROWS)
     task = ThrowTask(scenario, log=log)
-    conv = predict(task)
+    conv = predict(task, tol=QUICK_C_STAR_TOL if args.quick else C_STAR_TOL)
     session = learn(task, "fixed", max_throws=budget, tolerance=TOLERANCE, seed=args.seed,
                     stop_rule="first", stall_window=0)
     if not session.throws:

@@ -9,9 +9,10 @@ A figure the memo lacks: Eq. 15 says fixed-model learning shrinks the command er
 the camera's noise off) while the model's belief about the link length L varies: Ĵ ∝ 1/L²
 (systems/models/ballistic_model.py), so a family of L gives J/Ĵ from about 0.2 to 2.3, i.e.
 λ from 0.8 down to −1.3. J is measured once, at c* (``analysis.convergence.predict``,
-noise-free); each model's Ĵ is its own at c*. Each model learns in a fixed-model session
-(tolerance 0.1 mm, so that it keeps going) and its observed rate is the geometric mean of
-e_{n+1}/e_n over the errors above 1 mm (``observed_rate``). The ones with |λ| > 1 must
+noise-free, |S(c*) − p_d| < 0.1 mm, --quick 2 cm); each model's Ĵ is its own at c*. Each
+model learns in a fixed-model session (tolerance 0.1 mm, so that it keeps going) and its
+observed rate is the geometric mean of e_{n+1}/e_n over the errors above 1 mm
+(``observed_rate``). The ones with |λ| > 1 must
 diverge, and the session's divergence detection should stop them ("diverged").
 
 The model's link length also moves its first command, Ŝ⁻¹(p_d) ∝ L (about 67 ms at
@@ -36,7 +37,7 @@ import numpy as np
 from matplotlib import colormaps
 from matplotlib.figure import Figure
 
-from analysis.convergence import observed_rate, predict
+from analysis.convergence import C_STAR_TOL, QUICK_C_STAR_TOL, observed_rate, predict
 from analysis.runner import (
     add_throws_option,
     budget_of,
@@ -147,7 +148,8 @@ def measure(args, scenario: Scenario, log: ThrowLog) -> dict:
     scenario.truth.camera_noise_sigma = 0.0
     budget = budget_of(args, default=THROWS, quick=QUICK_THROWS)
     ratios = QUICK_RATIOS if args.quick else RATIOS
-    conv = predict(ThrowTask(scenario, log=log))  # sequential: a secant search for c*
+    tol = QUICK_C_STAR_TOL if args.quick else C_STAR_TOL
+    conv = predict(ThrowTask(scenario, log=log), tol=tol)  # sequential: a secant search for c*
     # The members' sessions are one batch: each runs on its own model's task.
     members = run_many(_member_session, [
         (member_scenario(scenario, J=conv.J, c_star=conv.c_star, ratio=r),

@@ -21,12 +21,16 @@ import pytest
 from matplotlib.image import imread
 
 from analysis import figure5, figure6, figure7, figure8, model_family
+from analysis.convergence import QUICK_C_STAR_TOL
 from diagrams.results import throw_log_lines
 from diagrams.scenario import default_scenario
 from diagrams.task import model_of
 
 SCRIPTS = {"figure5": figure5, "figure6": figure6, "figure7": figure7, "figure8": figure8,
            "model_family": model_family}
+# The sweeping scripts run their batches in this process: no worker interpreters to spawn
+# (the pool's results and log, the same as serially, are tests/test_batch.py's).
+SERIAL = {"figure6": ["--workers", "1"], "model_family": ["--workers", "1"]}
 
 
 def _finite(x) -> bool:
@@ -86,7 +90,7 @@ def run(tmp_path_factory):
             out = tmp_path_factory.mktemp(name)
             stdout = io.StringIO()
             with contextlib.redirect_stdout(stdout):
-                code = SCRIPTS[name].main(["--quick", "--out", str(out)])
+                code = SCRIPTS[name].main(["--quick", "--out", str(out), *SERIAL.get(name, [])])
             js, log = out / f"{name}.json", out / f"{name}.throws.jsonl.xz"
             cache[name] = dict(
                 code=code, stdout=stdout.getvalue(), out=out,
@@ -207,6 +211,8 @@ def test_figure7_reports_the_rates_of_its_throws(run):
     _same(data["command_ms"], [line["command_ms"] for line in session])
     assert data["status"] == [line["status"] for line in session]
     assert at_c_star["command_ms"] == pytest.approx(pr["c_star_ms"], rel=1e-12)
+    # The search for c* stopped where S(c*) is within the quick run's tolerance of p_d.
+    assert abs(at_c_star["hit_height_true_m"] - data["target_height_m"]) < QUICK_C_STAR_TOL
     assert lo["command_ms"] == pytest.approx(pr["c_star_ms"] - 4.0, rel=1e-9)
     assert hi["command_ms"] == pytest.approx(pr["c_star_ms"] + 4.0, rel=1e-9)
     J = (hi["hit_height_true_m"] - lo["hit_height_true_m"]) * 100 / 8.0  # cm/ms
@@ -271,7 +277,9 @@ def test_model_family_predicts_and_observes_each_member(run):
     assert lengths == sorted(lengths) and len(set(lengths)) == 3
     # The log: the search for c*, J's two throws at c* ∓ 4 ms, then each member's session.
     total = sum(len(m["command_ms"]) for m in models)
-    lo, hi = log[-total - 2:-total]
+    at_c_star, lo, hi = log[-total - 3:-total]
+    assert at_c_star["command_ms"] == pytest.approx(data["c_star_ms"], rel=1e-12)
+    assert abs(at_c_star["hit_height_true_m"] - at_c_star["target_height_m"]) < QUICK_C_STAR_TOL
     J = (hi["hit_height_true_m"] - lo["hit_height_true_m"]) * 100 / 8.0  # cm/ms
     assert data["J_cm_per_ms"] == pytest.approx(J, rel=1e-9)
     start = len(log) - total
@@ -329,12 +337,14 @@ def test_an_unwritable_output_is_exit_code_2_before_any_throw(capsys, tmp_path, 
 
 def test_a_rerun_replaces_the_figures_log_and_an_own_log_is_appended(tmp_path):
     """The figure's own log holds that run's throws only; a --log of one's own keeps
-    every run's (nothing a user ran is lost)."""
+    every run's (nothing a user ran is lost). A session of one throw: two throws a run."""
     out, own = tmp_path / "out", tmp_path / "own.jsonl"
+    quick = ["--quick", "--throws", "1"]
     for _ in range(2):
         with contextlib.redirect_stdout(io.StringIO()):
-            assert SCRIPTS["figure8"].main(["--quick", "--out", str(out)]) == 0
-            assert SCRIPTS["figure8"].main(["--quick", "--out", str(tmp_path / "o2"),
+            assert SCRIPTS["figure8"].main([*quick, "--out", str(out)]) == 0
+            assert SCRIPTS["figure8"].main([*quick, "--out", str(tmp_path / "o2"),
                                             "--log", str(own)]) == 0
     once = throw_log_lines(out / "figure8.throws.jsonl.xz")
-    assert once and len(own.read_text().splitlines()) == 2 * len(once)
+    assert len(once) == 2  # the session's throw and the same again
+    assert len(own.read_text().splitlines()) == 2 * len(once)
