@@ -26,8 +26,8 @@ per scenario:
   the model's c_0 when c* could not be found), seeds seed … seed + 19.
 
 Units are the memo's: ms, cm, cm/ms, m, throws. ``--quick`` (for tests) uses the 100 µs step
-of ``scenario_for_analysis(..., quick=True)``, a budget of 10 throws, two commands for the
-fits and four noise throws.
+of ``scenario_for_analysis(..., quick=True)``, a budget of 8 throws, two commands for the
+fits, c* within 2 cm (not 0.1 mm) and four noise throws.
 
 This module measures and runs the program; ``analysis.paper_table_render`` shows the table
 (text, markdown, the README block). Every output (``--markdown``, ``--readme``, ``--log``)
@@ -48,7 +48,7 @@ import time
 
 import numpy as np
 
-from analysis.convergence import linear_fit, predict, true_heights
+from analysis.convergence import C_STAR_TOL, QUICK_C_STAR_TOL, linear_fit, predict, true_heights
 from analysis.paper_table_render import (
     BEGIN_MARKER,
     END_MARKER,
@@ -85,10 +85,11 @@ class Budget:
     max_throws: int  # per learning session
     fit_commands: int  # commands of the Fig. 6 linear fits
     noise_throws: int  # throws of one command for the noise range
+    c_star_tol: float = C_STAR_TOL  # the search for c* ends at |S(c*) − p_d| < this [m]
 
 
 FULL = Budget(max_throws=15, fit_commands=5, noise_throws=20)
-QUICK = Budget(max_throws=10, fit_commands=2, noise_throws=4)
+QUICK = Budget(max_throws=8, fit_commands=2, noise_throws=4, c_star_tol=QUICK_C_STAR_TOL)
 
 
 # ---------------------------------------------------------------------------------------
@@ -158,7 +159,7 @@ def measure(scenario: Scenario, *, seed: int = 0, budget: Budget = FULL,
     c_noise = task.c0
     noise_from = "the model's c_0"
     try:
-        conv = _predict_near(task, _best_command(fixed, refined))
+        conv = _predict_near(task, _best_command(fixed, refined), tol=budget.c_star_tol)
     except ValueError as e:
         values["eigenvalue_c_star"] = None
         notes["eigenvalue_c_star"] = str(e)
@@ -186,15 +187,17 @@ def _best_command(*sessions) -> float | None:
     return min(hits)[1] if hits else None
 
 
-def _predict_near(task: ThrowTask, c_best: float | None, *, half_width: float = 0.004):
-    """predict(task), searching c* first within ±half_width of the best measured command
-    (fewer throws than predict's default 130–175 ms bracket), then in that default bracket."""
+def _predict_near(task: ThrowTask, c_best: float | None, *, half_width: float = 0.004,
+                  tol: float = C_STAR_TOL):
+    """predict(task, tol=tol), searching c* first within ±half_width of the best measured
+    command (fewer throws than predict's default 130–175 ms bracket), then in that default
+    bracket."""
     if c_best is not None:
         try:
-            return predict(task, c_lo=c_best - half_width, c_hi=c_best + half_width)
+            return predict(task, c_lo=c_best - half_width, c_hi=c_best + half_width, tol=tol)
         except ValueError:
             pass
-    return predict(task)
+    return predict(task, tol=tol)
 
 
 def _measure_job(task: ThrowTask, job: tuple) -> dict:
@@ -240,7 +243,7 @@ def _parse_args(argv):
     parser.add_argument("--system-scenario", default=DEFAULT_SYSTEM_SCENARIO,
                         help="the scenario of the `paper_system` column (default: paper-system)")
     parser.add_argument("--max-throws", type=int_in(1, 1000),
-                        help="the throw budget of each learning session (default 15; quick 10)")
+                        help="the throw budget of each learning session (default 15; quick 8)")
     parser.add_argument("--log", metavar="FILE.jsonl",
                         help="append every throw, as it lands, as a JSON line (both scenarios)")
     parser.add_argument("--quiet", action="store_true",

@@ -33,7 +33,7 @@ UNITS = {
     "eigenvalue_c_star": "1", "noise_range": "m",
 }
 README = PAPER_TABLE_README  # what the session's run finds in its README before it writes
-QUICK_NOISE_THROWS, QUICK_MAX_THROWS = 4, 10
+QUICK_NOISE_THROWS, QUICK_MAX_THROWS = 4, 8
 COLUMNS = ("paper", "ours", "paper_system")
 LABELS = {"ours": "paper", "paper_system": "paper-system"}
 
