@@ -31,8 +31,17 @@ def task():
     return ThrowTask()
 
 
+@pytest.fixture(scope="module")
+def throw_147(task):
+    """One default-path throw at c = 147 ms: (ThrowResult, its Context at the hand-off), which
+    the swing plant's and the replay's tests both read (and neither changes)."""
+    return task.simulate(0.147)
+
+
 def test_json_run_reports_every_field_consistently(capsys):
-    assert main(["--json", "--repeats", "1", "--batch", "4", "--workers", "2"]) == 0
+    # The batch: 2 throws (the least that spreads over 2 workers), each run twice, serially
+    # and on the pool, and compared by the program.
+    assert main(["--json", "--repeats", "1", "--batch", "2", "--workers", "2"]) == 0
     out = capsys.readouterr().out
     r = _strict_json(out)  # exactly one strict JSON object on stdout
     assert isinstance(r, dict)
@@ -70,16 +79,16 @@ def test_json_run_reports_every_field_consistently(capsys):
     assert abs(r["command_ms"] - 138.0) < 1.0
     # The replayed ball flies toward the plate, as the throw's did.
     assert r["replay_ball_x_m"] > 1.0
-    # The batch: 4 throws on 2 workers, the same results as serially (the program checks).
-    assert r["batch_throws"] == 4 and r["batch_workers"] == 2
+    # The batch: 2 throws on 2 workers, the same results as serially (the program checks).
+    assert r["batch_throws"] == 2 and r["batch_workers"] == 2
     assert r["target_batch_speedup"] == 1.7
     assert r["batch_speedup"] == pytest.approx(
         r["batch_serial_wall_s"] / r["batch_parallel_wall_s"], rel=1e-9)
 
 
-def test_the_swing_plant_starts_from_the_settled_throw_and_follows_it(task):
+def test_the_swing_plant_starts_from_the_settled_throw_and_follows_it(task, throw_147):
     """The floor does the fast throw's own contact work: same start, same arm path."""
-    result, context = task.simulate(0.147)
+    result, context = throw_147
     reference = ThrowTask(dataclasses.replace(
         task.scenario, simulation=dataclasses.replace(task.scenario.simulation, path="reference")))
     _, ref_context = reference.simulate(0.147)
@@ -141,8 +150,8 @@ def test_the_bare_plant_starts_where_every_throw_starts(task):
     assert abs(bare.arm_angle(end) - robot.shoulder.get_angle(theirs)) < 1e-3
 
 
-def test_the_replay_follows_the_throw_from_the_logged_servo_torque(task):
-    result, context = task.simulate(0.147)
+def test_the_replay_follows_the_throw_from_the_logged_servo_torque(task, throw_147):
+    result, context = throw_147
     assert result.status == "hit"
     (t, q, _), _ = task.arm_logs(context)
     breaks, torques = servo_torque(task, context)
