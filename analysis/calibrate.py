@@ -135,13 +135,18 @@ def residuals(m: Measured, target: str) -> np.ndarray:
 
 def calibrate(base: Scenario, target: str, *, max_evaluations: int, xtol: float = 1e-3,
               diff_step: float = 0.02, log=print, workers: Workers | int = 1):
+    """least_squares' fit of PARAMETERS from base's; ``fit.measured`` holds every evaluation's
+    Measured by x (``x.tobytes()``), so that the fit's own need not be thrown again."""
     x0 = np.clip([get(base, n) for n in PARAMETERS], LOWER, UPPER)
     landed: dict[bytes, Measured] = {}  # evaluations run ahead as a batch, by x
+    measured: dict[bytes, Measured] = {}  # every evaluation, by x
 
     def f(x):
-        m = landed.pop(np.asarray(x, dtype=float).tobytes(), None)
+        key = np.asarray(x, dtype=float).tobytes()
+        m = landed.pop(key, None)
         if m is None:
             m = measure(with_parameters(base, x), target, workers=workers)
+        measured[key] = m
         r = residuals(m, target)
         log(json.dumps(dict(x=[float(v) for v in x],
                             first_error_cm=finite_or_none(m.first_error * 100),
@@ -161,6 +166,7 @@ def calibrate(base: Scenario, target: str, *, max_evaluations: int, xtol: float 
     fit = least_squares(f, x0, bounds=(LOWER, UPPER), x_scale=UPPER - LOWER,
                         diff_step=diff_step, max_nfev=max_evaluations, xtol=xtol, ftol=1e-3,
                         workers=batch_map)
+    fit.measured = measured
     return fit
 
 
@@ -228,7 +234,11 @@ def _main(argv) -> int:
             fit = calibrate(base, args.target, max_evaluations=args.max_evaluations,
                             xtol=args.xtol, diff_step=args.diff_step,
                             log=lambda line: print(line, flush=True), workers=workers)
-            m = measure(with_parameters(base, fit.x), args.target, workers=workers)
+            # The fit's x was an evaluation: its throws are not made again (they are
+            # deterministic); measured afresh only if least_squares returned another x.
+            m = fit.measured.get(np.asarray(fit.x, dtype=float).tobytes())
+            if m is None:
+                m = measure(with_parameters(base, fit.x), args.target, workers=workers)
     except ValueError as e:  # e.g. the model cannot reach the target: no c0 to fit at
         raise UsageError(f"cannot calibrate {base.name}: {e}") from None
     base.simulation.time_step = time_step  # the written scenario keeps the start's step

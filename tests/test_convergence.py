@@ -59,6 +59,12 @@ def test_the_calibration_script_fits_and_writes_a_loadable_scenario(tmp_path, ca
     assert math.isfinite(summary["first_error_cm"]) and summary["slope_cm_per_ms"] < 0
     evaluations = [json.loads(line) for line in lines[:-1]]
     assert len(evaluations) >= 4  # a start point and a finite-difference Jacobian at least
+    # The fit's x is one of the evaluations, and its measurement is that evaluation's.
+    at_fit = [e for e in evaluations if e["x"] == summary["x"]]
+    assert at_fit, (summary["x"], [e["x"] for e in evaluations])
+    for e in at_fit:
+        assert e["first_error_cm"] == summary["first_error_cm"]
+        assert e["slope_cm_per_ms"] == summary["slope_cm_per_ms"]
     text = out.read_text()
     assert text.startswith("# The `paper` scenario, fitted by")
     assert "--target paper --quick" in text
