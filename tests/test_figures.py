@@ -28,9 +28,10 @@ from diagrams.task import model_of
 
 SCRIPTS = {"figure5": figure5, "figure6": figure6, "figure7": figure7, "figure8": figure8,
            "model_family": model_family}
-# The sweeping scripts run their batches in this process: no worker interpreters to spawn
-# (the pool's results and log, the same as serially, are tests/test_batch.py's).
-SERIAL = {"figure6": ["--workers", "1"], "model_family": ["--workers", "1"]}
+# figure6's three throws run in this process: no worker interpreters to spawn (its run on a
+# pool, the same JSON and log byte for byte, is tests/test_batch.py's). model_family keeps the
+# pool (the machine's cores): its members' log in input order is checked below.
+SERIAL = {"figure6": ["--workers", "1"]}
 
 
 def _finite(x) -> bool:
