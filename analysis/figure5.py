@@ -33,7 +33,7 @@ from diagrams.scenario import Scenario
 from diagrams.task import ThrowTask
 
 PROG = "python -m analysis.figure5"
-THROWS, QUICK_THROWS = 12, 4
+THROWS, QUICK_THROWS = 12, 3
 FIGSIZE, DPI = (10, 4.4), 110  # [in], [dots/in]
 STYLE = {"fixed": dict(marker="s", label="fixed-model"),
          "refined": dict(marker="^", label="refined-model")}

@@ -129,7 +129,7 @@ def test_figure5_errors_match_its_throws(run):
     assert set(sessions) == {"fixed", "refined"}
     for s in sessions.values():
         k = len(s["n"])
-        assert 1 <= k <= data["throw_budget"] == 4
+        assert 1 <= k <= data["throw_budget"] == figure5.QUICK_THROWS == 3
         for key in ("command_ms", "error_cm", "status", "rule", "seed"):
             assert len(s[key]) == k, key
         assert s["n"] == list(range(k)) and s["seed"] == list(range(k))

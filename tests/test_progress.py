@@ -4,20 +4,20 @@ never on stdout."""
 from __future__ import annotations
 
 import json
-import os
-import pathlib
-import subprocess
 import sys
 
 import pytest
 from conftest import run_with_a_terminal_for_stderr
 
-ROOT = pathlib.Path(__file__).resolve().parent.parent
+from analysis import figure6
+
+# figure6 --quick on two commands (the fewest its fits take), in this process.
+FIGURE6 = ["--quick", "--commands", "2", "--workers", "1"]
 
 
 @pytest.mark.parametrize("quiet", [False, True])
 def test_figure6_shows_throws_done_and_time_left_unless_quiet(tmp_path, quiet):
-    argv = ["-m", "analysis.figure6", "--quick", "--workers", "1", "--out", str(tmp_path)]
+    argv = ["-m", "analysis.figure6", *FIGURE6, "--out", str(tmp_path)]
     code, out, terminal = run_with_a_terminal_for_stderr(*argv, *(["--quiet"] if quiet else []),
                                                           cwd=tmp_path)
     assert code == 0, terminal
@@ -25,17 +25,17 @@ def test_figure6_shows_throws_done_and_time_left_unless_quiet(tmp_path, quiet):
     if quiet:
         assert "throw/s" not in terminal and "%|" not in terminal
     else:
-        assert "figure6" in terminal and "3/3" in terminal and "throw/s" in terminal, terminal
+        assert "figure6" in terminal and "2/2" in terminal and "throw/s" in terminal, terminal
         assert "<" in terminal  # tqdm's [elapsed<remaining]: the time left
 
 
-def test_no_bar_when_stderr_is_not_a_terminal(tmp_path):
-    run = subprocess.run([sys.executable, "-m", "analysis.figure6", "--quick", "--workers", "1",
-                          "--out", str(tmp_path)], cwd=tmp_path, capture_output=True, text=True,
-                         env=dict(os.environ, MPLBACKEND="Agg", PYTHONPATH=str(ROOT)),
-                         timeout=300)
-    assert run.returncode == 0, run.stderr
-    assert "throw/s" not in run.stderr and "%|" not in run.stderr
+def test_no_bar_when_stderr_is_not_a_terminal(tmp_path, capsys):
+    """main() in this process, its stderr pytest's capture (not a terminal)."""
+    assert not sys.stderr.isatty()
+    assert figure6.main([*FIGURE6, "--out", str(tmp_path)]) == 0, capsys.readouterr().err
+    captured = capsys.readouterr()
+    assert captured.out.startswith("wrote ")  # it ran, and printed what it wrote
+    assert "throw/s" not in captured.err and "%|" not in captured.err
 
 
 def test_paper_table_json_stays_clean_with_a_bar(paper_table_run):
