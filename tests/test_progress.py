@@ -3,11 +3,15 @@ never on stdout."""
 
 from __future__ import annotations
 
+import contextlib
+import io
 import json
+import os
+import pty
 import sys
+import threading
 
 import pytest
-from conftest import run_with_a_terminal_for_stderr
 
 from analysis import figure6
 
@@ -15,12 +19,45 @@ from analysis import figure6
 FIGURE6 = ["--quick", "--commands", "2", "--workers", "1"]
 
 
+def in_process_with_a_terminal_for_stderr(main, argv):
+    """main(argv) in this process with sys.stderr on a new pseudo-terminal (as a program's
+    stderr would be on one; conftest.run_with_a_terminal_for_stderr runs a subprocess so):
+    (code, stdout, terminal text)."""
+    master, slave = pty.openpty()
+    chunks = []
+
+    def drain():  # the terminal's reader, so that a long bar never fills its buffer
+        while True:
+            try:
+                data = os.read(master, 4096)
+            except OSError:  # the writer closed the terminal
+                break
+            if not data:
+                break
+            chunks.append(data)
+
+    reader = threading.Thread(target=drain, daemon=True)
+    reader.start()
+    terminal, stderr, out = open(slave, "w", encoding="utf-8", buffering=1), sys.stderr, io.StringIO()
+    sys.stderr = terminal
+    try:
+        assert sys.stderr.isatty()
+        with contextlib.redirect_stdout(out):
+            code = main(argv)
+    finally:
+        sys.stderr = stderr
+        terminal.close()
+        reader.join(timeout=30)
+        os.close(master)
+    return code, out.getvalue(), b"".join(chunks).decode(errors="replace")
+
+
 @pytest.mark.parametrize("quiet", [False, True])
 def test_figure6_shows_throws_done_and_time_left_unless_quiet(tmp_path, quiet):
-    argv = ["-m", "analysis.figure6", *FIGURE6, "--out", str(tmp_path)]
-    code, out, terminal = run_with_a_terminal_for_stderr(*argv, *(["--quiet"] if quiet else []),
-                                                          cwd=tmp_path)
+    argv = [*FIGURE6, "--out", str(tmp_path), *(["--quiet"] if quiet else [])]
+    code, out, terminal = in_process_with_a_terminal_for_stderr(figure6.main, argv)
     assert code == 0, terminal
+    assert out.startswith("wrote ")  # it ran, and printed what it wrote
     assert "throw/s" not in out and "%|" not in out  # stdout keeps only what it printed
     if quiet:
         assert "throw/s" not in terminal and "%|" not in terminal
