@@ -10,7 +10,7 @@ and runs three learners on it: fixed-model (Eq. 6–9), refined-model (the memo'
 Eq. 16–21) and refined-model with the memo's safeguards (steps clipped to 5 ms, false
 position once the target is bracketed). Each learner runs K sessions (default 4, --quick 1)
 with base seeds seed, seed + 100, seed + 200, …; throw n of a session uses camera seed
-base + n, and a budget of 15 throws (--quick 4) and the ±2 cm tolerance. The camera adds
+base + n, and a budget of 15 throws (--quick 3) and the ±2 cm tolerance. The camera adds
 σ·n to the true hit height with one unit Gaussian n per seed, so every σ sees the same n's.
 
 Per (σ, learner) it reports the success fraction, the median throws to success among the
@@ -51,7 +51,7 @@ from diagrams.task import ThrowTask
 
 PROG = "python -m analysis.noise_study"
 SIGMAS_CM, QUICK_SIGMAS_CM = (0.0, 0.5, 1.0, 2.0, 3.0), (0.0, 2.0)
-THROWS, QUICK_THROWS = 15, 4
+THROWS, QUICK_THROWS = 15, 3
 SEEDS, QUICK_SEEDS = 4, 1
 SEED_STRIDE = 100  # session k's base seed is seed + SEED_STRIDE k; its throws use base + n
 MAX_STEP = 0.005  # the safeguarded secant's largest step [s]

@@ -1,6 +1,6 @@
 """analysis/noise_study, run once through main() in --quick mode (σ ∈ {0, 2} cm, one seed).
 
-The budgets are tiny (4 throws), so nothing here asserts on how often or how fast a learner
+The budgets are tiny (3 throws), so nothing here asserts on how often or how fast a learner
 succeeds: only that every number is there, finite or null, with the right shape, that the
 sessions' throws are the logged ones and that the summaries are those of the sessions.
 """
@@ -70,7 +70,7 @@ def test_quick_mode_grid(quick):
     *_, data = quick
     assert data["sigmas_cm"] == [0.0, 2.0]
     assert data["seeds"] == [0]
-    assert data["throw_budget"] == 4 and data["tolerance_cm"] == 2.0
+    assert data["throw_budget"] == noise_study.QUICK_THROWS == 3 and data["tolerance_cm"] == 2.0
     assert len(data["sessions"]) == len(data["sigmas_cm"]) * len(LEARNERS) * len(data["seeds"])
     assert 0 < data["throws_simulated"] <= data["throws_made"]
     p = data["p_reading_within_tolerance_at_c_star"]
