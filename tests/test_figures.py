@@ -338,14 +338,18 @@ def test_an_unwritable_output_is_exit_code_2_before_any_throw(capsys, tmp_path, 
 
 def test_a_rerun_replaces_the_figures_log_and_an_own_log_is_appended(tmp_path):
     """The figure's own log holds that run's throws only; a --log of one's own keeps
-    every run's (nothing a user ran is lost). A session of one throw: two throws a run."""
+    every run's (nothing a user ran is lost): here it already holds the first run's throws
+    when a third run appends its own. A session of one throw: two throws a run."""
     out, own = tmp_path / "out", tmp_path / "own.jsonl"
     quick = ["--quick", "--throws", "1"]
-    for _ in range(2):
-        with contextlib.redirect_stdout(io.StringIO()):
-            assert SCRIPTS["figure8"].main([*quick, "--out", str(out)]) == 0
-            assert SCRIPTS["figure8"].main([*quick, "--out", str(tmp_path / "o2"),
-                                            "--log", str(own)]) == 0
+    with contextlib.redirect_stdout(io.StringIO()):
+        assert SCRIPTS["figure8"].main([*quick, "--out", str(out)]) == 0
+        first = throw_log_lines(out / "figure8.throws.jsonl.xz")
+        assert len(first) == 2  # the session's throw and the same again
+        own.write_text("".join(line + "\n" for line in first))
+        assert SCRIPTS["figure8"].main([*quick, "--out", str(out)]) == 0
+        assert SCRIPTS["figure8"].main([*quick, "--out", str(tmp_path / "o2"),
+                                        "--log", str(own)]) == 0
     once = throw_log_lines(out / "figure8.throws.jsonl.xz")
-    assert len(once) == 2  # the session's throw and the same again
-    assert len(own.read_text().splitlines()) == 2 * len(once)
+    assert once == first  # replaced by the rerun's own throws (the same throws)
+    assert own.read_text().splitlines() == first + once
