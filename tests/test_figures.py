@@ -21,12 +21,17 @@ import pytest
 from matplotlib.image import imread
 
 from analysis import figure5, figure6, figure7, figure8, model_family
+from analysis.convergence import QUICK_C_STAR_TOL
 from diagrams.results import throw_log_lines
 from diagrams.scenario import default_scenario
 from diagrams.task import model_of
 
 SCRIPTS = {"figure5": figure5, "figure6": figure6, "figure7": figure7, "figure8": figure8,
            "model_family": model_family}
+# figure6's three throws run in this process: no worker interpreters to spawn (its run on a
+# pool, the same JSON and log byte for byte, is tests/test_batch.py's). model_family keeps the
+# pool (the machine's cores): its members' log in input order is checked below.
+SERIAL = {"figure6": ["--workers", "1"]}
 
 
 def _finite(x) -> bool:
@@ -86,7 +91,7 @@ def run(tmp_path_factory):
             out = tmp_path_factory.mktemp(name)
             stdout = io.StringIO()
             with contextlib.redirect_stdout(stdout):
-                code = SCRIPTS[name].main(["--quick", "--out", str(out)])
+                code = SCRIPTS[name].main(["--quick", "--out", str(out), *SERIAL.get(name, [])])
             js, log = out / f"{name}.json", out / f"{name}.throws.jsonl.xz"
             cache[name] = dict(
                 code=code, stdout=stdout.getvalue(), out=out,
@@ -124,7 +129,7 @@ def test_figure5_errors_match_its_throws(run):
     assert set(sessions) == {"fixed", "refined"}
     for s in sessions.values():
         k = len(s["n"])
-        assert 1 <= k <= data["throw_budget"] == 4
+        assert 1 <= k <= data["throw_budget"] == figure5.QUICK_THROWS == 3
         for key in ("command_ms", "error_cm", "status", "rule", "seed"):
             assert len(s[key]) == k, key
         assert s["n"] == list(range(k)) and s["seed"] == list(range(k))
@@ -207,6 +212,8 @@ def test_figure7_reports_the_rates_of_its_throws(run):
     _same(data["command_ms"], [line["command_ms"] for line in session])
     assert data["status"] == [line["status"] for line in session]
     assert at_c_star["command_ms"] == pytest.approx(pr["c_star_ms"], rel=1e-12)
+    # The search for c* stopped where S(c*) is within the quick run's tolerance of p_d.
+    assert abs(at_c_star["hit_height_true_m"] - data["target_height_m"]) < QUICK_C_STAR_TOL
     assert lo["command_ms"] == pytest.approx(pr["c_star_ms"] - 4.0, rel=1e-9)
     assert hi["command_ms"] == pytest.approx(pr["c_star_ms"] + 4.0, rel=1e-9)
     J = (hi["hit_height_true_m"] - lo["hit_height_true_m"]) * 100 / 8.0  # cm/ms
@@ -271,7 +278,9 @@ def test_model_family_predicts_and_observes_each_member(run):
     assert lengths == sorted(lengths) and len(set(lengths)) == 3
     # The log: the search for c*, J's two throws at c* ∓ 4 ms, then each member's session.
     total = sum(len(m["command_ms"]) for m in models)
-    lo, hi = log[-total - 2:-total]
+    at_c_star, lo, hi = log[-total - 3:-total]
+    assert at_c_star["command_ms"] == pytest.approx(data["c_star_ms"], rel=1e-12)
+    assert abs(at_c_star["hit_height_true_m"] - at_c_star["target_height_m"]) < QUICK_C_STAR_TOL
     J = (hi["hit_height_true_m"] - lo["hit_height_true_m"]) * 100 / 8.0  # cm/ms
     assert data["J_cm_per_ms"] == pytest.approx(J, rel=1e-9)
     start = len(log) - total
@@ -329,12 +338,18 @@ def test_an_unwritable_output_is_exit_code_2_before_any_throw(capsys, tmp_path, 
 
 def test_a_rerun_replaces_the_figures_log_and_an_own_log_is_appended(tmp_path):
     """The figure's own log holds that run's throws only; a --log of one's own keeps
-    every run's (nothing a user ran is lost)."""
+    every run's (nothing a user ran is lost): here it already holds the first run's throws
+    when a third run appends its own. A session of one throw: two throws a run."""
     out, own = tmp_path / "out", tmp_path / "own.jsonl"
-    for _ in range(2):
-        with contextlib.redirect_stdout(io.StringIO()):
-            assert SCRIPTS["figure8"].main(["--quick", "--out", str(out)]) == 0
-            assert SCRIPTS["figure8"].main(["--quick", "--out", str(tmp_path / "o2"),
-                                            "--log", str(own)]) == 0
+    quick = ["--quick", "--throws", "1"]
+    with contextlib.redirect_stdout(io.StringIO()):
+        assert SCRIPTS["figure8"].main([*quick, "--out", str(out)]) == 0
+        first = throw_log_lines(out / "figure8.throws.jsonl.xz")
+        assert len(first) == 2  # the session's throw and the same again
+        own.write_text("".join(line + "\n" for line in first))
+        assert SCRIPTS["figure8"].main([*quick, "--out", str(out)]) == 0
+        assert SCRIPTS["figure8"].main([*quick, "--out", str(tmp_path / "o2"),
+                                        "--log", str(own)]) == 0
     once = throw_log_lines(out / "figure8.throws.jsonl.xz")
-    assert once and len(own.read_text().splitlines()) == 2 * len(once)
+    assert once == first  # replaced by the rerun's own throws (the same throws)
+    assert own.read_text().splitlines() == first + once
