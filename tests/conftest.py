@@ -27,14 +27,16 @@ from diagrams.task import ThrowTask  # noqa: E402
 # Files that read one session-scoped fixture: one worker runs them all, and the fixture once.
 SHARED = {"test_paper_table.py": "paper_table", "test_progress.py": "paper_table"}
 # The units that take longest, heaviest first (seconds of a -n 2 run on a fresh clone,
-# measured with --durations=0, 2026-12-15: 36 to 17 s each); the rest follow in their
-# collection order. test_aim_2d's seed study reads no module fixture: a unit of its own.
+# measured with --durations=0, 2026-12-15, 926 tests in 211.8 s: 36 to 7 s each); the rest
+# follow in their collection order. test_aim_2d's seed study reads no module fixture: a unit
+# of its own.
 HEAVY = [
-    "test_figures.py", "test_fast_path.py", "test_aim_2d.py", "test_modular.py",
-    "test_transfer.py", "test_task_2d.py", "test_noise_filtering.py", "paper_table",
-    "test_batch.py", "test_learning_cli.py", "aim_2d_seed_study", "test_yaw_arm.py",
-    "test_replay.py", "test_benchmark.py", "test_throw.py", "test_miss_bound.py",
-    "test_layout.py", "test_paths.py", "test_outputs.py", "test_numerics.py",
+    "test_fast_path.py", "test_aim_2d.py", "test_figures.py", "test_batch.py",
+    "test_noise_filtering.py", "test_task_2d.py", "paper_table", "test_modular.py",
+    "test_replay.py", "test_throw.py", "test_benchmark.py", "test_learning_cli.py",
+    "test_yaw_arm.py", "test_paths.py", "test_layout.py", "test_transfer.py",
+    "aim_2d_seed_study", "test_miss_bound.py", "test_outputs.py", "test_convergence.py",
+    "test_numerics.py", "test_juggle_replay.py",
 ]
 # Single tests that are a unit of their own (their file's module fixtures unused).
 OWN_UNIT = {"tests/test_aim_2d.py::test_the_seed_study": "aim_2d_seed_study"}
