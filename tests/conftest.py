@@ -83,6 +83,18 @@ def first_throw(task):
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 
 
+def read_terminal(master: int, chunks: list) -> None:
+    """Appends what a pseudo-terminal's master reads to chunks until its writer closes it."""
+    while True:
+        try:
+            data = os.read(master, 4096)
+        except OSError:  # the writer closed the terminal
+            break
+        if not data:
+            break
+        chunks.append(data)
+
+
 def run_with_a_terminal_for_stderr(*argv, cwd):
     """Runs a program with stderr on a pseudo-terminal; returns (code, stdout, terminal text)."""
     master, slave = pty.openpty()
@@ -91,14 +103,7 @@ def run_with_a_terminal_for_stderr(*argv, cwd):
                             stderr=slave, stdin=subprocess.DEVNULL)
     os.close(slave)
     chunks = []
-    while True:
-        try:
-            data = os.read(master, 4096)
-        except OSError:  # the program closed the terminal
-            break
-        if not data:
-            break
-        chunks.append(data)
+    read_terminal(master, chunks)
     out = proc.stdout.read().decode()
     code = proc.wait(timeout=300)
     os.close(master)

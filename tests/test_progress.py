@@ -12,6 +12,7 @@ import sys
 import threading
 
 import pytest
+from conftest import read_terminal
 
 from analysis import figure6
 
@@ -26,17 +27,8 @@ def in_process_with_a_terminal_for_stderr(main, argv):
     master, slave = pty.openpty()
     chunks = []
 
-    def drain():  # the terminal's reader, so that a long bar never fills its buffer
-        while True:
-            try:
-                data = os.read(master, 4096)
-            except OSError:  # the writer closed the terminal
-                break
-            if not data:
-                break
-            chunks.append(data)
-
-    reader = threading.Thread(target=drain, daemon=True)
+    # the terminal's reader, so that a long bar never fills its buffer
+    reader = threading.Thread(target=read_terminal, args=(master, chunks), daemon=True)
     reader.start()
     terminal, stderr, out = open(slave, "w", encoding="utf-8", buffering=1), sys.stderr, io.StringIO()
     sys.stderr = terminal
