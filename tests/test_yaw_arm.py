@@ -208,3 +208,36 @@ def test_the_yaw_phases_logs_join_the_throws(m2_task, default_throw):
     times = arm_logs(m2_task.parts, context).t  # one sample every log period from 0, none twice, none missing
     assert times[0] == 0.0 and times[-1] > m2_task.swing_start + c
     np.testing.assert_allclose(np.diff(times), np.diff(times)[0], rtol=1e-9)
+
+
+def test_a_solver_failure_inside_the_yaw_phase_is_an_arm_failure_where_it_stopped(
+        m2_task, default_throw, monkeypatch):
+    """The phase's contact solver failing half way (as SAP reports it) ends the throw as an
+    arm failure: the record's Context is where the phase stopped, its logs joined up to
+    there; the task's next throw is the same as before, bit for bit."""
+    import diagrams.paths as paths
+    fail_at = m2_task.path.swing_start / 2
+    real = paths.Simulator
+
+    class FailingHalfWay:
+        def __init__(self, diagram, context):
+            self.simulator = real(diagram, context)
+
+        def Initialize(self):
+            return self.simulator.Initialize()
+
+        def AdvanceTo(self, end):
+            assert end == m2_task.path.swing_start  # the phase's own simulator, not the swing's
+            self.simulator.AdvanceTo(fail_at)
+            raise RuntimeError("SapSolver: the contact solver failed to converge")
+
+    with monkeypatch.context() as mp:
+        mp.setattr(paths, "Simulator", FailingHalfWay)
+        result, context = m2_task.simulate(np.array(DEFAULT_CASE), seed=3)
+    assert result.status == "arm_failure" and "SapSolver" in result.message, result
+    assert context.get_time() == pytest.approx(fail_at, abs=1e-12)
+    times = arm_logs(m2_task.parts, context).t
+    assert times[0] == 0.0 and fail_at - 2e-3 < times[-1] <= fail_at + 1e-12, times[-1]
+    np.testing.assert_allclose(np.diff(times), np.diff(times)[0], rtol=1e-9)  # none missing
+    again = m2_task.throw(np.array(DEFAULT_CASE), seed=3)
+    assert again.to_json() == default_throw[0].to_json()
