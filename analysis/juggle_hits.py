@@ -35,7 +35,7 @@ from diagrams.juggle_scenario import DEFAULT_JUGGLE_SCENARIO, load_juggle_scenar
 from diagrams.juggle_task import JUGGLE_LEARNERS, JuggleTask, juggle_learner
 from diagrams.learn import METHODS, learn
 from diagrams.outputs import check_output_folder, writing
-from diagrams.results import ThrowLog, json_file_bytes, read_json_file, throw_log_lines
+from diagrams.results import ThrowLog, json_file_bytes, read_json_file, read_throw_log
 from diagrams.scenario import scenario_path
 
 PROG = "python -m analysis.juggle_hits"
@@ -99,15 +99,15 @@ DERIVED = (  # in the order read_hits puts them back (e needs p_d)
 )
 
 
+_UNKNOWN = object()
+
+
 def _derive(rule, record, previous):
     """The rule's value, or ``_UNKNOWN`` where record and previous do not give one."""
     try:
         return rule(record, previous)
     except (KeyError, TypeError, ValueError):
         return _UNKNOWN
-
-
-_UNKNOWN = object()
 
 
 def _same(a, b) -> bool:
@@ -168,19 +168,14 @@ class HitsLog(ThrowLog):
 
 
 def read_hits(path) -> list[dict]:
-    """The study's records of a hits log (as ``throw_log_lines`` reads it: of a run cut
-    short, its whole lines), every field back (``full_hit``)."""
+    """The study's records of a hits log (as ``read_throw_log`` reads it, strict JSON: of a
+    run cut short, its whole lines), every field back (``full_hit``)."""
     records, previous = [], {}
-    for text in throw_log_lines(path):
-        line = json.loads(text, parse_constant=_no_constant)
+    for line in read_throw_log(path):
         key = (line.get("method"), line.get("seed0"))
         previous[key] = full_hit(line, previous.get(key))
         records.append(previous[key])
     return records
-
-
-def _no_constant(name):
-    raise ValueError(f"{name} in a hits log (strict JSON)")
 
 
 def read_figure(folder, name: str = NAME) -> dict:
