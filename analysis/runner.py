@@ -423,7 +423,7 @@ class SharedThrows:
     def throw(self, c, *, seed: int = 0) -> ThrowResult:
         commands = np.asarray(c, dtype=float).reshape(-1)
         c = float(commands[0]) if self.m == 1 else commands.copy()
-        key = (tuple(float(x) for x in np.reshape(c, -1)), int(seed))
+        key = (tuple(commands[:self.m].tolist()), int(seed))
         if key not in self._done:
             self._done[key] = self.task.throw(c, seed=seed)
             self.simulated += 1
