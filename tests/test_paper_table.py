@@ -17,7 +17,6 @@ from analysis import paper_table
 from analysis.paper_table import PROG, main
 from analysis.paper_table_render import BEGIN_MARKER, END_MARKER, QUANTITIES, replace_block
 from diagrams.learn import TOLERANCE
-from diagrams.task import ThrowTask
 
 # AI Memo 1006's numbers, typed in again here from its text (Sec. 2.1, 2.2, 3).
 MEMO = {
@@ -296,12 +295,10 @@ def test_replace_block_alone():
 
 
 @pytest.fixture
-def no_throws(monkeypatch):
-    """Fails the test if anything is measured."""
+def no_throws(no_robot, monkeypatch):
+    """Fails the test if anything is measured: conftest's no_robot, and no measuring job."""
     def refuse(*args, **kwargs):
         raise AssertionError("measured before the outputs were checked")
-    monkeypatch.setattr(ThrowTask, "__init__", refuse)
-    monkeypatch.setattr(ThrowTask, "simulate", refuse)
     monkeypatch.setattr(paper_table, "_measure_job", refuse)
 
 
