@@ -26,18 +26,21 @@ def _strict_json(text):
     return json.loads(text, parse_constant=refuse)
 
 
-BUILT = []  # (method, learner) of every learner the quick run built
+@pytest.fixture(scope="module")
+def built():
+    """(method, learner) of every learner the quick run builds (``quick`` fills it)."""
+    return []
 
 
 @pytest.fixture(scope="module")
-def quick(tmp_path_factory):
+def quick(tmp_path_factory, built):
     out = tmp_path_factory.mktemp("noise_filtering")
     stdout = io.StringIO()
     real = nf.make_learner
 
     def recorded(task, method, **options):  # every learner the sessions build, as built
         learner = real(task, method, **options)
-        BUILT.append((method, learner))
+        built.append((method, learner))
         return learner
     with contextlib.redirect_stdout(stdout), pytest.MonkeyPatch.context() as mp:
         mp.setattr(nf, "make_learner", recorded)
@@ -95,12 +98,12 @@ def test_percentiles_never_interpolate_past_a_session_that_never_declared():
     assert nf.percentile_or_none([], 50) is None
 
 
-def test_the_stochastic_learner_uses_the_memos_tolerance(quick):
+def test_the_stochastic_learner_uses_the_memos_tolerance(quick, built):
     """Its gain falls after the first reading within ±2 cm, not the sessions' tolerance 0."""
     *_, data = quick
     # Every stochastic learner the script built has the memo's ±2 cm (the quick sessions
     # below seldom read within it early enough for the commands to show it).
-    stochastic = [learner for method, learner in BUILT if method == "stochastic"]
+    stochastic = [learner for method, learner in built if method == "stochastic"]
     assert stochastic and all(learner.tolerance == nf.TOLERANCE == 0.02 for learner in stochastic)
     for sigma in data["sigmas_cm"]:
         fixed, sa = ([r for r in data["sessions"] if r["learner"] == k and r["sigma_cm"] == sigma][0]
