@@ -75,6 +75,12 @@ def task() -> ThrowTask:
 
 
 @pytest.fixture(scope="session")
+def m2_task() -> ThrowTask:
+    """The default m = 2 robot (the fast path, target 0.3 m to the side), built once."""
+    return ThrowTask(scenario_from_yaml("target: {commands: 2, lateral: 0.3}"))
+
+
+@pytest.fixture(scope="session")
 def first_throw(task):
     """The inverse model's first command c₀, camera seed 3."""
     return task.throw(task.c0, seed=3)

@@ -17,12 +17,6 @@ def task(text="", path="fast"):
     return ThrowTask(load_scenario(data=f"simulation: {{path: {path}}}\n" + text))
 
 
-@pytest.fixture(scope="module")
-def m2():
-    """The default m = 2 task on the fast path, built once for the tests that throw on it."""
-    return task(M2)
-
-
 @pytest.mark.parametrize("path, tolerance", [("reference", 1e-9), ("fast", 1e-6)])
 def test_the_yaw_joint_at_zero_throws_as_the_m1_arm(path, tolerance):
     # The same swing start: m = 1 settles 0.5 s; m = 2 settles 0, moves its yaw 0.3 s, holds
@@ -44,8 +38,8 @@ def test_the_yaw_joint_at_zero_throws_as_the_m1_arm(path, tolerance):
                                              else 1e-7)
 
 
-def test_m2_result_and_json(m2, first_throw):
-    t = m2
+def test_m2_result_and_json(m2_task, first_throw):
+    t = m2_task
     assert list(t.p_d) == [-0.9, 0.3] and t.m == 2
     assert t.sigma == 0.01  # the default camera noise, which the draws below are scaled by
     r = t.throw([0.138, 0.05], seed=3)
@@ -67,8 +61,8 @@ def test_m2_result_and_json(m2, first_throw):
     assert "hit_lateral_m" not in m1 and "azimuth_deg" not in m1
 
 
-def test_the_encoder_offset_and_the_wind_move_the_hit_sideways(m2):
-    base = m2.throw([0.138, 0.0])
+def test_the_encoder_offset_and_the_wind_move_the_hit_sideways(m2_task):
+    base = m2_task.throw([0.138, 0.0])
     offset = task(M2 + "truth: {yaw_encoder_offset: 0.02}").throw([0.138, 0.0])
     # The arm stands at δ = 0.02 rad: the ball lands ≈ 5.73 tan δ to the side, and lower.
     assert offset.hit_lateral_true == pytest.approx(5.73 * math.tan(0.02), abs=1e-3)
@@ -79,9 +73,9 @@ def test_the_encoder_offset_and_the_wind_move_the_hit_sideways(m2):
     assert calm.hit_lateral_true == pytest.approx(-windy.hit_lateral_true, rel=1e-3)
 
 
-def test_fast_path_agrees_with_the_reference_in_two_dimensions(m2):
-    assert m2.scenario.simulation.path == "fast"
-    fast = m2.throw([0.14, 0.08], seed=1)
+def test_fast_path_agrees_with_the_reference_in_two_dimensions(m2_task):
+    assert m2_task.scenario.simulation.path == "fast"
+    fast = m2_task.throw([0.14, 0.08], seed=1)
     ref = task(M2, "reference").throw([0.14, 0.08], seed=1)
     assert abs(fast.hit_height_true - ref.hit_height_true) < 1e-3
     assert abs(fast.hit_lateral_true - ref.hit_lateral_true) < 1e-4
@@ -89,8 +83,8 @@ def test_fast_path_agrees_with_the_reference_in_two_dimensions(m2):
         ref.hit_lateral - ref.hit_lateral_true, abs=1e-15)  # the same lateral noise
 
 
-def test_m2_refuses_a_wild_azimuth_and_a_one_command_throw(m2):
-    t = m2
+def test_m2_refuses_a_wild_azimuth_and_a_one_command_throw(m2_task):
+    t = m2_task
     r = t.throw([0.138, 1.5])
     assert r.status == "out_of_range" and "yaws" in r.message
     with pytest.raises(ValueError):

@@ -127,12 +127,6 @@ def _at_swing_start(task, psi):
     return robot.yaw.get_angle(plant_context) - psi, ball
 
 
-@pytest.fixture(scope="module")
-def m2_task():
-    """The default m = 2 task (the fast path), built once for the tests below that use it."""
-    return ThrowTask(load_scenario(data="target: {commands: 2, lateral: 0.3}"))
-
-
 def test_the_yaw_move_reaches_the_largest_azimuth_with_the_ball_seated(m2_task):
     # The studies' largest true azimuth: analysis.aim_2d's encoder-scale case (k = 0.4,
     # δ = 0.5°) commands up to 6.1°, so the arm turns to 0.5° + 6.1°/0.4 = 15.8° = 0.28 rad.
