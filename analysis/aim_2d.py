@@ -56,9 +56,9 @@ from analysis.runner import (
 )
 from diagrams.cli import float_in, int_in
 from diagrams.learn import TOLERANCE, check_seeds, learn
-from diagrams.results import ThrowLog
-from diagrams.scenario import RANGES, Scenario, validate
-from diagrams.task import ThrowTask
+from diagrams.logs import ThrowLog
+from diagrams.throw.scenario import RANGES, Scenario, validate
+from diagrams.throw.task import ThrowTask
 from systems.learners.learning import fixed_model_eigenvalues
 
 PROG = "python -m analysis.aim_2d"

@@ -13,7 +13,7 @@ warm-up; the tasks and their diagrams are built outside the timing:
 * ``throw_wall_s``: one ``ThrowTask.throw(c)`` on the scenario's own path (the default:
   ``fast``). ``speedup`` = reference_wall_s / throw_wall_s (goal ``target_speedup``).
 * ``swing_plant_wall_s``: the physical floor of a fast throw. The same plant alone
-  (``diagrams.robot.add_robot_plant``, nothing but its SceneGraph and Drake blocks), driven
+  (``diagrams.throw.plant.add_robot_plant``, nothing but its SceneGraph and Drake blocks), driven
   open loop through the motor's envelope by the torque that the throw's servo commanded
   (read from its ``torque_log``), from the settled state to the fast path's hand-off: the
   contact work of the swing, without the project's LeafSystems, loggers, settle or flight.
@@ -54,12 +54,12 @@ from pydrake.systems.primitives import TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
 from diagrams.batch import Workers, throw_many
-from diagrams.checks import check_commands, first_command
 from diagrams.cli import OneLineParser, UsageError, float_in, int_in, run_program
-from diagrams.robot import add_robot_plant, set_initial_state
-from diagrams.scenario import load_scenario
-from diagrams.task import COMMAND_RANGE, ThrowTask
-from systems.motor import make_motor
+from diagrams.throw.checks import check_commands, first_command
+from diagrams.throw.plant import add_robot_plant, set_initial_state
+from diagrams.throw.scenario import load_scenario
+from diagrams.throw.task import COMMAND_RANGE, ThrowTask
+from systems.throw.motor import make_motor
 
 PROG = "python -m analysis.benchmark"
 TARGET_SPEEDUP = 5.0

@@ -45,12 +45,13 @@ from scipy.optimize import least_squares
 from analysis.convergence import linear_fit, true_heights
 from analysis.runner import QUICK_TIME_STEP, add_worker_options, open_workers, scenario_input
 from diagrams.batch import Workers, run_many, throw_many
-from diagrams.checks import check_commands, check_reach
 from diagrams.cli import OneLineParser, UsageError, int_in, positive_float, run_program
+from diagrams.logs import finite_or_none
 from diagrams.outputs import RunFiles, resolve, write_text
-from diagrams.results import finite_or_none
-from diagrams.scenario import SCENARIO_DIR, Scenario, load_scenario
-from diagrams.task import ThrowTask, model_of
+from diagrams.scenario_files import SCENARIO_DIR
+from diagrams.throw.checks import check_commands, check_reach
+from diagrams.throw.scenario import Scenario, load_scenario
+from diagrams.throw.task import ThrowTask, model_of
 
 PROG = "python -m analysis.calibrate"
 DEFAULT_EVALUATIONS = 40

@@ -12,8 +12,8 @@ import dataclasses
 
 import numpy as np
 
-from diagrams.results import finite_or_none
-from diagrams.task import ThrowTask
+from diagrams.logs import finite_or_none
+from diagrams.throw.task import ThrowTask
 from systems.learners.learning import error_ratios, fixed_model_eigenvalues
 
 C_STAR_TOL = 1e-4  # [m]: the |S(c*) − p_d| that ends the search for c*

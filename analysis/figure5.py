@@ -28,9 +28,9 @@ from analysis.runner import (
     session_check,
 )
 from diagrams.learn import TOLERANCE, Session, learn
-from diagrams.results import ThrowLog, finite_or_none
-from diagrams.scenario import Scenario
-from diagrams.task import ThrowTask
+from diagrams.logs import ThrowLog, finite_or_none
+from diagrams.throw.scenario import Scenario
+from diagrams.throw.task import ThrowTask
 
 PROG = "python -m analysis.figure5"
 THROWS, QUICK_THROWS = 12, 3

@@ -26,9 +26,9 @@ from analysis.convergence import linear_fit
 from analysis.runner import expect_throws, figure_parser, provenance, run_figure, save_png
 from diagrams.batch import throw_many
 from diagrams.cli import int_in
-from diagrams.results import ThrowLog, finite_or_none
-from diagrams.scenario import Scenario
-from diagrams.task import model_of
+from diagrams.logs import ThrowLog, finite_or_none
+from diagrams.throw.scenario import Scenario
+from diagrams.throw.task import model_of
 
 PROG = "python -m analysis.figure6"
 C_RANGE = (0.130, 0.170)  # [s]

@@ -14,7 +14,7 @@ import sys
 import time
 
 from diagrams.cli import OneLineParser, int_in, run_program
-from diagrams.juggle_task import JUGGLE_LEARNERS, JuggleTask, juggle_learner
+from diagrams.juggle.task import JUGGLE_LEARNERS, JuggleTask, juggle_learner
 from diagrams.learn import METHODS, learn
 
 PROG = "python -m analysis.juggle_benchmark"

@@ -34,11 +34,11 @@ import numpy as np
 from analysis.runner import juggle_parser, save_png
 from diagrams.cli import int_in, run_program
 from diagrams.cli import seed as seed_type
-from diagrams.juggle_scenario import load_juggle_scenario
-from diagrams.juggle_task import JuggleTask
+from diagrams.juggle.scenario import load_juggle_scenario
+from diagrams.juggle.task import JuggleTask
 from diagrams.learn import learn, make_learner
+from diagrams.logs import json_text
 from diagrams.outputs import check_output_folder, writing
-from diagrams.results import json_text
 from systems.learners.learning import condition_number
 
 PROG = "python -m analysis.juggle_context"

@@ -30,13 +30,13 @@ import numpy as np
 from analysis.runner import figure_json_path, figure_log_path, juggle_parser, save_png
 from diagrams.cli import int_in, raise_if_terminated, run_program
 from diagrams.cli import seed as seed_type
-from diagrams.juggle_results import JuggleResult
-from diagrams.juggle_scenario import DEFAULT_JUGGLE_SCENARIO, load_juggle_scenario
-from diagrams.juggle_task import JUGGLE_LEARNERS, JuggleTask, juggle_learner
+from diagrams.juggle.results import JuggleResult
+from diagrams.juggle.scenario import DEFAULT_JUGGLE_SCENARIO, load_juggle_scenario
+from diagrams.juggle.task import JUGGLE_LEARNERS, JuggleTask, juggle_learner
 from diagrams.learn import METHODS, learn
+from diagrams.logs import ThrowLog, json_file_bytes, read_json_file, read_throw_log
 from diagrams.outputs import check_output_folder, writing
-from diagrams.results import ThrowLog, json_file_bytes, read_json_file, read_throw_log
-from diagrams.scenario import scenario_path
+from diagrams.scenario_files import scenario_path
 
 PROG = "python -m analysis.juggle_hits"
 NAME = "juggle_hits"

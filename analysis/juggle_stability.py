@@ -33,10 +33,10 @@ from pydrake.trajectories import PiecewisePolynomial
 
 from analysis.runner import juggle_parser, save_png
 from diagrams.cli import int_in, run_program
-from diagrams.juggle_diagram import build_juggle_diagram, make_juggle_simulator, set_juggle_initial_state
-from diagrams.juggle_scenario import load_juggle_scenario
+from diagrams.juggle.diagram import build_juggle_diagram, make_juggle_simulator, set_juggle_initial_state
+from diagrams.juggle.scenario import load_juggle_scenario
 from diagrams.outputs import check_output_folder, writing
-from systems.paddle_servo import set_plan
+from systems.juggle.paddle_servo import set_plan
 
 PROG = "python -m analysis.juggle_stability"
 NAME = "juggle_stability"

@@ -13,7 +13,7 @@ from typing import Iterable, Optional, Sequence
 
 import numpy as np
 
-from diagrams.results import finite_or_none
+from diagrams.logs import finite_or_none
 
 
 def cm(x) -> Optional[float]:

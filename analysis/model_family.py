@@ -49,9 +49,9 @@ from analysis.runner import (
 )
 from diagrams.batch import run_many
 from diagrams.learn import check_seeds, learn
-from diagrams.results import ThrowLog, finite_or_none
-from diagrams.scenario import Scenario
-from diagrams.task import ThrowTask, model_of
+from diagrams.logs import ThrowLog, finite_or_none
+from diagrams.throw.scenario import Scenario
+from diagrams.throw.task import ThrowTask, model_of
 from systems.learners.learning import FixedModelLearner, fixed_model_eigenvalues
 
 PROG = "python -m analysis.model_family"

@@ -62,9 +62,9 @@ from analysis.runner import (
 )
 from diagrams.batch import run_many
 from diagrams.learn import TOLERANCE, check_seeds, learn, make_learner
-from diagrams.results import ThrowLog, finite_or_none, read_throw_log
-from diagrams.scenario import Scenario
-from diagrams.task import ThrowTask
+from diagrams.logs import ThrowLog, finite_or_none, read_throw_log
+from diagrams.throw.scenario import Scenario
+from diagrams.throw.task import ThrowTask
 from systems.learners.filtering import GainLearner, gain_eigenvalue, steady_state_rms
 from systems.learners.learning import LinearModel, StopRule, first_declared, run_session
 

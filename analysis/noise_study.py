@@ -45,9 +45,9 @@ from analysis.runner import (
 )
 from diagrams.batch import run_many
 from diagrams.learn import TOLERANCE, check_seeds, learn
-from diagrams.results import ThrowLog
-from diagrams.scenario import Scenario
-from diagrams.task import ThrowTask
+from diagrams.logs import ThrowLog
+from diagrams.throw.scenario import Scenario
+from diagrams.throw.task import ThrowTask
 
 PROG = "python -m analysis.noise_study"
 SIGMAS_CM, QUICK_SIGMAS_CM = (0.0, 0.5, 1.0, 2.0, 3.0), (0.0, 2.0)

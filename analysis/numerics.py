@@ -41,9 +41,9 @@ from matplotlib.text import Text
 from matplotlib.transforms import Bbox
 
 from analysis.runner import figure_parser, provenance, run_figure, save_png
-from diagrams.results import ThrowLog, finite_or_none
-from diagrams.scenario import Scenario, load_scenario, validate
-from diagrams.task import ThrowTask
+from diagrams.logs import ThrowLog, finite_or_none
+from diagrams.throw.scenario import Scenario, load_scenario, validate
+from diagrams.throw.task import ThrowTask
 
 PROG = "python -m analysis.numerics"
 COMMANDS_MS, QUICK_COMMANDS_MS = (130, 140, 150, 160, 170), (138, 150)

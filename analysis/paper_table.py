@@ -66,14 +66,15 @@ from analysis.runner import (
     scenario_input,
 )
 from diagrams.batch import run_many
-from diagrams.checks import check_commands, check_reach
 from diagrams.cli import OneLineParser, UsageError, int_in, run_program
 from diagrams.cli import seed as seed_type  # not to shadow the local name `seed`
 from diagrams.learn import TOLERANCE, learn
+from diagrams.logs import ThrowLog, finite_or_none
 from diagrams.outputs import RunFiles, check_input_file, write_text
-from diagrams.results import ThrowLog, finite_or_none
-from diagrams.scenario import SCENARIO_DIR, Scenario, scenario_path
-from diagrams.task import ThrowTask
+from diagrams.scenario_files import SCENARIO_DIR, scenario_path
+from diagrams.throw.checks import check_commands, check_reach
+from diagrams.throw.scenario import Scenario
+from diagrams.throw.task import ThrowTask
 
 PROG = "python -m analysis.paper_table"
 DEFAULT_SYSTEM_SCENARIO = "paper-system"

@@ -6,11 +6,11 @@ them to ``run_figure``. ``run_figure`` parses the options, loads the scenario an
 its outputs (``diagrams.outputs``: OUT/NAME.png, OUT/NAME.json and the log can be written,
 and none is the scenario or another of them), the scenario's m (every script but aim_2d
 studies the m = 1 task) and the script's own ``check`` (its seeds, a target its model cannot
-reach: ``reach``, from ``diagrams.checks``), all before the first throw; then it opens one
+reach: ``reach``, from ``diagrams.throw.checks``), all before the first throw; then it opens one
 ``ThrowLog`` (``--log``, default OUT/NAME.throws.jsonl.xz) for the measuring function to pass to
 every ``ThrowTask`` it builds, so each throw is written as it lands and nothing is lost if
 the run is interrupted (a sync-flushed gzip temporary, then one xz stream:
-``diagrams.results.read_throw_log`` reads either). A run that made no throw is refused (never
+``diagrams.logs.read_throw_log`` reads either). A run that made no throw is refused (never
 a figure of nothing). It writes OUT/NAME.png and OUT/NAME.json (every plotted number, compact
 strict JSON; OUT/NAME.json.xz for the studies of ``XZ_JSON``), both through temporaries renamed
 into place together, under a lock (OUT/.NAME.lock: one run at a time writes a figure into a
@@ -44,7 +44,6 @@ import numpy as np
 from tqdm import tqdm
 
 from diagrams.batch import Workers
-from diagrams.checks import check_commands, check_reach
 from diagrams.cli import (
     OneLineParser,
     UsageError,
@@ -54,10 +53,13 @@ from diagrams.cli import (
 )
 from diagrams.cli import seed as seed_type  # not to shadow the local name `seed`
 from diagrams.learn import check_seeds
+from diagrams.logs import ThrowLog, json_file_bytes, read_json_file
 from diagrams.outputs import RunFiles, folder_lock, writing
-from diagrams.results import ThrowLog, ThrowResult, json_file_bytes, read_json_file
-from diagrams.scenario import DEFAULT_SCENARIO, Scenario, load_scenario, scenario_path
-from diagrams.task import ThrowTask
+from diagrams.scenario_files import scenario_path
+from diagrams.throw.checks import check_commands, check_reach
+from diagrams.throw.results import ThrowResult
+from diagrams.throw.scenario import DEFAULT_SCENARIO, Scenario, load_scenario
+from diagrams.throw.task import ThrowTask
 
 __all__ = ["MAX_WORKERS", "QUICK_TIME_STEP", "ProgressLog", "add_worker_options", "command_line",
            "check_reach_of", "expect_throws", "figure_parser", "open_workers", "progress_wanted",
@@ -249,7 +251,7 @@ def provenance(args, scenario: Scenario) -> dict:
 
 def reach(*scenarios: Scenario) -> None:
     """ValueError ("target out of reach: ...") unless every scenario's model reaches its
-    target: a session there would end before its first throw (``diagrams.checks``)."""
+    target: a session there would end before its first throw (``diagrams.throw.checks``)."""
     for scenario in scenarios:
         check_reach(scenario)
 

@@ -47,9 +47,9 @@ from analysis.runner import (
 )
 from diagrams.batch import run_many
 from diagrams.learn import TOLERANCE, check_seeds, learn, make_learner
-from diagrams.results import ThrowLog, finite_or_none
-from diagrams.scenario import Scenario
-from diagrams.task import ThrowTask
+from diagrams.logs import ThrowLog, finite_or_none
+from diagrams.throw.scenario import Scenario
+from diagrams.throw.task import ThrowTask
 from systems.learners.learning import first_declared
 
 PROG = "python -m analysis.transfer"

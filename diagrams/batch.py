@@ -49,11 +49,11 @@ from typing import Any, Callable, Optional, Sequence
 
 from pydrake.common.yaml import yaml_dump_typed
 
-from diagrams.checks import check_learner
 from diagrams.learn import DEFAULT_THROWS, TOLERANCE, Session, check_seeds, learn
-from diagrams.results import ThrowResult
-from diagrams.scenario import Scenario, load_scenario
-from diagrams.task import ThrowTask
+from diagrams.throw.checks import check_learner
+from diagrams.throw.results import ThrowResult
+from diagrams.throw.scenario import Scenario, load_scenario
+from diagrams.throw.task import ThrowTask
 
 __all__ = ["LearnJob", "Workers", "learn_many", "run_many", "throw_many"]
 
@@ -420,7 +420,7 @@ def learn_many(scenario: Scenario, jobs: Sequence[LearnJob], *, workers=None, lo
     """One learning session per job, in input order (each is sequential; many run at once).
 
     The seeds of every job, and that its learner learns the scenario's m
-    (``diagrams.checks.check_learner``), are checked before any throw (ValueError). A
+    (``diagrams.throw.checks.check_learner``), are checked before any throw (ValueError). A
     session's throws reach ``log`` when it ends (in the serial case, as they land)."""
     jobs = list(jobs)
     for job in jobs:

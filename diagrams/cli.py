@@ -21,7 +21,7 @@ import sys
 import threading
 from typing import Callable
 
-from diagrams.scenario import ScenarioError
+from diagrams.scenario_files import ScenarioError
 
 MAX_SEED = 2**32 - 1
 

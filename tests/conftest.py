@@ -21,8 +21,8 @@ os.environ.setdefault("MPLBACKEND", "Agg")  # before any test imports matplotlib
 import pytest  # noqa: E402
 
 from analysis.paper_table_render import BEGIN_MARKER, END_MARKER  # noqa: E402
-from diagrams.scenario import load_scenario  # noqa: E402
-from diagrams.task import ThrowTask  # noqa: E402
+from diagrams.throw.scenario import load_scenario  # noqa: E402
+from diagrams.throw.task import ThrowTask  # noqa: E402
 
 # Files that read one session-scoped fixture: one worker runs them all, and the fixture once.
 SHARED = {"test_paper_table.py": "paper_table", "test_progress.py": "paper_table"}
@@ -136,11 +136,11 @@ def paper_table_run(tmp_path_factory):
 @pytest.fixture
 def no_robot(monkeypatch):
     """Fails the test if a ThrowTask is built or thrown, or the program opens a Meshcat."""
-    import diagrams.throw
+    import diagrams.throw.program
 
     def refuse(*args, **kwargs):
         raise AssertionError("the robot was built, thrown or shown before the refusal")
     monkeypatch.setattr(ThrowTask, "__init__", refuse)
     monkeypatch.setattr(ThrowTask, "simulate", refuse)
-    monkeypatch.setattr(diagrams.throw, "Meshcat", refuse)
+    monkeypatch.setattr(diagrams.throw.program, "Meshcat", refuse)
 

@@ -6,12 +6,12 @@ import contextlib
 
 import pytest
 
-from diagrams import paths
+from diagrams.throw import paths
 
 
 @contextlib.contextmanager
 def each_throw_simulated_once():
-    """Within it, a throw path's run (``diagrams.paths``: the fast and the reference path) is
+    """Within it, a throw path's run (``diagrams.throw.paths``: the fast and the reference path) is
     simulated once per (path, the scenario's exact repr, c, ψ, seed) and its RunRecord reused:
     a throw is a deterministic function of those, on any task of the scenario (what
     ``analysis.runner.SharedThrows`` relies on; tests/test_throw.py's same-seed test and

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from analysis import aim_2d
-from diagrams.results import throw_log_lines
+from diagrams.logs import throw_log_lines
 from systems.learners.learning import fixed_model_eigenvalues
 
 

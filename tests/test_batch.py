@@ -18,9 +18,9 @@ import pytest
 from analysis import calibrate, figure6, model_family, noise_study, paper_table
 from diagrams.batch import LearnJob, Workers, learn_many, throw_many
 from diagrams.learn import learn
-from diagrams.results import ThrowLog
-from diagrams.scenario import default_scenario, load_scenario
-from diagrams.task import ThrowTask
+from diagrams.logs import ThrowLog
+from diagrams.throw.scenario import default_scenario, load_scenario
+from diagrams.throw.task import ThrowTask
 
 psutil = pytest.importorskip("psutil")
 
@@ -133,7 +133,7 @@ BATCH = textwrap.dedent("""
     import sys
     from diagrams.batch import throw_many
     from diagrams.cli import run_program
-    from diagrams.scenario import default_scenario
+    from diagrams.throw.scenario import default_scenario
 
     def body():
         s = default_scenario()

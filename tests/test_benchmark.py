@@ -9,8 +9,8 @@ import pytest
 from pydrake.systems.analysis import Simulator
 
 from analysis.benchmark import PROG, BarePlant, main, servo_torque
-from diagrams.scenario import default_scenario
-from diagrams.task import ThrowTask, model_of
+from diagrams.throw.scenario import default_scenario
+from diagrams.throw.task import ThrowTask, model_of
 
 NUMERIC_FIELDS = [
     "reference_wall_s", "throw_wall_s", "speedup", "swing_plant_wall_s", "floor_ratio",

@@ -12,7 +12,8 @@ import pathlib
 import pytest
 
 from analysis.runner import XZ_JSON, figure_json_path, figure_log_path, read_figure_json
-from diagrams.results import STATUSES, json_text, read_throw_log, throw_log_lines
+from diagrams.logs import json_text, read_throw_log, throw_log_lines
+from diagrams.throw.results import STATUSES
 
 FIGURES = pathlib.Path(__file__).resolve().parent.parent / "docs" / "figures"
 NAMES = sorted({p.name.split(".")[0] for p in FIGURES.glob("*.json*")})

@@ -9,7 +9,7 @@ import pytest
 from analysis import calibrate
 from analysis.calibrate import PROG, Measured, get, main, residuals, with_parameters
 from analysis.convergence import linear_fit, observed_rate
-from diagrams.scenario import default_scenario, load_scenario
+from diagrams.throw.scenario import default_scenario, load_scenario
 
 
 def test_linear_fit_recovers_a_line_and_skips_misses():

@@ -18,11 +18,11 @@ import numpy as np
 import pytest
 from refusal import refused
 
-import diagrams.juggle
-import diagrams.throw
+import diagrams.juggle.program
+import diagrams.throw.program
 from analysis import figure8, paper_table
 from analysis.runner import XZ_JSON, figure_json_path, figure_log_path, read_figure_json
-from diagrams.results import (
+from diagrams.logs import (
     ThrowLog,
     json_file_bytes,
     read_json_file,
@@ -80,7 +80,7 @@ def test_an_xz_log_is_written_after_ctrl_c_and_dropped_after_an_error(tmp_path):
 
 KILLED = """
 import os, signal, sys
-from diagrams.results import ThrowLog
+from diagrams.logs import ThrowLog
 log = ThrowLog(sys.argv[1], replace=True)
 log.write({"n": 1, "x": 0.5})
 log.write({"n": 2, "x": 0.25})
@@ -118,7 +118,7 @@ def test_an_xz_log_cannot_be_appended_to(tmp_path):
     assert not list(tmp_path.iterdir())
 
 
-@pytest.mark.parametrize("program", [diagrams.throw.main, diagrams.juggle.main, figure8.main,
+@pytest.mark.parametrize("program", [diagrams.throw.program.main, diagrams.juggle.program.main, figure8.main,
                                      paper_table.main])
 def test_every_program_refuses_an_xz_log_before_anything_runs(capsys, tmp_path, program):
     log = tmp_path / "mine.jsonl.xz"
@@ -165,7 +165,7 @@ def test_the_scripts_name_their_files_and_read_them_by_the_same_names(tmp_path):
 def _hit(n, status, apex=None, landing=None, *, method="fixed", seed0=7, p=None, incoming=None,
          context=None, hits=None, e=None) -> dict:
     """A juggle study's record, as analysis.juggle_hits.juggle writes it."""
-    from diagrams.juggle_results import JuggleResult
+    from diagrams.juggle.results import JuggleResult
     result = JuggleResult(command=np.array([2.5, 0.0, 0.0]), status=status, seed=seed0 + n,
                           p_d=np.array([0.5, 0.0, 0.0]), incoming=incoming, p=p, context=context,
                           final=status != "hit", apex_true=apex, incoming_landing_true=landing,

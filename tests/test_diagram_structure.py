@@ -18,8 +18,9 @@ import xml.etree.ElementTree as ET
 
 import pytest
 
-from diagrams.diagram import build_diagram, write_graphviz
-from diagrams.scenario import default_scenario, load_scenario
+from diagrams.graphviz import write_graphviz
+from diagrams.throw.diagram import build_diagram
+from diagrams.throw.scenario import default_scenario, load_scenario
 
 pydot = pytest.importorskip("pydot")
 

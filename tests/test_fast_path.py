@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 from conftest import scenario_from_yaml
 
-from diagrams.task import ThrowTask
+from diagrams.throw.task import ThrowTask
 
 COMMANDS_MS = [130, 134, 138, 141, 144, 148, 152, 156, 160, 165, 170]
 
@@ -56,7 +56,7 @@ def test_the_headline_figures_stay_within_1_cm_and_0_1_cm_per_ms(sweep):
 
 
 def test_the_paper_system_scenario_agrees_too():
-    from diagrams.scenario import load_scenario
+    from diagrams.throw.scenario import load_scenario
     base = load_scenario("paper-system")
     base.truth.camera_noise_sigma = 0.0
     results = {}

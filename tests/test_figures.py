@@ -22,9 +22,9 @@ from matplotlib.image import imread
 
 from analysis import figure5, figure6, figure7, figure8, model_family
 from analysis.convergence import QUICK_C_STAR_TOL
-from diagrams.results import throw_log_lines
-from diagrams.scenario import default_scenario
-from diagrams.task import model_of
+from diagrams.logs import throw_log_lines
+from diagrams.throw.scenario import default_scenario
+from diagrams.throw.task import model_of
 
 SCRIPTS = {"figure5": figure5, "figure6": figure6, "figure7": figure7, "figure8": figure8,
            "model_family": model_family}

@@ -14,11 +14,11 @@ import subprocess
 import sys
 import time
 
+import diagrams.throw.results
 import pytest
 
-import diagrams.results
-import diagrams.task
-from diagrams.throw import main
+import diagrams.throw.task
+from diagrams.throw.program import main
 from tests.refusal import refused
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
@@ -29,7 +29,7 @@ def no_simulation(monkeypatch):
     """Fails the test if anything is simulated."""
     def refuse(self, c, *, seed=0):
         raise AssertionError(f"simulated a throw at c = {c} before refusing")
-    monkeypatch.setattr(diagrams.task.ThrowTask, "simulate", refuse)
+    monkeypatch.setattr(diagrams.throw.task.ThrowTask, "simulate", refuse)
 
 
 def scenario_file(tmp_path, text: str, name: str = "s.yaml") -> str:
@@ -162,8 +162,8 @@ def test_a_scenario_at_the_edges_of_its_ranges_is_accepted_and_simulates(tmp_pat
     # The coarsest step, the longest settle, the shortest flight: still an outcome.
     path = scenario_file(tmp_path, "simulation:\n  time_step: 0.001\n  settle_time: 0.5\n"
                                    "  max_flight_time: 0.1\n")
-    task = diagrams.task.ThrowTask(diagrams.scenario.load_scenario(path))
-    assert task.throw(0.150).status in diagrams.results.STATUSES
+    task = diagrams.throw.task.ThrowTask(diagrams.throw.scenario.load_scenario(path))
+    assert task.throw(0.150).status in diagrams.throw.results.STATUSES
 
 
 # -- the analysis scripts ----------------------------------------------------------------

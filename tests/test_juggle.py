@@ -9,11 +9,11 @@ import lzma
 import numpy as np
 import pytest
 
-import diagrams.juggle_task
-from diagrams.juggle import main
-from diagrams.juggle_task import JuggleTask, ModelOnly, juggle_learner
+import diagrams.juggle.task
+from diagrams.juggle.program import main
+from diagrams.juggle.task import JuggleTask, ModelOnly, juggle_learner
 from diagrams.learn import learn
-from diagrams.results import read_json_file
+from diagrams.logs import read_json_file
 from systems.learners.learning import ContextObserver, Learner
 
 PROG_ERROR = "python -m diagrams.juggle: error:"
@@ -120,14 +120,14 @@ def test_the_program_prints_a_juggle_as_json_and_logs_each_hit(capsys, tmp_path)
 def test_bad_input_is_one_line_and_exit_2_before_anything_is_simulated(capsys, monkeypatch, argv):
     def refuse(self, *args, **kwargs):
         raise AssertionError("simulated before refusing")
-    monkeypatch.setattr(diagrams.juggle_task.JuggleTask, "begin", refuse)
+    monkeypatch.setattr(diagrams.juggle.task.JuggleTask, "begin", refuse)
     code, out, err = run(capsys, argv)
     lines = err.strip().splitlines()
     assert code == 2 and len(lines) == 1 and lines[0].startswith(PROG_ERROR) and not out, (argv, err)
 
 
 def test_outputs_that_cannot_be_written_are_refused(capsys, tmp_path, monkeypatch):
-    monkeypatch.setattr(diagrams.juggle_task.JuggleTask, "begin", lambda *a, **k: 1 / 0)
+    monkeypatch.setattr(diagrams.juggle.task.JuggleTask, "begin", lambda *a, **k: 1 / 0)
     for option in ("--log", "--graphviz"):
         code, _, err = run(capsys, [option, str(tmp_path)])
         assert code == 2 and "is a folder" in err

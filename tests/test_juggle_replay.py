@@ -19,10 +19,10 @@ import msgpack
 import numpy as np
 import pytest
 
-import diagrams.juggle_task
-from diagrams.juggle import main
-from diagrams.juggle_scenario import DEFAULT_JUGGLE_SCENARIO
-from diagrams.scenario import scenario_path
+import diagrams.juggle.task
+from diagrams.juggle.program import main
+from diagrams.juggle.scenario import DEFAULT_JUGGLE_SCENARIO
+from diagrams.scenario_files import scenario_path
 from tests.test_replay import browser, fraction, keep, not_white, screenshot
 
 PROG_ERROR = "python -m diagrams.juggle: error:"
@@ -103,7 +103,7 @@ def refused(capsys, argv) -> str:
 def no_juggle(monkeypatch):
     def refuse(self, *args, **kwargs):
         raise AssertionError("simulated before refusing")
-    monkeypatch.setattr(diagrams.juggle_task.JuggleTask, "begin", refuse)
+    monkeypatch.setattr(diagrams.juggle.task.JuggleTask, "begin", refuse)
 
 
 def test_an_html_on_an_input_or_another_output_or_not_a_file_is_refused(capsys, tmp_path, monkeypatch,
@@ -158,7 +158,7 @@ def on_screen(commands_: list[dict], point) -> tuple[float, float]:
     """Where a world point falls on the page (fractions of width and height, from the top left),
     seen by the camera the page sets: Meshcat's perspective camera (FOV_DEG vertical, the
     window ASPECT), its position and target in three.js's y-up frame (x, z, −y)."""
-    from diagrams.replay import ASPECT, FOV_DEG
+    from diagrams.replay_page import ASPECT, FOV_DEG
     position = next(c["value"] for c in commands_ if c.get("path") == "/Cameras/default/rotated/<object>"
                     and c.get("property") == "position")
     target = next(c["value"] for c in commands_ if c.get("type") == "set_target")
@@ -182,7 +182,7 @@ def test_the_camera_frames_the_paddle_and_the_highest_apex_right_of_the_overlay(
     and (772, 711) px, the drop's top at (907, 65) px of 1200 × 800, as computed.)"""
     from pydrake.geometry import Meshcat
 
-    from diagrams.juggle_replay import frame_juggle
+    from diagrams.juggle.replay import frame_juggle
     surface, half, z_plane = 1.0, 0.15, 1.033
     t = np.linspace(0.0, 1.0, 50)
     path = np.vstack([0.02 + 0.03 * t, -0.01 + 0.0 * t, z_plane + highest * (1 - t) ** 2])

@@ -13,17 +13,17 @@ from pydrake.multibody.plant import AddMultibodyPlant, CoulombFriction, Multibod
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from pydrake.systems.framework import DiagramBuilder
 
-from diagrams.juggle_diagram import (
+from diagrams.juggle.diagram import (
     build_juggle_diagram,
     make_juggle_simulator,
     set_juggle_initial_state,
     simulator_config,
 )
-from diagrams.juggle_scenario import JUGGLE_RANGES, load_juggle_scenario
-from diagrams.scenario import ScenarioError
+from diagrams.juggle.scenario import JUGGLE_RANGES, load_juggle_scenario
+from diagrams.scenario_files import ScenarioError
 from sdf import make_parser
-from systems.ball_camera import BallCamera
-from systems.hit_monitor import HitMonitor, HitState, Juggle
+from systems.juggle.ball_camera import BallCamera
+from systems.juggle.hit_monitor import HitMonitor, HitState, Juggle
 
 G = 9.81
 # A free body's state names, as body_state_view gives them for the ball.

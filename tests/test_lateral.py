@@ -9,7 +9,7 @@ from pydrake.multibody.tree import BodyIndex
 from pydrake.systems.analysis import Simulator
 
 from systems.drag import QuadraticDrag, drag_force
-from systems.plate_monitor import Impact, ImpactState, PlateImpactMonitor
+from systems.throw.plate_monitor import Impact, ImpactState, PlateImpactMonitor
 from tests.test_systems import (
     BALL_STATE,
     COEFFICIENTS,

@@ -18,10 +18,12 @@ PACKAGES = ("sdf", "systems", "diagrams", "analysis")
 # What each package may import from the project.
 ALLOWED = {"sdf": {"sdf"}, "systems": {"systems"}, "diagrams": {"diagrams", "systems", "sdf"},
            "analysis": {"analysis", "diagrams", "systems", "sdf"}}
-# Inside diagrams/, the order of the layers: a module imports only those before it.
-DIAGRAMS_ORDER = ["scenario", "juggle_scenario", "results", "juggle_results", "robot", "diagram",
-                  "paths", "juggle_diagram", "juggle_task", "task", "replay", "juggle_replay", "learn",
-                  "checks", "batch", "cli", "outputs", "juggle", "throw"]
+# Inside diagrams/, the shared modules in the order of their layers: a module imports only those
+# before it. The task packages (diagrams/<task>/) sit above them all.
+SHARED_ORDER = ["scenario_files", "logs", "graphviz", "replay_page", "registry", "cli", "outputs",
+                "learn", "batch"]
+# Shared modules that still import a task package (none should).
+NAMES_A_TASK = {"diagrams.batch"}
 
 
 def modules() -> list[str]:
@@ -64,13 +66,33 @@ def test_each_package_imports_only_the_layers_below_it():
             assert imported.split(".")[0] in ALLOWED[package], f"{module} imports {imported}"
 
 
-def test_diagrams_modules_import_only_earlier_layers():
-    for i, stem in enumerate(DIAGRAMS_ORDER):
-        earlier = {f"diagrams.{s}" for s in DIAGRAMS_ORDER[:i]}
-        mine = {m for m in project_imports(f"diagrams.{stem}") if m.startswith("diagrams.")}
-        assert mine <= earlier, f"diagrams.{stem} imports {mine - earlier}"
-    assert {m for m in modules() if m.startswith("diagrams.")} == {
-        f"diagrams.{s}" for s in DIAGRAMS_ORDER}, "a new diagrams module needs its place above"
+def task_packages() -> list[str]:
+    return sorted(p.name for p in (ROOT / "diagrams").iterdir()
+                  if p.is_dir() and (p / "__init__.py").exists())
+
+
+def test_shared_diagrams_modules_import_only_earlier_layers():
+    tasks = {f"diagrams.{t}" for t in task_packages()}
+    for i, stem in enumerate(SHARED_ORDER):
+        module = f"diagrams.{stem}"
+        earlier = {f"diagrams.{s}" for s in SHARED_ORDER[:i]}
+        mine = {m for m in project_imports(module) if m.startswith("diagrams.")}
+        if module in NAMES_A_TASK:
+            mine = {m for m in mine if not any(m == t or m.startswith(t + ".") for t in tasks)}
+        assert mine <= earlier, f"{module} imports {mine - earlier}"
+    shared = {m for m in modules() if m.startswith("diagrams.") and m.count(".") == 1
+              and m.split(".")[1] not in task_packages()}
+    assert shared == {f"diagrams.{s}" for s in SHARED_ORDER}, "a new shared module needs its place above"
+
+
+def test_task_packages_import_no_other_task_package():
+    tasks = task_packages()
+    for task in tasks:
+        for module in (m for m in modules() if m.startswith(f"diagrams.{task}.") or m == f"diagrams.{task}"):
+            for other in tasks:
+                if other != task:
+                    assert not any(i.startswith(f"diagrams.{other}") for i in project_imports(module)), \
+                        f"{module} imports the {other} task"
 
 
 def test_there_is_no_import_cycle():
@@ -235,6 +257,8 @@ def test_the_models_and_the_learners_import_no_pydrake():
 
 def test_the_leaf_systems_stand_apart_from_the_drake_free_kinds():
     leaf = [m for m in modules() if m.startswith("systems.") and not m.startswith(DRAKE_FREE)]
-    assert "systems.controller" in leaf and "systems.release_detector" in leaf
+    assert "systems.throw.controller" in leaf and "systems.throw.release_detector" in leaf
     for module in leaf:
-        assert module.count(".") == 1, f"{module}: a LeafSystem module sits in systems/ itself"
+        # shared LeafSystems sit in systems/ itself, a task's in systems/<task>/
+        assert module.count(".") == 1 or (module.count(".") == 2 and module.split(".")[1] in task_packages()), \
+            f"{module}: a LeafSystem module sits in systems/ or systems/<task>/"

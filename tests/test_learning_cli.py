@@ -4,8 +4,8 @@ import json
 
 import pytest
 
-import diagrams.throw as throw
-from diagrams.throw import main
+import diagrams.throw.program as throw
+from diagrams.throw.program import main
 from tests.shared_throws import each_throw_simulated_once
 
 
@@ -106,7 +106,7 @@ def test_the_filtering_learners_run_from_the_program(capsys, method):
 def test_learn_passes_stop_rules_and_the_scenarios_noise(monkeypatch):
     """learn() by name: the Kalman σ and the "filtered" rule's σ are the task's."""
     from diagrams.learn import learn
-    from diagrams.scenario import load_scenario
+    from diagrams.throw.scenario import load_scenario
     from systems.learners.learning import LinearModel
 
     seen = {}

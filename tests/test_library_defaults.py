@@ -83,7 +83,7 @@ def test_run_session_takes_the_noise_it_assumes_and_at_zero_noise_is_the_first_r
 
 
 def test_the_defaults_are_one_source_for_the_library_and_the_program():
-    from diagrams.throw import _parse_args
+    from diagrams.throw.program import _parse_args
 
     defaults = inspect.signature(learn).parameters
     assert defaults["stop_rule"].default == DEFAULT_STOP_RULE == "filtered"
@@ -97,7 +97,7 @@ def test_the_defaults_are_one_source_for_the_library_and_the_program():
 @pytest.fixture(scope="module")
 def task_040():
     """The robot with the 0.40 m model (the real link is 0.164 m); tests/test_miss_bound.py."""
-    from diagrams.task import ThrowTask
+    from diagrams.throw.task import ThrowTask
 
     return ThrowTask(scenario_from_yaml("name: model-0.40\nmodel:\n  link_length: 0.40\n"))
 

@@ -6,7 +6,7 @@ from conftest import scenario_from_yaml
 
 from analysis.runner import SharedThrows
 from diagrams.learn import learn
-from diagrams.task import ThrowTask
+from diagrams.throw.task import ThrowTask
 from systems.learners.learning import (
     FixedModelLearner,
     LinearModel,

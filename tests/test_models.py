@@ -11,9 +11,9 @@ from pydrake.geometry import Sphere
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
 from pydrake.systems.framework import DiagramBuilder
 
-from diagrams.robot import add_robot_plant
-from diagrams.scenario import default_scenario
-from diagrams.task import model_of
+from diagrams.throw.plant import add_robot_plant
+from diagrams.throw.scenario import default_scenario
+from diagrams.throw.task import model_of
 from sdf import SDF_DIR, make_arm, make_parser
 from systems.models.ballistic_model import ThrowModel
 

@@ -163,7 +163,7 @@ def _run_two_model_study(script, name, tmp_path):
     from matplotlib.image import imread
 
     from analysis import two_models
-    from diagrams.results import throw_log_lines
+    from diagrams.logs import throw_log_lines
     stdout = io.StringIO()
     with contextlib.redirect_stdout(stdout):
         code = script.main(["--quick", "--out", str(tmp_path), "--workers", "1"])

@@ -4,7 +4,7 @@ import math
 
 import pytest
 
-from systems.motor import make_motor, torque_limits
+from systems.throw.motor import make_motor, torque_limits
 
 
 def _torque(motor, command, omega):

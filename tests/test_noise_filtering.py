@@ -16,7 +16,7 @@ import pytest
 from matplotlib.image import imread
 
 from analysis import noise_filtering as nf
-from diagrams.results import read_json_file, throw_log_lines
+from diagrams.logs import read_json_file, throw_log_lines
 from systems.learners.filtering import steady_state_rms
 
 

@@ -20,8 +20,8 @@ import pytest
 from matplotlib.image import imread
 
 from analysis import noise_study
-from diagrams.results import throw_log_lines
-from diagrams.task import ThrowTask
+from diagrams.logs import throw_log_lines
+from diagrams.throw.task import ThrowTask
 
 LEARNERS = ("fixed", "refined", "refined_safeguarded")
 STOP_REASONS = ("converged", "budget", "diverged", "failed_attempts", "unreachable")

@@ -14,7 +14,7 @@ import pytest
 from matplotlib.image import imread
 
 from analysis import numerics
-from diagrams.results import throw_log_lines
+from diagrams.logs import throw_log_lines
 
 
 def _strict_json(text: str):

@@ -25,14 +25,14 @@ import time
 
 import pytest
 
-import diagrams.task
-import diagrams.throw
+import diagrams.throw.program
+import diagrams.throw.task
 from analysis import calibrate, figure5, figure6, figure8, paper_table, runner
 from diagrams import outputs
 from diagrams.cli import OneLineParser, UsageError, run_program
-from diagrams.results import ThrowLog, throw_log_lines
-from diagrams.scenario import SCENARIO_DIR
-from diagrams.throw import main
+from diagrams.logs import ThrowLog, throw_log_lines
+from diagrams.scenario_files import SCENARIO_DIR
+from diagrams.throw.program import main
 from tests.refusal import refused
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
@@ -486,7 +486,7 @@ def test_figures_of_different_names_share_a_folder(tmp_path):
 
 WRITER = """
 import sys
-from diagrams.results import ThrowLog
+from diagrams.logs import ThrowLog
 with ThrowLog(sys.argv[1]) as log:
     for n in range(int(sys.argv[3])):
         log.write(dict(writer=sys.argv[2], n=n, pad="x" * 70000))
@@ -581,8 +581,8 @@ def test_a_host_that_does_not_resolve_in_time_is_refused(capsys, no_robot, monke
     def hang(*args, **kwargs):
         time.sleep(5)
         return []
-    monkeypatch.setattr(diagrams.throw.socket, "getaddrinfo", hang)
-    monkeypatch.setattr(diagrams.throw, "RESOLVE_TIMEOUT", 0.3)
+    monkeypatch.setattr(diagrams.throw.program.socket, "getaddrinfo", hang)
+    monkeypatch.setattr(diagrams.throw.program, "RESOLVE_TIMEOUT", 0.3)
     start = time.monotonic()
     assert "not resolved within" in refused(capsys, main, ["--meshcat", "--meshcat-host",
                                                            "slow.example"])
@@ -591,7 +591,7 @@ def test_a_host_that_does_not_resolve_in_time_is_refused(capsys, no_robot, monke
 
 @pytest.mark.parametrize("host", ["*", "localhost", "127.0.0.1", "::1", "0.0.0.0"])
 def test_good_meshcat_hosts_pass(host):
-    assert diagrams.throw.check_meshcat_host(host) == host
+    assert diagrams.throw.program.check_meshcat_host(host) == host
 
 
 # -- start-up signals ---------------------------------------------------------------------

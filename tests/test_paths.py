@@ -1,4 +1,4 @@
-"""The two simulation paths as objects of their own (``diagrams.paths``): each returns one
+"""The two simulation paths as objects of their own (``diagrams.throw.paths``): each returns one
 run record that scoring reads without asking which path ran; a Meshcat records the path the
 numbers come from."""
 
@@ -15,9 +15,16 @@ from pydrake.geometry import Meshcat
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.primitives import RandomSource
 
-from diagrams.paths import FastPath, Handoff, ReferencePath, RunRecord, lateral_seed, unit_gaussian_draws
-from diagrams.task import ThrowTask
-from systems.release_detector import Release
+from diagrams.throw.paths import (
+    FastPath,
+    Handoff,
+    ReferencePath,
+    RunRecord,
+    lateral_seed,
+    unit_gaussian_draws,
+)
+from diagrams.throw.task import ThrowTask
+from systems.throw.release_detector import Release
 
 
 @pytest.fixture(scope="module")
@@ -117,7 +124,7 @@ def test_the_hand_off_is_plain_numbers_and_carries_all_the_flight_needs(task):
 def test_the_scenarios_configs_are_applied_to_the_built_plant_and_the_flight(task):
     from pydrake.systems.analysis import ExtractSimulatorConfig
 
-    from diagrams.scenario import config_values
+    from diagrams.throw.scenario import config_values
     sim = task.scenario.simulation
     plant = task.parts.robot.plant
     assert plant.time_step() == sim.plant.time_step == 5e-5
@@ -141,7 +148,7 @@ def test_another_flight_integrator_from_the_scenario_flies_the_same_throw():
 
 
 def test_a_second_task_of_a_scenario_carries_the_first_ones_settle_bit_for_bit():
-    import diagrams.paths as paths
+    import diagrams.throw.paths as paths
 
     paths._SETTLED.clear()
     for data in ("simulation: {settle_time: 0.04}",
@@ -164,7 +171,7 @@ def test_a_second_task_of_a_scenario_carries_the_first_ones_settle_bit_for_bit()
 
 
 def test_carry_state_refuses_two_diagrams_that_are_not_one_robot():
-    from diagrams.paths import carry_state
+    from diagrams.throw.paths import carry_state
 
     m1 = ThrowTask()
     m2 = ThrowTask(scenario_from_yaml("target: {commands: 2, lateral: 0.3}"))

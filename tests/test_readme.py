@@ -80,6 +80,8 @@ def test_every_command_shown_parses(name, command, monkeypatch):
     words = shlex.split(command, comments=True)
     assert words[:2] == ["python", "-m"], command
     module = importlib.import_module(words[2])
+    if not hasattr(module, "main"):  # a task package: its program is its `program` module
+        module = importlib.import_module(words[2] + ".program")
     if not inspect.signature(module.main).parameters:  # a program without options
         assert words[3:] == [], command
         return
@@ -98,7 +100,7 @@ def test_every_command_shown_parses(name, command, monkeypatch):
 
 def test_the_readme_and_the_programs_help_name_every_learning_method(capsys):
     from diagrams.learn import METHODS
-    from diagrams.throw import main
+    from diagrams.throw.program import main
 
     row = next(line for line in README.splitlines() if line.startswith("| `diagrams/learn.py`"))
     listed = re.search(r"`METHODS` \(([^)]*)\)", row).group(1)

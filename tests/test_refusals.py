@@ -19,14 +19,14 @@ import numpy as np
 import psutil
 import pytest
 
-import diagrams.task
-import diagrams.throw
+import diagrams.throw.program
+import diagrams.throw.task
 from analysis import runner
 from diagrams.batch import LearnJob, learn_many
-from diagrams.checks import M1_ONLY, check_learner, first_command
 from diagrams.learn import MAX_SEED, METHODS, make_learner
-from diagrams.scenario import load_scenario
-from diagrams.task import model_of
+from diagrams.throw.checks import M1_ONLY, check_learner, first_command
+from diagrams.throw.scenario import load_scenario
+from diagrams.throw.task import model_of
 from tests.refusal import refused
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
@@ -83,12 +83,12 @@ def test_the_m1_only_learners_are_the_ones_that_refuse_an_m2_model():
     (["--learn", "modular", "--target-lateral-m", "0.3", "--meshcat"], "m = 1 task only"),
 ])
 def test_throw_refuses_a_learner_that_does_not_fit_the_task(capsys, no_robot, argv, says):
-    assert says in refused(capsys, diagrams.throw.main, argv)
+    assert says in refused(capsys, diagrams.throw.program.main, argv)
 
 
 def test_throw_refuses_a_learner_of_an_m2_scenario_file(capsys, no_robot, tmp_path):
     s = scenario_file(tmp_path, M2)
-    assert "m = 2" in refused(capsys, diagrams.throw.main, ["--scenario", s, "--learn", "modular"])
+    assert "m = 2" in refused(capsys, diagrams.throw.program.main, ["--scenario", s, "--learn", "modular"])
 
 
 def test_learn_many_raises_the_same_words_before_any_throw(no_robot):
@@ -115,7 +115,7 @@ def test_throw_refuses_an_unreachable_target_before_building_or_showing(capsys, 
                                                                         monkeypatch, argv):
     monkeypatch.chdir(tmp_path)
     s = scenario_file(tmp_path, UNREACHABLE)
-    assert "target out of reach" in refused(capsys, diagrams.throw.main, ["--scenario", s, *argv])
+    assert "target out of reach" in refused(capsys, diagrams.throw.program.main, ["--scenario", s, *argv])
     assert not (tmp_path / "x.html").exists()
 
 
@@ -190,7 +190,7 @@ sys.path.insert(0, {root!r})
 sys.path.insert(0, {here!r})
 import pool_job
 from diagrams.batch import Workers
-from diagrams.scenario import load_scenario
+from diagrams.throw.scenario import load_scenario
 scenario = load_scenario(None)
 with Workers(2) as pool:
     pool.run(pool_job.sleep, [(scenario, 600.0), (scenario, 600.0)])

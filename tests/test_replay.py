@@ -22,10 +22,11 @@ import numpy as np
 import pytest
 
 from diagrams.learn import TOLERANCE
-from diagrams.replay import ROOT, closeup, frame_scene
-from diagrams.results import ThrowResult
-from diagrams.scenario import load_scenario
-from diagrams.throw import main
+from diagrams.replay_page import ROOT
+from diagrams.throw.program import main
+from diagrams.throw.replay import closeup, frame_scene
+from diagrams.throw.results import ThrowResult
+from diagrams.throw.scenario import load_scenario
 
 CHROMIUM = next((p for p in map(shutil.which, ("chromium", "chromium-browser", "google-chrome"))
                  if p), None)
@@ -86,7 +87,7 @@ def band_green(r, g, b):  # the band's translucent green, over the plate or over
 
 def closeup_box(pixels):
     """The close-up's place on the page (top left, 8 px in), as fractions (x0, x1, y0, y1)."""
-    from diagrams.replay import CLOSEUP_H, CLOSEUP_W
+    from diagrams.throw.replay import CLOSEUP_H, CLOSEUP_W
     h, w, _ = pixels.shape
     return 8 / w, (8 + CLOSEUP_W) / w, 8 / h, (8 + CLOSEUP_H) / h
 
@@ -324,7 +325,7 @@ def test_an_m2_hit_is_drawn_at_its_lateral_place_on_the_plate():
     (a sphere) and its reading (a cross) stay where they are across the plate."""
     from pydrake.geometry import Meshcat
 
-    from diagrams.replay import draw_throw
+    from diagrams.throw.replay import draw_throw
     meshcat, scenario = Meshcat(), m2_scenario(0.3)
     hit = result(-0.88, 0.305, reading=-0.89, lateral_reading=0.31, target_lateral=0.3)
     draw_throw(meshcat, "throw_003", None, hit, scenario, y=-0.03)

@@ -7,7 +7,8 @@ import pytest
 from pydrake.multibody.plant import MultibodyPlantConfig
 from pydrake.systems.analysis import SimulatorConfig
 
-from diagrams.scenario import SCENARIO_DIR, ScenarioError, config_values, default_scenario, load_scenario
+from diagrams.scenario_files import SCENARIO_DIR, ScenarioError
+from diagrams.throw.scenario import config_values, default_scenario, load_scenario
 from sdf.make_arm import LINK_LENGTH
 
 FITTED = {("servo", "kp"), ("servo", "kv"), ("truth", "link_inertia"),

@@ -32,11 +32,11 @@ from pydrake.systems.framework import DiagramBuilder
 from sdf import make_parser
 from sdf.make_arm import LINK_LENGTH, SEAT_FRAME
 from systems.body_state import body_state_view
-from systems.controller import PdFeedforwardController
 from systems.drag import QuadraticDrag, drag_force
-from systems.plate_monitor import Impact, ImpactState, PlateImpactMonitor
-from systems.release_detector import Release, ReleaseDetector, ReleaseState
-from systems.trajectory import QuinticTrajectory, quintic
+from systems.throw.controller import PdFeedforwardController
+from systems.throw.plate_monitor import Impact, ImpactState, PlateImpactMonitor
+from systems.throw.release_detector import Release, ReleaseDetector, ReleaseState
+from systems.throw.trajectory import QuinticTrajectory, quintic
 
 DEG = math.pi / 180
 R = 0.020  # ball radius [m]
@@ -580,8 +580,8 @@ def test_the_detector_reads_the_robots_own_seat_frame():
     # SDF frame ball_seat, at distance 0 from the detector's seat; 4 cm up, at 0.04.
     import yaml
 
-    from diagrams.robot import add_robot_plant
-    from diagrams.scenario import load_scenario
+    from diagrams.throw.plant import add_robot_plant
+    from diagrams.throw.scenario import load_scenario
     scenario = load_scenario(data=yaml.safe_dump({"target": {"commands": 2, "lateral": 0.3}}))
     robot = add_robot_plant(DiagramBuilder(), scenario)
     plant = robot.plant

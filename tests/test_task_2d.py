@@ -6,9 +6,9 @@ import math
 
 import pytest
 
-from diagrams.paths import lateral_seed
-from diagrams.scenario import load_scenario
-from diagrams.task import ThrowTask
+from diagrams.throw.paths import lateral_seed
+from diagrams.throw.scenario import load_scenario
+from diagrams.throw.task import ThrowTask
 
 M2 = "target: {commands: 2, lateral: 0.3}\n"
 
@@ -94,7 +94,7 @@ def test_m2_refuses_a_wild_azimuth_and_a_one_command_throw(m2_task):
 def test_the_program_on_the_m2_task(capsys):
     import json
 
-    from diagrams.throw import main
+    from diagrams.throw.program import main
     assert main(["--target-lateral-m", "0.3", "--duration-ms", "140", "--azimuth-deg", "3",
                  "--json"]) == 0
     j = json.loads(capsys.readouterr().out)

@@ -11,10 +11,10 @@ from pydrake.common import RandomDistribution, RandomGenerator
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.primitives import RandomSource
 
-from diagrams.results import ThrowLog
-from diagrams.scenario import default_scenario, load_scenario
-from diagrams.task import ThrowTask
-from diagrams.throw import main
+from diagrams.logs import ThrowLog
+from diagrams.throw.program import main
+from diagrams.throw.scenario import default_scenario, load_scenario
+from diagrams.throw.task import ThrowTask
 
 
 def test_inverse_model_command_is_near_the_memos_138_ms(task):
@@ -206,7 +206,7 @@ class _FailingSimulator:
 
 @pytest.mark.parametrize("path", ["fast", "reference"])
 def test_only_a_solver_failure_is_an_arm_failure_and_a_bug_propagates(monkeypatch, path):
-    import diagrams.paths as paths_module
+    import diagrams.throw.paths as paths_module
     task = ThrowTask(scenario_from_yaml(f"simulation:\n  path: {path}\n"))
     task.throw(0.150)  # the fast path's settle, computed once, with the real Simulator
     monkeypatch.setattr(paths_module, "Simulator",
@@ -232,7 +232,7 @@ def test_the_replays_ball_path_is_the_balls_centre():
     # under 10 m/s: < 1 cm) of where the plant has the ball at the throw's end, on the plate.
     from pydrake.geometry import Meshcat
 
-    from diagrams.robot import set_initial_state
+    from diagrams.throw.plant import set_initial_state
     # The reference path: its one diagram holds the ball to the plate (the fast path's
     # joined path is tests/test_paths.py's).
     task = ThrowTask(scenario_from_yaml("simulation:\n  path: reference\n"), meshcat=Meshcat())

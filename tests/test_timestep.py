@@ -2,8 +2,8 @@
 
 import pytest
 
-from diagrams.scenario import default_scenario
-from diagrams.task import ThrowTask
+from diagrams.throw.scenario import default_scenario
+from diagrams.throw.task import ThrowTask
 
 
 def _task(time_step):

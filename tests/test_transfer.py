@@ -103,7 +103,7 @@ def quick_run(tmp_path_factory):
 
     os.environ.setdefault("MPLBACKEND", "Agg")
     from analysis import transfer
-    from diagrams.results import throw_log_lines
+    from diagrams.logs import throw_log_lines
     out = tmp_path_factory.mktemp("transfer")
     with contextlib.redirect_stdout(io.StringIO()), each_throw_simulated_once():
         code = transfer.main(["--quick", "--out", str(out), "--workers", "1"])

@@ -8,10 +8,11 @@ import pytest
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
-from diagrams.paths import arm_logs
-from diagrams.robot import add_robot_plant, set_initial_state
-from diagrams.scenario import ScenarioError, default_scenario, load_scenario
-from diagrams.task import ThrowTask
+from diagrams.scenario_files import ScenarioError
+from diagrams.throw.paths import arm_logs
+from diagrams.throw.plant import add_robot_plant, set_initial_state
+from diagrams.throw.scenario import default_scenario, load_scenario
+from diagrams.throw.task import ThrowTask
 from sdf import SDF_DIR, make_arm
 from systems.models.swing import START_ANGLE
 
@@ -209,7 +210,7 @@ def test_a_solver_failure_inside_the_yaw_phase_is_an_arm_failure_where_it_stoppe
     """The phase's contact solver failing half way (as SAP reports it) ends the throw as an
     arm failure: the record's Context is where the phase stopped, its logs joined up to
     there; the task's next throw is the same as before, bit for bit."""
-    import diagrams.paths as paths
+    import diagrams.throw.paths as paths
     fail_at = m2_task.path.swing_start / 2
     real = paths.Simulator
 

@@ -7,7 +7,7 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LinearSystem
 
-from systems.yaw_servo import YawServo, smoothstep
+from systems.throw.yaw_servo import YawServo, smoothstep
 
 
 def test_smoothstep_by_hand():

@@ -188,7 +188,7 @@ class ModularLearner:
     def observe_attempt(self, c: Any, result: Any) -> None:
         """One attempt's full result (`systems.learners.learning.AttemptObserver`): a result that carries
         the release as the encoders saw it (``release_angle`` [rad] and ``release_rate``
-        [rad/s], as ``diagrams.results.ThrowResult`` does) goes to `observe_release`; any
+        [rad/s], as ``diagrams.throw.results.ThrowResult`` does) goes to `observe_release`; any
         other result teaches the arm module nothing."""
         angle = getattr(result, "release_angle", None)
         rate = getattr(result, "release_rate", None)

@@ -2,7 +2,7 @@
 
 The one home of the swing's numbers: the link turns from 225° to 45° (AI Memo 1006, Sec. 2)
 along the rest-to-rest quintic h(s) = 10s³ − 15s⁴ + 6s⁵, whose speed peaks at mid-swing.
-Pure Python: both `systems.trajectory` (the robot) and `systems.models.ballistic_model` (the model)
+Pure Python: both `systems.throw.trajectory` (the robot) and `systems.models.ballistic_model` (the model)
 read it.
 """
 

@@ -1,6 +1,6 @@
 """The throwing robot as one Drake Diagram: the memo's block diagram, wired.
 
-``build_diagram(scenario)`` adds the robot's plant (``diagrams.robot``) and wires it to the
+``build_diagram(scenario)`` adds the robot's plant (``diagrams.throw.plant``) and wires it to the
 trajectory source, the PD + feedforward servo, the motor's envelope, air drag, the release
 detector, the camera's noise and the plate monitor, with loggers of the arm, the desired
 trajectory and the servo's torque. ``build_flight_diagram(scenario)`` is the fast path's
@@ -18,25 +18,23 @@ swing plane turn with the link whatever the joints above it.
 from __future__ import annotations
 
 import dataclasses
-import pathlib
-import shutil
-import subprocess
 
 from pydrake.common import RandomDistribution
-from pydrake.geometry import Meshcat, MeshcatVisualizer, MeshcatVisualizerParams
+from pydrake.geometry import Meshcat
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput, MatrixGain, Multiplexer, RandomSource
 
-from diagrams.robot import FlightPlant, RobotPlant, add_flight_plant, add_robot_plant
-from diagrams.scenario import Scenario
-from systems.controller import PdFeedforwardController
+from diagrams.replay_page import add_recording
+from diagrams.throw.plant import FlightPlant, RobotPlant, add_flight_plant, add_robot_plant
+from diagrams.throw.scenario import Scenario
 from systems.drag import QuadraticDrag
 from systems.models.swing import END_ANGLE, START_ANGLE
-from systems.motor import make_motor
-from systems.plate_monitor import PlateImpactMonitor
-from systems.release_detector import ReleaseDetector
-from systems.trajectory import QuinticTrajectory
-from systems.yaw_servo import YawServo
+from systems.throw.controller import PdFeedforwardController
+from systems.throw.motor import make_motor
+from systems.throw.plate_monitor import PlateImpactMonitor
+from systems.throw.release_detector import ReleaseDetector
+from systems.throw.trajectory import QuinticTrajectory
+from systems.throw.yaw_servo import YawServo
 
 LOG_PERIOD = 1e-3  # the arm's and the desired trajectory's loggers [s]
 
@@ -204,21 +202,6 @@ class FlightDiagram:
     ball_log: object = None  # VectorLogSink of the ball's state, only with a Meshcat (a replay)
 
 
-def add_recording(builder, scene_graph, meshcat, ball_state, *, publish_period: float,
-                  log_period: float, keep_scene: bool = False):
-    """With a Meshcat: its visualizer and a logger of the ball's state (``ball_log``), for a
-    replay; (None, None) without one, so that a run without a replay has neither. With
-    ``keep_scene`` the visualizer does not clear the scene as its simulation starts (a second
-    diagram drawn into the same recording)."""
-    if meshcat is None:
-        return None, None
-    params = MeshcatVisualizerParams(publish_period=publish_period)
-    if keep_scene:
-        params.delete_on_initialization_event = False
-    visualizer = MeshcatVisualizer.AddToBuilder(builder, scene_graph, meshcat, params)
-    ball_log = LogVectorOutput(ball_state, builder, log_period)
-    ball_log.set_name("ball_log")
-    return visualizer, ball_log
 
 
 def build_flight_diagram(scenario: Scenario, *, meshcat: Meshcat | None = None) -> FlightDiagram:
@@ -252,80 +235,9 @@ def build_flight_diagram(scenario: Scenario, *, meshcat: Meshcat | None = None) 
                          meshcat_visualizer=visualizer, ball_log=ball_log)
 
 
-def _port_end(end: str) -> tuple[str, str]:
-    """A DOT edge end ``node:port:compass`` (Drake writes ``s7:y0:e -> s9:u1:w``)."""
-    node, port, _compass = end.split(":")
-    return node, port
 
 
-def _system_name(table) -> str:
-    """The system's name in a Drake node label: its header cell's ``name=...`` line."""
-    header = "".join(table.find("TR/TD").itertext())
-    return next(line.strip()[len("name="):] for line in header.splitlines()
-                if line.strip().startswith("name="))
 
 
-def block_diagram_dot(diagram) -> str:
-    """The diagram's graphviz, drawn like the memo's block diagram: left to right, the plant
-    split into its inputs and its outputs with only the ports in use, the loggers at the far
-    right on dashed grey wires.
-
-    An edit of Drake's DOT as a graph (pydot), its node labels as the HTML tables they are
-    (ElementTree): Drake's graphviz has no option to hide unused ports or to style one
-    system's wires.
-    """
-    import xml.etree.ElementTree as ET
-
-    import pydot  # only the export needs it
-
-    text = diagram.GetGraphvizString(max_depth=1, options={"plant/split": "I/O"})
-    (graph,) = pydot.graph_from_dot_data(text)
-    cluster = graph.get_subgraphs()[0]  # the diagram: a cluster around its subsystems' cluster
-    subsystems = cluster.get_subgraphs()[0]
-    wires = [(edge, _port_end(edge.get_source()), _port_end(edge.get_destination()))
-             for edge in subsystems.get_edges()]
-    used = {end for _, a, b in wires for end in (a, b)}
-    loggers = set()
-    for node in subsystems.get_nodes():
-        label = node.get("label") or ""
-        if not label.startswith("<"):
-            continue
-        table = ET.fromstring(label[1:-1])  # an HTML label <...>: its inside is XML
-        name = _system_name(table)
-        if name.endswith("_log"):
-            loggers.add(node.get_name())
-        if name != "plant":
-            continue
-        table.find("TR/TD").set("COLSPAN", "1")
-        for row in table.findall("TR")[1:]:
-            for cell in row.findall("TD"):
-                if cell.get("STYLE") == "dotted":  # the "(split)" cell
-                    row.remove(cell)
-            ports = [cell.get("PORT") for cell in row.findall("TD") if cell.get("PORT")]
-            if ports and all((node.get_name(), p) not in used for p in ports):
-                table.remove(row)
-        node.set("label", "<" + ET.tostring(table, encoding="unicode") + ">")
-    for edge, _, (to, _) in wires:
-        if to in loggers:
-            edge.set("style", "dashed")
-            edge.set("color", "grey60")
-    if loggers:  # the loggers in one column at the right, out of the signal's way
-        sink = pydot.Subgraph(rank="sink")
-        for name in sorted(loggers):
-            sink.add_node(pydot.Node(name))
-        cluster.add_subgraph(sink)
-    return graph.to_string()
 
 
-def write_graphviz(diagram, path) -> list[str]:
-    """Writes the diagram's block diagram (``block_diagram_dot``) to path, and an SVG beside
-    it when `dot` exists."""
-    path = pathlib.Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(block_diagram_dot(diagram))
-    written = [str(path)]
-    if shutil.which("dot"):
-        svg = path.with_suffix(".svg")
-        subprocess.run(["dot", "-Tsvg", str(path), "-o", str(svg)], check=True)
-        written.append(str(svg))
-    return written

@@ -1,7 +1,7 @@
 """The whole robot as the memo's system S(c): a command in, a ThrowResult out.
 
 ``ThrowTask`` is the task: it checks the commands, has the scenario's path
-(``diagrams.paths``: ``FastPath`` or ``ReferencePath``) simulate them from one prepared
+(``diagrams.throw.paths``: ``FastPath`` or ``ReferencePath``) simulate them from one prepared
 Context (the truth's masses and inertias, the arm at 225°, the ball seated), and scores the
 path's ``RunRecord``: ``task.throw(c, seed=...)`` returns the ThrowResult;
 ``task.simulate(c, ...)`` returns it with the throw diagram's final Context, for whoever
@@ -24,15 +24,16 @@ import math
 import numpy as np
 from pydrake.geometry import Meshcat
 
-from diagrams.diagram import ThrowDiagram, build_diagram
-from diagrams.paths import FastPath, ReferencePath, RunRecord, arm_logs, swing_start
-from diagrams.results import ThrowLog, ThrowResult, finite_or_none
-from diagrams.robot import plate_span, set_initial_state
-from diagrams.scenario import Scenario, default_scenario
+from diagrams.logs import ThrowLog, finite_or_none
+from diagrams.throw.diagram import ThrowDiagram, build_diagram
+from diagrams.throw.paths import FastPath, ReferencePath, RunRecord, arm_logs, swing_start
+from diagrams.throw.plant import plate_span, set_initial_state
+from diagrams.throw.results import ThrowResult
+from diagrams.throw.scenario import Scenario, default_scenario
 from systems.models.ballistic_model import ThrowModel
 from systems.models.ballistic_model_2d import MAX_AZIMUTH, ThrowModel2D
-from systems.plate_monitor import Impact
-from systems.release_detector import Release
+from systems.throw.plate_monitor import Impact
+from systems.throw.release_detector import Release
 
 # The commands the robot runs: a swing of 10 ms to 5 s. Outside, a throw is refused as an
 # outcome ("out_of_range") without simulating. Inside, 20–80 ms give arm failures,

@@ -3,12 +3,12 @@
     python -m diagrams.juggle [--hits N] [--seed S] [--learn METHOD] [--json] [--log FILE.jsonl]
                               [--scenario FILE] [--graphviz FILE.dot] [--html FILE.html]
 
-The robot is ``diagrams.juggle_task.JuggleTask``; a learning juggle is ``diagrams.learn.learn``
+The robot is ``diagrams.juggle.task.JuggleTask``; a learning juggle is ``diagrams.learn.learn``
 on it with the stop rule "never" (a juggle runs its budget: the count of hits is the result)
 and neither the divergence nor the stall rule. Without ``--learn`` every hit is the model's
 own command for the incoming ball. ``--html`` records the whole juggle in a Meshcat (its
 visualizer at the camera's instants: the numbers are those without) and writes a standalone
-replay (``diagrams.juggle_replay``). Bad input follows ``diagrams.cli``: one line on stderr, exit code 2.
+replay (``diagrams.juggle.replay``). Bad input follows ``diagrams.cli``: one line on stderr, exit code 2.
 """
 
 from __future__ import annotations
@@ -28,15 +28,15 @@ from diagrams.cli import (
     run_program,
 )
 from diagrams.cli import seed as seed_type
-from diagrams.diagram import write_graphviz
-from diagrams.juggle_replay import frame_juggle, juggle_table
-from diagrams.juggle_scenario import DEFAULT_JUGGLE_SCENARIO, load_juggle_scenario
-from diagrams.juggle_task import JUGGLE_LEARNERS, JuggleTask, juggle_learner
+from diagrams.graphviz import write_graphviz
+from diagrams.juggle.replay import frame_juggle, juggle_table
+from diagrams.juggle.scenario import DEFAULT_JUGGLE_SCENARIO, load_juggle_scenario
+from diagrams.juggle.task import JUGGLE_LEARNERS, JuggleTask, juggle_learner
 from diagrams.learn import METHODS, check_seeds, learn
+from diagrams.logs import ThrowLog
 from diagrams.outputs import RunFiles, write_text
-from diagrams.replay import with_overlay
-from diagrams.results import ThrowLog
-from diagrams.scenario import scenario_path
+from diagrams.replay_page import with_overlay
+from diagrams.scenario_files import scenario_path
 
 PROG = "python -m diagrams.juggle"
 DEFAULT_HITS = 50

@@ -20,12 +20,10 @@ import numpy as np
 from pydrake.geometry import Box, Meshcat, Rgba, Sphere
 from pydrake.math import RigidTransform
 
-from diagrams.results import ThrowResult
-from diagrams.scenario import Scenario
+from diagrams.replay_page import ASPECT, FOV_DEG, ROOT, TARGET_RGBA, style_scene
+from diagrams.throw.results import ThrowResult
+from diagrams.throw.scenario import Scenario
 
-ROOT = "/replay"
-WHITE = [1.0, 1.0, 1.0]
-TARGET_RGBA = Rgba(0.85, 0.05, 0.05, 1.0)  # the target line on the plate: red
 BAND_RGBA = Rgba(0.1, 0.75, 0.2, 0.45)  # the tolerance band: translucent green
 READING_RGBA = Rgba(0.05, 0.05, 0.05, 1.0)  # the camera's reading: a black tick
 PATH_RGBA = Rgba(0.95, 0.45, 0.0, 1.0)  # a single throw's path: orange
@@ -35,13 +33,6 @@ TARGET_ARM = 0.3  # the length of the thin red cross through it [m]
 # The session's colours, from the first throw to the last (viridis' anchors).
 SESSION_COLOURS = [(0.267, 0.005, 0.329), (0.230, 0.322, 0.546), (0.128, 0.567, 0.551),
                    (0.369, 0.789, 0.383), (0.993, 0.906, 0.144)]
-# Meshcat's perspective camera: its vertical field of view [deg], for the framing.
-FOV_DEG = 75.0
-ASPECT = 1.5  # the window the framing is made for (e.g. 1200 × 800)
-# Softer lights than Meshcat's defaults, whose spot and point lights near the shoulder wash
-# a path's colour out to white: the colours on screen stay the colours drawn.
-LIGHTS = {"SpotLight": 0.0, "PointLightNegativeX": 0.15, "PointLightPositiveX": 0.15,
-          "AmbientLight": 2.8}
 
 
 def session_colour(k: int, total: int) -> Rgba:
@@ -54,14 +45,6 @@ def session_colour(k: int, total: int) -> Rgba:
     return Rgba(float(r), float(g), float(bl), 1.0)
 
 
-def style_scene(meshcat: Meshcat) -> None:
-    """The replays' look: a white background, no grid or axes, soft lights."""
-    meshcat.SetProperty("/Background/<object>", "top_color", WHITE)
-    meshcat.SetProperty("/Background/<object>", "bottom_color", WHITE)
-    meshcat.SetProperty("/Grid", "visible", False)
-    meshcat.SetProperty("/Axes", "visible", False)
-    for light, intensity in LIGHTS.items():
-        meshcat.SetProperty(f"/Lights/{light}/<object>", "intensity", intensity)
 
 
 def frame_scene(meshcat: Meshcat, scenario: Scenario, *, tolerance: float | None = None,
@@ -345,19 +328,3 @@ def closeup(results: list[ThrowResult], scenario: Scenario, *,
     return "".join(out)
 
 
-def with_overlay(page: str, overlay_html: str, title: str, inset_html: str = "") -> str:
-    """Meshcat's static page with a text overlay (bottom left), an inset (top left: the
-    close-up) and a title."""
-    style = ("position:fixed;bottom:8px;left:8px;z-index:10;padding:6px 10px;"
-             "background:rgba(255,255,255,0.85);border:1px solid #999;"
-             "font:14px/1.35 sans-serif;color:#111;pointer-events:none")
-    style_cells = "<style>#throw-overlay td, #throw-overlay th {padding:0 0.5em}</style>"
-    div = f"{style_cells}<div id='throw-overlay' style='{style}'>{overlay_html}</div>\n"
-    if inset_html:
-        inset = ("position:fixed;top:8px;left:8px;z-index:10;background:rgba(255,255,255,0.92);"
-                 "border:1px solid #999;line-height:0;pointer-events:none")
-        div += f"<div id='throw-inset' style='{inset}'>{inset_html}</div>\n"
-    page = page.replace("<title>Drake MeshCat</title>",
-                        f"<title>{html.escape(title)}</title>", 1)
-    at = page.rfind("</body>")
-    return page[:at] + div + page[at:] if at >= 0 else page + div

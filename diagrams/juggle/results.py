@@ -1,8 +1,8 @@
 """What one hit of a juggle measured: ``JuggleResult`` (SI units, with its strict JSON form).
 
-Free of the diagram: ``diagrams.juggle_task`` fills it, the program and the learners read it
+Free of the diagram: ``diagrams.juggle.task`` fills it, the program and the learners read it
 (``p``, ``status``, ``context``, ``final``: the task interface of ``systems.learners.learning``). A
-juggle's log is a ``diagrams.results.ThrowLog`` of these results' JSON, one line a hit.
+juggle's log is a ``diagrams.logs.ThrowLog`` of these results' JSON, one line a hit.
 """
 
 from __future__ import annotations
@@ -11,7 +11,7 @@ import dataclasses
 
 import numpy as np
 
-from diagrams.results import finite_or_none
+from diagrams.logs import finite_or_none
 
 # "hit": the paddle hit the ball and the camera saw its flight; "dropped": the ball left the
 # paddle's reach (missed, or sent out of it); "out_of_range": a command beyond the paddle's

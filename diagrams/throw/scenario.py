@@ -10,7 +10,7 @@ Every scenario passes ``validate``: each number finite and inside the range that
 ``RANGES`` states, so that a scenario that loads simulates to an outcome in bounded time.
 
 The numerics are Drake's own configs: ``simulation.plant`` a ``MultibodyPlantConfig``
-(``diagrams.robot`` applies it with ``AddMultibodyPlant``), ``simulation.flight`` a
+(``diagrams.throw.plant`` applies it with ``AddMultibodyPlant``), ``simulation.flight`` a
 ``SimulatorConfig`` (the fast path's flight applies it with ``ApplySimulatorConfig``). The
 short keys ``simulation.time_step`` and ``simulation.contact_approximation`` still load,
 into ``simulation.plant``, and read and set it as properties.
@@ -22,17 +22,22 @@ import dataclasses
 import functools
 import math
 import pathlib
-import re
-import stat
 
 import yaml
 from pydrake.common.yaml import yaml_load_typed
 from pydrake.multibody.plant import MultibodyPlantConfig
 from pydrake.systems.analysis import GetIntegrationSchemes, SimulatorConfig
 
-SCENARIO_DIR = pathlib.Path(__file__).with_name("scenarios")
+from diagrams.scenario_files import (
+    SCENARIO_DIR,
+    NoDuplicatesLoader,
+    ScenarioError,
+    Yaml12Loader,
+    check_scenario_text,
+    load_typed,
+)
+
 DEFAULT_SCENARIO = "paper"
-MAX_FILE_BYTES = 1_000_000  # a scenario is a few hundred bytes; refuse anything over 1 MB
 
 
 @dataclasses.dataclass
@@ -166,8 +171,6 @@ class Scenario:
     simulation: Simulation
 
 
-class ScenarioError(ValueError):
-    """A scenario file that cannot be read or holds invalid values."""
 
 
 # The ranges a scenario's numbers must lie in: (low, high, what the bounds mean). Both bounds
@@ -296,28 +299,8 @@ def validate(scenario: Scenario) -> Scenario:
     return scenario
 
 
-class _NoDuplicatesLoader(yaml.SafeLoader):
-    """PyYAML's safe loader, refusing a mapping that repeats a key."""
-
-    def construct_mapping(self, node, deep=False):
-        seen = set()
-        for key_node, _ in node.value:
-            key = self.construct_object(key_node, deep=True)
-            if key in seen:
-                raise ScenarioError(f"duplicate key {key!r} (line {key_node.start_mark.line + 1})")
-            seen.add(key)
-        return super().construct_mapping(node, deep=deep)
 
 
-def _check_text(text: str) -> None:
-    """Refuses duplicate keys (PyYAML and Drake would keep the last one silently)."""
-    try:
-        yaml.load(text, Loader=_NoDuplicatesLoader)
-    except ScenarioError:
-        raise
-    except yaml.YAMLError as e:
-        first = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
-        raise ScenarioError(first) from None
 
 
 def _from_dict(d: dict) -> Scenario:
@@ -334,22 +317,15 @@ def _from_dict(d: dict) -> Scenario:
 ALIASES = {"time_step": "time_step", "contact_approximation": "discrete_contact_approximation"}
 
 
-class _Yaml12Loader(yaml.SafeLoader):
-    """PyYAML's safe loader reading floats as YAML 1.2 (and Drake) do: 1e-5 is a number."""
 
 
-_Yaml12Loader.add_implicit_resolver(
-    "tag:yaml.org,2002:float", re.compile(r"""^(?:[-+]?[0-9][0-9_]*
-    (?:\.[0-9_]*(?:[eE][-+]?[0-9]+)?|[eE][-+]?[0-9]+)
-    |[-+]?\.[0-9_]+(?:[eE][-+]?[0-9]+)?|[-+]?\.(?:inf|Inf|INF)|\.(?:nan|NaN|NAN))$""", re.X),
-    list("-+0123456789."))
 
 
 def _mapped(text: str) -> str:
     """The YAML text with simulation.time_step and simulation.contact_approximation moved to
     simulation.plant's time_step and discrete_contact_approximation (the text itself when
     it uses neither)."""
-    data = yaml.load(text, Loader=_Yaml12Loader)
+    data = yaml.load(text, Loader=Yaml12Loader)
     sim = data.get("simulation") if isinstance(data, dict) else None
     if not isinstance(sim, dict) or not any(key in sim for key in ALIASES):
         return text
@@ -369,8 +345,8 @@ def _mapped(text: str) -> str:
 def _default() -> Scenario:
     path = SCENARIO_DIR / f"{DEFAULT_SCENARIO}.yaml"
     text = path.read_text(encoding="utf-8")
-    _check_text(text)
-    plain = yaml.load(text, Loader=_NoDuplicatesLoader)
+    check_scenario_text(text)
+    plain = yaml.load(text, Loader=NoDuplicatesLoader)
     try:
         skeleton = _from_dict(plain)
     except (KeyError, TypeError) as e:
@@ -385,38 +361,8 @@ def default_scenario() -> Scenario:
     return copy.deepcopy(_default())
 
 
-def scenario_path(name_or_path: str | pathlib.Path) -> pathlib.Path:
-    """The file a scenario name or path means: a path as given, or NAME in diagrams/scenarios/."""
-    path = pathlib.Path(name_or_path)
-    if not path.exists() and not path.suffix:
-        path = SCENARIO_DIR / f"{path}.yaml"
-    return path
 
 
-def _read(path: pathlib.Path) -> str:
-    try:
-        st = path.stat()  # decided from stat alone: a FIFO or a device is never opened
-        size = st.st_size
-        if stat.S_ISDIR(st.st_mode):
-            raise ScenarioError(f"scenario {path} is a folder, not a file")
-        if not stat.S_ISREG(st.st_mode):
-            raise ScenarioError(f"scenario {path} is not a regular file (a FIFO, a device or "
-                                "a socket)")
-        if size > MAX_FILE_BYTES:
-            raise ScenarioError(f"scenario file {path} is {size} bytes; the limit is "
-                                f"{MAX_FILE_BYTES} bytes")
-        with open(path, "rb") as f:
-            raw = f.read(MAX_FILE_BYTES + 1)
-    except FileNotFoundError:
-        raise ScenarioError(f"scenario file not found: {path}") from None
-    except OSError as e:
-        raise ScenarioError(f"cannot read scenario file {path}: {e.strerror}") from None
-    if len(raw) > MAX_FILE_BYTES:
-        raise ScenarioError(f"scenario file {path} is over the limit of {MAX_FILE_BYTES} bytes")
-    try:
-        return raw.decode("utf-8")
-    except UnicodeDecodeError:
-        raise ScenarioError(f"invalid scenario file {path}: not UTF-8 text") from None
 
 
 def load_scenario(filename: str | pathlib.Path | None = None, *, data: str | None = None) -> Scenario:
@@ -428,38 +374,5 @@ def load_scenario(filename: str | pathlib.Path | None = None, *, data: str | Non
                       validate=validate, mapped=_mapped)
 
 
-def load_typed(filename, *, data, default, kind, validate, mapped=lambda text: text):
-    """One scenario family's loader: the file (or NAME in diagrams/scenarios/) or the YAML text,
-    read under the file policy (UTF-8, at most MAX_FILE_BYTES, no special file, no repeated
-    key), loaded over ``default()`` as a ``kind`` and validated; ``default()`` if neither is
-    given. Every error is one ScenarioError line."""
-    if filename is not None and data is not None:
-        raise ValueError("give a scenario file or YAML text, not both")
-    if filename is None and data is None:
-        return default()
-    where = "scenario text"
-    if filename is not None:
-        path = scenario_path(filename)
-        where = f"scenario file {path}"
-        data = _read(path)
-    elif len(data.encode("utf-8")) > MAX_FILE_BYTES:
-        raise ScenarioError(f"scenario text is over the limit of {MAX_FILE_BYTES} bytes")
-    if not data.strip():
-        raise ScenarioError(f"invalid {where}: it is empty")
-    try:
-        _check_text(data)
-        scenario = yaml_load_typed(data=mapped(data), defaults=default())
-    except ScenarioError as e:
-        raise ScenarioError(f"invalid {where}: {e}") from None
-    except Exception as e:  # yaml_load_typed raises RuntimeError/TypeError with a long message
-        first = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
-        raise ScenarioError(f"invalid {where}: {first}") from None
-    if not isinstance(scenario, kind):
-        raise ScenarioError(f"invalid {where}: not a mapping of scenario fields")
-    return validate(scenario)
 
 
-# For another task's scenario family (diagrams/juggle_scenario.py): the same file policy.
-def check_scenario_text(text: str) -> None:
-    """ScenarioError for YAML text that does not parse or repeats a key."""
-    _check_text(text)

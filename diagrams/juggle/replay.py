@@ -21,7 +21,7 @@ import numpy as np
 from pydrake.geometry import Box, Meshcat, Rgba
 from pydrake.math import RigidTransform
 
-from diagrams.replay import ASPECT, FOV_DEG, ROOT, TARGET_RGBA, style_scene
+from diagrams.replay_page import ASPECT, FOV_DEG, ROOT, TARGET_RGBA, style_scene
 
 TRAIL_RGBA = Rgba(0.95, 0.45, 0.0, 0.45)  # the ball's path: orange as the throw's, faint (a long juggle)
 APEX_LINE = (0.40, 0.004, 0.006)  # the desired apex's red line (x, y, z sizes) [m]

@@ -1,6 +1,6 @@
 """The two ways a throw is simulated, each returning one ``RunRecord``.
 
-``ReferencePath`` steps the throw's diagram (``diagrams.diagram.build_diagram``) at the
+``ReferencePath`` steps the throw's diagram (``diagrams.throw.diagram.build_diagram``) at the
 plant's time step through the whole throw. ``FastPath`` steps the same diagram, from a
 settle computed once, until the release is final and the swing over, then hands the ball to
 the flight diagram (``build_flight_diagram``: the ball alone on a continuous plant, with the
@@ -12,7 +12,7 @@ reference.
 
 Either path's ``run(c, psi, seed)`` returns a ``RunRecord``: what the plate monitor and the
 release detector measured, the arm's logs, the ball's path (with a Meshcat), the end
-message and the throw diagram's final Context. Scoring (``diagrams.task``) reads only the
+message and the throw diagram's final Context. Scoring (``diagrams.throw.task``) reads only the
 record, never which path made it. With a Meshcat both paths record the simulation they run
 into the Meshcat's one recording; the fast path records its swing, then its flight.
 """
@@ -31,9 +31,9 @@ from pydrake.multibody.tree import SpatialInertia
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
 from pydrake.systems.framework import EventStatus
 
-from diagrams.diagram import FlightDiagram, ThrowDiagram, build_diagram, build_flight_diagram
-from diagrams.scenario import Scenario, config_values
-from systems.release_detector import Release
+from diagrams.throw.diagram import FlightDiagram, ThrowDiagram, build_diagram, build_flight_diagram
+from diagrams.throw.scenario import Scenario, config_values
+from systems.throw.release_detector import Release
 
 RELEASE_GRACE = 0.5  # after the swing, a ball still seated is "never released" [s]
 # The fast path hands the ball to the flight diagram once the release is final and this long

@@ -21,15 +21,15 @@ from pydrake.geometry import Meshcat
 from pydrake.systems.analysis import SimulatorStatus
 from pydrake.trajectories import PiecewisePolynomial
 
-from diagrams.juggle_diagram import build_juggle_diagram, make_juggle_simulator, set_juggle_initial_state
-from diagrams.juggle_results import JuggleResult
-from diagrams.juggle_scenario import JuggleScenario, load_juggle_scenario
-from systems.hit_monitor import Juggle
+from diagrams.juggle.diagram import build_juggle_diagram, make_juggle_simulator, set_juggle_initial_state
+from diagrams.juggle.results import JuggleResult
+from diagrams.juggle.scenario import JuggleScenario, load_juggle_scenario
+from systems.juggle.hit_monitor import Juggle
+from systems.juggle.paddle_servo import set_plan
 from systems.learners.context_surface import ContextSurfaceLearner
 from systems.models.ball_flight import fit_flight
 from systems.models.juggle_model import GRAVITY, JuggleModel
 from systems.models.stroke_planner import plan_stroke
-from systems.paddle_servo import set_plan
 
 # The commands the paddle can give: |v_p| up to 3 m/s, tilts inside the joints' ±0.35 rad.
 COMMAND_LIMITS = np.array([3.0, 0.35, 0.35])

@@ -3,8 +3,8 @@
 ``build_juggle_diagram(scenario)`` parses ``sdf/paddle.sdf`` (a 0.30 m paddle on a vertical
 stroke and two tilts) and ``sdf/tennis_ball.sdf`` into a *continuous* MultibodyPlant with
 point contact (the bounce's restitution comes from the ball's Hunt–Crossley dissipation; a
-discrete plant damps it), and wires the paddle's servo (``systems.paddle_servo``), the camera
-(``systems.ball_camera``) with its seeded noise, the hit monitor (``systems.hit_monitor``), and
+discrete plant damps it), and wires the paddle's servo (``systems.juggle.paddle_servo``), the camera
+(``systems.juggle.ball_camera``) with its seeded noise, the hit monitor (``systems.juggle.hit_monitor``), and
 the throw's air drag (``systems.drag.QuadraticDrag``); with a Meshcat (a replay), a
 visualizer and a logger of the ball's state, both at the camera's instants, so that the
 integrator's steps, and the numbers, stay those of the juggle without. ``make_juggle_simulator`` applies the
@@ -32,14 +32,14 @@ from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorC
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput, RandomSource
 
-from diagrams.diagram import add_recording
-from diagrams.juggle_scenario import JuggleScenario
+from diagrams.juggle.scenario import JuggleScenario
+from diagrams.replay_page import add_recording
 from sdf import make_parser
-from systems.ball_camera import BallCamera
 from systems.body_state import body_state_view
 from systems.drag import QuadraticDrag
-from systems.hit_monitor import HitMonitor
-from systems.paddle_servo import JOINTS, make_paddle_servo
+from systems.juggle.ball_camera import BallCamera
+from systems.juggle.hit_monitor import HitMonitor
+from systems.juggle.paddle_servo import JOINTS, make_paddle_servo
 
 SURFACE_FRAME = "paddle_surface"
 

@@ -25,7 +25,8 @@ from pydrake.multibody.math import SpatialVelocity
 from pydrake.multibody.plant import AddMultibodyPlant, CoulombFriction, MultibodyPlantConfig
 from pydrake.multibody.tree import RotationalInertia, SpatialInertia
 
-from diagrams.scenario import Scenario, ScenarioError, config_values
+from diagrams.scenario_files import ScenarioError
+from diagrams.throw.scenario import Scenario, config_values
 from sdf import make_parser
 from sdf.make_arm import SEAT_FRAME
 from systems.body_state import body_state_view

@@ -17,8 +17,8 @@ from __future__ import annotations
 import numpy as np
 
 from diagrams.learn import METHODS
-from diagrams.scenario import Scenario
-from diagrams.task import model_of
+from diagrams.throw.scenario import Scenario
+from diagrams.throw.task import model_of
 
 __all__ = ["M1_ONLY", "check_commands", "check_learner", "check_reach", "first_command"]
 

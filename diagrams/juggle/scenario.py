@@ -21,12 +21,7 @@ import math
 import yaml
 from pydrake.common.yaml import yaml_load_typed
 
-from diagrams.scenario import (
-    SCENARIO_DIR,
-    ScenarioError,
-    check_scenario_text,
-    load_typed,
-)
+from diagrams.scenario_files import SCENARIO_DIR, ScenarioError, check_scenario_text, load_typed
 
 DEFAULT_JUGGLE_SCENARIO = "juggle"
 

@@ -7,7 +7,7 @@
     python -m diagrams.throw --target-lateral-m Y [--azimuth-deg PSI] ...   (m = 2: aim at
         a point on the plate's face with two commands, c and the azimuth ψ)
 
-The robot is ``diagrams.task.ThrowTask``; the session is ``diagrams.learn.learn``. Bad
+The robot is ``diagrams.throw.task.ThrowTask``; the session is ``diagrams.learn.learn``. Bad
 input follows ``diagrams.cli``: one line on stderr, exit code 2.
 """
 
@@ -28,7 +28,6 @@ import threading
 
 from pydrake.geometry import Meshcat, MeshcatParams
 
-from diagrams.checks import check_learner, first_command
 from diagrams.cli import (
     OneLineParser,
     UsageError,
@@ -40,7 +39,7 @@ from diagrams.cli import (
     run_program,
 )
 from diagrams.cli import seed as seed_type  # not to shadow the local name `seed`
-from diagrams.diagram import block_diagram_dot
+from diagrams.graphviz import block_diagram_dot
 from diagrams.learn import (
     DEFAULT_STALL_WINDOW,
     DEFAULT_THROWS,
@@ -50,26 +49,15 @@ from diagrams.learn import (
     check_seeds,
     learn,
 )
+from diagrams.logs import ThrowLog
 from diagrams.outputs import RunFiles, resolve, write_text, writing
-from diagrams.replay import (
-    closeup,
-    draw_throw,
-    frame_scene,
-    session_colour,
-    session_table,
-    throw_lines,
-    with_overlay,
-)
-from diagrams.results import ThrowLog, ThrowResult
-from diagrams.scenario import (
-    DEFAULT_SCENARIO,
-    RANGES,
-    ScenarioError,
-    load_scenario,
-    scenario_path,
-    validate,
-)
-from diagrams.task import COMMAND_RANGE, ThrowTask
+from diagrams.replay_page import with_overlay
+from diagrams.scenario_files import ScenarioError, scenario_path
+from diagrams.throw.checks import check_learner, first_command
+from diagrams.throw.replay import closeup, draw_throw, frame_scene, session_colour, session_table, throw_lines
+from diagrams.throw.results import ThrowResult
+from diagrams.throw.scenario import DEFAULT_SCENARIO, RANGES, load_scenario, validate
+from diagrams.throw.task import COMMAND_RANGE, ThrowTask
 
 PROG = "python -m diagrams.throw"
 MAX_THROWS = 1000
@@ -238,7 +226,7 @@ def _write_graphviz(task: ThrowTask, path) -> None:
 def _first_command(scenario, args):
     """c₀ = Ŝ⁻¹(p_d): the duration [s] (m = 1), or the commands [c, ψ] (m = 2); refused (a
     learner that does not learn the task's m, a target out of the model's reach) before
-    anything is built, shown or written (``diagrams.checks``)."""
+    anything is built, shown or written (``diagrams.throw.checks``)."""
     try:
         if args.learn:
             check_learner(args.learn, scenario.target.commands, bracket=bool(args.bracket))

@@ -1,0 +1,126 @@
+"""The scenario-file policy every task's scenario family shares: a file (or NAME in
+diagrams/scenarios/) or YAML text, read as UTF-8, at most MAX_FILE_BYTES, no special file, no
+repeated key, loaded over the family's default by Drake's typed loader and validated; every
+error is one ScenarioError line."""
+
+import pathlib
+import re
+import stat
+
+import yaml
+from pydrake.common.yaml import yaml_load_typed
+
+SCENARIO_DIR = pathlib.Path(__file__).with_name("scenarios")
+
+
+MAX_FILE_BYTES = 1_000_000  # a scenario is a few hundred bytes; refuse anything over 1 MB
+
+
+class ScenarioError(ValueError):
+    """A scenario file that cannot be read or holds invalid values."""
+
+
+class NoDuplicatesLoader(yaml.SafeLoader):
+    """PyYAML's safe loader, refusing a mapping that repeats a key."""
+
+    def construct_mapping(self, node, deep=False):
+        seen = set()
+        for key_node, _ in node.value:
+            key = self.construct_object(key_node, deep=True)
+            if key in seen:
+                raise ScenarioError(f"duplicate key {key!r} (line {key_node.start_mark.line + 1})")
+            seen.add(key)
+        return super().construct_mapping(node, deep=deep)
+
+
+def _check_text(text: str) -> None:
+    """Refuses duplicate keys (PyYAML and Drake would keep the last one silently)."""
+    try:
+        yaml.load(text, Loader=NoDuplicatesLoader)
+    except ScenarioError:
+        raise
+    except yaml.YAMLError as e:
+        first = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
+        raise ScenarioError(first) from None
+
+
+class Yaml12Loader(yaml.SafeLoader):
+    """PyYAML's safe loader reading floats as YAML 1.2 (and Drake) do: 1e-5 is a number."""
+
+
+Yaml12Loader.add_implicit_resolver(
+    "tag:yaml.org,2002:float", re.compile(r"""^(?:[-+]?[0-9][0-9_]*
+    (?:\.[0-9_]*(?:[eE][-+]?[0-9]+)?|[eE][-+]?[0-9]+)
+    |[-+]?\.[0-9_]+(?:[eE][-+]?[0-9]+)?|[-+]?\.(?:inf|Inf|INF)|\.(?:nan|NaN|NAN))$""", re.X),
+    list("-+0123456789."))
+
+
+def scenario_path(name_or_path: str | pathlib.Path) -> pathlib.Path:
+    """The file a scenario name or path means: a path as given, or NAME in diagrams/scenarios/."""
+    path = pathlib.Path(name_or_path)
+    if not path.exists() and not path.suffix:
+        path = SCENARIO_DIR / f"{path}.yaml"
+    return path
+
+
+def _read(path: pathlib.Path) -> str:
+    try:
+        st = path.stat()  # decided from stat alone: a FIFO or a device is never opened
+        size = st.st_size
+        if stat.S_ISDIR(st.st_mode):
+            raise ScenarioError(f"scenario {path} is a folder, not a file")
+        if not stat.S_ISREG(st.st_mode):
+            raise ScenarioError(f"scenario {path} is not a regular file (a FIFO, a device or "
+                                "a socket)")
+        if size > MAX_FILE_BYTES:
+            raise ScenarioError(f"scenario file {path} is {size} bytes; the limit is "
+                                f"{MAX_FILE_BYTES} bytes")
+        with open(path, "rb") as f:
+            raw = f.read(MAX_FILE_BYTES + 1)
+    except FileNotFoundError:
+        raise ScenarioError(f"scenario file not found: {path}") from None
+    except OSError as e:
+        raise ScenarioError(f"cannot read scenario file {path}: {e.strerror}") from None
+    if len(raw) > MAX_FILE_BYTES:
+        raise ScenarioError(f"scenario file {path} is over the limit of {MAX_FILE_BYTES} bytes")
+    try:
+        return raw.decode("utf-8")
+    except UnicodeDecodeError:
+        raise ScenarioError(f"invalid scenario file {path}: not UTF-8 text") from None
+
+
+def load_typed(filename, *, data, default, kind, validate, mapped=lambda text: text):
+    """One scenario family's loader: the file (or NAME in diagrams/scenarios/) or the YAML text,
+    read under the file policy (UTF-8, at most MAX_FILE_BYTES, no special file, no repeated
+    key), loaded over ``default()`` as a ``kind`` and validated; ``default()`` if neither is
+    given. Every error is one ScenarioError line."""
+    if filename is not None and data is not None:
+        raise ValueError("give a scenario file or YAML text, not both")
+    if filename is None and data is None:
+        return default()
+    where = "scenario text"
+    if filename is not None:
+        path = scenario_path(filename)
+        where = f"scenario file {path}"
+        data = _read(path)
+    elif len(data.encode("utf-8")) > MAX_FILE_BYTES:
+        raise ScenarioError(f"scenario text is over the limit of {MAX_FILE_BYTES} bytes")
+    if not data.strip():
+        raise ScenarioError(f"invalid {where}: it is empty")
+    try:
+        _check_text(data)
+        scenario = yaml_load_typed(data=mapped(data), defaults=default())
+    except ScenarioError as e:
+        raise ScenarioError(f"invalid {where}: {e}") from None
+    except Exception as e:  # yaml_load_typed raises RuntimeError/TypeError with a long message
+        first = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
+        raise ScenarioError(f"invalid {where}: {first}") from None
+    if not isinstance(scenario, kind):
+        raise ScenarioError(f"invalid {where}: not a mapping of scenario fields")
+    return validate(scenario)
+
+
+# For another task's scenario family (diagrams/juggle_scenario.py): the same file policy.
+def check_scenario_text(text: str) -> None:
+    """ScenarioError for YAML text that does not parse or repeats a key."""
+    _check_text(text)

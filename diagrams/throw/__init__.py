@@ -1,0 +1,47 @@
+"""The throw: one arm link throws a ball at a plate 5.75 m away (MIT AI Memo 1006).
+
+Its modules: ``scenario`` (the truth apart from the model's beliefs), ``plant`` (the arm, ball
+and plate), ``diagram`` (the block diagram), ``paths`` (how a throw is simulated), ``task``
+(``ThrowTask``, S(c)), ``results`` (``ThrowResult``), ``checks`` (what the model decides before
+the first throw), ``replay`` (the replay's scene) and ``program`` (``python -m diagrams.throw``).
+"""
+
+from diagrams.registry import TaskSpec
+
+
+def _load_scenario(filename=None, *, data=None):
+    from diagrams.throw.scenario import load_scenario
+
+    return load_scenario(filename, data=data)
+
+
+def _is_scenario(obj) -> bool:
+    from diagrams.throw.scenario import Scenario
+
+    return isinstance(obj, Scenario)
+
+
+def _make_task(scenario):
+    from diagrams.throw.task import ThrowTask
+
+    return ThrowTask(scenario)
+
+
+def _modular(task, **options):
+    import numpy as np
+
+    from systems.learners.modular import ModularLearner
+
+    return ModularLearner(task.model, np.asarray(task.p_d, dtype=float), **options)
+
+
+def _check(scenario) -> None:
+    from diagrams.throw.checks import check_reach
+
+    check_reach(scenario)
+
+
+TASK = TaskSpec(name="throw", module="diagrams.throw", program="diagrams.throw",
+                default_scenario="paper", load_scenario=_load_scenario, is_scenario=_is_scenario,
+                make_task=_make_task, learners={"modular": _modular}, check=_check,
+                quick_budget=3, attempt=("throw", "throws"))

@@ -1,0 +1,1 @@
+"""The juggle's LeafSystems: the paddle servo, the ball camera and the hit monitor."""
