@@ -125,13 +125,6 @@ def _member_session(task: ThrowTask, job: tuple) -> dict:
         rule=[r.rule for r in session.result.history])
 
 
-def measure_member(scenario: Scenario, *, J: float, c_star: float, ratio: float, start: str,
-                   max_throws: int, seed: int, log: ThrowLog | None = None) -> dict:
-    """One model of the family, in this process: its Ĵ and λ at c*, and its session."""
-    s = member_scenario(scenario, J=J, c_star=c_star, ratio=ratio)
-    return _member_session(ThrowTask(s, log=log), (J, c_star, ratio, start, max_throws, seed))
-
-
 def check(args, scenario: Scenario) -> None:
     """Before the search for c* throws: every member's session seeds (the same seeds), and
     with --start model the scenario's model reaching the target (the members differ from it

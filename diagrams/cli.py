@@ -22,8 +22,7 @@ import threading
 from typing import Callable
 
 from diagrams.scenario_files import ScenarioError
-
-MAX_SEED = 2**32 - 1
+from diagrams.seeds import MAX_SEED
 
 
 class UsageError(Exception):
@@ -70,16 +69,6 @@ class OneLineParser(argparse.ArgumentParser):
 
 _ACCUMULATING = (argparse._AppendAction, argparse._AppendConstAction, argparse._CountAction,
                  argparse._ExtendAction)
-
-
-def positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be a positive integer, got {text!r}") from None
-    if value <= 0:
-        raise argparse.ArgumentTypeError(f"must be a positive integer, got {text!r}")
-    return value
 
 
 def seed(text: str) -> int:

@@ -74,3 +74,8 @@ def with_overlay(page: str, overlay_html: str, title: str, inset_html: str = "")
                         f"<title>{html.escape(title)}</title>", 1)
     at = page.rfind("</body>")
     return page[:at] + div + page[at:] if at >= 0 else page + div
+
+
+def cm_text(x, unit: str = "") -> str:
+    """A length in metres as signed centimetres to 0.1 (and ``unit``), "—" for None."""
+    return "—" if x is None else f"{x * 100:+.1f}{unit}"

@@ -3,6 +3,7 @@ diagrams/scenarios/) or YAML text, read as UTF-8, at most MAX_FILE_BYTES, no spe
 repeated key, loaded over the family's default by Drake's typed loader and validated; every
 error is one ScenarioError line."""
 
+import math
 import pathlib
 import re
 import stat
@@ -124,3 +125,22 @@ def load_typed(filename, *, data, default, kind, validate, mapped=lambda text: t
 def check_scenario_text(text: str) -> None:
     """ScenarioError for YAML text that does not parse or repeats a key."""
     _check_text(text)
+
+
+def number_in(name: str, value, low: float, high: float, units: str = "") -> float:
+    """value as a float if it is a number (not a bool) in [low, high], else a ScenarioError
+    naming the field; NaN is refused, and ±inf unless the range reaches it."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ScenarioError(f"{name} must be a number, got {value!r}")
+    value = float(value)
+    if math.isnan(value) or not (low <= value <= high) or (math.isinf(value) and not math.isinf(high)):
+        shown = "inf" if math.isinf(high) else f"{high:g}"
+        raise ScenarioError(f"{name} must be between {low:g} and {shown} {units}".rstrip()
+                            + f", got {value!r}")
+    return value
+
+
+def check_name(name) -> None:
+    """A scenario's name: a printable string of 1 to 100 characters, else a ScenarioError."""
+    if not isinstance(name, str) or not name.strip() or len(name) > 100 or not name.isprintable():
+        raise ScenarioError(f"name must be a printable string of 1 to 100 characters, got {name!r}")

@@ -12,7 +12,6 @@ import pathlib
 from pydrake.multibody.parsing import Parser
 
 SDF_DIR = pathlib.Path(__file__).resolve().parent
-PACKAGE_NAME = "throwing"
 
 
 def make_parser(plant) -> Parser:

@@ -22,6 +22,7 @@ from matplotlib.image import imread
 
 from analysis import figure5, figure6, figure7, figure8, model_family
 from analysis.convergence import QUICK_C_STAR_TOL
+from analysis.measures import cm
 from diagrams.logs import throw_log_lines
 from diagrams.throw.scenario import default_scenario
 from diagrams.throw.task import model_of
@@ -43,10 +44,6 @@ def _strict_json(text: str):
     def refuse(name):
         raise AssertionError(f"{name} in the JSON")
     return json.loads(text, parse_constant=refuse)
-
-
-def _cm(error_m):
-    return None if error_m is None else error_m * 100
 
 
 def _same(a, b, rel=1e-12):
@@ -154,7 +151,7 @@ def test_figure5_logs_every_throw_and_plots_their_errors(run):
     assert len(log) == k_fixed + len(sessions["refined"]["n"])
     # The fixed-model session's throws, then the refined-model one's, as they landed.
     for s, lines in ((sessions["fixed"], log[:k_fixed]), (sessions["refined"], log[k_fixed:])):
-        _same(s["error_cm"], [_cm(line["error_m"]) for line in lines])
+        _same(s["error_cm"], [cm(line["error_m"]) for line in lines])
         _same(s["command_ms"], [line["command_ms"] for line in lines])
         assert s["seed"] == [line["seed"] for line in lines]
         assert s["status"] == [line["status"] for line in lines]
@@ -208,7 +205,7 @@ def test_figure7_reports_the_rates_of_its_throws(run):
     # The log: the search for c* (its last throw at c*), J's two throws at c* ∓ 4 ms, then
     # the session's throws.
     session, (lo, hi), at_c_star = log[-k:], log[-k - 2:-k], log[-k - 3]
-    _same(data["error_cm"], [_cm(line["error_m"]) for line in session])
+    _same(data["error_cm"], [cm(line["error_m"]) for line in session])
     _same(data["command_ms"], [line["command_ms"] for line in session])
     assert data["status"] == [line["status"] for line in session]
     assert at_c_star["command_ms"] == pytest.approx(pr["c_star_ms"], rel=1e-12)
@@ -235,7 +232,7 @@ def test_figure8_logs_the_final_throw_again(run):
     final = data["final_throw"]
     k = len(data["session"]["command_ms"])
     assert final["n"] == k - 1 and len(log) == k + 1  # the session's throws, and one again
-    _same(data["session"]["error_cm"], [_cm(line["error_m"]) for line in log[:k]])
+    _same(data["session"]["error_cm"], [cm(line["error_m"]) for line in log[:k]])
     _same(data["session"]["command_ms"], [line["command_ms"] for line in log[:k]])
     again = log[-1]
     assert final["reproduced"] is True  # the re-run is the session's final throw
@@ -243,7 +240,7 @@ def test_figure8_logs_the_final_throw_again(run):
     assert again["seed"] == log[-2]["seed"] == final["seed"]
     assert again["hit_height_true_m"] == log[-2]["hit_height_true_m"] == final["hit_height_true_m"]
     assert final["status"] == again["status"]
-    _same([final["error_cm"]], [_cm(again["error_m"])])
+    _same([final["error_cm"]], [cm(again["error_m"])])
     release = data["release"]
     assert release["time_ms"] == pytest.approx(again["release_time_ms"], rel=1e-12)
     assert release["angle_deg"] == pytest.approx(again["release_angle_deg"], rel=1e-12)
@@ -287,7 +284,7 @@ def test_model_family_predicts_and_observes_each_member(run):
     for m in models:
         lines = log[start:start + len(m["command_ms"])]
         start += len(m["command_ms"])
-        _same(m["error_cm"], [_cm(line["error_m"]) for line in lines])
+        _same(m["error_cm"], [cm(line["error_m"]) for line in lines])
         _same(m["command_ms"], [line["command_ms"] for line in lines])
         assert m["status"] == [line["status"] for line in lines]
         # With the camera off, the camera reads the true height.

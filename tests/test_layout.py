@@ -20,7 +20,7 @@ ALLOWED = {"sdf": {"sdf"}, "systems": {"systems"}, "diagrams": {"diagrams", "sys
            "analysis": {"analysis", "diagrams", "systems", "sdf"}}
 # Inside diagrams/, the shared modules in the order of their layers: a module imports only those
 # before it. The task packages (diagrams/<task>/) sit above them all.
-SHARED_ORDER = ["scenario_files", "logs", "graphviz", "replay_page", "registry", "cli", "outputs",
+SHARED_ORDER = ["seeds", "scenario_files", "logs", "graphviz", "replay_page", "registry", "cli", "outputs",
                 "learn", "batch"]
 # Shared modules that still import a task package (none should).
 NAMES_A_TASK = {"diagrams.batch"}
@@ -260,5 +260,6 @@ def test_the_leaf_systems_stand_apart_from_the_drake_free_kinds():
     assert "systems.throw.controller" in leaf and "systems.throw.release_detector" in leaf
     for module in leaf:
         # shared LeafSystems sit in systems/ itself, a task's in systems/<task>/
-        assert module.count(".") == 1 or (module.count(".") == 2 and module.split(".")[1] in task_packages()), \
+        parts = module.split(".")
+        assert len(parts) == 2 or (len(parts) == 3 and parts[1] in task_packages()), \
             f"{module}: a LeafSystem module sits in systems/ or systems/<task>/"

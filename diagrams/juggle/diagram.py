@@ -1,4 +1,4 @@
-"""The juggling robot as one Drake Diagram (issue 19): paddle, ball, servo, camera, monitor, drag.
+"""The juggling robot as one Drake Diagram: paddle, ball, servo, camera, monitor, drag.
 
 ``build_juggle_diagram(scenario)`` parses ``sdf/paddle.sdf`` (a 0.30 m paddle on a vertical
 stroke and two tilts) and ``sdf/tennis_ball.sdf`` into a *continuous* MultibodyPlant with
@@ -21,8 +21,6 @@ import numpy as np
 from pydrake.common import RandomDistribution
 from pydrake.geometry import (
     Meshcat,
-    ProximityProperties,
-    RoleAssign,
 )
 from pydrake.math import RigidTransform
 from pydrake.multibody.math import SpatialVelocity
@@ -36,6 +34,7 @@ from diagrams.juggle.scenario import JuggleScenario
 from diagrams.replay_page import add_recording
 from sdf import make_parser
 from systems.body_state import body_state_view
+from systems.contacts import set_contact_material
 from systems.drag import QuadraticDrag
 from systems.juggle.ball_camera import BallCamera
 from systems.juggle.hit_monitor import HitMonitor
@@ -74,16 +73,6 @@ class JuggleDiagram:
         return self.surface_home + self.ball_radius
 
 
-def _set_contact(scene_graph, plant, geometry_id, values: dict) -> None:
-    props = ProximityProperties(scene_graph.model_inspector().GetProximityProperties(geometry_id))
-    for name, value in values.items():
-        if props.HasProperty("material", name):
-            props.UpdateProperty("material", name, value)
-        else:
-            props.AddProperty("material", name, value)
-    scene_graph.AssignRole(plant.get_source_id(), geometry_id, props, RoleAssign.kReplace)
-
-
 def build_juggle_diagram(scenario: JuggleScenario, *, meshcat: Meshcat | None = None) -> JuggleDiagram:
     """Wires the juggling robot of the scenario (and a Meshcat visualizer, if given)."""
     truth, sim, servo_cfg, model = scenario.truth, scenario.simulation, scenario.servo, scenario.model
@@ -103,11 +92,11 @@ def build_juggle_diagram(scenario: JuggleScenario, *, meshcat: Meshcat | None = 
     # on both, so the pair's is the truth's.
     friction = CoulombFriction(truth.ball_friction, truth.ball_friction)
     (ball_geometry,) = plant.GetCollisionGeometriesForBody(ball_body)
-    _set_contact(scene_graph, plant, ball_geometry, {
+    set_contact_material(scene_graph, plant, ball_geometry, {
         "coulomb_friction": friction, "point_contact_stiffness": float(truth.ball_stiffness),
         "hunt_crossley_dissipation": float(truth.ball_dissipation)})
     (paddle_geometry,) = plant.GetCollisionGeometriesForBody(paddle_body)
-    _set_contact(scene_graph, plant, paddle_geometry, {"coulomb_friction": friction})
+    set_contact_material(scene_graph, plant, paddle_geometry, {"coulomb_friction": friction})
     inspector = scene_graph.model_inspector()
     ball_radius = float(inspector.GetShape(ball_geometry).radius())
     half_width = float(min(inspector.GetShape(paddle_geometry).width(),

@@ -21,7 +21,7 @@ import numpy as np
 from pydrake.geometry import Box, Meshcat, Rgba
 from pydrake.math import RigidTransform
 
-from diagrams.replay_page import ASPECT, FOV_DEG, ROOT, TARGET_RGBA, style_scene
+from diagrams.replay_page import ASPECT, FOV_DEG, ROOT, TARGET_RGBA, cm_text, style_scene
 
 TRAIL_RGBA = Rgba(0.95, 0.45, 0.0, 0.45)  # the ball's path: orange as the throw's, faint (a long juggle)
 APEX_LINE = (0.40, 0.004, 0.006)  # the desired apex's red line (x, y, z sizes) [m]
@@ -62,10 +62,6 @@ def frame_juggle(meshcat: Meshcat, *, surface_home: float, half_width: float, z_
     return dict(box=(x_lo, x_hi, z_lo, z_hi), highest=highest, distance=distance)
 
 
-def _cm(x) -> str:
-    return "—" if x is None else f"{x * 100:+.1f}"
-
-
 def _data(x) -> str:
     """A value as the JSON has it, for a data-* attribute."""
     return html.escape(json.dumps(x, allow_nan=False), quote=True)
@@ -90,9 +86,9 @@ def juggle_table(rows: list[dict], *, method: str, budget: int, consecutive: int
             f"data-c='{_data(c)}' data-e-apex='{_data(None if e is None else e[0])}' "
             f"data-landing='{_data(landing)}'>"
             f"<td>{row['n']}</td><td>{c[0]:+.3f}</td><td>{math.degrees(c[1]):+.2f}</td>"
-            f"<td>{math.degrees(c[2]):+.2f}</td><td>{_cm(None if e is None else e[0])}</td>"
-            f"<td>{_cm(None if landing is None else landing[0])}</td>"
-            f"<td>{_cm(None if landing is None else landing[1])}</td>"
+            f"<td>{math.degrees(c[2]):+.2f}</td><td>{cm_text(None if e is None else e[0])}</td>"
+            f"<td>{cm_text(None if landing is None else landing[0])}</td>"
+            f"<td>{cm_text(None if landing is None else landing[1])}</td>"
             f"<td>{html.escape(row['status'])}</td></tr>")
     table = ("<div style='max-height:45vh;overflow-y:auto;pointer-events:auto'>"
              "<table style='border-collapse:collapse'><tr><th>n</th><th>v_p [m/s]</th><th>α°</th>"

@@ -1,4 +1,4 @@
-"""The juggling scenario (issue 19): the simulated paddle robot's truth apart from its model's beliefs.
+"""The juggling scenario: the simulated paddle robot's truth apart from its model's beliefs.
 
 The same machinery as the throw's (``diagrams.scenario``): dataclasses read by Drake's
 ``yaml_load_typed``, no Python defaults (the default is the file ``scenarios/juggle.yaml``),
@@ -16,18 +16,24 @@ and air drag.
 import copy
 import dataclasses
 import functools
-import math
 
 import yaml
 from pydrake.common.yaml import yaml_load_typed
 
-from diagrams.scenario_files import SCENARIO_DIR, ScenarioError, check_scenario_text, load_typed
+from diagrams.scenario_files import (
+    SCENARIO_DIR,
+    ScenarioError,
+    check_name,
+    check_scenario_text,
+    load_typed,
+    number_in,
+)
 
 DEFAULT_JUGGLE_SCENARIO = "juggle"
 
 
 @dataclasses.dataclass
-class JuggleTruth:
+class Truth:
     """The simulated robot: what really happens."""
 
     ball_mass: float  # [kg] (a tennis ball: 0.057)
@@ -45,7 +51,7 @@ class JuggleTruth:
 
 
 @dataclasses.dataclass
-class JuggleModel:
+class Model:
     """The model's beliefs: Ŝ (an ideal impact) and the servo's feedforward."""
 
     restitution: float  # the assumed coefficient of restitution of the ideal impact
@@ -54,7 +60,7 @@ class JuggleModel:
 
 
 @dataclasses.dataclass
-class JuggleServo:
+class Servo:
     """PD + feedforward on each joint, along the planned stroke (continuous, Drake's PidController)."""
 
     stroke_kp: float  # [N/m]
@@ -64,7 +70,7 @@ class JuggleServo:
 
 
 @dataclasses.dataclass
-class JugglePlanner:
+class Planner:
     """The stroke planned for each hit from the estimated incoming ball, and the task's target."""
 
     apex_height: float  # p_d: the desired apex of the ball's centre above the impact plane [m]
@@ -76,7 +82,7 @@ class JugglePlanner:
 
 
 @dataclasses.dataclass
-class JuggleSimulation:
+class Simulation:
     integration_scheme: str  # SimulatorConfig.integration_scheme (a continuous plant)
     accuracy: float  # SimulatorConfig.accuracy
     max_step_size: float  # SimulatorConfig.max_step_size [s]; 0.1 steps the ball through the paddle
@@ -92,11 +98,11 @@ class JuggleSimulation:
 @dataclasses.dataclass
 class JuggleScenario:
     name: str
-    truth: JuggleTruth
-    model: JuggleModel
-    servo: JuggleServo
-    planner: JugglePlanner
-    simulation: JuggleSimulation
+    truth: Truth
+    model: Model
+    servo: Servo
+    planner: Planner
+    simulation: Simulation
 
 
 # (low, high, units): both bounds inclusive. They keep every juggle physical and its cost
@@ -142,22 +148,13 @@ INTEGRATION_SCHEMES = ("runge_kutta2", "runge_kutta3", "runge_kutta5", "radau3",
 
 
 def _number(name: str, value) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ScenarioError(f"{name} must be a number, got {value!r}")
     low, high, units = JUGGLE_RANGES[name]
-    value = float(value)
-    if not (math.isfinite(value) and low <= value <= high):
-        raise ScenarioError(f"{name} must be between {low:g} and {high:g} {units}".rstrip()
-                            + f", got {value!r}")
-    return value
+    return number_in(name, value, low, high, units)
 
 
 def validate_juggle(scenario: JuggleScenario) -> JuggleScenario:
     """Checks every field (ranges in JUGGLE_RANGES); returns the scenario or raises ScenarioError."""
-    if not isinstance(scenario.name, str) or not scenario.name.strip() or len(scenario.name) > 100 \
-            or not scenario.name.isprintable():
-        raise ScenarioError(f"name must be a printable string of 1 to 100 characters, "
-                            f"got {scenario.name!r}")
+    check_name(scenario.name)
     for name in JUGGLE_RANGES:
         section, field = name.split(".")
         _number(name, getattr(getattr(scenario, section), field))
@@ -171,8 +168,8 @@ def validate_juggle(scenario: JuggleScenario) -> JuggleScenario:
 
 
 def _from_dict(d: dict) -> JuggleScenario:
-    types = dict(truth=JuggleTruth, model=JuggleModel, servo=JuggleServo, planner=JugglePlanner,
-                 simulation=JuggleSimulation)
+    types = dict(truth=Truth, model=Model, servo=Servo, planner=Planner,
+                 simulation=Simulation)
     return JuggleScenario(name=d["name"], **{k: t(**d[k]) for k, t in types.items()})
 
 

@@ -1,4 +1,4 @@
-"""The juggle as a task (issue 19): ``JuggleTask`` implements the task interface of
+"""The juggle as a task: ``JuggleTask`` implements the task interface of
 ``systems.learners.learning`` (``m``, ``model``, ``p_d``, ``sigma``, ``begin``, ``attempt``).
 
 One continuous simulation per juggle: ``begin(seed=...)`` drops the ball and returns the first
@@ -24,6 +24,7 @@ from pydrake.trajectories import PiecewisePolynomial
 from diagrams.juggle.diagram import build_juggle_diagram, make_juggle_simulator, set_juggle_initial_state
 from diagrams.juggle.results import JuggleResult
 from diagrams.juggle.scenario import JuggleScenario, load_juggle_scenario
+from diagrams.seeds import seed_stream
 from systems.juggle.hit_monitor import Juggle
 from systems.juggle.paddle_servo import set_plan
 from systems.learners.context_surface import ContextSurfaceLearner
@@ -39,7 +40,7 @@ LATE = 0.5  # a ball not hit this long after its expected impact has been missed
 def attempt_seed(seed: int) -> int:
     """The camera's seed for an attempt's seed: a stream apart from ``begin``'s (learn() gives
     attempt 0 the session's seed, which ``begin`` used for the drop)."""
-    return int(np.random.SeedSequence([int(seed), 2]).generate_state(1)[0])
+    return seed_stream(seed, 2)
 
 
 def _hold(q) -> PiecewisePolynomial:

@@ -1,5 +1,5 @@
-# The juggle with each of the model's errors at the upper end of the range issue 19 states for a
-# real paddle robot ("an assumed restitution a few tenths off, a tilt encoder offset of a degree
+# The juggle with each of the model's errors at the upper end of what a
+# real paddle robot has ("an assumed restitution a few tenths off, a tilt encoder offset of a degree
 # or two, servo lag, no drag in the model"). Everything not given here is juggle.yaml's.
 # - restitution two tenths off: the model still assumes 0.80, the ball's Hunt–Crossley
 #   dissipation is 0.25 s/m (juggle.yaml: 0.10), so the robot gives e = 0.68, 0.63, 0.60 at

@@ -1,4 +1,4 @@
-# The default juggling scenario (issue 19): a tennis ball batted upward by a 0.30 m paddle.
+# The default juggling scenario: a tennis ball batted upward by a 0.30 m paddle.
 # The model's errors, each of a size a real paddle robot has:
 # - restitution: the model assumes 0.80; the ball's contact (stiffness 2e4 N/m, Hunt–Crossley
 #   0.10 s/m) gives about 0.83 from a 0.5 m drop and less at the juggle's faster impacts

@@ -31,6 +31,7 @@ from pydrake.multibody.tree import SpatialInertia
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
 from pydrake.systems.framework import EventStatus
 
+from diagrams.seeds import seed_stream
 from diagrams.throw.diagram import FlightDiagram, ThrowDiagram, build_diagram, build_flight_diagram
 from diagrams.throw.scenario import Scenario, config_values
 from systems.throw.release_detector import Release
@@ -57,7 +58,7 @@ def is_arm_failure(error: RuntimeError) -> bool:
 
 def lateral_seed(seed: int) -> int:
     """The lateral camera's seed for a throw's seed: an independent 32-bit stream."""
-    return int(np.random.SeedSequence([int(seed), 1]).generate_state(1)[0])
+    return seed_stream(seed, 1)
 
 
 def _canonical(generator: RandomGenerator) -> float:

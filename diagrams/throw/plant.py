@@ -19,7 +19,6 @@ import dataclasses
 import itertools
 
 import numpy as np
-from pydrake.geometry import ProximityProperties, RoleAssign
 from pydrake.math import RigidTransform
 from pydrake.multibody.math import SpatialVelocity
 from pydrake.multibody.plant import AddMultibodyPlant, CoulombFriction, MultibodyPlantConfig
@@ -30,6 +29,7 @@ from diagrams.throw.scenario import Scenario, config_values
 from sdf import make_parser
 from sdf.make_arm import SEAT_FRAME
 from systems.body_state import body_state_view
+from systems.contacts import set_contact_material
 from systems.models.swing import START_ANGLE
 
 
@@ -54,19 +54,6 @@ class RobotPlant:
     turntable_body: object = None  # the base that yaws (m = 2 only)
 
 
-def _set_contact(scene_graph, plant, geometry_id, *, friction, stiffness, dissipation):
-    inspector = scene_graph.model_inspector()
-    props = ProximityProperties(inspector.GetProximityProperties(geometry_id))
-    for name, value in [("coulomb_friction", CoulombFriction(friction, friction)),
-                        ("point_contact_stiffness", stiffness),
-                        ("hunt_crossley_dissipation", dissipation)]:
-        if props.HasProperty("material", name):
-            props.UpdateProperty("material", name, value)
-        else:
-            props.AddProperty("material", name, value)
-    scene_graph.AssignRole(plant.get_source_id(), geometry_id, props, RoleAssign.kReplace)
-
-
 def _add_ball_and_plate(plant, scene_graph, parser, scenario: Scenario, bodies: list):
     """The ball and the plate welded at the scenario's distance; the grip's material on the
     ball and on the other bodies given. Returns (ball instance, ball body, plate body, r)."""
@@ -79,11 +66,12 @@ def _add_ball_and_plate(plant, scene_graph, parser, scenario: Scenario, bodies: 
                      RigidTransform([scenario.target.plate_x, 0.0, 0.0]))
     # The grip: ball and rim get the same material, so the pair's combined friction and
     # dissipation are the scenario's, and its combined (series) stiffness is too.
-    grip = dict(friction=truth.grip_friction, stiffness=2 * truth.grip_stiffness,
-                dissipation=truth.grip_dissipation)
+    grip = {"coulomb_friction": CoulombFriction(truth.grip_friction, truth.grip_friction),
+            "point_contact_stiffness": 2 * truth.grip_stiffness,
+            "hunt_crossley_dissipation": truth.grip_dissipation}
     for body in [*bodies, ball_body]:
         for gid in plant.GetCollisionGeometriesForBody(body):
-            _set_contact(scene_graph, plant, gid, **grip)
+            set_contact_material(scene_graph, plant, gid, grip)
     (ball_geometry,) = plant.GetCollisionGeometriesForBody(ball_body)
     ball_radius = scene_graph.model_inspector().GetShape(ball_geometry).radius()
     return ball, ball_body, plate_body, float(ball_radius)

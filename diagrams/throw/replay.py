@@ -20,7 +20,7 @@ import numpy as np
 from pydrake.geometry import Box, Meshcat, Rgba, Sphere
 from pydrake.math import RigidTransform
 
-from diagrams.replay_page import ASPECT, FOV_DEG, ROOT, TARGET_RGBA, style_scene
+from diagrams.replay_page import ASPECT, FOV_DEG, ROOT, TARGET_RGBA, cm_text, style_scene
 from diagrams.throw.results import ThrowResult
 from diagrams.throw.scenario import Scenario
 
@@ -143,10 +143,6 @@ def draw_throw(meshcat: Meshcat, name: str, path, result: ThrowResult, scenario:
                                  RigidTransform([plate_x - 0.01, y_read, result.hit_height]))
 
 
-def _cm(x) -> str:
-    return "—" if x is None else f"{x * 100:+.1f} cm"
-
-
 def _m(x) -> str:
     return "—" if x is None else f"{x:+.3f} m"
 
@@ -157,7 +153,7 @@ def throw_lines(result: ThrowResult) -> list[str]:
     if result.hit_height is not None:
         lines.append(f"reading {_m(result.hit_height)} (true {_m(result.hit_height_true)}), "
                      f"target {_m(result.target_height)}")
-        lines.append(f"error {_cm(result.error)}")
+        lines.append(f"error {cm_text(result.error, ' cm')}")
     elif result.message:
         lines.append(result.message[:120])
     return lines
@@ -172,10 +168,10 @@ def session_table(rows: list[dict], *, method: str, target: float, tolerance: fl
         c = session_colour(k, total)
         swatch = (f"<span style='display:inline-block;width:0.9em;height:0.9em;"
                   f"background:rgb({c.r() * 255:.0f},{c.g() * 255:.0f},{c.b() * 255:.0f})'></span>")
-        lateral = (f"<td>{html.escape(_cm(row['lateral_error_m']))}</td>"
+        lateral = (f"<td>{html.escape(cm_text(row['lateral_error_m'], ' cm'))}</td>"
                    if "lateral_error_m" in row else "")
         body.append(f"<tr><td>{swatch} {row['n']}</td><td>{row['command_ms']:.1f}</td>"
-                    f"<td>{html.escape(_cm(row['error_m']))}</td>{lateral}"
+                    f"<td>{html.escape(cm_text(row['error_m'], ' cm'))}</td>{lateral}"
                     f"<td>{html.escape(row['status'])}</td></tr>")
     done = f"within tolerance at throw {converged_at}" if converged_at else stop_reason
     m2 = bool(rows) and "lateral_error_m" in rows[0]

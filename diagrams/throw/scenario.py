@@ -33,8 +33,10 @@ from diagrams.scenario_files import (
     NoDuplicatesLoader,
     ScenarioError,
     Yaml12Loader,
+    check_name,
     check_scenario_text,
     load_typed,
+    number_in,
 )
 
 DEFAULT_SCENARIO = "paper"
@@ -242,24 +244,13 @@ def _field(scenario, name: str):
 
 
 def _number(name: str, value) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ScenarioError(f"{name} must be a number, got {value!r}")
     low, high, units = RANGES[name]
-    value = float(value)
-    if math.isnan(value) or not (low <= value <= high) or (
-            math.isinf(value) and not math.isinf(high)):
-        shown = "inf" if math.isinf(high) else f"{high:g}"
-        raise ScenarioError(f"{name} must be between {low:g} and {shown} {units}".rstrip()
-                            + f", got {value!r}")
-    return value
+    return number_in(name, value, low, high, units)
 
 
 def validate(scenario: Scenario) -> Scenario:
     """Checks every field of scenario (ranges in RANGES); returns it, or raises ScenarioError."""
-    if not isinstance(scenario.name, str) or not scenario.name.strip() or len(scenario.name) > 100 \
-            or not scenario.name.isprintable():
-        raise ScenarioError(f"name must be a printable string of 1 to 100 characters, "
-                            f"got {scenario.name!r}")
+    check_name(scenario.name)
     sim = scenario.simulation
     if not isinstance(sim.plant, MultibodyPlantConfig) or not isinstance(sim.flight, SimulatorConfig):
         raise ScenarioError("simulation.plant and simulation.flight must be mappings of "

@@ -1,4 +1,4 @@
-"""The juggler's camera: the ball's position at a video rate, with seeded noise (issue 19)."""
+"""The juggler's camera: the ball's position at a video rate, with seeded noise."""
 
 from __future__ import annotations
 

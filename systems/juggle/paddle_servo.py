@@ -1,4 +1,4 @@
-"""The paddle's joint servo: PD + feedforward along the stroke planned for each hit (issue 19)."""
+"""The paddle's joint servo: PD + feedforward along the stroke planned for each hit."""
 
 from __future__ import annotations
 

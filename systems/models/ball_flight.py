@@ -1,4 +1,4 @@
-"""The ball's flight from camera frames: a least-squares ballistic fit (issue 19), free of Drake."""
+"""The ball's flight from camera frames: a least-squares ballistic fit, free of Drake."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""The juggle's task model Ŝ(c; s), its inverse and the analytic Ĵ (issue 19), free of Drake.
+"""The juggle's task model Ŝ(c; s), its inverse and the analytic Ĵ, free of Drake.
 
 Names from the memo: command c, performance p. One hit:
 

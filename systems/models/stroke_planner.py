@@ -1,4 +1,4 @@
-"""The paddle's stroke for one hit, planned from the estimated incoming ball (issue 19), free of Drake.
+"""The paddle's stroke for one hit, planned from the estimated incoming ball, free of Drake.
 
 ``plan_stroke`` returns knots (times, positions, velocities) of the three joints [stroke, tilt_x,
 tilt_y], for a cubic Hermite spline (``PiecewisePolynomial.CubicHermite``) that the servo's

@@ -1,0 +1,49 @@
+"""The proof that a new task is a folder: the toy of tests/toy_task (a point mass launched to a
+height), added from files of its own only, runs through the registry and the shared learners."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from diagrams import registry
+from diagrams.learn import learn
+from tests.toy_task.task import ToyTask, true_apex
+
+
+@pytest.fixture(scope="module")
+def toy():
+    return registry.spec_of("tests.toy_task").make_task(registry.spec_of("toy").load_scenario())
+
+
+def test_drakes_flight_is_the_closed_form_apex(toy):
+    # linear drag: z_max = v0/b − g/b² ln(1 + b v0/g), worked here at v0 = 0.9 · 6 m/s
+    g, b, v0 = 9.81, 0.05, 0.9 * 6.0
+    by_hand = v0 / b - g / b**2 * math.log(1 + b * v0 / g)
+    assert by_hand == pytest.approx(1.4595189, abs=1e-6)
+    assert toy.simulate(6.0) == pytest.approx(by_hand, abs=1e-9)
+    assert true_apex(toy.scenario, 6.0) == pytest.approx(by_hand, abs=1e-12)
+
+
+def test_fixed_model_learning_contracts_at_the_rate_the_eigenvalue_predicts(toy):
+    # Ŝ = c²/2g believes in a perfect launcher: J/Ĵ ≈ 0.81 · (drag's share) near the root, so
+    # the fixed-model error ratio is 1 − J/Ĵ, about 0.2: four attempts to 2 cm from −0.41 m.
+    noiseless = ToyTask(registry.spec_of("toy").load_scenario(data="truth: {camera_noise_sigma: 0.0}"))
+    session = learn(noiseless, "fixed", max_throws=8, seed=0, tolerance=1e-3, stop_rule="first")
+    e = np.array(session.errors, dtype=float)
+    c_root = np.sqrt(2 * 9.81 * 2.0)  # near the root, for J and Ĵ
+    J = (true_apex(noiseless.scenario, c_root * 1.001) - true_apex(noiseless.scenario, c_root * 0.999)) / (
+        0.002 * c_root)
+    J_hat = float(noiseless.model.J_hat([c_root])[0, 0])
+    ratios = e[1:4] / e[:3]
+    np.testing.assert_allclose(ratios[-1], 1 - J / J_hat, atol=0.03)
+    assert session.result.stop_reason == "converged" and abs(e[-1]) < 1e-3
+
+
+def test_an_out_of_range_command_is_an_outcome_not_a_crash(toy):
+    result = toy.attempt([50.0], seed=0)
+    assert result.status == "out_of_range" and result.p is None
+    with pytest.raises(ValueError, match="one launch speed"):
+        toy.attempt([1.0, 2.0], seed=0)
