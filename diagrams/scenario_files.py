@@ -56,12 +56,20 @@ Yaml12Loader.add_implicit_resolver(
     list("-+0123456789."))
 
 
+def is_bare_name(name_or_path: str | pathlib.Path) -> bool:
+    """A bare scenario name (``paper``, ``juggle``): no folder and no suffix. It always means the
+    package's file, whatever the working folder holds (``./paper`` is the path)."""
+    text = str(name_or_path)
+    return bool(text) and "/" not in text and "\\" not in text and not pathlib.Path(text).suffix \
+        and text not in (".", "..")
+
+
 def scenario_path(name_or_path: str | pathlib.Path) -> pathlib.Path:
-    """The file a scenario name or path means: a path as given, or NAME in diagrams/scenarios/."""
-    path = pathlib.Path(name_or_path)
-    if not path.exists() and not path.suffix:
-        path = SCENARIO_DIR / f"{path}.yaml"
-    return path
+    """The file a scenario name or path means: NAME.yaml in diagrams/scenarios/ for a bare name,
+    else the path as given."""
+    if is_bare_name(name_or_path):
+        return SCENARIO_DIR / f"{name_or_path}.yaml"
+    return pathlib.Path(name_or_path)
 
 
 def _read(path: pathlib.Path) -> str:
@@ -79,6 +87,9 @@ def _read(path: pathlib.Path) -> str:
         with open(path, "rb") as f:
             raw = f.read(MAX_FILE_BYTES + 1)
     except FileNotFoundError:
+        if path.parent == SCENARIO_DIR and pathlib.Path(path.stem).exists():
+            raise ScenarioError(f"no scenario named {path.stem} in {SCENARIO_DIR}; for the file "
+                                f"in this folder write ./{path.stem}") from None
         raise ScenarioError(f"scenario file not found: {path}") from None
     except OSError as e:
         raise ScenarioError(f"cannot read scenario file {path}: {e.strerror}") from None

@@ -16,3 +16,13 @@ MAX_SEED = 2**32 - 1  # the largest camera seed (Drake's RandomGenerator takes 3
 def seed_stream(seed: int, stream: int) -> int:
     """A 32-bit seed for stream ``stream`` (≥ 1) of ``seed``: numpy's SeedSequence of the two."""
     return int(np.random.SeedSequence([int(seed), int(stream)]).generate_state(1)[0])
+
+
+def check_seed(seed, name: str = "seed") -> int:
+    """seed as an int if it is an integer in 0 … MAX_SEED (not a bool), else a ValueError
+    naming the argument (Drake's generator would silently wrap a larger one)."""
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
+        raise ValueError(f"{name} must be an integer in 0 … {MAX_SEED}, got {seed!r}")
+    if not 0 <= int(seed) <= MAX_SEED:
+        raise ValueError(f"{name} must be in 0 … {MAX_SEED}, got {seed}")
+    return int(seed)

@@ -120,3 +120,21 @@ def test_the_throw_implements_the_task_protocol(task):
     result = task.attempt(np.array([0.150]), seed=1)
     assert result.to_json() == task.throw(0.150, seed=1).to_json()
     assert sorted(METHODS)  # every learner is built from the task's model, p_d and sigma alone
+
+
+def test_the_tasks_refuse_what_they_cannot_run_naming_the_argument(task):
+    from diagrams.juggle.scenario import load_juggle_scenario
+    from diagrams.juggle.task import JuggleTask
+    from diagrams.throw.scenario import default_scenario
+    from diagrams.throw.task import ThrowTask
+
+    with pytest.raises(ValueError, match="seed must be in 0"):
+        task.throw(0.14, seed=2**32)  # Drake's generator would wrap it to seed 0's reading
+    with pytest.raises(ValueError, match="seed must be an integer"):
+        task.throw(0.14, seed=True)
+    with pytest.raises(ValueError, match=r"c: the m = 1 task takes a duration c"):
+        task.throw([0.14, 0.1])  # the azimuth would be dropped
+    with pytest.raises(ValueError, match="scenario must be a throw scenario"):
+        ThrowTask(load_juggle_scenario())
+    with pytest.raises(ValueError, match="scenario must be a juggle scenario"):
+        JuggleTask(default_scenario())

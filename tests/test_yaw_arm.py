@@ -45,8 +45,15 @@ def test_default_is_m1_and_m2_fields_validate():
 def test_m1_ignores_the_yaw_phases_step():
     # The m = 1 robot has no yaw: its coarsest step (1 ms, above the yaw phase's 0.5 ms) loads.
     assert load_scenario(data="simulation: {time_step: 0.001}").simulation.time_step == 0.001
+    # For m = 2 the yaw phase's derived step follows the user's own plant step (the default's
+    # 0.5 ms is shorter than 1 ms); only a yaw step the user gave is refused.
+    m2 = load_scenario(data="target: {commands: 2, lateral: 0.3}\nsimulation: {time_step: 0.001}")
+    assert m2.simulation.yaw_time_step == 0.001
+    assert load_scenario(data="target: {commands: 2, lateral: 0.3}\nsimulation: {plant: {time_step: 1.0e-4}}"
+                         ).simulation.yaw_time_step == 5.0e-4  # a finer plant step keeps the default
     with pytest.raises(ScenarioError, match="yaw_time_step"):
-        load_scenario(data="target: {commands: 2, lateral: 0.3}\nsimulation: {time_step: 0.001}")
+        load_scenario(data="target: {commands: 2, lateral: 0.3}\n"
+                           "simulation: {time_step: 0.001, yaw_time_step: 5.0e-4}")
 
 
 def _plant(data):

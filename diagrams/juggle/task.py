@@ -24,7 +24,7 @@ from pydrake.trajectories import PiecewisePolynomial
 from diagrams.juggle.diagram import build_juggle_diagram, make_juggle_simulator, set_juggle_initial_state
 from diagrams.juggle.results import JuggleResult
 from diagrams.juggle.scenario import JuggleScenario, load_juggle_scenario
-from diagrams.seeds import seed_stream
+from diagrams.seeds import check_seed, seed_stream
 from systems.juggle.hit_monitor import Juggle
 from systems.juggle.paddle_servo import set_plan
 from systems.learners.context_surface import ContextSurfaceLearner
@@ -55,6 +55,9 @@ class JuggleTask:
     m = 3
 
     def __init__(self, scenario: JuggleScenario | None = None, *, meshcat: Meshcat | None = None):
+        if scenario is not None and not isinstance(scenario, JuggleScenario):
+            raise ValueError(f"scenario must be a juggle scenario (diagrams.juggle.scenario.JuggleScenario), "
+                             f"got {type(scenario).__name__}")
         self.scenario = load_juggle_scenario() if scenario is None else scenario
         self.meshcat = meshcat  # with one, the diagram draws into it and logs the ball's path
         self.juggle = build_juggle_diagram(self.scenario, meshcat=meshcat)
@@ -122,6 +125,7 @@ class JuggleTask:
     # -- the task interface ----------------------------------------------------------------
     def begin(self, *, seed: int) -> np.ndarray:
         """Drops the ball on the paddle at rest; returns the first incoming state, estimated."""
+        seed = check_seed(seed)
         sim = self.scenario.simulation
         context = self.simulator.get_mutable_context()
         self.juggle.diagram.SetDefaultContext(context)
@@ -145,6 +149,7 @@ class JuggleTask:
 
     def attempt(self, c, *, seed: int) -> JuggleResult:
         """One hit with c = (v_p, α, β); the result's ``context`` is the next incoming ball."""
+        seed = check_seed(seed)
         if self._final:
             raise RuntimeError("the juggle has ended (or not begun): call begin() first")
         c = np.asarray(c, dtype=float).reshape(-1)

@@ -314,21 +314,32 @@ ALIASES = {"time_step": "time_step", "contact_approximation": "discrete_contact_
 
 def _mapped(text: str) -> str:
     """The YAML text with simulation.time_step and simulation.contact_approximation moved to
-    simulation.plant's time_step and discrete_contact_approximation (the text itself when
-    it uses neither)."""
+    simulation.plant's time_step and discrete_contact_approximation, and with the m = 2 yaw
+    phase's step derived from the user's plant step when only that is given: the default's
+    0.5 ms, or the plant's step if longer (the text itself when it needs neither)."""
     data = yaml.load(text, Loader=Yaml12Loader)
     sim = data.get("simulation") if isinstance(data, dict) else None
-    if not isinstance(sim, dict) or not any(key in sim for key in ALIASES):
+    if not isinstance(sim, dict):
         return text
-    plant = sim.setdefault("plant", {})
+    plant = sim.get("plant", {}) if "plant" in sim else {}
     if not isinstance(plant, dict):
         raise ScenarioError("simulation.plant must be a mapping of MultibodyPlantConfig fields")
+    aliased = any(key in sim for key in ALIASES)
     for short, full in ALIASES.items():
         if short in sim:
             if full in plant:
                 raise ScenarioError(f"simulation.{short} and simulation.plant.{full} are one "
                                     f"field: give one")
             plant[full] = sim.pop(short)
+    if aliased:
+        sim["plant"] = plant
+    step = plant.get("time_step")
+    derived = "yaw_time_step" not in sim and isinstance(step, (int, float)) and not isinstance(step, bool) \
+        and step > _default().simulation.yaw_time_step
+    if derived:
+        sim["yaw_time_step"] = float(step)
+    if not (aliased or derived):
+        return text
     return yaml.safe_dump(data, sort_keys=False)
 
 

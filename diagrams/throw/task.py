@@ -25,6 +25,7 @@ import numpy as np
 from pydrake.geometry import Meshcat
 
 from diagrams.logs import ThrowLog, finite_or_none
+from diagrams.seeds import check_seed
 from diagrams.throw.diagram import ThrowDiagram, build_diagram
 from diagrams.throw.paths import FastPath, ReferencePath, RunRecord, arm_logs, swing_start
 from diagrams.throw.plant import plate_span, set_initial_state
@@ -73,6 +74,9 @@ class ThrowTask:
 
     def __init__(self, scenario: Scenario | None = None, *, meshcat: Meshcat | None = None,
                  log: ThrowLog | None = None):
+        if scenario is not None and not isinstance(scenario, Scenario):
+            raise ValueError(f"scenario must be a throw scenario (diagrams.throw.scenario.Scenario), "
+                             f"got {type(scenario).__name__}")
         self.scenario = scenario if scenario is not None else default_scenario()
         self.model = model_of(self.scenario)
         self.meshcat = meshcat
@@ -132,13 +136,15 @@ class ThrowTask:
     def simulate(self, c: float, *, seed: int = 0):
         """One throw: (ThrowResult, the throw diagram's Context at its end, or None if it was
         not simulated). On the fast path that Context ends at the hand-off, after the swing."""
+        seed = check_seed(seed)
         commands = np.asarray(c, dtype=float).reshape(-1)
+        if len(commands) != self.m:
+            raise ValueError(f"c: the m = {self.m} task takes "
+                             f"{'a duration c' if self.m == 1 else 'commands (c, ψ)'}, got {commands}")
         c, psi = float(commands[0]), None
         target = self.scenario.target.height
         extra = {}
         if self.m == 2:
-            if len(commands) != 2:
-                raise ValueError(f"the m = 2 task takes commands (c, ψ), got {commands}")
             psi = float(commands[1])
             extra = dict(azimuth=psi, target_lateral=self.scenario.target.lateral)
         low, high = COMMAND_RANGE
