@@ -55,7 +55,8 @@ def test_a_deleted_working_folder_is_one_line_and_exit_2(tmp_path):
     gone = tmp_path / "gone"
     gone.mkdir()
     # the child removes its own working folder before Python starts the program
-    proc = subprocess.run(["sh", "-c", f'cd "{gone}" && rmdir "{gone}" && exec "{sys.executable}" -m diagrams.throw'],
+    script = f'cd "{gone}" && rmdir "{gone}" && exec "{sys.executable}" -m diagrams.throw'
+    proc = subprocess.run(["sh", "-c", script],
                           env=dict(os.environ, PYTHONPATH=str(ROOT)), capture_output=True, text=True,
                           timeout=120)
     assert proc.returncode == 2 and proc.stdout == ""
@@ -70,7 +71,8 @@ def test_a_locale_pydrake_cannot_read_its_files_in_is_one_line_that_says_what_to
     proc = run(["-m", program], cwd=tmp_path, env=env)
     assert proc.returncode == 2 and proc.stdout == ""
     (line,) = proc.stderr.splitlines()
-    assert line.startswith(f"python -m {program}: error: the locale's encoding is") and "LC_ALL=C.UTF-8" in line
+    assert line.startswith(f"python -m {program}: error: the locale's encoding is")
+    assert "LC_ALL=C.UTF-8" in line
     # and with what it says to set, the same program starts (here: its --help)
     env["LC_ALL"] = "C.UTF-8"
     assert run(["-m", program, "--help"], cwd=tmp_path, env=env).returncode == 0
