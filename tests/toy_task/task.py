@@ -79,9 +79,6 @@ class ToyTask:
         # ẋ = A x + f0 for x = (z, v): ż = v, v̇ = −g − b v
         self.system = AffineSystem(A=[[0.0, 1.0], [0.0, -b]], B=np.zeros((2, 0)), f0=[0.0, -g],
                                    C=np.eye(2), D=np.zeros((2, 0)), y0=[0.0, 0.0])
-        self.simulator = Simulator(self.system)
-        self.simulator.get_mutable_integrator().set_target_accuracy(1e-10)
-        self.simulator.set_monitor(self._at_apex)
 
     @staticmethod
     def _at_apex(context):
@@ -94,11 +91,13 @@ class ToyTask:
     def simulate(self, c: float) -> float:
         """The apex of a launch at speed c, from Drake's integration of the flight: the step at
         which v turns negative, then back along the flow to v = 0 (a quadratic in the step)."""
-        context = self.simulator.get_mutable_context()
-        context.SetTime(0.0)
+        simulator = Simulator(self.system)  # a fresh one: no step size carried from the last launch
+        simulator.get_mutable_integrator().set_target_accuracy(1e-10)
+        simulator.set_monitor(self._at_apex)
+        context = simulator.get_mutable_context()
         context.SetContinuousState([0.0, self.scenario.truth.launch_gain * c])
-        self.simulator.Initialize()
-        self.simulator.AdvanceTo(60.0)
+        simulator.Initialize()
+        simulator.AdvanceTo(60.0)
         z, v = context.get_continuous_state_vector().CopyToVector()
         a = -self.scenario.truth.gravity - self.scenario.truth.drag_rate * v
         return float(z - v * v / (2 * a))  # back to v = 0 at the deceleration there
