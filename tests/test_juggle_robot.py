@@ -4,6 +4,10 @@ The restitution is an outcome of the ball's point contact (its Hunt–Crossley d
 parameter of a bounce law: measured here from drops, against the issue's prototype facts.
 """
 
+import subprocess
+import sys
+import time
+
 import numpy as np
 import pytest
 from pydrake.common.containers import namedview
@@ -19,7 +23,8 @@ from diagrams.juggle.diagram import (
     set_juggle_initial_state,
     simulator_config,
 )
-from diagrams.juggle.scenario import JUGGLE_RANGES, load_juggle_scenario
+from diagrams.juggle.scenario import JUGGLE_RANGES, default_juggle_scenario, load_juggle_scenario
+from diagrams.juggle.task import JuggleTask
 from diagrams.scenario_files import ScenarioError
 from sdf import make_parser
 from systems.juggle.ball_camera import BallCamera
@@ -196,3 +201,85 @@ def test_the_monitor_counts_a_bounce_finds_the_crossing_and_ends_when_the_ball_h
     assert s.hits == 1 and s.t_hit == 0.02 and s.z_max == 1.30
     assert s.t_cross == pytest.approx(0.065) and s.x_cross == pytest.approx(0.6)
     assert s.status == Juggle.LEFT
+    # The energy per unit mass over the plane on either side of the bounce: ½v² + g(z − z_plane).
+    assert s.energy_in == pytest.approx(0.5 * 1.2**2 + G * 0.01)
+    assert s.energy_out == pytest.approx(0.5 * 2.0**2 + G * 0.02)
+
+
+# -- a juggle at the scenario's bounds: refused up front, or run to an honest outcome ------------
+
+def _model_hit(task, incoming, seed=0):
+    task.model.set_context(incoming)
+    return task.attempt(task.model.S_hat_inv(task.p_d), seed=seed)
+
+
+def test_a_fixed_step_integrator_is_refused_and_a_bounce_that_gains_energy_is_no_hit():
+    # Drake's runge_kutta2 is fixed-step: at the 10 ms max step its contact gave a "hit" whose
+    # true apex was 3.66 m, from a paddle at 0.1 m/s and a ball coming in at 3.7 m/s.
+    with pytest.raises(ScenarioError, match="integration_scheme") as refused:
+        load_juggle_scenario(data="simulation: {integration_scheme: runge_kutta2}")
+    assert "\n" not in str(refused.value)
+    scenario = default_juggle_scenario()  # past the validation: the run's own check is the net
+    scenario.simulation.integration_scheme = "runge_kutta2"
+    task = JuggleTask(scenario)
+    result = _model_hit(task, task.begin(seed=0))
+    assert result.status == "dropped" and result.final and result.p is None
+    assert "restitution of at most 1" in result.message
+    # The default integrator's bounces stay far inside the bound the check applies.
+    task = JuggleTask()
+    result = _model_hit(task, task.begin(seed=0))
+    state = task._monitor()
+    assert result.status == "hit" and state["energy_out"] < state["energy_in"]
+
+
+@pytest.mark.parametrize("text, words", [
+    ("simulation: {camera_rate: 10}", "simulation.camera_rate must be between 40"),
+    ("planner: {fit_window: 0.05}", "fit_window × simulation.camera_rate"),
+    ("planner: {fit_window: 0.08}", "fit_window × simulation.camera_rate"),  # 4.8 frames at 60 Hz
+    ("simulation: {camera_rate: 40, drop_height: 0.05}", "frames of the drop"),
+])
+def test_a_camera_too_slow_for_the_fits_is_refused_in_one_line(text, words):
+    with pytest.raises(ScenarioError, match=words) as refused:
+        load_juggle_scenario(data=text)
+    assert "\n" not in str(refused.value)
+
+
+def test_the_shortest_fit_window_loads_at_a_camera_fast_enough_and_too_few_frames_end_the_juggle():
+    s = load_juggle_scenario(data="planner: {fit_window: 0.05}\nsimulation: {camera_rate: 100}")
+    assert s.planner.fit_window * s.simulation.camera_rate == pytest.approx(5)
+    scenario = default_juggle_scenario()  # past the validation: 3 frames' window, 1 in the fit
+    scenario.planner.fit_window = 0.05
+    task = JuggleTask(scenario)
+    result = _model_hit(task, task.begin(seed=0))
+    assert result.status == "dropped" and result.final and "frames of the flight" in result.message
+
+
+def test_the_lowest_stiction_tolerance_juggles_as_the_default_and_its_cost_is_printed():
+    # A benchmark beside the test: the time a hit costs is printed (pytest -s), not asserted.
+    low = JUGGLE_RANGES["simulation.stiction_tolerance"][0]
+    apexes = {}
+    for tolerance in (low, load_juggle_scenario().simulation.stiction_tolerance):
+        task = JuggleTask(load_juggle_scenario(data=f"simulation: {{stiction_tolerance: {low!r}}}")
+                          if tolerance == low else None)
+        incoming, rows = task.begin(seed=0), []
+        start = time.perf_counter()
+        for n in range(3):
+            result = _model_hit(task, incoming, seed=n)
+            assert result.status == "hit", result.message
+            rows.append(result.apex_true)
+            incoming = result.context
+        print(f"stiction_tolerance {tolerance:g} m/s: {(time.perf_counter() - start) / 3:.2f} s a hit")
+        apexes[tolerance] = rows
+    np.testing.assert_allclose(*apexes.values(), atol=0.005)
+
+
+@pytest.mark.parametrize("text", ["simulation: {integration_scheme: runge_kutta2}\n",
+                                  "planner: {fit_window: 0.05}\n"])
+def test_the_program_refuses_such_a_scenario_in_one_line_with_exit_2(tmp_path, text):
+    path = tmp_path / "bounds.yaml"
+    path.write_text(text, encoding="utf-8")
+    done = subprocess.run([sys.executable, "-m", "diagrams.juggle", "--scenario", str(path), "--hits", "2"],
+                          capture_output=True, text=True, timeout=120)
+    lines = done.stderr.strip().splitlines()
+    assert done.returncode == 2 and len(lines) == 1 and not done.stdout, done.stderr
+    assert lines[0].startswith("python -m diagrams.juggle: error:")

@@ -16,6 +16,7 @@ and air drag.
 import copy
 import dataclasses
 import functools
+import math
 
 import yaml
 from pydrake.common.yaml import yaml_load_typed
@@ -28,6 +29,7 @@ from diagrams.scenario_files import (
     load_typed,
     number_in,
 )
+from systems.models.juggle_model import GRAVITY
 
 DEFAULT_JUGGLE_SCENARIO = "juggle"
 
@@ -105,9 +107,23 @@ class JuggleScenario:
     simulation: Simulation
 
 
-# (low, high, units): both bounds inclusive. They keep every juggle physical and its cost
-# bounded: a hit is at most a flight to a 3 m apex (about 1.6 s) at steps no shorter than the
-# contact's.
+# The fewest camera frames: in the fit window after a hit (fit_window × camera_rate), and of the
+# drop before ``JuggleTask.begin`` plans the first hit. The camera's log holds a frame one period
+# after it is taken, and the window's end can fall just before a frame, so a window of 5 frames
+# leaves at least 3 in the first fit of the flight (``systems.models.ball_flight`` needs 2; 3 give
+# one to spare against the noise). At 3 (0.05 s at 60 Hz) the fit had 1 frame.
+MIN_FIT_FRAMES = 5
+MIN_DROP_FRAMES = 5
+
+# (low, high, units and why): both bounds inclusive. They keep every juggle physical and its
+# cost bounded: a hit is at most a flight to a 3 m apex (about 1.6 s) at steps no shorter than
+# the contact's. The cost of a hit, measured (2 shared cores, the default juggle's first 3 hits,
+# each field alone at its bound, the rest juggle.yaml's): 0.14 s at the defaults; the lowest
+# stiction_tolerance 2e-4 m/s: 0.55 s (1e-4: 1.3 s, 1e-5: 15 s); the lowest accuracy 1e-6:
+# 0.31 s (1e-7: 1.5 s); the shortest max_step_size 2e-4 s: 0.73 s (1e-4: 1.4 s, 1e-5: 13 s);
+# camera_rate 1000 Hz: 0.38 s; implicit_euler: 1.4 s, radau3: 0.66 s; an apex of 3 m: 0.2 s.
+# All of them together (the worst case: stiction 2e-4, accuracy 1e-6, max step 2e-4,
+# implicit_euler, 1000 Hz) cost WORST_CASE_NOTE a hit.
 JUGGLE_RANGES = {
     "truth.ball_mass": (1e-3, 1.0, "kg"),
     "truth.ball_stiffness": (1e3, 1e6, "N/m"),
@@ -131,20 +147,24 @@ JUGGLE_RANGES = {
     "planner.impact_acceleration": (-30.0, 30.0, "m/s²"),
     "planner.return_time": (0.05, 1.0, "s"),
     "planner.tilt_lead": (0.0, 0.5, "s"),
-    "planner.fit_window": (0.05, 1.0, "s"),
+    "planner.fit_window": (0.05, 1.0, f"s (and at least {MIN_FIT_FRAMES} camera frames)"),
     "planner.min_stroke_time": (0.02, 1.0, "s"),
-    "simulation.accuracy": (1e-8, 1e-2, ""),
-    "simulation.max_step_size": (1e-5, 1e-2, "s (longer steps the ball through the paddle)"),
-    "simulation.stiction_tolerance": (1e-5, 1e-1, "m/s"),
-    "simulation.camera_rate": (10.0, 1000.0, "Hz"),
+    "simulation.accuracy": (1e-6, 1e-2, "(finer costs over 1 s a hit)"),
+    "simulation.max_step_size": (2e-4, 1e-2, "s (longer steps the ball through the paddle; "
+                                             "shorter costs over 1 s a hit)"),
+    "simulation.stiction_tolerance": (2e-4, 1e-1, "m/s (lower costs over 1 s a hit)"),
+    "simulation.camera_rate": (40.0, 1000.0, "Hz (slower lets a 3 m apex's 7.7 m/s rebound leave "
+                                             "the hit monitor's 0.2 m zone between two frames)"),
     "simulation.drag_period": (1e-4, 0.05, "s"),
-    "simulation.drop_height": (0.05, 3.0, "m"),
+    "simulation.drop_height": (0.05, 3.0, f"m (and {MIN_DROP_FRAMES} camera frames of the fall)"),
     "simulation.drop_x": (-0.1, 0.1, "m (on the 0.30 m paddle)"),
     "simulation.drop_y": (-0.1, 0.1, "m"),
     "simulation.reach": (0.01, 0.5, "m"),
 }
-INTEGRATION_SCHEMES = ("runge_kutta2", "runge_kutta3", "runge_kutta5", "radau3", "implicit_euler",
-                       "bogacki_shampine3")
+# The error-controlled integrators (SimulatorConfig's use_error_control): Drake's runge_kutta2 is
+# fixed-step, and at a 10 ms step it gains energy in the 1 ms contact (a 3.7 m apex from a hit
+# planned for 0.5 m); a fixed step short enough for the contact costs over 10 s a hit.
+INTEGRATION_SCHEMES = ("runge_kutta3", "runge_kutta5", "radau3", "implicit_euler", "bogacki_shampine3")
 
 
 def _number(name: str, value) -> float:
@@ -164,6 +184,16 @@ def validate_juggle(scenario: JuggleScenario) -> JuggleScenario:
     if scheme not in INTEGRATION_SCHEMES:
         raise ScenarioError(f"simulation.integration_scheme must be one of "
                             f"{', '.join(INTEGRATION_SCHEMES)}, got {scheme!r}")
+    sim, planner = scenario.simulation, scenario.planner
+    if planner.fit_window * sim.camera_rate < MIN_FIT_FRAMES - 1e-9:
+        raise ScenarioError(f"planner.fit_window × simulation.camera_rate must give the flight's fit "
+                            f"at least {MIN_FIT_FRAMES} frames, got {planner.fit_window:g} s × "
+                            f"{sim.camera_rate:g} Hz = {planner.fit_window * sim.camera_rate:g}")
+    fall = math.sqrt(2 * sim.drop_height / GRAVITY)
+    if MIN_DROP_FRAMES / sim.camera_rate >= fall:
+        raise ScenarioError(f"simulation.camera_rate must take {MIN_DROP_FRAMES} frames of the drop "
+                            f"before the ball reaches the paddle ({fall:.3f} s from "
+                            f"simulation.drop_height {sim.drop_height:g} m), got {sim.camera_rate:g} Hz")
     return scenario
 
 

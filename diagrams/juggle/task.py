@@ -35,6 +35,14 @@ from systems.models.stroke_planner import plan_stroke
 # The commands the paddle can give: |v_p| up to 3 m/s, tilts inside the joints' ±0.35 rad.
 COMMAND_LIMITS = np.array([3.0, 0.35, 0.35])
 LATE = 0.5  # a ball not hit this long after its expected impact has been missed [s]
+FIT_FRAMES = 3  # the fewest frames a flight's fit uses (the scenario's MIN_FIT_FRAMES leaves them)
+# How much faster than its plan the servoed paddle may move at impact, in the bounce's energy
+# check [m/s] (the default juggle's servo follows its stroke within a few cm/s).
+SERVO_SPEED_MARGIN = 0.5
+
+
+class _TooFewFrames(Exception):
+    """The camera saw fewer than FIT_FRAMES frames of a flight."""
 
 
 def attempt_seed(seed: int) -> int:
@@ -95,9 +103,13 @@ class JuggleTask:
                                RandomGenerator(int(seed)))
 
     def _estimate(self, after: float):
-        """The flight since ``after`` from the camera's frames, and the incoming state it predicts."""
+        """The flight since ``after`` from the camera's frames, and the incoming state it predicts
+        (``_TooFewFrames`` with fewer than FIT_FRAMES frames)."""
         z_c = self.juggle.z_plane
-        flight = fit_flight(*self._frames(after), gravity=GRAVITY)
+        times, positions = self._frames(after)
+        if times.size < FIT_FRAMES:
+            raise _TooFewFrames(times.size)
+        flight = fit_flight(times, positions, gravity=GRAVITY)
         t_cross = flight.crossing_time(z_c)
         s = flight.state_at(t_cross)
         s[2] -= z_c
@@ -143,7 +155,12 @@ class JuggleTask:
         # Plan with the last 0.2 s of the fall left (at least 5 frames seen).
         self._advance(max(fall - 0.2, 5 * self.frame_period))
         self._after = -1.0
-        self._flight, self._t_cross, self._incoming = self._estimate(self._after)
+        try:
+            self._flight, self._t_cross, self._incoming = self._estimate(self._after)
+        except _TooFewFrames as e:
+            raise ValueError(f"the scenario's camera saw {e.args[0]} frames of the drop before "
+                             f"the first hit, the fit needs {FIT_FRAMES}: raise "
+                             f"simulation.camera_rate or simulation.drop_height") from None
         self._final = False
         return self._incoming.copy()
 
@@ -190,18 +207,26 @@ class JuggleTask:
         if np.isfinite(after["t_cross"]) and after["t_cross"] > last_hit:  # this ball's crossing
             result.incoming_landing_true = np.array([after["x_cross"], after["y_cross"]])
         if after["hits"] == before["hits"]:
-            return self._dropped(result, "the paddle missed the ball")
+            return self._dropped(result, self._miss_message(result.incoming_landing_true))
         # The flight after the bounce: frames until past its apex (and at least the fit window).
         t_hit = after["t_hit"]
         result.t_hit = t_hit
+        gained = self._energy_gained(after, t_hit)
+        if gained:
+            return self._dropped(result, gained)
         if not self._advance(t_hit + cfg.fit_window):
             return self._dropped(result, "the ball left the paddle's reach after the hit")
-        flight, _, _ = self._estimate(t_hit)
-        t_apex = flight.t0 + max(flight.v0[2], 0.0) / GRAVITY
-        if t_apex + self.frame_period > self.context.get_time():
-            if not self._advance(t_apex + self.frame_period):
-                return self._dropped(result, "the ball left the paddle's reach after the hit")
-        self._flight, self._t_cross, self._incoming = self._estimate(t_hit)
+        try:
+            flight, _, _ = self._estimate(t_hit)
+            t_apex = flight.t0 + max(flight.v0[2], 0.0) / GRAVITY
+            if t_apex + self.frame_period > self.context.get_time():
+                if not self._advance(t_apex + self.frame_period):
+                    return self._dropped(result, "the ball left the paddle's reach after the hit")
+            self._flight, self._t_cross, self._incoming = self._estimate(t_hit)
+        except _TooFewFrames as e:
+            return self._dropped(result, f"the camera saw {e.args[0]} frames of the flight after the "
+                                         f"hit, its fit needs {FIT_FRAMES} (planner.fit_window × "
+                                         f"simulation.camera_rate too small)")
         if not np.isfinite(self._t_cross):
             return self._dropped(result, "the camera saw no flight back to the paddle")
         result.frames = self._flight.frames
@@ -209,6 +234,41 @@ class JuggleTask:
         result.p = np.array([self._flight.apex - self.juggle.z_plane, *self._incoming[:2]])
         result.context = self._incoming.copy()
         return result
+
+    def _miss_message(self, landing) -> str:
+        """Why no bounce was seen: where the ball came down through the impact plane, if it did."""
+        if landing is None:
+            return "the paddle missed the ball"
+        x, y = landing
+        where = f"({x:+.3f}, {y:+.3f}) m"
+        if max(abs(x), abs(y)) > self.juggle.half_width:
+            return f"the paddle missed the ball: it came down outside the paddle's face, at {where}"
+        return (f"the paddle missed the ball: it came down over the paddle's face, at {where}, and "
+                f"did not bounce within simulation.reach below the impact plane (the paddle too low "
+                f"or too late, or the ball stepped through it)")
+
+    def _energy_gained(self, state: dict, t_hit: float) -> str:
+        """A message if the bounce gave the ball more energy than an impact with a restitution of
+        at most 1 can, else "".
+
+        Relative to the paddle's face the ball leaves no faster than it came (a restitution ≤ 1,
+        friction that only takes): its speed after is at most |v_in| + 2 v_p, so its energy per
+        unit mass gains at most 2 v_p (|v_in| + v_p), v_p the paddle's speed. v_p is bounded by
+        the plan's fastest stroke between the frames either side of the bounce plus
+        SERVO_SPEED_MARGIN, |v_in| by the incoming ball's speed at the lowest a juggling ball
+        goes (``reach`` below the impact plane). An integrator that does not resolve the contact
+        (a step longer than it) breaks the bound by far: the run reports it instead of a hit.
+        """
+        times = np.linspace(t_hit - self.frame_period, t_hit, 21)
+        v_p = max(abs(float(self._plan.EvalDerivative(t, 1)[0, 0])) for t in times) + SERVO_SPEED_MARGIN
+        v_in = np.sqrt(2 * max(state["energy_in"] + GRAVITY * self.scenario.simulation.reach, 0.0))
+        allowed = 2 * v_p * (v_in + v_p)
+        gained = state["energy_out"] - state["energy_in"]
+        if gained <= allowed:
+            return ""
+        return (f"the bounce gave the ball {gained:.2f} J/kg, more than the {allowed:.2f} J/kg a "
+                f"restitution of at most 1 allows off a paddle at {v_p:.2f} m/s: the simulation "
+                f"did not resolve the contact (simulation.integration_scheme, max_step_size, accuracy)")
 
     def _dropped(self, result: JuggleResult, message: str) -> JuggleResult:
         result.status, result.final, result.message = "dropped", True, message

@@ -19,10 +19,11 @@ class Juggle(enum.IntEnum):
 # The monitor's discrete state: the juggle's status, the hits counted, the last hit's frame
 # time, and the true flight: the highest frame since that hit, and where the ball last came
 # down through the impact plane (the first crossing after each hit; NaN before any), then the
-# last frame [t, x, y, z, vx, vy, vz].
+# last frame [t, x, y, z, vx, vy, vz], then the ball's energy per unit mass over the impact
+# plane, ½|v|² + g(z − z_plane) [J/kg], at the last frame before the last hit and at its frame.
 HitState = namedview("HitState", ["status", "hits", "t_hit", "z_max", "t_cross", "x_cross",
                                   "y_cross", "t_prev", "x_prev", "y_prev", "z_prev", "vx_prev", "vy_prev",
-                                  "vz_prev"])
+                                  "vz_prev", "energy_in", "energy_out"])
 _N = len(HitState.get_fields())
 
 
@@ -39,7 +40,10 @@ class HitMonitor(LeafSystem):
     came down through the impact plane ``z_plane`` (interpolated between the frames on either
     side, or, when the bounce came between two frames above the plane, extrapolated from the
     last frame before it under gravity; the first crossing after a hit, kept through the next
-    hit, so that it can be read after the bounce it led to). A ball whose
+    hit, so that it can be read after the bounce it led to). At each hit it keeps the ball's
+    energy per unit mass over the impact plane at the frames either side of the bounce (what a
+    check of the bounce's energy needs: the flight between a frame and the contact keeps it,
+    but for drag). A ball whose
     centre falls ``reach`` below the impact plane has left: the status becomes LEFT and the
     monitor returns "reached termination", which ends the simulation.
 
@@ -86,6 +90,8 @@ class HitMonitor(LeafSystem):
                 s.x_cross, s.y_cross = s.x_prev + s.vx_prev * tau, s.y_prev + s.vy_prev * tau
             s.hits += 1
             s.t_hit, s.z_max = t, z
+            s.energy_in = self._energy(s.vx_prev, s.vy_prev, s.vz_prev, s.z_prev)
+            s.energy_out = self._energy(vx, vy, vz, z)
             first_since_hit = False
         if np.isfinite(s.t_hit):
             s.z_max = max(s.z_max, z)
@@ -103,6 +109,9 @@ class HitMonitor(LeafSystem):
         if left:
             return EventStatus.ReachedTermination(self, "the ball has left the paddle")
         return EventStatus.Succeeded()
+
+    def _energy(self, vx, vy, vz, z) -> float:
+        return 0.5 * (vx**2 + vy**2 + vz**2) + self.gravity * (z - self.z_plane)
 
     def read(self, context) -> dict:
         """The state as a dict (the status as ``Juggle``)."""
