@@ -116,14 +116,15 @@ MIN_FIT_FRAMES = 5
 MIN_DROP_FRAMES = 5
 
 # (low, high, units and why): both bounds inclusive. They keep every juggle physical and its
-# cost bounded: a hit is at most a flight to a 3 m apex (about 1.6 s) at steps no shorter than
-# the contact's. The cost of a hit, measured (2 shared cores, the default juggle's first 3 hits,
-# each field alone at its bound, the rest juggle.yaml's): 0.14 s at the defaults; the lowest
-# stiction_tolerance 2e-4 m/s: 0.55 s (1e-4: 1.3 s, 1e-5: 15 s); the lowest accuracy 1e-6:
-# 0.31 s (1e-7: 1.5 s); the shortest max_step_size 2e-4 s: 0.73 s (1e-4: 1.4 s, 1e-5: 13 s);
-# camera_rate 1000 Hz: 0.38 s; implicit_euler: 1.4 s, radau3: 0.66 s; an apex of 3 m: 0.2 s.
-# All of them together (the worst case: stiction 2e-4, accuracy 1e-6, max step 2e-4,
-# implicit_euler, 1000 Hz) cost WORST_CASE_NOTE a hit.
+# cost bounded: a hit is at most a flight to a 3 m apex (about 1.6 s), on an error-controlled
+# integrator (INTEGRATION_SCHEMES) whose max step stays short of the contact's. The cost of a
+# hit, measured (2 shared cores, the default juggle's first 3 hits, one field at its bound, the
+# rest juggle.yaml's): 0.14 s at the defaults; the lowest stiction_tolerance 2e-4 m/s: 0.3-0.55 s
+# (1e-4: 1.3 s; 1e-5: about 15 s); the lowest accuracy 1e-6: 0.31 s (1e-7: 1.5 s); the shortest
+# max_step_size 2e-4 s: 0.73 s (1e-4: 1.4 s; 1e-5: 13 s); camera_rate 1000 Hz: 0.38 s; radau3
+# 0.66 s, implicit_euler 1.4 s; an apex of 3 m: 0.2 s. All of them at once, the worst case
+# (stiction 2e-4, accuracy 1e-6, max step 2e-4, 1000 Hz): 1.9 s a hit on runge_kutta3, 5.9 s on
+# implicit_euler; a juggle of the program's 1000 hits at most about 100 minutes.
 JUGGLE_RANGES = {
     "truth.ball_mass": (1e-3, 1.0, "kg"),
     "truth.ball_stiffness": (1e3, 1e6, "N/m"),

@@ -38,6 +38,9 @@ planner:
   fit_window: 0.25
   min_stroke_time: 0.08
 simulation:
+  # An error-controlled integrator (not runge_kutta2: fixed-step, it gains energy in the 1 ms
+  # contact); each number's range, and what a hit costs at its bound: JUGGLE_RANGES in
+  # diagrams/juggle/scenario.py.
   integration_scheme: runge_kutta3
   accuracy: 1.0e-4
   max_step_size: 0.01
