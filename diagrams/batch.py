@@ -1,35 +1,63 @@
-"""Many throws, or many learning sessions, at once: in this process, a process pool or dask.
+"""Many attempts, or many learning sessions, of any registered task at once: in this
+process, a process pool or dask.
 
-    results = throw_many(scenario, commands, seeds, workers=2, log=log)
+    results = attempt_many(scenario, commands, seeds, workers=2, log=log)
     sessions = learn_many(scenario, [LearnJob("fixed", seed=0), LearnJob("refined", seed=0)])
 
-A batch is a list of jobs; each job is a function run on a ThrowTask of its scenario,
-``fn(task, payload)``. A throw is a deterministic function of its scenario, command and
-seed (every throw starts from a clone of the task's prepared Context), so where a job runs
-changes nothing: the results come back in input order, value for value the same as the
-serial run's. ``Workers`` is where the jobs run:
+The scenario's family (``diagrams.registry.family_of``) picks the task; this module names
+none. A batch is a list of jobs; each job is a function run on a task of its scenario,
+``fn(task, payload)``, the task built by its spec (``spec.make_task(scenario)``). A job
+carries its task as ``spec.module`` (the package that exports the spec as ``TASK``, which a
+worker process imports to find the task again) and its scenario as YAML text
+(``yaml_dump_typed``, read back by ``spec.load_scenario(data=...)``). An attempt, and a
+session, is a deterministic function of its scenario, command(s) and seed(s), so where a job
+runs changes nothing: the results come back in input order, value for value the same as the
+serial run's.
 
-- ``Workers(1)``: serially in this process, one ThrowTask per scenario, whose log is the
-  batch's log (each throw is written as it lands).
+- ``attempt_many``: one attempt per (command, seed), each the first attempt of a session
+  begun at its seed: ``task.begin(seed=seed)``, then ``task.attempt(c, seed=seed)`` (as
+  ``diagrams.learn.learn`` makes attempt 0). For a task whose attempts all start from one
+  state (its ``begin`` prepares nothing) that is any attempt; for a task whose attempts follow
+  each other (each from the state the one before left, as ``begin``'s context and each
+  result's ``context`` say) it is the first attempt only, and a run of them is a session:
+  batch those with ``learn_many``, one session a job. ``throw_many`` is attempt_many under
+  the first task's word, for its callers.
+- ``learn_many``: one ``diagrams.learn.learn`` session per ``LearnJob``, with the task's
+  ``session_defaults``; a method of ``diagrams.learn.METHODS`` is built by learn(), one of
+  the spec's own ``learners`` by its factory.
+
+A task logs its attempts through its ``log`` attribute (anything with ``write(record)``;
+each record ``dict(scenario=..., **result.to_json())``): the batch points it at the batch's
+log, or in a worker at a list it returns with the result; a task without one refuses a log.
+
+``Workers`` is where the jobs run:
+
+- ``Workers(1)``: serially in this process, one task per scenario, whose log is the batch's
+  log (each attempt is written as it lands).
 - ``Workers(N)``, N > 1 (None: ``os.cpu_count()``): N processes started with the *spawn*
-  method. The scenario travels as YAML text (``yaml_dump_typed``); each worker builds its
-  ThrowTask once per scenario (in its initializer for the first batch's scenarios, else at
-  its first job of that scenario) and keeps the last few. Never Meshcat in a worker. A
-  worker keeps its job's log lines and returns them with the result; the parent writes
-  them to the batch's log in input order, as soon as every earlier job has landed, so the
-  log is the serial run's, line for line. Workers ignore Ctrl-C: on KeyboardInterrupt (or
-  the SIGTERM that ``diagrams.cli.run_program`` turns into one) the parent writes what has
-  landed, cancels what has not started, terminates the workers, waits for them and
-  re-raises, so no process outlives the batch. A worker ends when its parent does, even
-  by SIGKILL (``_end_with_parent``: PR_SET_PDEATHSIG on Linux, and a watch on getppid).
+  method. Each worker builds its task once per scenario (in its initializer for the first
+  batch's scenarios, else at its first job of that scenario) and keeps the last few. Never
+  Meshcat in a worker. A worker keeps its job's log lines and returns them with the result;
+  the parent writes them to the batch's log in input order, as soon as every earlier job has
+  landed, so the log is the serial run's, line for line. Workers ignore Ctrl-C: on
+  KeyboardInterrupt (or the SIGTERM that ``diagrams.cli.run_program`` turns into one) the
+  parent writes what has landed, cancels what has not started, terminates the workers, waits
+  for them and re-raises, so no process outlives the batch. A worker ends when its parent
+  does, even by SIGKILL (``_end_with_parent``: PR_SET_PDEATHSIG on Linux, and a watch on
+  getppid).
 - ``Workers(dask=ADDRESS)`` or ``Workers(dask=client)``: the jobs go to a
   ``dask.distributed`` cluster (a scheduler address, connected with a short timeout, or a
-  ``distributed.Client`` of one's own, which is left open). Each dask worker thread keeps
-  its tasks per scenario YAML text, as a pool worker does. The workers must be able to
-  import this project. dask is imported only here, so the package works without it.
+  ``distributed.Client`` of one's own, which is left open). Each dask worker thread keeps its
+  tasks per (task module, scenario YAML text), as a pool worker does. The workers must be
+  able to import this project (and the task's module). dask is imported only here, so the
+  package works without it; a script that starts a ``LocalCluster`` of processes does so
+  under ``if __name__ == "__main__":``.
 
-``throw_many`` and ``learn_many`` take ``workers=`` as a count or a ``Workers`` (which a
-program keeps open across its batches); ``run_many`` runs any module-level job function.
+``attempt_many``, ``throw_many`` and ``learn_many`` take ``workers=`` as a count or a
+``Workers`` (which a program keeps open across its batches); ``run_many`` runs any
+module-level job function. Their arguments are checked before any job runs (ValueError
+naming the argument): a scenario of no registered family, a command of another shape than
+the task's m, a seed outside 0 … 2³² − 1, a LearnJob's budget, tolerance or seed.
 """
 
 from __future__ import annotations
@@ -38,35 +66,61 @@ import collections
 import concurrent.futures
 import dataclasses
 import importlib
+import inspect
 import logging
+import math
 import multiprocessing
+import numbers
 import os
 import signal
 import sys
 import threading
 import time
-from typing import Any, Callable, Optional, Sequence
+from typing import Any, Callable, Mapping, Optional, Sequence
 
+import numpy as np
 from pydrake.common.yaml import yaml_dump_typed
 
-from diagrams.learn import DEFAULT_THROWS, TOLERANCE, Session, check_seeds, learn
-from diagrams.throw.checks import check_learner
-from diagrams.throw.results import ThrowResult
-from diagrams.throw.scenario import Scenario, load_scenario
-from diagrams.throw.task import ThrowTask
+from diagrams.learn import DEFAULT_THROWS, MAX_SEED, METHODS, TOLERANCE, Session, learn
+from diagrams.registry import TaskSpec, family_of, spec_of, tasks
 
-__all__ = ["LearnJob", "Workers", "learn_many", "run_many", "throw_many"]
+__all__ = ["LearnJob", "Workers", "attempt_many", "learn_many", "run_many", "throw_many"]
 
-TASKS_KEPT = 4  # ThrowTasks a worker keeps, most recently used first
+TASKS_KEPT = 4  # tasks a worker keeps, most recently used first
 DASK_CONNECT_TIMEOUT = 5.0  # [s]
 TERMINATE_WAIT = 5.0  # [s] for a terminated worker to end before it is killed
+
+
+# ---------------------------------------------------------------------------------------
+# A job's task: its spec's module and its scenario's YAML text
+# ---------------------------------------------------------------------------------------
+def _family(scenario) -> TaskSpec:
+    """The spec of the scenario's family; ValueError naming ``scenario`` if it has none."""
+    spec = family_of(scenario)
+    if spec is None:
+        raise ValueError(f"scenario: a {type(scenario).__name__} is not a scenario of any "
+                         f"registered task (the tasks are {', '.join(sorted(tasks()))})")
+    return spec
+
+
+def _key(scenario) -> tuple[str, str]:
+    """(the module of the scenario's task, the scenario as YAML text): what a job carries."""
+    return _family(scenario).module, yaml_dump_typed(scenario)
+
+
+def _set_log(task, log) -> None:
+    """Points the task's log at ``log`` (None: no log); ValueError if it keeps none."""
+    if hasattr(task, "log"):
+        task.log = log
+    elif log is not None:
+        raise ValueError(f"log: a {type(task).__name__} writes no log (it has no log attribute)")
 
 
 # ---------------------------------------------------------------------------------------
 # In every process that runs jobs
 # ---------------------------------------------------------------------------------------
 class _Lines:
-    """A ThrowLog stand-in in a worker: the job's log lines, returned with its result."""
+    """A log stand-in in a worker: the job's log lines, returned with its result."""
 
     def __init__(self):
         self.lines: list[dict] = []
@@ -78,18 +132,20 @@ class _Lines:
 _local = threading.local()  # per thread (a dask worker may run several): its tasks
 
 
-def _task_for(text: str) -> ThrowTask:
-    """This thread's ThrowTask of the scenario given as YAML text, built at most once while
-    it stays among the TASKS_KEPT most recently used."""
-    tasks = getattr(_local, "tasks", None)
-    if tasks is None:
-        tasks = _local.tasks = collections.OrderedDict()
-    task = tasks.pop(text, None)
+def _task_for(module: str, text: str):
+    """This thread's task of the scenario given as YAML text (of the task that ``module``
+    exports), built at most once while it stays among the TASKS_KEPT most recently used."""
+    tasks_here = getattr(_local, "tasks", None)
+    if tasks_here is None:
+        tasks_here = _local.tasks = collections.OrderedDict()
+    key = (module, text)
+    task = tasks_here.pop(key, None)
     if task is None:
-        task = ThrowTask(load_scenario(data=text))
-    tasks[text] = task
-    while len(tasks) > TASKS_KEPT:
-        tasks.popitem(last=False)
+        spec = spec_of(module)
+        task = spec.make_task(spec.load_scenario(data=text))
+    tasks_here[key] = task
+    while len(tasks_here) > TASKS_KEPT:
+        tasks_here.popitem(last=False)
     return task
 
 
@@ -123,25 +179,26 @@ def _end_with_parent(parent: int, deathsig: bool) -> None:
     threading.Thread(target=watch, name="end-with-parent", daemon=True).start()
 
 
-def _init_worker(parent: int, deathsig: bool, texts: Sequence[str]) -> None:
+def _init_worker(parent: int, deathsig: bool, keys: Sequence[tuple[str, str]]) -> None:
     """A pool worker: it ends with its parent; Ctrl-C is the parent's to handle; Drake is
     quiet; tasks built once."""
     _end_with_parent(parent, deathsig)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     logging.getLogger("drake").setLevel(logging.WARNING)
-    for text in list(texts)[-TASKS_KEPT:]:
-        _task_for(text)
+    for module, text in list(keys)[-TASKS_KEPT:]:
+        _task_for(module, text)
 
 
-def _run_job(fn: Callable, text: str, payload: Any):
-    """(fn(task, payload), the log lines of its throws), on this process's task."""
-    task = _task_for(text)
+def _run_job(fn: Callable, key: tuple[str, str], payload: Any, logged: bool):
+    """(fn(task, payload), the log lines of its attempts), on this process's task of key
+    (``logged``: the batch has a log, which the task must then keep)."""
+    task = _task_for(*key)
     lines = _Lines()
-    task.log = lines
+    _set_log(task, lines if logged else None)
     try:
         return fn(task, payload), lines.lines
     finally:
-        task.log = None
+        _set_log(task, None)
 
 
 def _importable(fn: Callable) -> Callable:
@@ -186,14 +243,14 @@ class Workers:
     """This process (1), N spawned processes (None: the machine's cores) or a dask cluster.
 
     Open it once and run many batches on it; close it (or use ``with``) to end the pool.
-    The dask connection is made here, so a bad address fails (OSError) before any throw.
+    The dask connection is made here, so a bad address fails (OSError) before any job.
     """
 
     def __init__(self, workers: Optional[int] = None, *, dask=None,
                  connect_timeout: float = DASK_CONNECT_TIMEOUT):
         self._pool: Optional[concurrent.futures.ProcessPoolExecutor] = None
         self._client, self._own_client = None, False
-        self._serial: dict[str, ThrowTask] = {}
+        self._serial: dict[tuple[str, str], Any] = {}
         if dask is not None:
             self.count = None
             self._connect(dask, connect_timeout)
@@ -225,48 +282,51 @@ class Workers:
         self._own_client = True
 
     # -- running -----------------------------------------------------------------------
-    def run(self, fn: Callable, jobs: Sequence[tuple[Scenario, Any]], *, log=None) -> list:
-        """[fn(task, payload) for (scenario, payload) in jobs], where task is a ThrowTask of
-        the scenario whose log goes to ``log``; in input order."""
+    def run(self, fn: Callable, jobs: Sequence[tuple[Any, Any]], *, log=None) -> list:
+        """[fn(task, payload) for (scenario, payload) in jobs], where task is the task of the
+        scenario's family (``spec.make_task``) whose log goes to ``log``; in input order.
+        ValueError naming ``scenario`` (before any job runs) for a scenario of no registered
+        family."""
         jobs = list(jobs)
         if not jobs:
             return []
-        if self.kind == "serial":
-            return [self._run_here(fn, scenario, payload, log) for scenario, payload in jobs]
-        fn = _importable(fn)
-        texts = {}  # id(scenario) -> its YAML text, dumped once per scenario object
+        keys = {}  # id(scenario) -> (its task's module, its YAML text), once per scenario object
         keyed = []
         for scenario, payload in jobs:
-            if id(scenario) not in texts:
-                texts[id(scenario)] = yaml_dump_typed(scenario)
-            keyed.append((texts[id(scenario)], payload))
+            if id(scenario) not in keys:
+                keys[id(scenario)] = _key(scenario)
+            keyed.append((keys[id(scenario)], payload))
+        if self.kind == "serial":
+            return [self._run_here(fn, scenario, key, payload, log)
+                    for (scenario, _), (key, payload) in zip(jobs, keyed)]
+        fn = _importable(fn)
         if self.kind == "dask":
             return self._run_dask(fn, keyed, log)
         return self._run_pool(fn, keyed, log)
 
-    def _run_here(self, fn, scenario, payload, log):
-        key = yaml_dump_typed(scenario)
+    def _run_here(self, fn, scenario, key, payload, log):
         task = self._serial.get(key)
         if task is None:
-            task = self._serial[key] = ThrowTask(scenario)
+            task = self._serial[key] = spec_of(key[0]).make_task(scenario)
             while len(self._serial) > TASKS_KEPT:
                 self._serial.pop(next(iter(self._serial)))
-        task.log = log
+        _set_log(task, log)
         try:
             return fn(task, payload)
         finally:
-            task.log = None
+            _set_log(task, None)
 
     def _run_pool(self, fn, keyed, log) -> list:
         if self._pool is None:
-            unique = list(dict.fromkeys(text for text, _ in keyed))
+            unique = list(dict.fromkeys(key for key, _ in keyed))
             self._pool = concurrent.futures.ProcessPoolExecutor(
                 max_workers=self.count, mp_context=multiprocessing.get_context("spawn"),
                 initializer=_init_worker,
                 initargs=(os.getpid(), threading.current_thread() is threading.main_thread(), unique))
         futures = []
         try:
-            futures = [self._pool.submit(_run_job, fn, text, payload) for text, payload in keyed]
+            futures = [self._pool.submit(_run_job, fn, key, payload, log is not None)
+                       for key, payload in keyed]
             return _collect(futures, concurrent.futures.as_completed(futures), log)
         except BaseException:
             for f in futures:
@@ -278,8 +338,8 @@ class Workers:
         import distributed  # lazily: dask is optional
         futures = []
         try:
-            futures = [self._client.submit(_run_job, fn, text, payload, pure=False)
-                       for text, payload in keyed]
+            futures = [self._client.submit(_run_job, fn, key, payload, log is not None, pure=False)
+                       for key, payload in keyed]
             with self._client.as_current():  # as_completed looks for a current client
                 return _collect(futures, distributed.as_completed(futures), log)
         except BaseException:
@@ -362,7 +422,7 @@ def _workers(workers, dask) -> tuple[Workers, bool]:
     return Workers(workers, dask=dask), True
 
 
-def run_many(fn: Callable, jobs: Sequence[tuple[Scenario, Any]], *, workers=None,
+def run_many(fn: Callable, jobs: Sequence[tuple[Any, Any]], *, workers=None,
              log=None, dask=None) -> list:
     """[fn(task, payload) for (scenario, payload) in jobs] on ``workers`` (a count, None for
     the machine's cores, or a Workers), in input order. fn must be a module-level function
@@ -376,56 +436,156 @@ def run_many(fn: Callable, jobs: Sequence[tuple[Scenario, Any]], *, workers=None
 
 
 # ---------------------------------------------------------------------------------------
-# Throws and sessions
+# Attempts and sessions
 # ---------------------------------------------------------------------------------------
-def _throw(task: ThrowTask, job: tuple[float, int]) -> ThrowResult:
+def _commands_of(spec: TaskSpec, scenario) -> int:
+    """The task's m: its spec's ``commands(scenario)``, else its built task's ``m``."""
+    if spec.commands is not None:
+        return int(spec.commands(scenario))
+    return int(spec.make_task(scenario).m)
+
+
+def _command(c, m: int, i: int, task: str):
+    """The i-th command as an attempt takes it: a float for m = 1, else m floats (an array)."""
+    try:
+        array = np.asarray(c, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"commands[{i}] must be {m} number{'s' if m > 1 else ''}, "
+                         f"got {c!r}") from None
+    if array.size != m or array.ndim > 1 or (m > 1 and array.ndim != 1):
+        want = "a number" if m == 1 else f"{m} numbers"
+        raise ValueError(f"commands[{i}] must be {want} (the {task} task has m = {m}), got {c!r}")
+    return float(array.reshape(-1)[0]) if m == 1 else array.reshape(-1).copy()
+
+
+def _seed(s, what: str) -> int:
+    """A camera seed: an integer 0 … MAX_SEED (ValueError naming ``what`` otherwise)."""
+    if isinstance(s, bool) or not isinstance(s, numbers.Integral):
+        raise ValueError(f"{what} must be an integer, got {s!r}")
+    if not 0 <= int(s) <= MAX_SEED:
+        raise ValueError(f"{what} must be between 0 and {MAX_SEED}, got {s}")
+    return int(s)
+
+
+def _attempt(task, job: tuple[Any, int]):
     c, seed = job
-    return task.throw(c, seed=seed)
+    task.begin(seed=seed)
+    return task.attempt(c, seed=seed)
 
 
-def throw_many(scenario: Scenario, commands: Sequence[float], seeds: Sequence[int], *,
-               workers=None, log=None, dask=None) -> list[ThrowResult]:
-    """One throw per (command [s], camera seed), in input order; each throw's line goes to
-    ``log`` (a ThrowLog or None) as ``dict(scenario=..., **result.to_json())``."""
-    commands, seeds = [float(c) for c in commands], [int(s) for s in seeds]
+def attempt_many(scenario, commands: Sequence, seeds: Sequence[int], *, workers=None, log=None,
+                 dask=None) -> list:
+    """One attempt per (command, seed), in input order, each the first attempt of a session
+    begun at its seed (``task.begin(seed=seed)``, then ``task.attempt(c, seed=seed)``), on the
+    task of the scenario's family; each attempt's line goes to ``log`` (a
+    ``diagrams.logs.ThrowLog`` or None) as ``dict(scenario=..., **result.to_json())``. A
+    command is a number for a task of m = 1, else m numbers. ValueError naming the argument,
+    before any attempt, for a scenario of no registered family, a command of another shape or
+    a seed outside 0 … 2³² − 1."""
+    spec = _family(scenario)
+    m = _commands_of(spec, scenario)
+    commands = [_command(c, m, i, spec.name) for i, c in enumerate(commands)]
+    seeds = [_seed(s, f"seeds[{i}]") for i, s in enumerate(seeds)]
     if len(commands) != len(seeds):
         raise ValueError(f"{len(commands)} commands but {len(seeds)} seeds")
-    return run_many(_throw, [(scenario, job) for job in zip(commands, seeds)],
+    return run_many(_attempt, [(scenario, job) for job in zip(commands, seeds)],
                     workers=workers, log=log, dask=dask)
+
+
+def throw_many(scenario, commands: Sequence, seeds: Sequence[int], *, workers=None, log=None,
+               dask=None) -> list:
+    """One throw per (command [s], camera seed), in input order: ``attempt_many``."""
+    return attempt_many(scenario, commands, seeds, workers=workers, log=log, dask=dask)
+
+
+# learn()'s own keywords; of them, a LearnJob's options may hold the session's rules only.
+_LEARN_KEYWORDS = frozenset(name for name, p in inspect.signature(learn).parameters.items()
+                            if p.kind is inspect.Parameter.KEYWORD_ONLY)
+SESSION_OPTIONS = frozenset({"stop_rule", "stall_window", "divergence_window"})
 
 
 @dataclasses.dataclass(frozen=True)
 class LearnJob:
-    """One learning session of ``diagrams.learn.learn`` with its defaults (``options`` may also
-    hold learn()'s ``stop_rule``, ``stall_window``, ``divergence_window``): throw n uses seed
-    seed + n."""
+    """One learning session of ``diagrams.learn.learn`` (``options`` may also hold learn()'s
+    ``stop_rule``, ``stall_window``, ``divergence_window``; the task's ``session_defaults``
+    fill what it leaves out): attempt n uses seed seed + n. Checked as it is made
+    (ValueError naming the field)."""
 
-    method: str  # a name of diagrams.learn.METHODS
+    method: str  # a name of diagrams.learn.METHODS or of the task's own learners
     seed: int = 0
-    max_throws: int = DEFAULT_THROWS
-    tolerance: float = TOLERANCE
+    max_throws: int = DEFAULT_THROWS  # the session's budget of attempts
+    tolerance: float = TOLERANCE  # [m]
     options: dict = dataclasses.field(default_factory=dict)  # the learner's (and learn()'s) options
 
+    def __post_init__(self):
+        self.check()
+
     def check(self) -> None:
-        check_seeds(self.seed, self.max_throws)
+        if not isinstance(self.method, str) or not self.method:
+            raise ValueError(f"method must be a learner's name, got {self.method!r}")
+        budget = self.max_throws
+        if isinstance(budget, bool) or not isinstance(budget, numbers.Integral) or budget < 1:
+            raise ValueError(f"max_throws must be a positive integer, got {budget!r}")
+        tol = self.tolerance
+        if isinstance(tol, bool) or not isinstance(tol, numbers.Real) \
+                or not math.isfinite(tol) or tol <= 0:
+            raise ValueError(f"tolerance must be a positive number [m], got {tol!r}")
+        _seed(self.seed, "seed")
+        if self.seed + budget - 1 > MAX_SEED:
+            raise ValueError(f"seed {self.seed}: a session of {budget} attempts uses seeds up to "
+                             f"{self.seed + budget - 1}; seeds end at {MAX_SEED}")
+        if not isinstance(self.options, Mapping):
+            raise ValueError(f"options must be a dict, got {type(self.options).__name__}")
+        for name in self.options:
+            if name in _LEARN_KEYWORDS - SESSION_OPTIONS:
+                raise ValueError(f"options[{name!r}]: a job's {name} is its own field, or cannot "
+                                 "cross to a worker")
 
 
-def _learn(task: ThrowTask, job: LearnJob) -> Session:
-    return learn(task, job.method, max_throws=job.max_throws, tolerance=job.tolerance,
-                 seed=job.seed, **job.options)
+def _check_method(spec: TaskSpec, scenario, job: LearnJob) -> None:
+    """ValueError naming ``method`` unless the task takes the job's learner."""
+    known = [*METHODS, *(name for name in spec.learners if name not in METHODS)]
+    if job.method not in known:
+        raise ValueError(f"method: unknown learning method {job.method!r} for the {spec.name} "
+                         f"task; use one of {known}")
+    if spec.check_learner is not None:
+        try:
+            spec.check_learner(scenario, job.method, job.options)
+        except ValueError as e:
+            raise ValueError(f"method {job.method!r}: {e}") from None
 
 
-def learn_many(scenario: Scenario, jobs: Sequence[LearnJob], *, workers=None, log=None,
+def _learn(task, job: tuple[str, LearnJob]) -> Session:
+    module, job = job
+    spec = spec_of(module)
+    options = {**spec.session_defaults, **job.options}
+    if job.method in METHODS:
+        method = job.method
+    else:  # the task's own learner: its factory takes the learner's options only
+        method = spec.learners[job.method](
+            task, **{k: v for k, v in options.items() if k not in SESSION_OPTIONS})
+        options = {k: v for k, v in options.items() if k in SESSION_OPTIONS}
+    session = learn(task, method, max_throws=job.max_throws, tolerance=job.tolerance,
+                    seed=job.seed, **options)
+    session.method = job.method
+    return session
+
+
+def learn_many(scenario, jobs: Sequence[LearnJob], *, workers=None, log=None,
                dask=None) -> list[Session]:
-    """One learning session per job, in input order (each is sequential; many run at once).
+    """One learning session per job, in input order (each is sequential; many run at once),
+    on the task of the scenario's family; a session's ``method`` is its job's.
 
-    The seeds of every job, and that its learner learns the scenario's m
-    (``diagrams.throw.checks.check_learner``), are checked before any throw (ValueError). A
-    session's throws reach ``log`` when it ends (in the serial case, as they land)."""
+    Before any attempt (ValueError naming the argument): the scenario has a registered
+    family, every job is a LearnJob whose learner the task takes (a name of METHODS or of
+    the spec's ``learners``, and the spec's ``check_learner``). A session's attempts reach
+    ``log`` when it ends (in the serial case, as they land)."""
+    spec = _family(scenario)
     jobs = list(jobs)
-    for job in jobs:
+    for i, job in enumerate(jobs):
+        if not isinstance(job, LearnJob):
+            raise ValueError(f"jobs[{i}] must be a LearnJob, got {type(job).__name__}")
         job.check()
-        check_learner(job.method, scenario.target.commands,
-                      bracket=bool(job.options.get("bracket", False)))
-    return run_many(_learn, [(scenario, job) for job in jobs], workers=workers, log=log,
-                    dask=dask)
+        _check_method(spec, scenario, job)
+    return run_many(_learn, [(scenario, (spec.module, job)) for job in jobs], workers=workers,
+                    log=log, dask=dask)

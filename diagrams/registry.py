@@ -38,7 +38,11 @@ class TaskSpec:
     (the juggle's run their whole budget: ``stop_rule="never"``, no stall or divergence rule);
     ``check(scenario)``: its up-front checks from the model alone (raises ValueError);
     ``quick_budget``: the attempts of a quick session; ``attempt``: the word for one attempt
-    and its plural at its programs' edge (``("throw", "throws")``).
+    and its plural at its programs' edge (``("throw", "throws")``); ``commands(scenario)``: its
+    m, the number of commands of an attempt, from the scenario alone (None: the built task's
+    ``m``); ``check_learner(scenario, method, options)``: its up-front refusal (ValueError) of a
+    learner named ``method`` (of ``diagrams.learn.METHODS`` or ``learners``), built with
+    ``options``, that does not learn the scenario's task.
     """
 
     name: str
@@ -53,6 +57,8 @@ class TaskSpec:
     check: Optional[Callable[[Any], None]] = None
     quick_budget: int = 3
     attempt: tuple[str, str] = ("attempt", "attempts")
+    commands: Optional[Callable[[Any], int]] = None
+    check_learner: Optional[Callable[[Any, str, Mapping[str, Any]], None]] = None
 
     def default_scenario_path(self) -> pathlib.Path:
         return scenario_path(self.default_scenario)

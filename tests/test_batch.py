@@ -1,8 +1,9 @@
-"""diagrams.batch: many throws and sessions in this process, a spawn pool or dask, alike.
+"""diagrams.batch: many attempts and sessions in this process, a spawn pool or dask, alike.
 
-Every comparison is exact (``to_json()`` equal, JSON files equal): a throw is a function of
-its scenario, command and seed, wherever it runs. The scenario is the default one at a
-100 µs step, and the batches are small.
+Every comparison is exact (``to_json()`` equal, JSON files equal): an attempt is a function of
+its scenario, command and seed, wherever it runs. Every registered task runs the same batches
+(``diagrams.registry.tasks()``: its default scenario, the throw's at a 100 µs step); the
+throw's programs run theirs on one worker and two. The batches are small.
 """
 
 import json
@@ -13,11 +14,14 @@ import sys
 import textwrap
 import time
 
+import numpy as np
 import pytest
+from pydrake.common.yaml import yaml_dump_typed
 
 from analysis import calibrate, figure6, model_family, noise_study, paper_table
-from diagrams.batch import LearnJob, Workers, learn_many, throw_many
-from diagrams.learn import learn
+from diagrams import registry
+from diagrams.batch import LearnJob, Workers, attempt_many, learn_many, throw_many
+from diagrams.learn import MAX_SEED, METHODS, learn
 from diagrams.logs import ThrowLog
 from diagrams.throw.scenario import default_scenario, load_scenario
 from diagrams.throw.task import ThrowTask
@@ -49,7 +53,6 @@ def _lines(path):
 
 
 def test_the_yaml_a_worker_gets_is_the_scenario(scenario):
-    from pydrake.common.yaml import yaml_dump_typed
     assert load_scenario(data=yaml_dump_typed(scenario)) == scenario
 
 
@@ -105,25 +108,162 @@ def test_dask_by_address_from_a_program(cluster, figure6_one_worker, tmp_path):
     assert on_dask == figure6_one_worker
 
 
-def test_learn_many_gives_the_sequential_sessions(scenario, tmp_path):
-    jobs = [LearnJob("fixed", seed=0, max_throws=3),
-            LearnJob("refined", seed=20, max_throws=3, options=dict(max_step=0.005, bracket=True))]
-    task = ThrowTask(scenario)
-    expected = [learn(task, j.method, max_throws=j.max_throws, tolerance=j.tolerance,
-                      seed=j.seed, **j.options) for j in jobs]
-    path = tmp_path / "throws.jsonl"
-    with ThrowLog(path) as log:
-        sessions = learn_many(scenario, jobs, workers=2, log=log)
-    for got, want in zip(sessions, expected, strict=True):
-        assert got.method == want.method
-        assert [t.to_json() for t in got.throws] == [t.to_json() for t in want.throws]
-        assert got.result.stop_reason == want.result.stop_reason
-        assert got.result.converged_at == want.result.converged_at
-        assert [r.rule for r in got.result.history] == [r.rule for r in want.result.history]
-    assert _lines(path) == [dict(scenario=scenario.name, **t.to_json())
-                            for s in expected for t in s.throws]
-    with pytest.raises(ValueError):  # seeds past 2³² refused before any throw
-        learn_many(scenario, [LearnJob("fixed", seed=2**32 - 2, max_throws=3)], workers=1)
+# ---------------------------------------------------------------------------------------
+# Every task: the serial batch, a pool of 2 and a dask cluster agree
+# ---------------------------------------------------------------------------------------
+BUDGET = 3  # attempts per session: a juggle of 3 hits, 3 throws
+QUICK = {"throw": lambda s: setattr(s.simulation, "time_step", 1e-4)}  # the throw's coarse step
+
+
+@pytest.fixture(scope="module")
+def pool():
+    """One pool of two spawned workers for the module's task-neutral tests (its workers keep
+    each task they build)."""
+    with Workers(2) as workers:
+        yield workers
+
+
+@pytest.fixture(scope="module", params=sorted(registry.tasks()))
+def batch(request, tmp_path_factory):
+    """A task's cheap batches (two first attempts; a session of the learner "fixed" and one of
+    the task's own learners, BUDGET attempts each) and their serial results and log lines."""
+    spec = registry.spec_of(request.param)
+    scenario = spec.load_scenario()
+    QUICK.get(spec.name, lambda s: None)(scenario)
+    task = spec.make_task(scenario)
+    c0 = np.asarray(task.model.S_hat_inv(task.p_d), dtype=float).reshape(-1)
+    commands = [c0, 1.01 * c0] if task.m > 1 else [float(c0[0]), 1.01 * float(c0[0])]
+    own = next((name for name in spec.learners if name not in METHODS), "refined")
+    jobs = [LearnJob("fixed", seed=0, max_throws=BUDGET),
+            LearnJob(own, seed=20, max_throws=BUDGET)]
+    b = dict(spec=spec, scenario=scenario, task=task, commands=commands, seeds=[3, 4], jobs=jobs)
+    b["serial"] = _batches(b, tmp_path_factory.mktemp(f"serial-{spec.name}"), workers=1)
+    return b
+
+
+def _batches(b, folder, **where):
+    """(the attempts' JSON, their log lines, the sessions' outcomes, their log lines)."""
+    with ThrowLog(folder / "attempts.jsonl") as log:
+        attempts = attempt_many(b["scenario"], b["commands"], b["seeds"], log=log, **where)
+    with ThrowLog(folder / "sessions.jsonl") as log:
+        sessions = learn_many(b["scenario"], b["jobs"], log=log, **where)
+    return ([r.to_json() for r in attempts], _lines(folder / "attempts.jsonl"),
+            [_outcome(s) for s in sessions], _lines(folder / "sessions.jsonl"))
+
+
+def _outcome(session) -> dict:
+    return dict(method=session.method, attempts=[t.to_json() for t in session.throws],
+                stop_reason=session.result.stop_reason, converged_at=session.result.converged_at,
+                rules=[r.rule for r in session.result.history])
+
+
+def test_the_yaml_a_worker_gets_is_each_tasks_scenario(batch):
+    spec, scenario = batch["spec"], batch["scenario"]
+    assert registry.family_of(scenario) is spec
+    again = registry.spec_of(spec.module).load_scenario(data=yaml_dump_typed(scenario))
+    assert again == scenario
+
+
+def test_the_serial_batch_is_one_task_attempting_in_order(batch):
+    """The first attempts of sessions begun at their seeds; learn() on one task, with the
+    task's session defaults; each attempt's line in the log as it landed."""
+    spec, scenario, task = batch["spec"], batch["scenario"], batch["task"]
+    attempts, attempt_lines, sessions, session_lines = batch["serial"]
+    want = []
+    for c, s in zip(batch["commands"], batch["seeds"]):
+        task.begin(seed=s)
+        want.append(task.attempt(c, seed=s).to_json())
+    assert attempts == want
+    assert attempt_lines == [dict(scenario=scenario.name, **r) for r in attempts]
+    fixed = learn(task, "fixed", max_throws=BUDGET, seed=0, **spec.session_defaults)
+    assert sessions[0] == _outcome(fixed)
+    assert session_lines == [dict(scenario=scenario.name, **a) for s in sessions for a in s["attempts"]]
+    assert [a["seed"] for a in sessions[1]["attempts"]] == list(range(20, 20 + len(sessions[1]["attempts"])))
+
+
+def test_a_pool_of_two_gives_the_serial_batches(batch, pool, tmp_path):
+    assert _batches(batch, tmp_path, workers=pool) == batch["serial"]
+
+
+def test_a_dask_cluster_gives_the_serial_batches(batch, cluster, tmp_path):
+    distributed = pytest.importorskip("distributed")
+    with distributed.Client(cluster) as client:
+        assert _batches(batch, tmp_path, dask=client) == batch["serial"]
+
+
+def test_batch_names_no_task():
+    """diagrams.batch (besides throw_many, the first task's word kept for its callers) uses no
+    class of a task package and no task's name: the registry gives it the task."""
+    import ast
+    import pathlib
+
+    import diagrams
+
+    base = pathlib.Path(diagrams.__file__).parent
+    classes = {node.name for name in registry.tasks() for path in (base / name).glob("*.py")
+               for node in ast.walk(ast.parse(path.read_text())) if isinstance(node, ast.ClassDef)}
+    tree = ast.parse((base / "batch.py").read_text())
+    used = {n.id for n in ast.walk(tree) if isinstance(n, ast.Name)} \
+        | {n.attr for n in ast.walk(tree) if isinstance(n, ast.Attribute)} \
+        | {a.name.split(".")[-1] for n in ast.walk(tree) if isinstance(n, (ast.Import, ast.ImportFrom))
+           for a in n.names}
+    strings = {n.value for n in ast.walk(tree) if isinstance(n, ast.Constant) and isinstance(n.value, str)}
+    assert classes and not used & classes
+    assert not strings & set(registry.tasks())
+
+
+# ---------------------------------------------------------------------------------------
+# Entry points: a ValueError naming the argument, before any attempt
+# ---------------------------------------------------------------------------------------
+@pytest.mark.parametrize("seeds, words", [([-1], "seeds[0]"), ([2**32], "seeds[0]"), ([1.5], "seeds[0]"),
+                                          ([True], "seeds[0]"), ([0, 1], "1 commands but 2 seeds")])
+def test_attempt_seeds_are_checked(no_robot, seeds, words):
+    scenario = default_scenario()
+    with pytest.raises(ValueError, match=words.replace("[", r"\[").replace("]", r"\]")):
+        throw_many(scenario, [0.15], seeds, workers=1)
+
+
+@pytest.mark.parametrize("name, command", [("throw", [0.15, 0.0]), ("throw", "fast"),
+                                           ("juggle", 1.0), ("juggle", [1.0, 0.0])])
+def test_a_command_of_another_shape_than_the_tasks_m_is_refused(no_robot, name, command):
+    scenario = registry.spec_of(name).load_scenario()
+    with pytest.raises(ValueError, match=r"commands\[0\]"):
+        attempt_many(scenario, [command], [0], workers=1)
+
+
+def test_a_scenario_of_no_family_is_refused(no_robot):
+    for call in (lambda: throw_many(object(), [0.15], [0], workers=1),
+                 lambda: learn_many({"name": "x"}, [LearnJob("fixed")], workers=1),
+                 lambda: Workers(1).run(_no_job, [(object(), None)])):
+        with pytest.raises(ValueError, match="scenario: .* not a scenario of any registered task"):
+            call()
+
+
+def _no_job(task, payload):
+    raise AssertionError("a job ran")
+
+
+@pytest.mark.parametrize("fields, words", [
+    (dict(max_throws=0), "max_throws"), (dict(max_throws=-3), "max_throws"),
+    (dict(max_throws=2.5), "max_throws"), (dict(max_throws=True), "max_throws"),
+    (dict(tolerance=-0.01), "tolerance"), (dict(tolerance=0.0), "tolerance"),
+    (dict(tolerance=float("nan")), "tolerance"), (dict(tolerance="2 cm"), "tolerance"),
+    (dict(seed=-1), "seed"), (dict(seed=2**32), "seed"), (dict(seed=1.0), "seed"),
+    (dict(seed=MAX_SEED - 1, max_throws=3), "seed"), (dict(options=dict(seed=3)), "options"),
+    (dict(options=dict(on_throw=print)), "options")])
+def test_a_learn_job_is_checked_as_it_is_made(fields, words):
+    with pytest.raises(ValueError, match=words):
+        LearnJob("fixed", **fields)
+
+
+@pytest.mark.parametrize("name, method, words", [
+    ("throw", "surface", "unknown learning method"), ("juggle", "modular", "does not learn the juggle"),
+    ("juggle", "refined", "bracketing"), ("throw", "nope", "unknown learning method")])
+def test_learn_many_refuses_a_learner_the_task_does_not_take(no_robot, name, method, words):
+    scenario = registry.spec_of(name).load_scenario()
+    options = dict(bracket=True) if method == "refined" else {}
+    with pytest.raises(ValueError, match=f"method.*{words}"):
+        learn_many(scenario, [LearnJob(method, options=options)], workers=1)
 
 
 # ---------------------------------------------------------------------------------------

@@ -22,8 +22,6 @@ ALLOWED = {"sdf": {"sdf"}, "systems": {"systems"}, "diagrams": {"diagrams", "sys
 # before it. The task packages (diagrams/<task>/) sit above them all.
 SHARED_ORDER = ["seeds", "scenario_files", "logs", "graphviz", "replay_page", "registry", "cli", "outputs",
                 "learn", "batch"]
-# Shared modules that still import a task package (none should).
-NAMES_A_TASK = {"diagrams.batch"}
 
 
 def modules() -> list[str]:
@@ -72,13 +70,10 @@ def task_packages() -> list[str]:
 
 
 def test_shared_diagrams_modules_import_only_earlier_layers():
-    tasks = {f"diagrams.{t}" for t in task_packages()}
     for i, stem in enumerate(SHARED_ORDER):
         module = f"diagrams.{stem}"
         earlier = {f"diagrams.{s}" for s in SHARED_ORDER[:i]}
         mine = {m for m in project_imports(module) if m.startswith("diagrams.")}
-        if module in NAMES_A_TASK:
-            mine = {m for m in mine if not any(m == t or m.startswith(t + ".") for t in tasks)}
         assert mine <= earlier, f"{module} imports {mine - earlier}"
     shared = {m for m in modules() if m.startswith("diagrams.") and m.count(".") == 1
               and m.split(".")[1] not in task_packages()}

@@ -39,10 +39,28 @@ def _model_only(task, **options):
     return ModelOnly(task.model, task.p_d, **options)
 
 
+def _commands(scenario) -> int:
+    from diagrams.juggle.task import JuggleTask
+
+    return JuggleTask.m
+
+
+def _check_learner(scenario, method: str, options) -> None:
+    from diagrams.juggle.program import JUGGLE_METHODS
+    from diagrams.juggle.task import JuggleTask
+
+    methods = [*JUGGLE_METHODS, "none"]  # "none": the model's own command, no learning
+    if method not in methods:
+        raise ValueError(f"the {method} learner does not learn the juggle; use one of {methods}")
+    if options.get("bracket", False):
+        raise ValueError(f"bracketing is an m = 1 safeguard, and the juggle has m = {JuggleTask.m}")
+
+
 # A juggle runs its whole budget: the count of hits kept is its result.
 SESSION_DEFAULTS = {"stop_rule": "never", "stall_window": 0, "divergence_window": 0}
 
 TASK = TaskSpec(name="juggle", module="diagrams.juggle", program="diagrams.juggle",
                 default_scenario="juggle", load_scenario=_load_scenario, is_scenario=_is_scenario,
                 make_task=_make_task, learners={"surface": _surface, "none": _model_only},
-                session_defaults=SESSION_DEFAULTS, quick_budget=20, attempt=("hit", "hits"))
+                session_defaults=SESSION_DEFAULTS, quick_budget=20, attempt=("hit", "hits"),
+                commands=_commands, check_learner=_check_learner)

@@ -41,7 +41,18 @@ def _check(scenario) -> None:
     check_reach(scenario)
 
 
+def _commands(scenario) -> int:
+    return scenario.target.commands
+
+
+def _check_learner(scenario, method: str, options) -> None:
+    from diagrams.throw.checks import check_learner
+
+    check_learner(method, scenario.target.commands, bracket=bool(options.get("bracket", False)))
+
+
 TASK = TaskSpec(name="throw", module="diagrams.throw", program="diagrams.throw",
                 default_scenario="paper", load_scenario=_load_scenario, is_scenario=_is_scenario,
                 make_task=_make_task, learners={"modular": _modular}, check=_check,
-                quick_budget=3, attempt=("throw", "throws"))
+                quick_budget=3, attempt=("throw", "throws"), commands=_commands,
+                check_learner=_check_learner)
