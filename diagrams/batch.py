@@ -26,9 +26,12 @@ serial run's.
   ``session_defaults``; a method of ``diagrams.learn.METHODS`` is built by learn(), one of
   the spec's own ``learners`` by its factory.
 
-A task logs its attempts through its ``log`` attribute (anything with ``write(record)``;
-each record ``dict(scenario=..., **result.to_json())``): the batch points it at the batch's
-log, or in a worker at a list it returns with the result; a task without one refuses a log.
+Each attempt's log line is ``dict(scenario=scenario.name, **result.to_json())``. A task with a
+``log`` attribute (anything with ``write(record)``: the throw's, which logs every throw it
+makes, also those a ``run_many`` job makes through its own methods) writes its lines itself,
+and the batch points that log at the batch's log (in a worker, at a list it returns with
+the result); the jobs of any other task get the task wrapped (``_Logged``) so that each
+``attempt`` writes its line.
 
 ``Workers`` is where the jobs run:
 
@@ -81,8 +84,9 @@ from typing import Any, Callable, Mapping, Optional, Sequence
 import numpy as np
 from pydrake.common.yaml import yaml_dump_typed
 
-from diagrams.learn import DEFAULT_THROWS, MAX_SEED, METHODS, TOLERANCE, Session, learn
+from diagrams.learn import DEFAULT_THROWS, METHODS, TOLERANCE, Session, learn
 from diagrams.registry import TaskSpec, family_of, spec_of, tasks
+from diagrams.seeds import MAX_SEED
 
 __all__ = ["LearnJob", "Workers", "attempt_many", "learn_many", "run_many", "throw_many"]
 
@@ -108,12 +112,34 @@ def _key(scenario) -> tuple[str, str]:
     return _family(scenario).module, yaml_dump_typed(scenario)
 
 
-def _set_log(task, log) -> None:
-    """Points the task's log at ``log`` (None: no log); ValueError if it keeps none."""
+class _Logged:
+    """A task that keeps no log, its attempts written to ``log``: every attribute is the
+    task's, but ``attempt`` also writes the attempt's line."""
+
+    def __init__(self, task, log):
+        self._task, self._log = task, log
+
+    def __getattr__(self, name):
+        return getattr(self._task, name)
+
+    def attempt(self, c, **kwargs):
+        result = self._task.attempt(c, **kwargs)
+        self._log.write(dict(scenario=self._task.scenario.name, **result.to_json()))
+        return result
+
+
+def _logging(task, log):
+    """The task whose attempts go to ``log`` (None: no log): the task itself, its own log
+    pointed at ``log``, if it keeps one, else the task wrapped in ``_Logged``."""
     if hasattr(task, "log"):
         task.log = log
-    elif log is not None:
-        raise ValueError(f"log: a {type(task).__name__} writes no log (it has no log attribute)")
+        return task
+    return task if log is None else _Logged(task, log)
+
+
+def _unlog(task) -> None:
+    if hasattr(task, "log"):
+        task.log = None
 
 
 # ---------------------------------------------------------------------------------------
@@ -194,11 +220,10 @@ def _run_job(fn: Callable, key: tuple[str, str], payload: Any, logged: bool):
     (``logged``: the batch has a log, which the task must then keep)."""
     task = _task_for(*key)
     lines = _Lines()
-    _set_log(task, lines if logged else None)
     try:
-        return fn(task, payload), lines.lines
+        return fn(_logging(task, lines if logged else None), payload), lines.lines
     finally:
-        _set_log(task, None)
+        _unlog(task)
 
 
 def _importable(fn: Callable) -> Callable:
@@ -310,11 +335,10 @@ class Workers:
             task = self._serial[key] = spec_of(key[0]).make_task(scenario)
             while len(self._serial) > TASKS_KEPT:
                 self._serial.pop(next(iter(self._serial)))
-        _set_log(task, log)
         try:
-            return fn(task, payload)
+            return fn(_logging(task, log), payload)
         finally:
-            _set_log(task, None)
+            _unlog(task)
 
     def _run_pool(self, fn, keyed, log) -> list:
         if self._pool is None:

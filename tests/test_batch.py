@@ -123,7 +123,27 @@ def pool():
         yield workers
 
 
-@pytest.fixture(scope="module", params=sorted(registry.tasks()))
+# diagrams' own tasks, and the toy of tests/toy_task by its module (a task of one's own, which a
+# worker finds by importing it): fixed at collection, before any test registers anything.
+TASKS = sorted(n for n, s in registry.tasks().items() if s.module.startswith("diagrams.")) \
+    + ["tests.toy_task"]
+
+
+# Tasks whose attempt is not yet a function of its (scenario, c, seed) alone: the toy's
+# Simulator keeps its integrator's step size from one launch to the next, so a launch's height
+# moves by ~1e-11 m with the launches made before it on the same task, and a batch, whose
+# tasks serve other jobs first, cannot give the serial numbers bit for bit.
+IMPURE = {"tests.toy_task": "the toy's Simulator keeps its integrator's step from one launch "
+                            "to the next: a launch depends on those before it on its task"}
+
+
+def _expect_equal(batch, request) -> None:
+    reason = IMPURE.get(batch["name"])
+    if reason is not None:
+        request.node.add_marker(pytest.mark.xfail(strict=True, reason=reason))
+
+
+@pytest.fixture(scope="module", params=TASKS)
 def batch(request, tmp_path_factory):
     """A task's cheap batches (two first attempts; a session of the learner "fixed" and one of
     the task's own learners, BUDGET attempts each) and their serial results and log lines."""
@@ -136,7 +156,8 @@ def batch(request, tmp_path_factory):
     own = next((name for name in spec.learners if name not in METHODS), "refined")
     jobs = [LearnJob("fixed", seed=0, max_throws=BUDGET),
             LearnJob(own, seed=20, max_throws=BUDGET)]
-    b = dict(spec=spec, scenario=scenario, task=task, commands=commands, seeds=[3, 4], jobs=jobs)
+    b = dict(name=request.param, spec=spec, scenario=scenario, task=task, commands=commands,
+             seeds=[3, 4], jobs=jobs)
     b["serial"] = _batches(b, tmp_path_factory.mktemp(f"serial-{spec.name}"), workers=1)
     return b
 
@@ -164,9 +185,10 @@ def test_the_yaml_a_worker_gets_is_each_tasks_scenario(batch):
     assert again == scenario
 
 
-def test_the_serial_batch_is_one_task_attempting_in_order(batch):
+def test_the_serial_batch_is_one_task_attempting_in_order(batch, request):
     """The first attempts of sessions begun at their seeds; learn() on one task, with the
     task's session defaults; each attempt's line in the log as it landed."""
+    _expect_equal(batch, request)
     spec, scenario, task = batch["spec"], batch["scenario"], batch["task"]
     attempts, attempt_lines, sessions, session_lines = batch["serial"]
     want = []
@@ -181,12 +203,14 @@ def test_the_serial_batch_is_one_task_attempting_in_order(batch):
     assert [a["seed"] for a in sessions[1]["attempts"]] == list(range(20, 20 + len(sessions[1]["attempts"])))
 
 
-def test_a_pool_of_two_gives_the_serial_batches(batch, pool, tmp_path):
+def test_a_pool_of_two_gives_the_serial_batches(batch, pool, tmp_path, request):
+    _expect_equal(batch, request)
     assert _batches(batch, tmp_path, workers=pool) == batch["serial"]
 
 
-def test_a_dask_cluster_gives_the_serial_batches(batch, cluster, tmp_path):
+def test_a_dask_cluster_gives_the_serial_batches(batch, cluster, tmp_path, request):
     distributed = pytest.importorskip("distributed")
+    _expect_equal(batch, request)
     with distributed.Client(cluster) as client:
         assert _batches(batch, tmp_path, dask=client) == batch["serial"]
 
@@ -195,21 +219,23 @@ def test_batch_names_no_task():
     """diagrams.batch (besides throw_many, the first task's word kept for its callers) uses no
     class of a task package and no task's name: the registry gives it the task."""
     import ast
+    import importlib
     import pathlib
 
-    import diagrams
+    import diagrams.batch
 
-    base = pathlib.Path(diagrams.__file__).parent
-    classes = {node.name for name in registry.tasks() for path in (base / name).glob("*.py")
+    specs = [registry.spec_of(name) for name in TASKS]
+    folders = [pathlib.Path(importlib.import_module(s.module).__file__).parent for s in specs]
+    classes = {node.name for folder in folders for path in folder.glob("*.py")
                for node in ast.walk(ast.parse(path.read_text())) if isinstance(node, ast.ClassDef)}
-    tree = ast.parse((base / "batch.py").read_text())
+    tree = ast.parse(pathlib.Path(diagrams.batch.__file__).read_text())
     used = {n.id for n in ast.walk(tree) if isinstance(n, ast.Name)} \
         | {n.attr for n in ast.walk(tree) if isinstance(n, ast.Attribute)} \
         | {a.name.split(".")[-1] for n in ast.walk(tree) if isinstance(n, (ast.Import, ast.ImportFrom))
            for a in n.names}
     strings = {n.value for n in ast.walk(tree) if isinstance(n, ast.Constant) and isinstance(n.value, str)}
     assert classes and not used & classes
-    assert not strings & set(registry.tasks())
+    assert not strings & {s.name for s in specs} and not strings & {s.module for s in specs}
 
 
 # ---------------------------------------------------------------------------------------
