@@ -129,20 +129,6 @@ TASKS = sorted(n for n, s in registry.tasks().items() if s.module.startswith("di
     + ["tests.toy_task"]
 
 
-# Tasks whose attempt is not yet a function of its (scenario, c, seed) alone: the toy's
-# Simulator keeps its integrator's step size from one launch to the next, so a launch's height
-# moves by ~1e-11 m with the launches made before it on the same task, and a batch, whose
-# tasks serve other jobs first, cannot give the serial numbers bit for bit.
-IMPURE = {"tests.toy_task": "the toy's Simulator keeps its integrator's step from one launch "
-                            "to the next: a launch depends on those before it on its task"}
-
-
-def _expect_equal(batch, request) -> None:
-    reason = IMPURE.get(batch["name"])
-    if reason is not None:
-        request.node.add_marker(pytest.mark.xfail(strict=True, reason=reason))
-
-
 @pytest.fixture(scope="module", params=TASKS)
 def batch(request, tmp_path_factory):
     """A task's cheap batches (two first attempts; a session of the learner "fixed" and one of
@@ -188,7 +174,6 @@ def test_the_yaml_a_worker_gets_is_each_tasks_scenario(batch):
 def test_the_serial_batch_is_one_task_attempting_in_order(batch, request):
     """The first attempts of sessions begun at their seeds; learn() on one task, with the
     task's session defaults; each attempt's line in the log as it landed."""
-    _expect_equal(batch, request)
     spec, scenario, task = batch["spec"], batch["scenario"], batch["task"]
     attempts, attempt_lines, sessions, session_lines = batch["serial"]
     want = []
@@ -204,13 +189,11 @@ def test_the_serial_batch_is_one_task_attempting_in_order(batch, request):
 
 
 def test_a_pool_of_two_gives_the_serial_batches(batch, pool, tmp_path, request):
-    _expect_equal(batch, request)
     assert _batches(batch, tmp_path, workers=pool) == batch["serial"]
 
 
 def test_a_dask_cluster_gives_the_serial_batches(batch, cluster, tmp_path, request):
     distributed = pytest.importorskip("distributed")
-    _expect_equal(batch, request)
     with distributed.Client(cluster) as client:
         assert _batches(batch, tmp_path, dask=client) == batch["serial"]
 
