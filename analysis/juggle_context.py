@@ -31,14 +31,11 @@ import sys
 
 import numpy as np
 
-from analysis.runner import juggle_parser, save_png
-from diagrams.cli import int_in, run_program
+from analysis.runner import run_figure, save_png, study_parser
+from diagrams.cli import int_in
 from diagrams.cli import seed as seed_type
-from diagrams.juggle.scenario import load_juggle_scenario
 from diagrams.juggle.task import JuggleTask
-from diagrams.learn import learn, make_learner
-from diagrams.logs import json_text
-from diagrams.outputs import check_output_folder, writing
+from diagrams.learn import check_seeds, learn, make_learner
 from systems.learners.learning import condition_number
 
 PROG = "python -m analysis.juggle_context"
@@ -159,8 +156,7 @@ def local(task, *, hits: int, seed: int) -> dict:
     return dict(runs=runs, seeds_tried=LOCAL_SEEDS)
 
 
-def measure(args) -> dict:
-    scenario = load_juggle_scenario(args.scenario)
+def measure(args, scenario, log) -> dict:
     task = JuggleTask(scenario)
     return dict(scenario=scenario.name, seed=args.seed, hits_budget=args.hits, p_d=_plain(task.p_d),
                 refined=refined(task, hits=args.hits, seed=args.seed),
@@ -208,40 +204,52 @@ def plot(data: dict, path: pathlib.Path) -> None:
     plt.close(fig)
 
 
-def _main(argv) -> int:
-    p = juggle_parser(PROG, __doc__.splitlines()[0])
+def made(data: dict) -> int:
+    """The attempts of the study's juggles."""
+    return (len(data["refined"]["hits"]) + len(data["kalman"]["hits"])
+            + sum(len(run["trace"]) for run in data["local"]["runs"]))
+
+
+def make_arg_parser():
+    p = study_parser(PROG, __doc__.splitlines()[0], task="juggle")
     p.add_argument("--seed", type=seed_type, default=0, help="seed of the juggles (local: then +1000 each)")
     p.add_argument("--hits", type=int_in(5, 1000), default=None, help="the budget (default 30)")
     p.add_argument("--quick", action="store_true", help="a budget of 8 hits")
-    args = p.parse_args(argv)
+    return p
+
+
+def check(args, scenario) -> None:
+    """Every seed the juggles may use (the local ones' seed + 1000 k + n) is a camera seed;
+    fills in the budget."""
     args.hits = args.hits or (8 if args.quick else 30)
-    if args.seed + 1000 * (LOCAL_SEEDS - 1) + args.hits > 2**32 - 1:
-        p.error("the seeds would pass 2^32 - 1")
-    load_juggle_scenario(args.scenario)  # a bad scenario is refused before any juggle
-    out = check_output_folder(args.out, "--out")
-    data = measure(args)
-    with writing(out / f"{NAME}.json", out / f"{NAME}.png") as (json_temp, png_temp):
-        json_temp.write_text(json_text(data), encoding="utf-8")
-        plot(data, png_temp)
-    print(f"wrote {out / (NAME + '.png')} and {out / (NAME + '.json')}")
+    check_seeds(args.seed + 1000 * (LOCAL_SEEDS - 1), args.hits)
+
+
+def summary(data: dict) -> str:
+    lines = []
     for s in data["refined"]["steps"]:
-        print(f"refined, secant after hit {s['after_hit']}: cond ΔC {s['cond_dC']:.0f}, "
-              f"ΔE {s['cond_dE']:.0f}; "
-              f"‖ΔE ΔC⁻¹ − Ĵ‖/‖Ĵ‖ {s['secant_error']:.2f}, context removed {s['without_context_error']:.2f}; "
-              f"‖ΔE's context part‖ {s['norm_context']:.3f} m, command part {s['norm_command']:.3f} m")
+        lines.append(f"refined, secant after hit {s['after_hit']}: cond ΔC {s['cond_dC']:.0f}, "
+                     f"ΔE {s['cond_dE']:.0f}; "
+                     f"‖ΔE ΔC⁻¹ − Ĵ‖/‖Ĵ‖ {s['secant_error']:.2f}, context removed "
+                     f"{s['without_context_error']:.2f}; ‖ΔE's context part‖ "
+                     f"{s['norm_context']:.3f} m, command part {s['norm_command']:.3f} m")
     k = data["kalman"]
-    print(f"kalman: {k['consecutive_hits']} hits; v_p commanded "
-          + ", ".join(f"{h['c'][0]:.2f}" for h in k["hits"]) + "; needed "
-          + ", ".join("—" if z is None else f"{z[0]:.2f}" for z in k["zero_error_command"]) + " m/s")
+    lines.append(f"kalman: {k['consecutive_hits']} hits; v_p commanded "
+                 + ", ".join(f"{h['c'][0]:.2f}" for h in k["hits"]) + "; needed "
+                 + ", ".join("—" if z is None else f"{z[0]:.2f}" for z in k["zero_error_command"])
+                 + " m/s")
     for run in data["local"]["runs"]:
         worst = max(run["trace"], key=lambda x: x["norm_B"] / x["norm_J_hat"])
-        print(f"local, seed {run['seed']}: {run['consecutive_hits']} hits ({run['stop_reason']}); "
-              f"largest ‖B‖/‖Ĵ‖ {worst['norm_B'] / worst['norm_J_hat']:.2f} at hit {worst['n']}")
-    return 0
+        lines.append(f"local, seed {run['seed']}: {run['consecutive_hits']} hits "
+                     f"({run['stop_reason']}); largest ‖B‖/‖Ĵ‖ "
+                     f"{worst['norm_B'] / worst['norm_J_hat']:.2f} at hit {worst['n']}")
+    return "\n".join(lines)
 
 
 def main(argv=None) -> int:
-    return run_program(lambda: _main(argv), prog=PROG)
+    return run_figure(argv, prog=PROG, parser=make_arg_parser(), task="juggle", commands=None,
+                      name=NAME, measure=measure, plot=plot, summary=summary, check=check,
+                      log=None, made=made, quick_time_step=None)
 
 
 if __name__ == "__main__":

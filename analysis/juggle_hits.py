@@ -27,15 +27,14 @@ import time
 
 import numpy as np
 
-from analysis.runner import figure_json_path, figure_log_path, juggle_parser, save_png
-from diagrams.cli import int_in, raise_if_terminated, run_program
+from analysis.runner import figure_json_path, figure_log_path, run_figure, save_png, study_parser
+from diagrams.cli import int_in, raise_if_terminated
 from diagrams.cli import seed as seed_type
 from diagrams.juggle.results import JuggleResult
-from diagrams.juggle.scenario import DEFAULT_JUGGLE_SCENARIO, load_juggle_scenario
+from diagrams.juggle.scenario import DEFAULT_JUGGLE_SCENARIO
 from diagrams.juggle.task import JUGGLE_LEARNERS, JuggleTask, juggle_learner
-from diagrams.learn import METHODS, learn
-from diagrams.logs import ThrowLog, json_file_bytes, read_json_file, read_throw_log
-from diagrams.outputs import check_output_folder, writing
+from diagrams.learn import METHODS, check_seeds, learn
+from diagrams.logs import ThrowLog, read_json_file, read_throw_log
 from diagrams.scenario_files import scenario_path
 
 PROG = "python -m analysis.juggle_hits"
@@ -223,8 +222,7 @@ def juggle(task, method: str, *, hits: int, seed: int, log) -> dict:
     # each hit's measured e is in the hits log (OUT/juggle_hits.hits.jsonl.xz), not here
 
 
-def measure(args, log) -> dict:
-    scenario = load_juggle_scenario(args.scenario)
+def measure(args, scenario, log) -> dict:
     task = JuggleTask(scenario)
     runs = []
     for method in args.methods:
@@ -293,46 +291,50 @@ def plot(data: dict, path: pathlib.Path) -> None:
     plt.close(fig)
 
 
-def _main(argv) -> int:
-    p = juggle_parser(PROG, __doc__.splitlines()[0])
+def make_arg_parser():
+    p = study_parser(PROG, __doc__.splitlines()[0], task="juggle")
     p.add_argument("--seed", type=seed_type, default=0, help="seed of the first juggle (then +1000 each)")
     p.add_argument("--seeds", type=int_in(1, 100), default=None, help="juggles per method (default 20)")
     p.add_argument("--hits", type=int_in(1, 1000), default=None, help="the budget (default 200)")
     p.add_argument("--methods", default=",".join(METHOD_NAMES),
-                   help=f"comma-separated, of {', '.join(METHOD_NAMES)}")
+                   help=f"comma-separated, of {', '.join(METHOD_NAMES)}, each once")
     p.add_argument("--quick", action="store_true", help="2 seeds of 25 hits")
-    args = p.parse_args(argv)
-    args.methods = [m.strip() for m in args.methods.split(",") if m.strip()]
-    unknown = [m for m in args.methods if m not in METHOD_NAMES]
-    if unknown or not args.methods:
-        p.error(f"--methods: unknown {', '.join(unknown) or '(none given)'}; use {', '.join(METHOD_NAMES)}")
+    return p
+
+
+def check(args, scenario) -> None:
+    """The options' own checks (before any juggle): --methods known and each once, and every
+    seed the juggles use (seed + 1000 k + n) a camera seed; fills in the defaults."""
+    methods = [m.strip() for m in args.methods.split(",") if m.strip()]
+    unknown = [m for m in methods if m not in METHOD_NAMES]
+    if unknown or not methods:
+        raise ValueError(f"--methods: unknown {', '.join(unknown) or '(none given)'}; "
+                         f"use {', '.join(METHOD_NAMES)}")
+    twice = sorted({m for m in methods if methods.count(m) > 1})
+    if twice:
+        raise ValueError(f"--methods: {', '.join(twice)} given more than once")
+    args.methods = methods
     args.seeds = args.seeds or (2 if args.quick else 20)
     args.hits = args.hits or (25 if args.quick else 200)
-    if args.seed + 1000 * (args.seeds - 1) + args.hits > 2**32 - 1:
-        p.error("the seeds would pass 2^32 - 1")
-    load_juggle_scenario(args.scenario)  # a bad scenario is refused before any juggle
-    out = check_output_folder(args.out, "--out")
-    name = study_name(args.scenario)
-    js = figure_json_path(out, name)
-    with HitsLog(figure_log_path(out, name, "hits")) as log:
-        data = measure(args, log)
-    payload = json_file_bytes(stored(data), js)
-    with writing(js, out / f"{name}.png") as (json_temp, png_temp):
-        json_temp.write_bytes(payload)
-        plot(data, png_temp)
-    print(f"wrote {out / (name + '.png')} and {js}")
+    check_seeds(args.seed + 1000 * (args.seeds - 1), args.hits)
+
+
+def summary(data: dict) -> str:
     def cm(x):
         return "—" if x is None else f"{100 * x:.1f} cm"
 
-    for m, s in data["summary"].items():
-        print(f"{m:>10}: median {s['median_hits']:.0f} hits, {s['budget_reached']}/{s['seeds']} reached "
-              f"{data['hits_budget']}; RMS true apex error after hit {SETTLE} "
-              f"{cm(s['median_apex_rms_after_m'])}, landing {cm(s['median_landing_rms_after_m'])}")
-    return 0
+    return "\n".join(
+        f"{m:>10}: median {s['median_hits']:.0f} hits, {s['budget_reached']}/{s['seeds']} reached "
+        f"{data['hits_budget']}; RMS true apex error after hit {SETTLE} "
+        f"{cm(s['median_apex_rms_after_m'])}, landing {cm(s['median_landing_rms_after_m'])}"
+        for m, s in data["summary"].items())
 
 
 def main(argv=None) -> int:
-    return run_program(lambda: _main(argv), prog=PROG)
+    return run_figure(argv, prog=PROG, parser=make_arg_parser(), task="juggle", commands=None,
+                      name=lambda args: study_name(args.scenario), measure=measure, plot=plot,
+                      summary=summary, check=check, stored=stored, log="hits", own_log=HitsLog,
+                      quick_time_step=None)
 
 
 if __name__ == "__main__":

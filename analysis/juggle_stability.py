@@ -22,7 +22,6 @@ describes).
 
 from __future__ import annotations
 
-import json
 import pathlib
 import sys
 
@@ -31,11 +30,9 @@ from pydrake.math import RigidTransform
 from pydrake.multibody.math import SpatialVelocity
 from pydrake.trajectories import PiecewisePolynomial
 
-from analysis.runner import juggle_parser, save_png
-from diagrams.cli import int_in, run_program
+from analysis.runner import run_figure, save_png, study_parser
+from diagrams.cli import int_in
 from diagrams.juggle.diagram import build_juggle_diagram, make_juggle_simulator, set_juggle_initial_state
-from diagrams.juggle.scenario import load_juggle_scenario
-from diagrams.outputs import check_output_folder, writing
 from systems.juggle.paddle_servo import set_plan
 
 PROG = "python -m analysis.juggle_stability"
@@ -62,8 +59,8 @@ def boundary(e: float, g: float = G) -> float:
     return -2 * g * (1 + e**2) / (1 + e) ** 2
 
 
-def _scenario(args):
-    s = load_juggle_scenario(args.scenario)
+def _scenario(s):
+    """The scenario with its tilt encoder offsets, drag and drop offsets off."""
     s.truth.drag = False
     s.truth.tilt_encoder_offset_x = s.truth.tilt_encoder_offset_y = 0.0
     s.simulation.drop_x = s.simulation.drop_y = 0.0
@@ -138,8 +135,8 @@ def bounce(scenario, juggle, simulator, *, e: float, a: float, bounces: int) -> 
                 kept=len(deviations) == bounces, predicted_rate=predicted_rate(e, a))
 
 
-def measure(args) -> dict:
-    scenario = _scenario(args)
+def measure(args, scenario, log) -> dict:
+    scenario = _scenario(scenario)
     juggle = build_juggle_diagram(scenario)
     simulator = make_juggle_simulator(juggle, scenario)
     T = 1 / FREQUENCY
@@ -203,40 +200,43 @@ def plot(data: dict, path: pathlib.Path) -> None:
     plt.close(fig)
 
 
-def _main(argv) -> int:
-    p = juggle_parser(PROG, __doc__.splitlines()[0])
+def made(data: dict) -> int:
+    """The bounces the study's strokes made."""
+    return sum(r["bounces"] for r in data["runs"] + data["bisection"])
+
+
+def make_arg_parser():
+    p = study_parser(PROG, __doc__.splitlines()[0], task="juggle")
     p.add_argument("--bounces", type=int_in(6, 200), default=None, help="bounces a stroke (default 24)")
     p.add_argument("--points", type=int_in(3, 100), default=None, help="accelerations (default 17)")
     p.add_argument("--bisections", type=int_in(0, 20), default=None,
                    help="bisections of the boundary's bracket (default 5)")
     p.add_argument("--quick", action="store_true", help="5 accelerations of 9 bounces, 1 bisection")
-    args = p.parse_args(argv)
+    return p
+
+
+def check(args, scenario) -> None:
+    """Fills in the defaults (--quick's, or the full study's)."""
     args.bounces = args.bounces or (9 if args.quick else 24)
     args.points = args.points or (5 if args.quick else 17)
     if args.bisections is None:
         args.bisections = 1 if args.quick else 5
-    load_juggle_scenario(args.scenario)
-    out = check_output_folder(args.out, "--out")
-    data = measure(args)
-    with writing(out / f"{NAME}.json", out / f"{NAME}.png") as (json_temp, png_temp):
-        json_temp.write_text(json.dumps(data, separators=(",", ":"), allow_nan=False) + "\n",
-                             encoding="utf-8")
-        plot(data, png_temp)
-    print(f"wrote {out / (NAME + '.png')} and {out / (NAME + '.json')}")
+
+
+def summary(data: dict) -> str:
     err, b = data["boundary_error"], data["boundary_measured"]
     text = (f"e = {data['restitution']:.3f}; stability boundary predicted "
             f"{data['boundary_predicted']:.2f} m/s², measured ")
     if b is None:
-        text += "— (no stable-to-unstable step on the grid)"
-    else:
-        text += (f"{b:.2f} m/s² ({100 * err:.1f} % off; bracket {data['bracket'][0]:.2f} to "
-                 f"{data['bracket'][1]:.2f} m/s²)")
-    print(text)
-    return 0
+        return text + "— (no stable-to-unstable step on the grid)"
+    return text + (f"{b:.2f} m/s² ({100 * err:.1f} % off; bracket {data['bracket'][0]:.2f} to "
+                   f"{data['bracket'][1]:.2f} m/s²)")
 
 
 def main(argv=None) -> int:
-    return run_program(lambda: _main(argv), prog=PROG)
+    return run_figure(argv, prog=PROG, parser=make_arg_parser(), task="juggle", commands=None,
+                      name=NAME, measure=measure, plot=plot, summary=summary, check=check,
+                      log=None, made=made, quick_time_step=None)
 
 
 if __name__ == "__main__":

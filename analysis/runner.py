@@ -33,6 +33,7 @@ another script.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import io
 import os
 import pathlib
@@ -55,16 +56,19 @@ from diagrams.cli import seed as seed_type  # not to shadow the local name `seed
 from diagrams.learn import check_seeds
 from diagrams.logs import ThrowLog, json_file_bytes, read_json_file
 from diagrams.outputs import RunFiles, folder_lock, writing
+from diagrams.registry import load_for, spec_of
 from diagrams.scenario_files import scenario_path
 from diagrams.throw.checks import check_commands, check_reach
 from diagrams.throw.results import ThrowResult
-from diagrams.throw.scenario import DEFAULT_SCENARIO, Scenario, load_scenario
+from diagrams.throw.scenario import Scenario, load_scenario
 from diagrams.throw.task import ThrowTask
 
-__all__ = ["MAX_WORKERS", "QUICK_TIME_STEP", "ProgressLog", "add_worker_options", "command_line",
-           "check_reach_of", "expect_throws", "figure_parser", "open_workers", "progress_wanted",
-           "provenance", "reach", "run_figure", "scenario_for_analysis"]
+__all__ = ["FIGURE_TASK", "MAX_WORKERS", "QUICK_TIME_STEP", "ProgressLog", "add_worker_options",
+           "command_line", "check_reach_of", "expect_throws", "figure_parser", "open_workers",
+           "progress_wanted", "provenance", "reach", "run_figure", "scenario_for_analysis",
+           "study_parser"]
 
+FIGURE_TASK = "throw"  # the task of the figure scripts that name none (registry.spec_of)
 QUICK_TIME_STEP = 1e-4  # --quick: a coarse plant step for fast smoke runs [s]
 MAX_WORKERS = 64
 
@@ -118,11 +122,12 @@ class ProgressLog:
     (see ``progress_wanted``), and never writes to stdout, so --json output stays clean.
     """
 
-    def __init__(self, log: ThrowLog | None = None, *, desc: str, enabled: bool):
+    def __init__(self, log: ThrowLog | None = None, *, desc: str, enabled: bool,
+                 unit: str = "throw"):
         self.log = log
-        self.throws = 0  # the throws written so far
+        self.throws = 0  # the attempts written so far
         columns, lines = _stderr_size()
-        self._bar = tqdm(desc=desc, unit="throw", file=sys.stderr, disable=not enabled,
+        self._bar = tqdm(desc=desc, unit=unit, file=sys.stderr, disable=not enabled,
                          leave=False, ncols=columns, nrows=lines)
 
     def expect(self, total: int) -> None:
@@ -168,10 +173,11 @@ def progress_wanted(args) -> bool:
     return not getattr(args, "quiet", False) and sys.stderr.isatty()
 
 
-def scenario_input(files: RunFiles, name_or_path: str | None, option: str = "--scenario") -> None:
-    """Adds the scenario file a script reads (the default one if none) to its RunFiles."""
+def scenario_input(files: RunFiles, name_or_path: str | None, option: str = "--scenario", *,
+                   task: str = FIGURE_TASK) -> None:
+    """Adds the scenario file a script reads (the task's default one if none) to its RunFiles."""
     if name_or_path is None:
-        files.input(scenario_path(DEFAULT_SCENARIO), "the default scenario")
+        files.input(spec_of(task).default_scenario_path(), "the default scenario")
     else:
         files.input(scenario_path(name_or_path), option)
 
@@ -218,12 +224,14 @@ def figure_parser(prog: str, description: str, *,
     return p
 
 
-def juggle_parser(prog: str, description: str) -> argparse.ArgumentParser:
-    """The juggle studies' parser: --out and --scenario (a juggle scenario); scripts add
-    their own."""
+def study_parser(prog: str, description: str, *, task: str) -> argparse.ArgumentParser:
+    """A study's parser with --out and --scenario (one of the task's scenarios, default its
+    own); scripts add their own."""
+    spec = spec_of(task)
     p = OneLineParser(prog=prog, description=description)
     p.add_argument("--out", default="out", help="output folder (default out/)")
-    p.add_argument("--scenario", default=None, help="a juggle scenario (default juggle.yaml)")
+    p.add_argument("--scenario", default=None,
+                   help=f"a {spec.name} scenario (default {spec.default_scenario_path().name})")
     return p
 
 
@@ -345,63 +353,118 @@ def save_png(fig, path, *, dpi: float) -> None:
     pathlib.Path(path).write_bytes(compact_png(buffer.getvalue()))
 
 
-def run_figure(argv, *, prog: str, parser: argparse.ArgumentParser, name: str,
-               measure: Callable[[argparse.Namespace, Scenario, ThrowLog], dict],
+def run_figure(argv, *, prog: str, parser: argparse.ArgumentParser,
+               name: str | Callable[[argparse.Namespace], str],
+               measure: Callable[[argparse.Namespace, object, ThrowLog], dict],
                plot: Callable[[dict, pathlib.Path], None],
                summary: Callable[[dict], str],
-               check: Callable[[argparse.Namespace, Scenario], None] | None = None,
-               commands: tuple[int, ...] = (1,),
-               stored: Callable[[dict], dict] | None = None) -> int:
+               check: Callable[[argparse.Namespace, object], None] | None = None,
+               commands: tuple[int, ...] | None = (1,),
+               stored: Callable[[dict], dict] | None = None,
+               task: str = FIGURE_TASK,
+               log: str | None = "throws",
+               own_log: Callable[[pathlib.Path], ThrowLog] | None = None,
+               made: Callable[[dict], int] | None = None,
+               quick_time_step: float | None = QUICK_TIME_STEP) -> int:
     """Checks the input and outputs, measures, writes NAME.png and NAME.json; the exit code.
 
-    Before the first throw (and before a worker starts): the scenario's m (target.commands)
-    is one of ``commands``, and ``check(args, scenario)`` (the script's own: seeds, a target
-    its model cannot reach) raises no ValueError; either is refused like bad input. A
-    ValueError while measuring (a figure this scenario cannot give: no hits to fit) is
-    reported so too, and so is a run that made no throw: nothing is written of it.
-    ``stored(data)``, where given, is the JSON as written when the figure's own log is (not
-    with ``--log``): the data without what the log holds, which the script's reader puts back.
+    ``task`` names the study's task in ``diagrams.registry`` (the figure scripts': the
+    throw's); ``--scenario`` is loaded by ``registry.load_for``, so a scenario of another
+    task's family is refused in one line. ``name`` is NAME, or a function of the parsed
+    options that gives it. Before the first attempt (and before a worker starts): the
+    scenario's m (target.commands) is one of ``commands`` (None: the study has no such
+    check), and ``check(args, scenario)`` (the script's own: seeds, a target its model cannot
+    reach) raises no ValueError; either is refused like bad input. A ValueError while
+    measuring (a figure this scenario cannot give: no hits to fit) is reported so too, and
+    so is a run that made no attempt (``made(data)``, where given, counts them; else the
+    attempts written to the log): nothing is written of it.
+
+    ``log``: the kind of the figure's own log, OUT/NAME.KIND.jsonl.xz (``own_log(path)``
+    opens it: a ``ThrowLog`` that replaces its file, by default), or None for a study that
+    logs no attempts (its measuring function is given a log that only counts). The own log
+    grows as a temporary beside it and is renamed into place with the PNG and the JSON, so
+    an interrupted or failed run leaves the old figure whole; the attempts of an
+    interrupted run are kept in OUT/NAME.KIND.interrupted.jsonl.xz. A ``--log`` of one's own
+    is appended to as the attempts land. ``stored(data)``, where given, is the JSON as
+    written when the figure's own log is (not with ``--log``): the data without what the log
+    holds, which the script's reader puts back. ``--quick`` sets the scenario's
+    simulation.time_step to ``quick_time_step`` (None: leaves it).
     """
+    spec = spec_of(task)
+
     def body() -> int:
         args = parser.parse_args(argv)
         files = RunFiles()
-        scenario_input(files, args.scenario)
-        scenario = scenario_for_analysis(args.scenario, quick=args.quick)
+        scenario_input(files, args.scenario, task=spec.name)
+        scenario = load_for(spec, args.scenario)
+        if getattr(args, "quick", False) and quick_time_step is not None:
+            scenario.simulation.time_step = quick_time_step
         try:
-            check_commands(scenario, commands, prog)
+            if commands is not None:
+                check_commands(scenario, commands, prog)
             if check is not None:
                 check(args, scenario)
         except ValueError as e:
             raise UsageError(str(e)) from None
+        figure = name(args) if callable(name) else name
         out = pathlib.Path(args.out)
         files.folder(out, "--out")
-        png, js = out / f"{name}.png", figure_json_path(out, name)
+        png, js = out / f"{figure}.png", figure_json_path(out, figure)
         files.output(png, "--out")
         files.output(js, "--out")
-        log_path = (files.log(args.log, "--log") if args.log else
-                    files.output(figure_log_path(out, name), "--out"))
-        # One run at a time writes this figure's files into OUT; the figure's own log is
-        # replaced by this run's throws; a --log of one's own appends.
-        with open_workers(args) as pool, folder_lock(out, name), \
-                ThrowLog(log_path, replace=args.log is None) as throw_log, \
-                ProgressLog(throw_log, desc=name, enabled=progress_wanted(args)) as log:
+        user_log = getattr(args, "log", None)
+        own = None
+        if user_log:
+            user_log = files.log(user_log, "--log")
+        elif log is not None:
+            own = files.output(figure_log_path(out, figure, log), "--out")
+        # One run at a time writes this figure's files into OUT.
+        with open_workers(args) as pool, folder_lock(out, figure):
             args.pool = pool
-            try:
-                data = measure(args, scenario, log)
-            except ValueError as e:
-                raise UsageError(str(e)) from None
-            if log.throws == 0:  # an empty figure is not a result
-                raise UsageError(f"{name}: the run made no throw: no figure written")
-            lean = stored is not None and args.log is None  # the log beside it holds the rest
-            payload = json_file_bytes(stored(data) if lean else data, js)  # before writing either
-            with writing(png, js) as (png_temp, js_temp):  # both, or neither
-                plot(data, png_temp)
-                js_temp.write_bytes(payload)
+            targets = (png, js) + ((own,) if own is not None else ())
+            with writing(*targets) as temps:  # all of them, or none
+                data, attempts = _measured(args, scenario, measure, figure, spec, user_log, own,
+                                           temps[2] if own is not None else None, own_log)
+                if (made(data) if made is not None else attempts) == 0:  # an empty figure
+                    raise UsageError(f"{figure}: the run made no {spec.attempt[0]}: "
+                                     "no figure written")
+                lean = stored is not None and not user_log  # the log beside it holds the rest
+                payload = json_file_bytes(stored(data) if lean else data, js)  # before either
+                plot(data, temps[0])
+                temps[1].write_bytes(payload)
         print(f"wrote {png}\nwrote {js}")
         print(summary(data))
         return 0
 
     return run_program(body, prog=prog)
+
+
+def _measured(args, scenario, measure, figure: str, spec, user_log, own, own_temp, own_log):
+    """measure(args, scenario, log) with its log open: ``--log`` appended to, or the figure's
+    own written to own_temp (kept at OUT/NAME.KIND.interrupted.jsonl.xz if the run is
+    interrupted), or none; (its data, the attempts written)."""
+    if user_log:
+        opened = ThrowLog(user_log)
+    elif own is not None:
+        opened = (own_log or (lambda path: ThrowLog(path, replace=True)))(own_temp)
+    else:
+        opened = contextlib.nullcontext(None)
+    try:
+        with opened as attempt_log, \
+                ProgressLog(attempt_log, desc=figure, unit=spec.attempt[0],
+                            enabled=progress_wanted(args)) as counted:
+            try:
+                return measure(args, scenario, counted), counted.throws
+            except ValueError as e:
+                raise UsageError(str(e)) from None
+    except KeyboardInterrupt:
+        if own is not None and os.path.getsize(own_temp) > 0:
+            kept = own.with_name(own.name.replace(".jsonl.xz", ".interrupted.jsonl.xz"))
+            with contextlib.suppress(OSError):
+                os.replace(own_temp, kept)
+                print(f"{figure}: interrupted: its {spec.attempt[1]} so far are in {kept}",
+                      file=sys.stderr)
+        raise
 
 
 class SharedThrows:
