@@ -152,8 +152,9 @@ def full_hit(line: dict, previous: dict | None) -> dict:
 
 
 class HitsLog(ThrowLog):
-    """The study's hits log (a figure's own ``ThrowLog``: replaced at its close): each record
-    written as it lands, as its ``lean_hit`` line."""
+    """The study's hits log (a figure's own ``ThrowLog``, which ``run_figure`` opens on a
+    temporary renamed into place with the PNG and JSON): each record written as it lands, as
+    its ``lean_hit`` line."""
 
     def __init__(self, path):
         super().__init__(path, replace=True)

@@ -11,10 +11,13 @@ reach: ``reach``, from ``diagrams.throw.checks``), all before the first throw; t
 every ``ThrowTask`` it builds, so each throw is written as it lands and nothing is lost if
 the run is interrupted (a sync-flushed gzip temporary, then one xz stream:
 ``diagrams.logs.read_throw_log`` reads either). A run that made no throw is refused (never
-a figure of nothing). It writes OUT/NAME.png and OUT/NAME.json (every plotted number, compact
-strict JSON; OUT/NAME.json.xz for the studies of ``XZ_JSON``), both through temporaries renamed
-into place together, under a lock (OUT/.NAME.lock: one run at a time writes a figure into a
-folder), and prints the two paths and a one-line summary. Errors
+a figure of nothing). It writes OUT/NAME.png, OUT/NAME.json (every plotted number, compact
+strict JSON; OUT/NAME.json.xz for the studies of ``XZ_JSON``) and the figure's own log, all
+through temporaries renamed into place together (an interrupted run's throws are kept in
+OUT/NAME.throws.interrupted.jsonl.xz), under a lock (OUT/.NAME.lock: one run at a time writes
+a figure into a folder), and prints the two paths and a one-line summary. A study of another
+task (the juggle studies) names it (``task=``, a name in ``diagrams.registry``): its scenario
+family and the word for its attempts are the task's. Errors
 and stopping follow ``diagrams.cli.run_program``: one line on stderr and exit code 2; Ctrl-C
 130; SIGTERM 143.
 
