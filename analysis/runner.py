@@ -453,9 +453,10 @@ def _measured(args, scenario, measure, figure: str, spec, user_log, own, own_tem
     else:
         opened = contextlib.nullcontext(None)
     try:
+        # a bar only for a study that offers --quiet (the others print as they go)
+        bar = hasattr(args, "quiet") and progress_wanted(args)
         with opened as attempt_log, \
-                ProgressLog(attempt_log, desc=figure, unit=spec.attempt[0],
-                            enabled=progress_wanted(args)) as counted:
+                ProgressLog(attempt_log, desc=figure, unit=spec.attempt[0], enabled=bar) as counted:
             try:
                 return measure(args, scenario, counted), counted.throws
             except ValueError as e:

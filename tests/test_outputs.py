@@ -383,6 +383,22 @@ def test_a_figure_refused_after_throwing_keeps_its_old_log(capsys, tmp_path):
     assert snapshot(tmp_path) == before
 
 
+def test_an_interrupted_figure_leaves_its_old_files_and_keeps_its_throws_beside(capsys, tmp_path):
+    out = tmp_path / "out"
+    _old_figure(out)
+    before = snapshot(tmp_path)
+
+    def measure(args, scenario, log):
+        log.write({"n": 1})
+        raise KeyboardInterrupt  # Ctrl-C after one throw
+    program = _fake_figure(tmp_path, measure, lambda data, path: None)
+    assert program(["--out", str(out)]) == 130
+    kept = out / "fake.throws.interrupted.jsonl.xz"
+    assert throw_log_lines(kept) == ['{"n": 1}'] and kept.name in capsys.readouterr().err
+    kept.unlink()
+    assert snapshot(tmp_path) == before  # the PNG, JSON and log of the old figure, no temporaries
+
+
 def test_a_figure_with_numbers_json_cannot_hold_writes_neither_file(capsys, tmp_path):
     out = tmp_path / "out"
     _old_figure(out)
