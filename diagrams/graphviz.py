@@ -1,16 +1,38 @@
-"""A diagram's graphviz, drawn like the memo's block diagram, and its writer."""
+"""A diagram's graphviz, drawn like the memo's block diagram, and the programs' one writer of
+it (``--graphviz FILE.dot``, and ``FILE.svg`` beside it where Graphviz's `dot` exists).
+
+The writer follows the output policy (``diagrams.outputs``): ``graphviz_files`` registers the
+.dot and, when `dot` exists, the SVG as outputs of the run, before any work (compared with the
+run's inputs and other outputs, special files refused); ``GraphvizFiles.write`` writes both
+through temporaries renamed into place together, the SVG made by `dot` from the temporary
+.dot (within ``DOT_TIMEOUT``). A `dot` that fails, hangs or writes nothing is a ``UsageError``
+(one line, exit code 2) and leaves the old files as they were.
+"""
 
 from __future__ import annotations
 
+import dataclasses
+import os
 import pathlib
 import shutil
 import subprocess
+import sys
+
+from diagrams.cli import UsageError
+from diagrams.outputs import RunFiles, resolve, writing
+
+DOT_TIMEOUT = 60.0  # [s] for `dot` to draw the SVG; the block diagram takes well under 1 s
+_COMPASS = {"n", "ne", "e", "se", "s", "sw", "w", "nw", "c", "_"}
 
 
-def _port_end(end: str) -> tuple[str, str]:
-    """A DOT edge end ``node:port:compass`` (Drake writes ``s7:y0:e -> s9:u1:w``)."""
-    node, port, _compass = end.split(":")
-    return node, port
+def _port_end(end: str) -> tuple[str, str | None]:
+    """A DOT edge end ``node[:port][:compass]`` as (node, port or None): Drake writes
+    ``s7:y0:e -> s9:u1:w`` between ports, and ``s89:e -> meshcat_in`` from a Meshcat
+    visualizer to the Meshcat it draws in."""
+    node, *rest = end.split(":")
+    if rest and rest[-1] in _COMPASS:
+        rest = rest[:-1]
+    return node, (rest[0] if rest else None)
 
 
 def _system_name(table) -> str:
@@ -39,7 +61,7 @@ def block_diagram_dot(diagram) -> str:
     subsystems = cluster.get_subgraphs()[0]
     wires = [(edge, _port_end(edge.get_source()), _port_end(edge.get_destination()))
              for edge in subsystems.get_edges()]
-    used = {end for _, a, b in wires for end in (a, b)}
+    used = {end for _, a, b in wires for end in (a, b) if end[1] is not None}
     loggers = set()
     for node in subsystems.get_nodes():
         label = node.get("label") or ""
@@ -72,15 +94,77 @@ def block_diagram_dot(diagram) -> str:
     return graph.to_string()
 
 
+def svg_beside(dot_path) -> pathlib.Path:
+    """The SVG written beside a .dot file: the resolved .dot's name with the suffix .svg."""
+    return resolve(dot_path).with_suffix(".svg")
+
+
+@dataclasses.dataclass(frozen=True)
+class GraphvizFiles:
+    """What ``--graphviz`` writes: the .dot, and the SVG when ``dot_program`` (Graphviz's
+    `dot`, found when the files were registered) is not None."""
+
+    dot: pathlib.Path
+    svg: pathlib.Path | None
+    dot_program: str | None
+    option: str = "--graphviz"
+    given: str = ""
+
+    def write(self, diagram) -> list[str]:
+        """Writes the block diagram (``block_diagram_dot``) and its SVG, both or neither;
+        returns the files written. UsageError (the old files untouched) if `dot` fails."""
+        targets = [self.dot] + ([self.svg] if self.svg is not None else [])
+        with writing(*targets) as temps:
+            temps[0].write_text(block_diagram_dot(diagram), encoding="utf-8")
+            if self.svg is not None:
+                self._draw_svg(temps[0], temps[1])
+        return [self.given or str(self.dot)] + ([str(self.svg)] if self.svg is not None else [])
+
+    def write_and_report(self, diagram) -> None:
+        """``write``, then a line on stderr for each file written, or for the SVG's absence."""
+        for name in self.write(diagram):
+            print(f"wrote {name}", file=sys.stderr)
+        if self.svg is None:
+            print(NO_DOT.format(path=self.given or self.dot), file=sys.stderr)
+
+    def _draw_svg(self, dot_file: pathlib.Path, svg_file: pathlib.Path) -> None:
+        where = f"{self.option} {self.given or self.dot}"
+        try:
+            done = subprocess.run([self.dot_program, "-Tsvg", str(dot_file), "-o", str(svg_file)],
+                                  stdin=subprocess.DEVNULL, capture_output=True, text=True,
+                                  errors="replace", timeout=DOT_TIMEOUT)
+        except subprocess.TimeoutExpired:
+            raise UsageError(f"{where}: dot ({self.dot_program}) did not finish within "
+                             f"{DOT_TIMEOUT:g} s") from None
+        except OSError as e:
+            raise UsageError(f"{where}: dot ({self.dot_program}) cannot run: "
+                             f"{e.strerror or e}") from None
+        if done.returncode != 0:
+            detail = " ".join(done.stderr.split()) or f"exit code {done.returncode}"
+            raise UsageError(f"{where}: dot failed: {detail}")
+        if os.stat(svg_file).st_size == 0:
+            raise UsageError(f"{where}: dot ({self.dot_program}) wrote no SVG")
+
+
+def graphviz_files(files: RunFiles, path, option: str = "--graphviz") -> GraphvizFiles:
+    """Registers path (the .dot) and, when Graphviz's `dot` is on PATH, the SVG beside it
+    (``svg_beside``) as outputs of the run; UsageError for a path whose SVG would be itself
+    (FILE.svg), or for either file that the output policy refuses."""
+    if svg_beside(path) == resolve(path):
+        raise UsageError(f"{option} {path}: name the .dot file (its SVG is written beside it, "
+                         "as FILE.svg)")
+    dot = files.output(path, option)
+    program = shutil.which("dot")
+    svg = files.output(svg_beside(path), f"{option}'s SVG") if program else None
+    return GraphvizFiles(dot=dot, svg=svg, dot_program=program, option=option, given=str(path))
+
+
 def write_graphviz(diagram, path) -> list[str]:
-    """Writes the diagram's block diagram (``block_diagram_dot``) to path, and an SVG beside
-    it when `dot` exists."""
-    path = pathlib.Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(block_diagram_dot(diagram))
-    written = [str(path)]
-    if shutil.which("dot"):
-        svg = path.with_suffix(".svg")
-        subprocess.run(["dot", "-Tsvg", str(path), "-o", str(svg)], check=True)
-        written.append(str(svg))
-    return written
+    """Writes the diagram's block diagram (``block_diagram_dot``) to path, and the SVG beside
+    it when `dot` exists (``graphviz_files`` and ``GraphvizFiles.write``, on a run of its
+    own); returns the files written."""
+    return graphviz_files(RunFiles(), path).write(diagram)
+
+
+NO_DOT = ("no SVG: Graphviz's `dot` is not installed (apt-get install graphviz, or render it "
+          "with: dot -Tsvg {path} -o FILE.svg)")

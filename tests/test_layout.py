@@ -20,8 +20,8 @@ ALLOWED = {"sdf": {"sdf"}, "systems": {"systems"}, "diagrams": {"diagrams", "sys
            "analysis": {"analysis", "diagrams", "systems", "sdf"}}
 # Inside diagrams/, the shared modules in the order of their layers: a module imports only those
 # before it. The task packages (diagrams/<task>/) sit above them all.
-SHARED_ORDER = ["seeds", "scenario_files", "logs", "graphviz", "replay_page", "registry", "cli", "outputs",
-                "learn", "batch"]
+SHARED_ORDER = ["seeds", "scenario_files", "logs", "replay_page", "registry", "cli", "outputs",
+                "graphviz", "learn", "batch"]
 
 
 def modules() -> list[str]:

@@ -28,7 +28,7 @@ from diagrams.cli import (
     run_program,
 )
 from diagrams.cli import seed as seed_type
-from diagrams.graphviz import write_graphviz
+from diagrams.graphviz import graphviz_files
 from diagrams.juggle.replay import frame_juggle, juggle_table
 from diagrams.juggle.scenario import DEFAULT_JUGGLE_SCENARIO, load_juggle_scenario
 from diagrams.juggle.task import JUGGLE_LEARNERS, JuggleTask, juggle_learner
@@ -73,9 +73,9 @@ def _parse_args(argv):
     files = RunFiles()
     files.input(scenario_path(args.scenario or DEFAULT_JUGGLE_SCENARIO),
                 "--scenario" if args.scenario else "the default scenario")
-    for option in ("graphviz", "html"):
-        if getattr(args, option) is not None:
-            files.output(getattr(args, option), f"--{option}")
+    args.graphviz_files = None if args.graphviz is None else graphviz_files(files, args.graphviz)
+    if args.html is not None:
+        files.output(args.html, "--html")
     if args.log is not None:
         files.log(args.log, "--log")
     return args
@@ -104,10 +104,8 @@ def _main(argv) -> int:
         except RuntimeError as e:
             raise UsageError(f"Meshcat cannot start on localhost: {e}") from None
     task = JuggleTask(scenario, meshcat=meshcat)
-    if args.graphviz:
-        written = write_graphviz(task.juggle.diagram, args.graphviz)
-        for name in written:
-            print(f"wrote {name}", file=sys.stderr)
+    if args.graphviz_files is not None:
+        args.graphviz_files.write_and_report(task.juggle.diagram)
     method = args.learn or "none"
     rows: list[dict] = []
     log = ThrowLog(args.log) if args.log else None

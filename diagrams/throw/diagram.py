@@ -5,7 +5,7 @@ trajectory source, the PD + feedforward servo, the motor's envelope, air drag, t
 detector, the camera's noise and the plate monitor, with loggers of the arm, the desired
 trajectory and the servo's torque. ``build_flight_diagram(scenario)`` is the fast path's
 second half: the ball's flight alone, with the same drag, camera noise and plate monitor.
-``write_graphviz`` exports a diagram.
+``diagrams.graphviz`` exports a diagram.
 
 The m = 2 robot (``target.commands: 2``) adds the yaw servo on the arm's turntable (the arm's
 state split into the shoulder's [θ, θ̇] and the yaw's [ψ, ψ̇] by selector gains, the two

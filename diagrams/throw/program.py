@@ -18,11 +18,8 @@ import html
 import ipaddress
 import json
 import math
-import pathlib
 import re
-import shutil
 import socket
-import subprocess
 import sys
 import threading
 
@@ -39,7 +36,7 @@ from diagrams.cli import (
     run_program,
 )
 from diagrams.cli import seed as seed_type  # not to shadow the local name `seed`
-from diagrams.graphviz import block_diagram_dot
+from diagrams.graphviz import graphviz_files
 from diagrams.learn import (
     DEFAULT_STALL_WINDOW,
     DEFAULT_THROWS,
@@ -50,7 +47,7 @@ from diagrams.learn import (
     learn,
 )
 from diagrams.logs import ThrowLog
-from diagrams.outputs import RunFiles, resolve, write_text, writing
+from diagrams.outputs import RunFiles, write_text
 from diagrams.replay_page import with_overlay
 from diagrams.scenario_files import ScenarioError, scenario_path
 from diagrams.throw.checks import check_learner, first_command
@@ -103,10 +100,6 @@ def check_meshcat_host(host: str) -> str:
         raise UsageError(f"--meshcat-host {host} cannot be resolved: "
                          f"{outcome[0].strerror or outcome[0]}")
     return host
-
-
-def _svg_beside(dot_path) -> "str":
-    return str(resolve(dot_path).with_suffix(".svg"))
 
 
 def _parse_args(argv):
@@ -190,37 +183,11 @@ def _check_files(args) -> None:
         files.input(scenario_path(DEFAULT_SCENARIO), "the default scenario")
     else:
         files.input(scenario_path(args.scenario), "--scenario")
-    for option in ("graphviz", "html"):
-        if getattr(args, option) is not None:
-            files.output(getattr(args, option), f"--{option}")
+    args.graphviz_files = None if args.graphviz is None else graphviz_files(files, args.graphviz)
+    if args.html is not None:
+        files.output(args.html, "--html")
     if args.log is not None:
         files.log(args.log, "--log")
-    if args.graphviz is not None:
-        svg = _svg_beside(args.graphviz)
-        if pathlib.Path(svg) == resolve(args.graphviz):
-            raise UsageError(f"--graphviz {args.graphviz}: name the .dot file (its SVG is "
-                             "written beside it, as FILE.svg)")
-        if shutil.which("dot"):
-            files.output(svg, "--graphviz's SVG")
-
-
-def _write_graphviz(task: ThrowTask, path) -> None:
-    """FILE.dot, and FILE.svg beside it where Graphviz's `dot` exists: both or neither."""
-    dot = shutil.which("dot")
-    with writing(path, *([_svg_beside(path)] if dot else [])) as temps:
-        temps[0].write_text(block_diagram_dot(task.diagram), encoding="utf-8")
-        if dot:
-            done = subprocess.run([dot, "-Tsvg", str(temps[0]), "-o", str(temps[1])],
-                                  capture_output=True, text=True, errors="replace")
-            if done.returncode != 0:
-                raise UsageError(f"--graphviz {path}: dot failed: "
-                                 f"{done.stderr.strip() or done.returncode}")
-    print(f"wrote {path}", file=sys.stderr)
-    if dot:
-        print(f"wrote {_svg_beside(path)}", file=sys.stderr)
-    else:
-        print("no SVG: Graphviz's `dot` is not installed (apt-get install graphviz, or "
-              f"render it with: dot -Tsvg {path} -o FILE.svg)", file=sys.stderr)
 
 
 def _first_command(scenario, args):
@@ -378,8 +345,8 @@ def _main(argv) -> int:
     if args.meshcat:
         where = " (on every interface)" if args.meshcat_host == "*" else ""
         print(f"Meshcat: {meshcat.web_url()}{where}", file=sys.stderr)
-    if args.graphviz:
-        _write_graphviz(task, args.graphviz)
+    if args.graphviz_files is not None:
+        args.graphviz_files.write_and_report(task.diagram)
     if args.duration_ms is not None:
         if task.m == 2:
             c[0] = args.duration_ms * 1e-3
