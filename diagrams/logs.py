@@ -82,10 +82,11 @@ class ThrowLog:
     hold that figure's throws and no others) the lines go to a temporary beside the file as
     they land, renamed over it when the log is closed, also after Ctrl-C or SIGTERM; closed
     by an error (``close(keep=False)``), the old file stays as it was.
-    A ``.gz`` path is written gzipped, one member per run with a sync flush after each line
-    (``throw_log_lines`` reads every whole line of it, even of a run cut short).
-    A ``.xz`` path (only with ``replace``: a figure's own log) grows as a sync-flushed gzip
-    temporary (``.NAME.*.live.gz``, readable line by line after a crash, as a ``.gz`` log):
+    A ``.gz`` path is written gzipped, each line its own complete gzip member (``gzip_line``)
+    written in one write under the lock: the file is at every moment a valid multi-member gzip
+    stream (``zcat`` reads it), whatever the runs sharing it and wherever one was killed.
+    A ``.xz`` path (only with ``replace``: a figure's own log) grows as a gzip temporary of the
+    same kind (``.NAME.*.live.gz``, readable line by line after a crash, as a ``.gz`` log):
     Python's lzma has no sync flush, so an xz stream cannot be read up to its last line before
     it ends. Closed with keep, the lines are written as one xz stream (``xz_compress``) renamed
     into place and the temporary removed; a run killed outright leaves the temporary.
@@ -95,8 +96,8 @@ class ThrowLog:
     def __init__(self, path, *, replace: bool = False):
         self.path = pathlib.Path(os.path.realpath(os.fspath(path)))
         self.replace, self._fd, self._temp = replace, None, None
-        self._gzip = None  # a ``.gz`` log: one gzip member per run (mtime 0), ended at close
         self._xz = self.path.suffix == ".xz"
+        self._gzip = self.path.suffix == ".gz" or self._xz  # a gzip member per line
         if self._xz and not replace:
             raise ValueError(APPEND_XZ_REFUSAL)
 
@@ -111,16 +112,12 @@ class ThrowLog:
             self._fd, self._temp = fd, name
         else:
             self._fd = os.open(self.path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o666)
-        if self.path.suffix == ".gz" or self._xz:
-            self._gzip = zlib.compressobj(9, zlib.DEFLATED, 31)
 
     def write(self, record: dict) -> None:
         data = (json.dumps(record, allow_nan=False) + "\n").encode("utf-8")
         if self._fd is None:
             self._open()
-        if self._gzip is not None:  # a sync flush: every whole line is readable at once
-            data = self._gzip.compress(data) + self._gzip.flush(zlib.Z_SYNC_FLUSH)
-        self._write(data)
+        self._write(gzip_line(data) if self._gzip else data)
 
     def _write(self, data: bytes) -> None:
         fcntl.flock(self._fd, fcntl.LOCK_EX)
@@ -136,9 +133,6 @@ class ThrowLog:
         drops them (the old file stays)."""
         if self._fd is None:
             return
-        if self._gzip is not None:
-            self._write(self._gzip.flush())  # the member's end and its checksum
-            self._gzip = None
         os.close(self._fd)
         self._fd = None
         if self._temp is not None:
@@ -178,26 +172,99 @@ APPEND_XZ_REFUSAL = ("an .xz log cannot be appended to as the throws land (xz ha
                      "here); name it .jsonl.gz or .jsonl")
 
 
+def gzip_line(data: bytes) -> bytes:
+    """One complete gzip member (mtime 0, level 9) of data: a ``.gz`` log's line. Its window
+    just covers the line (1 KiB to 32 KiB): as small as the full one, five times faster to
+    start on a line of a few hundred bytes."""
+    window = min(15, max(10, len(data).bit_length()))
+    member = zlib.compressobj(9, zlib.DEFLATED, 16 + window)
+    return member.compress(data) + member.flush()
+
+
+_GZIP_MAGIC = b"\x1f\x8b\x08"  # a gzip member's first bytes: ID1, ID2, deflate
+
+
+def _gzip_member(view: memoryview, start: int) -> tuple[bytes, int | None, zlib.error | None]:
+    """The member of view starting at start: its text, where it ends (None if view ends
+    first: cut short) and the zlib error that stopped it (None if none). Fed in chunks that
+    grow from 4 KiB, so a log of many small members is read in linear time."""
+    member, parts, at, size = zlib.decompressobj(wbits=31), [], start, 4096
+    try:
+        while at < len(view) and not member.eof:
+            chunk = view[at:at + size]
+            parts.append(member.decompress(chunk))
+            at += len(chunk)
+            size = min(2 * size, 1 << 20)
+    except zlib.error as e:
+        return b"".join(parts), None, e
+    return b"".join(parts), (at - len(member.unused_data) if member.eof else None), None
+
+
+def _whole_lines(text: bytes) -> bytes:
+    return text[:text.rfind(b"\n") + 1]
+
+
+def _gzip_text(data: bytes, path) -> bytes:
+    """Every line of a ``.gz`` log's members. A member cut short by the end of the file (a
+    run killed as it wrote, a copy cut short) gives its whole lines. A member that stops
+    decoding at the start of another (one a killed run left unfinished, then appended to)
+    gives its whole lines up to there, and the reading goes on with the next. NUL bytes
+    between members are skipped, as gzip skips them. Anything else is a ValueError naming
+    the file."""
+    view, out, at = memoryview(data), [], 0
+    while at < len(data):
+        if data[at] == 0:  # NUL padding between members, which gzip skips too
+            at = len(data) - len(data[at:].lstrip(b"\0"))
+            continue
+        text, end, error = _gzip_member(view, at)
+        if error is None:
+            out.append(text if end is not None else _whole_lines(text))
+            if end is None:
+                break
+            at = end
+            continue
+        at = _next_member(view, data, at, out)
+        if at is None:
+            raise ValueError(f"{path}: not a gzip log, or corrupted ({error})")
+    return b"".join(out)
+
+
+def _next_member(view: memoryview, data: bytes, at: int, out: list) -> int | None:
+    """For an unfinished member at at: the first gzip header after it before which it
+    decodes without an error and at which a member decodes; appends the unfinished member's
+    whole lines to out. None if there is no such header (the bytes are corrupted)."""
+    start = data.find(_GZIP_MAGIC, at + 1)
+    while start != -1:
+        text, _, error = _gzip_member(view[:start], at)
+        if error is not None:  # past where the member breaks: no later header will do
+            return None
+        if _gzip_member(view, start)[2] is None:
+            out.append(_whole_lines(text))
+            return start
+        start = data.find(_GZIP_MAGIC, start + 1)
+    return None
+
+
 def throw_log_lines(path) -> list[str]:
-    """The lines of a ThrowLog file, plain, ``.gz`` (every gzip member, and of a member
-    that a killed run left unfinished, every line it flushed) or ``.xz`` (every stream; of
-    one cut short, its whole lines)."""
+    """The lines of a ThrowLog file, plain, ``.gz`` (every gzip member; of a member that a
+    killed run left unfinished, or that a cut ends, its whole lines: ``_gzip_text``) or
+    ``.xz`` (every stream; of one cut short, its whole lines). ValueError naming the file for
+    one that is corrupted."""
     path = pathlib.Path(path)
     data = path.read_bytes()
     if path.suffix == ".xz":
-        data, whole = xz_decompress(data)
+        try:
+            data, whole = xz_decompress(data)
+        except lzma.LZMAError as e:
+            raise ValueError(f"{path}: not an xz log, or corrupted ({e})") from None
         if not whole:
-            data = data[:data.rfind(b"\n") + 1]
+            data = _whole_lines(data)
     elif path.suffix == ".gz":
-        text = []
-        while data:
-            member = zlib.decompressobj(wbits=31)
-            text.append(member.decompress(data))
-            if not member.eof:  # cut short: what was flushed is whole lines
-                break
-            data = member.unused_data
-        data = b"".join(text)
-    return data.decode("utf-8").splitlines()
+        data = _gzip_text(data, path)
+    try:
+        return data.decode("utf-8").splitlines()
+    except UnicodeDecodeError as e:
+        raise ValueError(f"{path}: not UTF-8 text, or corrupted ({e})") from None
 
 
 def _no_constant(name):
@@ -205,5 +272,12 @@ def _no_constant(name):
 
 
 def read_throw_log(path) -> list[dict]:
-    """The records of a ThrowLog file (``throw_log_lines``), as strict JSON."""
-    return [json.loads(line, parse_constant=_no_constant) for line in throw_log_lines(path)]
+    """The records of a ThrowLog file (``throw_log_lines``), as strict JSON; ValueError naming
+    the file and the line for a line that is not."""
+    records = []
+    for n, line in enumerate(throw_log_lines(path), 1):
+        try:
+            records.append(json.loads(line, parse_constant=_no_constant))
+        except ValueError as e:
+            raise ValueError(f"{path}: line {n}: {e}") from None
+    return records

@@ -1,5 +1,5 @@
 """The writers and readers of the committed data agree: a figure's own log (``ThrowLog`` on a
-``.xz`` path: a sync-flushed gzip temporary as the throws land, one xz stream at its end), the
+``.xz`` path: a gzip temporary as the throws land, a member a line, one xz stream at its end), the
 figures' JSON (``json_file_bytes`` / ``read_json_file``, plain or ``.xz``), and the names the
 scripts give them (``analysis.runner``). Every value here is written by hand."""
 
@@ -95,8 +95,8 @@ def test_a_run_killed_outright_leaves_its_live_log_readable_to_the_last_line(tmp
     assert run.returncode == -9 and not path.exists()
     (live,) = _live(tmp_path)
     assert throw_log_lines(live) == ['{"n": 1, "x": 0.5}', '{"n": 2, "x": 0.25}']
-    with pytest.raises(EOFError):  # the gzip member was never ended: gzip itself says so
-        gzip.decompress(live.read_bytes())
+    # a gzip member per line: what the killed run wrote is a whole gzip file, as gzip reads it
+    assert gzip.decompress(live.read_bytes()) == b'{"n": 1, "x": 0.5}\n{"n": 2, "x": 0.25}\n'
 
 
 def test_the_xz_reader_reads_every_stream_and_the_whole_lines_of_one_cut_short(tmp_path):
