@@ -162,8 +162,12 @@ def graphviz_files(files: RunFiles, path, option: str = "--graphviz") -> Graphvi
 def write_graphviz(diagram, path) -> list[str]:
     """Writes the diagram's block diagram (``block_diagram_dot``) to path, and the SVG beside
     it when `dot` exists (``graphviz_files`` and ``GraphvizFiles.write``, on a run of its
-    own); returns the files written."""
-    return graphviz_files(RunFiles(), path).write(diagram)
+    own); returns the files written. ValueError naming path if either cannot be written or
+    `dot` fails (the old files stay)."""
+    try:
+        return graphviz_files(RunFiles(), path, option="path").write(diagram)
+    except UsageError as e:
+        raise ValueError(str(e)) from None
 
 
 NO_DOT = ("no SVG: Graphviz's `dot` is not installed (apt-get install graphviz, or render it "

@@ -147,3 +147,19 @@ def test_an_edge_end_is_a_node_a_port_and_a_compass_point():
     assert _port_end("s89:e") == ("s89", None)  # a Meshcat visualizer's edge to its Meshcat
     assert _port_end("meshcat_in") == ("meshcat_in", None)
     assert _port_end("s2in:u3") == ("s2in", "u3")
+
+
+
+def test_the_library_writer_raises_a_value_error_naming_the_path(tmp_path, monkeypatch):
+    from diagrams.graphviz import write_graphviz
+    from diagrams.throw.diagram import build_diagram
+    from diagrams.throw.scenario import default_scenario
+
+    diagram = build_diagram(default_scenario()).diagram
+    _fake_dot(tmp_path, monkeypatch, "exit 3")
+    (tmp_path / "g.dot").write_text("old dot\n")
+    with pytest.raises(ValueError, match=r"path .*g\.dot: dot failed: exit code 3"):
+        write_graphviz(diagram, tmp_path / "g.dot")
+    assert (tmp_path / "g.dot").read_text() == "old dot\n" and not (tmp_path / "g.svg").exists()
+    with pytest.raises(ValueError, match="is a folder"):
+        write_graphviz(diagram, tmp_path)
