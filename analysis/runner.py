@@ -9,7 +9,7 @@ studies the m = 1 task) and the script's own ``check`` (its seeds, a target its 
 reach: ``reach``, from ``diagrams.throw.checks``), all before the first throw; then it opens one
 ``ThrowLog`` (``--log``, default OUT/NAME.throws.jsonl.xz) for the measuring function to pass to
 every ``ThrowTask`` it builds, so each throw is written as it lands and nothing is lost if
-the run is interrupted (a sync-flushed gzip temporary, then one xz stream:
+the run is interrupted (a gzip temporary of one member a line, then one xz stream:
 ``diagrams.logs.read_throw_log`` reads either). A run that made no throw is refused (never
 a figure of nothing). It writes OUT/NAME.png, OUT/NAME.json (every plotted number, compact
 strict JSON; OUT/NAME.json.xz for the studies of ``XZ_JSON``) and the figure's own log, all
@@ -289,7 +289,7 @@ def check_reach_of(args, scenario: Scenario) -> None:
 # The studies whose JSON holds every session's throws (0.1–2 MB at full size; noise_filtering's
 # through its log: ``analysis.noise_filtering.read_figure``): written as
 # NAME.json.xz. The others' NAME.json (at most 40 kB) stays plain. Every figure's own log is
-# NAME.throws.jsonl.xz (``ThrowLog``: a sync-flushed gzip temporary as the throws land).
+# NAME.throws.jsonl.xz (``ThrowLog``: a gzip temporary of one member a line as the throws land).
 XZ_JSON = ("local_model", "modular", "noise_filtering", "transfer")
 
 
