@@ -59,7 +59,7 @@ from diagrams.learn import TOLERANCE, check_seeds, learn
 from diagrams.logs import ThrowLog
 from diagrams.throw.scenario import RANGES, Scenario, validate
 from diagrams.throw.task import ThrowTask
-from systems.learners.learning import fixed_model_eigenvalues
+from systems.learners.memo import fixed_model_eigenvalues
 
 PROG = "python -m analysis.aim_2d"
 THROWS, QUICK_THROWS = 10, 5

@@ -14,7 +14,7 @@ import numpy as np
 
 from diagrams.logs import finite_or_none
 from diagrams.throw.task import ThrowTask
-from systems.learners.learning import error_ratios, fixed_model_eigenvalues
+from systems.learners.memo import error_ratios, fixed_model_eigenvalues
 
 C_STAR_TOL = 1e-4  # [m]: the |S(c*) − p_d| that ends the search for c*
 QUICK_C_STAR_TOL = 2e-2  # [m]: a quick run's (a smoke test): within the learners' ±2 cm

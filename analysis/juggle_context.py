@@ -39,7 +39,7 @@ from diagrams.juggle.task import JuggleTask
 from diagrams.learn import learn, make_learner
 from diagrams.logs import json_text
 from diagrams.outputs import check_output_folder, writing
-from systems.learners.learning import condition_number
+from systems.learners.vectors import condition_number
 
 PROG = "python -m analysis.juggle_context"
 NAME = "juggle_context"

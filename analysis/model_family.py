@@ -52,7 +52,7 @@ from diagrams.learn import check_seeds, learn
 from diagrams.logs import ThrowLog, finite_or_none
 from diagrams.throw.scenario import Scenario
 from diagrams.throw.task import ThrowTask, model_of
-from systems.learners.learning import FixedModelLearner, fixed_model_eigenvalues
+from systems.learners.memo import FixedModelLearner, fixed_model_eigenvalues
 
 PROG = "python -m analysis.model_family"
 RATIOS = (0.2, 0.5, 0.8, 1.1, 1.4, 1.7, 1.9, 2.3)  # J/Ĵ(c*) of the family

@@ -14,7 +14,7 @@ without noise every seed's session is the same) from base seeds seed,
 seed + 100, …, throw n of a session on camera seed base + n (common random numbers: every
 learner and σ sees the same unit Gaussians). A session never stops by itself (tolerance 0,
 divergence rule off) and makes 20 throws (--quick 6), so that one session answers for every
-stop rule: ``systems.learners.learning.first_declared`` replays it and says at which throw each rule
+stop rule: ``systems.learners.sessions.first_declared`` replays it and says at which throw each rule
 ("first" reading within ±2 cm, the memo's and today's default; "consecutive": two readings in
 a row; "filtered": the estimate of the miss from the readings near the last command, widened
 by 1.645 standard deviations, within ±2 cm) would have declared success. The true miss at
@@ -66,7 +66,8 @@ from diagrams.logs import ThrowLog, finite_or_none, read_throw_log
 from diagrams.throw.scenario import Scenario
 from diagrams.throw.task import ThrowTask
 from systems.learners.filtering import GainLearner, gain_eigenvalue, steady_state_rms
-from systems.learners.learning import LinearModel, StopRule, first_declared, run_session
+from systems.learners.model_adapters import LinearModel
+from systems.learners.sessions import StopRule, first_declared, run_session
 
 PROG = "python -m analysis.noise_filtering"
 NAME = "noise_filtering"
@@ -268,7 +269,7 @@ def measure(args, scenario: Scenario, log: ThrowLog) -> dict:
         notes=[
             "Sessions never stop by themselves (tolerance 0, no divergence rule); each stop "
             "rule's declared throw is found by replaying the session's readings "
-            "(systems.learners.learning.first_declared), so every rule sees the same throws.",
+            "(systems.learners.sessions.first_declared), so every rule sees the same throws.",
             "σ = 0 has one session a learner: without noise every seed's is the same.",
             "true_within_*_throws: throws up to the first whose true miss is within ±2 cm "
             "(what the robot cannot see; the goal's measure).",

@@ -50,7 +50,7 @@ from diagrams.learn import TOLERANCE, check_seeds, learn, make_learner
 from diagrams.logs import ThrowLog, finite_or_none
 from diagrams.throw.scenario import Scenario
 from diagrams.throw.task import ThrowTask
-from systems.learners.learning import first_declared
+from systems.learners.sessions import first_declared
 
 PROG = "python -m analysis.transfer"
 # (plate distance [m], target height [m]) of the new tasks, visited in this order. The issue

@@ -51,7 +51,7 @@ from diagrams.logs import ThrowLog, finite_or_none
 from diagrams.throw.scenario import Scenario
 from diagrams.throw.task import ThrowTask
 from sdf.make_arm import LINK_LENGTH  # the real link: shoulder to the hole's centre [m]
-from systems.learners.learning import first_declared
+from systems.learners.sessions import first_declared
 
 SEED_STRIDE = 100
 SIGMA = 0.01  # the camera noise of every session [m]

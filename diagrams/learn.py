@@ -1,6 +1,6 @@
 """Learning sessions: the learners of systems/ driving a task's S(c).
 
-The task is anything that implements ``systems.learners.learning.Task`` (``ThrowTask`` is the throw's):
+The task is anything that implements ``systems.learners.protocols.Task`` (``ThrowTask`` is the throw's):
 the session sees its model Ŝ, p_d, the noise σ it assumes, and its attempts' outcomes."""
 
 from __future__ import annotations
@@ -11,21 +11,19 @@ from typing import Callable, Optional
 import numpy as np
 
 from systems.learners.filtering import GainLearner, KalmanLearner, StochasticLearner
-from systems.learners.learning import (
+from systems.learners.local_model import LocalModelLearner
+from systems.learners.memo import FixedModelLearner, RefinedModelLearner
+from systems.learners.modular import ModularLearner
+from systems.learners.protocols import Learner, Task
+from systems.learners.sessions import (
     DEFAULT_STALL_WINDOW,
     DEFAULT_STOP_RULE,
     STOP_RULES,
-    FixedModelLearner,
-    Learner,
-    RefinedModelLearner,
     SessionResult,
-    Task,
     ThrowRecord,
     run_session,
     stop_rule_of,
 )
-from systems.learners.local_model import LocalModelLearner
-from systems.learners.modular import ModularLearner
 
 METHODS = {"fixed": FixedModelLearner, "refined": RefinedModelLearner,
            "fixed_gain": GainLearner, "stochastic": StochasticLearner, "kalman": KalmanLearner,
@@ -34,7 +32,7 @@ TOLERANCE = 0.02  # the memo's success: within ±2 cm, half its 4 cm noise range
 DEFAULT_THROWS = 12  # a session's budget, learn()'s and the program's
 # learn()'s other defaults, shared with the program (diagrams.throw reads them): the stall
 # window DEFAULT_STALL_WINDOW (3) and the stop rule DEFAULT_STOP_RULE ("filtered" at the task's
-# σ), both systems.learners.learning's. The memo's figures and table ask for its "first" rule by name.
+# σ), both systems.learners.sessions'. The memo's figures and table ask for its "first" rule by name.
 MEMO_STOP_RULE = "first"  # the memo's rule: the first reading within tolerance
 MAX_SEED = 2**32 - 1  # the largest camera seed (Drake's RandomGenerator takes 32 bits)
 
@@ -95,8 +93,8 @@ def learn(task: Task, method, *, max_throws: int = DEFAULT_THROWS, tolerance: fl
     "local", systems/learners/local_model.py's Ŝ plus an RLS-fitted correction (its ``sigma`` too), and
     "modular", systems/learners/modular.py's modules learned from the encoders and the camera -- built
     from the task's model with ``learner_options``, or a learner object of one's own (a
-    ``systems.learners.learning.Learner``).
-    The defaults are honest at the task's noise: ``stop_rule`` (a systems.learners.learning.StopRule
+    ``systems.learners.protocols.Learner``).
+    The defaults are honest at the task's noise: ``stop_rule`` (a systems.learners.sessions.StopRule
     or one of STOP_RULES; a kind named gets the task's σ) is "filtered", which declares
     success only when the readings near the last command put the miss within tolerance by
     1.645 σ/√k (at σ = 0 it is "first"; the memo's figures ask for MEMO_STOP_RULE, "first");

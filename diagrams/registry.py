@@ -32,7 +32,7 @@ class TaskSpec:
     its default file in diagrams/scenarios/ (or a path of its own); ``load_scenario(filename=
     None, *, data=None)``: its family's loader (the scenario-file policy of
     ``diagrams.scenario_files``); ``is_scenario(obj)``: whether obj is a scenario of its family;
-    ``make_task(scenario)``: the task object (``systems.learners.learning.Task``);
+    ``make_task(scenario)``: the task object (``systems.learners.protocols.Task``);
     ``learners``: the learner factories it offers beyond ``diagrams.learn.METHODS``, each
     ``factory(task) -> Learner``; ``session_defaults``: ``learn()``'s defaults for its sessions
     (the juggle's run their whole budget: ``stop_rule="never"``, no stall or divergence rule);

@@ -8,7 +8,7 @@ import pytest
 
 from analysis import aim_2d
 from diagrams.logs import throw_log_lines
-from systems.learners.learning import fixed_model_eigenvalues
+from systems.learners.memo import fixed_model_eigenvalues
 
 
 @pytest.fixture(scope="module")

@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from systems.learners.context_surface import ContextSurfaceLearner
-from systems.learners.learning import FixedModelLearner, run_session
+from systems.learners.memo import FixedModelLearner
+from systems.learners.sessions import run_session
 
 
 class LinearContextModel:

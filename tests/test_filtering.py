@@ -1,4 +1,4 @@
-"""Honest stopping (systems/learners/learning.py) and the filtering learners (systems/learners/filtering.py),
+"""Honest stopping (systems/learners/sessions.py) and the filtering learners (systems/learners/filtering.py),
 on analytic S only: no Drake."""
 
 import math
@@ -13,10 +13,10 @@ from systems.learners.filtering import (
     gain_eigenvalue,
     steady_state_rms,
 )
-from systems.learners.learning import (
-    FixedModelLearner,
-    LinearModel,
-    Outcome,
+from systems.learners.memo import FixedModelLearner
+from systems.learners.model_adapters import LinearModel
+from systems.learners.protocols import Outcome
+from systems.learners.sessions import (
     StopRule,
     ThrowRecord,
     declares_success,

@@ -14,9 +14,9 @@ import subprocess
 import sys
 import time
 
-import diagrams.throw.results
 import pytest
 
+import diagrams.throw.results
 import diagrams.throw.task
 from diagrams.throw.program import main
 from tests.refusal import refused

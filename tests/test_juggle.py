@@ -14,7 +14,7 @@ from diagrams.juggle.program import main
 from diagrams.juggle.task import JuggleTask, ModelOnly, juggle_learner
 from diagrams.learn import learn
 from diagrams.logs import read_json_file
-from systems.learners.learning import ContextObserver, Learner
+from systems.learners.protocols import ContextObserver, Learner
 
 PROG_ERROR = "python -m diagrams.juggle: error:"
 

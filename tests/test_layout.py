@@ -244,7 +244,8 @@ DRAKE_FREE = ("systems.models", "systems.learners")
 
 def test_the_models_and_the_learners_import_no_pydrake():
     free = [m for m in modules() if m.startswith(DRAKE_FREE)]
-    assert {"systems.models.ballistic_model", "systems.learners.learning"} <= set(free)
+    assert {"systems.models.ballistic_model", "systems.learners.sessions",
+            "systems.learners.protocols", "systems.learners.memo"} <= set(free)
     for module in free:
         tree = ast.parse(module_path(module).read_text())
         for node in ast.walk(tree):

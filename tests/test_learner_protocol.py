@@ -1,4 +1,4 @@
-"""The Learner protocol (systems.learners.learning.Learner): every learner of diagrams.learn.METHODS
+"""The Learner protocol (systems.learners.protocols.Learner): every learner of diagrams.learn.METHODS
 satisfies it, by name and by behaviour; and no module reaches into another's private names.
 
 Drake-free: the tasks here are analytic."""
@@ -13,16 +13,16 @@ import numpy as np
 import pytest
 
 from diagrams.learn import METHODS, make_learner
-from systems.learners.learning import (
+from systems.learners.model_adapters import LinearModel
+from systems.learners.protocols import (
     AttemptObserver,
     CarriesTo,
     ContextObserver,
     Learner,
-    LinearModel,
     MissEstimator,
     Outcome,
-    run_session,
 )
+from systems.learners.sessions import run_session
 from systems.models.ballistic_model import ThrowModel
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
@@ -196,7 +196,7 @@ def test_no_module_reaches_into_another_objects_private_attributes():
 
 def test_the_private_name_checks_can_fail():
     # The checks see what they are for: the two patterns this project once had.
-    tree = ast.parse("from systems.learners.learning import _vec\nx = self._l._arm(1.0)\n")
+    tree = ast.parse("from systems.learners.vectors import _vec\nx = self._l._arm(1.0)\n")
     imports = [a.name for n in ast.walk(tree) if isinstance(n, ast.ImportFrom) for a in n.names]
     attrs = [ast.unparse(n) for n in ast.walk(tree) if isinstance(n, ast.Attribute)
              and n.attr.startswith("_") and not (isinstance(n.value, ast.Name)

@@ -1,4 +1,4 @@
-"""Tests of systems.learners.learning against values worked out by hand (no Drake)."""
+"""Tests of the memo learners and sessions (systems.learners.memo, .sessions), worked by hand (no Drake)."""
 
 from __future__ import annotations
 
@@ -8,17 +8,15 @@ import math
 import numpy as np
 import pytest
 
-from systems.learners.learning import (
+from systems.learners.memo import (
     FixedModelLearner,
-    LinearModel,
-    Outcome,
     RefinedModelLearner,
-    ScalarModel,
-    as_outcome,
     error_ratios,
     fixed_model_eigenvalues,
-    run_session,
 )
+from systems.learners.model_adapters import LinearModel, ScalarModel
+from systems.learners.protocols import Outcome, as_outcome
+from systems.learners.sessions import run_session
 
 
 def linear_system(J, b):

@@ -107,7 +107,7 @@ def test_learn_passes_stop_rules_and_the_scenarios_noise(monkeypatch):
     """learn() by name: the Kalman σ and the "filtered" rule's σ are the task's."""
     from diagrams.learn import learn
     from diagrams.throw.scenario import load_scenario
-    from systems.learners.learning import LinearModel
+    from systems.learners.model_adapters import LinearModel
 
     seen = {}
 
@@ -123,13 +123,13 @@ def test_learn_passes_stop_rules_and_the_scenarios_noise(monkeypatch):
         def attempt(self, c, *, seed=0):
             return float(c[0] if hasattr(c, "__len__") else c) - 0.31 + self.scenario.target.height
 
-    import systems.learners.learning as learning
-    real = learning.declares_success
+    import systems.learners.sessions as sessions
+    real = sessions.declares_success
 
     def spy(rule, history, tolerance, learner=None):
         seen["rule"], seen["sigma"] = rule, getattr(learner, "sigma", None)
         return real(rule, history, tolerance, learner)
-    monkeypatch.setattr(learning, "declares_success", spy)
+    monkeypatch.setattr(sessions, "declares_success", spy)
     session = learn(Fake(), "kalman", stop_rule="filtered", max_throws=5)
     sigma = Fake.scenario.truth.camera_noise_sigma
     assert seen["rule"].kind == "filtered" and seen["rule"].sigma == sigma

@@ -12,13 +12,9 @@ import pytest
 from conftest import scenario_from_yaml
 
 from diagrams.learn import DEFAULT_THROWS, MEMO_STOP_RULE, learn
-from systems.learners.learning import (
-    DEFAULT_STALL_WINDOW,
-    DEFAULT_STOP_RULE,
-    FixedModelLearner,
-    LinearModel,
-    run_session,
-)
+from systems.learners.memo import FixedModelLearner
+from systems.learners.model_adapters import LinearModel
+from systems.learners.sessions import DEFAULT_STALL_WINDOW, DEFAULT_STOP_RULE, run_session
 
 TOLERANCE = 0.02
 # The camera's noise on attempts 0, 1, 2, ... [m], given (σ = 1 cm: the first is a 2.5σ draw).
@@ -33,7 +29,7 @@ class Reading:
 
 
 class NoisyLinearTask:
-    """A Task (systems.learners.learning.Task) worked by hand. Ŝ(c) = c, p_d = 0, the truth
+    """A Task (systems.learners.protocols.Task) worked by hand. Ŝ(c) = c, p_d = 0, the truth
     S(c) = c − 0.1 (so c* = 0.1), read with the noise NOISE[seed]; σ = 1 cm.
 
     Fixed-model learning: c_0 = 0, and c_{n+1} = c_n − e_n, so the true miss is

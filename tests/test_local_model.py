@@ -3,8 +3,10 @@
 import numpy as np
 import pytest
 
-from systems.learners.learning import FixedModelLearner, LinearModel, run_session
 from systems.learners.local_model import LocalModelLearner
+from systems.learners.memo import FixedModelLearner
+from systems.learners.model_adapters import LinearModel
+from systems.learners.sessions import run_session
 from systems.models.ballistic_model import ThrowModel
 
 P_D = [-0.9]

@@ -7,14 +7,10 @@ from conftest import scenario_from_yaml
 from analysis.runner import SharedThrows
 from diagrams.learn import learn
 from diagrams.throw.task import ThrowTask
-from systems.learners.learning import (
-    FixedModelLearner,
-    LinearModel,
-    Outcome,
-    RefinedModelLearner,
-    as_outcome,
-    run_session,
-)
+from systems.learners.memo import FixedModelLearner, RefinedModelLearner
+from systems.learners.model_adapters import LinearModel
+from systems.learners.protocols import Outcome, as_outcome
+from systems.learners.sessions import run_session
 
 P_D = np.array([-0.9])
 BOTTOM, TOP = -4.0, 4.0  # the plate's span [m]

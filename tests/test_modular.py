@@ -15,8 +15,10 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from systems.learners.learning import FixedModelLearner, Outcome, run_session
+from systems.learners.memo import FixedModelLearner
 from systems.learners.modular import ModularLearner, flight_height
+from systems.learners.protocols import Outcome
+from systems.learners.sessions import run_session
 from systems.models.ballistic_model import ThrowModel
 from tests.shared_throws import each_throw_simulated_once
 

@@ -1,4 +1,4 @@
-"""The task interface (systems.learners.learning.Task): what a session drives, with a context that
+"""The task interface (systems.learners.protocols.Task): what a session drives, with a context that
 changes from attempt to attempt, and an outcome that ends the task. Worked by hand on linear
 tasks; then the throw's ThrowTask against the protocol."""
 
@@ -11,7 +11,9 @@ import numpy as np
 import pytest
 
 from diagrams.learn import METHODS, learn
-from systems.learners.learning import FixedModelLearner, Task, as_outcome, run_session
+from systems.learners.memo import FixedModelLearner
+from systems.learners.protocols import Task, as_outcome
+from systems.learners.sessions import run_session
 
 
 class ShiftedModel:

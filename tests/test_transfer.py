@@ -4,8 +4,10 @@ import numpy as np
 import pytest
 
 from systems.learners.filtering import GainLearner
-from systems.learners.learning import FixedModelLearner, LinearModel, RefinedModelLearner, run_session
 from systems.learners.local_model import LocalModelLearner
+from systems.learners.memo import FixedModelLearner, RefinedModelLearner
+from systems.learners.model_adapters import LinearModel
+from systems.learners.sessions import run_session
 from tests.shared_throws import each_throw_simulated_once
 
 

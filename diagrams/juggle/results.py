@@ -1,7 +1,7 @@
 """What one hit of a juggle measured: ``JuggleResult`` (SI units, with its strict JSON form).
 
 Free of the diagram: ``diagrams.juggle.task`` fills it, the program and the learners read it
-(``p``, ``status``, ``context``, ``final``: the task interface of ``systems.learners.learning``). A
+(``p``, ``status``, ``context``, ``final``: the task interface of ``systems.learners.protocols``). A
 juggle's log is a ``diagrams.logs.ThrowLog`` of these results' JSON, one line a hit.
 """
 

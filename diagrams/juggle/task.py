@@ -1,5 +1,5 @@
 """The juggle as a task (issue 19): ``JuggleTask`` implements the task interface of
-``systems.learners.learning`` (``m``, ``model``, ``p_d``, ``sigma``, ``begin``, ``attempt``).
+``systems.learners.protocols.Task`` (``m``, ``model``, ``p_d``, ``sigma``, ``begin``, ``attempt``).
 
 One continuous simulation per juggle: ``begin(seed=...)`` drops the ball and returns the first
 incoming state as the camera estimated it; each ``attempt(c, seed=...)`` advances the same
@@ -212,7 +212,7 @@ class JuggleTask:
 
 class ModelOnly:
     """No learning: every hit's command is the model's, c = Ŝ⁻¹(p_d; s) for the incoming ball
-    (the learner protocol of ``systems.learners.learning``; its ``observe`` ignores the errors)."""
+    (the learner protocol of ``systems.learners.protocols``; its ``observe`` ignores the errors)."""
 
     name = "no learning"
     last_rule, last_clipped, delta = "model", False, None

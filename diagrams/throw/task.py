@@ -115,7 +115,7 @@ class ThrowTask:
 
     __call__ = throw
 
-    # -- the task interface (systems.learners.learning.Task) ------------------------------------------
+    # -- the task interface (systems.learners.protocols.Task) ------------------------------------------
     @property
     def sigma(self) -> float:
         """The camera noise the robot assumes in its readings [m]."""

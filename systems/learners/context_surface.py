@@ -16,7 +16,7 @@ surface's value at the last command alone, and then by the mean residual (rule "
 Degree 1 (the default) is an affine surface in the 9 numbers (s, c); degree 2 adds their
 products (55 coefficients per component of p).
 
-The learner API is ``systems.learners.learning``'s, with ``observe_context(s)`` (the session passes
+The learner API is ``systems.learners.protocols.Learner``'s, with ``observe_context(s)`` (the session passes
 each attempt's context before asking for its command).
 """
 

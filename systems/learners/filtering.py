@@ -2,7 +2,7 @@
 
 The memo: "it may be useful to filter the measured performance errors or the calculated
 command corrections at the cost of reducing the rate of convergence". Three learners with
-the API of `systems.learners.learning` (``first_command``, ``observe``, ``next_command``,
+the API of `systems.learners.protocols.Learner` (``first_command``, ``observe``, ``next_command``,
 ``last_rule``, ``last_clipped``, ``delta``):
 
 * `GainLearner` ("fixed-gain") -- fixed-model learning with a gain g on the correction,
@@ -52,7 +52,9 @@ from typing import Any, Optional
 
 import numpy as np
 
-from systems.learners.learning import FixedModelLearner, TaskModel, as_vector, check_finite
+from systems.learners.memo import FixedModelLearner
+from systems.learners.protocols import TaskModel
+from systems.learners.vectors import as_vector, check_finite
 
 __all__ = ["GainLearner", "StochasticLearner", "KalmanLearner", "steady_state_rms",
            "gain_eigenvalue"]

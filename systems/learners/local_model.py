@@ -37,7 +37,7 @@ miss, c_n − Ĵ(c_n)⁻¹(Ŝ(c_n) + correction − p_d) (rule "fallback"). An a
 raises ValueError, as Ŝ⁻¹ does. ``miss_estimate(c)`` gives the predicted true miss at c and
 its standard deviation from P, which the "filtered" stop rule can use (``use_learner``).
 
-The learner API is `systems.learners.learning`'s (``first_command``, ``observe``, ``next_command``,
+The learner API is `systems.learners.protocols.Learner`'s (``first_command``, ``observe``, ``next_command``,
 ``last_rule``, ``last_clipped``, ``delta``); ``correction`` gives (a, B, c̄).
 """
 
@@ -48,7 +48,8 @@ from typing import Any, Optional
 
 import numpy as np
 
-from systems.learners.learning import TaskModel, as_vector, check_finite, condition_number
+from systems.learners.protocols import TaskModel
+from systems.learners.vectors import as_vector, check_finite, condition_number
 
 __all__ = ["LocalModelLearner", "BASES"]
 

@@ -38,8 +38,8 @@ The next command is c_{n+1} = Ŝ_mod⁻¹(p_d) (rule "modular"). Nothing is an o
 the data, only θ_r, s, r and β change.
 
 Names follow the memo: command c (throw duration, s), performance p (hit height, m), desired
-performance p_d, error e = p − p_d. SI units. The `systems.learners.learning.Learner` protocol, plus
-``observe_attempt(c, result)`` (`systems.learners.learning.AttemptObserver`: a throw's result carries
+performance p_d, error e = p − p_d. SI units. The `systems.learners.protocols.Learner` protocol, plus
+``observe_attempt(c, result)`` (`systems.learners.protocols.AttemptObserver`: a throw's result carries
 its release) and ``observe_release(c, angle, rate)`` for the encoders.
 """
 
@@ -52,7 +52,7 @@ from typing import Any, Optional
 
 import numpy as np
 
-from systems.learners.learning import as_vector, check_finite
+from systems.learners.vectors import as_vector, check_finite
 from systems.models.ballistic_model import ThrowModel
 
 __all__ = ["ModularLearner", "FlightParameters", "flight_height", "ModularModel"]
@@ -186,7 +186,7 @@ class ModularLearner:
 
     # -- data ----------------------------------------------------------------------------
     def observe_attempt(self, c: Any, result: Any) -> None:
-        """One attempt's full result (`systems.learners.learning.AttemptObserver`): a result that carries
+        """One attempt's full result (`systems.learners.protocols.AttemptObserver`): a result that carries
         the release as the encoders saw it (``release_angle`` [rad] and ``release_rate``
         [rad/s], as ``diagrams.throw.results.ThrowResult`` does) goes to `observe_release`; any
         other result teaches the arm module nothing."""

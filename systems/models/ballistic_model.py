@@ -8,7 +8,7 @@ kinematics (release speed v = L·θ̇), and the quintic trajectory's peak veloci
 Names follow the paper: command c (the throw's duration, s), performance p (the ball's
 height where it hits the plate, m, relative to the shoulder), model Jacobian J_hat (Ĵ).
 Commands and performances are 1-D arrays (m = 1 for ball throwing) so the learners in
-`systems.learners.learning` can use this model through its vector interface.
+`systems.learners` can use this model through its vector interface.
 """
 
 from __future__ import annotations
