@@ -14,8 +14,8 @@ import sys
 import time
 
 from diagrams.cli import OneLineParser, int_in, run_program
-from diagrams.juggle.task import JUGGLE_LEARNERS, JuggleTask, juggle_learner
-from diagrams.learn import METHODS, learn
+from diagrams.juggle.task import JuggleTask
+from diagrams.learn import learn, learner_names
 
 PROG = "python -m analysis.juggle_benchmark"
 GOAL_S = 20.0  # the goal for 200 hits [s]
@@ -24,8 +24,7 @@ GOAL_S = 20.0  # the issue's goal for 200 hits [s]
 def measure(*, hits: int, method: str) -> dict:
     task = JuggleTask()
     t0 = time.perf_counter()
-    session = learn(task, juggle_learner(task, method), max_throws=hits, seed=0, stop_rule="never",
-                    divergence_window=0, stall_window=0)
+    session = learn(task, method, max_throws=hits, seed=0)
     wall = time.perf_counter() - t0
     made = sum(1 for r in session.throws if r.status == "hit")
     return dict(hits=made, wall_s=wall, simulated_s=task.context.get_time(), advance_s=task.advance_seconds,
@@ -35,8 +34,7 @@ def measure(*, hits: int, method: str) -> dict:
 def _main(argv) -> int:
     p = OneLineParser(prog=PROG, description=__doc__.splitlines()[0])
     p.add_argument("--hits", type=int_in(1, 1000), default=200)
-    p.add_argument("--method", choices=["none"] + [m for m in METHODS if m != "modular"]
-                   + list(JUGGLE_LEARNERS), default="fixed")
+    p.add_argument("--method", choices=learner_names("juggle"), default="fixed")
     p.add_argument("--repeats", type=int_in(1, 20), default=1)
     args = p.parse_args(argv)
     for _ in range(args.repeats):

@@ -5,7 +5,7 @@ the refined (secant), Kalman and local learners, hit by hit, beside what the mod
                                       [--hits 30] [--quick]
 
 Writes OUT/juggle_context.png and OUT/juggle_context.json (every plotted number). Each juggle is
-``learn(task, METHOD, stop_rule="never", divergence_window=0, stall_window=0)``, as the hits
+``learn(task, METHOD)`` under the juggle's session defaults (stop rule "never"), as the hits
 study runs it, the learners unchanged; what is shown is computed from the session's commands
 c_n, errors e_n and contexts s_n (the incoming ball of hit n) with the task's model Ŝ(c; s):
 
@@ -83,8 +83,7 @@ def secant_parts(model, cs, es, contexts) -> dict:
 
 
 def _juggle(task, learner, *, hits: int, seed: int, on_throw=None):
-    return learn(task, learner, max_throws=hits, seed=seed, stop_rule="never", divergence_window=0,
-                 stall_window=0, on_throw=on_throw)
+    return learn(task, learner, max_throws=hits, seed=seed, on_throw=on_throw)
 
 
 def _contexts(task, session) -> list:

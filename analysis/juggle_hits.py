@@ -12,8 +12,8 @@ back), NAME ``juggle_hits`` for the default scenario (juggle.yaml) and
 another scenario never replaces the default's in the same folder. The JSON and the log hold
 every plotted number once: each run's per-hit true errors are the log's own numbers, which the
 JSON does not repeat (``PER_HIT``), and ``read_figure`` puts them back, bit for bit. A juggle
-is ``learn(task, METHOD, stop_rule="never", divergence_window=0, stall_window=0)``: it runs its
-budget or until the ball leaves.
+is ``learn(task, METHOD)``, under the juggle's session defaults (stop rule "never", no stall or
+divergence rule): it runs its budget or until the ball leaves.
 "The true error" of hit n is the monitor's: the apex the ball truly reached above the impact
 plane against p_d, and where it truly came down (read at the next hit) from the paddle's centre.
 """
@@ -32,15 +32,16 @@ from diagrams.cli import int_in, raise_if_terminated, run_program
 from diagrams.cli import seed as seed_type
 from diagrams.juggle.results import JuggleResult
 from diagrams.juggle.scenario import DEFAULT_JUGGLE_SCENARIO, load_juggle_scenario
-from diagrams.juggle.task import JUGGLE_LEARNERS, JuggleTask, juggle_learner
-from diagrams.learn import METHODS, learn
+from diagrams.juggle.task import JuggleTask
+from diagrams.learn import learn, learner_names
 from diagrams.logs import ThrowLog, json_file_bytes, read_json_file, read_throw_log
 from diagrams.outputs import check_output_folder, writing
 from diagrams.scenario_files import scenario_path
 
 PROG = "python -m analysis.juggle_hits"
 NAME = "juggle_hits"
-METHOD_NAMES = ["none"] + [m for m in METHODS if m != "modular"] + list(JUGGLE_LEARNERS)
+# The juggle's learners (diagrams.learn.learner_names), "none" (no learning) first.
+METHOD_NAMES = ["none"] + [m for m in learner_names("juggle") if m != "none"]
 SETTLE = 20  # the RMS true errors are over the hits after this one
 
 
@@ -209,8 +210,7 @@ def juggle(task, method: str, *, hits: int, seed: int, log) -> dict:
         raise_if_terminated()
 
     t0 = time.perf_counter()
-    session = learn(task, juggle_learner(task, method), max_throws=hits, seed=seed, stop_rule="never",
-                    divergence_window=0, stall_window=0, on_throw=on_throw)
+    session = learn(task, method, max_throws=hits, seed=seed, on_throw=on_throw)
     wall = time.perf_counter() - t0
     consecutive = sum(1 for r in session.throws if r.status == "hit")
     errors = true_errors(session.throws, task.p_d)

@@ -10,10 +10,10 @@ from typing import Callable, Optional
 
 import numpy as np
 
+from diagrams.registry import TaskSpec, spec_for, spec_of
 from systems.learners.filtering import GainLearner, KalmanLearner, StochasticLearner
 from systems.learners.local_model import LocalModelLearner
 from systems.learners.memo import FixedModelLearner, RefinedModelLearner
-from systems.learners.modular import ModularLearner
 from systems.learners.protocols import Learner, Task
 from systems.learners.sessions import (
     DEFAULT_STALL_WINDOW,
@@ -25,9 +25,11 @@ from systems.learners.sessions import (
     stop_rule_of,
 )
 
+# The shared learners, for any task; a task offers learners of its own beyond these (its
+# registry spec's ``learners``: the throw's "modular", the juggle's "surface" and "none").
 METHODS = {"fixed": FixedModelLearner, "refined": RefinedModelLearner,
            "fixed_gain": GainLearner, "stochastic": StochasticLearner, "kalman": KalmanLearner,
-           "local": LocalModelLearner, "modular": ModularLearner}
+           "local": LocalModelLearner}
 TOLERANCE = 0.02  # the memo's success: within ±2 cm, half its 4 cm noise range [m]
 DEFAULT_THROWS = 12  # a session's budget, learn()'s and the program's
 # learn()'s other defaults, shared with the program (diagrams.throw reads them): the stall
@@ -35,6 +37,9 @@ DEFAULT_THROWS = 12  # a session's budget, learn()'s and the program's
 # σ), both systems.learners.sessions'. The memo's figures and table ask for its "first" rule by name.
 MEMO_STOP_RULE = "first"  # the memo's rule: the first reading within tolerance
 MAX_SEED = 2**32 - 1  # the largest camera seed (Drake's RandomGenerator takes 32 bits)
+# learn()'s session defaults, under a task's own (its spec's ``session_defaults``).
+SESSION_DEFAULTS = {"stop_rule": DEFAULT_STOP_RULE, "stall_window": DEFAULT_STALL_WINDOW,
+                    "divergence_window": 3}
 
 
 @dataclasses.dataclass
@@ -64,37 +69,104 @@ def check_seeds(seed: int, max_throws: int) -> None:
                          f"{seed + max_throws - 1}; seeds end at {MAX_SEED}")
 
 
+def task_spec(task) -> Optional[TaskSpec]:
+    """The registry's spec of a task object (its class's ``task_name``), a spec as it is, a task
+    name, or None for a task object of one's own without a ``task_name``."""
+    if isinstance(task, TaskSpec):
+        return task
+    if isinstance(task, str):
+        return spec_of(task)
+    return None if getattr(task, "task_name", None) is None else spec_for(task)
+
+
+def task_learners(task) -> dict[str, Callable]:
+    """The learners a task offers beyond METHODS (``factory(task, **options) -> Learner``), by
+    name: its spec's ``learners`` (none for a task of one's own); ``task`` as in ``task_spec``."""
+    spec = task_spec(task)
+    return {} if spec is None else dict(spec.learners)
+
+
+def learner_names(task) -> list[str]:
+    """Every learner name ``make_learner`` takes for the task: METHODS, then the task's own."""
+    return list(METHODS) + [name for name in task_learners(task) if name not in METHODS]
+
+
+def session_defaults(task) -> dict:
+    """learn()'s stop_rule, stall_window and divergence_window for the task: its spec's
+    ``session_defaults`` over the shared ones (DEFAULT_STOP_RULE, DEFAULT_STALL_WINDOW, 3)."""
+    spec = task_spec(task)
+    own = {} if spec is None else dict(spec.session_defaults)
+    unknown = set(own) - set(SESSION_DEFAULTS)
+    if unknown:
+        raise ValueError(f"the {spec.name} task's session_defaults name {sorted(unknown)}; "
+                         f"learn() takes {sorted(SESSION_DEFAULTS)}")
+    return {**SESSION_DEFAULTS, **own}
+
+
 def make_learner(task: Task, method: str, *, tolerance: float = TOLERANCE,
                  **options) -> Learner:
-    """The learner ``METHODS[method]`` on the task's model and p_d, with ``options``; the
-    stochastic learner's ``tolerance`` (where its gain starts to fall) defaults to the given
-    one, the Kalman and local learners' ``sigma`` to the task's measurement noise."""
-    if method not in METHODS:
-        raise ValueError(f"unknown learning method {method!r}; use one of {sorted(METHODS)}")
-    if method == "stochastic":
-        options.setdefault("tolerance", tolerance)
-    if method in ("kalman", "local"):
-        options.setdefault("sigma", task.sigma)
-    return METHODS[method](task.model, np.asarray(task.p_d, dtype=float), **options)
+    """The learner ``method`` on the task's model and p_d, with ``options``: a name of METHODS
+    (the stochastic learner's ``tolerance``, where its gain starts to fall, defaults to the given
+    one, the Kalman and local learners' ``sigma`` to the task's measurement noise) or of the
+    task's own learners (``task_learners``: its factory gets the task and ``options``).
+    ValueError naming the method and the task's learners for any other name."""
+    if method in METHODS:
+        if method == "stochastic":
+            options.setdefault("tolerance", tolerance)
+        if method in ("kalman", "local"):
+            options.setdefault("sigma", task.sigma)
+        return METHODS[method](task.model, np.asarray(task.p_d, dtype=float), **options)
+    own = task_learners(task)
+    if method in own:
+        return own[method](task, **options)
+    spec = task_spec(task)
+    whose = "" if spec is None else f" of the {spec.name} task"
+    raise ValueError(f"unknown learning method {method!r}; the learners{whose} are "
+                     f"{', '.join(learner_names(task))}")
+
+
+def check_learner(task, method: str, m: int, *, bracket: bool = False, source: str = "") -> None:
+    """ValueError unless ``method`` is a learner the task offers (``learner_names``) that learns
+    a task of m commands (its spec's ``learner_commands``; the shared learners learn any m) and,
+    with ``bracket``, m = 1 (the refined learner's bracketing is an m = 1 safeguard). From the
+    names alone: nothing is built. ``task`` as in ``task_spec``; ``source``, what sets m (e.g.
+    "target.commands: 2"), ends the messages about m."""
+    names = learner_names(task)
+    if method not in names:
+        spec = task_spec(task)
+        whose = "" if spec is None else f" of the {spec.name} task"
+        raise ValueError(f"unknown learning method {method!r}; the learners{whose} are "
+                         f"{', '.join(names)}")
+    spec = task_spec(task)
+    where = f" ({source})" if source else ""
+    commands = None if spec is None else spec.learner_commands.get(method)
+    if commands is not None and m not in commands:
+        only = " or ".join(f"m = {k}" for k in commands)
+        raise ValueError(f"the {method} learner learns the {only} task only, and this task has "
+                         f"m = {m}{where}")
+    if m != 1 and bracket:
+        raise ValueError(f"bracketing is an m = 1 safeguard, and this task has m = {m}{where}")
 
 
 def learn(task: Task, method, *, max_throws: int = DEFAULT_THROWS, tolerance: float = TOLERANCE,
           seed: int = 0,
           on_throw: Optional[Callable[[ThrowRecord, object], None]] = None,
-          throws: Optional[list] = None, stop_rule=DEFAULT_STOP_RULE,
-          stall_window: int = DEFAULT_STALL_WINDOW,
-          divergence_window: int = 3, **learner_options) -> Session:
+          throws: Optional[list] = None, stop_rule=None,
+          stall_window: Optional[int] = None,
+          divergence_window: Optional[int] = None, **learner_options) -> Session:
     """Runs a learner on the task's S(c): ``task.begin(seed=seed)`` gives the first context,
     and attempt n is ``task.attempt(c, seed=seed + n)`` (for the throw, the camera's seed).
 
-    ``method`` is one of METHODS -- "fixed", "refined", or the filtering learners of
-    systems/learners/filtering.py "fixed_gain", "stochastic" (its ``tolerance`` defaults to the
-    session's) and "kalman" (its ``sigma`` defaults to the task's measurement noise), and
-    "local", systems/learners/local_model.py's Ŝ plus an RLS-fitted correction (its ``sigma`` too), and
-    "modular", systems/learners/modular.py's modules learned from the encoders and the camera -- built
-    from the task's model with ``learner_options``, or a learner object of one's own (a
-    ``systems.learners.protocols.Learner``).
-    The defaults are honest at the task's noise: ``stop_rule`` (a systems.learners.sessions.StopRule
+    ``method`` is a learner's name (``make_learner``: one of METHODS -- "fixed", "refined", the
+    filtering learners of systems/learners/filtering.py "fixed_gain", "stochastic" (its
+    ``tolerance`` defaults to the session's) and "kalman" (its ``sigma`` defaults to the task's
+    measurement noise), and "local", systems/learners/local_model.py's Ŝ plus an RLS-fitted
+    correction (its ``sigma`` too) -- or one of the task's own learners, ``task_learners(task)``,
+    such as the throw's "modular"), built from the task with ``learner_options``, or a learner
+    object of one's own (a ``systems.learners.protocols.Learner``).
+    ``stop_rule``, ``stall_window`` and ``divergence_window`` not given are the task's
+    (``session_defaults``: its spec's, e.g. the juggle's run their whole budget), else the
+    shared ones, honest at the task's noise: ``stop_rule`` (a systems.learners.sessions.StopRule
     or one of STOP_RULES; a kind named gets the task's σ) is "filtered", which declares
     success only when the readings near the last command put the miss within tolerance by
     1.645 σ/√k (at σ = 0 it is "first"; the memo's figures ask for MEMO_STOP_RULE, "first");
@@ -106,6 +178,11 @@ def learn(task: Task, method, *, max_throws: int = DEFAULT_THROWS, tolerance: fl
     caller owns, so the throws made so far survive a KeyboardInterrupt.
     """
     check_seeds(seed, max_throws)
+    defaults = session_defaults(task)
+    stop_rule = defaults["stop_rule"] if stop_rule is None else stop_rule
+    stall_window = defaults["stall_window"] if stall_window is None else stall_window
+    divergence_window = (defaults["divergence_window"] if divergence_window is None
+                         else divergence_window)
     if isinstance(method, str):
         learner = make_learner(task, method, tolerance=tolerance, **learner_options)
     else:

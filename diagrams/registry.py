@@ -34,7 +34,9 @@ class TaskSpec:
     ``diagrams.scenario_files``); ``is_scenario(obj)``: whether obj is a scenario of its family;
     ``make_task(scenario)``: the task object (``systems.learners.protocols.Task``);
     ``learners``: the learner factories it offers beyond ``diagrams.learn.METHODS``, each
-    ``factory(task) -> Learner``; ``session_defaults``: ``learn()``'s defaults for its sessions
+    ``factory(task, **options) -> Learner``; ``learner_commands``: the m's (commands) a learner
+    of its own learns, for those that do not learn every m (the throw's modular learner: m = 1);
+    ``session_defaults``: ``learn()``'s defaults for its sessions
     (the juggle's run their whole budget: ``stop_rule="never"``, no stall or divergence rule);
     ``check(scenario)``: its up-front checks from the model alone (raises ValueError);
     ``quick_budget``: the attempts of a quick session; ``attempt``: the word for one attempt
@@ -48,7 +50,8 @@ class TaskSpec:
     load_scenario: Callable[..., Any]
     is_scenario: Callable[[Any], bool]
     make_task: Callable[[Any], Any]
-    learners: Mapping[str, Callable[[Any], Any]] = dataclasses.field(default_factory=dict)
+    learners: Mapping[str, Callable[..., Any]] = dataclasses.field(default_factory=dict)
+    learner_commands: Mapping[str, tuple[int, ...]] = dataclasses.field(default_factory=dict)
     session_defaults: Mapping[str, Any] = dataclasses.field(default_factory=dict)
     check: Optional[Callable[[Any], None]] = None
     quick_budget: int = 3
@@ -113,7 +116,7 @@ def spec_of(task: str) -> TaskSpec:
 
 
 def spec_for(task_object) -> TaskSpec:
-    """The spec of a task object (its class's ``spec`` name), for shared code given a task."""
+    """The spec of a task object (its class's ``task_name``), for shared code given a task."""
     name = getattr(task_object, "task_name", None)
     if name is None:
         raise ValueError(f"{type(task_object).__name__} is not a registered task (no task_name)")

@@ -11,8 +11,8 @@ import pytest
 
 import diagrams.juggle.task
 from diagrams.juggle.program import main
-from diagrams.juggle.task import JuggleTask, ModelOnly, juggle_learner
-from diagrams.learn import learn
+from diagrams.juggle.task import JuggleTask, ModelOnly
+from diagrams.learn import learn, make_learner
 from diagrams.logs import read_json_file
 from systems.learners.protocols import ContextObserver, Learner
 
@@ -67,8 +67,8 @@ def test_the_learners_drive_the_juggle_unchanged(juggle_task):
     task = juggle_task
     assert task.m == 3 and task.p_d.shape == (3,) and task.sigma > 0
     assert isinstance(ModelOnly(task.model, task.p_d), Learner)
-    assert isinstance(juggle_learner(task, "surface"), Learner)
-    assert isinstance(juggle_learner(task, "surface"), ContextObserver)
+    assert isinstance(make_learner(task, "surface"), Learner)
+    assert isinstance(make_learner(task, "surface"), ContextObserver)
     none = learn(task, ModelOnly(task.model, task.p_d), max_throws=12, seed=5, stop_rule="never",
                  divergence_window=0, stall_window=0)
     fixed = learn(task, "fixed", max_throws=12, seed=5, stop_rule="never", divergence_window=0,
@@ -85,8 +85,7 @@ def test_the_learners_drive_the_juggle_unchanged(juggle_task):
     bias_fixed = np.mean([r.e[0] for r in fixed.throws[6:]])
     assert bias_none < -0.05 and abs(bias_fixed) < 0.02
     # The 1989 surface of the errors over (s, c), through the same session.
-    surface = learn(task, juggle_learner(task, "surface"), max_throws=12, seed=5, stop_rule="never",
-                    divergence_window=0, stall_window=0)
+    surface = learn(task, "surface", max_throws=12, seed=5)  # the juggle's session defaults
     assert all(r.status == "hit" for r in surface.throws)
     assert abs(np.mean([r.e[0] for r in surface.throws[6:]])) < 0.02
 

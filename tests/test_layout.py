@@ -261,5 +261,6 @@ def test_the_leaf_systems_stand_apart_from_the_drake_free_kinds():
     assert "systems.throw.controller" in leaf and "systems.throw.release_detector" in leaf
     for module in leaf:
         # shared LeafSystems sit in systems/ itself, a task's in systems/<task>/
-        assert module.count(".") == 1 or (module.count(".") == 2 and module.split(".")[1] in task_packages()), \
+        assert module.count(".") == 1 or (module.count(".") == 2
+                                          and module.split(".")[1] in task_packages()), \
             f"{module}: a LeafSystem module sits in systems/ or systems/<task>/"

@@ -1,5 +1,6 @@
 """The Learner protocol (systems.learners.protocols.Learner): every learner of diagrams.learn.METHODS
-satisfies it, by name and by behaviour; and no module reaches into another's private names.
+and the throw's own (its registry spec's: "modular") satisfies it, by name and by behaviour; and
+no module reaches into another's private names.
 
 Drake-free: the tasks here are analytic."""
 
@@ -12,7 +13,7 @@ import pathlib
 import numpy as np
 import pytest
 
-from diagrams.learn import METHODS, make_learner
+from diagrams.learn import learner_names, make_learner
 from systems.learners.model_adapters import LinearModel
 from systems.learners.protocols import (
     AttemptObserver,
@@ -27,6 +28,7 @@ from systems.models.ballistic_model import ThrowModel
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 PROJECT = ("systems", "diagrams", "analysis", "sdf")
+THROW_LEARNERS = learner_names("throw")  # METHODS and the throw's own
 
 
 class LinearTask:
@@ -46,6 +48,7 @@ class ThrowModelTask:
     """The modular learner needs the memo's ThrowModel (its modules are that model's halves):
     the model a 0.164 m link, the truth a 0.17 m one, read exactly."""
 
+    task_name = "throw"  # the throw's learners, "modular" among them
     m, sigma = 1, 0.01
     model = ThrowModel(0.164, 5.75)
     truth = ThrowModel(0.17, 5.75)
@@ -59,7 +62,7 @@ def task_for(method):
     return ThrowModelTask() if method == "modular" else LinearTask()
 
 
-@pytest.mark.parametrize("method", sorted(METHODS))
+@pytest.mark.parametrize("method", sorted(THROW_LEARNERS))
 def test_every_learner_of_methods_is_a_learner(method):
     task = task_for(method)
     learner = make_learner(task, method)
@@ -69,7 +72,7 @@ def test_every_learner_of_methods_is_a_learner(method):
     np.testing.assert_array_equal(learner.p_d, task.p_d)
 
 
-@pytest.mark.parametrize("method", sorted(METHODS))
+@pytest.mark.parametrize("method", sorted(THROW_LEARNERS))
 def test_every_learner_takes_a_first_command_an_observation_and_a_next_command(method):
     task = task_for(method)
     learner = make_learner(task, method)
@@ -106,7 +109,7 @@ def test_the_fixed_model_learner_on_the_linear_task_is_exact_in_one_step():
 
 
 def test_the_optional_parts_are_where_they_are_documented():
-    have = {method: make_learner(task_for(method), method) for method in METHODS}
+    have = {method: make_learner(task_for(method), method) for method in THROW_LEARNERS}
     assert {m for m, x in have.items() if isinstance(x, MissEstimator)} == {"kalman", "local"}
     assert {m for m, x in have.items() if isinstance(x, AttemptObserver)} == {"modular"}
     assert {m for m, x in have.items() if isinstance(x, CarriesTo)} == {

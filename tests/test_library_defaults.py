@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from conftest import scenario_from_yaml
 
-from diagrams.learn import DEFAULT_THROWS, MEMO_STOP_RULE, learn
+from diagrams.learn import DEFAULT_THROWS, MEMO_STOP_RULE, SESSION_DEFAULTS, learn
 from systems.learners.memo import FixedModelLearner
 from systems.learners.model_adapters import LinearModel
 from systems.learners.sessions import DEFAULT_STALL_WINDOW, DEFAULT_STOP_RULE, run_session
@@ -82,8 +82,10 @@ def test_the_defaults_are_one_source_for_the_library_and_the_program():
     from diagrams.throw.program import _parse_args
 
     defaults = inspect.signature(learn).parameters
-    assert defaults["stop_rule"].default == DEFAULT_STOP_RULE == "filtered"
-    assert defaults["stall_window"].default == DEFAULT_STALL_WINDOW == 3
+    # learn()'s stop rule and stall window not given are the task's, else the shared ones
+    assert defaults["stop_rule"].default is None and defaults["stall_window"].default is None
+    assert SESSION_DEFAULTS["stop_rule"] == DEFAULT_STOP_RULE == "filtered"
+    assert SESSION_DEFAULTS["stall_window"] == DEFAULT_STALL_WINDOW == 3
     assert defaults["max_throws"].default == DEFAULT_THROWS
     assert inspect.signature(run_session).parameters["stall_window"].default == DEFAULT_STALL_WINDOW
     args = _parse_args(["--learn", "fixed"])

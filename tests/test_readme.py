@@ -99,7 +99,7 @@ def test_every_command_shown_parses(name, command, monkeypatch):
 
 
 def test_the_readme_and_the_programs_help_name_every_learning_method(capsys):
-    from diagrams.learn import METHODS
+    from diagrams.learn import METHODS, learner_names
     from diagrams.throw.program import main
 
     row = next(line for line in README.splitlines() if line.startswith("| `diagrams/learn.py`"))
@@ -112,4 +112,4 @@ def test_the_readme_and_the_programs_help_name_every_learning_method(capsys):
     end = next(i for i, line in enumerate(lines) if line.startswith("  --throws"))
     help_text = " ".join(lines[start:end]).split("}", 1)[1]  # the help, not the choices
     words = set(re.findall(r"[a-z_]+", help_text))
-    assert set(METHODS) <= words, set(METHODS) - words
+    assert set(learner_names("throw")) <= words, set(learner_names("throw")) - words

@@ -23,8 +23,9 @@ import diagrams.throw.program
 import diagrams.throw.task
 from analysis import runner
 from diagrams.batch import LearnJob, learn_many
-from diagrams.learn import MAX_SEED, METHODS, make_learner
-from diagrams.throw.checks import M1_ONLY, check_learner, first_command
+from diagrams.learn import MAX_SEED, learner_names, make_learner
+from diagrams.throw import TASK as THROW
+from diagrams.throw.checks import check_learner, first_command
 from diagrams.throw.scenario import load_scenario
 from diagrams.throw.task import model_of
 from tests.refusal import refused
@@ -55,9 +56,14 @@ def script(name: str):
 # A learner that does not fit the task's m
 # ---------------------------------------------------------------------------------------
 def test_the_m1_only_learners_are_the_ones_that_refuse_an_m2_model():
-    """M1_ONLY is what the learners themselves say: built on the m = 2 model, exactly those
-    refuse (and every learner accepts the m = 1 model)."""
+    """The throw spec's learner_commands are what the learners themselves say: built on the
+    m = 2 model, exactly the learners it gives m = 1 only refuse (and every learner accepts the
+    m = 1 model)."""
+    m1_only = {name for name, ms in THROW.learner_commands.items() if 2 not in ms}
+    assert m1_only == {"modular"}
+
     class Task:
+        task_name = "throw"
         sigma = 0.01
 
     for m, lateral in ((1, 0.0), (2, 0.3)):
@@ -66,8 +72,8 @@ def test_the_m1_only_learners_are_the_ones_that_refuse_an_m2_model():
         task = Task()
         task.model = model_of(scenario)
         task.p_d = np.array([scenario.target.height, lateral][:m])
-        for method in METHODS:
-            if m == 2 and method in M1_ONLY:
+        for method in learner_names(THROW):
+            if m == 2 and method in m1_only:
                 with pytest.raises(ValueError):
                     make_learner(task, method)
                 with pytest.raises(ValueError, match="m = 1 task only"):

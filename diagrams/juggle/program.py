@@ -31,8 +31,8 @@ from diagrams.cli import seed as seed_type
 from diagrams.graphviz import write_graphviz
 from diagrams.juggle.replay import frame_juggle, juggle_table
 from diagrams.juggle.scenario import DEFAULT_JUGGLE_SCENARIO, load_juggle_scenario
-from diagrams.juggle.task import JUGGLE_LEARNERS, JuggleTask, juggle_learner
-from diagrams.learn import METHODS, check_seeds, learn
+from diagrams.juggle.task import JuggleTask
+from diagrams.learn import check_seeds, learn, learner_names
 from diagrams.logs import ThrowLog
 from diagrams.outputs import RunFiles, write_text
 from diagrams.replay_page import with_overlay
@@ -42,9 +42,6 @@ PROG = "python -m diagrams.juggle"
 DEFAULT_HITS = 50
 MAX_HITS = 1000
 REPLAY_FPS = 60  # the recording's frames per second (the camera's rate)
-# The learners of diagrams.learn that take a juggle (all but "modular", whose modules are the
-# throwing arm's release and flight), and the 1989 paper's surface of the errors.
-JUGGLE_METHODS = [name for name in METHODS if name != "modular"] + list(JUGGLE_LEARNERS)
 
 
 def _parse_args(argv):
@@ -55,9 +52,10 @@ def _parse_args(argv):
                         help=f"the budget of hits (default {DEFAULT_HITS}, at most {MAX_HITS})")
     parser.add_argument("--seed", type=seed_type, default=0,
                         help="seed of the camera noise (hit n uses seed + n)")
-    parser.add_argument("--learn", choices=JUGGLE_METHODS,
+    parser.add_argument("--learn", choices=learner_names("juggle"),
                         help="learn the task with a learner of diagrams.learn, or 'surface' "
-                             "(systems/learners/context_surface.py; default: no learning)")
+                             "(systems/learners/context_surface.py), or 'none' (the default: "
+                             "no learning)")
     parser.add_argument("--scenario", help="a juggle scenario YAML file (or a name in diagrams/scenarios/)")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     parser.add_argument("--log", metavar="FILE.jsonl", help="append each hit as a JSON line as it lands")
@@ -130,9 +128,7 @@ def _main(argv) -> int:
     if meshcat is not None:
         meshcat.StartRecording(frames_per_second=REPLAY_FPS)
     try:
-        session = learn(task, juggle_learner(task, method),
-                        max_throws=args.hits, seed=args.seed, on_throw=on_throw, stop_rule="never",
-                        divergence_window=0, stall_window=0)
+        session = learn(task, method, max_throws=args.hits, seed=args.seed, on_throw=on_throw)
         stop_reason, message = session.result.stop_reason, session.result.message
     except KeyboardInterrupt:
         interrupted, stop_reason, message = True, "interrupted", ""

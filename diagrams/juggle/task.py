@@ -26,7 +26,6 @@ from diagrams.juggle.results import JuggleResult
 from diagrams.juggle.scenario import JuggleScenario, load_juggle_scenario
 from systems.juggle.hit_monitor import Juggle
 from systems.juggle.paddle_servo import set_plan
-from systems.learners.context_surface import ContextSurfaceLearner
 from systems.models.ball_flight import fit_flight
 from systems.models.juggle_model import GRAVITY, JuggleModel
 from systems.models.stroke_planner import plan_stroke
@@ -51,6 +50,7 @@ def _hold(q) -> PiecewisePolynomial:
 class JuggleTask:
     """The juggling robot as p = S(c; s): one hit per ``attempt``."""
 
+    task_name = "juggle"  # its registry spec's name (diagrams.juggle.TASK)
     m = 3
 
     def __init__(self, scenario: JuggleScenario | None = None, *, meshcat: Meshcat | None = None):
@@ -227,18 +227,3 @@ class ModelOnly:
 
     def observe(self, c, e) -> None:
         pass
-
-
-# The juggle's learners beyond diagrams.learn's: the 1989 paper's surface of the errors over the
-# incoming state and the command (systems/learners/context_surface.py).
-JUGGLE_LEARNERS = {"surface": ContextSurfaceLearner}
-
-
-def juggle_learner(task: JuggleTask, method: str):
-    """What learn() takes for a method name: ModelOnly for "none", a ContextSurfaceLearner for
-    "surface" (its sigma the camera's), else the name of a learner of diagrams.learn."""
-    if method == "none":
-        return ModelOnly(task.model, task.p_d)
-    if method in JUGGLE_LEARNERS:
-        return JUGGLE_LEARNERS[method](task.model, task.p_d, sigma=task.sigma)
-    return method

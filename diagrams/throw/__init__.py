@@ -43,5 +43,6 @@ def _check(scenario) -> None:
 
 TASK = TaskSpec(name="throw", module="diagrams.throw", program="diagrams.throw",
                 default_scenario="paper", load_scenario=_load_scenario, is_scenario=_is_scenario,
-                make_task=_make_task, learners={"modular": _modular}, check=_check,
+                make_task=_make_task, learners={"modular": _modular},
+                learner_commands={"modular": (1,)}, check=_check,
                 quick_budget=3, attempt=("throw", "throws"))

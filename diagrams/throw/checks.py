@@ -6,8 +6,8 @@ a ValueError whose words the programs print as their one-line refusal:
 - ``first_command(scenario)``: the inverse model's first command c₀ = Ŝ⁻¹(p_d) (the duration
   [s] for m = 1, [c, ψ] for m = 2); "target out of reach: ..." when the scenario's model
   cannot reach its target (every session would then end before its first throw);
-- ``check_learner(method, m)``: a learner of ``diagrams.learn.METHODS`` that learns the task
-  of m commands (``M1_ONLY``: the learners built for the m = 1 throw only);
+- ``check_learner(method, m)``: a learner the throw offers (``diagrams.learn.learner_names``)
+  that learns the task of m commands (``diagrams.learn.check_learner`` asks the throw's spec);
 - ``check_commands(scenario, supported, what)``: a study of the m = 1 task given an m = 2
   scenario (or the other way round).
 """
@@ -16,16 +16,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from diagrams.learn import METHODS
+from diagrams.learn import check_learner as check_learner_of
 from diagrams.throw.scenario import Scenario
 from diagrams.throw.task import model_of
 
-__all__ = ["M1_ONLY", "check_commands", "check_learner", "check_reach", "first_command"]
-
-# The learners that learn the m = 1 throw only (systems/learners/modular.py models the arm's swing in
-# its plane; tests/test_refusals.py checks this against the learners themselves).
-M1_ONLY = frozenset({"modular"})
-
+__all__ = ["check_commands", "check_learner", "check_reach", "first_command"]
 
 def _p_d(scenario: Scenario) -> np.ndarray:
     target = scenario.target
@@ -48,16 +43,10 @@ def check_reach(scenario: Scenario) -> None:
 
 
 def check_learner(method: str, m: int, *, bracket: bool = False) -> None:
-    """ValueError unless the learner ``method`` learns a task of m commands (and, with
-    ``bracket``, the refined learner's bracketing, an m = 1 safeguard)."""
-    if method not in METHODS:
-        raise ValueError(f"unknown learning method {method!r}; use one of {sorted(METHODS)}")
-    if m != 1 and method in M1_ONLY:
-        raise ValueError(f"the {method} learner learns the m = 1 task only, and this task has "
-                         f"m = {m} (target.commands: {m})")
-    if m != 1 and bracket:
-        raise ValueError(f"bracketing is an m = 1 safeguard, and this task has m = {m} "
-                         f"(target.commands: {m})")
+    """ValueError unless the throw's learner ``method`` learns a throw of m commands (and, with
+    ``bracket``, the refined learner's bracketing, an m = 1 safeguard): the shared check on the
+    throw's spec, its message naming the scenario's field."""
+    check_learner_of("throw", method, m, bracket=bracket, source=f"target.commands: {m}")
 
 
 def check_commands(scenario: Scenario, supported: tuple[int, ...], what: str) -> None:

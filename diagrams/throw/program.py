@@ -44,10 +44,11 @@ from diagrams.learn import (
     DEFAULT_STALL_WINDOW,
     DEFAULT_THROWS,
     MEMO_STOP_RULE,
-    METHODS,
     TOLERANCE,
     check_seeds,
     learn,
+    learner_names,
+    make_learner,
 )
 from diagrams.logs import ThrowLog
 from diagrams.outputs import RunFiles, resolve, write_text, writing
@@ -133,7 +134,7 @@ def _parse_args(argv):
                              "only; '*': every interface)")
     parser.add_argument("--html", metavar="FILE.html", help="save a standalone Meshcat replay")
     parser.add_argument("--learn",
-                        choices=list(METHODS),
+                        choices=learner_names("throw"),
                         help="learn the task: fixed-model (fixed, Eq. 6-9), refined-model "
                              "(refined, Eq. 16-21), the filtering learners of systems/learners/filtering.py "
                              "(fixed_gain, stochastic, kalman), the local model on Ŝ of "
@@ -326,19 +327,20 @@ def _learn(task: ThrowTask, args) -> int:
                   f"{row['status']:<14} {row['rule']}{lateral}", flush=True)
         raise_if_terminated()  # logged first: a SIGTERM stops the session after this throw
 
+    options = {}
+    if args.learn == "refined":
+        options = dict(bracket=bool(args.bracket),
+                       max_step=None if args.max_step_ms is None else args.max_step_ms * 1e-3)
+    learner = make_learner(task, args.learn, tolerance=tolerance, **options)
     if not args.json:
-        print(f"{METHODS[args.learn].name} learning, target {task.scenario.target.height:+.3f} m, "
+        print(f"{learner.name} learning, target {task.scenario.target.height:+.3f} m, "
               f"tolerance {tolerance * 100:.1f} cm, up to {args.throws} throws")
         print("  n  c [ms]     e [cm]    Δ [cm]  status         rule")
     interrupted = False
     try:
-        options = {}
-        if args.learn == "refined":
-            options = dict(bracket=bool(args.bracket),
-                           max_step=None if args.max_step_ms is None else args.max_step_ms * 1e-3)
-        session = learn(task, args.learn, max_throws=args.throws, tolerance=tolerance,
+        session = learn(task, learner, max_throws=args.throws, tolerance=tolerance,
                         seed=args.seed, on_throw=on_throw, stall_window=args.stall_window,
-                        stop_rule=MEMO_STOP_RULE, **options)
+                        stop_rule=MEMO_STOP_RULE)
         stop_reason, converged_at = session.result.stop_reason, session.result.converged_at
     except KeyboardInterrupt:
         interrupted, stop_reason = True, "interrupted"

@@ -71,6 +71,8 @@ class ThrowTask:
     times out. The task scores the path's record.
     """
 
+    task_name = "throw"  # its registry spec's name (diagrams.throw.TASK)
+
     def __init__(self, scenario: Scenario | None = None, *, meshcat: Meshcat | None = None,
                  log: ThrowLog | None = None):
         self.scenario = scenario if scenario is not None else default_scenario()
