@@ -84,7 +84,7 @@ from typing import Any, Callable, Mapping, Optional, Sequence
 import numpy as np
 from pydrake.common.yaml import yaml_dump_typed
 
-from diagrams.learn import DEFAULT_THROWS, METHODS, TOLERANCE, Session, learn
+from diagrams.learn import DEFAULT_THROWS, TOLERANCE, Session, check_learner, learn
 from diagrams.registry import TaskSpec, family_of, spec_of, tasks
 from diagrams.seeds import MAX_SEED
 
@@ -567,30 +567,22 @@ class LearnJob:
 
 
 def _check_method(spec: TaskSpec, scenario, job: LearnJob) -> None:
-    """ValueError naming ``method`` unless the task takes the job's learner."""
-    known = [*METHODS, *(name for name in spec.learners if name not in METHODS)]
-    if job.method not in known:
-        raise ValueError(f"method: unknown learning method {job.method!r} for the {spec.name} "
-                         f"task; use one of {known}")
-    if spec.check_learner is not None:
-        try:
-            spec.check_learner(scenario, job.method, job.options)
-        except ValueError as e:
-            raise ValueError(f"method {job.method!r}: {e}") from None
+    """ValueError naming ``method`` unless the task takes the job's learner for its m
+    (``diagrams.learn.check_learner`` on the task's spec)."""
+    m = spec.commands(scenario) if spec.commands is not None else spec.make_task(scenario).m
+    try:
+        check_learner(spec.name, job.method, m, bracket=bool(job.options.get("bracket", False)))
+    except ValueError as e:
+        raise ValueError(f"method: {e}") from None
 
 
 def _learn(task, job: tuple[str, LearnJob]) -> Session:
+    """One session: ``learn`` finds the job's learner (shared or the task's own) and the task's
+    session defaults itself."""
     module, job = job
-    spec = spec_of(module)
-    options = {**spec.session_defaults, **job.options}
-    if job.method in METHODS:
-        method = job.method
-    else:  # the task's own learner: its factory takes the learner's options only
-        method = spec.learners[job.method](
-            task, **{k: v for k, v in options.items() if k not in SESSION_OPTIONS})
-        options = {k: v for k, v in options.items() if k in SESSION_OPTIONS}
-    session = learn(task, method, max_throws=job.max_throws, tolerance=job.tolerance,
-                    seed=job.seed, **options)
+    spec_of(module)  # a worker finds (imports) the task again
+    session = learn(task, job.method, max_throws=job.max_throws, tolerance=job.tolerance,
+                    seed=job.seed, **job.options)
     session.method = job.method
     return session
 
@@ -601,8 +593,8 @@ def learn_many(scenario, jobs: Sequence[LearnJob], *, workers=None, log=None,
     on the task of the scenario's family; a session's ``method`` is its job's.
 
     Before any attempt (ValueError naming the argument): the scenario has a registered
-    family, every job is a LearnJob whose learner the task takes (a name of METHODS or of
-    the spec's ``learners``, and the spec's ``check_learner``). A session's attempts reach
+    family, every job is a LearnJob whose learner the task takes for its m (a name of METHODS
+    or of the spec's ``learners``: ``diagrams.learn.check_learner``). A session's attempts reach
     ``log`` when it ends (in the serial case, as they land)."""
     spec = _family(scenario)
     jobs = list(jobs)

@@ -32,17 +32,17 @@ class TaskSpec:
     its default file in diagrams/scenarios/ (or a path of its own); ``load_scenario(filename=
     None, *, data=None)``: its family's loader (the scenario-file policy of
     ``diagrams.scenario_files``); ``is_scenario(obj)``: whether obj is a scenario of its family;
-    ``make_task(scenario)``: the task object (``systems.learners.learning.Task``);
+    ``make_task(scenario)``: the task object (``systems.learners.protocols.Task``);
     ``learners``: the learner factories it offers beyond ``diagrams.learn.METHODS``, each
-    ``factory(task) -> Learner``; ``session_defaults``: ``learn()``'s defaults for its sessions
+    ``factory(task, **options) -> Learner``; ``learner_commands``: the m's (commands) a learner
+    of its own learns, for those that do not learn every m (the throw's modular learner: m = 1);
+    ``session_defaults``: ``learn()``'s defaults for its sessions
     (the juggle's run their whole budget: ``stop_rule="never"``, no stall or divergence rule);
     ``check(scenario)``: its up-front checks from the model alone (raises ValueError);
     ``quick_budget``: the attempts of a quick session; ``attempt``: the word for one attempt
     and its plural at its programs' edge (``("throw", "throws")``); ``commands(scenario)``: its
     m, the number of commands of an attempt, from the scenario alone (None: the built task's
-    ``m``); ``check_learner(scenario, method, options)``: its up-front refusal (ValueError) of a
-    learner named ``method`` (of ``diagrams.learn.METHODS`` or ``learners``), built with
-    ``options``, that does not learn the scenario's task.
+    ``m``).
     """
 
     name: str
@@ -52,13 +52,13 @@ class TaskSpec:
     load_scenario: Callable[..., Any]
     is_scenario: Callable[[Any], bool]
     make_task: Callable[[Any], Any]
-    learners: Mapping[str, Callable[[Any], Any]] = dataclasses.field(default_factory=dict)
+    learners: Mapping[str, Callable[..., Any]] = dataclasses.field(default_factory=dict)
+    learner_commands: Mapping[str, tuple[int, ...]] = dataclasses.field(default_factory=dict)
     session_defaults: Mapping[str, Any] = dataclasses.field(default_factory=dict)
     check: Optional[Callable[[Any], None]] = None
     quick_budget: int = 3
     attempt: tuple[str, str] = ("attempt", "attempts")
     commands: Optional[Callable[[Any], int]] = None
-    check_learner: Optional[Callable[[Any, str, Mapping[str, Any]], None]] = None
 
     def default_scenario_path(self) -> pathlib.Path:
         return scenario_path(self.default_scenario)
@@ -119,7 +119,7 @@ def spec_of(task: str) -> TaskSpec:
 
 
 def spec_for(task_object) -> TaskSpec:
-    """The spec of a task object (its class's ``spec`` name), for shared code given a task."""
+    """The spec of a task object (its class's ``task_name``), for shared code given a task."""
     name = getattr(task_object, "task_name", None)
     if name is None:
         raise ValueError(f"{type(task_object).__name__} is not a registered task (no task_name)")

@@ -72,6 +72,8 @@ class ThrowTask:
     times out. The task scores the path's record.
     """
 
+    task_name = "throw"  # its registry spec's name (diagrams.throw.TASK)
+
     def __init__(self, scenario: Scenario | None = None, *, meshcat: Meshcat | None = None,
                  log: ThrowLog | None = None):
         if scenario is not None and not isinstance(scenario, Scenario):
@@ -119,7 +121,7 @@ class ThrowTask:
 
     __call__ = throw
 
-    # -- the task interface (systems.learners.learning.Task) ------------------------------------------
+    # -- the task interface (systems.learners.protocols.Task) ------------------------------------------
     @property
     def sigma(self) -> float:
         """The camera noise the robot assumes in its readings [m]."""
