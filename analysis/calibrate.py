@@ -186,7 +186,8 @@ def write_scenario(base: Scenario, x, target: str, m: Measured, fit, path, comma
         f"{m.slope * 0.1:.2f} cm/ms over {', '.join(f'{c * 1e3:.1f}' for c in m.commands)} ms,",
         f"# model slope J_hat = {m.J_hat * 0.1:.2f} cm/ms there. Every other value is the default.",
     ]
-    write_text(path, "\n".join(header) + "\n" + yaml_dump_typed(s))
+    write_text(path, "\n".join(header) + "\ntask: throw  # whose scenario this is: diagrams.throw's family\n"
+               + yaml_dump_typed(s))
 
 
 def _main(argv) -> int:

@@ -101,11 +101,29 @@ def _read(path: pathlib.Path) -> str:
         raise ScenarioError(f"invalid scenario file {path}: not UTF-8 text") from None
 
 
-def load_typed(filename, *, data, default, kind, validate, mapped=lambda text: text):
+TASK_LINE = re.compile(r"^task:[ \t]*([^\s#]*)[ \t]*(#.*)?$", re.M)
+
+
+def task_line(text: str, family: str | None, where: str = "scenario") -> str:
+    """The text without its ``task: NAME`` line (a top-level line that says whose scenario the
+    file is); a ScenarioError if NAME is not ``family``. A file without the line is anyone's."""
+    found = list(TASK_LINE.finditer(text))
+    if len(found) > 1:
+        raise ScenarioError(f"{where} gives task: more than once")
+    if not found:
+        return text
+    name = found[0].group(1).strip("'\"")
+    if family is not None and name != family:
+        raise ScenarioError(f"{where} is a {name} scenario (task: {name}), not a {family} scenario")
+    return TASK_LINE.sub("", text, count=1)
+
+
+def load_typed(filename, *, data, default, kind, validate, mapped=lambda text: text, family=None):
     """One scenario family's loader: the file (or NAME in diagrams/scenarios/) or the YAML text,
     read under the file policy (UTF-8, at most MAX_FILE_BYTES, no special file, no repeated
-    key), loaded over ``default()`` as a ``kind`` and validated; ``default()`` if neither is
-    given. Every error is one ScenarioError line."""
+    key), its ``task:`` line that of ``family`` if it has one (``task_line``), loaded over
+    ``default()`` as a ``kind`` and validated; ``default()`` if neither is given. Every error
+    is one ScenarioError line."""
     if filename is not None and data is not None:
         raise ValueError("give a scenario file or YAML text, not both")
     if filename is None and data is None:
@@ -119,6 +137,7 @@ def load_typed(filename, *, data, default, kind, validate, mapped=lambda text: t
         raise ScenarioError(f"scenario text is over the limit of {MAX_FILE_BYTES} bytes")
     if not data.strip():
         raise ScenarioError(f"invalid {where}: it is empty")
+    data = task_line(data, family, where)
     try:
         _check_text(data)
         scenario = yaml_load_typed(data=mapped(data), defaults=default())

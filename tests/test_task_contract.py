@@ -17,7 +17,7 @@ import pytest
 from diagrams import registry
 from diagrams.learn import METHODS, learn
 from diagrams.scenario_files import SCENARIO_DIR, ScenarioError
-from systems.learners.learning import Learner
+from systems.learners.protocols import Learner
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 # diagrams' own tasks, found by the registry, and the toy by its module (collected the same on
@@ -67,8 +67,7 @@ def test_one_attempt_gives_strict_json(built, name):
     assert isinstance(result.status, str) and result.status
 
 
-@pytest.mark.parametrize("name", [pytest.param(n, marks=pytest.mark.xfail(
-    n != "throw", strict=True, reason="METHODS still holds the throw's modular learner")) for n in TASKS])
+@pytest.mark.parametrize("name", TASKS)
 def test_every_learner_it_offers_builds_and_runs_one_attempt(built, name):
     spec, task = built[name]
     offered = list(METHODS) + [m for m in spec.learners if m not in METHODS]
@@ -88,7 +87,6 @@ def test_a_scenario_of_another_family_is_refused_in_one_line(name):
         assert "\n" not in str(refused.value) and f"not a {spec.name} scenario" in str(refused.value)
 
 
-@pytest.mark.xfail(strict=True, reason="example.yaml loads as a juggle scenario too")
 def test_every_scenario_file_loads_under_exactly_one_family():
     for path in sorted(SCENARIO_DIR.glob("*.yaml")):
         assert len(registry.families_loading(path)) == 1, (path.name, registry.families_loading(path))

@@ -28,6 +28,7 @@ from diagrams.scenario_files import (
     check_scenario_text,
     load_typed,
     number_in,
+    task_line,
 )
 from systems.models.juggle_model import GRAVITY
 
@@ -208,6 +209,7 @@ def _from_dict(d: dict) -> JuggleScenario:
 def _default() -> JuggleScenario:
     path = SCENARIO_DIR / f"{DEFAULT_JUGGLE_SCENARIO}.yaml"
     text = path.read_text(encoding="utf-8")
+    text = task_line(text, "juggle", str(path))
     check_scenario_text(text)
     try:
         skeleton = _from_dict(yaml.safe_load(text))
@@ -225,5 +227,5 @@ def default_juggle_scenario() -> JuggleScenario:
 def load_juggle_scenario(filename=None, *, data=None) -> JuggleScenario:
     """The juggling scenario in a YAML file (or NAME in diagrams/scenarios/), in YAML text, or
     the default; fields the YAML leaves out keep the default's values."""
-    return load_typed(filename, data=data, default=default_juggle_scenario, kind=JuggleScenario,
-                      validate=validate_juggle)
+    return load_typed(filename, data=data, default=default_juggle_scenario, family="juggle",
+                      kind=JuggleScenario, validate=validate_juggle)

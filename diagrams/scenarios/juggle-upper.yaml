@@ -16,6 +16,7 @@
 # Measured before this file was written (3 seeds, 200 hits, no learning): a 2.0° tilt alone
 # loses the ball within 3–4 hits (1.75°: 200, 200, 4 hits; 1.5°, juggle.yaml: never in 1000);
 # a restitution error alone (0.20 s/m, or an assumed 0.95) does not.
+task: juggle  # whose scenario this is: diagrams.juggle's family
 name: juggle-upper
 truth:
   ball_dissipation: 0.25

@@ -6,6 +6,7 @@
 # - the tilt encoders read 1.5° and −1.0° off (the paddle stands that far from its command);
 # - the stroke's feedforward believes in 2.5 kg of the true 3.0 kg, so the servo lags;
 # - no drag in the model; the truth has a tennis ball's (Cd 0.55).
+task: juggle  # whose scenario this is: diagrams.juggle's family
 name: juggle
 truth:
   ball_mass: 0.057

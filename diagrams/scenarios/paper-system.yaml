@@ -5,6 +5,7 @@
 # Fitted: servo.kp = 19.77, truth.link_inertia = 0.0311 kg m^2, truth.motor_no_load_speed = 48.45 rad/s.
 # Measured at the fit: e(c0) = +27.9 cm, slope -1.74 cm/ms over 138.0, 147.0, 156.0 ms,
 # model slope J_hat = -10.63 cm/ms there. Every other value is the default.
+task: throw  # whose scenario this is: diagrams.throw's family
 name: paper-system
 truth:
   link_inertia: 0.031101541863177134

@@ -8,6 +8,7 @@
 # Fitted: servo.kp = 15.33, truth.link_inertia = 0.03748 kg m^2, truth.motor_no_load_speed = 57.19 rad/s.
 # Measured at the fit: e(c0) = +28.0 cm, slope -3.20 cm/ms over 137.9, 147.9 ms,
 # model slope J_hat = -10.34 cm/ms there. Every other value is the default.
+task: throw  # whose scenario this is: diagrams.throw's family
 name: paper
 truth:
   link_inertia: 0.0374806216535444

@@ -37,6 +37,7 @@ from diagrams.scenario_files import (
     check_scenario_text,
     load_typed,
     number_in,
+    task_line,
 )
 
 DEFAULT_SCENARIO = "paper"
@@ -347,6 +348,7 @@ def _mapped(text: str) -> str:
 def _default() -> Scenario:
     path = SCENARIO_DIR / f"{DEFAULT_SCENARIO}.yaml"
     text = path.read_text(encoding="utf-8")
+    text = task_line(text, "throw", str(path))
     check_scenario_text(text)
     plain = yaml.load(text, Loader=NoDuplicatesLoader)
     try:
@@ -372,7 +374,7 @@ def load_scenario(filename: str | pathlib.Path | None = None, *, data: str | Non
 
     Fields the YAML leaves out keep the default scenario's values.
     """
-    return load_typed(filename, data=data, default=default_scenario, kind=Scenario,
+    return load_typed(filename, data=data, default=default_scenario, family="throw", kind=Scenario,
                       validate=validate, mapped=_mapped)
 
 

@@ -7,7 +7,7 @@ import pathlib
 
 from pydrake.common.yaml import yaml_load_typed
 
-from diagrams.scenario_files import check_name, number_in
+from diagrams.scenario_files import check_name, number_in, task_line
 
 DEFAULT = pathlib.Path(__file__).with_name("toy.yaml")
 RANGES = {"truth.launch_gain": (0.1, 2.0), "truth.drag_rate": (0.0, 1.0), "truth.gravity": (1.0, 30.0),
@@ -49,11 +49,12 @@ def validate(scenario: ToyScenario) -> ToyScenario:
 
 
 def default_toy_scenario() -> ToyScenario:
-    return validate(yaml_load_typed(schema=ToyScenario, filename=str(DEFAULT)))
+    text = task_line(DEFAULT.read_text(encoding="utf-8"), "toy", str(DEFAULT))
+    return validate(yaml_load_typed(schema=ToyScenario, data=text))
 
 
 def load_toy_scenario(filename=None, *, data=None) -> ToyScenario:
     from diagrams.scenario_files import load_typed
 
     return load_typed(filename, data=data, default=lambda: copy.deepcopy(default_toy_scenario()),
-                      kind=ToyScenario, validate=validate)
+                      family="toy", kind=ToyScenario, validate=validate)

@@ -1,5 +1,6 @@
 # The toy task's default: a launcher 10 % weaker than the model believes, in air with a linear
 # drag of 0.05 /s, aiming at 2 m; the camera's σ is 1 mm.
+task: toy
 name: toy
 truth:
   launch_gain: 0.9
