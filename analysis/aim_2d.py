@@ -121,12 +121,12 @@ def session_json(session) -> dict:
     history = session.result.history
     return dict(
         method=session.method, stop_reason=session.result.stop_reason,
-        converged_at=session.result.converged_at, throws_to_success=session.throws_to_success,
+        converged_at=session.result.converged_at, throws_to_success=session.attempts_to_success,
         n=[r.n for r in history],
         command_ms=[float(r.c[0]) * 1e3 for r in history],
         azimuth_deg=[math.degrees(float(r.c[1])) for r in history],
         error_cm=[None if r.e is None else [float(x) * 100 for x in r.e] for r in history],
-        hit_cm=[None if t.p is None else [float(x) * 100 for x in t.p] for t in session.throws],
+        hit_cm=[None if t.p is None else [float(x) * 100 for x in t.p] for t in session.attempts],
         status=[r.status for r in history], rule=[r.rule for r in history])
 
 
@@ -144,7 +144,7 @@ def measure(args, scenario: Scenario, log: ThrowLog) -> dict:
         c0 = task.model.S_hat_inv(task.p_d)
         # the refined session's first m + 1 = 3 throws are the fixed session's: made once
         shared = SharedThrows(task)
-        sessions = {m: learn(shared, m, max_throws=budget, tolerance=TOLERANCE, seed=args.seed,
+        sessions = {m: learn(shared, m, max_attempts=budget, tolerance=TOLERANCE, seed=args.seed,
                              stop_rule="first", stall_window=0)
                     for m in METHODS}
         if first_sessions is None:
@@ -187,9 +187,9 @@ def measure(args, scenario: Scenario, log: ThrowLog) -> dict:
                 if seed == args.seed:  # the first case's own session, from the same seed
                     session = first_sessions[m]
                 else:
-                    session = learn(shared, m, max_throws=budget, tolerance=TOLERANCE, seed=seed,
+                    session = learn(shared, m, max_attempts=budget, tolerance=TOLERANCE, seed=seed,
                                     stop_rule="first", stall_window=0)
-                seed_study["throws_to_success"][m].append(session.throws_to_success)
+                seed_study["throws_to_success"][m].append(session.attempts_to_success)
         simulated += shared.simulated
         seed_study["median"] = {
             m: float(np.median([budget + 1 if k is None else k for k in v]))

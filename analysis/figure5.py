@@ -49,7 +49,7 @@ def measure(args, scenario: Scenario, log: ThrowLog) -> dict:
     """A fixed- and a refined-model session on one task, from the same seeds."""
     budget = budget_of(args, default=THROWS, quick=QUICK_THROWS)
     task = ThrowTask(scenario, log=log)
-    sessions = {m: learn(task, m, max_throws=budget, tolerance=TOLERANCE, seed=args.seed,
+    sessions = {m: learn(task, m, max_attempts=budget, tolerance=TOLERANCE, seed=args.seed,
                          stop_rule="first", stall_window=0)
                 for m in ("fixed", "refined")}
     return dict(
@@ -64,15 +64,15 @@ def session_json(s: Session) -> dict:
     """One session's plotted numbers (cm, ms) and how it ended."""
     return dict(
         method=s.method, stop_reason=s.result.stop_reason, converged_at=s.result.converged_at,
-        throws_to_success=s.throws_to_success, message=s.result.message,
+        throws_to_success=s.attempts_to_success, message=s.result.message,
         n=[r.n for r in s.result.history],
-        command_ms=[t.command * 1e3 for t in s.throws],
+        command_ms=[t.command * 1e3 for t in s.attempts],
         error_cm=[None if e is None else finite_or_none(e * 100) for e in s.errors],
-        status=[t.status for t in s.throws],
+        status=[t.status for t in s.attempts],
         rule=[r.rule for r in s.result.history],
         delta_cm=[None if r.delta is None else finite_or_none(float(r.delta[0]) * 100)
                   for r in s.result.history],
-        seed=[t.seed for t in s.throws])
+        seed=[t.seed for t in s.attempts])
 
 
 # ---------------------------------------------------------------------------------------

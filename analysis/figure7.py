@@ -51,9 +51,9 @@ def measure(args, scenario: Scenario, log: ThrowLog) -> dict:
     budget = budget_of(args, default=THROWS, quick=QUICK_THROWS)
     task = ThrowTask(scenario, log=log)
     conv = predict(task, tol=QUICK_C_STAR_TOL if args.quick else C_STAR_TOL)
-    session = learn(task, "fixed", max_throws=budget, tolerance=TOLERANCE, seed=args.seed,
+    session = learn(task, "fixed", max_attempts=budget, tolerance=TOLERANCE, seed=args.seed,
                     stop_rule="first", stall_window=0)
-    if not session.throws:
+    if not session.attempts:
         raise ValueError(f"the session made no throw ({session.result.stop_reason}: "
                          f"{session.result.message})")
     floor = 2 * scenario.truth.camera_noise_sigma
@@ -70,16 +70,16 @@ def measure(args, scenario: Scenario, log: ThrowLog) -> dict:
         predicted=dict(**conv.to_json(),
                        note="J: central difference (±4 ms) of the noise-free S at c*; "
                             "J_hat: the model's at c*; eigenvalue of I − J_hat⁻¹J (Eq. 15)"),
-        n=n, command_ms=[t.command * 1e3 for t in session.throws],
+        n=n, command_ms=[t.command * 1e3 for t in session.attempts],
         error_cm=[None if e is None else finite_or_none(e * 100) for e in errors],
-        status=[t.status for t in session.throws],
+        status=[t.status for t in session.attempts],
         theory_abs_error_cm=theory,
         rate_floor_cm=floor * 100,
         observed_rate=finite_or_none(observed_rate(errors, floor=floor)),
         observed_ratios=[None if a is None or b is None or a == 0 else finite_or_none(b / a)
                          for a, b in zip(errors, errors[1:])],
         stop_reason=session.result.stop_reason, converged_at=session.result.converged_at,
-        throws_to_success=session.throws_to_success)
+        throws_to_success=session.attempts_to_success)
 
 
 # ---------------------------------------------------------------------------------------

@@ -63,12 +63,12 @@ def measure(args, scenario: Scenario, log: ThrowLog) -> dict:
     """A fixed-model session, then its final throw again, read from the throw's loggers."""
     budget = budget_of(args, default=THROWS, quick=QUICK_THROWS)
     task = ThrowTask(scenario, log=log)
-    session = learn(task, "fixed", max_throws=budget, tolerance=TOLERANCE, seed=args.seed,
+    session = learn(task, "fixed", max_attempts=budget, tolerance=TOLERANCE, seed=args.seed,
                     stop_rule="first", stall_window=0)
-    if not session.throws:
+    if not session.attempts:
         raise ValueError(f"the session made no throw ({session.result.stop_reason}: "
                          f"{session.result.message})")
-    last = session.throws[-1]
+    last = session.attempts[-1]
     again, context = task.simulate(last.command, seed=last.seed)
     if context is None:
         raise ValueError(f"the final command {last.command * 1e3:g} ms was not simulated "
@@ -91,10 +91,10 @@ def measure(args, scenario: Scenario, log: ThrowLog) -> dict:
         settle_time_ms=t0 * 1e3, log_period_ms=float(np.median(np.diff(t))) * 1e3,
         session=dict(stop_reason=session.result.stop_reason,
                      converged_at=session.result.converged_at,
-                     throws_to_success=session.throws_to_success,
-                     command_ms=[x.command * 1e3 for x in session.throws],
-                     error_cm=[cm(x.error) for x in session.throws]),
-        final_throw=dict(n=len(session.throws) - 1, seed=last.seed, status=again.status,
+                     throws_to_success=session.attempts_to_success,
+                     command_ms=[x.command * 1e3 for x in session.attempts],
+                     error_cm=[cm(x.error) for x in session.attempts]),
+        final_throw=dict(n=len(session.attempts) - 1, seed=last.seed, status=again.status,
                          error_cm=cm(again.error),
                          hit_height_true_m=again.hit_height_true,
                          reproduced=again.hit_height_true == last.hit_height_true),

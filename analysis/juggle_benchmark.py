@@ -24,9 +24,9 @@ GOAL_S = 20.0  # the issue's goal for 200 hits [s]
 def measure(*, hits: int, method: str) -> dict:
     task = JuggleTask()
     t0 = time.perf_counter()
-    session = learn(task, method, max_throws=hits, seed=0)
+    session = learn(task, method, max_attempts=hits, seed=0)
     wall = time.perf_counter() - t0
-    made = sum(1 for r in session.throws if r.status == "hit")
+    made = sum(1 for r in session.attempts if r.status == "hit")
     return dict(hits=made, wall_s=wall, simulated_s=task.context.get_time(), advance_s=task.advance_seconds,
                 steps=task.simulator.get_num_steps_taken())
 

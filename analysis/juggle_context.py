@@ -80,13 +80,13 @@ def secant_parts(model, cs, es, contexts) -> dict:
 
 
 def _juggle(task, learner, *, hits: int, seed: int, on_throw=None):
-    return learn(task, learner, max_throws=hits, seed=seed, on_throw=on_throw)
+    return learn(task, learner, max_attempts=hits, seed=seed, on_attempt=on_throw)
 
 
 def _contexts(task, session) -> list:
     """The context each attempt was chosen in: begin's, then each result's."""
-    first = task.begin(seed=session.throws[0].seed)  # the same drop, the same camera seed
-    return [first] + [r.context for r in session.throws[:-1]]
+    first = task.begin(seed=session.attempts[0].seed)  # the same drop, the same camera seed
+    return [first] + [r.context for r in session.attempts[:-1]]
 
 
 def _rows(session, contexts) -> list:
@@ -109,7 +109,7 @@ def refined(task, *, hits: int, seed: int) -> dict:
                              [contexts[k] for k in window])
         steps.append(dict(after_hit=n, **parts))
     return dict(seed=seed, hits=_rows(session, contexts), steps=steps,
-                consecutive_hits=sum(r.status == "hit" for r in session.throws),
+                consecutive_hits=sum(r.status == "hit" for r in session.attempts),
                 stop_reason=session.result.stop_reason)
 
 
@@ -124,7 +124,7 @@ def kalman(task, *, hits: int, seed: int) -> dict:
         task.model.set_context(s)
         zero_error.append(_plain(task.model.S_hat_inv(task.model.S_hat(r.c) - r.e)))
     return dict(seed=seed, hits=_rows(session, contexts), zero_error_command=zero_error,
-                consecutive_hits=sum(r.status == "hit" for r in session.throws),
+                consecutive_hits=sum(r.status == "hit" for r in session.attempts),
                 stop_reason=session.result.stop_reason)
 
 
@@ -143,7 +143,7 @@ def local(task, *, hits: int, seed: int) -> dict:
                               c=_plain(record.c)))
 
         session = _juggle(task, learner, hits=hits, seed=s, on_throw=on_throw)
-        return dict(seed=s, consecutive_hits=sum(r.status == "hit" for r in session.throws),
+        return dict(seed=s, consecutive_hits=sum(r.status == "hit" for r in session.attempts),
                     stop_reason=session.result.stop_reason, trace=trace)
 
     runs = [one(seed)]

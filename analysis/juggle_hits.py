@@ -210,10 +210,10 @@ def juggle(task, method: str, *, hits: int, seed: int, log) -> dict:
         raise_if_terminated()
 
     t0 = time.perf_counter()
-    session = learn(task, method, max_throws=hits, seed=seed, on_throw=on_throw)
+    session = learn(task, method, max_attempts=hits, seed=seed, on_attempt=on_throw)
     wall = time.perf_counter() - t0
-    consecutive = sum(1 for r in session.throws if r.status == "hit")
-    errors = true_errors(session.throws, task.p_d)
+    consecutive = sum(1 for r in session.attempts if r.status == "hit")
+    errors = true_errors(session.attempts, task.p_d)
     late_land = [None if x is None else float(np.hypot(*x)) for x in errors["landing"][SETTLE:]]
     return dict(method=method, seed=seed, consecutive_hits=consecutive,
                 stop_reason=session.result.stop_reason, message=session.result.message,

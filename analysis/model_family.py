@@ -107,7 +107,7 @@ def _member_session(task: ThrowTask, job: tuple) -> dict:
         learner = FixedModelLearner(task.model, p_d, delta_0=delta_0)
     else:
         learner = FixedModelLearner(task.model, p_d)
-    session = learn(task, learner, max_throws=max_throws, tolerance=SESSION_TOLERANCE, seed=seed,
+    session = learn(task, learner, max_attempts=max_throws, tolerance=SESSION_TOLERANCE, seed=seed,
                     stop_rule="first", stall_window=0)
     rate = observed_rate(session.errors, floor=RATE_FLOOR)
     return dict(
@@ -116,12 +116,12 @@ def _member_session(task: ThrowTask, job: tuple) -> dict:
         predicted_eigenvalue=finite_or_none(float(np.real(lam))),
         observed_rate=finite_or_none(rate),
         model_first_command_ms=None if own_c0 is None else own_c0 * 1e3,
-        start_command_ms=session.throws[0].command * 1e3 if session.throws else None,
+        start_command_ms=session.attempts[0].command * 1e3 if session.attempts else None,
         stop_reason=session.result.stop_reason, message=session.result.message,
-        command_ms=[t.command * 1e3 for t in session.throws],
+        command_ms=[t.command * 1e3 for t in session.attempts],
         error_cm=[None if t.error is None else finite_or_none(t.error * 100)
-                  for t in session.throws],
-        status=[t.status for t in session.throws],
+                  for t in session.attempts],
+        status=[t.status for t in session.attempts],
         rule=[r.rule for r in session.result.history])
 
 

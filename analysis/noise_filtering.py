@@ -116,9 +116,9 @@ def _sessions_of_seed(task: ThrowTask, job: tuple) -> dict:
         # from the sessions' tolerance 0; the Kalman and local learners assume σ
         def make(method=method, options=options):
             return make_learner(task, method, tolerance=TOLERANCE, **options)
-        session = learn(shared, make(), max_throws=budget, tolerance=0.0, seed=seed,
+        session = learn(shared, make(), max_attempts=budget, tolerance=0.0, seed=seed,
                         divergence_window=0, stop_rule="first", stall_window=0)
-        true_e = true_misses(session.throws)
+        true_e = true_misses(session.attempts)
         declared = {}
         for kind in RULES:
             n = first_declared(stop_rule(kind, sigma, budget), session.result.history,
@@ -128,9 +128,9 @@ def _sessions_of_seed(task: ThrowTask, job: tuple) -> dict:
                 true_abs_miss_cm=None if n is None or true_e[n] is None else cm(abs(true_e[n])))
         rows[key] = dict(
             sigma_cm=sigma_cm, learner=key, seed=seed, stop_reason=session.result.stop_reason,
-            command_ms=[t.command * 1e3 for t in session.throws],
-            seeds=[t.seed for t in session.throws],
-            status=[t.status for t in session.throws],
+            command_ms=[t.command * 1e3 for t in session.attempts],
+            seeds=[t.seed for t in session.attempts],
+            status=[t.status for t in session.attempts],
             error_cm=[cm(e) for e in session.errors], true_error_cm=[cm(e) for e in true_e],
             true_within=first_within(true_e, TOLERANCE),
             declared=declared)
@@ -165,7 +165,7 @@ def linear_mc(sigma: float, gain: float, J: float, J_hat: float, e0: float, budg
             t = J * (float(c[0]) - c_star)
             true.append(t)
             return np.array([t + sigma * rng.standard_normal()])
-        run_session(S, GainLearner(model, [0.0], gain=gain), tolerance=-1.0, max_throws=budget,
+        run_session(S, GainLearner(model, [0.0], gain=gain), tolerance=-1.0, max_attempts=budget,
                     divergence_window=0, stop_rule="first", stall_window=0)
         squares += [t * t for t in true[first - 1:]]
     return finite_or_none(math.sqrt(float(np.mean(squares)))) if squares else None

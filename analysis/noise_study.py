@@ -82,21 +82,21 @@ def _sessions_of_seed(task: ThrowTask, job: tuple) -> tuple[dict, int]:
     shared = SharedThrows(task)
     rows = {}
     for key, (method, options, *_) in LEARNERS.items():
-        session = learn(shared, method, max_throws=budget, tolerance=TOLERANCE, seed=seed,
+        session = learn(shared, method, max_attempts=budget, tolerance=TOLERANCE, seed=seed,
                         stop_rule="first", stall_window=0, **options)
-        final = session.throws[-1] if session.throws else None
+        final = session.attempts[-1] if session.attempts else None
         e_final = None if final is None else final.error
         true_e = (None if final is None or final.hit_height_true is None
                   else final.hit_height_true - final.target_height)
         rows[key] = dict(
             sigma_cm=sigma_cm, learner=key, seed=seed,
-            throws_to_success=session.throws_to_success,
+            throws_to_success=session.attempts_to_success,
             stop_reason=session.result.stop_reason,
             final_abs_error_cm=cm(None if e_final is None else abs(e_final)),
             final_true_abs_error_cm=cm(None if true_e is None else abs(true_e)),
             error_cm=[cm(e) for e in session.errors],
-            command_ms=[t.command * 1e3 for t in session.throws],
-            status=[t.status for t in session.throws],
+            command_ms=[t.command * 1e3 for t in session.attempts],
+            status=[t.status for t in session.attempts],
             rule=[r.rule for r in session.result.history])
     return rows, shared.simulated
 

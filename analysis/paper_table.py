@@ -110,9 +110,9 @@ def measure(scenario: Scenario, *, seed: int = 0, budget: Budget = FULL,
     notes: dict = {}
     budget_text = f"not within {tolerance * 100:g} cm in {budget.max_throws} throws"
 
-    fixed = learn(task, "fixed", max_throws=budget.max_throws, tolerance=tolerance, seed=seed,
+    fixed = learn(task, "fixed", max_attempts=budget.max_throws, tolerance=tolerance, seed=seed,
                   stop_rule="first", stall_window=0)
-    history, throws = fixed.result.history, fixed.throws
+    history, throws = fixed.result.history, fixed.attempts
     for i, (c_key, e_key) in enumerate([("first_command", "first_error"),
                                         ("second_command", "second_error")]):
         if len(history) > i:
@@ -133,14 +133,14 @@ def measure(scenario: Scenario, *, seed: int = 0, budget: Budget = FULL,
         values["final_command"] = float(history[n].c[0]) * 1e3
         delta = history[n].delta
         values["final_delta"] = None if delta is None else float(delta[0]) * 100
-    values["throws_fixed"] = fixed.throws_to_success
-    if fixed.throws_to_success is None:
+    values["throws_fixed"] = fixed.attempts_to_success
+    if fixed.attempts_to_success is None:
         notes["throws_fixed"] = f"{budget_text} ({fixed.result.stop_reason})"
 
-    refined = learn(task, "refined", max_throws=budget.max_throws, tolerance=tolerance,
+    refined = learn(task, "refined", max_attempts=budget.max_throws, tolerance=tolerance,
                     seed=seed, stop_rule="first", stall_window=0)
-    values["throws_refined"] = refined.throws_to_success
-    if refined.throws_to_success is None:
+    values["throws_refined"] = refined.attempts_to_success
+    if refined.attempts_to_success is None:
         notes["throws_refined"] = f"{budget_text} ({refined.result.stop_reason})"
 
     # Fig. 6: straight lines through the system's and the model's command-performance curves.
@@ -184,7 +184,7 @@ def measure(scenario: Scenario, *, seed: int = 0, budget: Budget = FULL,
 
 def _best_command(*sessions) -> float | None:
     """The command of the sessions' throw with the smallest |e| (None if none hit)."""
-    hits = [(abs(t.error), t.command) for s in sessions for t in s.throws if t.error is not None]
+    hits = [(abs(t.error), t.command) for s in sessions for t in s.attempts if t.error is not None]
     return min(hits)[1] if hits else None
 
 

@@ -103,12 +103,12 @@ def _task_at(task: ThrowTask, plate_x: float, height: float) -> ThrowTask:
 
 def _record(session, p_d: float, seed: int) -> dict:
     true_e = [None if t.hit_height_true is None else t.hit_height_true - p_d
-              for t in session.throws]
+              for t in session.attempts]
     history = session.result.history
     return dict(
         seed=seed, stop_reason=session.result.stop_reason,
-        command_ms=[t.command * 1e3 for t in session.throws],
-        seeds=[t.seed for t in session.throws], status=[t.status for t in session.throws],
+        command_ms=[t.command * 1e3 for t in session.attempts],
+        seeds=[t.seed for t in session.attempts], status=[t.status for t in session.attempts],
         rule=[r.rule for r in history],
         error_cm=[cm(e) for e in session.errors], true_error_cm=[cm(e) for e in true_e],
         true_within=first_within(true_e, TOLERANCE),
@@ -125,7 +125,7 @@ def _chain(task: ThrowTask, job: tuple) -> dict:
     seed = seed0 + stride
 
     learner = make_learner(task, method)
-    start = learn(task, learner, max_throws=start_throws, tolerance=0.0, seed=seed,
+    start = learn(task, learner, max_attempts=start_throws, tolerance=0.0, seed=seed,
                   divergence_window=0, stop_rule="first", stall_window=0)
     out = dict(learner=key, k=k, start=_record(start, task.scenario.target.height, seed),
                carried=[], cold=[])
@@ -135,7 +135,7 @@ def _chain(task: ThrowTask, job: tuple) -> dict:
         try:
             learner = learner.carry_to(t.model, t.p_d)
             for mode, start in (("carried", learner), ("cold", make_learner(t, method))):
-                session = learn(t, start, max_throws=target_throws, tolerance=0.0,
+                session = learn(t, start, max_attempts=target_throws, tolerance=0.0,
                                 seed=seed_j, divergence_window=0, stop_rule="first",
                                 stall_window=0)
                 out[mode].append(_record(session, height, seed_j))

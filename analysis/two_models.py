@@ -99,9 +99,9 @@ def _sessions_of_seed(task: ThrowTask, job: tuple) -> dict:
     rows = {}
     for key, method, options in specs:
         learner = make_learner(task, method, **options)
-        session = learn(shared, learner, max_throws=budget, tolerance=0.0, seed=seed,
+        session = learn(shared, learner, max_attempts=budget, tolerance=0.0, seed=seed,
                         divergence_window=0, stop_rule="first", stall_window=0)
-        throws = session.throws
+        throws = session.attempts
         true_e = true_misses(throws)
         to_true = first_within(true_e, TOLERANCE)
         # from this throw on, every true miss is within ±2 cm (None: not at the budget's end)

@@ -84,7 +84,7 @@ from typing import Any, Callable, Mapping, Optional, Sequence
 import numpy as np
 from pydrake.common.yaml import yaml_dump_typed
 
-from diagrams.learn import DEFAULT_THROWS, TOLERANCE, Session, check_learner, learn
+from diagrams.learn import DEFAULT_ATTEMPTS, TOLERANCE, Session, check_learner, learn
 from diagrams.registry import TaskSpec, family_of, spec_of, tasks
 from diagrams.seeds import MAX_SEED
 
@@ -537,7 +537,7 @@ class LearnJob:
 
     method: str  # a name of diagrams.learn.METHODS or of the task's own learners
     seed: int = 0
-    max_throws: int = DEFAULT_THROWS  # the session's budget of attempts
+    max_attempts: int = DEFAULT_ATTEMPTS  # the session's budget of attempts
     tolerance: float = TOLERANCE  # [m]
     options: dict = dataclasses.field(default_factory=dict)  # the learner's (and learn()'s) options
 
@@ -547,9 +547,9 @@ class LearnJob:
     def check(self) -> None:
         if not isinstance(self.method, str) or not self.method:
             raise ValueError(f"method must be a learner's name, got {self.method!r}")
-        budget = self.max_throws
+        budget = self.max_attempts
         if isinstance(budget, bool) or not isinstance(budget, numbers.Integral) or budget < 1:
-            raise ValueError(f"max_throws must be a positive integer, got {budget!r}")
+            raise ValueError(f"max_attempts must be a positive integer, got {budget!r}")
         tol = self.tolerance
         if isinstance(tol, bool) or not isinstance(tol, numbers.Real) \
                 or not math.isfinite(tol) or tol <= 0:
@@ -581,7 +581,7 @@ def _learn(task, job: tuple[str, LearnJob]) -> Session:
     session defaults itself."""
     module, job = job
     spec_of(module)  # a worker finds (imports) the task again
-    session = learn(task, job.method, max_throws=job.max_throws, tolerance=job.tolerance,
+    session = learn(task, job.method, max_attempts=job.max_attempts, tolerance=job.tolerance,
                     seed=job.seed, **job.options)
     session.method = job.method
     return session

@@ -11,6 +11,7 @@ from typing import Callable, Optional
 import numpy as np
 
 from diagrams.registry import TaskSpec, spec_for, spec_of
+from diagrams.seeds import MAX_SEED
 from systems.learners.filtering import GainLearner, KalmanLearner, StochasticLearner
 from systems.learners.local_model import LocalModelLearner
 from systems.learners.memo import FixedModelLearner, RefinedModelLearner
@@ -19,8 +20,8 @@ from systems.learners.sessions import (
     DEFAULT_STALL_WINDOW,
     DEFAULT_STOP_RULE,
     STOP_RULES,
+    AttemptRecord,
     SessionResult,
-    ThrowRecord,
     run_session,
     stop_rule_of,
 )
@@ -31,12 +32,11 @@ METHODS = {"fixed": FixedModelLearner, "refined": RefinedModelLearner,
            "fixed_gain": GainLearner, "stochastic": StochasticLearner, "kalman": KalmanLearner,
            "local": LocalModelLearner}
 TOLERANCE = 0.02  # the memo's success: within ±2 cm, half its 4 cm noise range [m]
-DEFAULT_THROWS = 12  # a session's budget, learn()'s and the program's
+DEFAULT_ATTEMPTS = 12  # a session's budget, learn()'s and the program's
 # learn()'s other defaults, shared with the program (diagrams.throw reads them): the stall
 # window DEFAULT_STALL_WINDOW (3) and the stop rule DEFAULT_STOP_RULE ("filtered" at the task's
 # σ), both systems.learners.sessions'. The memo's figures and table ask for its "first" rule by name.
 MEMO_STOP_RULE = "first"  # the memo's rule: the first reading within tolerance
-MAX_SEED = 2**32 - 1  # the largest camera seed (Drake's RandomGenerator takes 32 bits)
 # learn()'s session defaults, under a task's own (its spec's ``session_defaults``).
 SESSION_DEFAULTS = {"stop_rule": DEFAULT_STOP_RULE, "stall_window": DEFAULT_STALL_WINDOW,
                     "divergence_window": 3}
@@ -49,24 +49,24 @@ class Session:
 
     method: str
     result: SessionResult
-    throws: list
+    attempts: list
 
     @property
     def errors(self) -> list[Optional[float]]:
-        return [t.error for t in self.throws]
+        return [t.error for t in self.attempts]
 
     @property
-    def throws_to_success(self) -> Optional[int]:
-        """Throws made up to and including the first within tolerance (the memo counts so)."""
+    def attempts_to_success(self) -> Optional[int]:
+        """Attempts made up to and including the first within tolerance (the memo counts so)."""
         n = self.result.converged_at
         return None if n is None else n + 1
 
 
-def check_seeds(seed: int, max_throws: int) -> None:
-    """ValueError unless the seeds seed … seed + max_throws − 1 are all valid camera seeds."""
-    if not (0 <= seed and seed + max_throws - 1 <= MAX_SEED):
-        raise ValueError(f"a session of {max_throws} throws from seed {seed} uses seeds up to "
-                         f"{seed + max_throws - 1}; seeds end at {MAX_SEED}")
+def check_seeds(seed: int, max_attempts: int) -> None:
+    """ValueError unless the seeds seed … seed + max_attempts − 1 are all valid camera seeds."""
+    if not (0 <= seed and seed + max_attempts - 1 <= MAX_SEED):
+        raise ValueError(f"a session of {max_attempts} attempts from seed {seed} uses seeds up to "
+                         f"{seed + max_attempts - 1}; seeds end at {MAX_SEED}")
 
 
 def task_spec(task) -> Optional[TaskSpec]:
@@ -148,10 +148,10 @@ def check_learner(task, method: str, m: int, *, bracket: bool = False, source: s
         raise ValueError(f"bracketing is an m = 1 safeguard, and this task has m = {m}{where}")
 
 
-def learn(task: Task, method, *, max_throws: int = DEFAULT_THROWS, tolerance: float = TOLERANCE,
+def learn(task: Task, method, *, max_attempts: int = DEFAULT_ATTEMPTS, tolerance: float = TOLERANCE,
           seed: int = 0,
-          on_throw: Optional[Callable[[ThrowRecord, object], None]] = None,
-          throws: Optional[list] = None, stop_rule=None,
+          on_attempt: Optional[Callable[[AttemptRecord, object], None]] = None,
+          attempts: Optional[list] = None, stop_rule=None,
           stall_window: Optional[int] = None,
           divergence_window: Optional[int] = None, **learner_options) -> Session:
     """Runs a learner on the task's S(c): ``task.begin(seed=seed)`` gives the first context,
@@ -174,10 +174,10 @@ def learn(task: Task, method, *, max_throws: int = DEFAULT_THROWS, tolerance: fl
     stops within 8 throws; ``divergence_window`` (the "diverged" rule, 0: off) is 3. All go
     to run_session, which gives a learner with ``observe_attempt(c, result)`` each attempt's
     full result (the modular learner reads a throw's release from it), misses included.
-    ``on_throw(record, result)`` is called as each throw lands. ``throws`` may be a list the
-    caller owns, so the throws made so far survive a KeyboardInterrupt.
+    ``on_attempt(record, result)`` is called as each attempt lands. ``attempts`` may be a
+    list the caller owns, so the attempts made so far survive a KeyboardInterrupt.
     """
-    check_seeds(seed, max_throws)
+    check_seeds(seed, max_attempts)
     defaults = session_defaults(task)
     stop_rule = defaults["stop_rule"] if stop_rule is None else stop_rule
     stall_window = defaults["stall_window"] if stall_window is None else stall_window
@@ -187,11 +187,11 @@ def learn(task: Task, method, *, max_throws: int = DEFAULT_THROWS, tolerance: fl
         learner = make_learner(task, method, tolerance=tolerance, **learner_options)
     else:
         learner, method = method, getattr(method, "name", type(method).__name__)
-    throws = [] if throws is None else throws
+    attempts = [] if attempts is None else attempts
 
     def S(c):
-        result = task.attempt(c, seed=seed + len(throws))
-        throws.append(result)
+        result = task.attempt(c, seed=seed + len(attempts))
+        attempts.append(result)
         return result
 
     if isinstance(stop_rule, str) and stop_rule not in STOP_RULES:
@@ -199,7 +199,7 @@ def learn(task: Task, method, *, max_throws: int = DEFAULT_THROWS, tolerance: fl
     rule = stop_rule_of(stop_rule, sigma=task.sigma)
     context = task.begin(seed=seed)
     result = run_session(
-        S, learner, tolerance=tolerance, max_throws=max_throws, stop_rule=rule, context=context,
+        S, learner, tolerance=tolerance, max_attempts=max_attempts, stop_rule=rule, context=context,
         stall_window=stall_window, divergence_window=divergence_window,
-        on_throw=None if on_throw is None else (lambda record: on_throw(record, throws[-1])))
-    return Session(method=method, result=result, throws=throws)
+        on_attempt=None if on_attempt is None else (lambda record: on_attempt(record, attempts[-1])))
+    return Session(method=method, result=result, attempts=attempts)

@@ -21,8 +21,9 @@ from pydrake.common.yaml import yaml_dump_typed
 from analysis import calibrate, figure6, model_family, noise_study, paper_table
 from diagrams import registry
 from diagrams.batch import LearnJob, Workers, attempt_many, learn_many, throw_many
-from diagrams.learn import MAX_SEED, METHODS, learn
+from diagrams.learn import METHODS, learn
 from diagrams.logs import ThrowLog
+from diagrams.seeds import MAX_SEED
 from diagrams.throw.scenario import default_scenario, load_scenario
 from diagrams.throw.task import ThrowTask
 
@@ -140,8 +141,8 @@ def batch(request, tmp_path_factory):
     c0 = np.asarray(task.model.S_hat_inv(task.p_d), dtype=float).reshape(-1)
     commands = [c0, 1.01 * c0] if task.m > 1 else [float(c0[0]), 1.01 * float(c0[0])]
     own = next((name for name in spec.learners if name not in METHODS), "refined")
-    jobs = [LearnJob("fixed", seed=0, max_throws=BUDGET),
-            LearnJob(own, seed=20, max_throws=BUDGET)]
+    jobs = [LearnJob("fixed", seed=0, max_attempts=BUDGET),
+            LearnJob(own, seed=20, max_attempts=BUDGET)]
     b = dict(name=request.param, spec=spec, scenario=scenario, task=task, commands=commands,
              seeds=[3, 4], jobs=jobs)
     b["serial"] = _batches(b, tmp_path_factory.mktemp(f"serial-{spec.name}"), workers=1)
@@ -159,7 +160,7 @@ def _batches(b, folder, **where):
 
 
 def _outcome(session) -> dict:
-    return dict(method=session.method, attempts=[t.to_json() for t in session.throws],
+    return dict(method=session.method, attempts=[t.to_json() for t in session.attempts],
                 stop_reason=session.result.stop_reason, converged_at=session.result.converged_at,
                 rules=[r.rule for r in session.result.history])
 
@@ -182,7 +183,7 @@ def test_the_serial_batch_is_one_task_attempting_in_order(batch, request):
         want.append(task.attempt(c, seed=s).to_json())
     assert attempts == want
     assert attempt_lines == [dict(scenario=scenario.name, **r) for r in attempts]
-    fixed = learn(task, "fixed", max_throws=BUDGET, seed=0, **spec.session_defaults)
+    fixed = learn(task, "fixed", max_attempts=BUDGET, seed=0, **spec.session_defaults)
     assert sessions[0] == _outcome(fixed)
     assert session_lines == [dict(scenario=scenario.name, **a) for s in sessions for a in s["attempts"]]
     assert [a["seed"] for a in sessions[1]["attempts"]] == list(range(20, 20 + len(sessions[1]["attempts"])))
@@ -253,12 +254,12 @@ def _no_job(task, payload):
 
 
 @pytest.mark.parametrize("fields, words", [
-    (dict(max_throws=0), "max_throws"), (dict(max_throws=-3), "max_throws"),
-    (dict(max_throws=2.5), "max_throws"), (dict(max_throws=True), "max_throws"),
+    (dict(max_attempts=0), "max_attempts"), (dict(max_attempts=-3), "max_attempts"),
+    (dict(max_attempts=2.5), "max_attempts"), (dict(max_attempts=True), "max_attempts"),
     (dict(tolerance=-0.01), "tolerance"), (dict(tolerance=0.0), "tolerance"),
     (dict(tolerance=float("nan")), "tolerance"), (dict(tolerance="2 cm"), "tolerance"),
     (dict(seed=-1), "seed"), (dict(seed=2**32), "seed"), (dict(seed=1.0), "seed"),
-    (dict(seed=MAX_SEED - 1, max_throws=3), "seed"), (dict(options=dict(seed=3)), "options"),
+    (dict(seed=MAX_SEED - 1, max_attempts=3), "seed"), (dict(options=dict(seed=3)), "options"),
     (dict(options=dict(on_throw=print)), "options")])
 def test_a_learn_job_is_checked_as_it_is_made(fields, words):
     with pytest.raises(ValueError, match=words):

@@ -48,7 +48,7 @@ def _session(learner, truth_K, truth_b, contexts, A, B):
         p = A @ c + B @ s + truth_K @ s + truth_b
         return Result(p=p, context=contexts[k[0]])
 
-    return run_session(S, learner, max_throws=len(contexts) - 1, stop_rule="never", divergence_window=0,
+    return run_session(S, learner, max_attempts=len(contexts) - 1, stop_rule="never", divergence_window=0,
                        stall_window=0, context=contexts[0])
 
 

@@ -17,8 +17,8 @@ from systems.learners.memo import FixedModelLearner
 from systems.learners.model_adapters import LinearModel
 from systems.learners.protocols import Outcome
 from systems.learners.sessions import (
+    AttemptRecord,
     StopRule,
-    ThrowRecord,
     declares_success,
     first_declared,
     run_session,
@@ -64,7 +64,7 @@ def test_rms_formula_against_monte_carlo(gain, ratio):
     true = []
     S = linear_S(ratio * 1.0, sigma, seed=int(100 * gain + 10 * ratio), true=true)
     res = run_session(S, GainLearner(model(1.0), [0.0], gain=gain), tolerance=0.0,
-                      max_throws=n, divergence_window=0, stall_window=0)
+                      max_attempts=n, divergence_window=0, stall_window=0)
     assert res.stop_reason == "budget" and len(true) == n
     mc = math.sqrt(np.mean(np.square(true[burn:])))
     theory = steady_state_rms(sigma, gain, ratio, 1.0)
@@ -73,9 +73,9 @@ def test_rms_formula_against_monte_carlo(gain, ratio):
 
 def test_gain_one_is_fixed_model():
     a = run_session(linear_S(0.8, 0.01, 1), FixedModelLearner(model(), [0.0]), tolerance=0.0,
-                    max_throws=15, divergence_window=0)
+                    max_attempts=15, divergence_window=0)
     b = run_session(linear_S(0.8, 0.01, 1), GainLearner(model(), [0.0], gain=1.0),
-                    tolerance=0.0, max_throws=15, divergence_window=0)
+                    tolerance=0.0, max_attempts=15, divergence_window=0)
     assert [r.c[0] for r in a.history] == pytest.approx([r.c[0] for r in b.history], abs=1e-15)
 
 
@@ -94,7 +94,7 @@ def test_stochastic_and_kalman_average_the_noise_away():
     for learner in (StochasticLearner(model(), [0.0], tolerance=0.02),
                     KalmanLearner(model(), [0.0], sigma=sigma)):
         true = []
-        run_session(linear_S(1.0, sigma, 7, true), learner, tolerance=0.0, max_throws=n,
+        run_session(linear_S(1.0, sigma, 7, true), learner, tolerance=0.0, max_attempts=n,
                     divergence_window=0, stall_window=0)
         # 0.1σ for the 1/k gain; the Kalman filter's drift gate, tested at every throw,
         # restarts it now and then by chance (about 0.11σ here): 0.2σ, against σ for g = 1.
@@ -103,9 +103,9 @@ def test_stochastic_and_kalman_average_the_noise_away():
 
 def test_kalman_noise_free_is_fixed_model_and_its_variance_falls_as_1_over_k():
     a = run_session(linear_S(0.7, 0.0, 0), FixedModelLearner(model(), [0.0]), tolerance=0.0,
-                    max_throws=10, divergence_window=0)
+                    max_attempts=10, divergence_window=0)
     b = run_session(linear_S(0.7, 0.0, 0), KalmanLearner(model(), [0.0], sigma=0.0),
-                    tolerance=0.0, max_throws=10, divergence_window=0)
+                    tolerance=0.0, max_attempts=10, divergence_window=0)
     assert [r.c[0] for r in a.history] == pytest.approx([r.c[0] for r in b.history], abs=1e-15)
     # Ĵ = J = 2, σ = 1 cm, readings in agreement: after k readings P = (σ/Ĵ)² / k.
     K = KalmanLearner(LinearModel([[2.0]], [0.0]), [0.0], sigma=0.01)
@@ -155,17 +155,17 @@ READINGS = [0.05, 0.015, 0.03, -0.005, 0.01, 0.0]
     (StopRule("filtered", sigma=0.01, window=3), 5),
 ])
 def test_stop_rules_by_hand(rule, n):
-    res = run_session(scripted(READINGS), Still(), tolerance=0.02, max_throws=6, stop_rule=rule)
+    res = run_session(scripted(READINGS), Still(), tolerance=0.02, max_attempts=6, stop_rule=rule)
     assert res.stop_reason == "converged" and res.converged_at == n
     assert first_declared(rule, res.history, 0.02, Still) == n
 
 
 def test_filtered_without_noise_is_first_and_a_miss_breaks_a_run():
-    res = run_session(scripted(READINGS), Still(), tolerance=0.02, max_throws=6,
+    res = run_session(scripted(READINGS), Still(), tolerance=0.02, max_attempts=6,
                       stop_rule=StopRule("filtered", sigma=0.0))
     assert res.converged_at == 1
     res = run_session(scripted([0.05, 0.01, None, 0.01, 0.015]), Still(), tolerance=0.02,
-                      max_throws=5, stop_rule="consecutive")
+                      max_attempts=5, stop_rule="consecutive")
     assert res.converged_at == 4
     assert stop_rule_of("filtered", sigma=0.01) == StopRule("filtered", sigma=0.01)
     with pytest.raises(ValueError):
@@ -175,7 +175,7 @@ def test_filtered_without_noise_is_first_and_a_miss_breaks_a_run():
 def test_filtered_moves_readings_along_the_model_slope():
     """Readings at other commands count after moving them by Ĵ (c_n − c_i); far ones not."""
     def rec(n, c, e):
-        return ThrowRecord(n, np.array([c]), np.array([e]), np.array([e]), None, "ok", "fixed",
+        return AttemptRecord(n, np.array([c]), np.array([e]), np.array([e]), None, "ok", "fixed",
                            abs(e))
     L = FixedModelLearner(LinearModel([[2.0]], [0.0]), [0.0])
     rule = StopRule("filtered", sigma=0.01, window=6)
@@ -194,7 +194,7 @@ def test_filtered_can_ask_the_kalman_learner():
     for n, e in enumerate((0.012, 0.004, -0.006, 0.002)):
         c = K.next_command() if n else np.array([0.0])
         K.observe(c, [e])
-        history.append(ThrowRecord(n, c, np.array([e]), np.array([e]), None, "ok", "kalman",
+        history.append(AttemptRecord(n, c, np.array([e]), np.array([e]), None, "ok", "kalman",
                                    abs(e)))
     mean, std = K.miss_estimate(history[-1].c)
     own = StopRule("filtered", sigma=0.01, use_learner=True)
@@ -211,7 +211,7 @@ def test_kalman_restarts_on_a_drift():
     for gate in (None, 2.5):
         true = []
         L = KalmanLearner(model(3.0), [0.0], sigma=0.01, drift_gate=gate)
-        run_session(linear_S(1.0, 0.01, 5, true), L, tolerance=0.0, max_throws=60,
+        run_session(linear_S(1.0, 0.01, 5, true), L, tolerance=0.0, max_attempts=60,
                     divergence_window=0, stall_window=0)
         rms[gate] = math.sqrt(np.mean(np.square(true[30:])))
         if gate:
@@ -225,9 +225,9 @@ def test_replay_agrees_with_the_session():
         for seed in range(5):
             make = lambda: KalmanLearner(model(), [0.0], sigma=0.01)  # noqa: E731
             live = run_session(linear_S(1.0, 0.01, seed), make(), tolerance=0.02,
-                               max_throws=20, stop_rule=rule)
+                               max_attempts=20, stop_rule=rule)
             long = run_session(linear_S(1.0, 0.01, seed), make(), tolerance=0.0,
-                               max_throws=20, divergence_window=0)
+                               max_attempts=20, divergence_window=0)
             assert first_declared(rule, long.history, 0.02, make) == live.converged_at
 
 
@@ -242,24 +242,24 @@ def oscillating_S(c):
 
 def test_an_oscillation_stops_as_not_converging_within_8_throws():
     M = LinearModel([[1.0]], [0.0])
-    old = run_session(oscillating_S, FixedModelLearner(M, [0.0]), max_throws=20, stall_window=0)
+    old = run_session(oscillating_S, FixedModelLearner(M, [0.0]), max_attempts=20, stall_window=0)
     assert old.stop_reason == "budget"  # the divergence rule never sees a bounded oscillation
-    res = run_session(oscillating_S, FixedModelLearner(M, [0.0]), max_throws=20, stall_window=4)
+    res = run_session(oscillating_S, FixedModelLearner(M, [0.0]), max_attempts=20, stall_window=4)
     assert res.stop_reason == "not_converging" and len(res.history) <= 8
     assert "did not improve" in res.message
     # run_session's defaults (a stall window of 3) stop it within 8 throws too
-    default = run_session(oscillating_S, FixedModelLearner(M, [0.0]), max_throws=20)
+    default = run_session(oscillating_S, FixedModelLearner(M, [0.0]), max_attempts=20)
     assert default.stop_reason == "not_converging" and len(default.history) <= 8
 
 
 def test_not_converging_leaves_a_converging_session_alone():
     M = LinearModel([[1.0]], [0.0])
     S = lambda c: np.array([0.6 * (float(c[0]) - 0.1)])  # noqa: E731  λ = 0.4
-    res = run_session(S, FixedModelLearner(M, [0.0]), tolerance=1e-6, max_throws=30,
+    res = run_session(S, FixedModelLearner(M, [0.0]), tolerance=1e-6, max_attempts=30,
                       stall_window=4)
     assert res.stop_reason == "converged"
     # A noisy learner near the target (errors of a few σ, below stall_floor tolerances)
     res = run_session(linear_S(1.0, 0.01, 3), FixedModelLearner(model(), [0.0]),
-                      tolerance=0.02, max_throws=30, stall_window=4, divergence_window=0,
+                      tolerance=0.02, max_attempts=30, stall_window=4, divergence_window=0,
                       stop_rule=StopRule("consecutive", count=30))
     assert res.stop_reason == "budget"

@@ -69,25 +69,25 @@ def test_the_learners_drive_the_juggle_unchanged(juggle_task):
     assert isinstance(ModelOnly(task.model, task.p_d), Learner)
     assert isinstance(make_learner(task, "surface"), Learner)
     assert isinstance(make_learner(task, "surface"), ContextObserver)
-    none = learn(task, ModelOnly(task.model, task.p_d), max_throws=12, seed=5, stop_rule="never",
+    none = learn(task, ModelOnly(task.model, task.p_d), max_attempts=12, seed=5, stop_rule="never",
                  divergence_window=0, stall_window=0)
-    fixed = learn(task, "fixed", max_throws=12, seed=5, stop_rule="never", divergence_window=0,
+    fixed = learn(task, "fixed", max_attempts=12, seed=5, stop_rule="never", divergence_window=0,
                   stall_window=0)
     assert none.result.stop_reason == fixed.result.stop_reason == "budget"
-    assert all(r.status == "hit" for r in fixed.throws)
+    assert all(r.status == "hit" for r in fixed.attempts)
     # Each command was the model's for the context the session passed on: the last one is
     # Ŝ⁻¹(p_d + Δ; s) for the incoming ball of the hit before it.
     last = fixed.result.history[-1]
-    np.testing.assert_allclose(task.model.context, fixed.throws[-2].context)
+    np.testing.assert_allclose(task.model.context, fixed.attempts[-2].context)
     np.testing.assert_allclose(task.model.S_hat(last.c), task.p_d + last.delta, atol=1e-9)
     # Fixed-model learning removes the apex's bias that the model alone keeps.
-    bias_none = np.mean([r.e[0] for r in none.throws[6:]])
-    bias_fixed = np.mean([r.e[0] for r in fixed.throws[6:]])
+    bias_none = np.mean([r.e[0] for r in none.attempts[6:]])
+    bias_fixed = np.mean([r.e[0] for r in fixed.attempts[6:]])
     assert bias_none < -0.05 and abs(bias_fixed) < 0.02
     # The 1989 surface of the errors over (s, c), through the same session.
-    surface = learn(task, "surface", max_throws=12, seed=5)  # the juggle's session defaults
-    assert all(r.status == "hit" for r in surface.throws)
-    assert abs(np.mean([r.e[0] for r in surface.throws[6:]])) < 0.02
+    surface = learn(task, "surface", max_attempts=12, seed=5)  # the juggle's session defaults
+    assert all(r.status == "hit" for r in surface.attempts)
+    assert abs(np.mean([r.e[0] for r in surface.attempts[6:]])) < 0.02
 
 
 def run(capsys, argv):
@@ -217,8 +217,8 @@ def test_the_local_model_takes_a_negative_tilt(juggle_task):
     # The local model's Newton step used to refuse any command with a component ≤ 0 (a throw
     # duration's rule): the juggle's second command has a negative tilt in every seed, so the
     # juggle ended "unreachable" at hit 1 with the ball in play. Now it goes on.
-    session = learn(juggle_task, "local", max_throws=4, seed=0, stop_rule="never",
+    session = learn(juggle_task, "local", max_attempts=4, seed=0, stop_rule="never",
                     divergence_window=0, stall_window=0)
     assert session.result.stop_reason == "budget", session.result.message
-    assert all(r.status == "hit" for r in session.throws)
-    assert min(float(np.min(r.command[1:])) for r in session.throws[1:]) < 0.0
+    assert all(r.status == "hit" for r in session.attempts)
+    assert min(float(np.min(r.command[1:])) for r in session.attempts[1:]) < 0.0

@@ -133,7 +133,7 @@ def test_a_session_gives_each_attempts_result_to_an_attempt_observer():
             self.release_rate = -k / float(c[0])
 
     learner = make_learner(task, "modular")
-    session = run_session(lambda c: Result(c), learner, tolerance=1e-4, max_throws=3,
+    session = run_session(lambda c: Result(c), learner, tolerance=1e-4, max_attempts=3,
                           stop_rule="never", stall_window=0)
     assert len(learner.releases) == len(session.history) == 3
     for release, record in zip(learner.releases, session.history):

@@ -79,7 +79,7 @@ def test_eigenvalues_by_hand():
 
 
 def test_fixed_model_scalar_ratio_is_one_minus_J_over_J_hat():
-    res = run_session(S1, FixedModelLearner(M1, [0.0]), tolerance=1e-6, max_throws=40)
+    res = run_session(S1, FixedModelLearner(M1, [0.0]), tolerance=1e-6, max_attempts=40)
     assert res.stop_reason == "converged"
     h = res.history
     assert h[0].c == pytest.approx([0.05]) and h[0].e == pytest.approx([0.85])
@@ -95,7 +95,7 @@ def test_fixed_model_scalar_ratio_is_one_minus_J_over_J_hat():
 
 
 def test_fixed_model_vector_follows_I_minus_Jhat_inv_J():
-    res = run_session(S2, FixedModelLearner(M2, [0.0, 0.0]), tolerance=0.0, max_throws=30)
+    res = run_session(S2, FixedModelLearner(M2, [0.0, 0.0]), tolerance=0.0, max_attempts=30)
     assert res.stop_reason == "budget" and res.converged_at is None and len(res.history) == 30
     dc = cs(res) - C2_STAR
     A = np.array([[0.4, 0.1], [0.2, 0.3]])
@@ -108,8 +108,8 @@ def test_fixed_model_vector_follows_I_minus_Jhat_inv_J():
 @pytest.mark.parametrize("S, M, p_d, c_star, m", [(S1, M1, [0.0], [C1_STAR], 1),
                                                   (S2, M2, [0.0, 0.0], C2_STAR, 2)])
 def test_refined_model_on_linear_system_hits_on_throw_m_plus_2(S, M, p_d, c_star, m):
-    fixed = run_session(S, FixedModelLearner(M, p_d), tolerance=1e-9, max_throws=m + 1)
-    res = run_session(S, RefinedModelLearner(M, p_d), tolerance=1e-9, max_throws=20)
+    fixed = run_session(S, FixedModelLearner(M, p_d), tolerance=1e-9, max_attempts=m + 1)
+    res = run_session(S, RefinedModelLearner(M, p_d), tolerance=1e-9, max_attempts=20)
     assert res.stop_reason == "converged"
     assert res.converged_at == m + 1  # m+2 throws in all
     assert [r.rule for r in res.history] == ["model"] + ["fixed"] * m + ["secant"]
@@ -140,12 +140,12 @@ def test_nonlinear_ballistic_task_both_converge_refined_faster_and_superlinear()
 
     # Fixed model: ratios approach 1 - J/Ĵ at c* = 1 - B_S/B_M ≈ 0.708 (geometric).
     long_fixed = run_session(S_ball, FixedModelLearner(M_BALL, [P_D_BALL]), tolerance=1e-10,
-                             max_throws=80)
+                             max_attempts=80)
     r = error_ratios(long_fixed.errors)
     assert r[-1] == pytest.approx(1 - B_S / B_M, rel=1e-3)
     # Refined model: |e_{n+1}/e_n| falls toward 0 (superlinear).
     long_ref = run_session(S_ball, RefinedModelLearner(M_BALL, [P_D_BALL]), tolerance=1e-12,
-                           max_throws=20)
+                           max_attempts=20)
     assert long_ref.stop_reason == "converged"
     rr = np.abs(error_ratios(long_ref.errors))[1:]  # from the first secant step on
     assert len(rr) >= 3
@@ -155,7 +155,7 @@ def test_nonlinear_ballistic_task_both_converge_refined_faster_and_superlinear()
 def test_divergent_fixed_model_stops_with_diverged():
     # J = -25, Ĵ = -10: e_{n+1} = -1.5 e_n; |e| grows on throws 1, 2, 3 -> stop after throw 3.
     S = linear_system([[-25.0]], [1.0])
-    res = run_session(S, FixedModelLearner(LinearModel([[-10.0]], [0.5]), [0.0]), max_throws=20)
+    res = run_session(S, FixedModelLearner(LinearModel([[-10.0]], [0.5]), [0.0]), max_attempts=20)
     assert res.stop_reason == "diverged" and res.converged_at is None
     assert len(res.history) == 4
     np.testing.assert_allclose(error_ratios(res.errors), -1.5, rtol=1e-9)
@@ -165,7 +165,7 @@ def test_noisy_system_fixed_model_gets_within_tolerance():
     for seed in range(20):
         rng = np.random.default_rng(seed)
         S = lambda c, rng=rng: S_ball(c) + rng.normal(0.0, 0.01)
-        res = run_session(S, FixedModelLearner(M_BALL, [P_D_BALL]), tolerance=0.02, max_throws=20)
+        res = run_session(S, FixedModelLearner(M_BALL, [P_D_BALL]), tolerance=0.02, max_attempts=20)
         assert res.stop_reason == "converged", seed
         assert res.converged_at <= 15, seed
 
@@ -196,7 +196,7 @@ def test_failed_attempt_is_recorded_retreat_and_recover():
     M = LinearModel([[-2.0]], [1.6])
     spy = Spy(FixedModelLearner(M, [0.0]))
     rows = []
-    res = run_session(S, spy, tolerance=0.02, on_throw=lambda r: rows.append(r.to_dict()))
+    res = run_session(S, spy, tolerance=0.02, on_attempt=lambda r: rows.append(r.to_dict()))
     h = res.history
     assert h[0].c == pytest.approx([0.8]) and h[0].e == pytest.approx([0.6])
     assert h[1].c == pytest.approx([1.1]) and h[1].status == "missed_plate"
@@ -247,7 +247,7 @@ def test_nan_measurement_never_reaches_learner():
 
 def test_max_step_clips_secant_step():
     # Unclipped, throw 2 jumps from 0.135 to 1/3 (step 0.1983); with max_step 0.05 it goes to 0.185.
-    res = run_session(S1, RefinedModelLearner(M1, [0.0], max_step=0.05), tolerance=1e-9, max_throws=3)
+    res = run_session(S1, RefinedModelLearner(M1, [0.0], max_step=0.05), tolerance=1e-9, max_attempts=3)
     h = res.history
     assert h[2].rule == "secant" and h[2].clipped and h[2].c == pytest.approx([0.185])
     assert not h[1].clipped
@@ -275,7 +275,7 @@ def test_bracketing_interpolates_inside_bracket():
     M = ScalarModel(lambda c: -1.5 * (c - 0.138) + P_D_BALL, lambda p: 0.138 - (p - P_D_BALL) / 1.5,
                     lambda c: -1.5)
     L = RefinedModelLearner(M, [P_D_BALL], bracket=True)
-    res = run_session(S_ball, L, tolerance=1e-10, max_throws=30)
+    res = run_session(S_ball, L, tolerance=1e-10, max_attempts=30)
     h = res.history
     assert res.stop_reason == "converged"
     assert h[0].e[0] > 0 > h[1].e[0]
@@ -310,7 +310,7 @@ def test_illinois_halves_a_sticking_end():
     S = lambda c: np.array([np.exp(c[0]) - 2.0])  # root ln 2
     M = LinearModel([[1.0]], [-1.5])  # c0 = 1.5 (e > 0)
     L = RefinedModelLearner(M, [0.0], bracket=True)
-    res = run_session(S, L, tolerance=1e-12, max_throws=15)
+    res = run_session(S, L, tolerance=1e-12, max_attempts=15)
     assert res.stop_reason == "converged" and res.converged_at <= 12
     assert res.history[-1].c[0] == pytest.approx(math.log(2), abs=1e-11)
 
@@ -336,7 +336,7 @@ def test_singular_delta_E_falls_back_to_model_jacobian():
     # In a session: S saturates at 0.5 (c0 = 0.05 and c1 = Ŝ⁻¹(-0.5) = 0.1 both give
     # e = 0.5), so ΔE = 0 and the fallback goes to 0.1 - 0.5/-10 = 0.15.
     S = lambda c: np.array([min(-3.0 * c[0] + 1.0, 0.5)])
-    res = run_session(S, RefinedModelLearner(M1, [0.0]), tolerance=1e-9, max_throws=20)
+    res = run_session(S, RefinedModelLearner(M1, [0.0]), tolerance=1e-9, max_attempts=20)
     assert [r.e[0] for r in res.history[:2]] == [0.5, 0.5]
     assert res.history[2].rule == "fallback" and res.history[2].c == pytest.approx([0.15])
     assert res.stop_reason == "converged"

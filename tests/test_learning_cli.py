@@ -130,7 +130,7 @@ def test_learn_passes_stop_rules_and_the_scenarios_noise(monkeypatch):
         seen["rule"], seen["sigma"] = rule, getattr(learner, "sigma", None)
         return real(rule, history, tolerance, learner)
     monkeypatch.setattr(sessions, "declares_success", spy)
-    session = learn(Fake(), "kalman", stop_rule="filtered", max_throws=5)
+    session = learn(Fake(), "kalman", stop_rule="filtered", max_attempts=5)
     sigma = Fake.scenario.truth.camera_noise_sigma
     assert seen["rule"].kind == "filtered" and seen["rule"].sigma == sigma
     assert seen["sigma"] == sigma and session.method == "kalman"

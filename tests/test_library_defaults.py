@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from conftest import scenario_from_yaml
 
-from diagrams.learn import DEFAULT_THROWS, MEMO_STOP_RULE, SESSION_DEFAULTS, learn
+from diagrams.learn import DEFAULT_ATTEMPTS, MEMO_STOP_RULE, SESSION_DEFAULTS, learn
 from systems.learners.memo import FixedModelLearner
 from systems.learners.model_adapters import LinearModel
 from systems.learners.sessions import DEFAULT_STALL_WINDOW, DEFAULT_STOP_RULE, run_session
@@ -58,10 +58,10 @@ def test_the_first_rule_declares_a_false_success_where_the_default_does_not():
     task = NoisyLinearTask()
     first = learn(task, "fixed", stop_rule=MEMO_STOP_RULE)
     assert first.result.converged_at == 1
-    assert first.throws[1].true_p == pytest.approx(-0.025, abs=1e-12)  # outside ±2 cm: false
+    assert first.attempts[1].true_p == pytest.approx(-0.025, abs=1e-12)  # outside ±2 cm: false
     default = learn(task, "fixed")
     assert default.result.stop_reason == "converged" and default.result.converged_at == 2
-    assert default.throws[2].true_p == pytest.approx(-0.010, abs=1e-12)  # within: true
+    assert default.attempts[2].true_p == pytest.approx(-0.010, abs=1e-12)  # within: true
     assert [float(r.c[0]) for r in default.result.history] == pytest.approx([0.0, 0.075, 0.09])
 
 
@@ -86,10 +86,10 @@ def test_the_defaults_are_one_source_for_the_library_and_the_program():
     assert defaults["stop_rule"].default is None and defaults["stall_window"].default is None
     assert SESSION_DEFAULTS["stop_rule"] == DEFAULT_STOP_RULE == "filtered"
     assert SESSION_DEFAULTS["stall_window"] == DEFAULT_STALL_WINDOW == 3
-    assert defaults["max_throws"].default == DEFAULT_THROWS
+    assert defaults["max_attempts"].default == DEFAULT_ATTEMPTS
     assert inspect.signature(run_session).parameters["stall_window"].default == DEFAULT_STALL_WINDOW
     args = _parse_args(["--learn", "fixed"])
-    assert (args.stall_window, args.throws) == (DEFAULT_STALL_WINDOW, DEFAULT_THROWS)
+    assert (args.stall_window, args.throws) == (DEFAULT_STALL_WINDOW, DEFAULT_ATTEMPTS)
 
 
 @pytest.fixture(scope="module")
@@ -105,5 +105,5 @@ def test_learn_with_its_defaults_stops_an_oscillating_session_within_8_throws(ta
     # (tests/test_miss_bound.py); the defaults' stall window of 3 ends it at its 8th throw.
     session = learn(task_040, "fixed")
     assert session.result.stop_reason == "not_converging"
-    assert len(session.throws) <= 8
+    assert len(session.attempts) <= 8
     assert session.result.converged_at is None

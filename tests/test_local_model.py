@@ -24,7 +24,7 @@ def test_linear_task_is_solved_on_the_third_throw(basis):
     # the fixed-model step. Two readings determine a and B of an exact affine correction
     # (both bases are affine in c when Ŝ is), so c2 = c* = 0.2.
     learner = LocalModelLearner(LinearModel([[-10.0]], [0.5]), P_D, basis=basis)
-    result = run_session(linear_S, learner, tolerance=1e-9, max_throws=8)
+    result = run_session(linear_S, learner, tolerance=1e-9, max_attempts=8)
     cs = [float(r.c[0]) for r in result.history]
     assert cs == pytest.approx([0.14, 0.158, 0.2], abs=1e-9)
     assert result.converged_at == 2
@@ -40,9 +40,9 @@ def test_first_step_is_the_fixed_model_step():
     model = ThrowModel(link_length=0.164, plate_x=5.75)
     truth = ThrowModel(link_length=0.12, plate_x=5.75)
     S = truth.S_hat
-    fixed = run_session(S, FixedModelLearner(model, P_D), tolerance=0.0, max_throws=2,
+    fixed = run_session(S, FixedModelLearner(model, P_D), tolerance=0.0, max_attempts=2,
                         divergence_window=0)
-    local = run_session(S, LocalModelLearner(model, P_D), tolerance=0.0, max_throws=2,
+    local = run_session(S, LocalModelLearner(model, P_D), tolerance=0.0, max_attempts=2,
                         divergence_window=0)
     assert float(local.history[1].c[0]) == pytest.approx(float(fixed.history[1].c[0]), rel=1e-9)
 
@@ -55,14 +55,14 @@ def test_a_wrong_link_length_is_exact_in_the_model_basis():
     truth = ThrowModel(link_length=0.164, plate_x=5.75, release_angle_deg=130.0)
     c_star = float(truth.S_hat_inv(np.array(P_D))[0])
     learner = LocalModelLearner(model, P_D, basis="model", c_0=[0.138])
-    result = run_session(truth.S_hat, learner, tolerance=1e-9, max_throws=6)
+    result = run_session(truth.S_hat, learner, tolerance=1e-9, max_attempts=6)
     assert result.converged_at == 2
     assert float(result.history[-1].c[0]) == pytest.approx(c_star, abs=1e-9)
     # The fixed-model learner from the same command diverges: 1 − J/Ĵ < −1 there.
     J_ratio = (truth.J_hat([c_star]) / model.J_hat([c_star]))[0, 0]
     assert 1 - J_ratio < -1
     fixed = run_session(truth.S_hat, FixedModelLearner(
-        model, P_D, delta_0=model.S_hat([0.138]) - np.array(P_D)), tolerance=0.02, max_throws=6)
+        model, P_D, delta_0=model.S_hat([0.138]) - np.array(P_D)), tolerance=0.02, max_attempts=6)
     assert not fixed.converged
 
 
@@ -76,7 +76,7 @@ def test_noise_is_averaged_with_no_forgetting():
     for _ in range(400):
         learner = LocalModelLearner(model, P_D, sigma=sigma, forgetting=1.0, slope_std=1e-6)
         result = run_session(lambda c: linear_S(c) + sigma * rng.standard_normal(), learner,
-                             tolerance=0.0, max_throws=20, divergence_window=0, stall_window=0)
+                             tolerance=0.0, max_attempts=20, divergence_window=0, stall_window=0)
         misses.append(float(linear_S(result.history[-1].c)[0] - P_D[0]))
     rms = float(np.sqrt(np.mean(np.square(misses))))
     # the 20th throw's command comes from 19 readings: σ/√19 = 0.229 cm; the sampling
@@ -102,7 +102,7 @@ def test_unreachable_aim_raises():
     model = ThrowModel(link_length=0.40, plate_x=5.75)
     truth = ThrowModel(link_length=0.164, plate_x=5.75)
     learner = LocalModelLearner(model, P_D)  # c0 ≈ 335 ms: the truth lands 28 m low
-    result = run_session(truth.S_hat, learner, tolerance=0.02, max_throws=4)
+    result = run_session(truth.S_hat, learner, tolerance=0.02, max_attempts=4)
     assert result.stop_reason == "unreachable"
 
 
@@ -116,7 +116,7 @@ def test_bad_options_are_refused(options):
 
 def test_max_step_clips():
     learner = LocalModelLearner(LinearModel([[-10.0]], [0.5]), P_D, max_step=0.005)
-    result = run_session(linear_S, learner, tolerance=1e-9, max_throws=3)
+    result = run_session(linear_S, learner, tolerance=1e-9, max_attempts=3)
     steps = np.diff([float(r.c[0]) for r in result.history])
     assert steps == pytest.approx([0.005, 0.005])
     assert [r.clipped for r in result.history] == [False, True, True]
@@ -141,7 +141,7 @@ def test_the_m2_throw_is_learned_to_either_side(side):
         return truth.S_hat(c) + np.array([0.0, 0.05])
 
     p_d = [-0.9, 0.3 * side]
-    result = run_session(S, LocalModelLearner(model, p_d), tolerance=1e-6, max_throws=10)
+    result = run_session(S, LocalModelLearner(model, p_d), tolerance=1e-6, max_attempts=10)
     assert result.stop_reason == "converged"
     c = result.history[-1].c
     assert np.sign(c[1]) == side

@@ -40,7 +40,7 @@ def test_a_first_miss_below_steps_by_the_least_error_it_allows():
     # on a linear task lands on c* = 0.14.
     model = LinearModel([[-12.0]], [3.0])
     result = run_session(plated(truth), RefinedModelLearner(model, P_D), tolerance=1e-9,
-                         max_throws=8)
+                         max_attempts=8)
     cs = [float(r.c[0]) for r in result.history]
     assert [r.rule for r in result.history][:2] == ["model", "bound"]
     assert cs[:2] == pytest.approx([0.325, 0.8 / 12])
@@ -51,7 +51,7 @@ def test_a_first_miss_below_steps_by_the_least_error_it_allows():
 def test_without_the_side_a_first_miss_still_ends_the_session():
     model = LinearModel([[-12.0]], [3.0])
     blind = lambda c: Outcome(None, "missed_plate") if truth(c)[0] < BOTTOM else truth(c)
-    result = run_session(blind, FixedModelLearner(model, P_D), tolerance=0.02, max_throws=8)
+    result = run_session(blind, FixedModelLearner(model, P_D), tolerance=0.02, max_attempts=8)
     assert result.stop_reason == "failed_attempts" and len(result.history) == 1
 
 
@@ -60,7 +60,7 @@ def test_repeated_bound_steps_do_not_count_as_failures():
     # truth moves 20·0.0775 = 1.55 m: the truth −5.05 m, then −3.5 m (a hit, on the plate).
     model = LinearModel([[-40.0]], [13.0])
     result = run_session(plated(truth), FixedModelLearner(model, P_D), tolerance=0.02,
-                         max_throws=12, max_failures=1)
+                         max_attempts=12, max_failures=1)
     rules = [r.rule for r in result.history]
     assert rules[:3] == ["model", "bound", "fixed"]
     assert result.history[1].e is not None  # the second throw hit
@@ -75,7 +75,7 @@ def test_a_later_proposal_beyond_a_miss_is_moved_inside():
     # either miss is replaced by the midpoint between the last measured command and the miss.
     model = LinearModel([[-5.0]], [0.0])
     result = run_session(plated(truth), FixedModelLearner(model, P_D), tolerance=0.02,
-                         max_throws=20, stall_window=0)
+                         max_attempts=20, stall_window=0)
     misses = [float(r.c[0]) for r in result.history if r.status == "missed_plate"]
     assert misses == pytest.approx([0.5, -0.22])
     later = [float(r.c[0]) for r in result.history[5:]]
@@ -85,7 +85,7 @@ def test_a_later_proposal_beyond_a_miss_is_moved_inside():
     assert result.stop_reason == "budget"
     # ... which the default stall window (3) ends as not converging
     stalled = run_session(plated(truth), FixedModelLearner(model, P_D), tolerance=0.02,
-                          max_throws=20)
+                          max_attempts=20)
     assert stalled.stop_reason == "not_converging" and len(stalled.history) < 20
 
 
@@ -129,10 +129,10 @@ def test_the_040_m_model_steps_from_its_misses_to_the_plate(task_040):
     # session no longer ends there: two bound steps later it hits (it used to stop as
     # "failed_attempts" after one throw).
     task = task_040
-    session = learn(task, "fixed", max_throws=3)
+    session = learn(task, "fixed", max_attempts=3)
     assert [r.status for r in session.result.history] == ["missed_plate", "missed_plate", "hit"]
     assert [r.rule for r in session.result.history] == ["model", "bound", "bound"]
-    cs = [t.command for t in session.throws]
+    cs = [t.command for t in session.attempts]
     assert cs[0] > cs[1] > cs[2]  # each miss below says: throw faster
 
 
@@ -140,10 +140,10 @@ def test_the_040_m_models_oscillation_stops_itself_within_8_throws(task_040):
     # After the misses, fixed-model learning oscillates at about ±4-7 cm (1 − J/Ĵ < −1, held
     # by S's curvature): the error never grows three throws in a row, so "diverged" never
     # fires; the stall rule (window 3, the program's default) stops it at its 8th throw.
-    session = learn(task_040, "fixed", max_throws=12, stall_window=3)
+    session = learn(task_040, "fixed", max_attempts=12, stall_window=3)
     assert session.result.stop_reason == "not_converging"
-    assert len(session.throws) == 8
+    assert len(session.attempts) == 8
     norms = [r.error_norm for r in session.result.history if r.error_norm is not None]
     assert min(norms[-3:]) > 0.8 * min(norms[:-3]) and min(norms[-3:]) > 0.04
-    without = learn(task_040, "fixed", max_throws=12, stall_window=0)
+    without = learn(task_040, "fixed", max_attempts=12, stall_window=0)
     assert without.result.stop_reason == "budget"

@@ -91,7 +91,7 @@ def test_recovers_another_link_and_release_angle_without_noise():
     assert c_star == pytest.approx(0.16959, abs=1e-5)
     learner = ModularLearner(model, [P_D])
     S, true = analytic_robot(truth, learner)
-    result = run_session(S, learner, tolerance=1e-4, max_throws=6)
+    result = run_session(S, learner, tolerance=1e-4, max_attempts=6)
     assert result.converged_at == 2  # c0, one modular step near c*, then within 0.1 mm
     assert abs(true[1]) < abs(true[0]) / 20
     fit = learner.parameters()
@@ -107,7 +107,7 @@ def test_recovers_the_link_through_camera_noise(seed):
     model, truth = ThrowModel(0.164, PLATE_X), ThrowModel(0.20, PLATE_X, release_angle_deg=130)
     learner = ModularLearner(model, [P_D])
     S, true = analytic_robot(truth, learner, sigma=0.01, seed=seed)
-    run_session(S, learner, tolerance=0.0, max_throws=12, divergence_window=0)
+    run_session(S, learner, tolerance=0.0, max_attempts=12, divergence_window=0)
     assert learner.parameters()["r_m"] == pytest.approx(0.20, abs=1e-3)
     assert all(abs(t) <= 0.02 for t in true[2:])
 
@@ -121,13 +121,13 @@ def test_the_040_m_model_fixed_model_learning_fails_and_modular_learning_converg
     truth, model = ThrowModel(0.164, PLATE_X), ThrowModel(0.40, PLATE_X)
     fixed = FixedModelLearner(model, [P_D])
     S, true_fixed = analytic_robot(truth, fixed, sigma=0.01)
-    res_fixed = run_session(S, fixed, tolerance=0.02, max_throws=12)
+    res_fixed = run_session(S, fixed, tolerance=0.02, max_attempts=12)
     assert res_fixed.converged_at is None
     assert not any(abs(t) <= 0.02 for t in true_fixed)
 
     modular = ModularLearner(model, [P_D])
     S, true_mod = analytic_robot(truth, modular, sigma=0.01)
-    res = run_session(S, modular, tolerance=0.0, max_throws=8, divergence_window=0)
+    res = run_session(S, modular, tolerance=0.0, max_attempts=8, divergence_window=0)
     hits = [r.n for r in res.history if r.e is not None]
     first_hit = hits[0]
     assert [r.rule for r in res.history[:first_hit + 1]][1:] == ["bound"] * first_hit
@@ -143,10 +143,10 @@ def test_on_the_robot_it_learns_the_arm_and_the_flight(task):
     point; drag, which the flight module lacks, pulls the fit below that)."""
     from diagrams.learn import learn
     learner = ModularLearner(task.model, [task.scenario.target.height])
-    session = learn(task, learner, max_throws=6, tolerance=0.0, divergence_window=0)
-    true = [t.hit_height_true - t.target_height for t in session.throws]
+    session = learn(task, learner, max_attempts=6, tolerance=0.0, divergence_window=0)
+    true = [t.hit_height_true - t.target_height for t in session.attempts]
     assert min(n for n, e in enumerate(true) if abs(e) <= 0.02) <= 4
-    last = session.throws[-1]
+    last = session.attempts[-1]
     fit = learner.parameters(last.command)
     assert fit["release_angle_deg"] == pytest.approx(math.degrees(last.release_angle), abs=1.5)
     assert fit["release_rate_rad_s"] == pytest.approx(last.release_rate, rel=0.03)

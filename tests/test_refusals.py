@@ -23,7 +23,8 @@ import diagrams.throw.program
 import diagrams.throw.task
 from analysis import runner
 from diagrams.batch import LearnJob, learn_many
-from diagrams.learn import MAX_SEED, learner_names, make_learner
+from diagrams.learn import learner_names, make_learner
+from diagrams.seeds import MAX_SEED
 from diagrams.throw import TASK as THROW
 from diagrams.throw.checks import check_learner, first_command
 from diagrams.throw.scenario import load_scenario

@@ -73,8 +73,8 @@ def test_every_learner_it_offers_builds_and_runs_one_attempt(built, name):
     offered = list(METHODS) + [m for m in spec.learners if m not in METHODS]
     assert offered, name
     for method in offered:
-        session = learn(task, method, max_throws=1, seed=0, **dict(spec.session_defaults))
-        assert len(session.throws) == 1, (name, method)
+        session = learn(task, method, max_attempts=1, seed=0, **dict(spec.session_defaults))
+        assert len(session.attempts) == 1, (name, method)
         assert isinstance(session.result.history[0].c, np.ndarray) or session.result.history[0].c is not None
 
 

@@ -73,7 +73,7 @@ def test_fixed_model_learning_with_a_context_worked_by_hand():
     # Δ0 = 0: c0 = Ŝ⁻¹(0; 1) = −1, p0 = −2 + 1 = −1, e0 = −1; Δ1 = 1: c1 = Ŝ⁻¹(1; 2) = −1,
     # p1 = −2 + 2 = 0: within a tolerance of 0 at the second attempt.
     task = ShiftedTask()
-    session = learn(task, "fixed", tolerance=0.0, max_throws=5)
+    session = learn(task, "fixed", tolerance=0.0, max_attempts=5)
     assert task.commands == pytest.approx([-1.0, -1.0])
     assert task.model.seen == [1.0, 2.0]  # each command chosen under its own attempt's context
     assert session.result.stop_reason == "converged" and session.result.converged_at == 1
@@ -88,7 +88,7 @@ def test_a_learner_that_reads_the_context_gets_it_before_each_command():
 
     task = ShiftedTask()
     learner = Reading(task.model, task.p_d)
-    run_session(lambda c: task.attempt(c), learner, tolerance=0.0, max_throws=3,
+    run_session(lambda c: task.attempt(c), learner, tolerance=0.0, max_attempts=3,
                 context=task.begin(seed=0))
     assert seen == [1.0, 2.0]
 
@@ -97,11 +97,11 @@ def test_a_final_outcome_ends_the_session_and_never_runs_the_budget():
     # Δ grows by −e each attempt; the stop rule "never" declares nothing, so only the ball's
     # loss at attempt 3 ends the session, after 4 attempts.
     task = ShiftedTask(lost_at=3)
-    session = learn(task, "fixed", stop_rule="never", max_throws=50, divergence_window=0)
+    session = learn(task, "fixed", stop_rule="never", max_attempts=50, divergence_window=0)
     assert session.result.stop_reason == "ended" and session.result.converged_at is None
     assert len(session.result.history) == 4 and session.result.history[-1].status == "dropped"
     # without the loss, "never" runs the whole budget even though e = 0 from attempt 1 on
-    session = learn(ShiftedTask(), "fixed", stop_rule="never", max_throws=6, divergence_window=0)
+    session = learn(ShiftedTask(), "fixed", stop_rule="never", max_attempts=6, divergence_window=0)
     assert session.result.stop_reason == "budget" and len(session.result.history) == 6
 
 

@@ -60,13 +60,13 @@ def test_methods_holds_only_the_shared_learners():
 
 
 def test_a_task_builds_its_own_learners_and_refuses_another_tasks(juggle_task, task):
-    surface = learn(juggle_task, "surface", max_throws=2, seed=1)
-    assert len(surface.throws) == 2 and surface.result.method == ContextSurfaceLearner.name
-    modular = learn(task, "modular", max_throws=1, seed=1)
-    assert len(modular.throws) == 1 and modular.result.method == ModularLearner.name
+    surface = learn(juggle_task, "surface", max_attempts=2, seed=1)
+    assert len(surface.attempts) == 2 and surface.result.method == ContextSurfaceLearner.name
+    modular = learn(task, "modular", max_attempts=1, seed=1)
+    assert len(modular.attempts) == 1 and modular.result.method == ModularLearner.name
     attempts = []
     with pytest.raises(ValueError, match=r"'modular'.*juggle task.*surface, none"):
-        learn(juggle_task, "modular", max_throws=2, throws=attempts)
+        learn(juggle_task, "modular", max_attempts=2, attempts=attempts)
     assert attempts == []  # refused before any attempt
     with pytest.raises(ValueError, match=r"'surface'.*throw task.*modular"):
         make_learner(task, "surface")
@@ -80,9 +80,9 @@ def test_learn_takes_the_tasks_session_defaults_then_the_shared_ones():
                                           "divergence_window": 0}
     # A reading within tolerance stops the session of one's own task ("filtered" at σ = 0 is
     # "first"); the juggle's "never" runs its budget, and an explicit rule still wins.
-    assert learn(Linear(), "fixed", max_throws=5).result.stop_reason == "converged"
-    assert learn(LinearJuggle(), "fixed", max_throws=5).result.stop_reason == "budget"
-    assert learn(LinearJuggle(), "fixed", max_throws=5,
+    assert learn(Linear(), "fixed", max_attempts=5).result.stop_reason == "converged"
+    assert learn(LinearJuggle(), "fixed", max_attempts=5).result.stop_reason == "budget"
+    assert learn(LinearJuggle(), "fixed", max_attempts=5,
                  stop_rule="first").result.stop_reason == "converged"
 
 

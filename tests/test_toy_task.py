@@ -31,7 +31,7 @@ def test_fixed_model_learning_contracts_at_the_rate_the_eigenvalue_predicts(toy)
     # Ŝ = c²/2g believes in a perfect launcher: J/Ĵ ≈ 0.81 · (drag's share) near the root, so
     # the fixed-model error ratio is 1 − J/Ĵ, about 0.2: four attempts to 2 cm from −0.41 m.
     noiseless = ToyTask(registry.spec_of("toy").load_scenario(data="truth: {camera_noise_sigma: 0.0}"))
-    session = learn(noiseless, "fixed", max_throws=8, seed=0, tolerance=1e-3, stop_rule="first")
+    session = learn(noiseless, "fixed", max_attempts=8, seed=0, tolerance=1e-3, stop_rule="first")
     e = np.array(session.errors, dtype=float)
     c_root = np.sqrt(2 * 9.81 * 2.0)  # near the root, for J and Ĵ
     J = (true_apex(noiseless.scenario, c_root * 1.001) - true_apex(noiseless.scenario, c_root * 0.999)) / (

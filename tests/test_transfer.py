@@ -22,7 +22,7 @@ def test_fixed_model_carries_its_delta():
     # the carried first command Ŝ⁻¹(p_d' + Δ) = (0.6 − 0.3)/3 = 0.1 is the answer.
     model = LinearModel([[-3.0]], [0.0])
     learner = FixedModelLearner(model, [-0.9])
-    run_session(S, learner, tolerance=1e-12, max_throws=4)
+    run_session(S, learner, tolerance=1e-12, max_attempts=4)
     assert learner.delta == pytest.approx([0.3])
     carried = learner.carry_to(model, [-0.6])
     assert carried.first_command() == pytest.approx([0.1])
@@ -43,12 +43,12 @@ def test_the_local_model_carries_its_correction():
     # the correction is exact and a new target is hit on the first throw: c*' = (−0.3 + 0.6)/3.
     model = LinearModel([[-10.0]], [0.5])
     learner = LocalModelLearner(model, [-0.9])
-    run_session(S, learner, tolerance=1e-12, max_throws=3)
+    run_session(S, learner, tolerance=1e-12, max_attempts=3)
     carried = learner.carry_to(model, [-0.6])
     c = carried.first_command()
     assert c == pytest.approx([0.1], abs=1e-8)
     assert carried.last_rule == "local"
-    result = run_session(S, carried, tolerance=1e-6, max_throws=3)
+    result = run_session(S, carried, tolerance=1e-6, max_attempts=3)
     assert result.converged_at == 0
 
 
@@ -78,7 +78,7 @@ def test_modular_learning_carries_its_modules_to_another_plate():
 
     model, truth = ThrowModel(0.164, 5.75), ThrowModel(0.20, 5.75, release_angle_deg=130.0)
     learner = ModularLearner(model, [-0.9])
-    run_session(robot(truth, learner), learner, tolerance=1e-6, max_throws=6)
+    run_session(robot(truth, learner), learner, tolerance=1e-6, max_attempts=6)
     model_4, truth_4 = ThrowModel(0.164, 4.0), ThrowModel(0.20, 4.0, release_angle_deg=130.0)
     carried = learner.carry_to(model_4, [-0.3])
     c_star = float(truth_4.S_hat_inv(np.array([-0.3]))[0])

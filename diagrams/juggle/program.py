@@ -126,7 +126,7 @@ def _main(argv) -> int:
     if meshcat is not None:
         meshcat.StartRecording(frames_per_second=REPLAY_FPS)
     try:
-        session = learn(task, method, max_throws=args.hits, seed=args.seed, on_throw=on_throw)
+        session = learn(task, method, max_attempts=args.hits, seed=args.seed, on_attempt=on_throw)
         stop_reason, message = session.result.stop_reason, session.result.message
     except KeyboardInterrupt:
         interrupted, stop_reason, message = True, "interrupted", ""

@@ -38,8 +38,8 @@ from diagrams.cli import (
 from diagrams.cli import seed as seed_type  # not to shadow the local name `seed`
 from diagrams.graphviz import graphviz_files
 from diagrams.learn import (
+    DEFAULT_ATTEMPTS,
     DEFAULT_STALL_WINDOW,
-    DEFAULT_THROWS,
     MEMO_STOP_RULE,
     TOLERANCE,
     check_seeds,
@@ -134,7 +134,7 @@ def _parse_args(argv):
                              "systems/learners/local_model.py (local), or modular learning of "
                              "systems/learners/modular.py (modular; the m = 1 task only)")
     parser.add_argument("--throws", type=int_in(1, MAX_THROWS), default=None,
-                        help=f"the throw budget of a learning session (default {DEFAULT_THROWS})")
+                        help=f"the throw budget of a learning session (default {DEFAULT_ATTEMPTS})")
     parser.add_argument("--tolerance-cm", type=positive_float, default=None,
                         help=f"success when |e| is within this (default {TOLERANCE * 100:g} cm)")
     parser.add_argument("--stall-window", type=int_in(0, MAX_THROWS), default=None,
@@ -158,7 +158,7 @@ def _parse_args(argv):
                              "the inverse model's command")
         if args.learn != "refined" and (args.bracket or args.max_step_ms is not None):
             raise UsageError("--bracket and --max-step-ms are refined-model safeguards")
-        args.throws = DEFAULT_THROWS if args.throws is None else args.throws
+        args.throws = DEFAULT_ATTEMPTS if args.throws is None else args.throws
         if args.stall_window is None:
             args.stall_window = DEFAULT_STALL_WINDOW
         try:
@@ -305,8 +305,8 @@ def _learn(task: ThrowTask, args) -> int:
         print("  n  c [ms]     e [cm]    Δ [cm]  status         rule")
     interrupted = False
     try:
-        session = learn(task, learner, max_throws=args.throws, tolerance=tolerance,
-                        seed=args.seed, on_throw=on_throw, stall_window=args.stall_window,
+        session = learn(task, learner, max_attempts=args.throws, tolerance=tolerance,
+                        seed=args.seed, on_attempt=on_throw, stall_window=args.stall_window,
                         stop_rule=MEMO_STOP_RULE)
         stop_reason, converged_at = session.result.stop_reason, session.result.converged_at
     except KeyboardInterrupt:

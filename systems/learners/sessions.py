@@ -1,6 +1,6 @@
 """A learning session: a learner and a task's S(c), attempt by attempt, until a stop rule fires.
 
-* `run_session` -- attempts until a stop rule fires, keeping a history of `ThrowRecord`s
+* `run_session` -- attempts until a stop rule fires, keeping a history of `AttemptRecord`s
   (a `SessionResult`).
 * `StopRule` -- when a session declares success, from the camera's readings only:
   "first" (the first reading within tolerance: the memo's), "consecutive" (k readings in a
@@ -35,7 +35,7 @@ import numpy as np
 from systems.learners.protocols import AttemptObserver, ContextObserver, Learner, Outcome, as_outcome
 from systems.learners.vectors import as_vector, error_norm
 
-__all__ = ["DEFAULT_STOP_RULE", "DEFAULT_STALL_WINDOW", "ThrowRecord", "SessionResult",
+__all__ = ["DEFAULT_STOP_RULE", "DEFAULT_STALL_WINDOW", "AttemptRecord", "SessionResult",
            "run_session", "StopRule", "STOP_RULES", "stop_rule_of", "declares_success",
            "first_declared"]
 
@@ -45,7 +45,7 @@ def _plain(x: Optional[np.ndarray]) -> Optional[list[float]]:
 
 
 @dataclasses.dataclass(frozen=True)
-class ThrowRecord:
+class AttemptRecord:
     """One attempt. n is 0-based; p, e, error_norm are None for a failed attempt."""
 
     n: int
@@ -73,7 +73,7 @@ class SessionResult:
     converged_at: Optional[int]  # n of the throw at which the stop rule declared success
     # "converged", "budget", "diverged", "not_converging", "failed_attempts", "unreachable"
     stop_reason: str
-    history: list[ThrowRecord]
+    history: list[AttemptRecord]
     message: str = ""
 
     @property
@@ -148,7 +148,7 @@ def stop_rule_of(rule: Any, **defaults: Any) -> StopRule:
     raise TypeError(f"a stop rule is a StopRule or one of {list(STOP_RULES)}, not {rule!r}")
 
 
-def declares_success(rule: StopRule, history: Sequence[ThrowRecord], tolerance: float,
+def declares_success(rule: StopRule, history: Sequence[AttemptRecord], tolerance: float,
                      learner: Any = None) -> bool:
     """Whether ``rule`` declares success right after the last throw of ``history``.
 
@@ -189,7 +189,7 @@ def declares_success(rule: StopRule, history: Sequence[ThrowRecord], tolerance: 
     return bool(np.all(np.abs(mean) + rule.z * std <= tolerance))
 
 
-def first_declared(rule: Any, history: Sequence[ThrowRecord], tolerance: float,
+def first_declared(rule: Any, history: Sequence[AttemptRecord], tolerance: float,
                    make_learner: Optional[Callable[[], Any]] = None) -> Optional[int]:
     """n of the first throw of a recorded session at which ``rule`` would have declared
     success (None if at none): the session replayed, so one long session (a tiny
@@ -225,7 +225,7 @@ def _diverging(norms: Sequence[float], k: int) -> bool:
 
 
 def run_session(S: Callable[[np.ndarray], Any], learner: Learner, *, tolerance: float = 0.02,
-                max_throws: int = 20, on_throw: Optional[Callable[[ThrowRecord], None]] = None,
+                max_attempts: int = 20, on_attempt: Optional[Callable[[AttemptRecord], None]] = None,
                 divergence_window: int = 3, max_failures: int = 3,
                 retreat_fraction: float = 0.5, stop_rule: Any = DEFAULT_STOP_RULE,
                 sigma: float = 0.0, stall_window: int = DEFAULT_STALL_WINDOW,
@@ -234,7 +234,7 @@ def run_session(S: Callable[[np.ndarray], Any], learner: Learner, *, tolerance: 
     """Throw c_0, c_1, ... with S until the stop rule declares success or another rule fires.
 
     S(c) gets a 1-D command array and returns p or an object with `p` and `status`
-    (see `as_outcome`). `on_throw(record)` is called right after each throw.
+    (see `as_outcome`). `on_attempt(record)` is called right after each attempt.
 
     Stop rules, checked after each throw in this order:
       "converged"       `stop_rule` declares success (a `StopRule` or its kind; default
@@ -251,7 +251,7 @@ def run_session(S: Callable[[np.ndarray], Any], learner: Learner, *, tolerance: 
                         `max_failures` attempts in a row failed;
       "unreachable"     the learner's model raised ValueError (aim out of reach);
       "ended"           the attempt's outcome was ``final``: the task cannot go on;
-      "budget"          max_throws throws were made.
+      "budget"          max_attempts attempts were made.
     A learner with ``observe_attempt(c, result)`` (`AttemptObserver`) gets each attempt's full
     result, whatever S returned, measured or not, before the session judges it.
     ``context`` is the first attempt's context (see `Task`). Before the learner is asked for a
@@ -275,7 +275,7 @@ def run_session(S: Callable[[np.ndarray], Any], learner: Learner, *, tolerance: 
     """
     p_d = as_vector(learner.p_d)
     rule_ = stop_rule_of(stop_rule, sigma=sigma)
-    history: list[ThrowRecord] = []
+    history: list[AttemptRecord] = []
     norms: list[float] = []
 
     def done(reason: str, converged_at: Optional[int] = None, message: str = "") -> SessionResult:
@@ -337,18 +337,18 @@ def run_session(S: Callable[[np.ndarray], Any], learner: Learner, *, tolerance: 
                 return np.array([c_good[0] + 0.5 * (c_miss - c_good[0])])
         return c_next
 
-    for n in range(max_throws):
+    for n in range(max_attempts):
         result = S(c.copy())
         if observe_attempt is not None:  # e.g. the encoders' view of the release, hit or miss
             observe_attempt(c.copy(), result)
         out = as_outcome(result)
         e = None if out.p is None else out.p - p_d
         norm = None if e is None else error_norm(e)
-        record = ThrowRecord(n, c, out.p, e, None if delta is None else as_vector(delta),
+        record = AttemptRecord(n, c, out.p, e, None if delta is None else as_vector(delta),
                              out.status, rule, norm, clipped)
         history.append(record)
-        if on_throw is not None:
-            on_throw(record)
+        if on_attempt is not None:
+            on_attempt(record)
         if out.context is not None:
             context = out.context
         if out.final:
@@ -365,7 +365,7 @@ def run_session(S: Callable[[np.ndarray], Any], learner: Learner, *, tolerance: 
                     c_next = bound_step(c, out)
                 except ValueError as exc:
                     return done("unreachable", message=str(exc))
-                if c_next is not None and n < max_throws - 1:
+                if c_next is not None and n < max_attempts - 1:
                     c, rule, clipped, delta = c_next, "bound", False, None
                     continue
         if e is None:
@@ -388,7 +388,7 @@ def run_session(S: Callable[[np.ndarray], Any], learner: Learner, *, tolerance: 
             return done("not_converging",
                         message=f"|e| did not improve by {stall_factor:g}x in {stall_window} "
                                 "throws")
-        if n == max_throws - 1:
+        if n == max_attempts - 1:
             break
         try:
             c, rule, clipped, delta = propose(learner.next_command)
