@@ -260,14 +260,15 @@ def _no_job(task, payload):
     (dict(tolerance=float("nan")), "tolerance"), (dict(tolerance="2 cm"), "tolerance"),
     (dict(seed=-1), "seed"), (dict(seed=2**32), "seed"), (dict(seed=1.0), "seed"),
     (dict(seed=MAX_SEED - 1, max_attempts=3), "seed"), (dict(options=dict(seed=3)), "options"),
-    (dict(options=dict(on_throw=print)), "options")])
+    (dict(options=dict(on_attempt=print)), "options")])
 def test_a_learn_job_is_checked_as_it_is_made(fields, words):
     with pytest.raises(ValueError, match=words):
         LearnJob("fixed", **fields)
 
 
 @pytest.mark.parametrize("name, method, words", [
-    ("throw", "surface", "unknown learning method"), ("juggle", "modular", "does not learn the juggle"),
+    ("throw", "surface", "unknown learning method"),
+    ("juggle", "modular", "the learners of the juggle task are"),
     ("juggle", "refined", "bracketing"), ("throw", "nope", "unknown learning method")])
 def test_learn_many_refuses_a_learner_the_task_does_not_take(no_robot, name, method, words):
     scenario = registry.spec_of(name).load_scenario()

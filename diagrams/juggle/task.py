@@ -37,6 +37,7 @@ LATE = 0.5  # a ball not hit this long after its expected impact has been missed
 FIT_FRAMES = 3  # the fewest frames a flight's fit uses (the scenario's MIN_FIT_FRAMES leaves them)
 # How much faster than its plan the servoed paddle may move at impact, in the bounce's energy
 # check [m/s] (the default juggle's servo follows its stroke within a few cm/s).
+ENERGY_BOUND_FACTOR = 2.0  # how far past the restitution-1 bound a bounce must gain to be refused
 SERVO_SPEED_MARGIN = 0.5
 
 
@@ -262,7 +263,10 @@ class JuggleTask:
         times = np.linspace(t_hit - self.frame_period, t_hit, 21)
         v_p = max(abs(float(self._plan.EvalDerivative(t, 1)[0, 0])) for t in times) + SERVO_SPEED_MARGIN
         v_in = np.sqrt(2 * max(state["energy_in"] + GRAVITY * self.scenario.simulation.reach, 0.0))
-        allowed = 2 * v_p * (v_in + v_p)
+        # Twice the bound: the servo's true speed at the bounce is not the plan's, and a real
+        # bounce under learning's larger strokes came within 10 % of it; an unresolved contact
+        # breaks it tenfold.
+        allowed = ENERGY_BOUND_FACTOR * 2 * v_p * (v_in + v_p)
         gained = state["energy_out"] - state["energy_in"]
         if gained <= allowed:
             return ""
