@@ -56,7 +56,7 @@ from analysis.runner import (
 )
 from diagrams.cli import float_in, int_in
 from diagrams.learn import TOLERANCE, check_seeds, learn
-from diagrams.logs import ThrowLog
+from diagrams.logs import AttemptLog
 from diagrams.throw.scenario import RANGES, Scenario, validate
 from diagrams.throw.task import ThrowTask
 from systems.learners.memo import fixed_model_eigenvalues
@@ -130,7 +130,7 @@ def session_json(session) -> dict:
         status=[r.status for r in history], rule=[r.rule for r in history])
 
 
-def measure(args, scenario: Scenario, log: ThrowLog) -> dict:
+def measure(args, scenario: Scenario, log: AttemptLog) -> dict:
     budget = budget_of(args, default=THROWS, quick=QUICK_THROWS)
     cases = QUICK_CASES if args.quick else CASES
     # at most: per case 8 Jacobian throws and two sessions; the seed study's first pair is the

@@ -28,7 +28,7 @@ from analysis.runner import (
     session_check,
 )
 from diagrams.learn import TOLERANCE, Session, learn
-from diagrams.logs import ThrowLog, finite_or_none
+from diagrams.logs import AttemptLog, finite_or_none
 from diagrams.throw.scenario import Scenario
 from diagrams.throw.task import ThrowTask
 
@@ -45,7 +45,7 @@ STYLE = {"fixed": dict(marker="s", label="fixed-model"),
 check = session_check(default=THROWS, quick=QUICK_THROWS)  # seeds and reach, before any throw
 
 
-def measure(args, scenario: Scenario, log: ThrowLog) -> dict:
+def measure(args, scenario: Scenario, log: AttemptLog) -> dict:
     """A fixed- and a refined-model session on one task, from the same seeds."""
     budget = budget_of(args, default=THROWS, quick=QUICK_THROWS)
     task = ThrowTask(scenario, log=log)

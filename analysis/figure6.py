@@ -26,7 +26,7 @@ from analysis.convergence import linear_fit
 from analysis.runner import expect_throws, figure_parser, provenance, run_figure, save_png
 from diagrams.batch import throw_many
 from diagrams.cli import int_in
-from diagrams.logs import ThrowLog, finite_or_none
+from diagrams.logs import AttemptLog, finite_or_none
 from diagrams.throw.scenario import Scenario
 from diagrams.throw.task import model_of
 
@@ -40,7 +40,7 @@ FIGSIZE, DPI = (6.6, 4.8), 120  # [in], [dots/in]
 # ---------------------------------------------------------------------------------------
 # Measuring
 # ---------------------------------------------------------------------------------------
-def measure(args, scenario: Scenario, log: ThrowLog) -> dict:
+def measure(args, scenario: Scenario, log: AttemptLog) -> dict:
     """One throw per command over C_RANGE; the model's Ŝ on the same commands and a fine grid."""
     n = args.commands or (QUICK_COMMANDS if args.quick else COMMANDS)
     commands = np.linspace(C_RANGE[0], C_RANGE[1], n)

@@ -31,7 +31,7 @@ from analysis.runner import (
     session_check,
 )
 from diagrams.learn import TOLERANCE, learn
-from diagrams.logs import ThrowLog, finite_or_none
+from diagrams.logs import AttemptLog, finite_or_none
 from diagrams.throw.scenario import Scenario
 from diagrams.throw.task import ThrowTask
 
@@ -46,7 +46,7 @@ FIGSIZE, DPI = (6.4, 4.6), 120  # [in], [dots/in]
 check = session_check(default=THROWS, quick=QUICK_THROWS)  # seeds and reach, before any throw
 
 
-def measure(args, scenario: Scenario, log: ThrowLog) -> dict:
+def measure(args, scenario: Scenario, log: AttemptLog) -> dict:
     """λ predicted at c* (Eq. 15), then a fixed-model session and its observed rate."""
     budget = budget_of(args, default=THROWS, quick=QUICK_THROWS)
     task = ThrowTask(scenario, log=log)

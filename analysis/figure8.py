@@ -33,7 +33,7 @@ from analysis.runner import (
     session_check,
 )
 from diagrams.learn import TOLERANCE, learn
-from diagrams.logs import ThrowLog, finite_or_none
+from diagrams.logs import AttemptLog, finite_or_none
 from diagrams.throw.scenario import Scenario
 from diagrams.throw.task import ThrowTask
 
@@ -59,7 +59,7 @@ def _window(t, v, t0, t_end):
 check = session_check(default=THROWS, quick=QUICK_THROWS)  # seeds and reach, before any throw
 
 
-def measure(args, scenario: Scenario, log: ThrowLog) -> dict:
+def measure(args, scenario: Scenario, log: AttemptLog) -> dict:
     """A fixed-model session, then its final throw again, read from the throw's loggers."""
     budget = budget_of(args, default=THROWS, quick=QUICK_THROWS)
     task = ThrowTask(scenario, log=log)

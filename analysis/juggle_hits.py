@@ -34,7 +34,7 @@ from diagrams.juggle.results import JuggleResult
 from diagrams.juggle.scenario import DEFAULT_JUGGLE_SCENARIO
 from diagrams.juggle.task import JuggleTask
 from diagrams.learn import check_seeds, learn, learner_names
-from diagrams.logs import ThrowLog, read_json_file, read_throw_log
+from diagrams.logs import AttemptLog, read_attempt_log, read_json_file
 from diagrams.scenario_files import scenario_path
 
 PROG = "python -m analysis.juggle_hits"
@@ -152,8 +152,8 @@ def full_hit(line: dict, previous: dict | None) -> dict:
     return {k: record[k] for k in FIELDS}
 
 
-class HitsLog(ThrowLog):
-    """The study's hits log (a figure's own ``ThrowLog``, which ``run_figure`` opens on a
+class HitsLog(AttemptLog):
+    """The study's hits log (a figure's own ``AttemptLog``, which ``run_figure`` opens on a
     temporary renamed into place with the PNG and JSON): each record written as it lands, as
     its ``lean_hit`` line."""
 
@@ -169,10 +169,10 @@ class HitsLog(ThrowLog):
 
 
 def read_hits(path) -> list[dict]:
-    """The study's records of a hits log (as ``read_throw_log`` reads it, strict JSON: of a
+    """The study's records of a hits log (as ``read_attempt_log`` reads it, strict JSON: of a
     run cut short, its whole lines), every field back (``full_hit``)."""
     records, previous = [], {}
-    for line in read_throw_log(path):
+    for line in read_attempt_log(path):
         key = (line.get("method"), line.get("seed0"))
         previous[key] = full_hit(line, previous.get(key))
         records.append(previous[key])

@@ -49,7 +49,7 @@ from analysis.runner import (
 )
 from diagrams.batch import run_many
 from diagrams.learn import check_seeds, learn
-from diagrams.logs import ThrowLog, finite_or_none
+from diagrams.logs import AttemptLog, finite_or_none
 from diagrams.throw.scenario import Scenario
 from diagrams.throw.task import ThrowTask, model_of
 from systems.learners.memo import FixedModelLearner, fixed_model_eigenvalues
@@ -135,7 +135,7 @@ def check(args, scenario: Scenario) -> None:
         reach(scenario)
 
 
-def measure(args, scenario: Scenario, log: ThrowLog) -> dict:
+def measure(args, scenario: Scenario, log: AttemptLog) -> dict:
     """J at c* on the system (camera off), then every model of the family learning on it."""
     scenario = copy.deepcopy(scenario)
     scenario.truth.camera_noise_sigma = 0.0

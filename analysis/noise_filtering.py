@@ -62,7 +62,7 @@ from analysis.runner import (
 )
 from diagrams.batch import run_many
 from diagrams.learn import TOLERANCE, check_seeds, learn, make_learner
-from diagrams.logs import ThrowLog, finite_or_none, read_throw_log
+from diagrams.logs import AttemptLog, finite_or_none, read_attempt_log
 from diagrams.throw.scenario import Scenario
 from diagrams.throw.task import ThrowTask
 from systems.learners.filtering import GainLearner, gain_eigenvalue, steady_state_rms
@@ -171,7 +171,7 @@ def linear_mc(sigma: float, gain: float, J: float, J_hat: float, e0: float, budg
     return finite_or_none(math.sqrt(float(np.mean(squares)))) if squares else None
 
 
-def measure(args, scenario: Scenario, log: ThrowLog) -> dict:
+def measure(args, scenario: Scenario, log: AttemptLog) -> dict:
     sigmas_cm = QUICK_SIGMAS_CM if args.quick else SIGMAS_CM
     budget = QUICK_THROWS if args.quick else THROWS
     first = QUICK_RMS_FROM if args.quick else RMS_FROM
@@ -346,7 +346,7 @@ def read_figure(folder) -> dict:
     data = read_figure_json(folder, NAME)
     if all(PER_THROW[0] in r for r in data["sessions"]):
         return data
-    log = read_throw_log(figure_log_path(folder, NAME))
+    log = read_attempt_log(figure_log_path(folder, NAME))
     full, at = {}, 0
     for job in _jobs(data):
         lines: dict[tuple[str, int], int] = {}

@@ -45,7 +45,7 @@ from analysis.runner import (
 )
 from diagrams.batch import run_many
 from diagrams.learn import TOLERANCE, check_seeds, learn
-from diagrams.logs import ThrowLog
+from diagrams.logs import AttemptLog
 from diagrams.throw.scenario import Scenario
 from diagrams.throw.task import ThrowTask
 
@@ -101,7 +101,7 @@ def _sessions_of_seed(task: ThrowTask, job: tuple) -> tuple[dict, int]:
     return rows, shared.simulated
 
 
-def measure(args, scenario: Scenario, log: ThrowLog) -> dict:
+def measure(args, scenario: Scenario, log: AttemptLog) -> dict:
     """Every learner, K sessions each, at every σ; per (σ, learner) summaries."""
     sigmas_cm = QUICK_SIGMAS_CM if args.quick else SIGMAS_CM
     budget = QUICK_THROWS if args.quick else THROWS

@@ -41,7 +41,7 @@ from matplotlib.text import Text
 from matplotlib.transforms import Bbox
 
 from analysis.runner import figure_parser, provenance, run_figure, save_png
-from diagrams.logs import ThrowLog, finite_or_none
+from diagrams.logs import AttemptLog, finite_or_none
 from diagrams.throw.scenario import Scenario, load_scenario, validate
 from diagrams.throw.task import ThrowTask
 
@@ -103,7 +103,7 @@ def _difference(a, b, scale: float) -> float | None:
     return None if a is None or b is None else finite_or_none((a - b) * scale)
 
 
-def measure(args, scenario: Scenario, log: ThrowLog) -> dict:
+def measure(args, scenario: Scenario, log: AttemptLog) -> dict:
     """Every setting's throws at every command, timed, against the reference's."""
     base = copy.deepcopy(scenario)
     if args.quick:  # the reference keeps the scenario's own step, not --quick's coarse one

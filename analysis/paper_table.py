@@ -69,7 +69,7 @@ from diagrams.batch import run_many
 from diagrams.cli import OneLineParser, UsageError, int_in, run_program
 from diagrams.cli import seed as seed_type  # not to shadow the local name `seed`
 from diagrams.learn import TOLERANCE, learn
-from diagrams.logs import ThrowLog, finite_or_none
+from diagrams.logs import AttemptLog, finite_or_none
 from diagrams.outputs import RunFiles, check_input_file, write_text
 from diagrams.scenario_files import SCENARIO_DIR, scenario_path
 from diagrams.throw.checks import check_commands, check_reach
@@ -97,7 +97,7 @@ QUICK = Budget(max_throws=8, fit_commands=2, noise_throws=4, c_star_tol=QUICK_C_
 # Measuring
 # ---------------------------------------------------------------------------------------
 def measure(scenario: Scenario, *, seed: int = 0, budget: Budget = FULL,
-            tolerance: float = TOLERANCE, log: ThrowLog | None = None,
+            tolerance: float = TOLERANCE, log: AttemptLog | None = None,
             task: ThrowTask | None = None) -> dict:
     """Every quantity of the table on one scenario, in the memo's units.
 
@@ -320,7 +320,7 @@ def _main(argv) -> int:
         jobs.append((system_scenario, (args.seed, budget)))
     start = time.perf_counter()
     with open_workers(args) as pool, contextlib.ExitStack() as stack:
-        log = None if args.log is None else stack.enter_context(ThrowLog(args.log))
+        log = None if args.log is None else stack.enter_context(AttemptLog(args.log))
         log = stack.enter_context(ProgressLog(log, desc="paper_table",
                                               enabled=progress_wanted(args)))
         where = ("" if len(jobs) < 2 or pool.kind == "serial" else

@@ -7,10 +7,10 @@ its outputs (``diagrams.outputs``: OUT/NAME.png, OUT/NAME.json and the log can b
 and none is the scenario or another of them), the scenario's m (every script but aim_2d
 studies the m = 1 task) and the script's own ``check`` (its seeds, a target its model cannot
 reach: ``reach``, from ``diagrams.throw.checks``), all before the first throw; then it opens one
-``ThrowLog`` (``--log``, default OUT/NAME.throws.jsonl.xz) for the measuring function to pass to
+``AttemptLog`` (``--log``, default OUT/NAME.throws.jsonl.xz) for the measuring function to pass to
 every ``ThrowTask`` it builds, so each throw is written as it lands and nothing is lost if
 the run is interrupted (a gzip temporary of one member a line, then one xz stream:
-``diagrams.logs.read_throw_log`` reads either). A run that made no throw is refused (never
+``diagrams.logs.read_attempt_log`` reads either). A run that made no throw is refused (never
 a figure of nothing). It writes OUT/NAME.png, OUT/NAME.json (every plotted number, compact
 strict JSON; OUT/NAME.json.xz for the studies of ``XZ_JSON``) and the figure's own log, all
 through temporaries renamed into place together (an interrupted run's throws are kept in
@@ -57,7 +57,7 @@ from diagrams.cli import (
 )
 from diagrams.cli import seed as seed_type  # not to shadow the local name `seed`
 from diagrams.learn import check_seeds
-from diagrams.logs import ThrowLog, json_file_bytes, read_json_file
+from diagrams.logs import AttemptLog, json_file_bytes, read_json_file
 from diagrams.outputs import RunFiles, folder_lock, writing
 from diagrams.registry import load_for, spec_of
 from diagrams.scenario_files import scenario_path
@@ -118,14 +118,14 @@ def check_dask_address(address: str) -> str:
 
 
 class ProgressLog:
-    """Passes every throw's record on to a ThrowLog (if any) and advances a progress bar.
+    """Passes every throw's record on to a AttemptLog (if any) and advances a progress bar.
 
     The bar (tqdm, on stderr) shows the throws done, their rate and, once the script says
     how many to expect (``expect``), the time left. It is silent unless ``enabled``
     (see ``progress_wanted``), and never writes to stdout, so --json output stays clean.
     """
 
-    def __init__(self, log: ThrowLog | None = None, *, desc: str, enabled: bool,
+    def __init__(self, log: AttemptLog | None = None, *, desc: str, enabled: bool,
                  unit: str = "throw"):
         self.log = log
         self.throws = 0  # the attempts written so far
@@ -289,7 +289,7 @@ def check_reach_of(args, scenario: Scenario) -> None:
 # The studies whose JSON holds every session's throws (0.1–2 MB at full size; noise_filtering's
 # through its log: ``analysis.noise_filtering.read_figure``): written as
 # NAME.json.xz. The others' NAME.json (at most 40 kB) stays plain. Every figure's own log is
-# NAME.throws.jsonl.xz (``ThrowLog``: a gzip temporary of one member a line as the throws land).
+# NAME.throws.jsonl.xz (``AttemptLog``: a gzip temporary of one member a line as the throws land).
 XZ_JSON = ("local_model", "modular", "noise_filtering", "transfer")
 
 
@@ -358,7 +358,7 @@ def save_png(fig, path, *, dpi: float) -> None:
 
 def run_figure(argv, *, prog: str, parser: argparse.ArgumentParser,
                name: str | Callable[[argparse.Namespace], str],
-               measure: Callable[[argparse.Namespace, object, ThrowLog], dict],
+               measure: Callable[[argparse.Namespace, object, AttemptLog], dict],
                plot: Callable[[dict, pathlib.Path], None],
                summary: Callable[[dict], str],
                check: Callable[[argparse.Namespace, object], None] | None = None,
@@ -366,7 +366,7 @@ def run_figure(argv, *, prog: str, parser: argparse.ArgumentParser,
                stored: Callable[[dict], dict] | None = None,
                task: str = FIGURE_TASK,
                log: str | None = "throws",
-               own_log: Callable[[pathlib.Path], ThrowLog] | None = None,
+               own_log: Callable[[pathlib.Path], AttemptLog] | None = None,
                made: Callable[[dict], int] | None = None,
                quick_time_step: float | None = QUICK_TIME_STEP) -> int:
     """Checks the input and outputs, measures, writes NAME.png and NAME.json; the exit code.
@@ -383,7 +383,7 @@ def run_figure(argv, *, prog: str, parser: argparse.ArgumentParser,
     attempts written to the log): nothing is written of it.
 
     ``log``: the kind of the figure's own log, OUT/NAME.KIND.jsonl.xz (``own_log(path)``
-    opens it: a ``ThrowLog`` that replaces its file, by default), or None for a study that
+    opens it: a ``AttemptLog`` that replaces its file, by default), or None for a study that
     logs no attempts (its measuring function is given a log that only counts). The own log
     grows as a temporary beside it and is renamed into place with the PNG and the JSON, so
     an interrupted or failed run leaves the old figure whole; the attempts of an
@@ -447,9 +447,9 @@ def _measured(args, scenario, measure, figure: str, spec, user_log, own, own_tem
     own written to own_temp (kept at OUT/NAME.KIND.interrupted.jsonl.xz if the run is
     interrupted), or none; (its data, the attempts written)."""
     if user_log:
-        opened = ThrowLog(user_log)
+        opened = AttemptLog(user_log)
     elif own is not None:
-        opened = (own_log or (lambda path: ThrowLog(path, replace=True)))(own_temp)
+        opened = (own_log or (lambda path: AttemptLog(path, replace=True)))(own_temp)
     else:
         opened = contextlib.nullcontext(None)
     try:

@@ -47,7 +47,7 @@ from analysis.runner import (
 )
 from diagrams.batch import run_many
 from diagrams.learn import TOLERANCE, check_seeds, learn, make_learner
-from diagrams.logs import ThrowLog, finite_or_none
+from diagrams.logs import AttemptLog, finite_or_none
 from diagrams.throw.scenario import Scenario
 from diagrams.throw.task import ThrowTask
 from systems.learners.sessions import first_declared
@@ -150,7 +150,7 @@ def check(args, scenario: Scenario) -> None:
     reach(scenario, *(target_scenario(scenario, x, h) for x, h in targets))
 
 
-def measure(args, scenario: Scenario, log: ThrowLog) -> dict:
+def measure(args, scenario: Scenario, log: AttemptLog) -> dict:
     targets = TARGETS[:QUICK_TARGETS] if args.quick else TARGETS
     start_throws = QUICK_START_THROWS if args.quick else START_THROWS
     target_throws = QUICK_TARGET_THROWS if args.quick else TARGET_THROWS

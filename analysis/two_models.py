@@ -47,7 +47,7 @@ from analysis.runner import (
 )
 from diagrams.batch import run_many
 from diagrams.learn import TOLERANCE, check_seeds, learn, make_learner
-from diagrams.logs import ThrowLog, finite_or_none
+from diagrams.logs import AttemptLog, finite_or_none
 from diagrams.throw.scenario import Scenario
 from diagrams.throw.task import ThrowTask
 from sdf.make_arm import LINK_LENGTH  # the real link: shoulder to the hole's centre [m]
@@ -139,7 +139,7 @@ def _sessions_of_seed(task: ThrowTask, job: tuple) -> dict:
     return rows
 
 
-def measure(args, scenario: Scenario, log: ThrowLog, *, learners: dict[str, Learner],
+def measure(args, scenario: Scenario, log: AttemptLog, *, learners: dict[str, Learner],
             budget: int, n_seeds: int, figure: str, title: str, prog: str) -> dict:
     """The study of ``learners`` on the two models, K = n_seeds sessions of budget throws."""
     seeds = [args.seed + SEED_STRIDE * k for k in range(n_seeds)]

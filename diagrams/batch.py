@@ -502,7 +502,7 @@ def attempt_many(scenario, commands: Sequence, seeds: Sequence[int], *, workers=
     """One attempt per (command, seed), in input order, each the first attempt of a session
     begun at its seed (``task.begin(seed=seed)``, then ``task.attempt(c, seed=seed)``), on the
     task of the scenario's family; each attempt's line goes to ``log`` (a
-    ``diagrams.logs.ThrowLog`` or None) as ``dict(scenario=..., **result.to_json())``. A
+    ``diagrams.logs.AttemptLog`` or None) as ``dict(scenario=..., **result.to_json())``. A
     command is a number for a task of m = 1, else m numbers. ValueError naming the argument,
     before any attempt, for a scenario of no registered family, a command of another shape or
     a seed outside 0 … 2³² − 1."""

@@ -72,7 +72,7 @@ def finite_or_none(x) -> float | None:
     return float(x) if x is not None and math.isfinite(x) else None
 
 
-class ThrowLog:
+class AttemptLog:
     """A JSON-lines file of throws, opened at its first line and written as each lands.
 
     A run that throws nothing writes nothing; an interrupted one keeps every throw it made.
@@ -147,7 +147,7 @@ class ThrowLog:
     def _write_xz(self, live: pathlib.Path) -> None:
         """The live gzip temporary's lines as one xz stream, renamed into place; then the
         temporary is removed (it stays if the xz could not be written)."""
-        lines = throw_log_lines(live)
+        lines = attempt_log_lines(live)
         data = xz_compress("".join(line + "\n" for line in lines).encode("utf-8"))
         fd, name = tempfile.mkstemp(dir=self.path.parent, prefix=f".{self.path.name}.", suffix=".tmp")
         try:
@@ -245,8 +245,8 @@ def _next_member(view: memoryview, data: bytes, at: int, out: list) -> int | Non
     return None
 
 
-def throw_log_lines(path) -> list[str]:
-    """The lines of a ThrowLog file, plain, ``.gz`` (every gzip member; of a member that a
+def attempt_log_lines(path) -> list[str]:
+    """The lines of a AttemptLog file, plain, ``.gz`` (every gzip member; of a member that a
     killed run left unfinished, or that a cut ends, its whole lines: ``_gzip_text``) or
     ``.xz`` (every stream; of one cut short, its whole lines). ValueError naming the file for
     one that is corrupted."""
@@ -271,11 +271,11 @@ def _no_constant(name):
     raise ValueError(f"{name} in a throw log or a figure's JSON (both are strict JSON)")
 
 
-def read_throw_log(path) -> list[dict]:
-    """The records of a ThrowLog file (``throw_log_lines``), as strict JSON; ValueError naming
+def read_attempt_log(path) -> list[dict]:
+    """The records of a AttemptLog file (``attempt_log_lines``), as strict JSON; ValueError naming
     the file and the line for a line that is not."""
     records = []
-    for n, line in enumerate(throw_log_lines(path), 1):
+    for n, line in enumerate(attempt_log_lines(path), 1):
         try:
             records.append(json.loads(line, parse_constant=_no_constant))
         except ValueError as e:

@@ -12,7 +12,7 @@ another of its outputs, and a refused or interrupted run leaves every existing f
 - ``writing(*targets)`` yields temporaries beside the targets and renames them all into place
   (``os.replace``) only when the block ends normally: a figure's PNG and JSON appear together
   or not at all. A symlink is written through: its target is created or replaced, the link
-  stays. An appended log (``diagrams.logs.ThrowLog``) is appended to its resolved target.
+  stays. An appended log (``diagrams.logs.AttemptLog``) is appended to its resolved target.
 - ``folder_lock(folder, name)``: one run at a time writes NAME's files in a folder (a lock
   file ``.NAME.lock`` held with ``fcntl.flock``); a second is refused in one line.
 """
@@ -154,7 +154,7 @@ class RunFiles:
 
     def log(self, path, option: str) -> pathlib.Path:
         """A log the run appends to (``--log``): an output (``output``), never ``.xz``, which
-        cannot be appended line by line (``diagrams.logs.ThrowLog``)."""
+        cannot be appended line by line (``diagrams.logs.AttemptLog``)."""
         if pathlib.Path(path).suffix == ".xz":
             raise UsageError(f"{option} {path}: {APPEND_XZ_REFUSAL}")
         return self.output(path, option)

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from analysis import aim_2d
-from diagrams.logs import throw_log_lines
+from diagrams.logs import attempt_log_lines
 from systems.learners.memo import fixed_model_eigenvalues
 
 
@@ -16,7 +16,7 @@ def data(tmp_path_factory):
     out = tmp_path_factory.mktemp("aim_2d")
     assert aim_2d.main(["--quick", "--quiet", "--out", str(out)]) == 0
     assert (out / "aim_2d.png").stat().st_size > 10_000
-    lines = throw_log_lines(out / "aim_2d.throws.jsonl.xz")
+    lines = attempt_log_lines(out / "aim_2d.throws.jsonl.xz")
     return json.loads((out / "aim_2d.json").read_text()), lines
 
 
@@ -80,7 +80,7 @@ def test_the_seed_study(tmp_path, monkeypatch):
         assert study["median"][method] == np.median([4 if k is None else k for k in ks])
         # seed 0's session is the case's own (the same task and seed), made once
         assert ks[0] == data["cases"][0]["sessions"][method]["throws_to_success"]
-    assert len(throw_log_lines(tmp_path / "aim_2d.throws.jsonl.xz")) == data["throws_simulated"]
+    assert len(attempt_log_lines(tmp_path / "aim_2d.throws.jsonl.xz")) == data["throws_simulated"]
 
 
 def test_the_tolerance_drawn_is_the_success_tests_square():

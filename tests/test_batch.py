@@ -22,7 +22,7 @@ from analysis import calibrate, figure6, model_family, noise_study, paper_table
 from diagrams import registry
 from diagrams.batch import LearnJob, Workers, attempt_many, learn_many, throw_many
 from diagrams.learn import METHODS, learn
-from diagrams.logs import ThrowLog
+from diagrams.logs import AttemptLog
 from diagrams.seeds import MAX_SEED
 from diagrams.throw.scenario import default_scenario, load_scenario
 from diagrams.throw.task import ThrowTask
@@ -44,7 +44,7 @@ def scenario():
 @pytest.fixture(scope="module")
 def serial(scenario, tmp_path_factory):
     path = tmp_path_factory.mktemp("serial") / "throws.jsonl"
-    with ThrowLog(path) as log:
+    with AttemptLog(path) as log:
         results = throw_many(scenario, COMMANDS, SEEDS, workers=1, log=log)
     return [r.to_json() for r in results], _lines(path)
 
@@ -67,7 +67,7 @@ def test_serial_is_one_task_throwing_in_order(scenario, serial):
 
 def test_two_processes_give_the_serial_results_and_log(scenario, serial, tmp_path):
     path = tmp_path / "throws.jsonl"
-    with ThrowLog(path) as log:
+    with AttemptLog(path) as log:
         results = throw_many(scenario, COMMANDS, SEEDS, workers=2, log=log)
     assert [r.to_json() for r in results] == serial[0]
     assert _lines(path) == serial[1]  # every throw, in input order
@@ -96,7 +96,7 @@ def test_dask_cluster_gives_the_serial_results(scenario, serial, cluster, tmp_pa
     distributed = pytest.importorskip("distributed")
     with distributed.Client(cluster) as client:
         path = tmp_path / "throws.jsonl"
-        with ThrowLog(path) as log:
+        with AttemptLog(path) as log:
             results = throw_many(scenario, COMMANDS, SEEDS, dask=client, log=log)
         assert [r.to_json() for r in results] == serial[0]
         assert _lines(path) == serial[1]
@@ -151,9 +151,9 @@ def batch(request, tmp_path_factory):
 
 def _batches(b, folder, **where):
     """(the attempts' JSON, their log lines, the sessions' outcomes, their log lines)."""
-    with ThrowLog(folder / "attempts.jsonl") as log:
+    with AttemptLog(folder / "attempts.jsonl") as log:
         attempts = attempt_many(b["scenario"], b["commands"], b["seeds"], log=log, **where)
-    with ThrowLog(folder / "sessions.jsonl") as log:
+    with AttemptLog(folder / "sessions.jsonl") as log:
         sessions = learn_many(b["scenario"], b["jobs"], log=log, **where)
     return ([r.to_json() for r in attempts], _lines(folder / "attempts.jsonl"),
             [_outcome(s) for s in sessions], _lines(folder / "sessions.jsonl"))

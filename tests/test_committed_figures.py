@@ -12,7 +12,7 @@ import pathlib
 import pytest
 
 from analysis.runner import XZ_JSON, figure_json_path, figure_log_path, read_figure_json
-from diagrams.logs import json_text, read_throw_log, throw_log_lines
+from diagrams.logs import attempt_log_lines, json_text, read_attempt_log
 from diagrams.throw.results import STATUSES
 
 FIGURES = pathlib.Path(__file__).resolve().parent.parent / "docs" / "figures"
@@ -70,7 +70,7 @@ def test_the_juggles_json_is_compact_and_strict(name):
         full = juggle_hits.read_figure(FIGURES, name)
         assert juggle_hits.stored(full) == data
         path = figure_log_path(FIGURES, name, "hits")
-        assert lzma.decompress(path.read_bytes()).decode("utf-8").splitlines() == throw_log_lines(path)
+        assert lzma.decompress(path.read_bytes()).decode("utf-8").splitlines() == attempt_log_lines(path)
         log = juggle_hits.read_hits(path)
         # every juggle's hits are in the log (and the attempt that lost the ball, if one did)
         runs = [(r["method"], r["seed"], r["consecutive_hits"]) for r in data["runs"]]
@@ -91,8 +91,8 @@ def test_the_json_is_compact_and_the_log_agrees_with_it(name):
     assert text == json.dumps(data, separators=(",", ":"), allow_nan=False) + "\n"
     assert read_figure_json(FIGURES, name) == data
     path = figure_log_path(FIGURES, name)
-    assert lzma.decompress(path.read_bytes()).decode("utf-8").splitlines() == throw_log_lines(path)
-    log = read_throw_log(path)
+    assert lzma.decompress(path.read_bytes()).decode("utf-8").splitlines() == attempt_log_lines(path)
+    log = read_attempt_log(path)
     assert log, name
     for record in log:
         assert record["status"] in STATUSES
@@ -107,7 +107,7 @@ def test_the_json_is_compact_and_the_log_agrees_with_it(name):
 
 def test_the_m2_log_holds_every_throw_of_its_sessions_and_jacobians():
     data = read_figure_json(FIGURES, "aim_2d")
-    log = read_throw_log(figure_log_path(FIGURES, "aim_2d"))
+    log = read_attempt_log(figure_log_path(FIGURES, "aim_2d"))
     # per case: 8 central-difference throws (two points, two commands, ±) and both sessions;
     # a run that counts its throws (throws_simulated) made those the sessions share and J at
     # c* = c0 (the refined session unconverged) once
@@ -128,7 +128,7 @@ def test_the_m2_log_holds_every_throw_of_its_sessions_and_jacobians():
 
 def test_transfer_logs_every_throw_it_made():
     data = read_figure_json(FIGURES, "transfer")
-    assert len(read_throw_log(figure_log_path(FIGURES, "transfer"))) == data["throws_made"]
+    assert len(read_attempt_log(figure_log_path(FIGURES, "transfer"))) == data["throws_made"]
 
 
 # The SHA-256 of the committed juggle hits log's records, one JSON line each (json.dumps), as
@@ -152,7 +152,7 @@ def test_the_juggle_hits_log_gives_back_every_record_the_study_wrote():
     for r in records:
         lines.append(json.dumps(juggle_hits.lean_hit(r, previous.get((r["method"], r["seed0"])))))
         previous[(r["method"], r["seed0"])] = r
-    assert lines == throw_log_lines(path)
+    assert lines == attempt_log_lines(path)
     kept = [set(json.loads(x)) & {"e", "p_d", "incoming", "context"} for x in lines]
     assert not any("e" in k for k in kept)  # e = p − p_d, bit for bit, on every line
     # a hit's context begins with its landing (x, y), p's; a lost ball's is None, kept

@@ -1,4 +1,4 @@
-"""The writers and readers of the committed data agree: a figure's own log (``ThrowLog`` on a
+"""The writers and readers of the committed data agree: a figure's own log (``AttemptLog`` on a
 ``.xz`` path: a gzip temporary as the throws land, a member a line, one xz stream at its end), the
 figures' JSON (``json_file_bytes`` / ``read_json_file``, plain or ``.xz``), and the names the
 scripts give them (``analysis.runner``). Every value here is written by hand."""
@@ -23,11 +23,11 @@ import diagrams.throw.program
 from analysis import figure8, paper_table
 from analysis.runner import XZ_JSON, figure_json_path, figure_log_path, read_figure_json
 from diagrams.logs import (
-    ThrowLog,
+    AttemptLog,
+    attempt_log_lines,
     json_file_bytes,
+    read_attempt_log,
     read_json_file,
-    read_throw_log,
-    throw_log_lines,
     write_json_file,
     xz_compress,
     xz_decompress,
@@ -49,39 +49,39 @@ def _live(folder: pathlib.Path) -> list[pathlib.Path]:
 
 def test_an_xz_log_grows_as_readable_gzip_and_ends_as_one_xz_stream(tmp_path):
     path = tmp_path / "fig.throws.jsonl.xz"
-    log = ThrowLog(path, replace=True)
+    log = AttemptLog(path, replace=True)
     for record in RECORDS[:2]:
         log.write(record)
     # mid-run: the lines so far, whole, in the live temporary; the log itself not yet there
     (live,) = _live(tmp_path)
     assert live.name.startswith(".fig.throws.jsonl.xz.") and not path.exists()
-    assert throw_log_lines(live) == LINES[:2]
+    assert attempt_log_lines(live) == LINES[:2]
     log.write(RECORDS[2])
-    assert throw_log_lines(live) == LINES
+    assert attempt_log_lines(live) == LINES
     log.close()
     assert sorted(p.name for p in tmp_path.iterdir()) == ["fig.throws.jsonl.xz"]
     data = path.read_bytes()
     assert data[:6] == b"\xfd7zXZ\x00"  # xz's magic
     assert lzma.decompress(data, format=lzma.FORMAT_XZ).decode() == "".join(x + "\n" for x in LINES)
-    assert throw_log_lines(path) == LINES and read_throw_log(path) == RECORDS
+    assert attempt_log_lines(path) == LINES and read_attempt_log(path) == RECORDS
 
 
 def test_an_xz_log_is_written_after_ctrl_c_and_dropped_after_an_error(tmp_path):
     path = tmp_path / "fig.throws.jsonl.xz"
-    with pytest.raises(KeyboardInterrupt), ThrowLog(path, replace=True) as log:
+    with pytest.raises(KeyboardInterrupt), AttemptLog(path, replace=True) as log:
         log.write(RECORDS[0])
         raise KeyboardInterrupt
-    assert throw_log_lines(path) == LINES[:1] and not _live(tmp_path)
-    with pytest.raises(ValueError), ThrowLog(path, replace=True) as log:
+    assert attempt_log_lines(path) == LINES[:1] and not _live(tmp_path)
+    with pytest.raises(ValueError), AttemptLog(path, replace=True) as log:
         log.write(RECORDS[1])
         raise ValueError("a failed run")
-    assert throw_log_lines(path) == LINES[:1] and not _live(tmp_path)  # the old log stays
+    assert attempt_log_lines(path) == LINES[:1] and not _live(tmp_path)  # the old log stays
 
 
 KILLED = """
 import os, signal, sys
-from diagrams.logs import ThrowLog
-log = ThrowLog(sys.argv[1], replace=True)
+from diagrams.logs import AttemptLog
+log = AttemptLog(sys.argv[1], replace=True)
 log.write({"n": 1, "x": 0.5})
 log.write({"n": 2, "x": 0.25})
 os.kill(os.getpid(), signal.SIGKILL)
@@ -94,7 +94,7 @@ def test_a_run_killed_outright_leaves_its_live_log_readable_to_the_last_line(tmp
                          env=dict(os.environ, PYTHONPATH=str(ROOT)))
     assert run.returncode == -9 and not path.exists()
     (live,) = _live(tmp_path)
-    assert throw_log_lines(live) == ['{"n": 1, "x": 0.5}', '{"n": 2, "x": 0.25}']
+    assert attempt_log_lines(live) == ['{"n": 1, "x": 0.5}', '{"n": 2, "x": 0.25}']
     # a gzip member per line: what the killed run wrote is a whole gzip file, as gzip reads it
     assert gzip.decompress(live.read_bytes()) == b'{"n": 1, "x": 0.5}\n{"n": 2, "x": 0.25}\n'
 
@@ -103,18 +103,18 @@ def test_the_xz_reader_reads_every_stream_and_the_whole_lines_of_one_cut_short(t
     text = "".join(f'{{"n": {n}, "x": {n / 7!r}}}\n' for n in range(20000)).encode()
     path = tmp_path / "log.jsonl.xz"
     path.write_bytes(xz_compress(b'{"n": -1}\n') + xz_compress(text))
-    assert throw_log_lines(path) == ['{"n": -1}'] + text.decode().splitlines()
+    assert attempt_log_lines(path) == ['{"n": -1}'] + text.decode().splitlines()
     whole = xz_compress(text)
     assert xz_decompress(whole) == (text, True)
     path.write_bytes(whole[:len(whole) // 2])
-    lines = throw_log_lines(path)
+    lines = attempt_log_lines(path)
     assert xz_decompress(path.read_bytes())[1] is False
     assert 0 < len(lines) < 20000 and lines == text.decode().splitlines()[:len(lines)]
 
 
 def test_an_xz_log_cannot_be_appended_to(tmp_path):
     with pytest.raises(ValueError, match="cannot be appended"):
-        ThrowLog(tmp_path / "mine.jsonl.xz")
+        AttemptLog(tmp_path / "mine.jsonl.xz")
     assert not list(tmp_path.iterdir())
 
 
@@ -192,7 +192,7 @@ def test_the_juggle_hits_log_leaves_out_what_it_can_recompute_and_gives_it_back(
     with juggle_hits.HitsLog(path) as log:
         for r in records:
             log.write(r)
-    lines = [json.loads(x) for x in throw_log_lines(path)]
+    lines = [json.loads(x) for x in attempt_log_lines(path)]
     # the fields each line keeps, beside method, seed0, n, c, status, final, the times, the
     # true apex and landing, frames and message: a run's first line keeps p_d and incoming;
     # the landing (x, y) is p's, so the context keeps the rest: not where it is -0.0 against
@@ -328,13 +328,13 @@ def test_the_noise_filtering_json_leaves_out_its_sessions_throws_and_gets_them_b
         dict(throws=2, shared=[]), dict(throws=2, shared=[[0, "fixed"]])]
     assert list(written["sessions"][0]) == ["sigma_cm", "learner", "seed", "stop_reason", "throws", "shared",
                                            "true_within", "declared"]
-    with ThrowLog(figure_log_path(tmp_path, "noise_filtering"), replace=True) as throw_log:
+    with AttemptLog(figure_log_path(tmp_path, "noise_filtering"), replace=True) as throw_log:
         for record in log:
             throw_log.write(record)
     write_json_file(figure_json_path(tmp_path, "noise_filtering"), written)
     back = nf.read_figure(tmp_path)
     assert back == data and [list(r) for r in back["sessions"]] == [list(r) for r in data["sessions"]]
-    with ThrowLog(figure_log_path(tmp_path, "noise_filtering"), replace=True) as throw_log:
+    with AttemptLog(figure_log_path(tmp_path, "noise_filtering"), replace=True) as throw_log:
         for record in log[:3] + log[4:]:  # a slope throw lost
             throw_log.write(record)
     with pytest.raises(ValueError, match="the log holds 4 throws, the sessions 3 and the slope 2"):

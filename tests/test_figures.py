@@ -23,7 +23,7 @@ from matplotlib.image import imread
 from analysis import figure5, figure6, figure7, figure8, model_family
 from analysis.convergence import QUICK_C_STAR_TOL
 from analysis.measures import cm
-from diagrams.logs import throw_log_lines
+from diagrams.logs import attempt_log_lines
 from diagrams.throw.scenario import default_scenario
 from diagrams.throw.task import model_of
 
@@ -93,7 +93,7 @@ def run(tmp_path_factory):
             cache[name] = dict(
                 code=code, stdout=stdout.getvalue(), out=out,
                 data=_strict_json(js.read_text()) if js.exists() else None,
-                log=[_strict_json(line) for line in throw_log_lines(log)]
+                log=[_strict_json(line) for line in attempt_log_lines(log)]
                 if log.exists() else None)
         return cache[name]
 
@@ -341,12 +341,12 @@ def test_a_rerun_replaces_the_figures_log_and_an_own_log_is_appended(tmp_path):
     quick = ["--quick", "--throws", "1"]
     with contextlib.redirect_stdout(io.StringIO()):
         assert SCRIPTS["figure8"].main([*quick, "--out", str(out)]) == 0
-        first = throw_log_lines(out / "figure8.throws.jsonl.xz")
+        first = attempt_log_lines(out / "figure8.throws.jsonl.xz")
         assert len(first) == 2  # the session's throw and the same again
         own.write_text("".join(line + "\n" for line in first))
         assert SCRIPTS["figure8"].main([*quick, "--out", str(out)]) == 0
         assert SCRIPTS["figure8"].main([*quick, "--out", str(tmp_path / "o2"),
                                         "--log", str(own)]) == 0
-    once = throw_log_lines(out / "figure8.throws.jsonl.xz")
+    once = attempt_log_lines(out / "figure8.throws.jsonl.xz")
     assert once == first  # replaced by the rerun's own throws (the same throws)
     assert own.read_text().splitlines() == first + once

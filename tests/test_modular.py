@@ -165,7 +165,7 @@ def _run_two_model_study(script, name, tmp_path):
     from matplotlib.image import imread
 
     from analysis import two_models
-    from diagrams.logs import throw_log_lines
+    from diagrams.logs import attempt_log_lines
     stdout = io.StringIO()
     with contextlib.redirect_stdout(stdout):
         code = script.main(["--quick", "--out", str(tmp_path), "--workers", "1"])
@@ -178,7 +178,7 @@ def _run_two_model_study(script, name, tmp_path):
     assert abs(image.shape[0] - height) <= 1 and abs(image.shape[1] - width) <= 1
     assert len(data["sessions"]) == 2 * len(script.LEARNERS)
     assert data["models"]["model-0.40"]["link_length_m"] == 0.40
-    log = [_strict_json(x) for x in throw_log_lines(tmp_path / f"{name}.throws.jsonl.xz")]
+    log = [_strict_json(x) for x in attempt_log_lines(tmp_path / f"{name}.throws.jsonl.xz")]
     for r in data["sessions"]:
         assert len(r["command_ms"]) == data["throw_budget"] == script.QUICK_THROWS
         for n, (c, e, t) in enumerate(zip(r["command_ms"], r["error_cm"], r["true_error_cm"])):

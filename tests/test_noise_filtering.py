@@ -16,7 +16,7 @@ import pytest
 from matplotlib.image import imread
 
 from analysis import noise_filtering as nf
-from diagrams.logs import read_json_file, throw_log_lines
+from diagrams.logs import attempt_log_lines, read_json_file
 from systems.learners.filtering import steady_state_rms
 
 
@@ -66,7 +66,7 @@ def test_the_sessions_throws_are_the_logged_throws(quick):
     *_, out, data = quick
     written = read_json_file(out / "noise_filtering.json.xz")
     assert not any(set(nf.PER_THROW) & set(r) for r in written["sessions"]) and nf.stored(data) == written
-    log = [_strict_json(x) for x in throw_log_lines(out / "noise_filtering.throws.jsonl.xz")]
+    log = [_strict_json(x) for x in attempt_log_lines(out / "noise_filtering.throws.jsonl.xz")]
     for r in data["sessions"]:
         assert len(r["command_ms"]) == data["throw_budget"]  # sessions never stop early
         for n, (c, e, t) in enumerate(zip(r["command_ms"], r["error_cm"], r["true_error_cm"])):

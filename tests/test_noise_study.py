@@ -20,7 +20,7 @@ import pytest
 from matplotlib.image import imread
 
 from analysis import noise_study
-from diagrams.logs import throw_log_lines
+from diagrams.logs import attempt_log_lines
 from diagrams.throw.task import ThrowTask
 
 LEARNERS = ("fixed", "refined", "refined_safeguarded")
@@ -122,7 +122,7 @@ def test_each_session_record(quick):
 
 def test_the_sessions_throws_are_the_logged_throws(quick):
     *_, out, data = quick
-    log = [_strict_json(line) for line in throw_log_lines(out / "noise_study.throws.jsonl.xz")]
+    log = [_strict_json(line) for line in attempt_log_lines(out / "noise_study.throws.jsonl.xz")]
     # Shared throws are simulated (and logged) once.
     assert len(log) == data["throws_simulated"]
     for r in data["sessions"]:

@@ -14,7 +14,7 @@ import pytest
 from matplotlib.image import imread
 
 from analysis import numerics
-from diagrams.logs import throw_log_lines
+from diagrams.logs import attempt_log_lines
 
 
 def _strict_json(text: str):
@@ -31,7 +31,7 @@ def run(tmp_path_factory):
         assert numerics.main(["--quick", "--out", str(out)]) == 0
     data = _strict_json((out / "numerics.json").read_text(encoding="utf-8"))
     lines = [json.loads(line) for line in
-             throw_log_lines(out / "numerics.throws.jsonl.xz")]
+             attempt_log_lines(out / "numerics.throws.jsonl.xz")]
     return out, data, lines, stdout.getvalue()
 
 

@@ -30,7 +30,7 @@ import diagrams.throw.task
 from analysis import calibrate, figure5, figure6, figure8, paper_table, runner
 from diagrams import outputs
 from diagrams.cli import OneLineParser, UsageError, run_program
-from diagrams.logs import ThrowLog, throw_log_lines
+from diagrams.logs import AttemptLog, attempt_log_lines
 from diagrams.scenario_files import SCENARIO_DIR
 from diagrams.throw.program import main
 from tests.refusal import refused
@@ -319,20 +319,20 @@ def test_a_symlink_is_written_through_never_replaced(tmp_path):
 def test_throw_log_appends_through_a_link_and_replaces_only_at_close(tmp_path):
     link, target = tmp_path / "log.jsonl", tmp_path / "logs" / "t.jsonl"
     link.symlink_to(target)
-    with ThrowLog(link) as log:
+    with AttemptLog(link) as log:
         log.write({"n": 1})
-    with ThrowLog(link) as log:
+    with AttemptLog(link) as log:
         log.write({"n": 2})
     assert link.is_symlink() and [json.loads(x)["n"] for x in target.read_text().splitlines()] == [1, 2]
     own = tmp_path / "figure.throws.jsonl"
     own.write_text('{"n": 0}\n')
-    log = ThrowLog(own, replace=True)
+    log = AttemptLog(own, replace=True)
     log.write({"n": 9})
     assert own.read_text() == '{"n": 0}\n'  # the old log stands until the run ends
     log.close(keep=False)  # a run refused after throwing: the old log stays
     assert own.read_text() == '{"n": 0}\n'
     with pytest.raises(KeyboardInterrupt):
-        with ThrowLog(own, replace=True) as log:
+        with AttemptLog(own, replace=True) as log:
             log.write({"n": 7})
             raise KeyboardInterrupt  # Ctrl-C: the throws made are kept
     assert own.read_text() == '{"n": 7}\n'
@@ -394,7 +394,7 @@ def test_an_interrupted_figure_leaves_its_old_files_and_keeps_its_throws_beside(
     program = _fake_figure(tmp_path, measure, lambda data, path: None)
     assert program(["--out", str(out)]) == 130
     kept = out / "fake.throws.interrupted.jsonl.xz"
-    assert throw_log_lines(kept) == ['{"n": 1}'] and kept.name in capsys.readouterr().err
+    assert attempt_log_lines(kept) == ['{"n": 1}'] and kept.name in capsys.readouterr().err
     kept.unlink()
     assert snapshot(tmp_path) == before  # the PNG, JSON and log of the old figure, no temporaries
 
@@ -425,7 +425,7 @@ def test_a_figure_writes_png_and_json_together(capsys, tmp_path):
     assert program(["--out", str(out)]) == 0
     assert (out / "fake.png").read_text() == "png"
     assert json.loads((out / "fake.json").read_text()) == {"x": 2.0}
-    assert throw_log_lines(out / "fake.throws.jsonl.xz") == ['{"n": 1}']
+    assert attempt_log_lines(out / "fake.throws.jsonl.xz") == ['{"n": 1}']
     assert sorted(p.name for p in out.iterdir()) == ["fake.json", "fake.png", "fake.throws.jsonl.xz"]
 
 
@@ -502,8 +502,8 @@ def test_figures_of_different_names_share_a_folder(tmp_path):
 
 WRITER = """
 import sys
-from diagrams.logs import ThrowLog
-with ThrowLog(sys.argv[1]) as log:
+from diagrams.logs import AttemptLog
+with AttemptLog(sys.argv[1]) as log:
     for n in range(int(sys.argv[3])):
         log.write(dict(writer=sys.argv[2], n=n, pad="x" * 70000))
 """

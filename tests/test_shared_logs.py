@@ -1,6 +1,6 @@
-"""A ``.gz`` attempt log (``diagrams.logs.ThrowLog``, ``--log FILE.jsonl.gz``) shared by runs
+"""A ``.gz`` attempt log (``diagrams.logs.AttemptLog``, ``--log FILE.jsonl.gz``) shared by runs
 that append at once, appended to after a run killed outright, cut short or corrupted: every
-whole line is read back (by ``throw_log_lines`` and by gzip itself), and a corrupted file is
+whole line is read back (by ``attempt_log_lines`` and by gzip itself), and a corrupted file is
 one ValueError that names it. Every line here is written by hand."""
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ import zlib
 
 import pytest
 
-from diagrams.logs import ThrowLog, read_throw_log, throw_log_lines, xz_compress
+from diagrams.logs import AttemptLog, attempt_log_lines, read_attempt_log, xz_compress
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 ENV = dict(os.environ, PYTHONPATH=str(ROOT))
@@ -25,11 +25,11 @@ ENV = dict(os.environ, PYTHONPATH=str(ROOT))
 # Waits for GO to exist, then appends N lines, a few ms apart: the writers overlap.
 WRITER = """
 import os, sys, time
-from diagrams.logs import ThrowLog
+from diagrams.logs import AttemptLog
 path, writer, n, go = sys.argv[1], sys.argv[2], int(sys.argv[3]), sys.argv[4]
 while not os.path.exists(go):
     time.sleep(0.001)
-with ThrowLog(path) as log:
+with AttemptLog(path) as log:
     for k in range(n):
         log.write(dict(writer=writer, n=k, pad="x" * 300))
         time.sleep(0.003)
@@ -37,8 +37,8 @@ with ThrowLog(path) as log:
 
 KILLED = """
 import os, signal, sys
-from diagrams.logs import ThrowLog
-log = ThrowLog(sys.argv[1])
+from diagrams.logs import AttemptLog
+log = AttemptLog(sys.argv[1])
 log.write({"n": 1, "x": 0.5})
 log.write({"n": 2, "x": 0.25})
 os.kill(os.getpid(), signal.SIGKILL)
@@ -46,7 +46,7 @@ os.kill(os.getpid(), signal.SIGKILL)
 
 
 def gzip_line(data: bytes) -> bytes:
-    """A line as its own gzip member, as a ``.gz`` ThrowLog writes it."""
+    """A line as its own gzip member, as a ``.gz`` AttemptLog writes it."""
     return gzip.compress(data, compresslevel=9, mtime=0)
 
 
@@ -69,23 +69,23 @@ def test_runs_appending_to_one_gz_log_at_once_keep_every_line(tmp_path):
                               cwd=ROOT, env=ENV) for w in "abc"]
     go.touch()
     assert [p.wait(timeout=120) for p in procs] == [0, 0, 0]
-    records = read_throw_log(path)
+    records = read_attempt_log(path)
     assert len(records) == 75
     for w in "abc":
         assert [r["n"] for r in records if r["writer"] == w] == list(range(25))
     writers = [r["writer"] for r in records]
     assert writers != sorted(writers), "the writers did not overlap: the test tests nothing"
-    assert _zcat(path) == throw_log_lines(path)
+    assert _zcat(path) == attempt_log_lines(path)
 
 
 def test_a_gz_log_appended_to_after_a_run_killed_outright_keeps_every_line(tmp_path):
     path = tmp_path / "l.jsonl.gz"
     run = subprocess.run([sys.executable, "-c", KILLED, str(path)], cwd=ROOT, env=ENV, timeout=120)
     assert run.returncode == -9
-    with ThrowLog(path) as log:
+    with AttemptLog(path) as log:
         log.write({"n": 3, "x": 0.125})
     expected = ['{"n": 1, "x": 0.5}', '{"n": 2, "x": 0.25}', '{"n": 3, "x": 0.125}']
-    assert throw_log_lines(path) == expected
+    assert attempt_log_lines(path) == expected
     assert _zcat(path) == expected
 
 
@@ -107,10 +107,10 @@ def test_a_log_whose_run_left_its_member_unfinished_is_read_past_it(tmp_path):
     third = [f'{{"run": 3, "n": {n}}}' for n in range(3)]
     path.write_bytes(_one_member_per_run(first, end=False) + _one_member_per_run(second, end=True)
                      + b"".join(gzip_line((x + "\n").encode()) for x in third))
-    assert throw_log_lines(path) == first + second + third
+    assert attempt_log_lines(path) == first + second + third
     path.write_bytes(gzip_line(b'{"n": 1}\n') + bytes(100) + gzip_line(b'{"n": 2}\n') + bytes(7))
     # NUL padding between members, as Python's gzip skips it
-    assert throw_log_lines(path) == ['{"n": 1}', '{"n": 2}']
+    assert attempt_log_lines(path) == ['{"n": 1}', '{"n": 2}']
     assert gzip.decompress(path.read_bytes()) == b'{"n": 1}\n{"n": 2}\n'
 
 
@@ -125,9 +125,9 @@ def test_a_gz_log_cut_anywhere_gives_its_whole_lines(tmp_path, layout):
     seen = set()
     for cut in range(len(whole) + 1):
         path.write_bytes(whole[:cut])
-        lines = throw_log_lines(path)
+        lines = attempt_log_lines(path)
         assert lines == LINES[:len(lines)], cut
-        assert read_throw_log(path) == [json.loads(x) for x in lines]
+        assert read_attempt_log(path) == [json.loads(x) for x in lines]
         seen.add(len(lines))
     assert seen == set(range(len(LINES) + 1))  # every count of whole lines, up to all of them
 
@@ -143,7 +143,7 @@ def test_a_corrupted_gz_log_is_one_value_error_naming_it(tmp_path, damage):
     else:
         data += b"\xff" * 64
     path.write_bytes(bytes(data))
-    for reader in (throw_log_lines, read_throw_log):
+    for reader in (attempt_log_lines, read_attempt_log):
         with pytest.raises(ValueError, match=str(path)):
             reader(path)
 
@@ -154,17 +154,17 @@ def test_a_corrupted_xz_log_is_one_value_error_naming_it(tmp_path):
     data[len(data) // 2] ^= 0x55
     path.write_bytes(bytes(data))
     with pytest.raises(ValueError, match=str(path)):
-        throw_log_lines(path)
+        attempt_log_lines(path)
     path.write_bytes(b"not xz at all")
     with pytest.raises(ValueError, match=str(path)):
-        throw_log_lines(path)
+        attempt_log_lines(path)
 
 
 def test_a_line_that_is_not_json_is_a_value_error_naming_the_file_and_line(tmp_path):
     path = tmp_path / "l.jsonl"
     path.write_text('{"n": 1}\n{"n": 2, \n')
     with pytest.raises(ValueError, match=rf"{path}: line 2"):
-        read_throw_log(path)
+        read_attempt_log(path)
 
 
 def test_a_gz_log_reads_as_before_when_written_whole(tmp_path):
@@ -172,7 +172,7 @@ def test_a_gz_log_reads_as_before_when_written_whole(tmp_path):
     committed xz log: read as they always were."""
     path = tmp_path / "old.jsonl.gz"
     path.write_bytes(_one_member_per_run(LINES[:5], end=True) + _one_member_per_run(LINES[5:], end=True))
-    assert throw_log_lines(path) == LINES
+    assert attempt_log_lines(path) == LINES
     xz = tmp_path / "fig.throws.jsonl.xz"
     xz.write_bytes(xz_compress("".join(x + "\n" for x in LINES).encode()))
-    assert throw_log_lines(xz) == lzma.decompress(xz.read_bytes()).decode().splitlines() == LINES
+    assert attempt_log_lines(xz) == lzma.decompress(xz.read_bytes()).decode().splitlines() == LINES

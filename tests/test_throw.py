@@ -11,7 +11,7 @@ from pydrake.common import RandomDistribution, RandomGenerator
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.primitives import RandomSource
 
-from diagrams.logs import ThrowLog
+from diagrams.logs import AttemptLog
 from diagrams.throw.program import main
 from diagrams.throw.scenario import default_scenario, load_scenario
 from diagrams.throw.task import ThrowTask
@@ -163,7 +163,7 @@ def test_html_replay_is_a_standalone_file(tmp_path, capsys):
 
 def test_throw_log_appends_each_throw_as_it_lands(tmp_path):
     path = tmp_path / "logs" / "throws.jsonl"
-    with ThrowLog(path) as log:
+    with AttemptLog(path) as log:
         logged = ThrowTask(log=log)
         logged.throw(0.150, seed=1)
         assert len(path.read_text().splitlines()) == 1  # flushed as it landed

@@ -33,7 +33,7 @@ from diagrams.juggle.replay import frame_juggle, juggle_table
 from diagrams.juggle.scenario import DEFAULT_JUGGLE_SCENARIO, load_juggle_scenario
 from diagrams.juggle.task import JuggleTask
 from diagrams.learn import check_seeds, learn, learner_names
-from diagrams.logs import ThrowLog
+from diagrams.logs import AttemptLog
 from diagrams.outputs import RunFiles, write_text
 from diagrams.replay_page import with_overlay
 from diagrams.scenario_files import scenario_path
@@ -106,7 +106,7 @@ def _main(argv) -> int:
         args.graphviz_files.write_and_report(task.juggle.diagram)
     method = args.learn or "none"
     rows: list[dict] = []
-    log = ThrowLog(args.log) if args.log else None
+    log = AttemptLog(args.log) if args.log else None
 
     def on_throw(record, result):
         row = _row(record, result)

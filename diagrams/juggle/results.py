@@ -2,7 +2,7 @@
 
 Free of the diagram: ``diagrams.juggle.task`` fills it, the program and the learners read it
 (``p``, ``status``, ``context``, ``final``: the task interface of ``systems.learners.protocols``). A
-juggle's log is a ``diagrams.logs.ThrowLog`` of these results' JSON, one line a hit.
+juggle's log is a ``diagrams.logs.AttemptLog`` of these results' JSON, one line a hit.
 """
 
 from __future__ import annotations

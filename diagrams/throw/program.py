@@ -47,7 +47,7 @@ from diagrams.learn import (
     learner_names,
     make_learner,
 )
-from diagrams.logs import ThrowLog
+from diagrams.logs import AttemptLog
 from diagrams.outputs import RunFiles, write_text
 from diagrams.replay_page import with_overlay
 from diagrams.scenario_files import ScenarioError, scenario_path
@@ -263,7 +263,7 @@ def _learn(task: ThrowTask, args) -> int:
     tolerance = (TOLERANCE * 100 if args.tolerance_cm is None else args.tolerance_cm) * 1e-2
     rows: list[dict] = []
     throws: list = []  # (ball path, ThrowResult) of each throw, for the Meshcat scene
-    log = ThrowLog(args.log) if args.log else None
+    log = AttemptLog(args.log) if args.log else None
 
     def on_throw(record, result: ThrowResult):
         row = dict(n=record.n, command_ms=float(record.c[0]) * 1e3,
@@ -361,7 +361,7 @@ def _main(argv) -> int:
         _wait_for_viewer(args)
         return code
     if args.log:
-        task.log = ThrowLog(args.log)
+        task.log = AttemptLog(args.log)
     try:
         result = task.throw(c, seed=args.seed)
     finally:

@@ -1,7 +1,7 @@
 """What a throw measured, and where it is written: ``ThrowResult`` (one throw's command and
-outcome, SI units, with its JSON form) and ``ThrowLog`` (a JSON-lines file written as the throws
+outcome, SI units, with its JSON form) and ``AttemptLog`` (a JSON-lines file written as the throws
 land, gzip-compressed when its name ends in ``.gz``, xz-compressed at its end when it ends in
-``.xz``), read back by ``read_throw_log``; a figure's JSON is written and read by
+``.xz``), read back by ``read_attempt_log``; a figure's JSON is written and read by
 ``write_json_file`` and ``read_json_file`` (xz-compressed when its name ends in ``.xz``). Free
 of the diagram: the task fills a ThrowResult, the programs and scripts read it."""
 

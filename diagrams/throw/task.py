@@ -5,7 +5,7 @@
 Context (the truth's masses and inertias, the arm at 225°, the ball seated), and scores the
 path's ``RunRecord``: ``task.throw(c, seed=...)`` returns the ThrowResult;
 ``task.simulate(c, ...)`` returns it with the throw diagram's final Context, for whoever
-reads the loggers. A ``ThrowLog`` (``diagrams.results``) passed to the task gets every throw
+reads the loggers. A ``AttemptLog`` (``diagrams.results``) passed to the task gets every throw
 as a JSON line as it lands. A Meshcat records the throw the numbers come from.
 
 Names follow the memo: command c (the throw's duration, s), performance p (the hit height,
@@ -24,7 +24,7 @@ import math
 import numpy as np
 from pydrake.geometry import Meshcat
 
-from diagrams.logs import ThrowLog, finite_or_none
+from diagrams.logs import AttemptLog, finite_or_none
 from diagrams.seeds import check_seed
 from diagrams.throw.diagram import ThrowDiagram, build_diagram
 from diagrams.throw.paths import FastPath, ReferencePath, RunRecord, arm_logs, swing_start
@@ -75,7 +75,7 @@ class ThrowTask:
     task_name = "throw"  # its registry spec's name (diagrams.throw.TASK)
 
     def __init__(self, scenario: Scenario | None = None, *, meshcat: Meshcat | None = None,
-                 log: ThrowLog | None = None):
+                 log: AttemptLog | None = None):
         if scenario is not None and not isinstance(scenario, Scenario):
             raise ValueError(f"scenario must be a throw scenario (diagrams.throw.scenario.Scenario), "
                              f"got {type(scenario).__name__}")
