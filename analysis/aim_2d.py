@@ -43,17 +43,8 @@ import sys
 import numpy as np
 from matplotlib.figure import Figure
 
-from analysis.runner import (
-    SharedThrows,
-    add_throws_option,
-    budget_of,
-    expect_throws,
-    figure_parser,
-    provenance,
-    reach,
-    run_figure,
-    save_png,
-)
+from analysis.shared.runner import add_throws_option, expect_throws, figure_parser, run_figure, save_png
+from analysis.shared.throw_studies import SharedThrows, budget_of, provenance, reach
 from diagrams.cli import float_in, int_in
 from diagrams.learn import TOLERANCE, check_seeds, learn
 from diagrams.logs import AttemptLog
@@ -310,7 +301,8 @@ def check(args, scenario: Scenario) -> None:
 
 def main(argv=None) -> int:
     return run_figure(argv, prog=PROG, parser=make_arg_parser(), name="aim_2d",
-                      measure=measure, plot=plot, summary=summary, check=check, commands=(1, 2))
+                      measure=measure, plot=plot, summary=summary, check=check, commands=(1, 2),
+                      task="throw")
 
 
 if __name__ == "__main__":

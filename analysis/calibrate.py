@@ -42,8 +42,9 @@ import numpy as np
 from pydrake.common.yaml import yaml_dump_typed
 from scipy.optimize import least_squares
 
-from analysis.convergence import linear_fit, true_heights
-from analysis.runner import QUICK_TIME_STEP, add_worker_options, open_workers, scenario_input
+from analysis.shared.convergence import linear_fit, true_heights
+from analysis.shared.runner import add_worker_options, open_workers, scenario_input
+from analysis.shared.throw_studies import QUICK_TIME_STEP
 from diagrams.batch import Workers, run_many, throw_many
 from diagrams.cli import OneLineParser, UsageError, int_in, positive_float, run_program
 from diagrams.logs import finite_or_none

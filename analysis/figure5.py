@@ -18,15 +18,8 @@ import sys
 
 from matplotlib.figure import Figure
 
-from analysis.runner import (
-    add_throws_option,
-    budget_of,
-    figure_parser,
-    provenance,
-    run_figure,
-    save_png,
-    session_check,
-)
+from analysis.shared.runner import add_throws_option, figure_parser, run_figure, save_png
+from analysis.shared.throw_studies import budget_of, provenance, session_check
 from diagrams.learn import TOLERANCE, Session, learn
 from diagrams.logs import AttemptLog, finite_or_none
 from diagrams.throw.scenario import Scenario
@@ -137,7 +130,8 @@ def summary(data: dict) -> str:
 
 def main(argv=None) -> int:
     return run_figure(argv, prog=PROG, parser=make_arg_parser(), name="figure5",
-                      measure=measure, plot=plot, summary=summary, check=check)
+                      measure=measure, plot=plot, summary=summary, check=check,
+                      task="throw", commands=(1,))
 
 
 if __name__ == "__main__":

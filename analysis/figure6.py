@@ -22,8 +22,9 @@ import sys
 import numpy as np
 from matplotlib.figure import Figure
 
-from analysis.convergence import linear_fit
-from analysis.runner import expect_throws, figure_parser, provenance, run_figure, save_png
+from analysis.shared.convergence import linear_fit
+from analysis.shared.runner import expect_throws, figure_parser, run_figure, save_png
+from analysis.shared.throw_studies import provenance
 from diagrams.batch import throw_many
 from diagrams.cli import int_in
 from diagrams.logs import AttemptLog, finite_or_none
@@ -140,7 +141,8 @@ def summary(data: dict) -> str:
 
 def main(argv=None) -> int:
     return run_figure(argv, prog=PROG, parser=make_arg_parser(), name="figure6",
-                      measure=measure, plot=plot, summary=summary)
+                      measure=measure, plot=plot, summary=summary,
+                      task="throw", commands=(1,))
 
 
 if __name__ == "__main__":

@@ -4,7 +4,7 @@
 
 Predicts the geometric rate of fixed-model learning, the eigenvalue λ of I − Ĵ⁻¹J (Eq. 15),
 with J measured on the simulated robot by a central difference of the noise-free S at the
-zero-error command c* (``analysis.convergence.predict``: |S(c*) − p_d| < 0.1 mm, --quick
+zero-error command c* (``analysis.shared.convergence.predict``: |S(c*) − p_d| < 0.1 mm, --quick
 2 cm) and Ĵ the model's at c*. Then runs a fixed-model session (Eq. 6–9, tolerance ±2 cm;
 throw n uses camera seed seed + n) and plots its observed |e_n| [cm] (open boxes) against
 the theoretical |e_0|·|λ|^n (small filled squares) from the same first error. The observed
@@ -20,16 +20,9 @@ import sys
 
 from matplotlib.figure import Figure
 
-from analysis.convergence import C_STAR_TOL, QUICK_C_STAR_TOL, observed_rate, predict
-from analysis.runner import (
-    add_throws_option,
-    budget_of,
-    figure_parser,
-    provenance,
-    run_figure,
-    save_png,
-    session_check,
-)
+from analysis.shared.convergence import C_STAR_TOL, QUICK_C_STAR_TOL, observed_rate, predict
+from analysis.shared.runner import add_throws_option, figure_parser, run_figure, save_png
+from analysis.shared.throw_studies import budget_of, provenance, session_check
 from diagrams.learn import TOLERANCE, learn
 from diagrams.logs import AttemptLog, finite_or_none
 from diagrams.throw.scenario import Scenario
@@ -133,7 +126,8 @@ def summary(data: dict) -> str:
 
 def main(argv=None) -> int:
     return run_figure(argv, prog=PROG, parser=make_arg_parser(), name="figure7",
-                      measure=measure, plot=plot, summary=summary, check=check)
+                      measure=measure, plot=plot, summary=summary, check=check,
+                      task="throw", commands=(1,))
 
 
 if __name__ == "__main__":

@@ -22,16 +22,9 @@ import sys
 import numpy as np
 from matplotlib.figure import Figure
 
-from analysis.measures import cm, ms
-from analysis.runner import (
-    add_throws_option,
-    budget_of,
-    figure_parser,
-    provenance,
-    run_figure,
-    save_png,
-    session_check,
-)
+from analysis.shared.measures import cm, ms
+from analysis.shared.runner import add_throws_option, figure_parser, run_figure, save_png
+from analysis.shared.throw_studies import budget_of, provenance, session_check
 from diagrams.learn import TOLERANCE, learn
 from diagrams.logs import AttemptLog, finite_or_none
 from diagrams.throw.scenario import Scenario
@@ -171,7 +164,8 @@ def summary(data: dict) -> str:
 
 def main(argv=None) -> int:
     return run_figure(argv, prog=PROG, parser=make_arg_parser(), name="figure8",
-                      measure=measure, plot=plot, summary=summary, check=check)
+                      measure=measure, plot=plot, summary=summary, check=check,
+                      task="throw", commands=(1,))
 
 
 if __name__ == "__main__":

@@ -31,7 +31,7 @@ import sys
 
 import numpy as np
 
-from analysis.runner import run_figure, save_png, study_parser
+from analysis.shared.runner import run_figure, save_png, study_parser
 from diagrams.cli import int_in
 from diagrams.cli import seed as seed_type
 from diagrams.juggle.task import JuggleTask
@@ -246,9 +246,9 @@ def summary(data: dict) -> str:
 
 
 def main(argv=None) -> int:
-    return run_figure(argv, prog=PROG, parser=make_arg_parser(), task="juggle", commands=None,
+    return run_figure(argv, prog=PROG, parser=make_arg_parser(), task="juggle",
                       name=NAME, measure=measure, plot=plot, summary=summary, check=check,
-                      log=None, made=made, quick_time_step=None)
+                      log=None, made=made)
 
 
 if __name__ == "__main__":

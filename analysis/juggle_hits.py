@@ -27,7 +27,7 @@ import time
 
 import numpy as np
 
-from analysis.runner import figure_json_path, figure_log_path, run_figure, save_png, study_parser
+from analysis.shared.runner import figure_json_path, figure_log_path, run_figure, save_png, study_parser
 from diagrams.cli import int_in, raise_if_terminated
 from diagrams.cli import seed as seed_type
 from diagrams.juggle.results import JuggleResult
@@ -332,10 +332,9 @@ def summary(data: dict) -> str:
 
 
 def main(argv=None) -> int:
-    return run_figure(argv, prog=PROG, parser=make_arg_parser(), task="juggle", commands=None,
+    return run_figure(argv, prog=PROG, parser=make_arg_parser(), task="juggle",
                       name=lambda args: study_name(args.scenario), measure=measure, plot=plot,
-                      summary=summary, check=check, stored=stored, log="hits", own_log=HitsLog,
-                      quick_time_step=None)
+                      summary=summary, check=check, stored=stored, log="hits", own_log=HitsLog)
 
 
 if __name__ == "__main__":

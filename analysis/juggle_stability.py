@@ -30,7 +30,7 @@ from pydrake.math import RigidTransform
 from pydrake.multibody.math import SpatialVelocity
 from pydrake.trajectories import PiecewisePolynomial
 
-from analysis.runner import run_figure, save_png, study_parser
+from analysis.shared.runner import run_figure, save_png, study_parser
 from diagrams.cli import int_in
 from diagrams.juggle.diagram import build_juggle_diagram, make_juggle_simulator, set_juggle_initial_state
 from systems.juggle.paddle_servo import set_plan
@@ -234,9 +234,9 @@ def summary(data: dict) -> str:
 
 
 def main(argv=None) -> int:
-    return run_figure(argv, prog=PROG, parser=make_arg_parser(), task="juggle", commands=None,
+    return run_figure(argv, prog=PROG, parser=make_arg_parser(), task="juggle",
                       name=NAME, measure=measure, plot=plot, summary=summary, check=check,
-                      log=None, made=made, quick_time_step=None)
+                      log=None, made=made)
 
 
 if __name__ == "__main__":

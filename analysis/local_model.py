@@ -7,7 +7,7 @@ Refined-model learning (Eq. 19–21) keeps only the last m + 1 attempts; the loc
 (`systems.learners.local_model.LocalModelLearner`) keeps Ŝ and fits p ≈ Ŝ(c) + a + B x(c) to *all*
 of them by recursive least squares with forgetting (ρ = 0.9), x(c) = c − c̄ (the command
 basis, the default) or Ŝ(c) − Ŝ(c̄) (the model basis, exact for a wrong link length). The
-study of `analysis.two_models` (the scenario's model and the 0.40 m model, camera noise
+study of `analysis.shared.two_models` (the scenario's model and the 0.40 m model, camera noise
 σ = 1 cm; K sessions each, default 8, --quick 1, of 20 throws, --quick 5) with both bases
 beside refined- and fixed-model learning; the RMS true miss over throws 6–20 says what
 using every attempt buys against noise. Writes DIR/local_model.png, DIR/local_model.json.xz
@@ -18,8 +18,8 @@ from __future__ import annotations
 
 import sys
 
-from analysis import two_models
-from analysis.two_models import QUICK_THROWS, Learner  # noqa: F401  (QUICK_THROWS: its --quick budget)
+from analysis.shared import two_models
+from analysis.shared.two_models import QUICK_THROWS, Learner  # noqa: F401  (QUICK_THROWS: its --quick budget)
 
 PROG = "python -m analysis.local_model"
 THROWS, SEEDS = 20, 8

@@ -8,7 +8,7 @@ A figure the memo lacks: Eq. 15 says fixed-model learning shrinks the command er
 λ = 1 − Ĵ⁻¹J per throw near c*. Here the *system* stays the same (the scenario's truth, with
 the camera's noise off) while the model's belief about the link length L varies: Ĵ ∝ 1/L²
 (systems/models/ballistic_model.py), so a family of L gives J/Ĵ from about 0.2 to 2.3, i.e.
-λ from 0.8 down to −1.3. J is measured once, at c* (``analysis.convergence.predict``,
+λ from 0.8 down to −1.3. J is measured once, at c* (``analysis.shared.convergence.predict``,
 noise-free, |S(c*) − p_d| < 0.1 mm, --quick 2 cm); each model's Ĵ is its own at c*. Each
 model learns in a fixed-model session (tolerance 0.1 mm, so that it keeps going) and its
 observed rate is the geometric mean of e_{n+1}/e_n over the errors above 1 mm
@@ -37,16 +37,9 @@ import numpy as np
 from matplotlib import colormaps
 from matplotlib.figure import Figure
 
-from analysis.convergence import C_STAR_TOL, QUICK_C_STAR_TOL, observed_rate, predict
-from analysis.runner import (
-    add_throws_option,
-    budget_of,
-    figure_parser,
-    provenance,
-    reach,
-    run_figure,
-    save_png,
-)
+from analysis.shared.convergence import C_STAR_TOL, QUICK_C_STAR_TOL, observed_rate, predict
+from analysis.shared.runner import add_throws_option, figure_parser, run_figure, save_png
+from analysis.shared.throw_studies import budget_of, provenance, reach
 from diagrams.batch import run_many
 from diagrams.learn import check_seeds, learn
 from diagrams.logs import AttemptLog, finite_or_none
@@ -259,7 +252,8 @@ def summary(data: dict) -> str:
 
 def main(argv=None) -> int:
     return run_figure(argv, prog=PROG, parser=make_arg_parser(), name="model_family",
-                      measure=measure, plot=plot, summary=summary, check=check)
+                      measure=measure, plot=plot, summary=summary, check=check,
+                      task="throw", commands=(1,))
 
 
 if __name__ == "__main__":

@@ -5,7 +5,7 @@
 
 The memo: "learning can be applied to each module independently. This modular learning
 approach can guarantee convergence in certain cases where task-level learning actually
-degrades performance." The study of `analysis.two_models` (the scenario's model and the
+degrades performance." The study of `analysis.shared.two_models` (the scenario's model and the
 0.40 m model, camera noise σ = 1 cm; K sessions each, default 8, --quick 1, of 15 throws,
 --quick 5) with three learners: modular learning (`systems.learners.modular.ModularLearner`: the
 arm's release angle and rate from the encoders, the flight's radius from the camera, the
@@ -19,8 +19,8 @@ from __future__ import annotations
 
 import sys
 
-from analysis import two_models
-from analysis.two_models import QUICK_THROWS, Learner  # noqa: F401  (QUICK_THROWS: its --quick budget)
+from analysis.shared import two_models
+from analysis.shared.two_models import QUICK_THROWS, Learner  # noqa: F401  (QUICK_THROWS: its --quick budget)
 
 PROG = "python -m analysis.modular"
 THROWS, SEEDS = 15, 8

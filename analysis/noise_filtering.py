@@ -46,20 +46,18 @@ import sys
 import numpy as np
 from matplotlib.figure import Figure
 
-from analysis.measures import cm, first_within, percentile_or_none, true_misses, wilson
-from analysis.runner import (
-    SharedThrows,
+from analysis.shared.measures import cm, first_within, percentile_or_none, true_misses, wilson
+from analysis.shared.runner import (
     add_seeds_option,
-    check_reach_of,
     command_line,
     expect_throws,
     figure_log_path,
     figure_parser,
-    provenance,
     read_figure_json,
     run_figure,
     save_png,
 )
+from analysis.shared.throw_studies import SharedThrows, check_reach_of, provenance
 from diagrams.batch import run_many
 from diagrams.learn import TOLERANCE, check_seeds, learn, make_learner
 from diagrams.logs import AttemptLog, finite_or_none, read_attempt_log
@@ -494,7 +492,8 @@ def summary(data: dict) -> str:
 
 def main(argv=None) -> int:
     return run_figure(argv, prog=PROG, parser=make_arg_parser(), name=NAME, measure=measure,
-                      plot=plot, summary=summary, check=check_reach_of, stored=stored)
+                      plot=plot, summary=summary, check=check_reach_of, stored=stored,
+                      task="throw", commands=(1,))
 
 
 if __name__ == "__main__":

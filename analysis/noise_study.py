@@ -32,17 +32,9 @@ import sys
 
 from matplotlib.figure import Figure
 
-from analysis.measures import cm, median_or_none
-from analysis.runner import (
-    SharedThrows,
-    add_seeds_option,
-    check_reach_of,
-    command_line,
-    figure_parser,
-    provenance,
-    run_figure,
-    save_png,
-)
+from analysis.shared.measures import cm, median_or_none
+from analysis.shared.runner import add_seeds_option, command_line, figure_parser, run_figure, save_png
+from analysis.shared.throw_studies import SharedThrows, check_reach_of, provenance
 from diagrams.batch import run_many
 from diagrams.learn import TOLERANCE, check_seeds, learn
 from diagrams.logs import AttemptLog
@@ -247,7 +239,8 @@ def summary(data: dict) -> str:
 
 def main(argv=None) -> int:
     return run_figure(argv, prog=PROG, parser=make_arg_parser(), name="noise_study",
-                      measure=measure, plot=plot, summary=summary, check=check_reach_of)
+                      measure=measure, plot=plot, summary=summary, check=check_reach_of,
+                      task="throw", commands=(1,))
 
 
 if __name__ == "__main__":

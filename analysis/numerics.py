@@ -40,7 +40,8 @@ from matplotlib.figure import Figure
 from matplotlib.text import Text
 from matplotlib.transforms import Bbox
 
-from analysis.runner import figure_parser, provenance, run_figure, save_png
+from analysis.shared.runner import figure_parser, run_figure, save_png
+from analysis.shared.throw_studies import provenance
 from diagrams.logs import AttemptLog, finite_or_none
 from diagrams.throw.scenario import Scenario, load_scenario, validate
 from diagrams.throw.task import ThrowTask
@@ -286,7 +287,8 @@ def summary(data: dict) -> str:
 
 def main(argv=None) -> int:
     return run_figure(argv, prog=PROG, parser=make_arg_parser(), name="numerics",
-                      measure=measure, plot=plot, summary=summary)
+                      measure=measure, plot=plot, summary=summary,
+                      task="throw", commands=(1,))
 
 
 if __name__ == "__main__":

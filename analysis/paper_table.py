@@ -7,7 +7,7 @@ quantities measured on the simulated robot.
 
 Each row is ``{quantity, paper, ours, paper_system, units}`` (and ``key``, and ``note`` when
 there is something to say). ``paper`` is the memo's value, typed in from its text (Sec. 2.1,
-2.2 and 3; ``analysis.paper_table_render.QUANTITIES`` holds them and is the only typed-in
+2.2 and 3; ``analysis.shared.paper_table_render.QUANTITIES`` holds them and is the only typed-in
 data). ``ours`` is measured in this run on ``--scenario`` (default: the default scenario,
 ``paper``), ``paper_system`` on ``--system-scenario`` (default ``paper-system``; null, with a
 note, while that file does not exist). Both columns use the same seed. What is measured,
@@ -20,7 +20,7 @@ per scenario:
 - J and Ĵ as the memo estimated them (Fig. 6): slopes of least-squares lines through the
   noise-free S(c) and through the model Ŝ(c) over 138–160 ms, and the eigenvalue
   1 − J/Ĵ of I − Ĵ⁻¹J from those two slopes; beside it the local eigenvalue at the
-  zero-error command c* (``analysis.convergence.predict``, searching first within ±4 ms of
+  zero-error command c* (``analysis.shared.convergence.predict``, searching first within ±4 ms of
   the sessions' best command);
 - the noise range: max − min of the camera's reading over 20 throws of one command (c*, or
   the model's c_0 when c* could not be found), seeds seed … seed + 19.
@@ -29,7 +29,7 @@ Units are the memo's: ms, cm, cm/ms, m, throws. ``--quick`` (for tests) uses the
 of ``scenario_for_analysis(..., quick=True)``, a budget of 8 throws, two commands for the
 fits, c* within 2 cm (not 0.1 mm) and four noise throws.
 
-This module measures and runs the program; ``analysis.paper_table_render`` shows the table
+This module measures and runs the program; ``analysis.shared.paper_table_render`` shows the table
 (text, markdown, the README block). Every output (``--markdown``, ``--readme``, ``--log``)
 is checked before the first throw; errors follow ``diagrams.cli.run_program``. The two
 scenarios are measured as one batch (``diagrams.batch.run_many``), on --workers processes
@@ -48,8 +48,8 @@ import time
 
 import numpy as np
 
-from analysis.convergence import C_STAR_TOL, QUICK_C_STAR_TOL, linear_fit, predict, true_heights
-from analysis.paper_table_render import (
+from analysis.shared.convergence import C_STAR_TOL, QUICK_C_STAR_TOL, linear_fit, predict, true_heights
+from analysis.shared.paper_table_render import (
     BEGIN_MARKER,
     END_MARKER,
     QUANTITIES,
@@ -57,14 +57,14 @@ from analysis.paper_table_render import (
     replace_block,
     text_table,
 )
-from analysis.runner import (
+from analysis.shared.runner import (
     ProgressLog,
     add_worker_options,
     open_workers,
     progress_wanted,
-    scenario_for_analysis,
     scenario_input,
 )
+from analysis.shared.throw_studies import scenario_for_analysis
 from diagrams.batch import run_many
 from diagrams.cli import OneLineParser, UsageError, int_in, run_program
 from diagrams.cli import seed as seed_type  # not to shadow the local name `seed`

@@ -34,17 +34,16 @@ import numpy as np
 from matplotlib.figure import Figure
 from pydrake.common.yaml import yaml_dump_typed
 
-from analysis.measures import cm, first_within, percentile_or_none
-from analysis.runner import (
+from analysis.shared.measures import cm, first_within, percentile_or_none
+from analysis.shared.runner import (
     add_seeds_option,
     command_line,
     expect_throws,
     figure_parser,
-    provenance,
-    reach,
     run_figure,
     save_png,
 )
+from analysis.shared.throw_studies import provenance, reach
 from diagrams.batch import run_many
 from diagrams.learn import TOLERANCE, check_seeds, learn, make_learner
 from diagrams.logs import AttemptLog, finite_or_none
@@ -276,7 +275,8 @@ def summary(data: dict) -> str:
 
 def main(argv=None) -> int:
     return run_figure(argv, prog=PROG, parser=make_arg_parser(), name="transfer",
-                      measure=measure, plot=plot, summary=summary, check=check)
+                      measure=measure, plot=plot, summary=summary, check=check,
+                      task="throw", commands=(1,))
 
 
 if __name__ == "__main__":

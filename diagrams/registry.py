@@ -42,7 +42,8 @@ class TaskSpec:
     ``quick_budget``: the attempts of a quick session; ``attempt``: the word for one attempt
     and its plural at its programs' edge (``("throw", "throws")``); ``commands(scenario)``: its
     m, the number of commands of an attempt, from the scenario alone (None: the built task's
-    ``m``).
+    ``m``); ``quick_scenario(scenario)``: coarsens a scenario in place for a study's quick smoke
+    run (None: a quick run keeps the scenario's numerics).
     """
 
     name: str
@@ -59,6 +60,7 @@ class TaskSpec:
     quick_budget: int = 3
     attempt: tuple[str, str] = ("attempt", "attempts")
     commands: Optional[Callable[[Any], int]] = None
+    quick_scenario: Optional[Callable[[Any], None]] = None
 
     def default_scenario_path(self) -> pathlib.Path:
         return scenario_path(self.default_scenario)

@@ -20,7 +20,7 @@ os.environ.setdefault("MPLBACKEND", "Agg")  # before any test imports matplotlib
 
 import pytest  # noqa: E402
 
-from analysis.paper_table_render import BEGIN_MARKER, END_MARKER  # noqa: E402
+from analysis.shared.paper_table_render import BEGIN_MARKER, END_MARKER  # noqa: E402
 from diagrams.throw.scenario import load_scenario  # noqa: E402
 from diagrams.throw.task import ThrowTask  # noqa: E402
 

@@ -14,7 +14,7 @@ def each_throw_simulated_once():
     """Within it, a throw path's run (``diagrams.throw.paths``: the fast and the reference path) is
     simulated once per (path, the scenario's exact repr, c, ψ, seed) and its RunRecord reused:
     a throw is a deterministic function of those, on any task of the scenario (what
-    ``analysis.runner.SharedThrows`` relies on; tests/test_throw.py's same-seed test and
+    ``analysis.shared.throw_studies.SharedThrows`` relies on; tests/test_throw.py's same-seed test and
     tests/test_paths.py's second task of a scenario, bit for bit, check it). Only the
     simulation is reused: every ThrowTask still scores the record, logs the throw to its own
     log and returns a new ThrowResult, so a program or script run inside it does and writes

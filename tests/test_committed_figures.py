@@ -1,5 +1,5 @@
 """The committed figures in docs/figures/: each figure's JSON (compact, strict: NAME.json, or
-NAME.json.xz for the studies of ``analysis.runner.XZ_JSON``) has its picture and its log
+NAME.json.xz for the studies of ``analysis.shared.runner.XZ_JSON``) has its picture and its log
 (NAME.throws.jsonl.xz) beside it, every compressed file is one whole xz stream, the log loads,
 and the two agree."""
 
@@ -11,7 +11,7 @@ import pathlib
 
 import pytest
 
-from analysis.runner import XZ_JSON, figure_json_path, figure_log_path, read_figure_json
+from analysis.shared.runner import XZ_JSON, figure_json_path, figure_log_path, read_figure_json
 from diagrams.logs import attempt_log_lines, json_text, read_attempt_log
 from diagrams.throw.results import STATUSES
 

@@ -8,7 +8,7 @@ import pytest
 
 from analysis import calibrate
 from analysis.calibrate import PROG, Measured, get, main, residuals, with_parameters
-from analysis.convergence import linear_fit, observed_rate
+from analysis.shared.convergence import linear_fit, observed_rate
 from diagrams.throw.scenario import default_scenario, load_scenario
 
 

@@ -1,7 +1,7 @@
 """The writers and readers of the committed data agree: a figure's own log (``AttemptLog`` on a
 ``.xz`` path: a gzip temporary as the throws land, a member a line, one xz stream at its end), the
 figures' JSON (``json_file_bytes`` / ``read_json_file``, plain or ``.xz``), and the names the
-scripts give them (``analysis.runner``). Every value here is written by hand."""
+scripts give them (``analysis.shared.runner``). Every value here is written by hand."""
 
 from __future__ import annotations
 
@@ -21,7 +21,7 @@ from refusal import refused
 import diagrams.juggle.program
 import diagrams.throw.program
 from analysis import figure8, paper_table
-from analysis.runner import XZ_JSON, figure_json_path, figure_log_path, read_figure_json
+from analysis.shared.runner import XZ_JSON, figure_json_path, figure_log_path, read_figure_json
 from diagrams.logs import (
     AttemptLog,
     attempt_log_lines,
@@ -260,7 +260,7 @@ def _png(mode, pixels, dpi=110) -> bytes:
 def test_a_png_is_stored_with_the_same_pixels_and_no_alpha_where_all_are_opaque():
     from PIL import Image
 
-    from analysis.runner import compact_png
+    from analysis.shared.runner import compact_png
     opaque = [[[255, 0, 0, 255], [0, 128, 255, 255]], [[1, 2, 3, 255], [250, 251, 252, 255]]]
     out = Image.open(io.BytesIO(compact_png(_png("RGBA", opaque))))  # 4 colours: a palette, no alpha
     assert out.mode == "P" and "transparency" not in out.info
@@ -275,7 +275,7 @@ def test_save_png_writes_what_matplotlib_drew(tmp_path):
     from matplotlib.figure import Figure
     from PIL import Image
 
-    from analysis.runner import save_png
+    from analysis.shared.runner import save_png
     fig = Figure(figsize=(2, 1))
     fig.add_subplot().plot([0, 1], [1, 0])
     drawn = io.BytesIO()
@@ -289,7 +289,7 @@ def test_save_png_writes_what_matplotlib_drew(tmp_path):
 def test_a_png_of_at_most_256_colours_is_stored_as_a_palette_of_exactly_them():
     from PIL import Image
 
-    from analysis.runner import compact_png
+    from analysis.shared.runner import compact_png
     three = [[[255, 0, 0, 255], [0, 128, 255, 255]], [[1, 2, 3, 255], [255, 0, 0, 255]]]
     out = Image.open(io.BytesIO(compact_png(_png("RGBA", three))))
     assert out.mode == "P" and len(out.getpalette()) // 3 <= 256

@@ -21,8 +21,8 @@ import pytest
 from matplotlib.image import imread
 
 from analysis import figure5, figure6, figure7, figure8, model_family
-from analysis.convergence import QUICK_C_STAR_TOL
-from analysis.measures import cm
+from analysis.shared.convergence import QUICK_C_STAR_TOL
+from analysis.shared.measures import cm
 from diagrams.logs import attempt_log_lines
 from diagrams.throw.scenario import default_scenario
 from diagrams.throw.task import model_of

@@ -1,5 +1,5 @@
 """The juggle studies (analysis/juggle_hits, juggle_context, juggle_stability) under the output
-policy of ``analysis.runner.run_figure``: a scenario of the throw's family, an output that is a
+policy of ``analysis.shared.runner.run_figure``: a scenario of the throw's family, an output that is a
 device, a FIFO, a folder or the scenario itself, and a second run into one folder are refused
 up front, in one line with exit code 2, before any juggle; an interrupted rerun leaves the old
 study whole; the options' seeds reach ``diagrams.cli.MAX_SEED`` and no further."""

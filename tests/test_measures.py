@@ -1,4 +1,4 @@
-"""analysis.measures, the studies' shared measures, against values worked by hand; and the
+"""analysis.shared.measures, the studies' shared measures, against values worked by hand; and the
 rule that a script (a module run with ``python -m``) imports shared modules, never a script."""
 
 from __future__ import annotations
@@ -10,7 +10,7 @@ from types import SimpleNamespace
 
 import pytest
 
-from analysis.measures import (
+from analysis.shared.measures import (
     cm,
     deg,
     first_within,

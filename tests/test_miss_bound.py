@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from conftest import scenario_from_yaml
 
-from analysis.runner import SharedThrows
+from analysis.shared.throw_studies import SharedThrows
 from diagrams.learn import learn
 from diagrams.throw.task import ThrowTask
 from systems.learners.memo import FixedModelLearner, RefinedModelLearner

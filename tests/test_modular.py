@@ -164,13 +164,13 @@ def _run_two_model_study(script, name, tmp_path):
     JSON is its sessions', and the sessions' throws the logged ones; returns the JSON."""
     from matplotlib.image import imread
 
-    from analysis import two_models
+    from analysis.shared import two_models
     from diagrams.logs import attempt_log_lines
     stdout = io.StringIO()
     with contextlib.redirect_stdout(stdout):
         code = script.main(["--quick", "--out", str(tmp_path), "--workers", "1"])
     assert code == 0
-    from analysis.runner import read_figure_json
+    from analysis.shared.runner import read_figure_json
     assert not (tmp_path / f"{name}.json").exists()  # written xz-compressed (runner.XZ_JSON)
     data = read_figure_json(tmp_path, name)
     image = imread(tmp_path / f"{name}.png")

@@ -27,7 +27,8 @@ import pytest
 
 import diagrams.throw.program
 import diagrams.throw.task
-from analysis import calibrate, figure5, figure6, figure8, paper_table, runner
+from analysis import calibrate, figure5, figure6, figure8, paper_table
+from analysis.shared import runner
 from diagrams import outputs
 from diagrams.cli import OneLineParser, UsageError, run_program
 from diagrams.logs import AttemptLog, attempt_log_lines
@@ -341,7 +342,8 @@ def test_throw_log_appends_through_a_link_and_replaces_only_at_close(tmp_path):
 
 def _fake_figure(tmp_path, measure, plot):
     parser = runner.figure_parser("fake", "a fake figure")
-    return lambda argv: runner.run_figure(argv, prog="fake", parser=parser, name="fake",
+    return lambda argv: runner.run_figure(argv, task="throw", commands=(1,), prog="fake", parser=parser,
+                                          name="fake",
                                           measure=measure, plot=plot, summary=lambda d: "done")
 
 

@@ -15,7 +15,7 @@ from conftest import PAPER_TABLE_README
 
 from analysis import paper_table
 from analysis.paper_table import PROG, main
-from analysis.paper_table_render import BEGIN_MARKER, END_MARKER, QUANTITIES, replace_block
+from analysis.shared.paper_table_render import BEGIN_MARKER, END_MARKER, QUANTITIES, replace_block
 from diagrams.learn import TOLERANCE
 
 # AI Memo 1006's numbers, typed in again here from its text (Sec. 2.1, 2.2, 3).

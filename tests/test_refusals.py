@@ -21,7 +21,7 @@ import pytest
 
 import diagrams.throw.program
 import diagrams.throw.task
-from analysis import runner
+from analysis.shared import runner
 from diagrams.batch import LearnJob, learn_many
 from diagrams.learn import learner_names, make_learner
 from diagrams.seeds import MAX_SEED
@@ -181,7 +181,8 @@ def test_a_run_of_no_throw_is_refused_and_writes_no_figure(capsys, tmp_path):
         (out / name).write_bytes(data)
     parser = runner.figure_parser("prog", "a figure of nothing")
     line = refused(capsys, lambda argv: runner.run_figure(
-        argv, prog="prog", parser=parser, name="empty", measure=measure, plot=plot,
+        argv, task="throw", commands=(1,), prog="prog", parser=parser, name="empty", measure=measure,
+        plot=plot,
         summary=lambda data: "nothing"), ["--out", str(out)])
     assert "made no throw" in line
     assert plotted == []  # and the old figure, and its log, are as they were

@@ -109,7 +109,7 @@ def quick_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("transfer")
     with contextlib.redirect_stdout(io.StringIO()), each_throw_simulated_once():
         code = transfer.main(["--quick", "--out", str(out), "--workers", "1"])
-    from analysis.runner import read_figure_json
+    from analysis.shared.runner import read_figure_json
     data = read_figure_json(out, "transfer")  # transfer.json.xz
     log = [json.loads(x) for x in attempt_log_lines(out / "transfer.throws.jsonl.xz")]
     return code, data, log, out

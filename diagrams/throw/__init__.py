@@ -45,8 +45,15 @@ def _commands(scenario) -> int:
     return scenario.target.commands
 
 
+def _quick(scenario) -> None:
+    from diagrams.throw.scenario import QUICK_TIME_STEP
+
+    scenario.simulation.time_step = QUICK_TIME_STEP
+
+
 TASK = TaskSpec(name="throw", module="diagrams.throw", program="diagrams.throw",
                 default_scenario="paper", load_scenario=_load_scenario, is_scenario=_is_scenario,
                 make_task=_make_task, learners={"modular": _modular},
                 learner_commands={"modular": (1,)}, check=_check,
-                quick_budget=3, attempt=("throw", "throws"), commands=_commands)
+                quick_budget=3, attempt=("throw", "throws"), commands=_commands,
+                quick_scenario=_quick)

@@ -41,6 +41,7 @@ from diagrams.scenario_files import (
 )
 
 DEFAULT_SCENARIO = "paper"
+QUICK_TIME_STEP = 1e-4  # a quick smoke run's coarse plant step (studies' --quick) [s]
 
 
 @dataclasses.dataclass

@@ -33,18 +33,16 @@ import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
 
-from analysis.measures import cm, deg, first_within, median_or_none, percentile_or_none, true_misses
-from analysis.runner import (
-    SharedThrows,
+from analysis.shared.measures import cm, deg, first_within, median_or_none, percentile_or_none, true_misses
+from analysis.shared.runner import (
     add_seeds_option,
     command_line,
     expect_throws,
     figure_parser,
-    provenance,
-    reach,
     run_figure,
     save_png,
 )
+from analysis.shared.throw_studies import SharedThrows, provenance, reach
 from diagrams.batch import run_many
 from diagrams.learn import TOLERANCE, check_seeds, learn, make_learner
 from diagrams.logs import AttemptLog, finite_or_none
@@ -312,4 +310,5 @@ def main(argv, *, prog: str, name: str, description: str, learners: dict[str, Le
 
     return run_figure(argv, prog=prog, parser=parser, name=name, measure=measure_study,
                       plot=plot, summary=lambda data: summary(name.replace("_", " "), data),
-                      check=check)
+                      check=check,
+                      task="throw", commands=(1,))

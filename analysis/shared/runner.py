@@ -1,38 +1,36 @@
-"""What the figure scripts share: their options, the scenario they study, and how they run.
+"""What every study shares, whatever its task: its options, its outputs and how it runs.
 
-Each figure script (figure5–8, model_family, noise_study) is ``measure(args, scenario, log)
--> dict``, ``plot(data, path)``, ``summary(data) -> str`` and a ``main(argv)`` that hands
-them to ``run_figure``. ``run_figure`` parses the options, loads the scenario and checks
-its outputs (``diagrams.outputs``: OUT/NAME.png, OUT/NAME.json and the log can be written,
-and none is the scenario or another of them), the scenario's m (every script but aim_2d
-studies the m = 1 task) and the script's own ``check`` (its seeds, a target its model cannot
-reach: ``reach``, from ``diagrams.throw.checks``), all before the first throw; then it opens one
-``AttemptLog`` (``--log``, default OUT/NAME.throws.jsonl.xz) for the measuring function to pass to
-every ``ThrowTask`` it builds, so each throw is written as it lands and nothing is lost if
-the run is interrupted (a gzip temporary of one member a line, then one xz stream:
-``diagrams.logs.read_attempt_log`` reads either). A run that made no throw is refused (never
+Each study (figure5–8, model_family, noise_study, the juggle studies, ...) is ``measure(args,
+scenario, log) -> dict``, ``plot(data, path)``, ``summary(data) -> str`` and a ``main(argv)``
+that hands them to ``run_figure`` with its task's name (``task=``, a name in
+``diagrams.registry``). ``run_figure`` parses the options, loads the scenario of the task's
+family (another family's is refused in one line) and checks its outputs
+(``diagrams.outputs``: OUT/NAME.png, OUT/NAME.json and the log can be written, and none is
+the scenario or another of them), the scenario's m (``commands=``) and the script's own
+``check`` (its seeds, a target its model cannot reach), all before the first attempt; then it
+opens one ``AttemptLog`` (``--log``, default OUT/NAME.KIND.jsonl.xz) for the measuring
+function to pass to every task it builds, so each attempt is written as it lands and nothing
+is lost if the run is interrupted (a gzip temporary of one member a line, then one xz stream:
+``diagrams.logs.read_attempt_log`` reads either). A run that made no attempt is refused (never
 a figure of nothing). It writes OUT/NAME.png, OUT/NAME.json (every plotted number, compact
 strict JSON; OUT/NAME.json.xz for the studies of ``XZ_JSON``) and the figure's own log, all
-through temporaries renamed into place together (an interrupted run's throws are kept in
-OUT/NAME.throws.interrupted.jsonl.xz), under a lock (OUT/.NAME.lock: one run at a time writes
-a figure into a folder), and prints the two paths and a one-line summary. A study of another
-task (the juggle studies) names it (``task=``, a name in ``diagrams.registry``): its scenario
-family and the word for its attempts are the task's. Errors
-and stopping follow ``diagrams.cli.run_program``: one line on stderr and exit code 2; Ctrl-C
+through temporaries renamed into place together (an interrupted run's attempts are kept in
+OUT/NAME.KIND.interrupted.jsonl.xz), under a lock (OUT/.NAME.lock: one run at a time writes
+a figure into a folder), and prints the two paths and a one-line summary. Errors and
+stopping follow ``diagrams.cli.run_program``: one line on stderr and exit code 2; Ctrl-C
 130; SIGTERM 143.
 
 The sweeping scripts take ``--workers N`` (default: the machine's cores) and ``--dask
 ADDRESS`` (``add_worker_options``); ``run_figure`` opens the ``diagrams.batch.Workers``
-they ask for before the first throw (a dask scheduler that cannot be reached is exit code
+they ask for before the first attempt (a dask scheduler that cannot be reached is exit code
 2) and hands it to the measuring function as ``args.pool``. Where the batches run changes
-no number in any output, nor the order of the throws log.
+no number in any output, nor the order of the log.
 
-``SharedThrows`` is a ThrowTask whose throws are remembered by (c, seed), for studies whose
-learners share their first throws. The small measures (units, medians, intervals, the first
-true success) are ``analysis.measures``. A script imports these shared modules, never
-another script.
+The throw's studies share more (``analysis.shared.throw_studies``: the scenario they study,
+their provenance, their sessions' checks, ``SharedThrows``); the small measures (units,
+medians, intervals, the first true success) are ``analysis.shared.measures``. A script
+imports these shared modules, never another script.
 """
-
 from __future__ import annotations
 
 import argparse
@@ -56,23 +54,14 @@ from diagrams.cli import (
     run_program,
 )
 from diagrams.cli import seed as seed_type  # not to shadow the local name `seed`
-from diagrams.learn import check_seeds
 from diagrams.logs import AttemptLog, json_file_bytes, read_json_file
 from diagrams.outputs import RunFiles, folder_lock, writing
 from diagrams.registry import load_for, spec_of
 from diagrams.scenario_files import scenario_path
-from diagrams.throw.checks import check_commands, check_reach
-from diagrams.throw.results import ThrowResult
-from diagrams.throw.scenario import Scenario, load_scenario
-from diagrams.throw.task import ThrowTask
 
-__all__ = ["FIGURE_TASK", "MAX_WORKERS", "QUICK_TIME_STEP", "ProgressLog", "add_worker_options",
-           "command_line", "check_reach_of", "expect_throws", "figure_parser", "open_workers",
-           "progress_wanted", "provenance", "reach", "run_figure", "scenario_for_analysis",
-           "study_parser"]
+__all__ = ["MAX_WORKERS", "ProgressLog", "add_worker_options", "command_line", "expect_throws",
+           "figure_parser", "open_workers", "progress_wanted", "run_figure", "study_parser"]
 
-FIGURE_TASK = "throw"  # the task of the figure scripts that name none (registry.spec_of)
-QUICK_TIME_STEP = 1e-4  # --quick: a coarse plant step for fast smoke runs [s]
 MAX_WORKERS = 64
 
 
@@ -177,7 +166,7 @@ def progress_wanted(args) -> bool:
 
 
 def scenario_input(files: RunFiles, name_or_path: str | None, option: str = "--scenario", *,
-                   task: str = FIGURE_TASK) -> None:
+                   task: str) -> None:
     """Adds the scenario file a script reads (the task's default one if none) to its RunFiles."""
     if name_or_path is None:
         files.input(spec_of(task).default_scenario_path(), "the default scenario")
@@ -185,12 +174,6 @@ def scenario_input(files: RunFiles, name_or_path: str | None, option: str = "--s
         files.input(scenario_path(name_or_path), option)
 
 
-def scenario_for_analysis(name_or_path: str | None, quick: bool = False) -> Scenario:
-    """The scenario a script studies (default paper.yaml); --quick coarsens its time step."""
-    scenario = load_scenario(name_or_path)
-    if quick:
-        scenario.simulation.time_step = QUICK_TIME_STEP
-    return scenario
 
 
 def add_seeds_option(p: argparse.ArgumentParser, *, per: str, default: int,
@@ -253,37 +236,14 @@ def command_line(prog: str, args) -> str:
     return " ".join(parts)
 
 
-def provenance(args, scenario: Scenario) -> dict:
-    """What every figure's JSON records about the run that made it."""
-    return dict(scenario=scenario.name, scenario_arg=args.scenario, seed=args.seed,
-                quick=args.quick, time_step_s=scenario.simulation.time_step,
-                path=scenario.simulation.path)
 
 
-def reach(*scenarios: Scenario) -> None:
-    """ValueError ("target out of reach: ...") unless every scenario's model reaches its
-    target: a session there would end before its first throw (``diagrams.throw.checks``)."""
-    for scenario in scenarios:
-        check_reach(scenario)
 
 
-def budget_of(args, *, default: int, quick: int) -> int:
-    """The throw budget a run asked for: --throws, else the script's default (--quick's)."""
-    return args.throws or (quick if args.quick else default)
 
 
-def session_check(*, default: int, quick: int) -> Callable:
-    """The ``check`` of a script of sessions from --seed with a --throws budget: every seed
-    the budget uses is a camera seed, and the model reaches the target (before any throw)."""
-    def check(args, scenario: Scenario) -> None:
-        check_seeds(args.seed, budget_of(args, default=default, quick=quick))
-        reach(scenario)
-    return check
 
 
-def check_reach_of(args, scenario: Scenario) -> None:
-    """The ``check`` of a study whose sessions start at the scenario's own Ŝ⁻¹(p_d)."""
-    reach(scenario)
 
 
 # The studies whose JSON holds every session's throws (0.1–2 MB at full size; noise_filtering's
@@ -362,36 +322,35 @@ def run_figure(argv, *, prog: str, parser: argparse.ArgumentParser,
                plot: Callable[[dict, pathlib.Path], None],
                summary: Callable[[dict], str],
                check: Callable[[argparse.Namespace, object], None] | None = None,
-               commands: tuple[int, ...] | None = (1,),
+               commands: tuple[int, ...] | None = None,
                stored: Callable[[dict], dict] | None = None,
-               task: str = FIGURE_TASK,
+               task: str,
                log: str | None = "throws",
                own_log: Callable[[pathlib.Path], AttemptLog] | None = None,
-               made: Callable[[dict], int] | None = None,
-               quick_time_step: float | None = QUICK_TIME_STEP) -> int:
+               made: Callable[[dict], int] | None = None) -> int:
     """Checks the input and outputs, measures, writes NAME.png and NAME.json; the exit code.
 
     ``task`` names the study's task in ``diagrams.registry`` (the figure scripts': the
-    throw's); ``--scenario`` is loaded by ``registry.load_for``, so a scenario of another
+    throw's: "throw"); ``--scenario`` is loaded by ``registry.load_for``, so a scenario of another
     task's family is refused in one line. ``name`` is NAME, or a function of the parsed
     options that gives it. Before the first attempt (and before a worker starts): the
-    scenario's m (target.commands) is one of ``commands`` (None: the study has no such
-    check), and ``check(args, scenario)`` (the script's own: seeds, a target its model cannot
+    scenario's m (its spec's ``commands``) is one of ``commands`` (None: the study has no
+    such check), and ``check(args, scenario)`` (the script's own: seeds, a target its model cannot
     reach) raises no ValueError; either is refused like bad input. A ValueError while
     measuring (a figure this scenario cannot give: no hits to fit) is reported so too, and
     so is a run that made no attempt (``made(data)``, where given, counts them; else the
     attempts written to the log): nothing is written of it.
 
     ``log``: the kind of the figure's own log, OUT/NAME.KIND.jsonl.xz (``own_log(path)``
-    opens it: a ``AttemptLog`` that replaces its file, by default), or None for a study that
+    opens it: an ``AttemptLog`` that replaces its file, by default), or None for a study that
     logs no attempts (its measuring function is given a log that only counts). The own log
     grows as a temporary beside it and is renamed into place with the PNG and the JSON, so
     an interrupted or failed run leaves the old figure whole; the attempts of an
     interrupted run are kept in OUT/NAME.KIND.interrupted.jsonl.xz. A ``--log`` of one's own
     is appended to as the attempts land. ``stored(data)``, where given, is the JSON as
     written when the figure's own log is (not with ``--log``): the data without what the log
-    holds, which the script's reader puts back. ``--quick`` sets the scenario's
-    simulation.time_step to ``quick_time_step`` (None: leaves it).
+    holds, which the script's reader puts back. ``--quick`` coarsens the scenario as its
+    spec's ``quick_scenario`` does (the throw's: a 0.1 ms plant step; None: leaves it).
     """
     spec = spec_of(task)
 
@@ -400,11 +359,11 @@ def run_figure(argv, *, prog: str, parser: argparse.ArgumentParser,
         files = RunFiles()
         scenario_input(files, args.scenario, task=spec.name)
         scenario = load_for(spec, args.scenario)
-        if getattr(args, "quick", False) and quick_time_step is not None:
-            scenario.simulation.time_step = quick_time_step
+        if getattr(args, "quick", False) and spec.quick_scenario is not None:
+            spec.quick_scenario(scenario)
         try:
             if commands is not None:
-                check_commands(scenario, commands, prog)
+                _check_commands(spec, scenario, commands, prog)
             if check is not None:
                 check(args, scenario)
         except ValueError as e:
@@ -442,6 +401,14 @@ def run_figure(argv, *, prog: str, parser: argparse.ArgumentParser,
     return run_program(body, prog=prog)
 
 
+def _check_commands(spec, scenario, supported: tuple[int, ...], prog: str) -> None:
+    """ValueError unless the study supports the scenario's m (its spec's ``commands``)."""
+    m = spec.commands(scenario) if spec.commands is not None else None
+    if m is not None and m not in supported:
+        only = " or ".join(f"m = {k}" for k in supported)
+        raise ValueError(f"{prog} studies the {only} task, and this scenario has m = {m}")
+
+
 def _measured(args, scenario, measure, figure: str, spec, user_log, own, own_temp, own_log):
     """measure(args, scenario, log) with its log open: ``--log`` appended to, or the figure's
     own written to own_temp (kept at OUT/NAME.KIND.interrupted.jsonl.xz if the run is
@@ -471,31 +438,3 @@ def _measured(args, scenario, measure, figure: str, spec, user_log, own, own_tem
         raise
 
 
-class SharedThrows:
-    """A ThrowTask whose throws are remembered by (c, seed), so learners share them.
-
-    A throw is a deterministic function of its command and seed, and learners that start with
-    fixed-model steps make the same first throws (the refined learners take them until they
-    have m + 1 measurements: two for m = 1, three for m = 2), so those throws of each seed are
-    simulated once. For m = 2 the command c is (c, ψ), remembered exactly.
-    """
-
-    def __init__(self, task: ThrowTask):
-        self.task, self.scenario, self.model = task, task.scenario, task.model
-        self.m, self.p_d, self.sigma = task.m, task.p_d, task.sigma
-        self._done: dict[tuple[float, int], ThrowResult] = {}
-        self.simulated = 0
-
-    def begin(self, *, seed: int = 0) -> None:
-        return self.task.begin(seed=seed)
-
-    def throw(self, c, *, seed: int = 0) -> ThrowResult:
-        commands = np.asarray(c, dtype=float).reshape(-1)
-        c = float(commands[0]) if self.m == 1 else commands.copy()
-        key = (tuple(commands[:self.m].tolist()), int(seed))
-        if key not in self._done:
-            self._done[key] = self.task.throw(c, seed=seed)
-            self.simulated += 1
-        return self._done[key]
-
-    __call__ = attempt = throw
