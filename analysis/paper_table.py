@@ -321,7 +321,7 @@ def _main(argv) -> int:
     start = time.perf_counter()
     with open_workers(args) as pool, contextlib.ExitStack() as stack:
         log = None if args.log is None else stack.enter_context(AttemptLog(args.log))
-        log = stack.enter_context(ProgressLog(log, desc="paper_table",
+        log = stack.enter_context(ProgressLog(log, desc="paper_table", unit="throw",
                                               enabled=progress_wanted(args)))
         where = ("" if len(jobs) < 2 or pool.kind == "serial" else
                  f" on dask ({args.dask})" if pool.kind == "dask" else

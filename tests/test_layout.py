@@ -259,3 +259,64 @@ def test_the_leaf_systems_stand_apart_from_the_drake_free_kinds():
         parts = module.split(".")
         assert len(parts) == 2 or (len(parts) == 3 and parts[1] in task_packages()), \
             f"{module}: a LeafSystem module sits in systems/ or systems/<task>/"
+
+
+# The shared modules: diagrams/ outside its task packages, systems/ outside its task packages
+# and the models, and the task-neutral analysis helpers. None names a task.
+TASK_NAMES = {"ThrowTask", "JuggleTask", "throw", "juggle"}
+NAMED_TASK_ALLOWLIST: set[tuple[str, str]] = set()  # (module, name): none
+
+
+def shared_modules() -> list[str]:
+    tasks = set(task_packages())
+    shared = []
+    for m in modules():
+        parts = m.split(".")
+        if parts[0] in ("diagrams", "systems") and len(parts) > 1 and parts[1] in tasks:
+            continue
+        if parts[0] == "systems" and len(parts) > 1 and parts[1] == "models":
+            continue  # the tasks' models Ŝ, each named for its task
+        if parts[0] in ("diagrams", "systems") or m in ("analysis.shared.runner", "analysis.shared.measures"):
+            shared.append(m)
+    return shared
+
+
+def names_a_task(module: str) -> set[str]:
+    """The identifiers, imported modules and string constants of a module that name a task."""
+    tree = ast.parse(module_path(module).read_text())
+    task_modules = tuple(f"{root}.{t}" for root in ("diagrams", "systems") for t in task_packages())
+    found = set()
+    for node in ast.walk(tree):
+        names = []
+        if isinstance(node, ast.Name):
+            names = [node.id]
+        elif isinstance(node, ast.Attribute):
+            names = [node.attr]
+        elif isinstance(node, (ast.FunctionDef, ast.ClassDef, ast.AsyncFunctionDef)):
+            names = [node.name]
+        elif isinstance(node, ast.arg):
+            names = [node.arg]
+        elif isinstance(node, ast.Constant) and isinstance(node.value, str):
+            names = [node.value] if node.value in TASK_NAMES else []
+        elif isinstance(node, ast.Import):
+            names = [a.name for a in node.names if a.name.startswith(task_modules)]
+        elif isinstance(node, ast.ImportFrom) and node.module:
+            names = [node.module] if node.module.startswith(task_modules) else []
+            names += [a.name for a in node.names]
+        found |= {n for n in names if n in TASK_NAMES or n.startswith(task_modules)}
+    return {n for n in found if (module, n) not in NAMED_TASK_ALLOWLIST}
+
+
+def test_shared_modules_import_no_task_package_and_name_no_task():
+    shared = shared_modules()
+    assert {"diagrams.batch", "diagrams.learn", "diagrams.registry", "systems.learners.sessions",
+            "analysis.shared.runner"} <= set(shared)
+    named = {m: sorted(names_a_task(m)) for m in shared}
+    assert not {m: n for m, n in named.items() if n}, named
+
+
+def test_every_task_package_has_the_same_core_modules():
+    core = {"__init__", "__main__", "scenario", "diagram", "task", "results", "replay", "program"}
+    for task in task_packages():
+        have = {p.stem for p in (ROOT / "diagrams" / task).glob("*.py")}
+        assert core <= have, f"diagrams/{task}/ lacks {sorted(core - have)}"

@@ -107,15 +107,15 @@ def check_dask_address(address: str) -> str:
 
 
 class ProgressLog:
-    """Passes every throw's record on to a AttemptLog (if any) and advances a progress bar.
+    """Passes every attempt's record on to an AttemptLog (if any) and advances a progress bar.
 
-    The bar (tqdm, on stderr) shows the throws done, their rate and, once the script says
+    The bar (tqdm, on stderr) shows the attempts done (``unit``: the task's word for one),
+    their rate and, once the script says
     how many to expect (``expect``), the time left. It is silent unless ``enabled``
     (see ``progress_wanted``), and never writes to stdout, so --json output stays clean.
     """
 
-    def __init__(self, log: AttemptLog | None = None, *, desc: str, enabled: bool,
-                 unit: str = "throw"):
+    def __init__(self, log: AttemptLog | None = None, *, desc: str, enabled: bool, unit: str):
         self.log = log
         self.throws = 0  # the attempts written so far
         columns, lines = _stderr_size()
@@ -330,9 +330,8 @@ def run_figure(argv, *, prog: str, parser: argparse.ArgumentParser,
                made: Callable[[dict], int] | None = None) -> int:
     """Checks the input and outputs, measures, writes NAME.png and NAME.json; the exit code.
 
-    ``task`` names the study's task in ``diagrams.registry`` (the figure scripts': the
-    throw's: "throw"); ``--scenario`` is loaded by ``registry.load_for``, so a scenario of another
-    task's family is refused in one line. ``name`` is NAME, or a function of the parsed
+    ``task`` names the study's task in ``diagrams.registry``; ``--scenario`` is loaded by
+    ``registry.load_for``, so a scenario of another task's family is refused in one line. ``name`` is NAME, or a function of the parsed
     options that gives it. Before the first attempt (and before a worker starts): the
     scenario's m (its spec's ``commands``) is one of ``commands`` (None: the study has no
     such check), and ``check(args, scenario)`` (the script's own: seeds, a target its model cannot
