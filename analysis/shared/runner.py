@@ -331,13 +331,13 @@ def run_figure(argv, *, prog: str, parser: argparse.ArgumentParser,
     """Checks the input and outputs, measures, writes NAME.png and NAME.json; the exit code.
 
     ``task`` names the study's task in ``diagrams.registry``; ``--scenario`` is loaded by
-    ``registry.load_for``, so a scenario of another task's family is refused in one line.
-    ``name`` is NAME, or a function of the parsed options that gives it. Before the first attempt (and before a worker starts): the
-    scenario's m (its spec's ``commands``) is one of ``commands`` (None: the study has no
-    such check), and ``check(args, scenario)`` (the script's own: seeds, a target its model cannot
-    reach) raises no ValueError; either is refused like bad input. A ValueError while
-    measuring (a figure this scenario cannot give: no hits to fit) is reported so too, and
-    so is a run that made no attempt (``made(data)``, where given, counts them; else the
+    ``registry.load_for``, so a scenario of another task's family is refused in one line. ``name``
+    is NAME, or a function of the parsed options that gives it. Before the first attempt (and
+    before a worker starts): the scenario's m (its spec's ``commands``) is one of ``commands``
+    (None: the study has no such check), and ``check(args, scenario)`` (the script's own: seeds, a
+    target its model cannot reach) raises no ValueError; either is refused like bad input. A
+    ValueError while measuring (a figure this scenario cannot give: no hits to fit) is reported so
+    too, and so is a run that made no attempt (``made(data)``, where given, counts them; else the
     attempts written to the log): nothing is written of it.
 
     ``log``: the kind of the figure's own log, OUT/NAME.KIND.jsonl.xz (``own_log(path)``
