@@ -43,20 +43,11 @@ import sys
 import numpy as np
 from matplotlib.figure import Figure
 
-from analysis.runner import (
-    SharedThrows,
-    add_throws_option,
-    budget_of,
-    expect_throws,
-    figure_parser,
-    provenance,
-    reach,
-    run_figure,
-    save_png,
-)
+from analysis.shared.runner import add_throws_option, expect_throws, figure_parser, run_figure, save_png
+from analysis.shared.throw_studies import SharedThrows, budget_of, provenance, reach
 from diagrams.cli import float_in, int_in
 from diagrams.learn import TOLERANCE, check_seeds, learn
-from diagrams.logs import ThrowLog
+from diagrams.logs import AttemptLog
 from diagrams.throw.scenario import RANGES, Scenario, validate
 from diagrams.throw.task import ThrowTask
 from systems.learners.memo import fixed_model_eigenvalues
@@ -130,7 +121,7 @@ def session_json(session) -> dict:
         status=[r.status for r in history], rule=[r.rule for r in history])
 
 
-def measure(args, scenario: Scenario, log: ThrowLog) -> dict:
+def measure(args, scenario: Scenario, log: AttemptLog) -> dict:
     budget = budget_of(args, default=THROWS, quick=QUICK_THROWS)
     cases = QUICK_CASES if args.quick else CASES
     # at most: per case 8 Jacobian throws and two sessions; the seed study's first pair is the
@@ -310,7 +301,8 @@ def check(args, scenario: Scenario) -> None:
 
 def main(argv=None) -> int:
     return run_figure(argv, prog=PROG, parser=make_arg_parser(), name="aim_2d",
-                      measure=measure, plot=plot, summary=summary, check=check, commands=(1, 2))
+                      measure=measure, plot=plot, summary=summary, check=check, commands=(1, 2),
+                      task="throw")
 
 
 if __name__ == "__main__":

@@ -27,14 +27,14 @@ import time
 
 import numpy as np
 
-from analysis.runner import figure_json_path, figure_log_path, run_figure, save_png, study_parser
+from analysis.shared.runner import figure_json_path, figure_log_path, run_figure, save_png, study_parser
 from diagrams.cli import int_in, raise_if_terminated
 from diagrams.cli import seed as seed_type
 from diagrams.juggle.results import JuggleResult
 from diagrams.juggle.scenario import DEFAULT_JUGGLE_SCENARIO
 from diagrams.juggle.task import JuggleTask
 from diagrams.learn import check_seeds, learn, learner_names
-from diagrams.logs import ThrowLog, read_json_file, read_throw_log
+from diagrams.logs import AttemptLog, read_attempt_log, read_json_file
 from diagrams.scenario_files import scenario_path
 
 PROG = "python -m analysis.juggle_hits"
@@ -152,8 +152,8 @@ def full_hit(line: dict, previous: dict | None) -> dict:
     return {k: record[k] for k in FIELDS}
 
 
-class HitsLog(ThrowLog):
-    """The study's hits log (a figure's own ``ThrowLog``, which ``run_figure`` opens on a
+class HitsLog(AttemptLog):
+    """The study's hits log (a figure's own ``AttemptLog``, which ``run_figure`` opens on a
     temporary renamed into place with the PNG and JSON): each record written as it lands, as
     its ``lean_hit`` line."""
 
@@ -169,10 +169,10 @@ class HitsLog(ThrowLog):
 
 
 def read_hits(path) -> list[dict]:
-    """The study's records of a hits log (as ``read_throw_log`` reads it, strict JSON: of a
+    """The study's records of a hits log (as ``read_attempt_log`` reads it, strict JSON: of a
     run cut short, its whole lines), every field back (``full_hit``)."""
     records, previous = [], {}
-    for line in read_throw_log(path):
+    for line in read_attempt_log(path):
         key = (line.get("method"), line.get("seed0"))
         previous[key] = full_hit(line, previous.get(key))
         records.append(previous[key])
@@ -332,10 +332,9 @@ def summary(data: dict) -> str:
 
 
 def main(argv=None) -> int:
-    return run_figure(argv, prog=PROG, parser=make_arg_parser(), task="juggle", commands=None,
+    return run_figure(argv, prog=PROG, parser=make_arg_parser(), task="juggle",
                       name=lambda args: study_name(args.scenario), measure=measure, plot=plot,
-                      summary=summary, check=check, stored=stored, log="hits", own_log=HitsLog,
-                      quick_time_step=None)
+                      summary=summary, check=check, stored=stored, log="hits", own_log=HitsLog)
 
 
 if __name__ == "__main__":

@@ -46,23 +46,21 @@ import sys
 import numpy as np
 from matplotlib.figure import Figure
 
-from analysis.measures import cm, first_within, percentile_or_none, true_misses, wilson
-from analysis.runner import (
-    SharedThrows,
+from analysis.shared.measures import cm, first_within, percentile_or_none, true_misses, wilson
+from analysis.shared.runner import (
     add_seeds_option,
-    check_reach_of,
     command_line,
     expect_throws,
     figure_log_path,
     figure_parser,
-    provenance,
     read_figure_json,
     run_figure,
     save_png,
 )
+from analysis.shared.throw_studies import SharedThrows, check_reach_of, provenance
 from diagrams.batch import run_many
 from diagrams.learn import TOLERANCE, check_seeds, learn, make_learner
-from diagrams.logs import ThrowLog, finite_or_none, read_throw_log
+from diagrams.logs import AttemptLog, finite_or_none, read_attempt_log
 from diagrams.throw.scenario import Scenario
 from diagrams.throw.task import ThrowTask
 from systems.learners.filtering import GainLearner, gain_eigenvalue, steady_state_rms
@@ -171,7 +169,7 @@ def linear_mc(sigma: float, gain: float, J: float, J_hat: float, e0: float, budg
     return finite_or_none(math.sqrt(float(np.mean(squares)))) if squares else None
 
 
-def measure(args, scenario: Scenario, log: ThrowLog) -> dict:
+def measure(args, scenario: Scenario, log: AttemptLog) -> dict:
     sigmas_cm = QUICK_SIGMAS_CM if args.quick else SIGMAS_CM
     budget = QUICK_THROWS if args.quick else THROWS
     first = QUICK_RMS_FROM if args.quick else RMS_FROM
@@ -346,7 +344,7 @@ def read_figure(folder) -> dict:
     data = read_figure_json(folder, NAME)
     if all(PER_THROW[0] in r for r in data["sessions"]):
         return data
-    log = read_throw_log(figure_log_path(folder, NAME))
+    log = read_attempt_log(figure_log_path(folder, NAME))
     full, at = {}, 0
     for job in _jobs(data):
         lines: dict[tuple[str, int], int] = {}
@@ -494,7 +492,8 @@ def summary(data: dict) -> str:
 
 def main(argv=None) -> int:
     return run_figure(argv, prog=PROG, parser=make_arg_parser(), name=NAME, measure=measure,
-                      plot=plot, summary=summary, check=check_reach_of, stored=stored)
+                      plot=plot, summary=summary, check=check_reach_of, stored=stored,
+                      task="throw", commands=(1,))
 
 
 if __name__ == "__main__":

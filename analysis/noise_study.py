@@ -32,20 +32,12 @@ import sys
 
 from matplotlib.figure import Figure
 
-from analysis.measures import cm, median_or_none
-from analysis.runner import (
-    SharedThrows,
-    add_seeds_option,
-    check_reach_of,
-    command_line,
-    figure_parser,
-    provenance,
-    run_figure,
-    save_png,
-)
+from analysis.shared.measures import cm, median_or_none
+from analysis.shared.runner import add_seeds_option, command_line, figure_parser, run_figure, save_png
+from analysis.shared.throw_studies import SharedThrows, check_reach_of, provenance
 from diagrams.batch import run_many
 from diagrams.learn import TOLERANCE, check_seeds, learn
-from diagrams.logs import ThrowLog
+from diagrams.logs import AttemptLog
 from diagrams.throw.scenario import Scenario
 from diagrams.throw.task import ThrowTask
 
@@ -101,7 +93,7 @@ def _sessions_of_seed(task: ThrowTask, job: tuple) -> tuple[dict, int]:
     return rows, shared.simulated
 
 
-def measure(args, scenario: Scenario, log: ThrowLog) -> dict:
+def measure(args, scenario: Scenario, log: AttemptLog) -> dict:
     """Every learner, K sessions each, at every σ; per (σ, learner) summaries."""
     sigmas_cm = QUICK_SIGMAS_CM if args.quick else SIGMAS_CM
     budget = QUICK_THROWS if args.quick else THROWS
@@ -247,7 +239,8 @@ def summary(data: dict) -> str:
 
 def main(argv=None) -> int:
     return run_figure(argv, prog=PROG, parser=make_arg_parser(), name="noise_study",
-                      measure=measure, plot=plot, summary=summary, check=check_reach_of)
+                      measure=measure, plot=plot, summary=summary, check=check_reach_of,
+                      task="throw", commands=(1,))
 
 
 if __name__ == "__main__":

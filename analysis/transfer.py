@@ -34,20 +34,19 @@ import numpy as np
 from matplotlib.figure import Figure
 from pydrake.common.yaml import yaml_dump_typed
 
-from analysis.measures import cm, first_within, percentile_or_none
-from analysis.runner import (
+from analysis.shared.measures import cm, first_within, percentile_or_none
+from analysis.shared.runner import (
     add_seeds_option,
     command_line,
     expect_throws,
     figure_parser,
-    provenance,
-    reach,
     run_figure,
     save_png,
 )
+from analysis.shared.throw_studies import provenance, reach
 from diagrams.batch import run_many
 from diagrams.learn import TOLERANCE, check_seeds, learn, make_learner
-from diagrams.logs import ThrowLog, finite_or_none
+from diagrams.logs import AttemptLog, finite_or_none
 from diagrams.throw.scenario import Scenario
 from diagrams.throw.task import ThrowTask
 from systems.learners.sessions import first_declared
@@ -150,7 +149,7 @@ def check(args, scenario: Scenario) -> None:
     reach(scenario, *(target_scenario(scenario, x, h) for x, h in targets))
 
 
-def measure(args, scenario: Scenario, log: ThrowLog) -> dict:
+def measure(args, scenario: Scenario, log: AttemptLog) -> dict:
     targets = TARGETS[:QUICK_TARGETS] if args.quick else TARGETS
     start_throws = QUICK_START_THROWS if args.quick else START_THROWS
     target_throws = QUICK_TARGET_THROWS if args.quick else TARGET_THROWS
@@ -276,7 +275,8 @@ def summary(data: dict) -> str:
 
 def main(argv=None) -> int:
     return run_figure(argv, prog=PROG, parser=make_arg_parser(), name="transfer",
-                      measure=measure, plot=plot, summary=summary, check=check)
+                      measure=measure, plot=plot, summary=summary, check=check,
+                      task="throw", commands=(1,))
 
 
 if __name__ == "__main__":

@@ -164,13 +164,13 @@ def _run_two_model_study(script, name, tmp_path):
     JSON is its sessions', and the sessions' throws the logged ones; returns the JSON."""
     from matplotlib.image import imread
 
-    from analysis import two_models
-    from diagrams.logs import throw_log_lines
+    from analysis.shared import two_models
+    from diagrams.logs import attempt_log_lines
     stdout = io.StringIO()
     with contextlib.redirect_stdout(stdout):
         code = script.main(["--quick", "--out", str(tmp_path), "--workers", "1"])
     assert code == 0
-    from analysis.runner import read_figure_json
+    from analysis.shared.runner import read_figure_json
     assert not (tmp_path / f"{name}.json").exists()  # written xz-compressed (runner.XZ_JSON)
     data = read_figure_json(tmp_path, name)
     image = imread(tmp_path / f"{name}.png")
@@ -178,7 +178,7 @@ def _run_two_model_study(script, name, tmp_path):
     assert abs(image.shape[0] - height) <= 1 and abs(image.shape[1] - width) <= 1
     assert len(data["sessions"]) == 2 * len(script.LEARNERS)
     assert data["models"]["model-0.40"]["link_length_m"] == 0.40
-    log = [_strict_json(x) for x in throw_log_lines(tmp_path / f"{name}.throws.jsonl.xz")]
+    log = [_strict_json(x) for x in attempt_log_lines(tmp_path / f"{name}.throws.jsonl.xz")]
     for r in data["sessions"]:
         assert len(r["command_ms"]) == data["throw_budget"] == script.QUICK_THROWS
         for n, (c, e, t) in enumerate(zip(r["command_ms"], r["error_cm"], r["true_error_cm"])):

@@ -33,21 +33,19 @@ import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
 
-from analysis.measures import cm, deg, first_within, median_or_none, percentile_or_none, true_misses
-from analysis.runner import (
-    SharedThrows,
+from analysis.shared.measures import cm, deg, first_within, median_or_none, percentile_or_none, true_misses
+from analysis.shared.runner import (
     add_seeds_option,
     command_line,
     expect_throws,
     figure_parser,
-    provenance,
-    reach,
     run_figure,
     save_png,
 )
+from analysis.shared.throw_studies import SharedThrows, provenance, reach
 from diagrams.batch import run_many
 from diagrams.learn import TOLERANCE, check_seeds, learn, make_learner
-from diagrams.logs import ThrowLog, finite_or_none
+from diagrams.logs import AttemptLog, finite_or_none
 from diagrams.throw.scenario import Scenario
 from diagrams.throw.task import ThrowTask
 from sdf.make_arm import LINK_LENGTH  # the real link: shoulder to the hole's centre [m]
@@ -139,7 +137,7 @@ def _sessions_of_seed(task: ThrowTask, job: tuple) -> dict:
     return rows
 
 
-def measure(args, scenario: Scenario, log: ThrowLog, *, learners: dict[str, Learner],
+def measure(args, scenario: Scenario, log: AttemptLog, *, learners: dict[str, Learner],
             budget: int, n_seeds: int, figure: str, title: str, prog: str) -> dict:
     """The study of ``learners`` on the two models, K = n_seeds sessions of budget throws."""
     seeds = [args.seed + SEED_STRIDE * k for k in range(n_seeds)]
@@ -312,4 +310,5 @@ def main(argv, *, prog: str, name: str, description: str, learners: dict[str, Le
 
     return run_figure(argv, prog=prog, parser=parser, name=name, measure=measure_study,
                       plot=plot, summary=lambda data: summary(name.replace("_", " "), data),
-                      check=check)
+                      check=check,
+                      task="throw", commands=(1,))
