@@ -24,7 +24,6 @@ from diagrams.cli import (
     UsageError,
     int_in,
     quiet_drake,
-    raise_if_terminated,
     run_program,
 )
 from diagrams.cli import seed as seed_type
@@ -32,11 +31,11 @@ from diagrams.graphviz import graphviz_files
 from diagrams.juggle.replay import frame_juggle, juggle_table
 from diagrams.juggle.scenario import DEFAULT_JUGGLE_SCENARIO, load_juggle_scenario
 from diagrams.juggle.task import JuggleTask
-from diagrams.learn import check_seeds, learn, learner_names
-from diagrams.logs import ThrowLog
+from diagrams.learn import check_seeds, learner_names
 from diagrams.outputs import RunFiles, write_text
 from diagrams.replay_page import with_overlay
 from diagrams.scenario_files import scenario_path
+from diagrams.session_loop import run_rows
 
 PROG = "python -m diagrams.juggle"
 DEFAULT_HITS = 50
@@ -91,6 +90,13 @@ def _fmt(x, scale=100.0, width=6) -> str:
     return "—".rjust(width) if x is None else f"{x * scale:+{width}.1f}"
 
 
+def _line(row: dict) -> str:
+    """The printed line of a row of ``_row``."""
+    c, e = row["c"], row["e"] or [None] * 3
+    return (f"{row['n']:>4} {c[0]:+6.3f} {math.degrees(c[1]):+6.2f} {math.degrees(c[2]):+6.2f}  "
+            f"{_fmt(e[0])} {_fmt(e[1])} {_fmt(e[2])}  {row['status']:<12} {row['rule']}")
+
+
 def _main(argv) -> int:
     args = _parse_args(argv)
     quiet_drake(args.verbose)
@@ -105,36 +111,18 @@ def _main(argv) -> int:
     if args.graphviz_files is not None:
         args.graphviz_files.write_and_report(task.juggle.diagram)
     method = args.learn or "none"
-    rows: list[dict] = []
-    log = ThrowLog(args.log) if args.log else None
-
-    def on_throw(record, result):
-        row = _row(record, result)
-        rows.append(row)
-        if log is not None:
-            log.write(dict(method=method, **row))
-        if not args.json:
-            c, e = row["c"], row["e"] or [None] * 3
-            print(f"{row['n']:>4} {c[0]:+6.3f} {math.degrees(c[1]):+6.2f} {math.degrees(c[2]):+6.2f}  "
-                  f"{_fmt(e[0])} {_fmt(e[1])} {_fmt(e[2])}  {row['status']:<12} {row['rule']}", flush=True)
-        raise_if_terminated()  # logged first: a SIGTERM stops the juggle after this hit
-
     if not args.json:
         print(f"juggle, {method} learning, apex {task.p_d[0]:.2f} m, up to {args.hits} hits")
         print("   n  v_p     α°     β°     e_apex  e_x    e_y [cm]  status       rule")
-    interrupted = False
     if meshcat is not None:
         meshcat.StartRecording(frames_per_second=REPLAY_FPS)
     try:
-        session = learn(task, method, max_attempts=args.hits, seed=args.seed, on_attempt=on_throw)
-        stop_reason, message = session.result.stop_reason, session.result.message
-    except KeyboardInterrupt:
-        interrupted, stop_reason, message = True, "interrupted", ""
+        run = run_rows(task, method, row=_row, line=None if args.json else _line, log=args.log,
+                       log_fields=dict(method=method), max_attempts=args.hits, seed=args.seed)
     finally:
-        if log is not None:
-            log.close()
         if meshcat is not None:
             meshcat.StopRecording()
+    rows, stop_reason, message = run.rows, run.stop_reason, run.message
     consecutive = sum(1 for r in rows if r["status"] == "hit")
     summary = dict(method=method, seed=args.seed, budget=args.hits, consecutive_hits=consecutive,
                    stop_reason=stop_reason, message=message, apex_height_m=float(task.p_d[0]),
@@ -146,7 +134,7 @@ def _main(argv) -> int:
               + (f": {message}" if message else "") + ")")
     if args.html:
         _write_html(task, args.html, summary)
-    return 130 if interrupted else 0
+    return 130 if run.interrupted else 0
 
 
 def _write_html(task: JuggleTask, path, summary: dict) -> None:

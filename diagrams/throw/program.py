@@ -7,7 +7,8 @@
     python -m diagrams.throw --target-lateral-m Y [--azimuth-deg PSI] ...   (m = 2: aim at
         a point on the plate's face with two commands, c and the azimuth ψ)
 
-The robot is ``diagrams.throw.task.ThrowTask``; the session is ``diagrams.learn.learn``. Bad
+The robot is ``diagrams.throw.task.ThrowTask``; a session is ``diagrams.learn.learn`` run by
+``diagrams.session_loop`` (a row per throw, logged and printed as it lands). Bad
 input follows ``diagrams.cli``: one line on stderr, exit code 2.
 """
 
@@ -32,7 +33,6 @@ from diagrams.cli import (
     int_in,
     positive_float,
     quiet_drake,
-    raise_if_terminated,
     run_program,
 )
 from diagrams.cli import seed as seed_type  # not to shadow the local name `seed`
@@ -43,7 +43,6 @@ from diagrams.learn import (
     MEMO_STOP_RULE,
     TOLERANCE,
     check_seeds,
-    learn,
     learner_names,
     make_learner,
 )
@@ -51,6 +50,7 @@ from diagrams.logs import ThrowLog
 from diagrams.outputs import RunFiles, write_text
 from diagrams.replay_page import with_overlay
 from diagrams.scenario_files import ScenarioError, scenario_path
+from diagrams.session_loop import run_rows
 from diagrams.throw.checks import check_learner, first_command
 from diagrams.throw.replay import closeup, draw_throw, frame_scene, session_colour, session_table, throw_lines
 from diagrams.throw.results import ThrowResult
@@ -259,40 +259,44 @@ def _show_session(task: ThrowTask, args, rows, throws, tolerance, stop_reason, c
                     closeup([r for _, r in throws], scenario, tolerance=tolerance, colours=colours))
 
 
+def _throw_row(task: ThrowTask, record, result: ThrowResult) -> dict:
+    """The program's row of one throw of a session (its --log line and its --json entry)."""
+    row = dict(n=record.n, command_ms=float(record.c[0]) * 1e3,
+               hit_height_m=result.hit_height, error_m=result.error,
+               delta_m=None if record.delta is None else float(record.delta[0]),
+               status=record.status, rule=record.rule, seed=result.seed,
+               release_angle_deg=result.to_json()["release_angle_deg"])
+    if task.m == 2:  # the two commands and the two errors
+        row.update(azimuth_deg=math.degrees(float(record.c[1])),
+                   hit_lateral_m=result.hit_lateral, lateral_error_m=result.lateral_error,
+                   c=[float(x) for x in record.c],
+                   e=None if record.e is None else [float(x) for x in record.e])
+    return row
+
+
+def _throw_line(row: dict) -> str:
+    """The printed line of a row of ``_throw_row``."""
+    err = "—" if row["error_m"] is None else f"{row['error_m'] * 100:+7.1f}"
+    dlt = "" if row["delta_m"] is None else f"{row['delta_m'] * 100:+7.1f}"
+    lateral = ""
+    if "azimuth_deg" in row:  # the m = 2 task
+        ey = row["lateral_error_m"]
+        lateral = f" ψ {row['azimuth_deg']:+6.2f}° e_y " + (
+            "—" if ey is None else f"{ey * 100:+6.1f}")
+    return (f"{row['n']:>3} {row['command_ms']:9.1f} {err:>9} {dlt:>9}  "
+            f"{row['status']:<14} {row['rule']}{lateral}")
+
+
 def _learn(task: ThrowTask, args) -> int:
     tolerance = (TOLERANCE * 100 if args.tolerance_cm is None else args.tolerance_cm) * 1e-2
-    rows: list[dict] = []
     throws: list = []  # (ball path, ThrowResult) of each throw, for the Meshcat scene
-    log = ThrowLog(args.log) if args.log else None
 
-    def on_throw(record, result: ThrowResult):
-        row = dict(n=record.n, command_ms=float(record.c[0]) * 1e3,
-                   hit_height_m=result.hit_height, error_m=result.error,
-                   delta_m=None if record.delta is None else float(record.delta[0]),
-                   status=record.status, rule=record.rule, seed=result.seed,
-                   release_angle_deg=result.to_json()["release_angle_deg"])
-        if task.m == 2:  # the two commands and the two errors
-            row.update(azimuth_deg=math.degrees(float(record.c[1])),
-                       hit_lateral_m=result.hit_lateral, lateral_error_m=result.lateral_error,
-                       c=[float(x) for x in record.c],
-                       e=None if record.e is None else [float(x) for x in record.e])
-        rows.append(row)
-        if task.meshcat is not None:
+    def row(record, result: ThrowResult) -> dict:
+        made = _throw_row(task, record, result)
+        if task.meshcat is not None:  # the path of the throw just made
             throws.append((task.last_ball_path if result.status != "out_of_range" else None,
                            result))
-        if log is not None:
-            log.write(dict(method=args.learn, **row))
-        if not args.json:
-            err = "—" if row["error_m"] is None else f"{row['error_m'] * 100:+7.1f}"
-            dlt = "" if row["delta_m"] is None else f"{row['delta_m'] * 100:+7.1f}"
-            lateral = ""
-            if task.m == 2:
-                ey = row["lateral_error_m"]
-                lateral = f" ψ {row['azimuth_deg']:+6.2f}° e_y " + (
-                    "—" if ey is None else f"{ey * 100:+6.1f}")
-            print(f"{row['n']:>3} {row['command_ms']:9.1f} {err:>9} {dlt:>9}  "
-                  f"{row['status']:<14} {row['rule']}{lateral}", flush=True)
-        raise_if_terminated()  # logged first: a SIGTERM stops the session after this throw
+        return made
 
     options = {}
     if args.learn == "refined":
@@ -303,20 +307,15 @@ def _learn(task: ThrowTask, args) -> int:
         print(f"{learner.name} learning, target {task.scenario.target.height:+.3f} m, "
               f"tolerance {tolerance * 100:.1f} cm, up to {args.throws} throws")
         print("  n  c [ms]     e [cm]    Δ [cm]  status         rule")
-    interrupted = False
-    try:
-        session = learn(task, learner, max_attempts=args.throws, tolerance=tolerance,
-                        seed=args.seed, on_attempt=on_throw, stall_window=args.stall_window,
-                        stop_rule=MEMO_STOP_RULE)
-        stop_reason, converged_at = session.result.stop_reason, session.result.converged_at
-    except KeyboardInterrupt:
-        interrupted, stop_reason = True, "interrupted"
+    run = run_rows(task, learner, row=row, line=None if args.json else _throw_line,
+                   log=args.log, log_fields=dict(method=args.learn), max_attempts=args.throws,
+                   tolerance=tolerance, seed=args.seed, stall_window=args.stall_window,
+                   stop_rule=MEMO_STOP_RULE)
+    rows, stop_reason, converged_at = run.rows, run.stop_reason, run.converged_at
+    if run.interrupted:  # the memo's rule on the throws made: the first within tolerance
         converged_at = next((r["n"] for r in rows if r["error_m"] is not None
                              and abs(r["error_m"]) <= tolerance
                              and abs(r.get("lateral_error_m") or 0.0) <= tolerance), None)
-    finally:
-        if log is not None:
-            log.close()
     summary = dict(method=args.learn, tolerance_m=tolerance,
                    target_height_m=task.scenario.target.height, converged_at=converged_at,
                    stop_reason=stop_reason, seed=args.seed, throws=rows)
@@ -329,7 +328,7 @@ def _learn(task: ThrowTask, args) -> int:
                                            if converged_at is not None else ""))
     if task.meshcat is not None and throws:
         _show_session(task, args, rows, throws, tolerance, stop_reason, converged_at)
-    return 130 if interrupted else 0
+    return 130 if run.interrupted else 0
 
 
 def _main(argv) -> int:
