@@ -6,12 +6,13 @@ the session sees its model Ŝ, p_d, the noise σ it assumes, and its attempts' o
 from __future__ import annotations
 
 import dataclasses
+from numbers import Integral
 from typing import Callable, Optional
 
 import numpy as np
 
 from diagrams.registry import TaskSpec, spec_for, spec_of
-from diagrams.seeds import MAX_SEED
+from diagrams.seeds import MAX_SEED, check_seed
 from systems.learners.filtering import GainLearner, KalmanLearner, StochasticLearner
 from systems.learners.local_model import LocalModelLearner
 from systems.learners.memo import FixedModelLearner, RefinedModelLearner
@@ -19,9 +20,9 @@ from systems.learners.protocols import Learner, Task
 from systems.learners.sessions import (
     DEFAULT_STALL_WINDOW,
     DEFAULT_STOP_RULE,
-    STOP_RULES,
     AttemptRecord,
     SessionResult,
+    check_session_options,
     run_session,
     stop_rule_of,
 )
@@ -63,7 +64,10 @@ class Session:
 
 
 def check_seeds(seed: int, max_attempts: int) -> None:
-    """ValueError unless the seeds seed … seed + max_attempts − 1 are all valid camera seeds."""
+    """ValueError unless the seeds seed … seed + max_attempts − 1 are all valid camera seeds
+    (a seed that is not an integer: ``diagrams.seeds.check_seed``'s ValueError)."""
+    if isinstance(seed, bool) or not isinstance(seed, Integral):
+        check_seed(seed, "seed")  # raises, naming the argument
     if not (0 <= seed and seed + max_attempts - 1 <= MAX_SEED):
         raise ValueError(f"a session of {max_attempts} attempts from seed {seed} uses seeds up to "
                          f"{seed + max_attempts - 1}; seeds end at {MAX_SEED}")
@@ -176,13 +180,23 @@ def learn(task: Task, method, *, max_attempts: int = DEFAULT_ATTEMPTS, tolerance
     full result (the modular learner reads a throw's release from it), misses included.
     ``on_attempt(record, result)`` is called as each attempt lands. ``attempts`` may be a
     list the caller owns, so the attempts made so far survive a KeyboardInterrupt.
+    A bad argument is a ValueError naming it, before the task is begun
+    (``systems.learners.sessions.check_session_options``: ``max_attempts`` a positive integer,
+    ``tolerance`` finite ≥ 0, the windows integers ≥ 0, a known stop rule; ``seed`` by
+    ``diagrams.seeds.check_seed``, the session's last seed by ``check_seeds``). A learner
+    whose model returns a non-finite command stops the session with a ValueError saying so
+    (run_session), before that attempt.
     """
-    check_seeds(seed, max_attempts)
     defaults = session_defaults(task)
     stop_rule = defaults["stop_rule"] if stop_rule is None else stop_rule
     stall_window = defaults["stall_window"] if stall_window is None else stall_window
     divergence_window = (defaults["divergence_window"] if divergence_window is None
                          else divergence_window)
+    check_session_options(max_attempts=max_attempts, tolerance=tolerance,
+                          stall_window=stall_window, divergence_window=divergence_window,
+                          stop_rule=stop_rule)
+    check_seed(seed, "seed")
+    check_seeds(seed, max_attempts)
     if isinstance(method, str):
         learner = make_learner(task, method, tolerance=tolerance, **learner_options)
     else:
@@ -194,8 +208,6 @@ def learn(task: Task, method, *, max_attempts: int = DEFAULT_ATTEMPTS, tolerance
         attempts.append(result)
         return result
 
-    if isinstance(stop_rule, str) and stop_rule not in STOP_RULES:
-        raise ValueError(f"unknown stop rule {stop_rule!r}; use one of {list(STOP_RULES)}")
     rule = stop_rule_of(stop_rule, sigma=task.sigma)
     context = task.begin(seed=seed)
     result = run_session(

@@ -28,6 +28,8 @@ stall, which the "diverged" rule (monotone growth) never sees.
 from __future__ import annotations
 
 import dataclasses
+import math
+from numbers import Integral, Real
 from typing import Any, Callable, Optional, Sequence
 
 import numpy as np
@@ -36,8 +38,8 @@ from systems.learners.protocols import AttemptObserver, ContextObserver, Learner
 from systems.learners.vectors import as_vector, error_norm
 
 __all__ = ["DEFAULT_STOP_RULE", "DEFAULT_STALL_WINDOW", "AttemptRecord", "SessionResult",
-           "run_session", "StopRule", "STOP_RULES", "stop_rule_of", "declares_success",
-           "first_declared"]
+           "run_session", "check_session_options", "StopRule", "STOP_RULES", "stop_rule_of",
+           "declares_success", "first_declared"]
 
 
 def _plain(x: Optional[np.ndarray]) -> Optional[list[float]]:
@@ -138,14 +140,49 @@ class StopRule:
 
 def stop_rule_of(rule: Any, **defaults: Any) -> StopRule:
     """A StopRule from a StopRule (kept as it is), a kind name (with ``defaults``, e.g. sigma)
-    or None (`DEFAULT_STOP_RULE` with ``defaults``)."""
+    or None (`DEFAULT_STOP_RULE` with ``defaults``); ValueError naming ``stop_rule`` for
+    anything else."""
     if rule is None:
         return StopRule(DEFAULT_STOP_RULE, **defaults)
     if isinstance(rule, StopRule):
         return rule
-    if isinstance(rule, str):
+    if isinstance(rule, str) and rule in STOP_RULES:
         return StopRule(rule, **defaults)
-    raise TypeError(f"a stop rule is a StopRule or one of {list(STOP_RULES)}, not {rule!r}")
+    raise ValueError(f"stop_rule must be a StopRule or one of {list(STOP_RULES)}, got {rule!r}")
+
+
+def _integer(name: str, value: Any, low: int) -> None:
+    """ValueError naming the argument unless value is an integer ≥ low (not a bool)."""
+    if isinstance(value, bool) or not isinstance(value, Integral) or value < low:
+        kind = "a positive integer" if low == 1 else f"an integer ≥ {low}"
+        raise ValueError(f"{name} must be {kind}, got {value!r}")
+
+
+def _number(name: str, value: Any, *, low: float, above: bool = False,
+            high: Optional[float] = None) -> None:
+    """ValueError naming the argument unless value is a finite real number ≥ low (> low with
+    ``above``) and ≤ high (not a bool)."""
+    ok = (not isinstance(value, bool) and isinstance(value, Real) and math.isfinite(value)
+          and (value > low if above else value >= low) and (high is None or value <= high))
+    if not ok:
+        bounds = f"{'>' if above else '≥'} {low:g}" + ("" if high is None else f" and ≤ {high:g}")
+        raise ValueError(f"{name} must be a finite number {bounds}, got {value!r}")
+
+
+def check_session_options(*, max_attempts: Any, tolerance: Any, stall_window: Any = 0,
+                          divergence_window: Any = 0, stop_rule: Any = None) -> None:
+    """ValueError naming the first bad one of a session's arguments (as run_session and
+    diagrams.learn.learn take them): ``max_attempts`` a positive integer, ``tolerance`` a
+    finite number ≥ 0 (0: only an exact reading succeeds, so a session records its whole
+    budget), ``stall_window`` and ``divergence_window`` integers ≥ 0 (0: the rule is off),
+    ``stop_rule`` a StopRule, one of STOP_RULES or None. Bools are not numbers here."""
+    _integer("max_attempts", max_attempts, 1)
+    _number("tolerance", tolerance, low=0.0)
+    _integer("stall_window", stall_window, 0)
+    _integer("divergence_window", divergence_window, 0)
+    if not (stop_rule is None or isinstance(stop_rule, StopRule)
+            or (isinstance(stop_rule, str) and stop_rule in STOP_RULES)):
+        stop_rule_of(stop_rule)  # its ValueError names stop_rule
 
 
 def declares_success(rule: StopRule, history: Sequence[AttemptRecord], tolerance: float,
@@ -235,6 +272,11 @@ def run_session(S: Callable[[np.ndarray], Any], learner: Learner, *, tolerance: 
 
     S(c) gets a 1-D command array and returns p or an object with `p` and `status`
     (see `as_outcome`). `on_attempt(record)` is called right after each attempt.
+    A bad argument is a ValueError naming it, before any attempt (`check_session_options`;
+    also ``max_failures`` a positive integer, ``retreat_fraction`` in (0, 1], ``sigma`` and
+    ``stall_floor`` finite ≥ 0, ``stall_factor`` finite > 0). A command that is not finite
+    (the model's Ŝ⁻¹ gave NaN or inf) is the model's error: a ValueError saying so, and no
+    attempt is made with it.
 
     Stop rules, checked after each throw in this order:
       "converged"       `stop_rule` declares success (a `StopRule` or its kind; default
@@ -273,6 +315,14 @@ def run_session(S: Callable[[np.ndarray], Any], learner: Learner, *, tolerance: 
     on the wrong side is replaced by the midpoint between the last measured command and
     the bound (rule "bound").
     """
+    check_session_options(max_attempts=max_attempts, tolerance=tolerance,
+                          stall_window=stall_window, divergence_window=divergence_window,
+                          stop_rule=stop_rule)
+    _integer("max_failures", max_failures, 1)
+    _number("retreat_fraction", retreat_fraction, low=0.0, above=True, high=1.0)
+    _number("sigma", sigma, low=0.0)
+    _number("stall_factor", stall_factor, low=0.0, above=True)
+    _number("stall_floor", stall_floor, low=0.0)
     p_d = as_vector(learner.p_d)
     rule_ = stop_rule_of(stop_rule, sigma=sigma)
     history: list[AttemptRecord] = []
@@ -338,6 +388,10 @@ def run_session(S: Callable[[np.ndarray], Any], learner: Learner, *, tolerance: 
         return c_next
 
     for n in range(max_attempts):
+        if not np.all(np.isfinite(c)):  # never an attempt with it: the task is not to blame
+            raise ValueError(
+                f"the {learner.name} learner's model returned a non-finite command for attempt "
+                f"{n} (rule {rule!r}): c = {_plain(c)}")
         result = S(c.copy())
         if observe_attempt is not None:  # e.g. the encoders' view of the release, hit or miss
             observe_attempt(c.copy(), result)
