@@ -73,7 +73,7 @@ def test_learn_refuses_a_bad_argument_by_name_before_any_attempt(name, value):
     assert task.begun == 0 and task.commands == []
 
 
-@pytest.mark.parametrize("name, value", BAD + [
+@pytest.mark.parametrize("name, value", [bad for bad in BAD if bad != ("tolerance", -0.01)] + [
     ("sigma", -0.01), ("sigma", math.nan), ("max_failures", 0), ("retreat_fraction", 0.0),
     ("retreat_fraction", 1.5), ("stall_factor", math.inf), ("stall_floor", -1.0)])
 def test_run_session_refuses_a_bad_argument_by_name_before_any_attempt(name, value):
@@ -109,6 +109,11 @@ def test_the_arguments_at_their_edges_are_taken():
     result = run_session(S, FixedModelLearner(LinearModel([[1.0]], [0.0]), [0.0]),
                          max_attempts=np.int64(2), tolerance=0.05, stall_window=np.int64(0))
     assert result.stop_reason == "converged" and len(commands) == 2
+    # run_session takes a tolerance below 0 (no reading is within it: the whole budget)
+    S, commands = counting_S()
+    result = run_session(S, FixedModelLearner(LinearModel([[1.0]], [0.0]), [0.0]),
+                         max_attempts=3, tolerance=-1.0, stop_rule="first", stall_window=0)
+    assert result.stop_reason == "budget" and len(commands) == 3
 
 
 def nan_after_first(bad):

@@ -170,14 +170,16 @@ def _number(name: str, value: Any, *, low: float, above: bool = False,
 
 
 def check_session_options(*, max_attempts: Any, tolerance: Any, stall_window: Any = 0,
-                          divergence_window: Any = 0, stop_rule: Any = None) -> None:
-    """ValueError naming the first bad one of a session's arguments (as run_session and
-    diagrams.learn.learn take them): ``max_attempts`` a positive integer, ``tolerance`` a
-    finite number ≥ 0 (0: only an exact reading succeeds, so a session records its whole
-    budget), ``stall_window`` and ``divergence_window`` integers ≥ 0 (0: the rule is off),
+                          divergence_window: Any = 0, stop_rule: Any = None,
+                          below_zero: bool = False) -> None:
+    """ValueError naming the first bad one of a session's arguments (as diagrams.learn.learn
+    takes them): ``max_attempts`` a positive integer, ``tolerance`` a finite number ≥ 0 (0:
+    only an exact reading succeeds, so a session records its whole budget; with
+    ``below_zero``, as run_session takes it, any finite number: below 0 no reading is within
+    it), ``stall_window`` and ``divergence_window`` integers ≥ 0 (0: the rule is off),
     ``stop_rule`` a StopRule, one of STOP_RULES or None. Bools are not numbers here."""
     _integer("max_attempts", max_attempts, 1)
-    _number("tolerance", tolerance, low=0.0)
+    _number("tolerance", tolerance, low=-math.inf if below_zero else 0.0)
     _integer("stall_window", stall_window, 0)
     _integer("divergence_window", divergence_window, 0)
     if not (stop_rule is None or isinstance(stop_rule, StopRule)
@@ -272,11 +274,11 @@ def run_session(S: Callable[[np.ndarray], Any], learner: Learner, *, tolerance: 
 
     S(c) gets a 1-D command array and returns p or an object with `p` and `status`
     (see `as_outcome`). `on_attempt(record)` is called right after each attempt.
-    A bad argument is a ValueError naming it, before any attempt (`check_session_options`;
-    also ``max_failures`` a positive integer, ``retreat_fraction`` in (0, 1], ``sigma`` and
-    ``stall_floor`` finite ≥ 0, ``stall_factor`` finite > 0). A command that is not finite
-    (the model's Ŝ⁻¹ gave NaN or inf) is the model's error: a ValueError saying so, and no
-    attempt is made with it.
+    A bad argument is a ValueError naming it, before any attempt (`check_session_options`,
+    ``tolerance`` any finite number: below 0 no reading is within it; also ``max_failures``
+    a positive integer, ``retreat_fraction`` in (0, 1], ``sigma`` and ``stall_floor`` finite
+    ≥ 0, ``stall_factor`` finite > 0). A command that is not finite (the model's Ŝ⁻¹ gave
+    NaN or inf) is the model's error: a ValueError saying so, and no attempt is made with it.
 
     Stop rules, checked after each throw in this order:
       "converged"       `stop_rule` declares success (a `StopRule` or its kind; default
@@ -317,7 +319,7 @@ def run_session(S: Callable[[np.ndarray], Any], learner: Learner, *, tolerance: 
     """
     check_session_options(max_attempts=max_attempts, tolerance=tolerance,
                           stall_window=stall_window, divergence_window=divergence_window,
-                          stop_rule=stop_rule)
+                          stop_rule=stop_rule, below_zero=True)
     _integer("max_failures", max_failures, 1)
     _number("retreat_fraction", retreat_fraction, low=0.0, above=True, high=1.0)
     _number("sigma", sigma, low=0.0)
