@@ -6,7 +6,7 @@ import contextlib
 
 import pytest
 
-from diagrams.throw import paths
+from diagrams.throw import paths, records
 
 
 @contextlib.contextmanager
@@ -22,7 +22,7 @@ def each_throw_simulated_once():
     throw's own). The RunRecord's Context is the first run's, from another task's diagram
     perhaps: nothing run inside should read a throw's Context (figure8's arm logs do).
     Yields the records, by key."""
-    done: dict[tuple, paths.RunRecord] = {}
+    done: dict[tuple, records.RunRecord] = {}
 
     def once(real):
         def run(self, c, psi, seed):

@@ -15,14 +15,9 @@ from pydrake.geometry import Meshcat
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.primitives import RandomSource
 
-from diagrams.throw.paths import (
-    FastPath,
-    Handoff,
-    ReferencePath,
-    RunRecord,
-    lateral_seed,
-    unit_gaussian_draws,
-)
+from diagrams.throw.noise import lateral_seed, unit_gaussian_draws
+from diagrams.throw.paths import FastPath, ReferencePath
+from diagrams.throw.records import Handoff, RunRecord
 from diagrams.throw.task import ThrowTask
 from systems.throw.release_detector import Release
 
@@ -148,9 +143,8 @@ def test_another_flight_integrator_from_the_scenario_flies_the_same_throw():
 
 
 def test_a_second_task_of_a_scenario_carries_the_first_ones_settle_bit_for_bit():
-    import diagrams.throw.paths as paths
-
-    paths._SETTLED.clear()
+    settles = FastPath.shared_settles
+    settles.clear()
     for data in ("simulation: {settle_time: 0.04}",
                  "target: {commands: 2, lateral: 0.3}\nsimulation: {settle_time: 0.04}"):
         first, second = (ThrowTask(scenario_from_yaml(data)) for _ in range(2))
@@ -167,11 +161,11 @@ def test_a_second_task_of_a_scenario_carries_the_first_ones_settle_bit_for_bit()
     other = ThrowTask(scenario_from_yaml("simulation: {settle_time: 0.041}"))
     other.path.settled_context()
     assert not other.path.settle_carried
-    assert len(paths._SETTLED) <= paths.SETTLE_CACHE_SIZE
+    assert len(settles) <= settles.size
 
 
 def test_carry_state_refuses_two_diagrams_that_are_not_one_robot():
-    from diagrams.throw.paths import carry_state
+    from diagrams.throw.carry import carry_state
 
     m1 = ThrowTask()
     m2 = ThrowTask(scenario_from_yaml("target: {commands: 2, lateral: 0.3}"))

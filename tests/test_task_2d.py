@@ -6,7 +6,7 @@ import math
 
 import pytest
 
-from diagrams.throw.paths import lateral_seed
+from diagrams.throw.noise import lateral_seed
 from diagrams.throw.scenario import load_scenario
 from diagrams.throw.task import ThrowTask
 

@@ -9,8 +9,8 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
 from diagrams.scenario_files import ScenarioError
-from diagrams.throw.paths import arm_logs
 from diagrams.throw.plant import add_robot_plant, set_initial_state
+from diagrams.throw.records import arm_logs
 from diagrams.throw.scenario import default_scenario, load_scenario
 from diagrams.throw.task import ThrowTask
 from sdf import SDF_DIR, make_arm

@@ -1,28 +1,28 @@
-"""The two ways a throw is simulated, each returning one ``RunRecord``.
+"""The two ways a throw is simulated, each returning one ``RunRecord``
+(``diagrams.throw.records``).
 
 ``ReferencePath`` steps the throw's diagram (``diagrams.throw.diagram.build_diagram``) at the
 plant's time step through the whole throw. ``FastPath`` steps the same diagram, from a
-settle computed once, until the release is final and the swing over, then hands the ball to
-the flight diagram (``build_flight_diagram``: the ball alone on a continuous plant, with the
-same drag, camera noise and plate monitor) and flies it with an error-controlled integrator.
-``tests/test_fast_path.py`` proves one against the other. For the m = 2 robot the fast path
-also steps the yaw's move and hold, before the swing, on the same diagram built with a
-coarser plant step (``YawPhase``); ``tests/test_yaw_arm.py`` proves that against the
-reference.
+settle computed once a scenario (kept in a ``diagrams.throw.settle_cache.SettleCache``),
+until the release is final and the swing over, then hands the ball to the flight diagram
+(``build_flight_diagram``: the ball alone on a continuous plant, with the same drag, camera
+noise and plate monitor) and flies it with an error-controlled integrator; the camera's
+draws it sets directly (``diagrams.throw.noise``). ``tests/test_fast_path.py`` proves one
+against the other. For the m = 2 robot the fast path also steps the yaw's move and hold,
+before the swing, on the same diagram built with a coarser plant step (``YawPhase``, which
+carries the throw's Context there and back with ``diagrams.throw.carry``);
+``tests/test_yaw_arm.py`` proves that against the reference.
 
 Either path's ``run(c, psi, seed)`` returns a ``RunRecord``: what the plate monitor and the
 release detector measured, the arm's logs, the ball's path (with a Meshcat), the end
-message and the throw diagram's final Context. Scoring (``diagrams.throw.task``) reads only the
-record, never which path made it. With a Meshcat both paths record the simulation they run
-into the Meshcat's one recording; the fast path records its swing, then its flight.
+message and the throw diagram's final Context. With a Meshcat both paths record the
+simulation they run into the Meshcat's one recording; the fast path records its swing,
+then its flight.
 """
 
 from __future__ import annotations
 
-import collections
 import copy
-import dataclasses
-import math
 
 import numpy as np
 from pydrake.common import RandomGenerator
@@ -31,9 +31,12 @@ from pydrake.multibody.tree import SpatialInertia
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
 from pydrake.systems.framework import EventStatus
 
-from diagrams.seeds import seed_stream
+from diagrams.throw.carry import add_samples, carry_state, join_logs, log_sinks
 from diagrams.throw.diagram import FlightDiagram, ThrowDiagram, build_diagram, build_flight_diagram
+from diagrams.throw.noise import camera_draws, lateral_seed
+from diagrams.throw.records import Handoff, RunRecord, arm_logs
 from diagrams.throw.scenario import Scenario, config_values
+from diagrams.throw.settle_cache import SETTLE_CACHE_SIZE, SettleCache
 from systems.throw.release_detector import Release
 
 RELEASE_GRACE = 0.5  # after the swing, a ball still seated is "never released" [s]
@@ -41,10 +44,6 @@ RELEASE_GRACE = 0.5  # after the swing, a ball still seated is "never released" 
 # after the swing's end (so the arm's logs hold the whole swing) [s].
 HANDOFF_AFTER_SWING = 0.02
 REPLAY_FPS = 120  # the Meshcat recording's frames per second
-# Settled Contexts kept per process, by scenario (FastPath.settled_context): a task built
-# again on a scenario it has seen carries the settle over instead of simulating it.
-SETTLE_CACHE_SIZE = 4
-_SETTLED: collections.OrderedDict = collections.OrderedDict()
 
 # The simulator's failures that mean the arm failed: its contact solver could not follow a
 # state that left every physical bound. Any other exception is a bug, and propagates.
@@ -56,49 +55,6 @@ def is_arm_failure(error: RuntimeError) -> bool:
     return any(marker in str(error) for marker in ARM_FAILURE_MESSAGES)
 
 
-def lateral_seed(seed: int) -> int:
-    """The lateral camera's seed for a throw's seed: an independent 32-bit stream."""
-    return seed_stream(seed, 1)
-
-
-def _canonical(generator: RandomGenerator) -> float:
-    """A uniform double in [0, 1) from two 32-bit draws of the Mersenne twister, as
-    ``std::generate_canonical<double, 53>`` makes it."""
-    total = float(generator()) + float(generator()) * 4294967296.0
-    u = total / 18446744073709551616.0
-    return u if u < 1.0 else math.nextafter(1.0, 0.0)
-
-
-def unit_gaussian_draws(seed: int, n: int = 2) -> list[float]:
-    """The first n unit Gaussians of a ``RandomSource(kGaussian)`` whose Context was
-    randomized by ``SetRandomContext(context, RandomGenerator(seed))``, without simulating it.
-
-    The source seeds its own generator with the first draw of ``RandomGenerator(seed)`` and
-    samples ``std::normal_distribution`` (the polar method, which makes its values in pairs:
-    the second of each pair is the one saved for the next call). The first value is what
-    ``SetRandomContext`` leaves in the source's state; the second, what its periodic update
-    at t = 0 puts there. ``tests/test_paths.py`` proves them equal to the source's own."""
-    generator = RandomGenerator(RandomGenerator(int(seed))())
-    values: list[float] = []
-    while len(values) < n:
-        while True:
-            x = 2.0 * _canonical(generator) - 1.0
-            y = 2.0 * _canonical(generator) - 1.0
-            r2 = x * x + y * y
-            if 0.0 < r2 <= 1.0:
-                break
-        scale = math.sqrt(-2.0 * math.log(r2) / r2)
-        values += [y * scale, x * scale]
-    return values[:n]
-
-
-def camera_draws(scenario: Scenario, seed: int) -> np.ndarray:
-    """The camera noise's unit draws of a throw's seed, as the reference path's sources hold
-    them after their update at t = 0: [height] (m = 1) or [height, lateral] (m = 2)."""
-    seeds = [int(seed)] + ([lateral_seed(seed)] if scenario.target.commands == 2 else [])
-    return np.array([unit_gaussian_draws(s)[1] for s in seeds])
-
-
 def swing_start(scenario: Scenario) -> float:
     """When the swing starts [s]: after the settle, and for m = 2 the yaw's move and hold."""
     sim, servo = scenario.simulation, scenario.servo
@@ -107,110 +63,8 @@ def swing_start(scenario: Scenario) -> float:
     return sim.settle_time + servo.yaw_move_time + servo.yaw_hold_time
 
 
-@dataclasses.dataclass
-class ArmLogs:
-    """The arm's logged swing: measured (t, θ, θ̇) and desired (t_d, θd, θ̇d)."""
-
-    t: np.ndarray
-    q: np.ndarray
-    v: np.ndarray
-    t_desired: np.ndarray
-    q_desired: np.ndarray
-    v_desired: np.ndarray
-
-    def pairs(self):
-        """((t, θ, θ̇), (t, θd, θ̇d)), as ``ThrowTask.arm_logs`` gives them."""
-        return (self.t, self.q, self.v), (self.t_desired, self.q_desired, self.v_desired)
-
-
-@dataclasses.dataclass(frozen=True)
-class Handoff:
-    """What the flight needs from the swing, as plain numbers: the fast path's hand-off."""
-
-    time: float  # [s]
-    ball_q: np.ndarray  # the ball's free-body positions [quaternion wxyz, p_WB] (7)
-    ball_v: np.ndarray  # its velocities [ω_WB, v_WB] (6)
-    monitor_state: np.ndarray  # the plate monitor's state (ImpactState: its last camera frame)
-    noise_draws: np.ndarray  # the camera noise's unit draws: [height] or [height, lateral]
-    drag_force: np.ndarray | None  # the drag's held force in the world [N] (3); None: no drag
-
-
-@dataclasses.dataclass
-class RunRecord:
-    """One simulated throw, whichever path ran it.
-
-    ``failure`` is set (and the readings are None) when the simulator gave up on the arm
-    (``ARM_FAILURE_MESSAGES``); ``message`` is then its first line, else the simulator's
-    termination message ("" when the throw ran to its end time)."""
-
-    context: object  # the throw diagram's Context at its end (its loggers)
-    message: str = ""
-    failure: bool = False
-    impact: dict | None = None  # PlateImpactMonitor.read
-    release: dict | None = None  # ReleaseDetector.read
-    arm: ArmLogs | None = None
-    final_angle: float = math.nan  # the shoulder's θ at the end of the throw diagram [rad]
-    ball_path: np.ndarray | None = None  # 3×N, the ball's centre [m] (with a Meshcat only)
-    handoff: Handoff | None = None  # the fast path's, when the ball was handed to the flight
-
-
-def arm_logs(parts: ThrowDiagram, context) -> ArmLogs:
-    """The arm's and the desired trajectory's VectorLogSinks in a throw diagram's Context."""
-    arm = parts.arm_log.FindLog(context)
-    desired = parts.desired_log.FindLog(context)
-    return ArmLogs(arm.sample_times(), arm.data()[0], arm.data()[1],
-                   desired.sample_times(), desired.data()[0], desired.data()[1])
-
-
 def _status_message(status) -> str:
     return "" if status.reason() == status.reason().kReachedBoundaryTime else status.FormatMessage()
-
-
-def log_sinks(parts: ThrowDiagram) -> list:
-    """The throw diagram's VectorLogSinks (the ball's only with a Meshcat, the yaw's m = 2)."""
-    sinks = [parts.arm_log, parts.desired_log, parts.torque_log, parts.yaw_log, parts.ball_log]
-    return [s for s in sinks if s is not None]
-
-
-def _add_samples(log, times, data, before: float) -> None:
-    """Appends to a VectorLog the samples (times, data) taken before the time before [s]."""
-    for k in np.flatnonzero(times < before):
-        log.AddData(times[k], data[:, k])
-
-
-def join_logs(src: ThrowDiagram, src_context, dst: ThrowDiagram, dst_context,
-              before: float) -> None:
-    """Appends the loggers' samples in src_context taken before the time before [s] to the
-    same loggers' in dst_context (two diagrams of one scenario, as ``carry_state`` takes)."""
-    for mine, theirs in zip(log_sinks(src), log_sinks(dst)):
-        log = mine.FindLog(src_context)
-        _add_samples(theirs.FindMutableLog(dst_context), log.sample_times(), log.data(), before)
-
-
-def carry_state(src: ThrowDiagram, src_context, dst: ThrowDiagram, dst_context) -> None:
-    """Sets dst_context to src_context's throw: two throw diagrams of one scenario that differ
-    only in their plant's step (so their states have one layout). Carries the time, every
-    discrete state (the plant's q and v, the servos' held torques, the trajectory, the release
-    detector, the monitor, the camera's draws), every system's numeric parameters (the
-    commands, the truth's inertias) and the drag's held force. Not carried: the geometry (each
-    diagram's own), the loggers' samples, and the noise sources' generators, which next draw
-    at 1000 s."""
-    if [src_context.num_discrete_state_groups(), src_context.num_abstract_states()] != [
-            dst_context.num_discrete_state_groups(), dst_context.num_abstract_states()]:
-        raise ValueError("the two diagrams' states differ in layout: not one robot")
-    dst_context.SetTime(src_context.get_time())
-    dst_context.get_mutable_discrete_state().SetFrom(src_context.get_discrete_state())
-    for system in src.diagram.GetSystems():
-        if system is src.robot.scene_graph:
-            continue
-        mine = system.GetMyContextFromRoot(src_context)
-        theirs = dst.diagram.GetSubsystemByName(system.get_name()).GetMyMutableContextFromRoot(
-            dst_context)
-        for i in range(mine.num_numeric_parameter_groups()):
-            theirs.get_mutable_numeric_parameter(i).SetFrom(mine.get_numeric_parameter(i))
-    if src.drag is not None:
-        dst.drag.set_held_force(dst.drag.GetMyMutableContextFromRoot(dst_context),
-                                src.drag.held_force(src.drag.GetMyContextFromRoot(src_context)))
 
 
 class YawPhase:
@@ -356,15 +210,21 @@ class FastPath(_Path):
 
     A Simulator monitor ends the swing at the first step at which the release is final and
     the swing over (``handoff_after_swing`` after its end); ``handoff`` reads what the
-    flight needs into a ``Handoff``, and ``fly`` flies it on the flight diagram."""
+    flight needs into a ``Handoff``, and ``fly`` flies it on the flight diagram. Its settle
+    goes to, or comes from, settles (a ``SettleCache``; by default ``shared_settles``, the
+    process's)."""
 
     name = "fast"
     handoff_after_swing = HANDOFF_AFTER_SWING
     HANDOFF_MESSAGE = "the release is final and the swing over: the ball goes to the flight"
+    shared_settles = SettleCache(SETTLE_CACHE_SIZE)  # the settles of every FastPath given none
 
     def __init__(self, parts: ThrowDiagram, scenario: Scenario, default_context,
-                 meshcat: Meshcat | None = None):
+                 meshcat: Meshcat | None = None, *, settles: SettleCache | None = None):
         super().__init__(parts, scenario, default_context, meshcat)
+        if settles is not None and not isinstance(settles, SettleCache):
+            raise ValueError(f"settles must be a SettleCache, not {type(settles).__name__}")
+        self.settles = self.shared_settles if settles is None else settles
         self._settled_context = None  # computed at the first throw
         # The settle, and the diagram's layout, depend on the scenario alone: its exact text
         # (floats repr'd exactly) names them. A diagram with a Meshcat is not kept (it would
@@ -379,16 +239,15 @@ class FastPath(_Path):
     def settled_context(self):
         """The prepared Context simulated through the settle, once: before t0 nothing
         depends on the command or the seed (the trajectory holds θ0). A settle this process
-        made for the same scenario in another task's diagram (the last ``SETTLE_CACHE_SIZE``
-        kept) is carried over with its log samples (``carry_state``): the same numbers, bit
+        made for the same scenario in another task's diagram (kept in ``settles``) is
+        carried over with its log samples (``carry_state``): the same numbers, bit
         for bit (tests/test_paths.py)."""
         if self._settled_context is None:
             context = self._default_context.Clone()
             self.set_command(context, 0.010)
             settle = self.scenario.simulation.settle_time
-            cached = None if self._settle_key is None else _SETTLED.get(self._settle_key)
+            cached = None if self._settle_key is None else self.settles.get(self._settle_key)
             if cached is not None:
-                _SETTLED.move_to_end(self._settle_key)
                 parts, settled = cached
                 carry_state(parts, settled, self.parts, context)
                 join_logs(parts, settled, self.parts, context, before=settle)
@@ -404,11 +263,9 @@ class FastPath(_Path):
                     log = sink.FindMutableLog(context)
                     times, data = log.sample_times().copy(), log.data().copy()
                     log.Clear()
-                    _add_samples(log, times, data, before=settle)
+                    add_samples(log, times, data, before=settle)
                 if self._settle_key is not None:
-                    _SETTLED[self._settle_key] = (self.parts, context)
-                    while len(_SETTLED) > SETTLE_CACHE_SIZE:
-                        _SETTLED.popitem(last=False)
+                    self.settles.keep(self._settle_key, self.parts, context)
             self._settled_context = context
         return self._settled_context
 

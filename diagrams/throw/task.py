@@ -27,8 +27,9 @@ from pydrake.geometry import Meshcat
 from diagrams.logs import ThrowLog, finite_or_none
 from diagrams.seeds import check_seed
 from diagrams.throw.diagram import ThrowDiagram, build_diagram
-from diagrams.throw.paths import FastPath, ReferencePath, RunRecord, arm_logs, swing_start
+from diagrams.throw.paths import FastPath, ReferencePath, swing_start
 from diagrams.throw.plant import plate_span, set_initial_state
+from diagrams.throw.records import RunRecord, arm_logs
 from diagrams.throw.results import ThrowResult
 from diagrams.throw.scenario import Scenario, default_scenario
 from systems.models.ballistic_model import ThrowModel
