@@ -18,6 +18,7 @@ from pydrake.systems.primitives import RandomSource
 from diagrams.throw.noise import lateral_seed, unit_gaussian_draws
 from diagrams.throw.paths import FastPath, ReferencePath
 from diagrams.throw.records import Handoff, RunRecord
+from diagrams.throw.settle_cache import SettleCache
 from diagrams.throw.task import ThrowTask
 from systems.throw.release_detector import Release
 
@@ -162,6 +163,34 @@ def test_a_second_task_of_a_scenario_carries_the_first_ones_settle_bit_for_bit()
     other.path.settled_context()
     assert not other.path.settle_carried
     assert len(settles) <= settles.size
+
+
+def test_a_settle_cache_keeps_its_last_settles_and_refuses_a_size_below_one():
+    cache = SettleCache(2)
+    for key in "abc":
+        cache.keep(key, f"parts {key}", f"context {key}")
+    assert len(cache) == 2 and cache.get("a") is None
+    assert cache.get("b") == ("parts b", "context b")  # b now the most recent: c goes next
+    cache.keep("d", "parts d", "context d")
+    assert cache.get("c") is None and cache.get("b") is not None and len(cache) == 2
+    for size in (0, 1.5, "4"):
+        with pytest.raises(ValueError, match="size"):
+            SettleCache(size)
+
+
+def test_a_fast_path_given_its_own_settle_cache_takes_no_settle_from_the_processs(task):
+    def path(**settles):
+        made = FastPath(task.parts, task.scenario, task.default_context(), **settles)
+        made.settled_context()
+        return made
+
+    path()  # now the process's cache holds the default scenario's settle
+    assert path().settle_carried
+    own = SettleCache()
+    assert [path(settles=own).settle_carried for _ in range(2)] == [False, True]
+    assert len(own) == 1
+    with pytest.raises(ValueError, match="settles"):
+        FastPath(task.parts, task.scenario, task.default_context(), settles={})
 
 
 def test_carry_state_refuses_two_diagrams_that_are_not_one_robot():
