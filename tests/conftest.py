@@ -12,17 +12,13 @@ from __future__ import annotations
 
 import os
 import pathlib
-import pty
-import subprocess
-import sys
 
 os.environ.setdefault("MPLBACKEND", "Agg")  # before any test imports matplotlib
 
 import pytest  # noqa: E402
 
-from analysis.shared.paper_table_render import BEGIN_MARKER, END_MARKER  # noqa: E402
-from diagrams.throw.scenario import load_scenario  # noqa: E402
 from diagrams.throw.task import ThrowTask  # noqa: E402
+from tests.helpers import PAPER_TABLE_README, run_with_a_terminal_for_stderr, scenario_from_yaml  # noqa: E402
 
 # Files that read one session-scoped fixture: one worker runs them all, and the fixture once.
 SHARED = {"test_paper_table.py": "paper_table", "test_progress.py": "paper_table"}
@@ -39,7 +35,7 @@ HEAVY = [
     "test_numerics.py", "test_juggle_replay.py",
 ]
 # Single tests that are a unit of their own (their file's module fixtures unused).
-OWN_UNIT = {"tests/test_aim_2d.py::test_the_seed_study": "aim_2d_seed_study"}
+OWN_UNIT = {"tests/throw/test_aim_2d.py::test_the_seed_study": "aim_2d_seed_study"}
 
 
 def pytest_collection_modifyitems(session, config, items):
@@ -63,11 +59,6 @@ def pytest_collection_modifyitems(session, config, items):
     items.sort(key=order)  # stable: a file's tests keep their order
 
 
-def scenario_from_yaml(text: str):
-    """A scenario from inline YAML text; what it leaves out is the default (paper.yaml)."""
-    return load_scenario(data=text)
-
-
 @pytest.fixture(scope="session")
 def task() -> ThrowTask:
     """The default robot, built once for the whole test session."""
@@ -89,41 +80,11 @@ def first_throw(task):
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 
 
-def read_terminal(master: int, chunks: list) -> None:
-    """Appends what a pseudo-terminal's master reads to chunks until its writer closes it."""
-    while True:
-        try:
-            data = os.read(master, 4096)
-        except OSError:  # the writer closed the terminal
-            break
-        if not data:
-            break
-        chunks.append(data)
-
-
-def run_with_a_terminal_for_stderr(*argv, cwd):
-    """Runs a program with stderr on a pseudo-terminal; returns (code, stdout, terminal text)."""
-    master, slave = pty.openpty()
-    env = dict(os.environ, MPLBACKEND="Agg", PYTHONPATH=str(ROOT), COLUMNS="100")
-    proc = subprocess.Popen([sys.executable, *argv], cwd=cwd, env=env, stdout=subprocess.PIPE,
-                            stderr=slave, stdin=subprocess.DEVNULL)
-    os.close(slave)
-    chunks = []
-    read_terminal(master, chunks)
-    out = proc.stdout.read().decode()
-    code = proc.wait(timeout=300)
-    os.close(master)
-    return code, out, b"".join(chunks).decode(errors="replace")
-
-
-PAPER_TABLE_README = f"# Project\n\nintro\n\n{BEGIN_MARKER}\nold table\n{END_MARKER}\n\nthe rest\n"
-
-
 @pytest.fixture(scope="session")
 def paper_table_run(tmp_path_factory):
     """One quick run of ``python -m analysis.paper_table --json`` with its stderr on a terminal,
-    writing a markdown file, a README block and a throw log: tests/test_paper_table.py checks
-    what it wrote, tests/test_progress.py that its JSON stayed clean beside the progress bar."""
+    writing a markdown file, a README block and a throw log: tests/throw/test_paper_table.py checks
+    what it wrote, tests/core/test_progress.py that its JSON stayed clean beside the progress bar."""
     tmp = tmp_path_factory.mktemp("paper_table")
     markdown, readme, log = tmp / "out" / "table.md", tmp / "README.md", tmp / "throws.jsonl"
     readme.write_text(PAPER_TABLE_README)

@@ -3,7 +3,7 @@
 ``unit_gaussian_draws`` gives the values a ``RandomSource(kGaussian)`` holds once its Context
 is randomized by a seed; ``camera_draws`` gives a throw's draws, as the reference path's
 sources hold them after their update at t = 0 (the fast path sets them directly);
-``lateral_seed`` is the lateral camera's seed (m = 2). ``tests/test_paths.py`` proves them
+``lateral_seed`` is the lateral camera's seed (m = 2). ``tests/throw/test_paths.py`` proves them
 equal to the sources' own, bit for bit.
 """
 
@@ -39,7 +39,7 @@ def unit_gaussian_draws(seed: int, n: int = 2) -> list[float]:
     samples ``std::normal_distribution`` (the polar method, which makes its values in pairs:
     the second of each pair is the one saved for the next call). The first value is what
     ``SetRandomContext`` leaves in the source's state; the second, what its periodic update
-    at t = 0 puts there. ``tests/test_paths.py`` proves them equal to the source's own."""
+    at t = 0 puts there. ``tests/throw/test_paths.py`` proves them equal to the source's own."""
     generator = RandomGenerator(RandomGenerator(int(seed))())
     values: list[float] = []
     while len(values) < n:

@@ -7,11 +7,11 @@ settle computed once a scenario (kept in a ``diagrams.throw.settle_cache.SettleC
 until the release is final and the swing over, then hands the ball to the flight diagram
 (``build_flight_diagram``: the ball alone on a continuous plant, with the same drag, camera
 noise and plate monitor) and flies it with an error-controlled integrator; the camera's
-draws it sets directly (``diagrams.throw.noise``). ``tests/test_fast_path.py`` proves one
+draws it sets directly (``diagrams.throw.noise``). ``tests/throw/test_fast_path.py`` proves one
 against the other. For the m = 2 robot the fast path also steps the yaw's move and hold,
 before the swing, on the same diagram built with a coarser plant step (``YawPhase``, which
 carries the throw's Context there and back with ``diagrams.throw.carry``);
-``tests/test_yaw_arm.py`` proves that against the reference.
+``tests/throw/test_yaw_arm.py`` proves that against the reference.
 
 Either path's ``run(c, psi, seed)`` returns a ``RunRecord``: what the plate monitor and the
 release detector measured, the arm's logs, the ball's path (with a Meshcat), the end
@@ -241,7 +241,7 @@ class FastPath(_Path):
         depends on the command or the seed (the trajectory holds θ0). A settle this process
         made for the same scenario in another task's diagram (kept in ``settles``) is
         carried over with its log samples (``carry_state``): the same numbers, bit
-        for bit (tests/test_paths.py)."""
+        for bit (tests/throw/test_paths.py)."""
         if self._settled_context is None:
             context = self._default_context.Clone()
             self.set_command(context, 0.010)

@@ -124,13 +124,13 @@ class Simulation:
     # The fast path's plant step through the m = 2 robot's yaw move and hold, while the ball
     # sits in its seat and only the base turns [s]: the same diagram with its plant at this
     # step (at most the servos' period), handed back to the plant's time_step for the swing. The
-    # reference path steps the whole throw at time_step; tests/test_yaw_arm.py proves one
+    # reference path steps the whole throw at time_step; tests/throw/test_yaw_arm.py proves one
     # against the other. Equal to time_step: no separate phase. m = 1 ignores it.
     yaw_time_step: float
     # "reference": one diagram stepped at time_step through the whole flight. "fast": the
     # same diagram from a settle computed once, until the release is final and the swing
     # over; then the ball alone (ball, plate, drag, monitor) on a continuous plant with an
-    # error-controlled integrator. tests/test_fast_path.py proves one against the other.
+    # error-controlled integrator. tests/throw/test_fast_path.py proves one against the other.
     path: str
 
     @property

@@ -141,7 +141,7 @@ class ModularLearner:
     Why r alone and 10 ms kernels by default: on the simulated robot, the first hits of a
     session lie close together in c, so r and β are nearly collinear there, and a
     two-parameter fit through two hits near the top of S (the 0.40 m model's first hits)
-    found β = −40°. Measured on a replay of the robot's S (`tests/test_modular.py` has the
+    found β = −40°. Measured on a replay of the robot's S (`tests/throw/test_modular.py` has the
     analytic cases), 10 ms kernels took 3–4 throws (default scenario) and 8 (the 0.40 m
     model) to a true miss within 2 cm against 4 and 12 or more with 20/40 ms.
     """
