@@ -337,3 +337,37 @@ def test_tests_are_grouped_by_task_and_core():
     groups = {p.name for p in (ROOT / "tests").iterdir() if p.is_dir() and p.name != "__pycache__"}
     assert {"core", "throw", "juggle"} <= groups
     assert not list((ROOT / "tests").glob("test_*.py")), "a test file belongs in tests/core/ or a task's"
+
+
+# What a program may not call to write a file itself: every output goes through the one output
+# policy (diagrams.outputs: RunFiles, writing, write_text; diagrams.logs' logs; run_figure).
+WRITES = {"write_text", "write_bytes", "savefig", "symlink_to", "touch", "to_csv"}  # any object's
+WRITES_OF = {"os": {"replace", "rename", "symlink", "link"}, "shutil": {"copy", "copyfile", "copy2", "move"},
+             "json": {"dump"}, "pickle": {"dump"}, "np": {"save", "savez", "savetxt"}}
+
+
+def programs() -> list[str]:
+    out = [m for m in modules() if m.startswith("diagrams.") and m.endswith(".program")]
+    out += [m for m in modules() if m.startswith("analysis.") and m.count(".") == 1
+            and "def main(" in module_path(m).read_text()]
+    return out
+
+
+def test_no_program_writes_an_output_but_through_the_output_policy():
+    found = {}
+    assert {"diagrams.throw.program", "diagrams.juggle.program", "analysis.figure5",
+            "analysis.juggle_hits"} <= set(programs())
+    for module in programs():
+        for node in ast.walk(ast.parse(module_path(module).read_text())):
+            if not isinstance(node, ast.Call):
+                continue
+            f = node.func
+            if isinstance(f, ast.Attribute) and (f.attr in WRITES or (
+                    isinstance(f.value, ast.Name) and f.attr in WRITES_OF.get(f.value.id, ()))):
+                found.setdefault(module, []).append(f"{f.attr} (line {node.lineno})")
+            if isinstance(f, ast.Name) and f.id == "open":
+                mode = node.args[1] if len(node.args) > 1 else next(
+                    (k.value for k in node.keywords if k.arg == "mode"), None)
+                if isinstance(mode, ast.Constant) and set(str(mode.value)) & set("wax+"):
+                    found.setdefault(module, []).append(f"open(..., {mode.value!r}) (line {node.lineno})")
+    assert not found, found
