@@ -210,7 +210,7 @@ def _main(argv) -> int:
     args = parser.parse_args(argv)
     files = RunFiles()
     if args.start is not None:  # (the default start, paper.yaml, is what --target paper refits)
-        scenario_input(files, args.start, "--start")
+        scenario_input(files, args.start, "--start", task="throw")
     base = load_scenario(args.start)
     try:  # before the first throw: the memo's m = 1 task, its target in the model's reach
         check_commands(base, (1,), PROG)

@@ -285,8 +285,8 @@ def _main(argv) -> int:
     # Everything that can be refused is refused here, before the first throw: each output
     # can be written, and none is an input (a scenario) or another output.
     files = RunFiles()
-    scenario_input(files, args.scenario)
-    scenario_input(files, args.system_scenario, "--system-scenario")
+    scenario_input(files, args.scenario, task="throw")
+    scenario_input(files, args.system_scenario, "--system-scenario", task="throw")
     if args.readme:
         _check_readme(args.readme)  # read, then updated in place: an output
         files.output(args.readme, "--readme")
