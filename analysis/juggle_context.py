@@ -43,7 +43,8 @@ NAME = "juggle_context"
 LOCAL_SEEDS = 20  # seeds tried (seed, seed + 1000, …) for a local juggle that loses the ball
 
 
-def _plain(x) -> list:
+def _nested(x) -> list:
+    """An array (a vector or a matrix: J) as nested lists of floats, its shape kept."""
     return np.asarray(x, dtype=float).tolist()
 
 
@@ -75,7 +76,8 @@ def secant_parts(model, cs, es, contexts) -> dict:
                 cond_J_hat=condition_number(J_hat), norm_dE=float(np.linalg.norm(dE)),
                 norm_context=float(np.linalg.norm(context_part)),
                 norm_command=float(np.linalg.norm(command_part)),
-                J_hat=_plain(J_hat), J_secant=_plain(J_secant), J_without_context=_plain(J_without_context),
+                J_hat=_nested(J_hat), J_secant=_nested(J_secant),
+                J_without_context=_nested(J_without_context),
                 secant_error=_rel(J_secant, J_hat), without_context_error=_rel(J_without_context, J_hat))
 
 
@@ -90,8 +92,8 @@ def _contexts(task, session) -> list:
 
 
 def _rows(session, contexts) -> list:
-    return [dict(n=r.n, c=_plain(r.c), e=None if r.e is None else _plain(r.e), status=r.status,
-                 rule=r.rule, incoming=_plain(s)) for r, s in zip(session.result.history, contexts)]
+    return [dict(n=r.n, c=_nested(r.c), e=None if r.e is None else _nested(r.e), status=r.status,
+                 rule=r.rule, incoming=_nested(s)) for r, s in zip(session.result.history, contexts)]
 
 
 def refined(task, *, hits: int, seed: int) -> dict:
@@ -122,7 +124,7 @@ def kalman(task, *, hits: int, seed: int) -> dict:
             zero_error.append(None)
             continue
         task.model.set_context(s)
-        zero_error.append(_plain(task.model.S_hat_inv(task.model.S_hat(r.c) - r.e)))
+        zero_error.append(_nested(task.model.S_hat_inv(task.model.S_hat(r.c) - r.e)))
     return dict(seed=seed, hits=_rows(session, contexts), zero_error_command=zero_error,
                 consecutive_hits=sum(r.status == "hit" for r in session.attempts),
                 stop_reason=session.result.stop_reason)
@@ -140,7 +142,7 @@ def local(task, *, hits: int, seed: int) -> dict:
             trace.append(dict(n=record.n, norm_B=float(np.linalg.norm(B)),
                               norm_J_hat=float(np.linalg.norm(J)),
                               cond_corrected=condition_number(J + B), status=record.status,
-                              c=_plain(record.c)))
+                              c=_nested(record.c)))
 
         session = _juggle(task, learner, hits=hits, seed=s, on_throw=on_throw)
         return dict(seed=s, consecutive_hits=sum(r.status == "hit" for r in session.attempts),
@@ -157,7 +159,7 @@ def local(task, *, hits: int, seed: int) -> dict:
 
 def measure(args, scenario, log) -> dict:
     task = JuggleTask(scenario)
-    return dict(scenario=scenario.name, seed=args.seed, hits_budget=args.hits, p_d=_plain(task.p_d),
+    return dict(scenario=scenario.name, seed=args.seed, hits_budget=args.hits, p_d=_nested(task.p_d),
                 refined=refined(task, hits=args.hits, seed=args.seed),
                 kalman=kalman(task, hits=args.hits, seed=args.seed),
                 local=local(task, hits=args.hits, seed=args.seed))

@@ -12,6 +12,7 @@ import dataclasses
 import numpy as np
 
 from diagrams.logs import finite_or_none
+from systems.learners.vectors import as_list
 
 # "hit": the paddle hit the ball and the camera saw its flight; "dropped": the ball left the
 # paddle's reach (missed, or sent out of it); "out_of_range": a command beyond the paddle's
@@ -19,10 +20,9 @@ from diagrams.logs import finite_or_none
 JUGGLE_STATUSES = ("hit", "dropped", "out_of_range")
 
 
-def _plain(x) -> list | None:
-    if x is None:
-        return None
-    return [finite_or_none(float(v)) for v in np.asarray(x, dtype=float).reshape(-1)]
+def _json_list(x) -> list | None:
+    """JSON's form of an array: its entries, each finite or None (None for None)."""
+    return None if x is None else [finite_or_none(v) for v in as_list(x)]
 
 
 @dataclasses.dataclass
@@ -51,10 +51,10 @@ class JuggleResult:
         return None if self.p is None else np.asarray(self.p) - np.asarray(self.p_d)
 
     def to_json(self) -> dict:
-        return dict(c=_plain(self.command), status=self.status, seed=self.seed,
-                    p=_plain(self.p), e=_plain(self.e), p_d=_plain(self.p_d),
-                    incoming=_plain(self.incoming), context=_plain(self.context),
+        return dict(c=_json_list(self.command), status=self.status, seed=self.seed,
+                    p=_json_list(self.p), e=_json_list(self.e), p_d=_json_list(self.p_d),
+                    incoming=_json_list(self.incoming), context=_json_list(self.context),
                     final=self.final, t_planned_s=finite_or_none(self.t_planned),
                     t_hit_s=finite_or_none(self.t_hit), apex_true_m=finite_or_none(self.apex_true),
-                    incoming_landing_true_m=_plain(self.incoming_landing_true),
+                    incoming_landing_true_m=_json_list(self.incoming_landing_true),
                     hits=self.hits, frames=self.frames, message=self.message)

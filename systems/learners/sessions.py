@@ -35,15 +35,11 @@ from typing import Any, Callable, Optional, Sequence
 import numpy as np
 
 from systems.learners.protocols import AttemptObserver, ContextObserver, Learner, Outcome, as_outcome
-from systems.learners.vectors import as_vector, error_norm
+from systems.learners.vectors import as_list, as_vector, error_norm
 
 __all__ = ["DEFAULT_STOP_RULE", "DEFAULT_STALL_WINDOW", "AttemptRecord", "SessionResult",
            "run_session", "check_session_options", "StopRule", "STOP_RULES", "stop_rule_of",
            "declares_success", "first_declared"]
-
-
-def _plain(x: Optional[np.ndarray]) -> Optional[list[float]]:
-    return None if x is None else [float(v) for v in np.asarray(x).reshape(-1)]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -61,8 +57,8 @@ class AttemptRecord:
     clipped: bool = False
 
     def to_dict(self) -> dict[str, Any]:
-        return {"n": self.n, "c": _plain(self.c), "p": _plain(self.p), "e": _plain(self.e),
-                "delta": _plain(self.delta), "status": self.status, "rule": self.rule,
+        return {"n": self.n, "c": as_list(self.c), "p": as_list(self.p), "e": as_list(self.e),
+                "delta": as_list(self.delta), "status": self.status, "rule": self.rule,
                 "error_norm": None if self.error_norm is None else float(self.error_norm),
                 "clipped": bool(self.clipped)}
 
@@ -88,7 +84,7 @@ class SessionResult:
 
     def to_dict(self) -> dict[str, Any]:
         return {"method": self.method, "tolerance": float(self.tolerance),
-                "p_d": _plain(self.p_d), "converged_at": self.converged_at,
+                "p_d": as_list(self.p_d), "converged_at": self.converged_at,
                 "stop_reason": self.stop_reason, "message": self.message,
                 "history": [r.to_dict() for r in self.history]}
 
@@ -393,7 +389,7 @@ def run_session(S: Callable[[np.ndarray], Any], learner: Learner, *, tolerance: 
         if not np.all(np.isfinite(c)):  # never an attempt with it: the task is not to blame
             raise ValueError(
                 f"the {learner.name} learner's model returned a non-finite command for attempt "
-                f"{n} (rule {rule!r}): c = {_plain(c)}")
+                f"{n} (rule {rule!r}): c = {as_list(c)}")
         result = S(c.copy())
         if observe_attempt is not None:  # e.g. the encoders' view of the release, hit or miss
             observe_attempt(c.copy(), result)

@@ -38,3 +38,8 @@ def condition_number(M: np.ndarray) -> float:
     if not np.all(np.isfinite(s)) or s[-1] == 0.0:
         return float("inf")
     return float(s[0] / s[-1])
+
+
+def as_list(x) -> list[float] | None:
+    """An array's entries as a flat list of Python floats (None for None): JSON's form of c, e, p."""
+    return None if x is None else [float(v) for v in np.asarray(x, dtype=float).reshape(-1)]
