@@ -325,7 +325,7 @@ def run_figure(argv, *, prog: str, parser: argparse.ArgumentParser,
                commands: tuple[int, ...] | None = None,
                stored: Callable[[dict], dict] | None = None,
                task: str,
-               log: str | None = "throws",
+               log: str | None = "attempts",
                own_log: Callable[[pathlib.Path], AttemptLog] | None = None,
                made: Callable[[dict], int] | None = None) -> int:
     """Checks the input and outputs, measures, writes NAME.png and NAME.json; the exit code.
@@ -340,17 +340,16 @@ def run_figure(argv, *, prog: str, parser: argparse.ArgumentParser,
     too, and so is a run that made no attempt (``made(data)``, where given, counts them; else the
     attempts written to the log): nothing is written of it.
 
-    ``log``: the kind of the figure's own log, OUT/NAME.KIND.jsonl.xz (``own_log(path)``
-    opens it: an ``AttemptLog`` that replaces its file, by default), or None for a study that
-    logs no attempts (its measuring function is given a log that only counts). The own log
-    grows as a temporary beside it and is renamed into place with the PNG and the JSON, so
-    an interrupted or failed run leaves the old figure whole; the attempts of an
-    interrupted run are kept in OUT/NAME.KIND.interrupted.jsonl.xz. A ``--log`` of one's own
-    is appended to as the attempts land. ``stored(data)``, where given, is the JSON as
+    ``log``: the kind of the figure's own log, OUT/NAME.KIND.jsonl.xz ("attempts": the task's
+    plural word, throws or hits; ``own_log(path)`` opens it: an ``AttemptLog`` that replaces its
+    file, by default), or None for a study that logs no attempts (its measuring function is given
+    a log that only counts). The own log grows as a temporary beside it and is renamed into place
+    with the PNG and the JSON, so an interrupted or failed run leaves the old figure whole; the
+    attempts of an interrupted run are kept in OUT/NAME.KIND.interrupted.jsonl.xz. A ``--log`` of
+    one's own is appended to as the attempts land. ``stored(data)``, where given, is the JSON as
     written when the figure's own log is (not with ``--log``): the data without what the log
-    holds, which the script's reader puts back. ``--quick`` coarsens the scenario as its
-    spec's ``quick_scenario`` does (the throw's: a 0.1 ms plant step; None: leaves it).
-    """
+    holds, which the script's reader puts back. ``--quick`` coarsens the scenario as its spec's
+    ``quick_scenario`` does (the throw's: a 0.1 ms plant step; None: leaves it)."""
     spec = spec_of(task)
 
     def body() -> int:
@@ -378,7 +377,8 @@ def run_figure(argv, *, prog: str, parser: argparse.ArgumentParser,
         if user_log:
             user_log = files.log(user_log, "--log")
         elif log is not None:
-            own = files.output(figure_log_path(out, figure, log), "--out")
+            kind = spec.attempt[1] if log == "attempts" else log  # the task's word: throws, hits
+            own = files.output(figure_log_path(out, figure, kind), "--out")
         # One run at a time writes this figure's files into OUT.
         with open_workers(args) as pool, folder_lock(out, figure):
             args.pool = pool

@@ -3,6 +3,7 @@ height), added from files of its own only, runs through the registry and the sha
 
 from __future__ import annotations
 
+import json
 import math
 
 import numpy as np
@@ -10,6 +11,7 @@ import pytest
 
 from diagrams import registry
 from diagrams.learn import learn
+from diagrams.logs import read_attempt_log
 from tests.toy_task.task import ToyTask, true_apex
 
 
@@ -47,3 +49,42 @@ def test_an_out_of_range_command_is_an_outcome_not_a_crash(toy):
     assert result.status == "out_of_range" and result.p is None
     with pytest.raises(ValueError, match="one launch speed"):
         toy.attempt([1.0, 2.0], seed=0)
+
+
+def test_a_study_of_the_toy_runs_through_run_figure_with_its_own_family(tmp_path, capsys):
+    from matplotlib.figure import Figure
+
+    from analysis.shared.runner import run_figure, save_png, study_parser
+    from diagrams.learn import learn
+
+    def measure(args, scenario, log):
+        task = ToyTask(scenario)
+        original = task.attempt
+
+        def logged(c, *, seed):  # the study's attempts reach run_figure's log as they land
+            result = original(c, seed=seed)
+            log.write(result.to_json())
+            return result
+
+        task.attempt = logged
+        session = learn(task, "fixed", max_attempts=4, seed=0)
+        return dict(errors=[a.error for a in session.attempts])
+
+    def plot(data, path):
+        fig = Figure(figsize=(3, 2))
+        fig.add_subplot().plot(data["errors"], "o-")
+        save_png(fig, path, dpi=50)
+
+    def main(argv):
+        return run_figure(argv, prog="toy_study", parser=study_parser("toy_study", "a toy study", task="toy"),
+                          name="toy_study", measure=measure, plot=plot, summary=lambda d: "done",
+                          task="toy")
+
+    assert main(["--out", str(tmp_path)]) == 0
+    data = json.loads((tmp_path / "toy_study.json").read_text())
+    assert len(data["errors"]) >= 2 and abs(data["errors"][-1]) < abs(data["errors"][0])
+    assert len(read_attempt_log(tmp_path / "toy_study.launches.jsonl.xz")) == len(data["errors"])
+    # a scenario of another family is refused in one line, before any attempt
+    assert main(["--out", str(tmp_path / "other"), "--scenario", "paper"]) == 2
+    assert "is a throw scenario, not a toy scenario" in capsys.readouterr().err
+    assert not (tmp_path / "other").exists()
