@@ -1,4 +1,4 @@
-"""Speed of the juggle (issue 19): 200 hits of one juggle against the goal of 20 s of wall time.
+"""Speed of the juggle: 200 hits of one juggle against the goal of 20 s of wall time.
 
     python -m analysis.juggle_benchmark [--hits 200] [--method fixed] [--repeats 1]
 
@@ -18,7 +18,7 @@ from diagrams.juggle.task import JuggleTask
 from diagrams.learn import learn, learner_names
 
 PROG = "python -m analysis.juggle_benchmark"
-GOAL_S = 20.0  # the issue's goal for 200 hits [s]
+GOAL_S = 20.0  # 200 hits in 20 s of wall time: a 10th of a second a hit [s]
 
 
 def measure(*, hits: int, method: str) -> dict:

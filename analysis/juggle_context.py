@@ -1,4 +1,4 @@
-"""Why the learners that remember commands lose the juggled ball (issue 19): one juggle each of
+"""Why the learners that remember commands lose the juggled ball: one juggle each of
 the refined (secant), Kalman and local learners, hit by hit, beside what the model says of it.
 
     python -m analysis.juggle_context [--out docs/figures] [--scenario NAME_OR_FILE] [--seed 0]

@@ -1,4 +1,4 @@
-"""Consecutive hits before the ball leaves the paddle (issue 19; Aboaf, Drucker and Atkeson 1989),
+"""Consecutive hits before the ball leaves the paddle (Aboaf, Drucker and Atkeson 1989),
 without learning and with each learner of diagrams.learn, over seeds, and each juggle's true
 apex error and landing point hit by hit.
 

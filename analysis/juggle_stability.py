@@ -1,4 +1,4 @@
-"""Open-loop bouncing (issue 19; Schaal, Sternad and Atkeson 1996): the paddle on a fixed
+"""Open-loop bouncing (Schaal, Sternad and Atkeson 1996): the paddle on a fixed
 sinusoidal stroke, no planner and no learning, and the measured stability of the period-one
 bounce against the paddle's acceleration at impact, beside the analytic prediction.
 
