@@ -1,4 +1,4 @@
-"""The juggle end to end (issue 19): a short juggle, the learners' protocol on it, a ball sent
+"""The juggle end to end: a short juggle, the learners' protocol on it, a ball sent
 out of reach, and the program's output and refusals."""
 
 from __future__ import annotations

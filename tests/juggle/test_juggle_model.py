@@ -1,4 +1,4 @@
-"""The juggle's Drake-free parts (issue 19): the model Ŝ, Ŝ⁻¹, Ĵ against hand-worked impacts and
+"""The juggle's Drake-free parts: the model Ŝ, Ŝ⁻¹, Ĵ against hand-worked impacts and
 finite differences, the flight fit on exact parabolas, and the stroke planner alone."""
 
 import numpy as np

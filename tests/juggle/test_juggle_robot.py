@@ -1,4 +1,4 @@
-"""The juggling robot (issue 19): its models, scenario, camera and monitor alone, and the bounce.
+"""The juggling robot: its models, scenario, camera and monitor alone, and the bounce.
 
 The restitution is an outcome of the ball's point contact (its Hunt–Crossley dissipation), not a
 parameter of a bounce law: measured here from drops, against the issue's prototype facts.
