@@ -118,6 +118,20 @@ def task_line(text: str, family: str | None, where: str = "scenario") -> str:
     return TASK_LINE.sub("", text, count=1)
 
 
+def load_default(path: pathlib.Path, *, family: str, from_dict, validate):
+    """A family's default scenario file, which gives every field: read under the file policy,
+    its ``task:`` line the family's, built from its plain mapping by ``from_dict`` (a skeleton
+    with every field; a field it lacks is a ScenarioError), then read again through Drake's
+    typed loader, so that the default is type-checked too, and validated."""
+    text = task_line(path.read_text(encoding="utf-8"), family, str(path))
+    _check_text(text)
+    try:
+        skeleton = from_dict(yaml.load(text, Loader=NoDuplicatesLoader))
+    except (KeyError, TypeError) as e:
+        raise ScenarioError(f"{path} must give every field: {e}") from None
+    return validate(yaml_load_typed(data=text, defaults=skeleton, allow_schema_with_no_yaml=False))
+
+
 def load_typed(filename, *, data, default, kind, validate, mapped=lambda text: text, family=None):
     """One scenario family's loader: the file (or NAME in diagrams/scenarios/) or the YAML text,
     read under the file policy (UTF-8, at most MAX_FILE_BYTES, no special file, no repeated

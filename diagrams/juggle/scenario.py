@@ -18,17 +18,13 @@ import dataclasses
 import functools
 import math
 
-import yaml
-from pydrake.common.yaml import yaml_load_typed
-
 from diagrams.scenario_files import (
     SCENARIO_DIR,
     ScenarioError,
     check_name,
-    check_scenario_text,
+    load_default,
     load_typed,
     number_in,
-    task_line,
 )
 from systems.models.juggle_model import GRAVITY
 
@@ -207,16 +203,8 @@ def _from_dict(d: dict) -> JuggleScenario:
 
 @functools.lru_cache(maxsize=None)
 def _default() -> JuggleScenario:
-    path = SCENARIO_DIR / f"{DEFAULT_JUGGLE_SCENARIO}.yaml"
-    text = path.read_text(encoding="utf-8")
-    text = task_line(text, "juggle", str(path))
-    check_scenario_text(text)
-    try:
-        skeleton = _from_dict(yaml.safe_load(text))
-    except (KeyError, TypeError) as e:
-        raise ScenarioError(f"{path} must give every field: {e}") from None
-    return validate_juggle(yaml_load_typed(data=text, defaults=skeleton,
-                                           allow_schema_with_no_yaml=False))
+    return load_default(SCENARIO_DIR / f"{DEFAULT_JUGGLE_SCENARIO}.yaml", family="juggle",
+                        from_dict=_from_dict, validate=validate_juggle)
 
 
 def default_juggle_scenario() -> JuggleScenario:

@@ -24,20 +24,17 @@ import math
 import pathlib
 
 import yaml
-from pydrake.common.yaml import yaml_load_typed
 from pydrake.multibody.plant import MultibodyPlantConfig
 from pydrake.systems.analysis import GetIntegrationSchemes, SimulatorConfig
 
 from diagrams.scenario_files import (
     SCENARIO_DIR,
-    NoDuplicatesLoader,
     ScenarioError,
     Yaml12Loader,
     check_name,
-    check_scenario_text,
+    load_default,
     load_typed,
     number_in,
-    task_line,
 )
 
 DEFAULT_SCENARIO = "paper"
@@ -347,18 +344,8 @@ def _mapped(text: str) -> str:
 
 @functools.lru_cache(maxsize=None)
 def _default() -> Scenario:
-    path = SCENARIO_DIR / f"{DEFAULT_SCENARIO}.yaml"
-    text = path.read_text(encoding="utf-8")
-    text = task_line(text, "throw", str(path))
-    check_scenario_text(text)
-    plain = yaml.load(text, Loader=NoDuplicatesLoader)
-    try:
-        skeleton = _from_dict(plain)
-    except (KeyError, TypeError) as e:
-        raise ScenarioError(f"{path} must give every field: {e}") from None
-    # Read again through Drake's typed loader, so the default is type-checked too.
-    return validate(yaml_load_typed(data=text, defaults=skeleton,
-                                    allow_schema_with_no_yaml=False))
+    return load_default(SCENARIO_DIR / f"{DEFAULT_SCENARIO}.yaml", family="throw",
+                        from_dict=_from_dict, validate=validate)
 
 
 def default_scenario() -> Scenario:
