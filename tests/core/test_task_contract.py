@@ -22,7 +22,8 @@ from systems.learners.protocols import Learner
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 # diagrams' own tasks, found by the registry, and the toy by its module (collected the same on
 # every xdist worker: the list is fixed before any test registers anything).
-TASKS = sorted(registry.tasks()) + ["tests.toy_task"]
+TASKS = sorted(n for n, s in registry.tasks().items() if s.module.startswith("diagrams.")) \
+    + ["tests.toy_task"]
 
 
 @pytest.fixture(scope="module")
