@@ -43,7 +43,11 @@ class TaskSpec:
     and its plural at its programs' edge (``("throw", "throws")``); ``commands(scenario)``: its
     m, the number of commands of an attempt, from the scenario alone (None: the built task's
     ``m``); ``quick_scenario(scenario)``: coarsens a scenario in place for a study's quick smoke
-    run (None: a quick run keeps the scenario's numerics).
+    run (None: a quick run keeps the scenario's numerics); ``command_bounds(scenario)``: the
+    commands it accepts, ``(low, high)`` arrays of length m in its own units (a command outside
+    them is its "out_of_range" outcome; None: it states none); ``context_bounds(scenario)``:
+    ``(low, high)`` arrays bounding the context its ``begin`` and attempts give (None: it gives
+    no context). ``diagrams.gym_env`` builds its spaces from these two.
     """
 
     name: str
@@ -61,6 +65,8 @@ class TaskSpec:
     attempt: tuple[str, str] = ("attempt", "attempts")
     commands: Optional[Callable[[Any], int]] = None
     quick_scenario: Optional[Callable[[Any], None]] = None
+    command_bounds: Optional[Callable[[Any], tuple[Any, Any]]] = None
+    context_bounds: Optional[Callable[[Any], tuple[Any, Any]]] = None
 
     def default_scenario_path(self) -> pathlib.Path:
         return scenario_path(self.default_scenario)

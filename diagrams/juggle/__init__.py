@@ -45,6 +45,19 @@ def _commands(scenario) -> int:
     return JuggleTask.m
 
 
+def _command_bounds(scenario):
+    from diagrams.juggle.task import COMMAND_LIMITS
+
+    return -COMMAND_LIMITS.copy(), COMMAND_LIMITS.copy()
+
+
+def _context_bounds(scenario):
+    """The incoming ball (x, y, z − z_c, v_x, v_y, v_z) is a fit to noisy frames: unbounded."""
+    import numpy as np
+
+    return np.full(6, -np.inf), np.full(6, np.inf)
+
+
 # A juggle runs its whole budget: the count of hits kept is its result.
 SESSION_DEFAULTS = {"stop_rule": "never", "stall_window": 0, "divergence_window": 0}
 
@@ -52,4 +65,5 @@ TASK = TaskSpec(name="juggle", module="diagrams.juggle", program="diagrams.juggl
                 default_scenario="juggle", load_scenario=_load_scenario, is_scenario=_is_scenario,
                 make_task=_make_task, learners={"surface": _surface, "none": _model_only},
                 session_defaults=SESSION_DEFAULTS, quick_budget=20, attempt=("hit", "hits"),
-                commands=_commands)
+                commands=_commands, command_bounds=_command_bounds,
+                context_bounds=_context_bounds)

@@ -48,6 +48,17 @@ def _commands(scenario) -> int:
     return scenario.target.commands
 
 
+def _command_bounds(scenario):
+    import numpy as np
+
+    from diagrams.throw.task import COMMAND_RANGE, MAX_AZIMUTH
+
+    low, high = [COMMAND_RANGE[0]], [COMMAND_RANGE[1]]
+    if scenario.target.commands == 2:  # (c [s], ψ [rad])
+        low, high = low + [-MAX_AZIMUTH], high + [MAX_AZIMUTH]
+    return np.array(low, dtype=float), np.array(high, dtype=float)
+
+
 def _quick(scenario) -> None:
     from diagrams.throw.scenario import QUICK_TIME_STEP
 
@@ -59,4 +70,4 @@ TASK = TaskSpec(name="throw", module="diagrams.throw", program="diagrams.throw",
                 make_task=_make_task, learners={"modular": _modular},
                 learner_commands={"modular": (1,)}, check=_check,
                 quick_budget=3, attempt=("throw", "throws"), commands=_commands,
-                quick_scenario=_quick)
+                quick_scenario=_quick, command_bounds=_command_bounds)

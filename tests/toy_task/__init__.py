@@ -29,6 +29,12 @@ def _make_task(scenario):
     return ToyTask(scenario)
 
 
+def _command_bounds(scenario):
+    from tests.toy_task.task import COMMAND_LIMITS
+
+    return [COMMAND_LIMITS[0]], [COMMAND_LIMITS[1]]
+
+
 def _default_path() -> str:
     import pathlib
 
@@ -38,4 +44,4 @@ def _default_path() -> str:
 TASK = register(TaskSpec(name="toy", module="tests.toy_task", program="tests.toy_task",
                          default_scenario=_default_path(), load_scenario=_load_scenario,
                          is_scenario=_is_scenario, make_task=_make_task, quick_budget=4,
-                         attempt=("launch", "launches")))
+                         attempt=("launch", "launches"), command_bounds=_command_bounds))
