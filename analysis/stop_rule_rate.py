@@ -35,10 +35,11 @@ Seeds. The rule was fixed before these seeds were chosen, and they were chosen o
 session k of every learner (k = 0 … N − 1) has base seed S + 12 k (default S = 100000) and
 throw n of it camera seed base + n, so with the 12-throw budget the sessions use the seeds
 S, S + 1, … each once (no session's camera noise is a shifted copy of another's), and the
-three learners see the same seeds. No earlier study here used seeds at or above 100000 (theirs
-are 0 … 4919 and a few in the thousands). Writes DIR/stop_rule_rate.png, DIR/stop_rule_rate.json
-(every count, every session's declared throw and true miss) and every throw to
-DIR/stop_rule_rate.throws.jsonl.xz, in the order of the sessions (learner, then k).
+three learners see the same seeds. No earlier study here used seeds at or above 100000 (the
+committed figures' seeds all lie below 20000: the juggle's 0, 1000, …, 19000).
+Writes DIR/stop_rule_rate.png, DIR/stop_rule_rate.json (every count, every session's
+declared throw and true miss) and every throw to DIR/stop_rule_rate.throws.jsonl.xz, in
+the order of the sessions (learner, then k).
 """
 
 from __future__ import annotations
