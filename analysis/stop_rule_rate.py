@@ -234,6 +234,12 @@ def plot(data: dict, path: pathlib.Path) -> None:
     bx.set_xlabel("throw at which success was declared")
     bx.set_ylabel("sessions")
     bx.legend(fontsize=8)
+    fig.text(0.5, 0.0, "Φ(−z) is the designed rate of one declaration taken at a throw fixed in "
+             "advance; a session declares at the first throw\nwhose bound passes (a stopping "
+             "time) and moves its readings along Ĵ, not J, so the rate of false declarations can "
+             f"exceed it.\nFalse: the declared throw's true miss beyond ±{data['tolerance_cm']:g} "
+             "cm, or a miss of the plate.", ha="center", va="bottom", fontsize=7, color="0.3")
+    fig.get_layout_engine().set(rect=(0, 0.06, 1, 0.94))
     save_png(fig, path, dpi=DPI)
 
 
