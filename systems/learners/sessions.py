@@ -95,7 +95,9 @@ STOP_RULES = ("first", "consecutive", "filtered", "never")
 # put the miss within tolerance by 1.645 σ/√k; at σ = 0 it is "first". Measured on the default
 # scenario (σ = 1 cm, 20 seeds, 12 throws): of the declared successes of fixed, refined and
 # local learning, "first" made 7, 2 and 1 in 20 false (a true miss beyond ±2 cm), "filtered"
-# 1, 0 and 1; see README ("Bad input"). A stall window of 3 stops the 0.40 m model's
+# 1, 0 and 1; over 200 sessions each (analysis.stop_rule_rate, seeds from 100000) "filtered"
+# declared falsely 5.2 %, 0 % and 3.0 % of its declarations (z = 1.645: one-sided 5 % a
+# declaration; the first crossing of the bound can exceed it). A stall window of 3 stops the 0.40 m model's
 # oscillating fixed-model session (±7 cm) at its 8th throw, as the program does.
 DEFAULT_STOP_RULE = "filtered"
 DEFAULT_STALL_WINDOW = 3
