@@ -22,17 +22,17 @@ from tests.helpers import PAPER_TABLE_README, run_with_a_terminal_for_stderr, sc
 
 # Files that read one session-scoped fixture: one worker runs them all, and the fixture once.
 SHARED = {"test_paper_table.py": "paper_table", "test_progress.py": "paper_table"}
-# The units that take longest, heaviest first (seconds of a -n 2 run on a fresh clone,
-# measured with --durations=0, 2026-12-15, 926 tests in 211.8 s: 36 to 7 s each); the rest
-# follow in their collection order. test_aim_2d's seed study reads no module fixture: a unit
-# of its own.
+# The units that take longest, heaviest first (seconds of tests' own time in a -n 2 run,
+# --durations=0, 2026-12-22, 1160 tests in 546 s on a host where one throw's program used
+# 3.1 s of CPU: 106 to 10 s each); the rest follow in their collection order. test_aim_2d's
+# seed study reads no module fixture: a unit of its own.
 HEAVY = [
-    "test_fast_path.py", "test_aim_2d.py", "test_figures.py", "test_batch.py",
-    "test_noise_filtering.py", "test_task_2d.py", "paper_table", "test_modular.py",
-    "test_replay.py", "test_throw.py", "test_benchmark.py", "test_learning_cli.py",
-    "test_yaw_arm.py", "test_paths.py", "test_layout.py", "test_transfer.py",
-    "aim_2d_seed_study", "test_miss_bound.py", "test_outputs.py", "test_convergence.py",
-    "test_numerics.py", "test_juggle_replay.py",
+    "test_fast_path.py", "test_aim_2d.py", "test_batch.py", "test_task_2d.py", "test_figures.py",
+    "test_modular.py", "test_noise_filtering.py", "paper_table", "test_throw.py", "test_replay.py",
+    "test_benchmark.py", "test_paths.py", "test_yaw_arm.py", "test_stop_rule_rate.py",
+    "test_layout.py", "aim_2d_seed_study", "test_miss_bound.py", "test_transfer.py",
+    "test_outputs.py", "test_learning_cli.py", "test_gym_env.py", "test_numerics.py",
+    "test_timestep.py", "test_convergence.py", "test_task_contract.py",
 ]
 # Single tests that are a unit of their own (their file's module fixtures unused).
 OWN_UNIT = {"tests/throw/test_aim_2d.py::test_the_seed_study": "aim_2d_seed_study"}
