@@ -566,10 +566,9 @@ class LearnJob:
                                  "cross to a worker")
 
 
-def _check_method(spec: TaskSpec, scenario, job: LearnJob) -> None:
+def _check_method(spec: TaskSpec, m: int, job: LearnJob) -> None:
     """ValueError naming ``method`` unless the task takes the job's learner for its m
     (``diagrams.learn.check_learner`` on the task's spec)."""
-    m = spec.commands(scenario) if spec.commands is not None else spec.make_task(scenario).m
     try:
         check_learner(spec.name, job.method, m, bracket=bool(job.options.get("bracket", False)))
     except ValueError as e:
@@ -598,10 +597,11 @@ def learn_many(scenario, jobs: Sequence[LearnJob], *, workers=None, log=None,
     ``log`` when it ends (in the serial case, as they land)."""
     spec = _family(scenario)
     jobs = list(jobs)
+    m = _commands_of(spec, scenario) if jobs else None  # once for all the jobs
     for i, job in enumerate(jobs):
         if not isinstance(job, LearnJob):
             raise ValueError(f"jobs[{i}] must be a LearnJob, got {type(job).__name__}")
         job.check()
-        _check_method(spec, scenario, job)
+        _check_method(spec, m, job)
     return run_many(_learn, [(scenario, (spec.module, job)) for job in jobs], workers=workers,
                     log=log, dask=dask)

@@ -145,14 +145,7 @@ def family_of(scenario) -> Optional[TaskSpec]:
 def families_loading(filename) -> list[str]:
     """The tasks whose family's loader accepts the scenario file (each file should load
     under exactly one)."""
-    names = []
-    for spec in tasks().values():
-        try:
-            spec.load_scenario(filename)
-        except ScenarioError:
-            continue
-        names.append(spec.name)
-    return names
+    return [spec.name for spec in tasks().values() if _loads(spec, filename)]
 
 
 def load_for(spec: TaskSpec, filename=None, *, data=None):

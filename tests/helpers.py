@@ -19,6 +19,7 @@ import numpy as np
 import pytest
 
 from analysis.shared.paper_table_render import BEGIN_MARKER, END_MARKER
+from diagrams import registry
 from diagrams.throw import paths, records
 from diagrams.throw.scenario import load_scenario
 
@@ -160,3 +161,10 @@ def keep(png: pathlib.Path, name: str) -> None:
     if folder:
         pathlib.Path(folder).mkdir(parents=True, exist_ok=True)
         shutil.copyfile(png, pathlib.Path(folder) / name)
+
+
+# Every task the task-neutral tests run: diagrams' own, found by the registry, and the toy of
+# tests/toy_task by its module (a task of one's own, which a worker finds by importing it).
+# Fixed at import, the same on every xdist worker whether or not the toy was imported first.
+EVERY_TASK = sorted(n for n, s in registry.tasks().items() if s.module.startswith("diagrams.")) \
+    + ["tests.toy_task"]

@@ -26,6 +26,7 @@ from diagrams.logs import AttemptLog
 from diagrams.seeds import MAX_SEED
 from diagrams.throw.scenario import default_scenario, load_scenario
 from diagrams.throw.task import ThrowTask
+from tests.helpers import EVERY_TASK
 
 psutil = pytest.importorskip("psutil")
 
@@ -124,10 +125,7 @@ def pool():
         yield workers
 
 
-# diagrams' own tasks, and the toy of tests/toy_task by its module (a task of one's own, which a
-# worker finds by importing it): fixed at collection, before any test registers anything.
-TASKS = sorted(n for n, s in registry.tasks().items() if s.module.startswith("diagrams.")) \
-    + ["tests.toy_task"]
+TASKS = EVERY_TASK  # tests/helpers.py: diagrams' own and the toy
 
 
 @pytest.fixture(scope="module", params=TASKS)

@@ -16,11 +16,9 @@ from gymnasium.utils.env_checker import check_env  # noqa: E402
 
 from diagrams import registry  # noqa: E402
 from diagrams.gym_env import GENERIC_ID, MISS_REWARD, AttemptEnv, env_id, register_envs  # noqa: E402
-from tests.helpers import ROOT, each_throw_simulated_once  # noqa: E402
+from tests.helpers import EVERY_TASK, ROOT, each_throw_simulated_once  # noqa: E402
 
-# diagrams' own tasks (by name) and the toy (by its module, as a task of one's own is named).
-TASKS = sorted(n for n, s in registry.tasks().items() if s.module.startswith("diagrams.")) \
-    + ["tests.toy_task"]
+TASKS = EVERY_TASK  # tests/helpers.py: diagrams' own and the toy
 # A coarse plant step keeps the throw's attempts fast; the others run their defaults.
 SCENARIOS = {"throw": "simulation: {time_step: 1.0e-4}"}
 # Commands each task refuses (beyond its action space's bounds).

@@ -18,12 +18,10 @@ from diagrams import registry
 from diagrams.learn import METHODS, learn
 from diagrams.scenario_files import SCENARIO_DIR, ScenarioError
 from systems.learners.protocols import Learner
+from tests.helpers import EVERY_TASK
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
-# diagrams' own tasks, found by the registry, and the toy by its module (collected the same on
-# every xdist worker: the list is fixed before any test registers anything).
-TASKS = sorted(n for n, s in registry.tasks().items() if s.module.startswith("diagrams.")) \
-    + ["tests.toy_task"]
+TASKS = EVERY_TASK  # tests/helpers.py: diagrams' own and the toy
 
 
 @pytest.fixture(scope="module")
