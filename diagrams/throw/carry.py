@@ -34,9 +34,10 @@ def join_logs(src: ThrowDiagram, src_context, dst: ThrowDiagram, dst_context,
 def carry_state(src: ThrowDiagram, src_context, dst: ThrowDiagram, dst_context) -> None:
     """Sets dst_context to src_context's throw: two throw diagrams of one scenario that differ
     only in their plant's step (so their states have one layout). Carries the time, every
-    discrete state (the plant's q and v, the servos' held torques, the trajectory, the release
-    detector, the monitor, the camera's draws), every system's numeric parameters (the
-    commands, the truth's inertias) and the drag's held force. Not carried: the geometry (each
+    discrete state (the plant's q and v, the servos' held torques, the release detector, the
+    monitor, the camera's draws), every system's numeric parameters (the truth's inertias),
+    the commands (the trajectory's c and t0 and the yaw's ψ and start, which the trajectory
+    sources hold) and the drag's held force. Not carried: the geometry (each
     diagram's own), the loggers' samples, and the noise sources' generators, which next draw
     at 1000 s."""
     if [src_context.num_discrete_state_groups(), src_context.num_abstract_states()] != [
@@ -52,6 +53,10 @@ def carry_state(src: ThrowDiagram, src_context, dst: ThrowDiagram, dst_context) 
             dst_context)
         for i in range(mine.num_numeric_parameter_groups()):
             theirs.get_mutable_numeric_parameter(i).SetFrom(mine.get_numeric_parameter(i))
+    # The commands live in the trajectory sources (Drake's TrajectorySource), not the Context.
+    dst.trajectory.set_command(*src.trajectory.command(), context=dst_context)
+    if src.yaw_servo is not None:
+        dst.yaw_servo.set_command(*src.yaw_servo.command(), context=dst_context)
     if src.drag is not None:
         dst.drag.set_held_force(dst.drag.GetMyMutableContextFromRoot(dst_context),
                                 src.drag.held_force(src.drag.GetMyContextFromRoot(src_context)))

@@ -118,11 +118,10 @@ class _Path:
     def set_command(self, context, c: float, psi: float | None = None) -> None:
         """The swing's duration c, the yaw's azimuth ψ (m = 2) and the release's deadline."""
         p, t0 = self.parts, self.swing_start
-        p.trajectory.set_command(p.trajectory.GetMyMutableContextFromRoot(context), c, t0)
+        p.trajectory.set_command(c, t0, context=context)
         if p.yaw_servo is not None:
-            p.yaw_servo.set_command(p.yaw_servo.GetMyMutableContextFromRoot(context),
-                                    0.0 if psi is None else psi,
-                                    self.scenario.simulation.settle_time)
+            p.yaw_servo.set_command(0.0 if psi is None else psi,
+                                    self.scenario.simulation.settle_time, context=context)
         p.release.set_deadline(p.release.GetMyMutableContextFromRoot(context),
                                t0 + c + RELEASE_GRACE)
 

@@ -2,20 +2,48 @@
 
 from __future__ import annotations
 
-from pydrake.systems.framework import BasicVector, LeafSystem
+from pydrake.polynomial import Polynomial
+from pydrake.systems.framework import Diagram, DiagramBuilder
+from pydrake.systems.primitives import Demultiplexer, TrajectorySource
+from pydrake.trajectories import PiecewisePolynomial
 
 from systems.models.swing import END_ANGLE, START_ANGLE, quintic
 
-__all__ = ["QuinticTrajectory", "quintic"]
+__all__ = ["QuinticTrajectory", "quintic", "quintic_path"]
 
 
-class QuinticTrajectory(LeafSystem):
-    """The fifth-order polynomial of AI Memo 1006, Sec. 2.
+def quintic_path(*, start_angle: float, end_angle: float, c: float,
+                 t0: float) -> PiecewisePolynomial:
+    """θd(t) as a PiecewisePolynomial: θ0 until t0, the quintic over [t0, t0 + c], θf after.
+
+    The swing is θd = θ0 + (θf − θ0)·h((t − t0)/c), h(s) = 10s³ − 15s⁴ + 6s⁵: in τ = t − t0
+    exactly the polynomial θ0 + Δ·(10τ³/c³ − 15τ⁴/c⁴ + 6τ⁵/c⁵), Δ = θf − θ0, so one segment
+    holds it (and its derivatives) exactly. The holds before and after are constant segments
+    (their derivatives exactly zero); beyond its breaks a PiecewisePolynomial holds its end
+    values, so θd is θ0 at any earlier time and θf at any later one.
+    """
+    if not c > 0:
+        raise ValueError(f"the throw's duration must be positive, got {c}")
+    sweep = end_angle - start_angle
+    swing = Polynomial([start_angle, 0.0, 0.0, 10 * sweep / c**3, -15 * sweep / c**4,
+                        6 * sweep / c**5])
+    return PiecewisePolynomial([Polynomial([start_angle]), swing, Polynomial([end_angle])],
+                               [t0 - 1.0, t0, t0 + c, t0 + c + 1.0])
+
+
+class QuinticTrajectory(Diagram):
+    """The fifth-order polynomial of AI Memo 1006, Sec. 2, as Drake's ``TrajectorySource``.
 
     θd(t) = θ0 + (θf − θ0)·h((t − t0)/c): it accelerates from rest at θ0 = 225°, passes
     135° at peak speed at mid-swing and comes to rest at θf = 45°. Before t0 it holds θ0 and
-    after t0 + c it holds θf. The command c (duration, s) and start time t0 are numeric
-    parameters, so each throw sets them in its own Context.
+    after t0 + c it holds θf. Inside: a ``TrajectorySource`` (named ``quintic``) of
+    ``quintic_path`` with its first two derivatives, [θd, θ̇d, θ̈d], split by a
+    ``Demultiplexer`` (``split``) into the two outputs. All of it is Drake's (C++): nothing
+    calls Python as the plant steps.
+
+    The command c (duration, s) and the start time t0 live in the source's trajectory, not in
+    a Context: ``set_command(c, t0)`` replaces the trajectory for the next throw (as the
+    juggle's ``set_plan`` does), so a diagram runs one throw at a time.
 
     .. pydrake_system::
 
@@ -29,41 +57,42 @@ class QuinticTrajectory(LeafSystem):
 
     def __init__(self, *, start_angle: float = START_ANGLE, end_angle: float = END_ANGLE,
                  c: float = 0.138, t0: float = 0.0):
-        super().__init__()
-        self.desired_state_port = self.DeclareVectorOutputPort(
-            "desired_state", 2, self._calc_state)
-        self.desired_acceleration_port = self.DeclareVectorOutputPort(
-            "desired_acceleration", 1, self._calc_acceleration)
-        self._param = self.DeclareNumericParameter(BasicVector([c, t0]))
+        Diagram.__init__(self)
         self.start_angle = float(start_angle)
         self.end_angle = float(end_angle)
+        self._command = (float(c), float(t0))
+        self._trajectory = self._path(*self._command)
+        builder = DiagramBuilder()
+        self._source = builder.AddNamedSystem("quintic", TrajectorySource(
+            self._trajectory, output_derivative_order=2))
+        split = builder.AddNamedSystem("split", Demultiplexer([2, 1]))
+        builder.Connect(self._source.get_output_port(), split.get_input_port())
+        builder.ExportOutput(split.get_output_port(0), "desired_state")
+        builder.ExportOutput(split.get_output_port(1), "desired_acceleration")
+        builder.BuildInto(self)
+        self.desired_state_port = self.GetOutputPort("desired_state")
+        self.desired_acceleration_port = self.GetOutputPort("desired_acceleration")
 
-    def set_command(self, context, c: float, t0: float | None = None) -> None:
-        """Sets the duration c (and optionally the start time t0) in this system's Context."""
+    def _path(self, c: float, t0: float) -> PiecewisePolynomial:
+        return quintic_path(start_angle=self.start_angle, end_angle=self.end_angle, c=c, t0=t0)
+
+    def set_command(self, c: float, t0: float | None = None, *, context=None) -> None:
+        """Makes the swing of duration c (and, if given, start time t0) the trajectory. With a
+        Context (any of this diagram's, or its root's) its time-dependent values are
+        invalidated, so that an output computed there before is computed again."""
         if not c > 0:
             raise ValueError(f"the throw's duration must be positive, got {c}")
-        value = context.get_mutable_numeric_parameter(self._param)
-        value.SetAtIndex(0, c)
-        if t0 is not None:
-            value.SetAtIndex(1, t0)
+        command = (float(c), self._command[1] if t0 is None else float(t0))
+        trajectory = self._path(*command)
+        self._source.UpdateTrajectory(trajectory)
+        self._command, self._trajectory = command, trajectory
+        if context is not None:
+            context.SetTime(context.get_time())  # the outputs are computed anew
 
-    def command(self, context) -> tuple[float, float]:
-        c, t0 = context.get_numeric_parameter(self._param).value()
-        return float(c), float(t0)
+    def command(self) -> tuple[float, float]:
+        """(c, t0) of the trajectory the source holds."""
+        return self._command
 
-    def evaluate(self, t: float, c: float, t0: float) -> tuple[float, float, float]:
-        """θd, θ̇d, θ̈d at time t."""
-        h, dh, ddh = quintic((t - t0) / c)
-        inside = t0 <= t <= t0 + c
-        sweep = self.end_angle - self.start_angle
-        return (self.start_angle + sweep * h,
-                sweep * dh / c if inside else 0.0,
-                sweep * ddh / c**2 if inside else 0.0)
-
-    def _calc_state(self, context, output):
-        q, v, _ = self.evaluate(context.get_time(), *self.command(context))
-        output.SetFromVector([q, v])
-
-    def _calc_acceleration(self, context, output):
-        _, _, a = self.evaluate(context.get_time(), *self.command(context))
-        output.SetFromVector([a])
+    def evaluate(self, t: float) -> tuple[float, float, float]:
+        """θd, θ̇d, θ̈d at time t, from the source's trajectory."""
+        return tuple(float(self._trajectory.EvalDerivative(t, k)[0, 0]) for k in range(3))

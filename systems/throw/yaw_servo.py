@@ -10,9 +10,17 @@ swing the servo moves it from 0 to the commanded ψ along a quintic smoothstep o
 
 δ is the yaw encoder's offset and k its scale (the truth's, unknown to the robot; 1 is a
 true scale): the servo drives its *reading* to ψ_cmd, so the arm really stands at
-δ + ψ_cmd / k. Like the shoulder's servo it is a
-discrete servo with a zero-order hold, and its output is the held torque (a state output
-port); the effort limit is the plant's.
+δ + ψ_cmd / k. Like the shoulder's servo it is a discrete servo with a zero-order hold,
+and its output is the held torque; the effort limit is the plant's.
+
+It is a Diagram of Drake's blocks (nothing calls Python as the plant steps):
+
+* ``move`` (TrajectorySource): [ψd, ψ̇d] of ``move_path``, 0 before t_start and ψ_cmd after;
+* ``encoder`` (AffineSystem): [ψ_enc, ψ̇_enc] = [k ψ − k δ, k ψ̇] (for k = 1, ψ − δ exactly);
+* ``desired_negated`` (Gain −1) and ``tracking_error`` (Adder): [ψ_enc − ψd, ψ̇_enc − ψ̇d];
+* ``error_split`` (Demultiplexer), ``position_gain`` (Gain −Kp), ``velocity_gain``
+  (Gain −Kv) and ``pd`` (Adder): T_yaw;
+* ``servo_hold`` (ZeroOrderHold of ``period``): the held torque, the output.
 
 .. pydrake_system::
 
@@ -27,9 +35,18 @@ port); the effort limit is the plant's.
 
 from __future__ import annotations
 
-from pydrake.systems.framework import BasicVector, LeafSystem
-
-_KP, _KV, _OFFSET, _PSI, _T_START, _MOVE, _SCALE = range(7)
+import numpy as np
+from pydrake.polynomial import Polynomial
+from pydrake.systems.framework import Diagram, DiagramBuilder
+from pydrake.systems.primitives import (
+    Adder,
+    AffineSystem,
+    Demultiplexer,
+    Gain,
+    TrajectorySource,
+    ZeroOrderHold,
+)
+from pydrake.trajectories import PiecewisePolynomial
 
 
 def smoothstep(tau: float) -> tuple[float, float]:
@@ -41,46 +58,79 @@ def smoothstep(tau: float) -> tuple[float, float]:
     return tau**3 * (10 - 15 * tau + 6 * tau**2), 30 * tau**2 * (1 - tau) ** 2
 
 
-class YawServo(LeafSystem):
+def move_path(*, psi: float, t_start: float, move_time: float) -> PiecewisePolynomial:
+    """ψd(t) = ψ s((t − t_start)/T) as a PiecewisePolynomial: 0 until t_start, then in
+    τ = t − t_start exactly ψ·(10τ³/T³ − 15τ⁴/T⁴ + 6τ⁵/T⁵) over [t_start, t_start + T], then
+    ψ (constant segments at both ends, so the rate there is exactly zero)."""
+    T = move_time
+    move = Polynomial([0.0, 0.0, 0.0, 10 * psi / T**3, -15 * psi / T**4, 6 * psi / T**5])
+    return PiecewisePolynomial([Polynomial([0.0]), move, Polynomial([psi])],
+                               [t_start - 1.0, t_start, t_start + T, t_start + T + 1.0])
+
+
+class YawServo(Diagram):
     def __init__(self, *, kp: float, kv: float, encoder_offset: float, move_time: float,
                  period: float = 1e-3, encoder_scale: float = 1.0):
-        super().__init__()
+        Diagram.__init__(self)
         if not move_time > 0:
             raise ValueError(f"the yaw move needs a positive duration, got {move_time}")
-        self.yaw_state_port = self.DeclareVectorInputPort("yaw_state", 2)
-        self._torque = self.DeclareDiscreteState(1)
-        self.torque_port = self.DeclareStateOutputPort("torque", self._torque)
-        self._params = self.DeclareNumericParameter(
-            BasicVector([kp, kv, encoder_offset, 0.0, 0.0, move_time, encoder_scale]))
-        self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
-        self.period = period
+        self.kp, self.kv = float(kp), float(kv)
+        self.encoder_offset, self.encoder_scale = float(encoder_offset), float(encoder_scale)
+        self.move_time, self.period = float(move_time), period
+        self._command = (0.0, 0.0)
+        self._trajectory = self._path(*self._command)
+        k, offset = self.encoder_scale, self.encoder_offset
+        builder = DiagramBuilder()
+        self._move = builder.AddNamedSystem("move", TrajectorySource(
+            self._trajectory, output_derivative_order=1))
+        encoder = builder.AddNamedSystem("encoder", AffineSystem(
+            D=k * np.eye(2), y0=np.array([-offset if k == 1.0 else -k * offset, 0.0])))
+        negated = builder.AddNamedSystem("desired_negated", Gain(-1.0, 2))
+        error = builder.AddNamedSystem("tracking_error", Adder(2, 2))
+        split = builder.AddNamedSystem("error_split", Demultiplexer([1, 1]))
+        position = builder.AddNamedSystem("position_gain", Gain(-self.kp, 1))
+        velocity = builder.AddNamedSystem("velocity_gain", Gain(-self.kv, 1))
+        self._pd = builder.AddNamedSystem("pd", Adder(2, 1))
+        hold = builder.AddNamedSystem("servo_hold", ZeroOrderHold(period, 1))
+        builder.ExportInput(encoder.get_input_port(), "yaw_state")
+        builder.Connect(self._move.get_output_port(), negated.get_input_port())
+        builder.Connect(encoder.get_output_port(), error.get_input_port(0))
+        builder.Connect(negated.get_output_port(), error.get_input_port(1))
+        builder.Connect(error.get_output_port(), split.get_input_port())
+        builder.Connect(split.get_output_port(0), position.get_input_port())
+        builder.Connect(split.get_output_port(1), velocity.get_input_port())
+        builder.Connect(position.get_output_port(), self._pd.get_input_port(0))
+        builder.Connect(velocity.get_output_port(), self._pd.get_input_port(1))
+        builder.Connect(self._pd.get_output_port(), hold.get_input_port())
+        builder.ExportOutput(hold.get_output_port(), "torque")
+        builder.BuildInto(self)
+        self.yaw_state_port = self.GetInputPort("yaw_state")
+        self.torque_port = self.GetOutputPort("torque")
 
-    def set_command(self, context, psi: float, t_start: float) -> None:
-        """The azimuth ψ_cmd [rad] the encoder is to read, the move starting at t_start [s]."""
-        p = context.get_mutable_numeric_parameter(self._params)
-        p.SetAtIndex(_PSI, float(psi))
-        p.SetAtIndex(_T_START, float(t_start))
+    def _path(self, psi: float, t_start: float) -> PiecewisePolynomial:
+        return move_path(psi=psi, t_start=t_start, move_time=self.move_time)
 
-    def command(self, context) -> tuple[float, float]:
-        """(ψ_cmd, t_start) set in context."""
-        p = context.get_numeric_parameter(self._params).value()
-        return float(p[_PSI]), float(p[_T_START])
+    def set_command(self, psi: float, t_start: float, *, context=None) -> None:
+        """The azimuth ψ_cmd [rad] the encoder is to read, the move starting at t_start [s].
+        With a Context (this diagram's or its root's) its time-dependent values are
+        invalidated, so that an output computed there before is computed again."""
+        command = (float(psi), float(t_start))
+        trajectory = self._path(*command)
+        self._move.UpdateTrajectory(trajectory)
+        self._command, self._trajectory = command, trajectory
+        if context is not None:
+            context.SetTime(context.get_time())
 
-    def desired(self, context, t: float) -> tuple[float, float]:
+    def command(self) -> tuple[float, float]:
+        """(ψ_cmd, t_start) of the move the servo holds."""
+        return self._command
+
+    def desired(self, t: float) -> tuple[float, float]:
         """(ψd, ψ̇d) at time t."""
-        p = context.get_numeric_parameter(self._params).value()
-        T = p[_MOVE]
-        s, ds = smoothstep((t - p[_T_START]) / T)
-        return float(p[_PSI] * s), float(p[_PSI] * ds / T)
+        return tuple(float(self._trajectory.EvalDerivative(t, k)[0, 0]) for k in range(2))
 
     def calc_torque(self, context) -> float:
-        p = context.get_numeric_parameter(self._params).value()
-        psi, psi_dot = self.yaw_state_port.Eval(context)
-        psi_d, psi_dot_d = self.desired(context, context.get_time())
-        if p[_SCALE] == 1.0:
-            return -p[_KP] * (psi - p[_OFFSET] - psi_d) - p[_KV] * (psi_dot - psi_dot_d)
-        k = p[_SCALE]
-        return -p[_KP] * (k * (psi - p[_OFFSET]) - psi_d) - p[_KV] * (k * psi_dot - psi_dot_d)
-
-    def _update(self, context, discrete_state):
-        discrete_state.get_mutable_vector(self._torque).SetAtIndex(0, self.calc_torque(context))
+        """T_yaw from the input as it is now (what the next sample holds); context is this
+        diagram's own."""
+        return float(self._pd.get_output_port().Eval(
+            self.GetSubsystemContext(self._pd, context))[0])

@@ -36,7 +36,7 @@ from systems.drag import QuadraticDrag, drag_force
 from systems.throw.controller import PdFeedforwardController
 from systems.throw.plate_monitor import Impact, ImpactState, PlateImpactMonitor
 from systems.throw.release_detector import Release, ReleaseDetector, ReleaseState
-from systems.throw.trajectory import QuinticTrajectory, quintic
+from systems.throw.trajectory import QuinticTrajectory, quintic, quintic_path
 
 DEG = math.pi / 180
 R = 0.020  # ball radius [m]
@@ -126,7 +126,7 @@ def desired_at(trajectory, context, t):
 def trajectory():
     trajectory = QuinticTrajectory(start_angle=225 * DEG, end_angle=45 * DEG)
     context = trajectory.CreateDefaultContext()
-    trajectory.set_command(context, T_SWING, T0)
+    trajectory.set_command(T_SWING, T0)
     return trajectory, context
 
 
@@ -140,12 +140,11 @@ def test_quintic_normalised_by_hand():
     assert_allclose(quintic(1.0), [1, 0, 0], atol=1e-12)
 
 
-def test_trajectory_default_command_in_context():
+def test_trajectory_default_command():
     trajectory = QuinticTrajectory()
-    context = trajectory.CreateDefaultContext()
-    assert trajectory.command(context) == pytest.approx((0.138, 0.0))
-    trajectory.set_command(context, 0.150)  # t0 left as it was
-    assert trajectory.command(context) == pytest.approx((0.150, 0.0))
+    assert trajectory.command() == pytest.approx((0.138, 0.0))
+    trajectory.set_command(0.150)  # t0 left as it was
+    assert trajectory.command() == pytest.approx((0.150, 0.0))
 
 
 def test_trajectory_ends_at_rest(trajectory):
@@ -186,13 +185,48 @@ def test_trajectory_holds_outside_the_swing(trajectory):
         assert_allclose(desired_at(trajectory, context, t), [45 * DEG, 0, 0], atol=1e-12)
 
 
+def test_trajectory_new_command_reaches_a_context_that_evaluated_the_old(trajectory):
+    trajectory, context = trajectory
+    before = desired_at(trajectory, context, T0 + T_SWING / 2)
+    trajectory.set_command(2 * T_SWING, T0, context=context)
+    # s = 1/4 of the new swing: the values above, at twice the duration.
+    expected = [206.3671875 * DEG, -math.pi * (270 / 256) / (2 * T_SWING),
+                -math.pi * (45 / 8) / (2 * T_SWING) ** 2]
+    assert_allclose(trajectory.desired_state_port.Eval(context), expected[:2], rtol=1e-12)
+    assert_allclose(trajectory.desired_acceleration_port.Eval(context), expected[2:],
+                    rtol=1e-12)
+    assert before[1] != expected[1]
+    assert_allclose(trajectory.evaluate(T0 + T_SWING / 2), expected, rtol=1e-12)
+
+
+def test_trajectory_is_drakes_blocks_alone():
+    # Nothing in it is a Python LeafSystem (each costs pydrake's per-step price).
+    leaves = QuinticTrajectory().GetSystems()
+    assert {s.get_name(): type(s).__name__ for s in leaves} == {
+        "quintic": "TrajectorySource", "split": "Demultiplexer"}
+    assert all(type(s).__module__.startswith("pydrake.") for s in leaves)
+
+
+def test_quintic_path_is_the_quintic_to_round_off():
+    path = quintic_path(start_angle=225 * DEG, end_angle=45 * DEG, c=T_SWING, t0=T0)
+    for s_ in np.linspace(0.0, 1.0, 23):
+        h, dh, ddh = quintic(s_)
+        t = T0 + s_ * T_SWING
+        expected = [225 * DEG - math.pi * h, -math.pi * dh / T_SWING, -math.pi * ddh / T_SWING**2]
+        got = [path.EvalDerivative(t, k)[0, 0] for k in range(3)]
+        assert_allclose(got, expected, rtol=1e-13, atol=1e-12)
+    # Outside the swing: the constant segments, and their derivatives exactly zero.
+    for t in (-5.0, T0 - 0.5, T0 + T_SWING + 0.5, 50.0):
+        assert [path.EvalDerivative(t, k)[0, 0] for k in (1, 2)] == [0.0, 0.0]
+    assert path.value(50.0)[0, 0] == 45 * DEG and path.value(-5.0)[0, 0] == 225 * DEG
+
+
 @pytest.mark.parametrize("c", [0.0, -0.1, float("nan")])
 def test_trajectory_rejects_non_positive_duration(c):
     trajectory = QuinticTrajectory()
-    context = trajectory.CreateDefaultContext()
     with pytest.raises(ValueError, match="positive"):
-        trajectory.set_command(context, c)
-    assert trajectory.command(context) == pytest.approx((0.138, 0.0))  # unchanged
+        trajectory.set_command(c)
+    assert trajectory.command() == pytest.approx((0.138, 0.0))  # unchanged
 
 
 # -- PdFeedforwardController (Eq. 5) ------------------------------------------------------
@@ -226,6 +260,28 @@ def test_controller_eq5_by_hand(controller):
     assert controller.calc_torque(context) == pytest.approx(TORQUE, abs=1e-12)
     fix_controller_inputs(controller, context, INPUTS_2)
     assert controller.calc_torque(context) == pytest.approx(TORQUE_2, abs=1e-12)
+
+
+def test_controller_computes_eq5_as_written_to_the_bit():
+    # The blocks do the expression's floating-point operations in its order (a negation and
+    # a sum are exact), so the servo's torque is the Python expression's, bit for bit.
+    controller = PdFeedforwardController(kp=KP, kv=KV, inertia_hat=I_HAT, period=1e-3)
+    context = controller.CreateDefaultContext()
+    rng = np.random.default_rng(5)
+    for _ in range(200):
+        q, v, qd, vd = rng.normal(size=4) * [3, 40, 3, 40]
+        ad = rng.normal() * 1e3
+        fix_controller_inputs(controller, context, dict(
+            arm_state=[q, v], desired_state=[qd, vd], desired_acceleration=[ad]))
+        assert controller.calc_torque(context) == I_HAT * ad - KP * (q - qd) - KV * (v - vd)
+
+
+def test_controller_is_drakes_blocks_alone():
+    leaves = PdFeedforwardController(kp=KP, kv=KV, inertia_hat=I_HAT).GetSystems()
+    assert [s.get_name() for s in leaves] == [
+        "desired_negated", "tracking_error", "error_split", "position_gain", "velocity_gain",
+        "feedforward", "eq5", "servo_hold"]
+    assert all(type(s).__module__.startswith("pydrake.") for s in leaves)
 
 
 def test_controller_output_is_held_state(controller):
