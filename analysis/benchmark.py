@@ -18,6 +18,15 @@ warm-up; the tasks and their diagrams are built outside the timing:
   (read from its ``torque_log``), from the settled state to the fast path's hand-off: the
   contact work of the swing, without the project's LeafSystems, loggers, settle or flight.
   ``floor_ratio`` = throw_wall_s / swing_plant_wall_s (goal ``target_floor_ratio``).
+* ``phases_wall_s``: where the throw's time went, phase by phase (each the median over the
+  repeats of the path's ``last_walls``, ``diagrams.throw.paths``): on the fast path ``start``
+  (the settled Context cloned, the command set), ``swing`` (the throw's diagram from the
+  swing's start to the hand-off: the same interval as the swing plant, so
+  ``swing_floor_ratio`` = swing ÷ swing plant is the swing's own price above its physics),
+  ``handoff``, ``flight`` (the flight diagram, RK3), ``record`` (the run's record read), and
+  ``scoring`` (the rest of the throw's wall: the task's checks and its ThrowResult); on the
+  reference path ``simulate`` in place of swing, hand-off and flight. For an m = 1 task the
+  m = 2 throw's phases too (``m2_phases_wall_s``, with its ``yaw`` phase).
 * ``replay_wall_s``: that bare plant replaying the reference throw from t = 0 for the
   reference's whole simulated time; ``replay_ratio`` = reference_wall_s / replay_wall_s,
   the cost of the LeafSystems and events on top of the same physics.
@@ -64,7 +73,7 @@ from systems.throw.motor import make_motor
 PROG = "python -m analysis.benchmark"
 TARGET_SPEEDUP = 5.0
 TARGET_FLOOR_RATIO = 1.25
-TARGET_M2_RATIO = 1.5  # an m = 2 throw against an m = 1 throw, timed in the same run
+TARGET_M2_RATIO = 1.3  # an m = 2 throw against an m = 1 throw, timed in the same run
 M2_LATERAL = 0.3  # the m = 2 throw's target beside the m = 1 one [m]
 TARGET_BATCH_SPEEDUP = 1.7
 DEFAULT_BATCH = 40
@@ -176,10 +185,22 @@ class BarePlant:
         return pose.translation()
 
 
-def _timed(fn, times: list) -> None:
+def _timed(fn, times: list, phases: list | None = None, path=None) -> None:
+    """Times fn() into times; with a path, its ``last_walls`` into phases, the rest of the
+    wall as ``scoring``."""
     t = time.perf_counter()
     fn()
-    times.append(time.perf_counter() - t)
+    wall = time.perf_counter() - t
+    times.append(wall)
+    if phases is not None:
+        walls = dict(path.last_walls)
+        walls["scoring"] = wall - sum(walls.values())
+        phases.append(walls)
+
+
+def _median_phases(phases: list) -> dict:
+    names = list(dict.fromkeys(k for walls in phases for k in walls))
+    return {k: statistics.median(walls.get(k, 0.0) for walls in phases) for k in names}
 
 
 def _reference_of(task: ThrowTask) -> ThrowTask:
@@ -220,18 +241,21 @@ def measure(task: ThrowTask, c: float, repeats: int) -> dict:
     replay_ball_x = float(plant.ball_position(end)[0])
     plant.run(handoff, settled)  # warm-up
     times = {k: [] for k in ("reference", "throw", "swing", "replay", "m2")}
+    phases = {k: [] for k in ("throw", "m2")}
     for _ in range(repeats):
         ended = []
         _timed(lambda ended=ended: ended.append(reference.simulate(c)[1]), times["reference"])
-        _timed(lambda ended=ended: ended.append(task.simulate(c)[1]), times["throw"])
+        _timed(lambda ended=ended: ended.append(task.simulate(c)[1]), times["throw"],
+               phases["throw"], task.path)
         if [x.get_time() for x in ended] != [sim_time, handoff]:
             raise RuntimeError(f"the throws are not deterministic: they ended at {sim_time} "
                                f"and {handoff} s, then at {[x.get_time() for x in ended]} s")
         _timed(lambda: plant.run(handoff, settled), times["swing"])
         _timed(lambda: plant.run(sim_time), times["replay"])
         if m2 is not None:
-            _timed(lambda: m2.throw(c2), times["m2"])
+            _timed(lambda: m2.throw(c2), times["m2"], phases["m2"], m2.path)
     wall = {k: statistics.median(v) for k, v in times.items() if v}
+    throw_phases = _median_phases(phases["throw"])
     time_step = task.scenario.simulation.time_step
     steps = sim_time / time_step
     if abs(steps - round(steps)) < 1e-6:
@@ -244,6 +268,9 @@ def measure(task: ThrowTask, c: float, repeats: int) -> dict:
         swing_plant_wall_s=wall["swing"],
         floor_ratio=wall["throw"] / wall["swing"],
         target_floor_ratio=TARGET_FLOOR_RATIO,
+        phases_wall_s=throw_phases,
+        swing_floor_ratio=(throw_phases["swing"] / wall["swing"] if "swing" in throw_phases
+                           else None),
         replay_wall_s=wall["replay"],
         replay_ratio=wall["reference"] / wall["replay"],
         path=task.scenario.simulation.path,
@@ -263,6 +290,7 @@ def measure(task: ThrowTask, c: float, repeats: int) -> dict:
         replay_ball_x_m=replay_ball_x,
         drake_version=drake_version(),
         m2_throw_wall_s=wall.get("m2"),
+        m2_phases_wall_s=_median_phases(phases["m2"]) if phases["m2"] else None,
         m2_ratio=wall["m2"] / wall["throw"] if "m2" in wall else None,
         target_m2_ratio=TARGET_M2_RATIO,
     )
@@ -290,6 +318,10 @@ def measure_batch(task: ThrowTask, n: int, workers: int | None) -> dict:
                 target_batch_speedup=TARGET_BATCH_SPEEDUP, batch_pool_start_s=start)
 
 
+def _phase_row(name: str, walls: dict) -> tuple[str, str]:
+    return name, ", ".join(f"{k} {v * 1e3:.1f}" for k, v in walls.items()) + " ms (medians)"
+
+
 def format_table(r: dict) -> str:
     diff = "—" if r["hit_difference_m"] is None else f"{r['hit_difference_m'] * 1e3:+.2f} mm"
     rows = [
@@ -306,9 +338,14 @@ def format_table(r: dict) -> str:
         ("floor ratio", f"{r['floor_ratio']:.2f}  (goal ≤ {r['target_floor_ratio']:g})"),
         ("replay ratio", f"{r['replay_ratio']:.2f}"),
     ]
+    rows += [_phase_row("where it went", r["phases_wall_s"])]
+    if r.get("swing_floor_ratio") is not None:
+        rows += [("swing ÷ floor", f"{r['swing_floor_ratio']:.2f}  (the swing in the throw's "
+                                   "diagram ÷ the swing plant)")]
     if r.get("m2_ratio") is not None:
         rows += [("m = 2 throw", f"{r['m2_throw_wall_s'] * 1e3:9.1f} ms  (lateral {M2_LATERAL:g} m, its c₀)"),
-                 ("m = 2 ratio", f"{r['m2_ratio']:.2f}  (goal ≤ {r['target_m2_ratio']:g})")]
+                 ("m = 2 ratio", f"{r['m2_ratio']:.2f}  (goal ≤ {r['target_m2_ratio']:g})"),
+                 _phase_row("m = 2 went", r["m2_phases_wall_s"])]
     if r.get("batch_speedup") is not None:
         rows += [
             ("batch", f"{r['batch_throws']} throws: {r['batch_serial_wall_s']:.1f} s serial, "

@@ -23,6 +23,7 @@ then its flight.
 from __future__ import annotations
 
 import copy
+import time
 
 import numpy as np
 from pydrake.common import RandomGenerator
@@ -104,7 +105,12 @@ class YawPhase:
 
 
 class _Path:
-    """What both paths share: the throw's diagram, its prepared Context, the commands."""
+    """What both paths share: the throw's diagram, its prepared Context, the commands.
+
+    ``last_walls`` is where the last throw's wall time went [s], phase by phase: ``start``
+    (the Context prepared), ``simulate`` (the reference's one simulation) or the fast path's
+    ``yaw`` (m = 2), ``swing``, ``handoff`` and ``flight``, then ``record`` (the record read
+    from the Contexts). The benchmark prints them; nothing else reads them."""
 
     name = ""
     last_handoff: Handoff | None = None  # the fast path's last hand-off
@@ -114,6 +120,13 @@ class _Path:
         self.parts, self.scenario, self.meshcat = parts, scenario, meshcat
         self._default_context = default_context
         self.swing_start = swing_start(scenario)
+        self.last_walls: dict[str, float] = {}
+
+    def _lap(self, phase: str, since: float) -> float:
+        """Adds the wall time since ``since`` to the phase's in last_walls; returns now."""
+        now = time.perf_counter()
+        self.last_walls[phase] = self.last_walls.get(phase, 0.0) + now - since
+        return now
 
     def set_command(self, context, c: float, psi: float | None = None) -> None:
         """The swing's duration c, the yaw's azimuth ψ (m = 2) and the release's deadline."""
@@ -131,7 +144,10 @@ class _Path:
     def run(self, c: float, psi: float | None, seed: int) -> RunRecord:
         """Simulates one throw of duration c [s] (and azimuth ψ [rad], m = 2) with the
         camera noise of seed."""
+        self.last_walls = {}
+        tic = time.perf_counter()
         context = self.start(c, psi, seed)
+        self._lap("start", tic)
         if self.meshcat is not None:
             self.meshcat.DeleteRecording()  # each throw's animation is that throw's alone
             self.meshcat.StartRecording(frames_per_second=REPLAY_FPS)
@@ -147,7 +163,10 @@ class _Path:
             if self.meshcat is not None:
                 self.meshcat.StopRecording()
                 self.meshcat.PublishRecording()
-        return self._record(context, message, flight_context)
+        tic = time.perf_counter()
+        record = self._record(context, message, flight_context)
+        self._lap("record", tic)
+        return record
 
     def simulate(self, context, c: float, end: float):
         """Simulates the prepared context to end: (message, the flight's Context or None)."""
@@ -199,9 +218,12 @@ class ReferencePath(_Path):
         return context
 
     def simulate(self, context, c: float, end: float):
+        tic = time.perf_counter()
         simulator = Simulator(self.parts.diagram, context)
         simulator.Initialize()
-        return _status_message(simulator.AdvanceTo(end)), None
+        message = _status_message(simulator.AdvanceTo(end))
+        self._lap("simulate", tic)
+        return message, None
 
 
 class FastPath(_Path):
@@ -294,16 +316,27 @@ class FastPath(_Path):
 
     def simulate(self, context, c: float, end: float):
         self.last_handoff = None
+        tic = time.perf_counter()
         phase = self.yaw_phase()
         if phase is not None:
-            message = phase.run(context, self.swing_start)
+            try:
+                message = phase.run(context, self.swing_start)
+            finally:
+                tic = self._lap("yaw", tic)
             if message is not None:
                 return message, None
-        message = self.swing(context, self.swing_start + c + self.handoff_after_swing, end)
+        try:
+            message = self.swing(context, self.swing_start + c + self.handoff_after_swing, end)
+        finally:
+            tic = self._lap("swing", tic)
         if message is not None:
             return message, None
         self.last_handoff = self.handoff(context, self._draws)
-        return self.fly(self.last_handoff, end)
+        tic = self._lap("handoff", tic)
+        try:
+            return self.fly(self.last_handoff, end)
+        finally:
+            self._lap("flight", tic)
 
     def swing(self, context, handoff: float, end: float) -> str | None:
         """Steps the throw diagram until its monitor sees the release final at or after the
