@@ -8,8 +8,11 @@ from pydrake.geometry import ProximityProperties, RoleAssign
 
 def find_contact(contact_results, body_a, body_b):
     """The first point-pair contact between two bodies (by BodyIndex), or None."""
+    n = contact_results.num_point_pair_contacts()
+    if n == 0:
+        return None
     pair = {int(body_a), int(body_b)}
-    for i in range(contact_results.num_point_pair_contacts()):
+    for i in range(n):
         info = contact_results.point_pair_contact_info(i)
         if {int(info.bodyA_index()), int(info.bodyB_index())} == pair:
             return info

@@ -61,6 +61,10 @@ class QuadraticDrag(LeafSystem):
         # −½ρ·Cd·A, multiplied in drag_force's order, so that both give the same bits.
         self._k = -0.5 * air_density * drag_coefficient * (np.pi * radius**2)
         self._state_index = int(self._forces)
+        # The velocity's places in the ball's state (read by name once: the update runs at
+        # 1 kHz, and a namedview per sample costs more than the force).
+        self._velocity = [state_view.get_fields().index(f) for f in ("vx", "vy", "vz")]
+        self._template = self._applied(body_index, np.zeros(3))  # set_value copies it
         wind = np.asarray(wind, dtype=float).reshape(3)
         self.wind = wind.copy() if np.any(wind) else None  # None: still air
 
@@ -83,12 +87,11 @@ class QuadraticDrag(LeafSystem):
             [self._applied(self.body_index, np.asarray(force, dtype=float))])
 
     def calc_force(self, context) -> np.ndarray:
-        ball = self._view(self.ball_state_port.Eval(context))
-        v = np.array([ball.vx, ball.vy, ball.vz])
+        v = self.ball_state_port.Eval(context)[self._velocity]  # a new contiguous [vx, vy, vz]
         if self.wind is not None:
             v = v - self.wind
-        return self._k * np.linalg.norm(v) * v
+        return self._k * np.sqrt(v.dot(v)) * v  # np.linalg.norm's own sum, without its checks
 
     def _update(self, context, state):
-        state.get_mutable_abstract_state(self._state_index).set_value(
-            [self._applied(self.body_index, self.calc_force(context))])
+        self._template.F_Bq_W = SpatialForce(np.zeros(3), self.calc_force(context))
+        state.get_mutable_abstract_state(self._state_index).set_value([self._template])

@@ -28,9 +28,11 @@ ImpactState = namedview("ImpactState", ["status", "t_hit", "z_true", "z_measured
 
 
 _FIELDS = ImpactState.get_fields()
-_STATUS, _T_PREV, _X_PREV, _Z_PREV, _VX_PREV, _VZ_PREV, _Y_PREV, _VY_PREV = (
-    _FIELDS.index(f) for f in ("status", "t_prev", "x_prev", "z_prev", "vx_prev", "vz_prev",
-                               "y_prev", "vy_prev"))
+_STATUS = _FIELDS.index("status")
+# The last frame's places in the state, in the order of _FRAME_OF_BALL's fields after t.
+_FRAME = [_FIELDS.index(f) for f in ("t_prev", "x_prev", "z_prev", "vx_prev", "vz_prev",
+                                     "y_prev", "vy_prev")]
+_FRAME_OF_BALL = ("x", "z", "vx", "vz", "y", "vy")
 _FLYING = float(Impact.FLYING)
 
 
@@ -79,6 +81,9 @@ class PlateImpactMonitor(LeafSystem):
         super().__init__()
         require_fields(state_view, ("x", "y", "z", "vx", "vy", "vz"), "PlateImpactMonitor")
         self._view = state_view
+        fields = state_view.get_fields()
+        self._x, self._z = fields.index("x"), fields.index("z")
+        self._frame_of_ball = [fields.index(f) for f in _FRAME_OF_BALL]
         self.contact_results_port = self.DeclareAbstractInputPort(
             "contact_results", AbstractValue.Make(ContactResults()))
         self.ball_state_port = self.DeclareVectorInputPort(
@@ -114,18 +119,16 @@ class PlateImpactMonitor(LeafSystem):
         s = discrete_state.get_mutable_vector(self._state)
         if s.GetAtIndex(_STATUS) != _FLYING:
             return EventStatus.ReachedTermination(self, "the throw has ended")
-        ball = self._view(self.ball_state_port.Eval(context))
+        state = self.ball_state_port.Eval(context)
         t = context.get_time()
         contact = find_contact(self.contact_results_port.Eval(context), self._ball, self._plate)
-        if contact is None and not (ball.x > self.plate_face_x or ball.z < self.floor_z):
-            # In flight (the common case, every frame): keep this frame for the camera.
-            s.SetAtIndex(_T_PREV, t)
-            s.SetAtIndex(_X_PREV, ball.x)
-            s.SetAtIndex(_Z_PREV, ball.z)
-            s.SetAtIndex(_VX_PREV, ball.vx)
-            s.SetAtIndex(_VZ_PREV, ball.vz)
-            s.SetAtIndex(_Y_PREV, ball.y)
-            s.SetAtIndex(_VY_PREV, ball.vy)
+        if contact is None and not (state[self._x] > self.plate_face_x
+                                    or state[self._z] < self.floor_z):
+            # In flight (the common case, every frame): keep this frame for the camera, its
+            # fields read by their places (a namedview per frame costs more than the rest).
+            frame = s.get_mutable_value()
+            frame[_FRAME[0]] = t
+            frame[_FRAME[1:]] = state[self._frame_of_ball]
             return EventStatus.Succeeded()
         x = ImpactState(s.CopyToVector())
         if contact is not None:

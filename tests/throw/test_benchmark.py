@@ -53,7 +53,19 @@ def test_json_run_reports_every_field_consistently(capsys):
     assert r["repeats"] == 1 and r["path"] == "fast"
     assert r["target_speedup"] == 5.0 and r["target_floor_ratio"] == 1.25
     assert r["m2_ratio"] == pytest.approx(r["m2_throw_wall_s"] / r["throw_wall_s"], rel=1e-9)
-    assert r["target_m2_ratio"] == 1.5
+    assert r["target_m2_ratio"] == 1.3
+    # Where the time went: the fast path's phases and the rest (scoring), each a wall time.
+    phases = r["phases_wall_s"]
+    assert list(phases) == ["start", "swing", "handoff", "flight", "record", "scoring"]
+    assert all(math.isfinite(v) and v >= 0 for v in phases.values()), phases
+    # One repeat: the phases are that throw's, and they add up to its wall.
+    assert sum(phases.values()) == pytest.approx(r["throw_wall_s"], rel=1e-9)
+    assert phases["swing"] > 0 and phases["flight"] > 0
+    assert r["swing_floor_ratio"] == pytest.approx(phases["swing"] / r["swing_plant_wall_s"],
+                                                   rel=1e-9)
+    assert list(r["m2_phases_wall_s"]) == ["start", "yaw", "swing", "handoff", "flight", "record",
+                                           "scoring"]
+    assert sum(r["m2_phases_wall_s"].values()) == pytest.approx(r["m2_throw_wall_s"], rel=1e-9)
     assert r["throw_status"] == r["reference_status"] == "hit"
     # The default path hits where the reference does (tests/throw/test_fast_path.py: < 5 mm).
     assert abs(r["hit_difference_m"]) < 0.005
