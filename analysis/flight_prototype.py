@@ -9,7 +9,8 @@ event at all: the drag continuous, −½ρCdA|u|u (u = v − w), as a ``Symbolic
 plant's applied generalized force (C++: no Python per step), and the camera read where the ball
 reaches the plate's plane (x = face − r), found by a witness function on that distance (a
 second witness on the floor ends a miss), the height carried to the plane from the isolated
-instant under gravity. RK3 with error control at each ``--accuracy`` (max step 0.1 s).
+instant under gravity. RK3 with error control at each ``--accuracy`` (max step ``MAX_STEP``,
+10 ms).
 
 For the twelve baseline throws (the eleven commands of ``tests/throw/test_fast_path.py`` and
 the inverse model's c₀, camera noise off) it prints, in one run: the reference path's hit, the
@@ -45,7 +46,9 @@ from diagrams.throw.task import ThrowTask
 
 PROG = "python -m analysis.flight_prototype"
 COMMANDS_MS = [130, 134, 138, 141, 144, 148, 152, 156, 160, 165, 170]  # test_fast_path's
-MAX_STEP = 0.1  # [s]
+# At 0.1 s a drag-free flight steps across the plane into the plate and back, unseen by the
+# witness (tests/throw/test_flight_prototype.py): the step is bounded at 10 ms.
+MAX_STEP = 0.01  # [s]
 
 
 class PlaneWitness(LeafSystem):
@@ -137,6 +140,8 @@ class Prototype:
         if not self.reached:
             return "none", float("nan"), steps, wall
         why, _, state = self.reached[0]
+        if why != "hit":
+            return why, float("nan"), steps, wall
         ball = f.ball_state(state)
         tau = (self.plane_x - ball.x) / ball.vx  # the isolation's remainder, under gravity
         return why, float(ball.z + ball.vz * tau - 0.5 * self.gravity * tau**2), steps, wall
