@@ -51,7 +51,7 @@ class ThrowDiagram:
     camera_noise: RandomSource
     monitor: PlateImpactMonitor
     arm_log: object  # VectorLogSink of the arm's [θ, θ̇]
-    desired_log: object  # VectorLogSink of [θd, θ̇d]
+    desired_log: object  # VectorLogSink of [θd, θ̇d, θ̈d]
     torque_log: object  # VectorLogSink of the servo's commanded torque, at its samples
     drag: QuadraticDrag | None = None
     meshcat_visualizer: object = None
@@ -140,8 +140,7 @@ def build_diagram(scenario: Scenario, *, meshcat: Meshcat | None = None,
         kp=scenario.servo.kp, kv=scenario.servo.kv, inertia_hat=scenario.model.link_inertia,
         period=scenario.servo.period))
     builder.Connect(arm_state, controller.arm_state_port)
-    builder.Connect(trajectory.desired_state_port, controller.desired_state_port)
-    builder.Connect(trajectory.desired_acceleration_port, controller.desired_acceleration_port)
+    builder.Connect(trajectory.desired_port, controller.desired_port)
     motor = builder.AddSystem(make_motor(stall_torque=truth.torque_limit,
                                          no_load_speed=truth.motor_no_load_speed))
     builder.Connect(controller.torque_port, motor.GetInputPort("torque_command"))
@@ -169,7 +168,7 @@ def build_diagram(scenario: Scenario, *, meshcat: Meshcat | None = None,
 
     arm_log = LogVectorOutput(arm_state, builder, LOG_PERIOD)
     arm_log.set_name("arm_log")
-    desired_log = LogVectorOutput(trajectory.desired_state_port, builder, LOG_PERIOD)
+    desired_log = LogVectorOutput(trajectory.desired_port, builder, LOG_PERIOD)
     desired_log.set_name("desired_log")
     torque_log = LogVectorOutput(controller.torque_port, builder, scenario.servo.period)
     torque_log.set_name("torque_log")

@@ -2,8 +2,9 @@
 
 from __future__ import annotations
 
+import numpy as np
 from pydrake.systems.framework import Diagram, DiagramBuilder
-from pydrake.systems.primitives import Adder, Demultiplexer, Gain, ZeroOrderHold
+from pydrake.systems.primitives import AffineSystem, Multiplexer
 
 
 class PdFeedforwardController(Diagram):
@@ -15,29 +16,26 @@ class PdFeedforwardController(Diagram):
     arm's servo does. Torque saturation and back-EMF are the motor's
     (``systems.throw.motor``), downstream.
 
-    It is a Diagram of Drake's blocks, so nothing calls back into Python as the plant steps:
+    It is two of Drake's blocks, so nothing calls back into Python as the plant steps (and
+    each block costs a plant step ≈ 0.5–1 µs, so they are as few as Eq. 5 allows):
 
-    * ``desired_negated`` (Gain −1) and ``tracking_error`` (Adder): e = [θ − θd, θ̇ − θ̇d];
-    * ``error_split`` (Demultiplexer) into e_θ and e_θ̇;
-    * ``position_gain`` (Gain −Kp): −Kp·(θ − θd); ``velocity_gain`` (Gain −Kv): −Kv·(θ̇ − θ̇d);
-    * ``feedforward`` (Gain Î): Î·θ̈d;
-    * ``eq5`` (Adder, in that order): Î·θ̈d − Kp·(θ − θd) − Kv·(θ̇ − θ̇d), the same
-      floating-point operations in the same order as the expression written out;
-    * ``servo_hold`` (ZeroOrderHold of ``period``): its state is the held torque, sampled at
-      t = 0, period, 2·period, ..., and is the output.
+    * ``inputs`` (Multiplexer): u = [θ, θ̇, θd, θ̇d, θ̈d];
+    * ``eq5`` (a discrete AffineSystem of period ``period``): its state is the held torque,
+      x[n+1] = B·u with B = [−Kp, −Kv, Kp, Kv, Î] (Eq. 5 written out; Eigen's sum, so the
+      last bits may differ from the expression's), sampled at t = 0, period, 2·period, ...;
+      the output is the state.
 
     .. pydrake_system::
 
         name: PdFeedforwardController
         input_ports:
         - arm_state
-        - desired_state
-        - desired_acceleration
+        - desired
         output_ports:
         - torque
 
-    ``arm_state`` is [θ, θ̇]; ``desired_state`` is [θd, θ̇d]; ``desired_acceleration`` is
-    [θ̈d]; ``torque`` is [T] in N·m.
+    ``arm_state`` is [θ, θ̇]; ``desired`` is [θd, θ̇d, θ̈d] (``QuinticTrajectory``'s output);
+    ``torque`` is [T] in N·m.
     """
 
     def __init__(self, *, kp: float, kv: float, inertia_hat: float, period: float = 1e-3):
@@ -45,34 +43,23 @@ class PdFeedforwardController(Diagram):
         self.kp, self.kv, self.inertia_hat = float(kp), float(kv), float(inertia_hat)
         self.period = period
         builder = DiagramBuilder()
-        negated = builder.AddNamedSystem("desired_negated", Gain(-1.0, 2))
-        error = builder.AddNamedSystem("tracking_error", Adder(2, 2))
-        split = builder.AddNamedSystem("error_split", Demultiplexer([1, 1]))
-        position = builder.AddNamedSystem("position_gain", Gain(-self.kp, 1))
-        velocity = builder.AddNamedSystem("velocity_gain", Gain(-self.kv, 1))
-        feedforward = builder.AddNamedSystem("feedforward", Gain(self.inertia_hat, 1))
-        self._eq5 = builder.AddNamedSystem("eq5", Adder(3, 1))
-        hold = builder.AddNamedSystem("servo_hold", ZeroOrderHold(period, 1))
-        builder.ExportInput(error.get_input_port(0), "arm_state")
-        builder.ExportInput(negated.get_input_port(), "desired_state")
-        builder.ExportInput(feedforward.get_input_port(), "desired_acceleration")
-        builder.Connect(negated.get_output_port(), error.get_input_port(1))
-        builder.Connect(error.get_output_port(), split.get_input_port())
-        builder.Connect(split.get_output_port(0), position.get_input_port())
-        builder.Connect(split.get_output_port(1), velocity.get_input_port())
-        builder.Connect(feedforward.get_output_port(), self._eq5.get_input_port(0))
-        builder.Connect(position.get_output_port(), self._eq5.get_input_port(1))
-        builder.Connect(velocity.get_output_port(), self._eq5.get_input_port(2))
-        builder.Connect(self._eq5.get_output_port(), hold.get_input_port())
-        builder.ExportOutput(hold.get_output_port(), "torque")
+        inputs = builder.AddNamedSystem("inputs", Multiplexer([2, 3]))
+        B = np.array([[-self.kp, -self.kv, self.kp, self.kv, self.inertia_hat]])
+        self._eq5 = builder.AddNamedSystem("eq5", AffineSystem(
+            A=np.zeros((1, 1)), B=B, f0=np.zeros(1), C=np.eye(1), D=np.zeros((1, 5)),
+            y0=np.zeros(1), time_period=period))
+        builder.ExportInput(inputs.get_input_port(0), "arm_state")
+        builder.ExportInput(inputs.get_input_port(1), "desired")
+        builder.Connect(inputs.get_output_port(), self._eq5.get_input_port())
+        builder.ExportOutput(self._eq5.get_output_port(), "torque")
         builder.BuildInto(self)
         self.arm_state_port = self.GetInputPort("arm_state")
-        self.desired_state_port = self.GetInputPort("desired_state")
-        self.desired_acceleration_port = self.GetInputPort("desired_acceleration")
+        self.desired_port = self.GetInputPort("desired")
         self.torque_port = self.GetOutputPort("torque")
 
     def calc_torque(self, context) -> float:
         """Eq. 5 from the inputs as they are now (what the next sample holds); context is this
         diagram's own."""
-        return float(self._eq5.get_output_port().Eval(
-            self.GetSubsystemContext(self._eq5, context))[0])
+        update = self._eq5.EvalUniquePeriodicDiscreteUpdate(
+            self.GetSubsystemContext(self._eq5, context))
+        return float(update.get_vector(0).GetAtIndex(0))

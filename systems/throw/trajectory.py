@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pydrake.polynomial import Polynomial
 from pydrake.systems.framework import Diagram, DiagramBuilder
-from pydrake.systems.primitives import Demultiplexer, TrajectorySource
+from pydrake.systems.primitives import TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
 from systems.models.swing import END_ANGLE, START_ANGLE, quintic
@@ -36,10 +36,10 @@ class QuinticTrajectory(Diagram):
 
     θd(t) = θ0 + (θf − θ0)·h((t − t0)/c): it accelerates from rest at θ0 = 225°, passes
     135° at peak speed at mid-swing and comes to rest at θf = 45°. Before t0 it holds θ0 and
-    after t0 + c it holds θf. Inside: a ``TrajectorySource`` (named ``quintic``) of
-    ``quintic_path`` with its first two derivatives, [θd, θ̇d, θ̈d], split by a
-    ``Demultiplexer`` (``split``) into the two outputs. All of it is Drake's (C++): nothing
-    calls Python as the plant steps.
+    after t0 + c it holds θf. Inside: one ``TrajectorySource`` (named ``quintic``) of
+    ``quintic_path`` with its first two derivatives. It is Drake's (C++): nothing calls Python
+    as the plant steps, and one block is the least a plant step pays for (each Drake block
+    costs ≈ 0.5–1 µs a plant step, a Python LeafSystem ≈ 2.5 µs: docs/numerics.md).
 
     The command c (duration, s) and the start time t0 live in the source's trajectory, not in
     a Context: ``set_command(c, t0)`` replaces the trajectory for the next throw (as the
@@ -49,10 +49,9 @@ class QuinticTrajectory(Diagram):
 
         name: QuinticTrajectory
         output_ports:
-        - desired_state
-        - desired_acceleration
+        - desired
 
-    ``desired_state`` is [θd, θ̇d] (rad, rad/s); ``desired_acceleration`` is [θ̈d] (rad/s²).
+    ``desired`` is [θd, θ̇d, θ̈d] (rad, rad/s, rad/s²).
     """
 
     def __init__(self, *, start_angle: float = START_ANGLE, end_angle: float = END_ANGLE,
@@ -65,13 +64,9 @@ class QuinticTrajectory(Diagram):
         builder = DiagramBuilder()
         self._source = builder.AddNamedSystem("quintic", TrajectorySource(
             self._trajectory, output_derivative_order=2))
-        split = builder.AddNamedSystem("split", Demultiplexer([2, 1]))
-        builder.Connect(self._source.get_output_port(), split.get_input_port())
-        builder.ExportOutput(split.get_output_port(0), "desired_state")
-        builder.ExportOutput(split.get_output_port(1), "desired_acceleration")
+        builder.ExportOutput(self._source.get_output_port(), "desired")
         builder.BuildInto(self)
-        self.desired_state_port = self.GetOutputPort("desired_state")
-        self.desired_acceleration_port = self.GetOutputPort("desired_acceleration")
+        self.desired_port = self.GetOutputPort("desired")
 
     def _path(self, c: float, t0: float) -> PiecewisePolynomial:
         return quintic_path(start_angle=self.start_angle, end_angle=self.end_angle, c=c, t0=t0)

@@ -13,14 +13,13 @@ true scale): the servo drives its *reading* to ψ_cmd, so the arm really stands 
 δ + ψ_cmd / k. Like the shoulder's servo it is a discrete servo with a zero-order hold,
 and its output is the held torque; the effort limit is the plant's.
 
-It is a Diagram of Drake's blocks (nothing calls Python as the plant steps):
+It is three of Drake's blocks (nothing calls Python as the plant steps):
 
 * ``move`` (TrajectorySource): [ψd, ψ̇d] of ``move_path``, 0 before t_start and ψ_cmd after;
-* ``encoder`` (AffineSystem): [ψ_enc, ψ̇_enc] = [k ψ − k δ, k ψ̇] (for k = 1, ψ − δ exactly);
-* ``desired_negated`` (Gain −1) and ``tracking_error`` (Adder): [ψ_enc − ψd, ψ̇_enc − ψ̇d];
-* ``error_split`` (Demultiplexer), ``position_gain`` (Gain −Kp), ``velocity_gain``
-  (Gain −Kv) and ``pd`` (Adder): T_yaw;
-* ``servo_hold`` (ZeroOrderHold of ``period``): the held torque, the output.
+* ``inputs`` (Multiplexer): u = [ψ, ψ̇, ψd, ψ̇d];
+* ``pd`` (a discrete AffineSystem of period ``period``): its state is the held torque,
+  x[n+1] = B·u + f0 with B = [−Kp k, −Kv k, Kp, Kv] and f0 = Kp k δ (T_yaw written out), and
+  the output is the state.
 
 .. pydrake_system::
 
@@ -38,14 +37,7 @@ from __future__ import annotations
 import numpy as np
 from pydrake.polynomial import Polynomial
 from pydrake.systems.framework import Diagram, DiagramBuilder
-from pydrake.systems.primitives import (
-    Adder,
-    AffineSystem,
-    Demultiplexer,
-    Gain,
-    TrajectorySource,
-    ZeroOrderHold,
-)
+from pydrake.systems.primitives import AffineSystem, Multiplexer, TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
 
@@ -83,26 +75,15 @@ class YawServo(Diagram):
         builder = DiagramBuilder()
         self._move = builder.AddNamedSystem("move", TrajectorySource(
             self._trajectory, output_derivative_order=1))
-        encoder = builder.AddNamedSystem("encoder", AffineSystem(
-            D=k * np.eye(2), y0=np.array([-offset if k == 1.0 else -k * offset, 0.0])))
-        negated = builder.AddNamedSystem("desired_negated", Gain(-1.0, 2))
-        error = builder.AddNamedSystem("tracking_error", Adder(2, 2))
-        split = builder.AddNamedSystem("error_split", Demultiplexer([1, 1]))
-        position = builder.AddNamedSystem("position_gain", Gain(-self.kp, 1))
-        velocity = builder.AddNamedSystem("velocity_gain", Gain(-self.kv, 1))
-        self._pd = builder.AddNamedSystem("pd", Adder(2, 1))
-        hold = builder.AddNamedSystem("servo_hold", ZeroOrderHold(period, 1))
-        builder.ExportInput(encoder.get_input_port(), "yaw_state")
-        builder.Connect(self._move.get_output_port(), negated.get_input_port())
-        builder.Connect(encoder.get_output_port(), error.get_input_port(0))
-        builder.Connect(negated.get_output_port(), error.get_input_port(1))
-        builder.Connect(error.get_output_port(), split.get_input_port())
-        builder.Connect(split.get_output_port(0), position.get_input_port())
-        builder.Connect(split.get_output_port(1), velocity.get_input_port())
-        builder.Connect(position.get_output_port(), self._pd.get_input_port(0))
-        builder.Connect(velocity.get_output_port(), self._pd.get_input_port(1))
-        builder.Connect(self._pd.get_output_port(), hold.get_input_port())
-        builder.ExportOutput(hold.get_output_port(), "torque")
+        inputs = builder.AddNamedSystem("inputs", Multiplexer([2, 2]))
+        B = np.array([[-self.kp * k, -self.kv * k, self.kp, self.kv]])
+        self._pd = builder.AddNamedSystem("pd", AffineSystem(
+            A=np.zeros((1, 1)), B=B, f0=np.array([self.kp * k * offset]), C=np.eye(1),
+            D=np.zeros((1, 4)), y0=np.zeros(1), time_period=period))
+        builder.ExportInput(inputs.get_input_port(0), "yaw_state")
+        builder.Connect(self._move.get_output_port(), inputs.get_input_port(1))
+        builder.Connect(inputs.get_output_port(), self._pd.get_input_port())
+        builder.ExportOutput(self._pd.get_output_port(), "torque")
         builder.BuildInto(self)
         self.yaw_state_port = self.GetInputPort("yaw_state")
         self.torque_port = self.GetOutputPort("torque")
@@ -132,5 +113,6 @@ class YawServo(Diagram):
     def calc_torque(self, context) -> float:
         """T_yaw from the input as it is now (what the next sample holds); context is this
         diagram's own."""
-        return float(self._pd.get_output_port().Eval(
-            self.GetSubsystemContext(self._pd, context))[0])
+        update = self._pd.EvalUniquePeriodicDiscreteUpdate(
+            self.GetSubsystemContext(self._pd, context))
+        return float(update.get_vector(0).GetAtIndex(0))

@@ -117,9 +117,7 @@ T0 = 0.05
 
 def desired_at(trajectory, context, t):
     context.SetTime(t)
-    (q, v) = trajectory.desired_state_port.Eval(context)
-    (a,) = trajectory.desired_acceleration_port.Eval(context)
-    return np.array([q, v, a])
+    return np.array(trajectory.desired_port.Eval(context))
 
 
 @pytest.fixture
@@ -192,9 +190,7 @@ def test_trajectory_new_command_reaches_a_context_that_evaluated_the_old(traject
     # s = 1/4 of the new swing: the values above, at twice the duration.
     expected = [206.3671875 * DEG, -math.pi * (270 / 256) / (2 * T_SWING),
                 -math.pi * (45 / 8) / (2 * T_SWING) ** 2]
-    assert_allclose(trajectory.desired_state_port.Eval(context), expected[:2], rtol=1e-12)
-    assert_allclose(trajectory.desired_acceleration_port.Eval(context), expected[2:],
-                    rtol=1e-12)
+    assert_allclose(trajectory.desired_port.Eval(context), expected, rtol=1e-12)
     assert before[1] != expected[1]
     assert_allclose(trajectory.evaluate(T0 + T_SWING / 2), expected, rtol=1e-12)
 
@@ -202,8 +198,7 @@ def test_trajectory_new_command_reaches_a_context_that_evaluated_the_old(traject
 def test_trajectory_is_drakes_blocks_alone():
     # Nothing in it is a Python LeafSystem (each costs pydrake's per-step price).
     leaves = QuinticTrajectory().GetSystems()
-    assert {s.get_name(): type(s).__name__ for s in leaves} == {
-        "quintic": "TrajectorySource", "split": "Demultiplexer"}
+    assert {s.get_name(): type(s).__name__ for s in leaves} == {"quintic": "TrajectorySource"}
     assert all(type(s).__module__.startswith("pydrake.") for s in leaves)
 
 
@@ -233,18 +228,17 @@ def test_trajectory_rejects_non_positive_duration(c):
 KP, KV, I_HAT = 180.0, 3.8, 0.020
 # θ = 2.0, θ̇ = −10, θd = 2.1, θ̇d = −12, θ̈d = −500:
 # T = 0.02·(−500) − 180·(2.0 − 2.1) − 3.8·(−10 + 12) = −10 + 18 − 7.6 = 0.4 N·m.
-INPUTS = dict(arm_state=[2.0, -10.0], desired_state=[2.1, -12.0], desired_acceleration=[-500.0])
+INPUTS = dict(arm_state=[2.0, -10.0], desired=[2.1, -12.0, -500.0])
 TORQUE = 0.4
 # A second set: θ = 0.5, θ̇ = 1, θd = 0.5, θ̇d = 0, θ̈d = 100:
 # T = 0.02·100 − 0 − 3.8·1 = 2 − 3.8 = −1.8 N·m.
-INPUTS_2 = dict(arm_state=[0.5, 1.0], desired_state=[0.5, 0.0], desired_acceleration=[100.0])
+INPUTS_2 = dict(arm_state=[0.5, 1.0], desired=[0.5, 0.0, 100.0])
 TORQUE_2 = -1.8
 
 
 def fix_controller_inputs(controller, context, inputs):
     controller.arm_state_port.FixValue(context, inputs["arm_state"])
-    controller.desired_state_port.FixValue(context, inputs["desired_state"])
-    controller.desired_acceleration_port.FixValue(context, inputs["desired_acceleration"])
+    controller.desired_port.FixValue(context, inputs["desired"])
 
 
 @pytest.fixture
@@ -262,25 +256,24 @@ def test_controller_eq5_by_hand(controller):
     assert controller.calc_torque(context) == pytest.approx(TORQUE_2, abs=1e-12)
 
 
-def test_controller_computes_eq5_as_written_to_the_bit():
-    # The blocks do the expression's floating-point operations in its order (a negation and
-    # a sum are exact), so the servo's torque is the Python expression's, bit for bit.
+def test_controller_computes_eq5_as_written_to_round_off():
+    # B·u = −Kp·θ − Kv·θ̇ + Kp·θd + Kv·θ̇d + Î·θ̈d: Eq. 5, summed in another order.
     controller = PdFeedforwardController(kp=KP, kv=KV, inertia_hat=I_HAT, period=1e-3)
     context = controller.CreateDefaultContext()
     rng = np.random.default_rng(5)
     for _ in range(200):
         q, v, qd, vd = rng.normal(size=4) * [3, 40, 3, 40]
         ad = rng.normal() * 1e3
-        fix_controller_inputs(controller, context, dict(
-            arm_state=[q, v], desired_state=[qd, vd], desired_acceleration=[ad]))
-        assert controller.calc_torque(context) == I_HAT * ad - KP * (q - qd) - KV * (v - vd)
+        fix_controller_inputs(controller, context, dict(arm_state=[q, v], desired=[qd, vd, ad]))
+        scale = abs(I_HAT * ad) + KP * (abs(q) + abs(qd)) + KV * (abs(v) + abs(vd))
+        assert controller.calc_torque(context) == pytest.approx(
+            I_HAT * ad - KP * (q - qd) - KV * (v - vd), abs=4e-16 * scale)
 
 
 def test_controller_is_drakes_blocks_alone():
     leaves = PdFeedforwardController(kp=KP, kv=KV, inertia_hat=I_HAT).GetSystems()
-    assert [s.get_name() for s in leaves] == [
-        "desired_negated", "tracking_error", "error_split", "position_gain", "velocity_gain",
-        "feedforward", "eq5", "servo_hold"]
+    assert {s.get_name(): type(s).__name__ for s in leaves} == {
+        "inputs": "Multiplexer", "eq5": "AffineSystem"}
     assert all(type(s).__module__.startswith("pydrake.") for s in leaves)
 
 

@@ -61,8 +61,8 @@ def test_the_move_is_the_smoothstep_to_round_off():
     assert servo.desired(5.0) == (0.2, 0.0) and servo.desired(0.0) == (0.0, 0.0)
 
 
-def test_the_pd_law_is_the_expression_to_the_bit():
-    # With a true scale (k = 1) the blocks do −Kp·(ψ − δ − ψd) − Kv·(ψ̇ − ψ̇d) as written.
+def test_the_pd_law_is_the_expression_to_round_off():
+    # B·u + f0 = −Kp·ψ − Kv·ψ̇ + Kp·ψd + Kv·ψ̇d + Kp·δ: −Kp·(ψ − δ − ψd) − Kv·(ψ̇ − ψ̇d).
     servo = YawServo(kp=60.0, kv=3.0, encoder_offset=0.031, move_time=0.4)
     servo.set_command(0.2, 0.1)
     context = servo.CreateDefaultContext()
@@ -72,15 +72,14 @@ def test_the_pd_law_is_the_expression_to_the_bit():
         context.SetTime(t)
         servo.yaw_state_port.FixValue(context, [psi, psi_dot])
         psi_d, psi_dot_d = servo.desired(t)
-        assert servo.calc_torque(context) == (-60.0 * (psi - 0.031 - psi_d)
-                                              - 3.0 * (psi_dot - psi_dot_d))
+        assert servo.calc_torque(context) == pytest.approx(
+            -60.0 * (psi - 0.031 - psi_d) - 3.0 * (psi_dot - psi_dot_d), abs=1e-13)
 
 
 def test_is_drakes_blocks_alone():
     leaves = YawServo(kp=1.0, kv=1.0, encoder_offset=0.0, move_time=0.3).GetSystems()
-    assert [s.get_name() for s in leaves] == [
-        "move", "encoder", "desired_negated", "tracking_error", "error_split",
-        "position_gain", "velocity_gain", "pd", "servo_hold"]
+    assert {s.get_name(): type(s).__name__ for s in leaves} == {
+        "move": "TrajectorySource", "inputs": "Multiplexer", "pd": "AffineSystem"}
     assert all(type(s).__module__.startswith("pydrake.") for s in leaves)
 
 
