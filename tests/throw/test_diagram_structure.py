@@ -101,8 +101,7 @@ def _export(tmp_path, text=None):
 
 # The design card's wires, by hand from the memo's block diagram and build_diagram.
 M1_WIRES = {
-    (("trajectory", "desired_state"), ("controller", "desired_state")),
-    (("trajectory", "desired_acceleration"), ("controller", "desired_acceleration")),
+    (("trajectory", "desired"), ("controller", "desired")),
     (("plant", "arm_state"), ("controller", "arm_state")),
     (("controller", "torque"), ("motor", "torque_command")),
     (("plant", "arm_state"), ("motor", "arm_state")),
@@ -120,7 +119,7 @@ M1_WIRES = {
     (("plant", "deformable_body_configuration"), ("scene_graph", "plant_configuration")),
     (("scene_graph", "query"), ("plant", "geometry_query")),
     (("plant", "arm_state"), ("arm_log", "data")),
-    (("trajectory", "desired_state"), ("desired_log", "data")),
+    (("trajectory", "desired"), ("desired_log", "data")),
     (("controller", "torque"), ("torque_log", "data")),
 }
 DESIGN_CARD = {"trajectory", "controller", "plant", "release_detector", "plate_monitor", "drag",
