@@ -1,2 +1,2 @@
-"""The throw's LeafSystems: the trajectory source, the PD + feedforward servo, the motor, the yaw
-servo (m = 2), the release detector and the plate monitor."""
+"""The throw's systems: the trajectory source, the PD + feedforward servo, the motor and the yaw
+servo (m = 2), each of Drake's blocks; the release detector and the plate monitor, LeafSystems."""
