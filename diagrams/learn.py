@@ -16,6 +16,7 @@ from diagrams.seeds import MAX_SEED, check_seed
 from systems.learners.filtering import GainLearner, KalmanLearner, StochasticLearner
 from systems.learners.local_model import LocalModelLearner
 from systems.learners.memo import FixedModelLearner, RefinedModelLearner
+from systems.learners.planned import PlannedLearner
 from systems.learners.protocols import Learner, Task
 from systems.learners.sessions import (
     DEFAULT_STALL_WINDOW,
@@ -31,7 +32,7 @@ from systems.learners.sessions import (
 # registry spec's ``learners``: the throw's "modular", the juggle's "surface" and "none").
 METHODS = {"fixed": FixedModelLearner, "refined": RefinedModelLearner,
            "fixed_gain": GainLearner, "stochastic": StochasticLearner, "kalman": KalmanLearner,
-           "local": LocalModelLearner}
+           "local": LocalModelLearner, "planned": PlannedLearner}
 TOLERANCE = 0.02  # the memo's success: within ±2 cm, half its 4 cm noise range [m]
 DEFAULT_ATTEMPTS = 12  # a session's budget, learn()'s and the program's
 # learn()'s other defaults, shared with the program (diagrams.throw reads them): the stall
@@ -111,13 +112,13 @@ def make_learner(task: Task, method: str, *, tolerance: float = TOLERANCE,
                  **options) -> Learner:
     """The learner ``method`` on the task's model and p_d, with ``options``: a name of METHODS
     (the stochastic learner's ``tolerance``, where its gain starts to fall, defaults to the given
-    one, the Kalman and local learners' ``sigma`` to the task's measurement noise) or of the
+    one, the Kalman, local and planned learners' ``sigma`` to the task's measurement noise) or of the
     task's own learners (``task_learners``: its factory gets the task and ``options``).
     ValueError naming the method and the task's learners for any other name."""
     if method in METHODS:
         if method == "stochastic":
             options.setdefault("tolerance", tolerance)
-        if method in ("kalman", "local"):
+        if method in ("kalman", "local", "planned"):
             options.setdefault("sigma", task.sigma)
         return METHODS[method](task.model, np.asarray(task.p_d, dtype=float), **options)
     own = task_learners(task)
@@ -164,10 +165,12 @@ def learn(task: Task, method, *, max_attempts: int = DEFAULT_ATTEMPTS, tolerance
     ``method`` is a learner's name (``make_learner``: one of METHODS -- "fixed", "refined", the
     filtering learners of systems/learners/filtering.py "fixed_gain", "stochastic" (its
     ``tolerance`` defaults to the session's) and "kalman" (its ``sigma`` defaults to the task's
-    measurement noise), and "local", systems/learners/local_model.py's Ŝ plus an RLS-fitted
-    correction (its ``sigma`` too) -- or one of the task's own learners, ``task_learners(task)``,
-    such as the throw's "modular"), built from the task with ``learner_options``, or a learner
-    object of one's own (a ``systems.learners.protocols.Learner``).
+    measurement noise), "local", systems/learners/local_model.py's Ŝ plus an RLS-fitted
+    correction (its ``sigma`` too), and "planned", systems/learners/planned.py's Bayesian
+    belief, its second command planned for the attempt after it (its ``sigma`` too) -- or one
+    of the task's own learners, ``task_learners(task)``, such as the throw's "modular"), built
+    from the task with ``learner_options``, or a learner object of one's own (a
+    ``systems.learners.protocols.Learner``).
     ``stop_rule``, ``stall_window`` and ``divergence_window`` not given are the task's
     (``session_defaults``: its spec's, e.g. the juggle's run their whole budget), else the
     shared ones, honest at the task's noise: ``stop_rule`` (a systems.learners.sessions.StopRule

@@ -4,7 +4,8 @@ Names follow AI Memo 1006 (Aboaf, Atkeson & Reinkensmeyer 1987): command c, perf
 desired performance p_d, error e = p − p_d (Eq. 18), model Ŝ with Jacobian Ĵ = dŜ/dc.
 
 * `Task`: a robot doing one task, attempt by attempt (``begin``, ``attempt``), with its model
-  `TaskModel` Ŝ, p_d and the measurement noise σ;
+  `TaskModel` Ŝ, p_d and the measurement noise σ; a model may also declare how far its Ĵ may
+  be wrong (`DeclaresJBelief`, optional);
 * `Learner`: what every learner provides (``first_command``, ``observe``, ``next_command``,
   ``last_rule``, ``last_clipped``, ``delta``), and its optional parts `AttemptObserver`,
   `ContextObserver`, `MissEstimator`, `CarriesTo`;
@@ -28,8 +29,8 @@ import numpy as np
 
 from systems.learners.vectors import as_vector
 
-__all__ = ["Task", "TaskModel", "Learner", "AttemptObserver", "ContextObserver", "MissEstimator",
-           "CarriesTo", "Outcome", "as_outcome"]
+__all__ = ["Task", "TaskModel", "DeclaresJBelief", "Learner", "AttemptObserver",
+           "ContextObserver", "MissEstimator", "CarriesTo", "Outcome", "as_outcome"]
 
 
 class TaskModel(Protocol):
@@ -45,6 +46,25 @@ class TaskModel(Protocol):
 
     def J_hat(self, c: np.ndarray) -> np.ndarray:
         """m×m model Jacobian dp/dc at c."""
+        ...
+
+
+@runtime_checkable
+class DeclaresJBelief(Protocol):
+    """The optional part of a `TaskModel`: what it believes of the true Jacobian J, beyond Ĵ.
+
+    ``J_belief(c)`` is ``(mean, std)``, two m×m arrays: the mean and the standard deviation,
+    entry by entry, of the true J(c) over the model's own family of what it assumes and
+    cannot know (for the throw: where the ball leaves the link and how closely the arm tracks
+    its quintic; the juggle: its restitution and how closely the paddle follows its command),
+    in Ĵ's units -- never from the task's truth. A zero std says the model is sure of that
+    entry (the throw's m = 2 model: the duration does not move the hit sideways). A model
+    that declares nothing gets the planned learner's generic default
+    (`systems.learners.planned.j_belief`: mean Ĵ, every entry of row i uncertain by
+    ``DEFAULT_RELATIVE_SPREAD`` = 1 times the row's largest |Ĵ_ij|).
+    """
+
+    def J_belief(self, c: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         ...
 
 

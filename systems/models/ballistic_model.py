@@ -17,7 +17,17 @@ import dataclasses
 
 import numpy as np
 
-from systems.models.swing import END_ANGLE_DEG, QUINTIC_PEAK_VELOCITY, START_ANGLE_DEG
+from systems.models.swing import END_ANGLE_DEG, QUINTIC_PEAK_VELOCITY, START_ANGLE_DEG, quintic
+
+# What the model assumes and cannot know, as ranges for ``ThrowModel.J_belief`` (its own
+# family of models, never the simulated truth): the ball leaves the link at mid-swing (135°,
+# the quintic's peak speed), but it leaves through contact as the arm slows, so anywhere from
+# 135° down to 115° (the quintic's speed there is 0.90 of its peak); and the arm follows the
+# quintic exactly, so the release speed scales as 1/c, while a servo that lags or a motor at
+# its speed limit loses part of a shorter throw's extra speed: v ∝ c^(−κ) with κ anywhere from
+# 0 (a saturated arm, whose speed does not depend on c) to 1 (the model's perfect tracking).
+SPREAD_RELEASE_ANGLES_DEG = (115.0, 120.0, 125.0, 130.0, 135.0)
+SPREAD_TRACKING_EXPONENTS = (0.0, 0.25, 0.5, 0.75, 1.0)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -93,3 +103,25 @@ class ThrowModel:
         X, _, a = self._flight()
         Lk = self.link_length * self.speed_factor()
         return np.atleast_2d(-self.gravity * X**2 * c / (np.cos(a) ** 2 * Lk**2))
+
+    def J_belief(self, c: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """What the model believes of the true J at c (``DeclaresJBelief``, 1×1 each): the mean
+        and standard deviation of J' over the model's own family, every pair of a release
+        angle of ``SPREAD_RELEASE_ANGLES_DEG`` (the release speed the quintic's at that angle)
+        and a tracking exponent of ``SPREAD_TRACKING_EXPONENTS`` (dv/dc = −κ v/c), each
+        member's slope J' = −κ g X² / (v² c cos² α) with its own release point X and flight
+        angle α. On the paper model at c₀ = 137.9 ms: mean 0.41 Ĵ, standard deviation 0.30 |Ĵ|
+        (J'/Ĵ from 0 to 1: the model's own Ĵ is the family's steepest member, perfect
+        tracking)."""
+        c = self._command(c)
+        sweep = abs(self.end_angle_deg - self.start_angle_deg)
+        slopes = []
+        for angle in SPREAD_RELEASE_ANGLES_DEG:
+            member = dataclasses.replace(self, release_angle_deg=angle)
+            s = abs(self.start_angle_deg - angle) / sweep  # the quintic's phase at release
+            fraction = quintic(s)[1] / QUINTIC_PEAK_VELOCITY
+            X, _, a = member._flight()
+            v = member.release_speed(float(c[0])) * fraction
+            for kappa in SPREAD_TRACKING_EXPONENTS:
+                slopes.append(-kappa * self.gravity * X**2 / (v**2 * float(c[0]) * np.cos(a) ** 2))
+        return np.array([[float(np.mean(slopes))]]), np.array([[float(np.std(slopes))]])

@@ -33,6 +33,9 @@ import numpy as np
 from systems.models.ballistic_model import ThrowModel
 
 MAX_AZIMUTH = np.radians(60.0)  # |ψ| the model accepts [rad]; the plate's face is far wider
+# ``J_belief``: the yaw servo reaches its commanded ψ through an encoder whose scale the model
+# takes as exact; it may be off by this fraction (a sideways slope ∂y/∂ψ wrong by as much).
+SPREAD_AZIMUTH_SCALE = 0.1
 
 
 @dataclasses.dataclass(frozen=True)
@@ -101,3 +104,17 @@ class ThrowModel2D:
         dD_dpsi = self.plate_x * np.sin(psi) / np.cos(psi) ** 2
         dy_dpsi = self.plate_x / np.cos(psi) ** 2
         return np.array([[dh_dc, dh_dD * dD_dpsi], [0.0, dy_dpsi]])
+
+    def J_belief(self, c) -> tuple[np.ndarray, np.ndarray]:
+        """What the model believes of the true J (``DeclaresJBelief``, 2×2 each): the height's
+        row is the m = 1 model's belief in its own plane (``ThrowModel.J_belief`` at D(ψ)),
+        as a fraction of its Ĵ, on both entries (a wrong release changes how ψ's longer flight
+        lowers the hit as much); ∂y/∂ψ is Ĵ's, uncertain by ``SPREAD_AZIMUTH_SCALE``; ∂y/∂c
+        is 0 and the model is sure of it (the ball stays in its plane whatever its speed)."""
+        duration, psi = self._split(c)
+        J = self.J_hat(c)
+        mean, std = self._in_plane(psi).J_belief(duration)
+        ratio, relative = float(mean[0, 0]) / J[0, 0], float(std[0, 0]) / abs(J[0, 0])
+        return (np.array([[ratio * J[0, 0], ratio * J[0, 1]], [0.0, J[1, 1]]]),
+                np.array([[relative * abs(J[0, 0]), relative * abs(J[0, 1])],
+                          [0.0, SPREAD_AZIMUTH_SCALE * abs(J[1, 1])]]))

@@ -22,6 +22,11 @@ from typing import Any
 import numpy as np
 
 GRAVITY = 9.81
+# ``JuggleModel.J_belief``: what the model assumes and cannot know. Its restitution is a guess
+# (a ball's restitution changes with the impact speed): ±0.1 about the assumed value; the
+# paddle reaches its commanded velocity and tilts, through a servo: each within ±10 %.
+SPREAD_RESTITUTION = 0.1
+SPREAD_TRACKING = 0.1
 
 
 def paddle_normal(alpha: float, beta: float) -> np.ndarray:
@@ -132,3 +137,21 @@ class JuggleModel:
                           [t, 0.0, w[0] * dt_dwz],
                           [0.0, t, w[1] * dt_dwz]])
         return dp_dw @ dw
+
+    def J_belief(self, c: Any) -> tuple[np.ndarray, np.ndarray]:
+        """What the model believes of the true J at c for the context last set
+        (``DeclaresJBelief``, 3×3 each): the mean and standard deviation of J' over the
+        model's own family, the restitution at e and e ± ``SPREAD_RESTITUTION`` (within
+        (0, 1]) times a tracking gain of 1 and 1 ± ``SPREAD_TRACKING`` on every command
+        (J' = Ĵ_e · gain: the paddle does a fraction more or less of what it was told)."""
+        members = []
+        for e in (self.restitution - SPREAD_RESTITUTION, self.restitution,
+                  self.restitution + SPREAD_RESTITUTION):
+            if not 0.0 < e <= 1.0:
+                continue
+            member = JuggleModel(restitution=e, gravity=self.gravity, max_tilt=self.max_tilt,
+                                 context=self._s)
+            J_e = member.J_hat(c)
+            for gain in (1.0 - SPREAD_TRACKING, 1.0, 1.0 + SPREAD_TRACKING):
+                members.append(gain * J_e)
+        return np.mean(members, axis=0), np.std(members, axis=0)
