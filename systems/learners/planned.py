@@ -22,29 +22,33 @@ task that changes slowly, as the juggle's contexts do); the slope's does not.
 
 The rule. After each reading the learner solves the belief's mean model for p_d (Newton from
 c̄, on Ŝ(c) + a + B(c − c̄) with slope Ĵ(c) + B; where that slope is not trusted -- its
-condition number above ``max_condition`` or, for m = 1, a sign other than Ĵ's or a magnitude
-below ``min_slope_fraction`` |Ĵ| -- the fixed-model step for the belief's miss, rule
-"fallback"): c_N. It then chooses among the commands c(t) = c̄ + t (c_N − c̄), t in
-PLAN_STEPS (−0.5 … 4 by 0.05, t = 1 being c_N itself), the one that minimises
+condition number above ``max_condition``, or an eigenvalue of Ĵ⁻¹(Ĵ + B) with a real part
+below ``min_slope_fraction``, for m = 1 a sign other than Ĵ's or a magnitude below
+``min_slope_fraction`` |Ĵ| -- the fixed-model step for the belief's miss, rule "fallback"):
+c_N. Every command after the second is c_N: Newton steps on the posterior (rule "newton"),
+small once the readings are near the root, so the "filtered" stop rule finds its readings
+near the last command. The second command (after the first reading; ``plan``) is planned
+for what it teaches: among c(t) = c̄ + t (c_N − c̄), t in PLAN_STEPS (−0.5 … 4 by 0.05; t = 1
+is c_N), the one that minimises
 
-    cost(t) = E[|e_{n+2}|²] + λ E[|e_{n+1}|²],    λ = ``plan_weight`` (0.003),
+    cost(t) = E[|e₂|²] + λ E[|e₁|²],    λ = ``plan_weight`` (0.003),
 
-where e_{n+1} is the true error of the next attempt, at c(t), and e_{n+2} the true error of
-the attempt after it, made at the posterior-mean root once the reading at c(t) is in; the
-expectation is over the belief and the reading's noise, by a fixed sample (PLAN_SAMPLES draws
-from a generator seeded PLAN_SEED: deterministic). Within the look-ahead the task is taken as
-linear about c(t) (Ŝ(c(t)) and Ĵ(c(t)) exact, the belief's correction exact). So the learner
-explores exactly as far as the belief says it pays for the attempt after: where the model
-declares its slope uncertain, the second command goes beyond the belief's root, so the first
-two readings are far apart (straddling the root if the slope is as shallow as the belief
-allows) and the third attempt interpolates; once the slope is known, the best c(t) is the
-root (t ≈ 1) and the steps are Newton steps on the posterior, small near the root, so the
-"filtered" stop rule finds its readings near the last command. λ > 0 breaks the tie where
-the attempt after does not depend on t (σ = 0: one exact reading at any c(t) ≠ c̄ pins the
-slope of a linear task): the next attempt is then the belief's root. Hence, on a linear task
-with noise-free readings, the second attempt is c₀ − (Ĵ + 0)⁻¹ e₀ (the prior's mean slope):
-on the root exactly when J = Ĵ, and the third attempt on it for any J (the two readings pin a
-and B). The last rule is "planned" when t ≠ 1 was chosen, "newton" when c_N was, "fallback".
+e₁ the true error of the second attempt, at c(t), and e₂ the true error of the third, made
+at the posterior-mean root once the reading at c(t) is in (by the same rule and guard). The
+expectation is over the belief (its draws of a slope the rule would not trust dropped: a task
+it could not learn) and the reading's noise, by a fixed sample (PLAN_SAMPLES draws from a
+generator seeded PLAN_SEED: deterministic); within it the task is taken as linear about c(t)
+(Ŝ(c(t)) and Ĵ(c(t)) exact, the belief's correction exact). So the second attempt goes where
+the belief says the third will land best: beyond its root where the slope is uncertain and
+overshooting costs the third attempt little, short of it where undershooting costs less.
+λ > 0 breaks the tie where the third attempt does not depend on t (σ = 0: one exact reading at
+any c(t) ≠ c̄ pins the slope of a linear task): the second attempt is then the belief's root.
+Hence, on a linear task with noise-free readings, the second attempt is c₀ − J_mean⁻¹ e₀
+(J_mean the prior's mean slope, Ĵ for a model that declares nothing): on the root exactly
+when J = J_mean; and the third on it for any J (the two readings pin a and B). Measured on
+the throw (σ = 1 cm, the paper scenario; analysis.three_throws), the plan keeps t near 1:
+the family's mean slope, 0.41 Ĵ, already puts the second throw near the root. The last rule
+is "planned" when t ≠ 1 was chosen.
 
 ``carry_to`` keeps the belief for a new Ŝ or p_d (its offset uncertain again, its slope
 kept): the new learner's first command is the carried belief's root. An aim the model cannot
@@ -102,7 +106,6 @@ class PlannedLearner:
 
     def __init__(self, model: TaskModel, p_d: Any, *, sigma: float = 0.0,
                  offset_std: float = 1.0, drift: float = 0.5, plan_weight: float = 0.003,
-                 linear_range: Optional[float] = None,
                  plan: bool = True, min_slope_fraction: float = 0.1,
                  max_condition: float = 1e8, c_0: Any = None) -> None:
         self.model = model
@@ -113,10 +116,7 @@ class PlannedLearner:
                 raise ValueError(f"{name} must be a finite number ≥ 0, got {value!r}")
         if not (np.isfinite(offset_std) and offset_std > 0):
             raise ValueError(f"offset_std must be positive, got {offset_std!r}")
-        if linear_range is not None and not (np.isfinite(linear_range) and linear_range > 0):
-            raise ValueError(f"linear_range must be None or positive, got {linear_range!r}")
         self.sigma, self.offset_std, self.drift = float(sigma), float(offset_std), float(drift)
-        self.linear_range = None if linear_range is None else float(linear_range)
         self.plan_weight, self.plan = float(plan_weight), bool(plan)
         self.min_slope_fraction, self.max_condition = float(min_slope_fraction), float(max_condition)
         self.c_0 = None if c_0 is None else as_vector(c_0)
@@ -152,20 +152,12 @@ class PlannedLearner:
             P[i] = np.diag([self.offset_std ** 2, *(spread[i] ** 2)])
         return theta, P
 
-    def _moved(self, theta: np.ndarray, P: np.ndarray, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """The belief about c̄ + x: a' = a + B x + w, B' = B, where w (each row) is Gaussian,
-        mean 0, std (‖Ĵ(c̄) x‖ / linear_range) × ‖std(B_i) ∘ x‖: a linear correction is only
-        loosely right over a move that Ĵ says changes p by ``linear_range`` or more (the task's
-        curvature, which it lacks), so readings far apart say less about the slope here than
-        a straight line would. ``linear_range`` None (the default): w = 0, the exact move."""
+    @staticmethod
+    def _moved(theta: np.ndarray, P: np.ndarray, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The same belief about c̄ + x: a' = a + B x, B' = B (θ' = θ Tᵀ, P' = T P Tᵀ)."""
         T = np.eye(1 + x.size)
         T[0, 1:] = x
-        if self.linear_range is None:
-            return theta @ T.T, T @ P @ T.T
-        moved = np.linalg.norm(np.atleast_2d(self.model.J_hat(self.c_bar)) @ x) / self.linear_range
-        P_new = T @ P @ T.T
-        P_new[:, 0, 0] += moved ** 2 * np.sum((self._spread * x[None, :]) ** 2, axis=1)
-        return theta @ T.T, P_new
+        return theta @ T.T, T @ P @ T.T
 
     def _at(self, c: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The belief about c̄ moved to c, its offset's variance grown by the drift."""
@@ -226,7 +218,6 @@ class PlannedLearner:
             raise ValueError("nothing to carry: the learner has observed nothing")
         new = PlannedLearner(model, p_d, sigma=self.sigma, offset_std=self.offset_std,
                              drift=self.drift, plan_weight=self.plan_weight, plan=self.plan,
-                             linear_range=self.linear_range,
                              min_slope_fraction=self.min_slope_fraction,
                              max_condition=self.max_condition)
         if new.p_d.shape != self.p_d.shape:
@@ -238,12 +229,24 @@ class PlannedLearner:
 
     # -- the rule -----------------------------------------------------------------------
     def _trusted(self, J: np.ndarray, G: np.ndarray) -> bool:
-        if condition_number(G) > self.max_condition:
-            return False
-        if self.m == 1:
-            j, g = float(J[0, 0]), float(G[0, 0])
-            return bool(np.sign(g) == np.sign(j) and abs(g) >= self.min_slope_fraction * abs(j))
-        return True
+        """Whether a slope G is one the rule trusts at a point whose Ĵ is J: its condition
+        number at most ``max_condition`` and every eigenvalue of Ĵ⁻¹G with a real part of at
+        least ``min_slope_fraction`` (so a step by Ĵ's rule still moves toward the root; for
+        m = 1: G of Ĵ's sign and |G| ≥ min_slope_fraction |Ĵ|)."""
+        return bool(self._trusted_many(J, G[None])[0])
+
+    def _trusted_many(self, J: np.ndarray, G: np.ndarray) -> np.ndarray:
+        """`_trusted` for a stack of slopes G (N × m × m)."""
+        if condition_number(J) > self.max_condition:
+            return np.zeros(G.shape[0], dtype=bool)
+        with np.errstate(all="ignore"):
+            ratio = np.linalg.solve(J[None], G)
+            ok = np.all(np.isfinite(G), axis=(1, 2)) & np.all(np.isfinite(ratio), axis=(1, 2))
+            ratio = np.where(ok[:, None, None], ratio, 0.0)
+            eig = np.linalg.eigvals(ratio)
+            cond = np.linalg.cond(np.where(ok[:, None, None], G, np.eye(self.m)))
+        return (ok & np.all(eig.real >= self.min_slope_fraction, axis=1)
+                & (cond <= self.max_condition))
 
     def _root(self) -> tuple[np.ndarray, str]:
         """c_N: the belief's mean model solved for p_d by Newton from c̄ ("newton"), or the
@@ -316,13 +319,7 @@ class PlannedLearner:
         post = theta + k[None] * (reading - theta[:, 0])[:, :, None]  # posterior means
         a_post, B_post = post[:, :, 0], post[:, :, 1:]
         G = J[None] + B_post
-        if self.m == 1:  # the rule's own guard: an untrusted slope is replaced by Ĵ
-            g, j = G[:, 0, 0], J[0, 0]
-            bad = (np.sign(g) != np.sign(j)) | (np.abs(g) < self.min_slope_fraction * abs(j))
-            G = np.where(bad[:, None, None], J[None], G)
-        else:
-            bad = np.linalg.cond(G) > self.max_condition
-            G = np.where(bad[:, None, None], J[None], G)
+        G = np.where(self._trusted_many(J, G)[:, None, None], G, J[None])  # the rule's guard
         step = -np.linalg.solve(G, (e_model + a_post)[:, :, None])[:, :, 0]  # to the root
         e_after = e_model + a_true + np.einsum("nij,nj->ni", J[None] + B_true, step)
         weight = self._plausible(J, B_true)
@@ -330,12 +327,9 @@ class PlannedLearner:
                      + self.plan_weight * np.average(np.sum(e_next ** 2, axis=1), weights=weight))
 
     def _plausible(self, J: np.ndarray, B_true: np.ndarray) -> np.ndarray:
-        """The draws the look-ahead keeps (1) and drops (0): for m = 1, a true slope Ĵ + B of
-        Ĵ's sign and at least ``min_slope_fraction`` |Ĵ| (the slopes the rule itself trusts;
-        the Gaussian belief's tail beyond them is a task the learner could not learn); every
-        draw for m > 1. All draws if none is kept."""
-        if self.m != 1:
-            return np.ones(B_true.shape[0])
-        g, j = J[0, 0] + B_true[:, 0, 0], J[0, 0]
-        keep = (np.sign(g) == np.sign(j)) & (np.abs(g) >= self.min_slope_fraction * abs(j))
+        """The draws the look-ahead keeps (1) and drops (0): a true slope Ĵ + B that the rule
+        itself trusts (`_trusted`: for m = 1, of Ĵ's sign and at least ``min_slope_fraction``
+        |Ĵ|); the Gaussian belief's tail beyond it is a task the rule could not learn. All
+        draws if none is kept."""
+        keep = self._trusted_many(J, J[None] + B_true)
         return keep.astype(float) if np.any(keep) else np.ones(B_true.shape[0])
