@@ -42,13 +42,13 @@ generator seeded PLAN_SEED: deterministic); within it the task is taken as linea
 the belief says the third will land best: beyond its root where the slope is uncertain and
 overshooting costs the third attempt little, short of it where undershooting costs less.
 λ > 0 breaks the tie where the third attempt does not depend on t (σ = 0: one exact reading at
-any c(t) ≠ c̄ pins the slope of a linear task): the second attempt is then the belief's root.
-Hence, on a linear task with noise-free readings, the second attempt is c₀ − J_mean⁻¹ e₀
-(J_mean the prior's mean slope, Ĵ for a model that declares nothing): on the root exactly
-when J = J_mean; and the third on it for any J (the two readings pin a and B). Measured on
-the throw (σ = 1 cm, the paper scenario; analysis.three_throws), the plan keeps t near 1:
-the family's mean slope, 0.41 Ĵ, already puts the second throw near the root. The last rule
-is "planned" when t ≠ 1 was chosen.
+any c(t) ≠ c̄ pins the slope of a linear task): the second attempt then minimises E|e₁|², the
+Bayes step under the slope's uncertainty, t* = E[r]/E[r²] for r = J/J_mean (J_mean the
+belief's mean slope; 1/(1 + s²) for a relative spread s: shorter than the mean slope's step),
+on the root when the model declares its J exactly (s = 0); and the third attempt is on the root
+for any J (two exact readings pin a and B). Measured on the throw (σ = 1 cm, the paper
+scenario; analysis.three_throws), the plan keeps t near 1: the family's mean slope, 0.41 Ĵ,
+already puts the second throw near the root. The last rule is "planned" when t ≠ 1 was chosen.
 
 ``carry_to`` keeps the belief for a new Ŝ or p_d (its offset uncertain again, its slope
 kept): the new learner's first command is the carried belief's root. An aim the model cannot

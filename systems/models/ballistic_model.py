@@ -117,11 +117,11 @@ class ThrowModel:
         sweep = abs(self.end_angle_deg - self.start_angle_deg)
         slopes = []
         for angle in SPREAD_RELEASE_ANGLES_DEG:
-            member = dataclasses.replace(self, release_angle_deg=angle)
+            other = dataclasses.replace(self, release_angle_deg=angle)  # a member of the family
             s = abs(self.start_angle_deg - angle) / sweep  # the quintic's phase at release
             fraction = quintic(s)[1] / QUINTIC_PEAK_VELOCITY
-            X, _, a = member._flight()
-            v = member.release_speed(float(c[0])) * fraction
+            X, _, a = other._flight()
+            v = other.release_speed(float(c[0])) * fraction
             for kappa in SPREAD_TRACKING_EXPONENTS:
                 slopes.append(-kappa * self.gravity * X**2 / (v**2 * float(c[0]) * np.cos(a) ** 2))
         return np.array([[float(np.mean(slopes))]]), np.array([[float(np.std(slopes))]])

@@ -113,7 +113,7 @@ def test_the_optional_parts_are_where_they_are_documented():
     assert {m for m, x in have.items() if isinstance(x, MissEstimator)} == {"kalman", "local"}
     assert {m for m, x in have.items() if isinstance(x, AttemptObserver)} == {"modular"}
     assert {m for m, x in have.items() if isinstance(x, CarriesTo)} == {
-        "fixed", "fixed_gain", "stochastic", "local", "modular"}
+        "fixed", "fixed_gain", "stochastic", "local", "planned", "modular"}
     assert not any(isinstance(x, ContextObserver) for x in have.values())
     assert not isinstance(object(), Learner)
 
