@@ -131,7 +131,8 @@ def _parse_args(argv):
                         help="learn the task: fixed-model (fixed, Eq. 6-9), refined-model "
                              "(refined, Eq. 16-21), the filtering learners of systems/learners/filtering.py "
                              "(fixed_gain, stochastic, kalman), the local model on Ŝ of "
-                             "systems/learners/local_model.py (local), or modular learning of "
+                             "systems/learners/local_model.py (local), the planned learner of "
+                             "systems/learners/planned.py (planned), or modular learning of "
                              "systems/learners/modular.py (modular; the m = 1 task only)")
     parser.add_argument("--throws", type=int_in(1, MAX_THROWS), default=None,
                         help=f"the throw budget of a learning session (default {DEFAULT_ATTEMPTS})")
