@@ -96,7 +96,7 @@ TARGETS = ((5.75, -1.5), (4.0, 0.0), (6.0, -1.5), (5.0, 0.0), (7.0, -3.2), (4.5,
 QUICK_TARGETS = 1
 START_THROWS, QUICK_START_THROWS = 10, 3
 TARGET_THROWS, QUICK_TARGET_THROWS = 6, 2
-TRANSFER_SESSIONS, QUICK_TRANSFER_SESSIONS = 2, 1  # transfer.py has 10; two: the time there was
+TRANSFER_SESSIONS, QUICK_TRANSFER_SESSIONS = 1, 1  # transfer.py has 10; one: the time there was
 TRANSFER_STRIDE = 100
 FIGSIZE, DPI = (12.0, 8.5), 100  # [in], [dots/in]
 
