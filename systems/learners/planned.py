@@ -47,8 +47,9 @@ Bayes step under the slope's uncertainty, t* = E[r]/E[r²] for r = J/J_mean (J_m
 belief's mean slope; 1/(1 + s²) for a relative spread s: shorter than the mean slope's step),
 on the root when the model declares its J exactly (s = 0); and the third attempt is on the root
 for any J (two exact readings pin a and B). Measured on the throw (σ = 1 cm, the paper
-scenario; analysis.three_throws), the plan keeps t near 1: the family's mean slope, 0.41 Ĵ,
-already puts the second throw near the root. The last rule is "planned" when t ≠ 1 was chosen.
+scenario; analysis.three_throws), the plan goes a little beyond the belief's root (t = 1.15
+to 1.55 for first readings of +27 to +31 cm; the cost is flat there): the family's mean slope,
+0.41 Ĵ, already puts the second throw near the root. The last rule is "planned" when t ≠ 1 was chosen.
 
 ``carry_to`` keeps the belief for a new Ŝ or p_d (its offset uncertain again, its slope
 kept): the new learner's first command is the carried belief's root. An aim the model cannot
