@@ -88,7 +88,7 @@ M2_CASES = [
                                          yaw_encoder_scale=0.4)),
 ]
 LATERAL = 0.3  # [m], aim_2d's default target
-M2_SEEDS, QUICK_M2_SEEDS = 3, 1  # three a case: what the shared machine allowed on 2026-12-22
+M2_SEEDS, QUICK_M2_SEEDS = 5, 1  # five a case: what the session's time allowed on 2026-12-22
 M2_STRIDE = 100
 # analysis.transfer's targets (plate distance [m], target height [m]), visited in this order
 TARGETS = ((5.75, -1.5), (4.0, 0.0), (6.0, -1.5), (5.0, 0.0), (7.0, -3.2), (4.5, -0.5),
@@ -96,7 +96,7 @@ TARGETS = ((5.75, -1.5), (4.0, 0.0), (6.0, -1.5), (5.0, 0.0), (7.0, -3.2), (4.5,
 QUICK_TARGETS = 1
 START_THROWS, QUICK_START_THROWS = 10, 3
 TARGET_THROWS, QUICK_TARGET_THROWS = 6, 2
-TRANSFER_SESSIONS, QUICK_TRANSFER_SESSIONS = 1, 1  # transfer.py has 10; one: the time there was
+TRANSFER_SESSIONS, QUICK_TRANSFER_SESSIONS = 3, 1  # transfer.py has 10; three: the time there was
 TRANSFER_STRIDE = 100
 FIGSIZE, DPI = (12.0, 8.5), 100  # [in], [dots/in]
 
