@@ -88,7 +88,7 @@ from diagrams.learn import DEFAULT_ATTEMPTS, TOLERANCE, Session, check_learner, 
 from diagrams.registry import TaskSpec, family_of, spec_of, tasks
 from diagrams.seeds import MAX_SEED
 
-__all__ = ["LearnJob", "Workers", "attempt_many", "learn_many", "run_many", "throw_many"]
+__all__ = ["LearnJob", "Workers", "attempt_many", "learn_many", "run_many", "throw_many", "unlogged"]
 
 TASKS_KEPT = 4  # tasks a worker keeps, most recently used first
 DASK_CONNECT_TIMEOUT = 5.0  # [s]
@@ -135,6 +135,19 @@ def _logging(task, log):
         task.log = log
         return task
     return task if log is None else _Logged(task, log)
+
+
+def unlogged(task):
+    """(the task without the batch's logging, the log its attempts would have gone to, or None):
+    for a job function of ``run_many`` that writes log lines of its own (a study's records, with
+    its method and session) through the batch's log, which writes them in input order as each
+    job lands."""
+    if isinstance(task, _Logged):
+        return task._task, task._log
+    log = getattr(task, "log", None)
+    if log is not None:
+        task.log = None
+    return task, log
 
 
 def _unlog(task) -> None:
