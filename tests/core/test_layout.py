@@ -21,7 +21,7 @@ ALLOWED = {"sdf": {"sdf"}, "systems": {"systems"}, "diagrams": {"diagrams", "sys
 # Inside diagrams/, the shared modules in the order of their layers: a module imports only those
 # before it. The task packages (diagrams/<task>/) sit above them all.
 SHARED_ORDER = ["seeds", "scenario_files", "logs", "replay_page", "registry", "cli", "outputs",
-                "graphviz", "learn", "session_loop", "batch", "gym_env"]
+                "graphviz", "learn", "session_loop", "batch", "gym_env", "peers", "rl"]
 
 
 def modules() -> list[str]:
