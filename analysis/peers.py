@@ -152,10 +152,12 @@ def _policy_row(task, job, log) -> dict:
 def _row(bare, job, log) -> dict:
     method, kind, seed, budget = job["method"], job["kind"], job["seed"], job["budget"]
     timed = _Timed(bare)
+    scenario_name = bare.scenario.name
 
     def on_attempt(record, result):
         if log is not None:
-            log.write(dict(method=method, seed0=seed, n=record.n, **result.to_json()))
+            log.write(dict(method=method, seed0=seed, n=record.n, scenario=scenario_name,
+                           **result.to_json()))
 
     t0 = time.perf_counter()
     declared = None
@@ -223,13 +225,11 @@ def train_rl(scenario, episodes: int, seed: int, log) -> dict:
     lands (method "sac-training"): its record, with the trained ``Training`` under "_training"."""
     from diagrams.rl import train_sac
 
-    p_d = None
 
     def on_episode(n, info):
-        nonlocal p_d
         result = info["result"]
         if log is not None:
-            log.write(dict(method="sac-training", seed0=seed, n=n, **result))
+            log.write(dict(method="sac-training", seed0=seed, n=n, scenario=scenario.name, **result))
 
     training = train_sac("juggle", scenario, episodes=episodes, seed=seed, on_episode=on_episode)
     errors = []
@@ -326,7 +326,9 @@ def measure(args, scenario, log) -> dict:
         case=args.case, task=case["task"], m=case["m"] if args.case != "aim" else 2,
         scenario=scenario.name, command=command_line(PROG, args) + f" --case {args.case}"
         + (f" --rl-episodes {args.rl_episodes}" if args.rl_episodes else ""),
-        budget=s["budget"], tolerance_cm=TOLERANCE * 100, seeds=s["bases"],
+        quick=bool(args.quick), budget=s["budget"], tolerance_cm=TOLERANCE * 100, seeds=s["bases"],
+        attempts_made=sum(r["attempts"] for r in rows)
+        + (training["episodes"] if training is not None else 0),
         seed_rule=f"session k: base seed {args.seed} + {case['spacing']} k, attempt n: base + n",
         reach=case["reach"], sigma=float(getattr(scenario.truth, "camera_noise_sigma", 0.0)),
         learners=learners, peers={m: PEERS[m].what for m in args.methods if m in PEERS},
