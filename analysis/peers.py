@@ -290,7 +290,17 @@ def check(args, scenario) -> None:
         raise ValueError("--case throw studies the m = 1 throw; this scenario has m = 2 (--case aim)")
     if args.rl_episodes and args.case != "juggle":
         raise ValueError("--rl-episodes: the RL agent is trained on the juggle only (--case juggle)")
-    args.methods = LEARNERS + peers_for(m)
+    every = LEARNERS + peers_for(m)
+    args.methods_given = args.methods is not None
+    if args.methods is None:
+        args.methods = every
+        return
+    asked = [x.strip() for x in args.methods.split(",") if x.strip()]
+    unknown = [x for x in asked if x not in every]
+    if unknown or not asked or len(set(asked)) != len(asked):
+        raise ValueError(f"--methods: {', '.join(unknown) or 'none or one twice'}; for m = {m}: "
+                         f"{', '.join(every)}, each once")
+    args.methods = [x for x in every if x in asked]
 
 
 def measure(args, scenario, log) -> dict:
@@ -316,16 +326,17 @@ def measure(args, scenario, log) -> dict:
     summary = {m: summarise([r for r in rows if r["method"] == m], s["budget"], args.case)
                for m in args.methods}
     learners = [m for m in args.methods if m in LEARNERS]
-    best = min(learners, key=lambda m: _rank(summary[m]))
+    best = min(learners, key=lambda m: _rank(summary[m])) if learners else None
     if training is not None:
-        target = summary[best].get("median_apex_rms_after_m")
+        target = None if best is None else summary[best].get("median_apex_rms_after_m")
         training["matched_at"] = _matched(training["apex_true_error_m"], target)
         training["best_learner_apex_rms_m"] = target
     return dict(
         figure="the memo's learners against today's peers, on the same attempts",
         case=args.case, task=case["task"], m=case["m"] if args.case != "aim" else 2,
         scenario=scenario.name, command=command_line(PROG, args) + f" --case {args.case}"
-        + (f" --rl-episodes {args.rl_episodes}" if args.rl_episodes else ""),
+        + (f" --rl-episodes {args.rl_episodes}" if args.rl_episodes else "")
+        + (f" --methods {','.join(args.methods)}" if args.methods_given else ""),
         quick=bool(args.quick), budget=s["budget"], tolerance_cm=TOLERANCE * 100, seeds=s["bases"],
         attempts_made=sum(r["attempts"] for r in rows)
         + (training["episodes"] if training is not None else 0),
@@ -441,6 +452,9 @@ def make_arg_parser(case: str) -> argparse.ArgumentParser:
                    help="throw (m = 1), aim (m = 2) or juggle (default throw)")
     p.add_argument("--seeds", type=int_in(1, 100), default=None,
                    help=f"sessions per method (default {SEEDS}; --quick {QUICK_SEEDS})")
+    p.add_argument("--methods", default=None,
+                   help="comma-separated learners and peers (default: every one that takes the "
+                        "case's m: " + ", ".join(LEARNERS) + " and diagrams.peers' own)")
     p.add_argument("--rl-episodes", type=int_in(0, 100000), default=None,
                    help=f"the juggle's SAC agent's training episodes (default {RL_EPISODES}, "
                         f"--quick {QUICK_RL_EPISODES}, where the rl extra is installed; 0: none)")
