@@ -29,7 +29,7 @@ def _strict(text):
 # to log (a fixed stroke), its every bounce is in its JSON; juggle_context's three juggles are
 # in its JSON.
 JUGGLE_LOGS = {"juggle_hits": "hits", "juggle_hits-juggle-upper": None, "juggle_stability": None,
-               "juggle_context": None}
+               "juggle_context": None, "peers-juggle": None}  # peers-juggle's: test_the_peers_logs_...
 THROW_NAMES = [n for n in NAMES if n not in JUGGLE_LOGS]
 
 
@@ -41,7 +41,8 @@ def _json_text(name) -> str:
 
 
 def test_every_figure_has_its_json_picture_and_compressed_log():
-    assert len(THROW_NAMES) >= 10 and set(JUGGLE_LOGS) <= set(NAMES) and set(XZ_JSON) <= set(NAMES)
+    assert len(THROW_NAMES) >= 10 and set(JUGGLE_LOGS) - {"peers-juggle"} <= set(NAMES) \
+        and set(XZ_JSON) <= set(NAMES)
     for name in NAMES:
         assert figure_json_path(FIGURES, name).exists(), name
         assert (FIGURES / f"{name}.png").exists(), name
@@ -124,6 +125,31 @@ def test_the_m2_log_holds_every_throw_of_its_sessions_and_jacobians():
         assert first["command_ms"] == pytest.approx(fixed["command_ms"][0], abs=1e-9)
         assert first["azimuth_deg"] == pytest.approx(fixed["azimuth_deg"][0], abs=1e-9)
         at += simulated(c)
+
+
+PEERS_NAMES = [n for n in NAMES if n.startswith("peers-")]
+
+
+@pytest.mark.parametrize("name", PEERS_NAMES)
+def test_the_peers_logs_hold_every_session_attempt_by_attempt(name):
+    """analysis.peers: each session's lines (method, base seed) are its attempts n = 0, 1, …
+    at seeds base + n, as many as its row says, and the log holds no other attempt."""
+    data = read_figure_json(FIGURES, name)
+    assert data["quick"] is False and len(data["seeds"]) >= 20
+    log = read_attempt_log(figure_log_path(FIGURES, name, "hits" if data["task"] == "juggle" else "throws"))
+    assert len(log) == data["attempts_made"]
+    lines: dict = {}
+    for r in log:
+        lines.setdefault((r["method"], r["seed0"]), []).append(r)
+    for row in data["sessions"]:
+        mine = lines.pop((row["method"], row["seed"]))
+        assert [r["n"] for r in mine] == list(range(row["attempts"])), (row["method"], row["seed"])
+        assert [r["seed"] for r in mine] == [row["seed"] + r["n"] for r in mine]
+    training = data.get("rl_training")
+    rest = [] if training is None else lines.pop(("sac-training", data["seeds"][0]))
+    assert not lines and len(rest) == (0 if training is None else training["episodes"])
+    assert {m: sorted({r["seed"] for r in data["sessions"] if r["method"] == m})
+            for m in data["summary"]} == {m: data["seeds"] for m in data["summary"]}
 
 
 def test_transfer_logs_every_throw_it_made():

@@ -46,7 +46,8 @@ def test_the_rows_are_a_recount_of_the_log(quick):
         assert row["first_true_success"] == first_within(misses, 0.02)
         assert row["sim_s"] > 0 and row["own_s"] >= 0
     # the same seeds and the same first command (the model's) for both
-    assert log[0]["command_ms"] == log[data["budget"]]["command_ms"] and log[0]["seed"] == log[data["budget"]]["seed"]
+    first, other = log[0], log[data["budget"]]
+    assert first["command_ms"] == other["command_ms"] and first["seed"] == other["seed"]
 
 
 def test_the_replayed_declaration_is_the_default_sessions(quick):
