@@ -158,3 +158,15 @@ def test_a_fresh_interpreter_makes_an_env_from_the_module_qualified_id():
     assert run.returncode == 0, run.stderr[-2000:]
     name, *_ = run.stdout.split()
     assert name == "juggle" and "(6,)" in run.stdout
+
+
+def test_gymnasium_reads_no_plugin_entry_points_so_the_project_declares_none():
+    """docs/gym.md: Gymnasium ≥ 1.0 dropped ``load_plugin_envs`` (the ``gymnasium.envs``
+    entry-point group), so a declared entry point would be read by nothing. If a Gymnasium
+    brings it back, this fails: then declare ``[project.entry-points."gymnasium.envs"]``."""
+    import inspect
+
+    from gymnasium.envs import registration
+
+    assert not hasattr(registration, "load_plugin_envs")
+    assert "entry_points(" not in inspect.getsource(registration)
