@@ -242,6 +242,9 @@ def train_rl(scenario, episodes: int, seed: int, log) -> dict:
                 apex_true_error_m=errors, first_true_success=first_within(errors, TOLERANCE),
                 hits=sum(e is not None for e in errors),
                 last_window_rms_m=_window_rms(errors[-RL_WINDOW:]),
+                last_window_median_m=percentile_or_none(
+                    [e for e in errors[-RL_WINDOW:] if e is not None], 50),
+                last_window_lost=sum(e is None for e in errors[-RL_WINDOW:]),
                 env_s_per_episode=training.env_s / episodes, own_s_per_episode=training.own_s / episodes,
                 _training=training)
 
