@@ -297,6 +297,7 @@ def check(args, scenario) -> None:
     args.methods_given = args.methods is not None
     if args.methods is None:
         args.methods = every
+        _check_installed(args.methods)
         return
     asked = [x.strip() for x in args.methods.split(",") if x.strip()]
     unknown = [x for x in asked if x not in every]
@@ -304,6 +305,17 @@ def check(args, scenario) -> None:
         raise ValueError(f"--methods: {', '.join(unknown) or 'none or one twice'}; for m = {m}: "
                          f"{', '.join(every)}, each once")
     args.methods = [x for x in every if x in asked]
+    _check_installed(args.methods)
+
+
+def _check_installed(methods) -> None:
+    """ValueError (so: one line, exit 2) for a peer whose library is not installed."""
+    for m in methods:
+        if m in PEERS:
+            try:
+                PEERS[m].check_installed()
+            except ImportError as e:
+                raise ValueError(str(e)) from None
 
 
 def measure(args, scenario, log) -> dict:

@@ -181,10 +181,14 @@ class Peer:
     """A peer: its library call ``run(attempts, seed, wrap) -> stop_reason`` and the m it takes."""
 
     name: str
-    library: str
+    library: str  # its module, as imported
     run: Callable[[Attempts, int, Callable], str]
     takes: Callable[[int], bool]
     what: str
+
+    def check_installed(self) -> None:
+        """ImportError (one line, naming the extra) unless the peer's library imports."""
+        _need(self.library)
 
 
 def _identity(f):
@@ -267,13 +271,13 @@ def _cma(a: Attempts, seed: int, wrap) -> str:
 
 
 PEERS = {
-    "secant": Peer("secant", "scipy", _secant, lambda m: m == 1,
+    "secant": Peer("secant", "scipy.optimize", _secant, lambda m: m == 1,
                    "SciPy root_scalar(method='secant') on e"),
-    "brentq": Peer("brentq", "scipy", _brentq, lambda m: m == 1,
+    "brentq": Peer("brentq", "scipy.optimize", _brentq, lambda m: m == 1,
                    "SciPy brentq (bracketing) on e over the search box"),
-    "hybr": Peer("hybr", "scipy", _hybr, lambda m: m >= 2,
+    "hybr": Peer("hybr", "scipy.optimize", _hybr, lambda m: m >= 2,
                  "SciPy root(method='hybr'): MINPACK's Powell hybrid on e"),
-    "bo": Peer("bo", "bayesian-optimization", _bo, lambda m: m >= 1,
+    "bo": Peer("bo", "bayes_opt", _bo, lambda m: m >= 1,
                "Bayesian optimisation of −‖e‖, GP noise alpha = σ²"),
     "cma": Peer("cma", "cma", _cma, lambda m: m >= 2,
                 "CMA-ES on ‖e‖ with its NoiseHandler"),

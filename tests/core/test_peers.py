@@ -245,3 +245,6 @@ def test_a_missing_library_is_one_line_naming_the_extra(monkeypatch):
     monkeypatch.setitem(sys.modules, "cma", None)
     with pytest.raises(ImportError, match=r"pip install '\.\[peers\]'"):
         run_peer(two_d(), "cma", max_attempts=3)
+    with pytest.raises(ImportError, match=r"needs 'cma'"):
+        PEERS["cma"].check_installed()
+    PEERS["bo"].check_installed()  # installed: nothing raised

@@ -98,3 +98,15 @@ def test_bad_input_is_one_line_and_exit_2(argv, message, tmp_path):
     assert run.returncode == 2, run.stderr
     assert len(run.stderr.strip().splitlines()) == 1 and message in run.stderr
     assert not list(tmp_path.iterdir())
+
+
+def test_a_peer_whose_library_is_missing_is_refused_before_any_attempt(tmp_path):
+    code = ("import sys; sys.modules['cma'] = None\n"
+            "from analysis.peers import main\n"
+            f"sys.exit(main(['--case', 'juggle', '--out', {str(tmp_path)!r}]))\n")
+    run = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True,
+                         timeout=120, env=dict(os.environ, PYTHONPATH=str(ROOT)))
+    assert run.returncode == 2, run.stderr
+    assert run.stderr.strip().splitlines() == [
+        "python -m analysis.peers: error: the peer needs 'cma': pip install '.[peers]'"]
+    assert not list(tmp_path.iterdir())
