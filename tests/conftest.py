@@ -30,6 +30,8 @@ HEAVY = [
     "test_fast_path.py", "test_aim_2d.py", "test_batch.py", "test_task_2d.py", "test_figures.py",
     "test_modular.py", "test_noise_filtering.py", "paper_table", "test_throw.py", "test_replay.py",
     "test_benchmark.py", "test_paths.py", "test_yaw_arm.py", "test_stop_rule_rate.py",
+    # issue 25's, placed by their -n 0 times on a loaded host (70, 45 and 40 s), not yet ranked
+    "test_peers_throw.py", "test_peers_juggle.py", "test_peers.py",
     "test_layout.py", "aim_2d_seed_study", "test_miss_bound.py", "test_transfer.py",
     "test_outputs.py", "test_learning_cli.py", "test_gym_env.py", "test_numerics.py",
     "test_timestep.py", "test_convergence.py", "test_task_contract.py",
