@@ -162,8 +162,10 @@ def _row(bare, job, log) -> dict:
     t0 = time.perf_counter()
     declared = None
     if kind == "learner":
+        # the whole budget: no stop rule, no stall or divergence stop (in the committed runs
+        # neither fired: every learner's session there ran its budget or lost its ball)
         s = learn(timed, method, seed=seed, max_attempts=budget, stop_rule="never",
-                  on_attempt=on_attempt)
+                  stall_window=0, divergence_window=0, on_attempt=on_attempt)
         default = session_defaults(bare)["stop_rule"]
         if default != "never":
             rule = stop_rule_of(default, sigma=bare.sigma)
