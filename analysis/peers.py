@@ -51,7 +51,9 @@ from systems.learners.sessions import DEFAULT_STOP_RULE, first_declared, stop_ru
 
 PROG = "python -m analysis.peers"
 # The project's learners in the study; extend the list to add one (a name diagrams.learn takes).
-LEARNERS = ["fixed", "refined", "local"]
+# "planned" joined after the committed peers-throw and peers-juggle runs: it was measured by
+# `--methods planned` into docs/figures/peers_planned/ (docs/peers.md).
+LEARNERS = ["fixed", "refined", "local", "planned"]
 AIM_LATERAL = 0.3  # [m]: the m = 2 target's lateral point (analysis.aim_2d's default)
 SETTLE = 20  # the juggle's RMS is taken after this many hits (analysis.juggle_hits's SETTLE)
 CASES = {
