@@ -127,6 +127,10 @@ class _Logged:
         self._log.write(dict(scenario=self._task.scenario.name, **result.to_json()))
         return result
 
+    def unwrapped(self):
+        """(the task, the log its attempts go to)."""
+        return self._task, self._log
+
 
 def _logging(task, log):
     """The task whose attempts go to ``log`` (None: no log): the task itself, its own log
@@ -143,7 +147,7 @@ def unlogged(task):
     its method and session) through the batch's log, which writes them in input order as each
     job lands."""
     if isinstance(task, _Logged):
-        return task._task, task._log
+        return task.unwrapped()
     log = getattr(task, "log", None)
     if log is not None:
         task.log = None
