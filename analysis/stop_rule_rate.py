@@ -49,11 +49,10 @@ import math
 import pathlib
 import sys
 import time
-from typing import Optional, Sequence
 
 from matplotlib.figure import Figure
 
-from analysis.shared.measures import cm, first_within, median_or_none, true_misses, wilson
+from analysis.shared.measures import cm, declaration_counts, false_declaration, first_within, true_misses
 from analysis.shared.runner import (
     add_seeds_option,
     command_line,
@@ -79,34 +78,6 @@ FIGSIZE, DPI = (8.0, 6.5), 110  # [in], [dots/in]
 # ---------------------------------------------------------------------------------------
 # Counting
 # ---------------------------------------------------------------------------------------
-def false_declaration(true_miss: Optional[float], tolerance: float = TOLERANCE) -> bool:
-    """Whether a declared success is false: the declared throw's true miss [m] beyond
-    ±tolerance, or None (the ball missed the plate: no true hit height)."""
-    return true_miss is None or abs(true_miss) > tolerance
-
-
-def count(rows: Sequence[dict], tolerance_cm: float = TOLERANCE * 100) -> dict:
-    """The counts of one learner's sessions (rows as ``session_row`` makes them: a
-    ``declared_at`` throw, 1-based or None, its ``declared_true_miss_cm`` and the
-    ``stop_reason``): declarations, false ones, their rates with Wilson 95 % intervals, the
-    median declared throw and the other stop reasons."""
-    declared = [r for r in rows if r["declared_at"] is not None]
-    false = [r for r in declared
-             if false_declaration(None if r["declared_true_miss_cm"] is None
-                                  else r["declared_true_miss_cm"] / 100, tolerance_cm / 100)]
-    other: dict[str, int] = {}
-    for r in rows:
-        if r["declared_at"] is None:
-            other[r["stop_reason"]] = other.get(r["stop_reason"], 0) + 1
-    n, d, f = len(rows), len(declared), len(false)
-    return dict(
-        sessions=n, declared=d, false=f,
-        false_rate_of_declared=f / d if d else None, false_rate_of_declared_ci95=wilson(f, d),
-        false_rate_of_sessions=f / n if n else None, false_rate_of_sessions_ci95=wilson(f, n),
-        median_declared_at=median_or_none(r["declared_at"] for r in declared),
-        other_stops=sum(other.values()), other_stop_reasons=dict(sorted(other.items())))
-
-
 def session_row(seed: int, session) -> dict:
     """One session's record: its base seed, throws, stop reason, the throw at which success was
     declared (1-based, None if none), that throw's reading and true miss [cm] and the first
@@ -179,7 +150,7 @@ def measure(args, scenario: Scenario, log: AttemptLog) -> dict:
             f"throw n camera seed base + n: the seeds {args.seed}, {args.seed + 1}, … each once "
             "per learner, chosen after the rule (no earlier study used seeds ≥ 100000)"),
         methods=dict(METHODS), throws_made=made,
-        summary={method: count(rows[method]) for method in METHODS},
+        summary={method: declaration_counts(rows[method]) for method in METHODS},
         sessions=rows)
 
 

@@ -51,7 +51,8 @@ from typing import Optional, Sequence
 
 from matplotlib.figure import Figure
 
-from analysis.shared.measures import cm, first_within, median_or_none, percentile_or_none, true_misses, wilson
+from analysis.shared import measures
+from analysis.shared.measures import cm, declaration_counts, first_within, percentile_or_none, true_misses
 from analysis.shared.runner import (
     add_seeds_option,
     command_line,
@@ -104,10 +105,9 @@ FIGSIZE, DPI = (12.0, 8.5), 100  # [in], [dots/in]
 # ---------------------------------------------------------------------------------------
 # Counting
 # ---------------------------------------------------------------------------------------
-def false_declaration(true_miss_cm: Optional[float], tolerance_cm: float = TOLERANCE * 100) -> bool:
-    """A declared success is false when the declared throw's true miss is beyond ±tolerance or
-    unknown (no hit)."""
-    return true_miss_cm is None or abs(true_miss_cm) > tolerance_cm
+def false_declaration(true_miss_cm: Optional[float]) -> bool:
+    """measures.false_declaration of a true miss in cm (None: no hit), at the tolerance."""
+    return measures.false_declaration(None if true_miss_cm is None else true_miss_cm / 100)
 
 
 def session_row(seed: int, session, misses: Sequence[Optional[float]]) -> dict:
@@ -140,34 +140,21 @@ def attempts_summary(rows: Sequence[dict], budget: int = DEFAULT_ATTEMPTS) -> di
     how many false, the median declared throw."""
     firsts = [math.inf if r["first_true_success"] is None else r["first_true_success"]
               for r in rows]
-    declared = [r for r in rows if r["declared_at"] is not None]
-    false = [r for r in declared if false_declaration(r["declared_true_miss_cm"])]
+    counts = declaration_counts(rows)
     return dict(sessions=len(rows), median_first_true=percentile_or_none(firsts, 50),
                 p90_first_true=percentile_or_none(firsts, 90),
                 failures=sum(r["first_true_success"] is None for r in rows), budget=budget,
-                declared=len(declared), false=len(false),
-                median_declared_at=median_or_none(r["declared_at"] for r in declared),
+                declared=counts["declared"], false=counts["false"],
+                median_declared_at=counts["median_declared_at"],
                 p90_declared_at=percentile_or_none(
                     [math.inf if r["declared_at"] is None else r["declared_at"] for r in rows], 90))
 
 
 def rate_summary(rows: Sequence[dict]) -> dict:
-    """analysis.stop_rule_rate's counts: declarations, false ones, their rates (of declarations,
-    of sessions) with Wilson 95 % intervals, the median declared throw, the other stops."""
-    declared = [r for r in rows if r["declared_at"] is not None]
-    false = [r for r in declared if false_declaration(r["declared_true_miss_cm"])]
-    other: dict[str, int] = {}
-    for r in rows:
-        if r["declared_at"] is None:
-            other[r["stop_reason"]] = other.get(r["stop_reason"], 0) + 1
-    n, d, f = len(rows), len(declared), len(false)
-    return dict(sessions=n, declared=d, false=f,
-                false_rate_of_declared=f / d if d else None,
-                false_rate_of_declared_ci95=wilson(f, d),
-                false_rate_of_sessions=f / n if n else None,
-                false_rate_of_sessions_ci95=wilson(f, n),
-                median_declared_at=median_or_none(r["declared_at"] for r in declared),
-                other_stop_reasons=dict(sorted(other.items())))
+    """analysis.stop_rule_rate's counts (``measures.declaration_counts``): declarations, false
+    ones, their rates (of declarations, of sessions) with Wilson 95 % intervals, the median
+    declared throw, the other stops by reason."""
+    return {k: v for k, v in declaration_counts(rows).items() if k != "other_stops"}
 
 
 # ---------------------------------------------------------------------------------------

@@ -13,6 +13,7 @@ from typing import Iterable, Optional, Sequence
 
 import numpy as np
 
+from diagrams.learn import TOLERANCE
 from diagrams.logs import finite_or_none
 
 
@@ -68,3 +69,31 @@ def true_misses(throws) -> list[Optional[float]]:
     robot never sees: what says whether a declared success is true."""
     return [None if t.hit_height_true is None else t.hit_height_true - t.target_height
             for t in throws]
+
+
+def false_declaration(true_miss: Optional[float], tolerance: float = TOLERANCE) -> bool:
+    """Whether a declared success is false: the declared throw's true miss [m] beyond
+    ±tolerance, or None (the ball missed the plate: no true hit height)."""
+    return true_miss is None or abs(true_miss) > tolerance
+
+
+def declaration_counts(rows: Sequence[dict], tolerance_cm: float = TOLERANCE * 100) -> dict:
+    """The counts of one learner's sessions (rows with a ``declared_at`` throw, 1-based or
+    None, its ``declared_true_miss_cm`` and the ``stop_reason``): declarations, false ones,
+    their rates with Wilson 95 % intervals, the median declared throw and the other stop
+    reasons."""
+    declared = [r for r in rows if r["declared_at"] is not None]
+    false = [r for r in declared
+             if false_declaration(None if r["declared_true_miss_cm"] is None
+                                  else r["declared_true_miss_cm"] / 100, tolerance_cm / 100)]
+    other: dict[str, int] = {}
+    for r in rows:
+        if r["declared_at"] is None:
+            other[r["stop_reason"]] = other.get(r["stop_reason"], 0) + 1
+    n, d, f = len(rows), len(declared), len(false)
+    return dict(
+        sessions=n, declared=d, false=f,
+        false_rate_of_declared=f / d if d else None, false_rate_of_declared_ci95=wilson(f, d),
+        false_rate_of_sessions=f / n if n else None, false_rate_of_sessions_ci95=wilson(f, n),
+        median_declared_at=median_or_none(r["declared_at"] for r in declared),
+        other_stops=sum(other.values()), other_stop_reasons=dict(sorted(other.items())))

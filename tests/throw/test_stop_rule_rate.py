@@ -93,7 +93,7 @@ def test_the_counting_of_hand_made_sessions():
             row(7, -1.5),     # declared, truly 1.5 cm off: a true success
             row(5, None),     # declared, but the ball missed the plate: false
             row(None, None, "budget"), row(None, None, "not_converging")]
-    s = stop_rule_rate.count(rows)
+    s = stop_rule_rate.declaration_counts(rows)
     assert (s["sessions"], s["declared"], s["false"]) == (5, 3, 2)
     assert s["false_rate_of_declared"] == pytest.approx(2 / 3)
     assert s["false_rate_of_sessions"] == pytest.approx(2 / 5)
