@@ -51,8 +51,6 @@ from systems.learners.sessions import DEFAULT_STOP_RULE, first_declared, stop_ru
 
 PROG = "python -m analysis.peers"
 # The project's learners in the study; extend the list to add one (a name diagrams.learn takes).
-# "planned" joined after the committed peers-throw and peers-juggle runs: it was measured by
-# `--methods planned` into docs/figures/peers_planned/ (docs/peers.md).
 LEARNERS = ["fixed", "refined", "local", "planned"]
 AIM_LATERAL = 0.3  # [m]: the m = 2 target's lateral point (analysis.aim_2d's default)
 SETTLE = 20  # the juggle's RMS is taken after this many hits (analysis.juggle_hits's SETTLE)
@@ -431,7 +429,7 @@ def plot(data: dict, path: pathlib.Path) -> None:
         ax.hlines(budget + 1 if med is None else med, i - 0.35, i + 0.35, color="k", lw=2)
     ax.axhline(budget + 0.5, color="0.6", ls=":", lw=1)
     ax.set_xticks(range(len(methods)),
-                  [f"{m}\nmedian {_fmt(data['summary'][m]['median_to_true'])}, "
+                  [f"{m}\nmedian {_fmt(data['summary'][m]['median_to_true'])}\n"
                    f"never {data['summary'][m]['never']}" for m in methods], fontsize=8)
     ax.set_ylabel(f"attempts to a true {data['tolerance_cm']:g} cm (above the dotted line: never "
                   f"in {budget})")
