@@ -353,9 +353,10 @@ def plot(data: dict, path: pathlib.Path) -> None:
         bx.bar(x, false_, width, bottom=true_, color="tab:red", edgecolor=shade,
                label="false" if j == len(methods) - 1 else None)
     r = data["rate"]["summary"]
-    bx.set_title(f"throw at which the default rule declared (sets A and B); planned over "
+    bx.set_title(f"throw at which the default rule declared (sets A and B);\nplanned over "
                  f"{r['sessions']} rate sessions: {r['false']} false of {r['declared']}",
                  fontsize=9)
+    bx.set_ylim(0, 1.1 * bx.get_ylim()[1])  # the tallest bar below the frame's top
     bx.set_xticks(range(1, budget + 1))
     bx.set_xlabel("throw")
     bx.set_ylabel("sessions")
