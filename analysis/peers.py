@@ -224,18 +224,26 @@ def _policy_session(task, job, on_attempt):
 # ---------------------------------------------------------------------------------------
 # The RL agent (juggle)
 # ---------------------------------------------------------------------------------------
-def train_rl(scenario, episodes: int, seed: int, log) -> dict:
+def train_rl(scenario, episodes: int, seed: int, log, *, session_length: int) -> dict:
     """The juggle's SAC agent (``diagrams.rl.train_sac``), each training episode logged as it
-    lands (method "sac-training"): its record, with the trained ``Training`` under "_training"."""
+    lands (method "sac-training"): its record, with the trained ``Training`` under "_training".
+
+    Its episodes are a juggle's hits in turn (``AttemptEnv(continue_session=True)``): each one
+    the juggle's next hit, observing the ball the last hit sent up, a new juggle from a drop
+    where the ball was lost or after ``session_length`` hits; so the agent trains on the
+    contexts the sessions it is judged on meet (off the paddle, not only off a drop)."""
     from diagrams.rl import train_sac
 
 
     def on_episode(n, info):
         result = info["result"]
         if log is not None:
-            log.write(dict(method="sac-training", seed0=seed, n=n, scenario=scenario.name, **result))
+            log.write(dict(method="sac-training", seed0=seed, n=n, scenario=scenario.name,
+                           session_seed=info["session_seed"], session_attempt=info["attempt"],
+                           **result))
 
-    training = train_sac("juggle", scenario, episodes=episodes, seed=seed, on_episode=on_episode)
+    training = train_sac("juggle", scenario, episodes=episodes, seed=seed, on_episode=on_episode,
+                         env_options=dict(continue_session=True, session_length=session_length))
     errors = []
     for info in training.episodes:
         r = info["result"]
@@ -243,6 +251,10 @@ def train_rl(scenario, episodes: int, seed: int, log) -> dict:
         errors.append(None if r["status"] != "hit" or apex is None else abs(apex - r["p_d"][0]))
     return dict(episodes=episodes, algorithm="SAC (stable-baselines3), MlpPolicy, its defaults "
                 "but learning_starts", env_id="diagrams.gym_env:TaskLevel/Juggle-v0",
+                episodes_are=f"a juggle's hits in turn (continue_session), a new juggle from a "
+                f"drop where the ball was lost or after {session_length} hits",
+                juggles_begun=sum(info["attempt"] == 0 for info in training.episodes),
+                longest_juggle=1 + max(info["attempt"] for info in training.episodes),
                 apex_true_error_m=errors, first_true_success=first_within(errors, TOLERANCE),
                 hits=sum(e is not None for e in errors),
                 last_window_rms_m=_window_rms(errors[-RL_WINDOW:]),
@@ -332,7 +344,7 @@ def measure(args, scenario, log) -> dict:
     started = time.monotonic()
     training = None
     if args.case == "juggle" and args.rl_episodes:
-        training = train_rl(scenario, args.rl_episodes, args.seed, log)
+        training = train_rl(scenario, args.rl_episodes, args.seed, log, session_length=s["budget"])
     rows = run_many(session, [(scenario, job) for job in jobs], workers=args.pool, log=log)
     if training is not None:  # the trained policy, in this process (torch's modules stay here)
         trained = training.pop("_training")

@@ -5,7 +5,9 @@ task the registry knows (``diagrams.registry.spec_of``: a name or a module path)
 the task (``task.begin(seed=s)``) and observes its context, or p_d for a task without one;
 ``step(c)`` is one attempt, ``task.attempt(c, seed=s)``, scored −‖p − p_d‖ from the reading p
 (what the robot measured, never the truth), and ends the episode. A juggle episode is one hit
-from a fresh drop: ``reset`` begins a new juggle.
+from a fresh drop: ``reset`` begins a new juggle; with ``continue_session=True`` an episode is
+the session's next attempt instead (the juggle's next hit, its context the ball the last hit
+sent up), so that an agent trains on the contexts a session meets.
 
 Seeds: ``reset(seed=...)`` seeds ``self.np_random`` (Gymnasium's contract), and the episode's
 camera seed s is drawn from it, an int in 0 … ``MAX_SEED``; ``options={"attempt_seed": s}``
@@ -86,7 +88,14 @@ class AttemptEnv(gymnasium.Env):
     first builds the task anew (``make_task``), so that an episode is a function of its seed and
     action alone, as a session's attempt 0 on a new task is (False: one task for all episodes,
     faster; a task whose simulator carries state from one ``begin`` to the next, the juggle's
-    error-controlled integrator its step size, then repeats an episode to about 1e-8 only).
+    error-controlled integrator its step size, then repeats an episode to about 1e-8 only);
+    ``continue_session``: each ``reset`` without a seed continues the session the last episode
+    was in, as ``diagrams.learn.learn`` numbers it (attempt n of the session begun from seed s is
+    ``attempt(c, seed=s + n)``, observing the context the last attempt's outcome gave), until an
+    attempt after which the task cannot go on (its outcome ``final``, or no context where the
+    task has one) or ``session_length`` attempts (None: no limit); then, and at any ``reset`` given
+    a seed or an ``attempt_seed``, it begins a new session (False, the default: every episode
+    begins one, a session's attempt 0).
 
     ``action_space``: a float64 Box of the task's commands in its own units, from its spec's
     ``command_bounds`` (±inf if it states none); a command outside is still run as an attempt
@@ -94,13 +103,15 @@ class AttemptEnv(gymnasium.Env):
     Box, the spec's ``context_bounds`` for a task with a context, else the one point p_d.
     ``step``'s info: ``status``, ``reading`` (p, or None), ``error`` (p − p_d, or None),
     ``truth`` (the result's JSON fields whose name has "true": for evaluation only),
-    ``result`` (the whole ``to_json()``), ``attempt_seed``; ``reset``'s info: ``attempt_seed``.
+    ``result`` (the whole ``to_json()``), ``attempt_seed``, ``session_seed`` (the seed the
+    episode's session began from) and ``attempt`` (n in it); ``reset``'s info: the last three.
     """
 
     metadata = {"render_modes": []}
 
     def __init__(self, task, scenario=None, *, miss_reward: float = MISS_REWARD,
-                 fresh_task: bool = True):
+                 fresh_task: bool = True, continue_session: bool = False,
+                 session_length: Optional[int] = None):
         super().__init__()
         if isinstance(miss_reward, bool) or not isinstance(miss_reward, (int, float)) \
                 or not math.isfinite(miss_reward):
@@ -112,7 +123,19 @@ class AttemptEnv(gymnasium.Env):
         if not isinstance(fresh_task, bool):
             raise ValueError(f"fresh_task must be True or False, got {fresh_task!r}")
         self.fresh_task = fresh_task
+        if not isinstance(continue_session, bool):
+            raise ValueError(f"continue_session must be True or False, got {continue_session!r}")
+        if session_length is not None and (isinstance(session_length, bool) or not isinstance(
+                session_length, int) or session_length < 1):
+            raise ValueError(f"session_length must be a positive integer or None, "
+                             f"got {session_length!r}")
+        self.continue_session, self.session_length = continue_session, session_length
         self._begun = False
+        # The live session (continue_session): its first seed, its attempts so far, and the
+        # context its last attempt gave (None: no session to continue).
+        self._session_seed: Optional[int] = None
+        self._session_attempts = 0
+        self._next_context: Optional[np.ndarray] = None
         self.p_d = np.asarray(self.task.p_d, dtype=np.float64).reshape(-1)
         m = int(self.task.m)
         if self.task_spec.command_bounds is None:
@@ -139,6 +162,13 @@ class AttemptEnv(gymnasium.Env):
                              f"the only option is 'attempt_seed'")
         if "attempt_seed" in options:
             s = check_seed(options["attempt_seed"], "options['attempt_seed']")
+        elif self._continues(seed):
+            n = self._session_attempts
+            s = check_seed(self._session_seed + n, "the session's next attempt seed")
+            self._observation = self._next_context.copy()
+            self._seed = s
+            return self._observation.copy(), {"attempt_seed": s, "session_seed": self._session_seed,
+                                              "attempt": n}
         else:
             s = int(self.np_random.integers(0, MAX_SEED, endpoint=True))
         if self.fresh_task and self._begun:
@@ -152,7 +182,15 @@ class AttemptEnv(gymnasium.Env):
         observation = self.p_d if context is None else context
         self._observation = np.asarray(observation, dtype=np.float64).reshape(-1).copy()
         self._seed = s
-        return self._observation.copy(), {"attempt_seed": s}
+        self._session_seed, self._session_attempts, self._next_context = s, 0, None
+        return self._observation.copy(), {"attempt_seed": s, "session_seed": s, "attempt": 0}
+
+    def _continues(self, seed) -> bool:
+        """Whether this reset continues the live session (continue_session, no seed given, a
+        session whose last attempt let it go on, within session_length)."""
+        return (self.continue_session and seed is None and self._next_context is not None
+                and (self.session_length is None or self._session_attempts < self.session_length)
+                and self._session_seed + self._session_attempts <= MAX_SEED)
 
     def step(self, action):
         if self._seed is None:
@@ -167,6 +205,13 @@ class AttemptEnv(gymnasium.Env):
         else:
             error, reward = None, self.miss_reward
         record = result.to_json()
+        self._session_attempts += 1
+        self._next_context = None
+        if not outcome.final:
+            if outcome.context is not None:
+                self._next_context = np.asarray(outcome.context, dtype=np.float64).reshape(-1).copy()
+            elif not self.has_context:
+                self._next_context = self.p_d.copy()
         info: dict[str, Any] = {
             "status": outcome.status,
             "reading": None if outcome.p is None else outcome.p.copy(),
@@ -174,6 +219,8 @@ class AttemptEnv(gymnasium.Env):
             "truth": {k: v for k, v in record.items() if "true" in k},
             "result": record,
             "attempt_seed": s,
+            "session_seed": self._session_seed,
+            "attempt": self._session_attempts - 1,
         }
         return self._observation.copy(), reward, True, False, info
 

@@ -36,8 +36,11 @@ class Training:
 
 
 def train_sac(task: str, scenario=None, *, episodes: int, seed: int = 0,
-              on_episode: Optional[Callable[[int, dict], None]] = None, **sac_options) -> Training:
-    """SAC on the task's environment for ``episodes`` episodes; ``sac_options`` go to SAC."""
+              on_episode: Optional[Callable[[int, dict], None]] = None,
+              env_options: Optional[dict] = None, **sac_options) -> Training:
+    """SAC on the task's environment for ``episodes`` episodes; ``env_options`` go to the
+    environment (``diagrams.gym_env.AttemptEnv``'s keywords: e.g. ``continue_session=True``, an
+    episode the session's next attempt), ``sac_options`` to SAC."""
     try:
         import gymnasium
         from stable_baselines3 import SAC
@@ -51,7 +54,8 @@ def train_sac(task: str, scenario=None, *, episodes: int, seed: int = 0,
 
     if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1:
         raise ValueError(f"episodes must be a positive integer, got {episodes!r}")
-    env = gymnasium.make(f"diagrams.gym_env:{gym_env.env_id(spec_of(task))}", scenario=scenario)
+    env = gymnasium.make(f"diagrams.gym_env:{gym_env.env_id(spec_of(task))}", scenario=scenario,
+                         **(env_options or {}))
     timed = {"env_s": 0.0}
     inner_step, inner_reset = env.step, env.reset
 

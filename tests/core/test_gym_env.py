@@ -16,6 +16,7 @@ from gymnasium.utils.env_checker import check_env  # noqa: E402
 
 from diagrams import registry  # noqa: E402
 from diagrams.gym_env import GENERIC_ID, MISS_REWARD, AttemptEnv, env_id, register_envs  # noqa: E402
+from systems.learners.protocols import as_outcome  # noqa: E402
 from tests.helpers import EVERY_TASK, ROOT, each_throw_simulated_once  # noqa: E402
 
 TASKS = EVERY_TASK  # tests/helpers.py: diagrams' own and the toy
@@ -170,3 +171,57 @@ def test_gymnasium_reads_no_plugin_entry_points_so_the_project_declares_none():
 
     assert not hasattr(registration, "load_plugin_envs")
     assert "entry_points(" not in inspect.getsource(registration)
+
+
+@pytest.mark.parametrize("task", ["juggle", "tests.toy_task"])
+def test_a_continued_session_is_learns_session_attempt_by_attempt(task):
+    """continue_session: a reset given its attempt seed s begins a session, and each reset after
+    observes the context the last attempt gave and is the session's attempt n, seeded s + n:
+    what begin(seed=s) and attempt(c_n, seed=s + n) on one task give."""
+    env = make(task, continue_session=True)
+    direct = registry.spec_of(task).make_task(env.scenario)
+    context = direct.begin(seed=9)
+    for n in range(3):
+        observation, info = env.reset(options={"attempt_seed": 9}) if n == 0 else env.reset()
+        assert (info["attempt_seed"], info["session_seed"], info["attempt"]) == (9 + n, 9, n)
+        np.testing.assert_array_equal(observation, env.p_d if context is None else context)
+        c = model_command(env, observation)
+        _, reward, terminated, _, step_info = env.step(c)
+        result = direct.attempt(c, seed=9 + n)
+        assert terminated and step_info["result"] == result.to_json()
+        np.testing.assert_array_equal(step_info["reading"], result.p)
+        outcome = as_outcome(result)
+        assert not outcome.final
+        context = outcome.context
+
+
+def test_a_session_ends_at_its_length_at_a_seed_and_where_the_task_cannot_go_on():
+    env = make("tests.toy_task", continue_session=True, session_length=2)
+    attempts = []
+    for _ in range(5):
+        _, info = env.reset()
+        attempts.append(info["attempt"])
+        env.step([6.0])
+    assert attempts == [0, 1, 0, 1, 0]  # session_length 2
+    _, info = env.reset(seed=4)
+    assert info["attempt"] == 0 and info["session_seed"] == info["attempt_seed"]
+    env.step([6.0])
+    assert env.reset(options={"attempt_seed": 7})[1]["attempt"] == 0
+    juggle = make("juggle", continue_session=True)
+    juggle.reset(seed=2)
+    juggle.step(np.array(OUT_OF_RANGE["juggle"]))  # refused: no ball sent up, no context
+    assert juggle.reset()[1]["attempt"] == 0
+    fresh = make("tests.toy_task")  # the default: every episode a session's attempt 0
+    fresh.reset(seed=1)
+    fresh.step([6.0])
+    assert fresh.reset()[1]["attempt"] == 0
+    for bad in (dict(continue_session=1), dict(session_length=0), dict(session_length=True)):
+        with pytest.raises(ValueError, match="continue_session|session_length"):
+            make("tests.toy_task", **bad)
+
+
+@pytest.mark.parametrize("task", ["juggle", "tests.toy_task"])
+def test_gymnasiums_checker_passes_on_a_continued_session(task):
+    env = make(task, continue_session=True)
+    env.action_space.seed(3)
+    check_env(env.unwrapped, skip_render_check=True)

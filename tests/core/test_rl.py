@@ -33,3 +33,14 @@ def test_sac_trains_through_gymnasium_make_one_attempt_an_episode():
 def test_a_bad_episode_count_is_refused():
     with pytest.raises(ValueError, match="episodes"):
         train_sac("tests.toy_task", episodes=0)
+
+
+def test_sac_trains_on_continued_sessions_through_the_env_options():
+    """env_options reach the environment: with continue_session each episode is the session's
+    next attempt (seeded session_seed + n), a new session after session_length."""
+    training = train_sac("tests.toy_task", episodes=8, seed=3, learning_starts=4,
+                         env_options=dict(continue_session=True, session_length=3))
+    assert [info["attempt"] for info in training.episodes] == [0, 1, 2, 0, 1, 2, 0, 1]
+    assert all(info["attempt_seed"] == info["session_seed"] + info["attempt"]
+               for info in training.episodes)
+    assert len({info["session_seed"] for info in training.episodes}) == 3

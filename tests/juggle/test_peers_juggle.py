@@ -85,6 +85,14 @@ def test_the_rl_agents_training_episodes_are_logged_attempts(quick):
     errors = data["rl_training"]["apex_true_error_m"]
     assert [e is not None for e in errors] == [r["status"] == "hit" and r["apex_true_m"] is not None
                                                for r in training]
+    # a juggle's hits in turn: each episode the next hit of its juggle (seeded as a session's),
+    # or the first of a new one where the last lost the ball or reached the budget
+    k = [r["session_attempt"] for r in training]
+    assert k[0] == 0 and all(b == 0 or b == a + 1 for a, b in zip(k, k[1:]))
+    assert all(r["seed"] == r["session_seed"] + r["session_attempt"] for r in training)
+    assert all(b == 0 for a, b, r in zip(k, k[1:], training) if r["status"] != "hit")
+    assert data["rl_training"]["juggles_begun"] == k.count(0)
+    assert data["rl_training"]["longest_juggle"] == 1 + max(k)
 
 
 @pytest.mark.parametrize("argv,message", [
