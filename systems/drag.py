@@ -1,4 +1,6 @@
-"""Quadratic aerodynamic drag on the ball, through the plant's applied-spatial-force input."""
+"""Quadratic aerodynamic drag on the ball: ``QuadraticDrag``, held between samples, through the
+plant's applied-spatial-force input; ``continuous_drag``, a Drake block the plant evaluates at
+every step, through its applied-generalized-force input."""
 
 from __future__ import annotations
 
@@ -6,7 +8,9 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.multibody.math import SpatialForce
 from pydrake.multibody.plant import ExternallyAppliedSpatialForce
+from pydrake.symbolic import Variable, sqrt
 from pydrake.systems.framework import LeafSystem
+from pydrake.systems.primitives import SymbolicVectorSystem
 
 from systems.body_state import require_fields
 
@@ -95,3 +99,37 @@ class QuadraticDrag(LeafSystem):
     def _update(self, context, state):
         self._template.F_Bq_W = SpatialForce(np.zeros(3), self.calc_force(context))
         state.get_mutable_abstract_state(self._state_index).set_value([self._template])
+
+
+def continuous_drag(*, state_view, velocity_start: int, num_velocities: int, air_density: float,
+                    drag_coefficient: float, radius: float, wind=(0.0, 0.0, 0.0),
+                    continuous_plant: bool) -> SymbolicVectorSystem:
+    """The drag of ``drag_force`` as a ``SymbolicVectorSystem`` (C++: no Python per
+    evaluation): input the ball's state (read through ``state_view``, as ``QuadraticDrag``'s),
+    output the plant's generalized forces (``num_velocities``), the force at the ball's
+    translational velocities (``velocity_start`` + 3 … + 5: a free body's generalized
+    velocities are [ω_WB, v_WB] in the world) and zero elsewhere. Nothing is held: the
+    plant reads it at each of its steps (a discrete plant) or at each of the integrator's
+    stages (a continuous one).
+
+    On a ``continuous_plant`` it carries one constant state (pydrake 1.51's
+    SymbolicVectorSystem without state fails its DoCalcTimeDerivatives inside a continuous
+    diagram; its derivative is 0, so it never limits a step); on a discrete plant it has none.
+    """
+    fields = list(state_view.get_fields())
+    require_fields(state_view, ("vx", "vy", "vz"), "continuous_drag")
+    x = [Variable(name) for name in fields]
+    w = np.asarray(wind, dtype=float).reshape(3)
+    u = [x[fields.index(n)] - w_i if w_i else x[fields.index(n)]
+         for n, w_i in zip(("vx", "vy", "vz"), w)]
+    k = -0.5 * air_density * drag_coefficient * (np.pi * radius**2)  # QuadraticDrag's order
+    speed = sqrt(u[0] * u[0] + u[1] * u[1] + u[2] * u[2])
+    zero = 0.0 * x[0]
+    output = [zero] * num_velocities
+    for i in range(3):
+        output[velocity_start + 3 + i] = k * speed * u[i]
+    if not continuous_plant:
+        return SymbolicVectorSystem(input=x, output=output)
+    constant = Variable("constant")
+    return SymbolicVectorSystem(state=[constant], dynamics=[0.0 * constant], input=x,
+                                output=output)

@@ -73,3 +73,6 @@ simulation:
   # (tests/test_yaw_arm.py: the phase moves a hit by at most 0.25 mm in the studies' cases).
   yaw_time_step: 5.0e-4
   path: fast
+  # The flight's drag and plate sensors: sampled (held and sampled every sample_period) or
+  # continuous (diagrams/scenarios/continuous.yaml; docs/numerics.md, "Item 2 as an option").
+  flight_model: sampled

@@ -13,6 +13,12 @@ torques multiplexed into the arm's actuation) and a second camera noise source f
 lateral reading, in both diagrams. The m = 1 diagram has none of these. The release detector
 is the same on both arms: it reads the plant's body poses and velocities, so the seat and the
 swing plane turn with the link whatever the joints above it.
+
+The scenario's ``simulation.flight_model`` picks the drag and the plate's sensors: ``sampled``
+(``QuadraticDrag`` held between samples, ``PlateImpactMonitor`` every sample period) or
+``continuous`` (``systems.drag.continuous_drag``, a Drake block, on the plant's applied
+generalized force; in the flight diagram a ``PlateContactWitness``, in the reference path's
+throw diagram the monitor at every plant step).
 """
 
 from __future__ import annotations
@@ -25,13 +31,13 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput, MatrixGain, Multiplexer, RandomSource
 
 from diagrams.replay_page import add_recording
-from diagrams.throw.plant import FlightPlant, RobotPlant, add_flight_plant, add_robot_plant
+from diagrams.throw.plant import FlightPlant, RobotPlant, add_flight_plant, add_robot_plant, plate_box
 from diagrams.throw.scenario import Scenario
-from systems.drag import QuadraticDrag
+from systems.drag import QuadraticDrag, continuous_drag
 from systems.models.swing import END_ANGLE, START_ANGLE
 from systems.throw.controller import PdFeedforwardController
 from systems.throw.motor import make_motor
-from systems.throw.plate_monitor import PlateImpactMonitor
+from systems.throw.plate_monitor import PlateContactWitness, PlateImpactMonitor
 from systems.throw.release_detector import ReleaseDetector
 from systems.throw.trajectory import QuinticTrajectory
 from systems.throw.yaw_servo import YawServo
@@ -59,6 +65,7 @@ class ThrowDiagram:
     yaw_servo: YawServo | None = None  # m = 2 only
     lateral_noise: RandomSource | None = None  # m = 2 only: the lateral reading's unit Gaussian
     yaw_log: object = None  # m = 2 only: VectorLogSink of the yaw's true [ψ, ψ̇]
+    block_drag: object = None  # the continuous flight model's drag (a SymbolicVectorSystem)
 
 
 def _add_drag(builder, scenario: Scenario, plant, ball, ball_body, radius, state_view):
@@ -72,21 +79,44 @@ def _add_drag(builder, scenario: Scenario, plant, ball, ball_body, radius, state
     return drag
 
 
+def _add_continuous_drag(builder, scenario: Scenario, plant, ball, ball_body, radius,
+                         state_view, *, continuous_plant: bool):
+    """The drag as a Drake block on the plant's applied generalized force
+    (``systems.drag.continuous_drag``; the flight model ``continuous``)."""
+    truth = scenario.truth
+    drag = builder.AddNamedSystem("drag", continuous_drag(
+        state_view=state_view, velocity_start=ball_body.floating_velocities_start_in_v(),
+        num_velocities=plant.num_velocities(), air_density=truth.air_density,
+        drag_coefficient=truth.drag_coefficient, radius=radius, wind=[0.0, truth.wind_y, 0.0],
+        continuous_plant=continuous_plant))
+    builder.Connect(plant.get_state_output_port(ball), drag.get_input_port())
+    builder.Connect(drag.get_output_port(), plant.get_applied_generalized_force_input_port())
+    return drag
+
+
 def _add_monitor(builder, scenario: Scenario, plant, ball, ball_body, plate_body, radius,
-                 state_view):
-    """The plate monitor and its camera noise sources (the lateral one only for m = 2)."""
-    truth, sim = scenario.truth, scenario.simulation
+                 state_view, *, period: float, witness_box=None):
+    """The plate monitor and its camera noise sources (the lateral one only for m = 2): a
+    ``PlateImpactMonitor`` sampled every period [s], or with ``witness_box`` (the plate's
+    ``plate_box``) a ``PlateContactWitness``."""
+    truth = scenario.truth
     lateral = scenario.target.commands == 2
     # One unit Gaussian per throw: the interval is longer than any throw, and the seed of the
     # noise source's random context picks the sample.
     noise = builder.AddNamedSystem("camera_noise", RandomSource(
         RandomDistribution.kGaussian, 1, 1e3))
-    monitor = builder.AddNamedSystem("plate_monitor", PlateImpactMonitor(
-        ball_body=ball_body.index(), plate_body=plate_body.index(), state_view=state_view,
-        plate_face_x=scenario.target.plate_x, ball_radius=radius,
-        camera_sigma=truth.camera_noise_sigma, period=sim.sample_period,
-        lateral_sigma=truth.camera_noise_sigma if lateral else None))
-    builder.Connect(plant.get_contact_results_output_port(), monitor.contact_results_port)
+    lateral_sigma = truth.camera_noise_sigma if lateral else None
+    if witness_box is None:
+        monitor = builder.AddNamedSystem("plate_monitor", PlateImpactMonitor(
+            ball_body=ball_body.index(), plate_body=plate_body.index(), state_view=state_view,
+            plate_face_x=scenario.target.plate_x, ball_radius=radius,
+            camera_sigma=truth.camera_noise_sigma, period=period, lateral_sigma=lateral_sigma))
+        builder.Connect(plant.get_contact_results_output_port(), monitor.contact_results_port)
+    else:
+        monitor = builder.AddNamedSystem("plate_monitor", PlateContactWitness(
+            state_view=state_view, plate_box=witness_box, plate_face_x=scenario.target.plate_x,
+            ball_radius=radius, camera_sigma=truth.camera_noise_sigma,
+            lateral_sigma=lateral_sigma))
     builder.Connect(plant.get_state_output_port(ball), monitor.ball_state_port)
     builder.Connect(noise.get_output_port(0), monitor.camera_noise_port)
     lateral_noise = None
@@ -147,8 +177,13 @@ def build_diagram(scenario: Scenario, *, meshcat: Meshcat | None = None,
     builder.Connect(arm_state, motor.GetInputPort("arm_state"))
     builder.Connect(motor.GetOutputPort("torque"), shoulder_actuation)
 
-    drag = None
-    if truth.drag:
+    drag = block_drag = None
+    continuous = sim.flight_model == "continuous"
+    if truth.drag and continuous:
+        block_drag = _add_continuous_drag(builder, scenario, plant, ball, robot.ball_body,
+                                          robot.ball_radius, robot.ball_state,
+                                          continuous_plant=False)
+    elif truth.drag:
         drag = _add_drag(builder, scenario, plant, ball, robot.ball_body, robot.ball_radius,
                          robot.ball_state)
 
@@ -162,9 +197,12 @@ def build_diagram(scenario: Scenario, *, meshcat: Meshcat | None = None,
     builder.Connect(plant.get_body_spatial_velocities_output_port(),
                     release.body_spatial_velocities_port)
 
+    # The continuous model's reference path reads the plate at every plant step; the fast
+    # path's throw diagram hands the ball over before the plate, at its frames as before.
+    monitor_period = sim.time_step if continuous and sim.path == "reference" else sim.sample_period
     noise, monitor, lateral_noise = _add_monitor(
         builder, scenario, plant, ball, robot.ball_body, robot.plate_body, robot.ball_radius,
-        robot.ball_state)
+        robot.ball_state, period=monitor_period)
 
     arm_log = LogVectorOutput(arm_state, builder, LOG_PERIOD)
     arm_log.set_name("arm_log")
@@ -184,7 +222,7 @@ def build_diagram(scenario: Scenario, *, meshcat: Meshcat | None = None,
                         monitor=monitor, arm_log=arm_log, desired_log=desired_log,
                         torque_log=torque_log, drag=drag, meshcat_visualizer=visualizer,
                         ball_log=ball_log, yaw_servo=yaw_servo, lateral_noise=lateral_noise,
-                        yaw_log=yaw_log)
+                        yaw_log=yaw_log, block_drag=block_drag)
 
 
 @dataclasses.dataclass
@@ -193,36 +231,46 @@ class FlightDiagram:
 
     diagram: object
     flight: FlightPlant
-    drag: QuadraticDrag | None
+    drag: QuadraticDrag | None  # the sampled flight model's drag (None: no drag, or continuous)
     camera_noise: RandomSource
-    monitor: PlateImpactMonitor
+    monitor: PlateImpactMonitor | PlateContactWitness
     lateral_noise: RandomSource | None = None  # m = 2 only
     meshcat_visualizer: object = None
     ball_log: object = None  # VectorLogSink of the ball's state, only with a Meshcat (a replay)
-
-
+    block_drag: object = None  # the continuous flight model's drag (a SymbolicVectorSystem)
 
 
 def build_flight_diagram(scenario: Scenario, *, meshcat: Meshcat | None = None) -> FlightDiagram:
     """The ball (free), the plate, drag and the plate monitor with its camera noise.
 
     The same LeafSystems as the throw's diagram, wired the same way, on a continuous plant:
-    a throw hands its ball over to this diagram once the release is final. With a Meshcat,
-    a visualizer draws the flight into the scene the throw's diagram drew (the same paths,
-    nothing deleted), and a logger keeps the ball's path; both sample at the sensors'
-    instants, so the integrator's steps, and the numbers, stay those of the flight without.
+    a throw hands its ball over to this diagram once the release is final. With the flight
+    model ``continuous`` the drag is a Drake block (``systems.drag.continuous_drag``) and the
+    monitor a ``PlateContactWitness``: no event but the witnesses', so the integrator takes
+    the steps its accuracy allows. With a Meshcat, a visualizer draws the flight into the
+    scene the throw's diagram drew (the same paths, nothing deleted), and a logger keeps the
+    ball's path; both sample at the sensors' instants, so for the sampled model the
+    integrator's steps, and the numbers, stay those of the flight without (the continuous
+    model's steps are then at most a frame, its numbers within the integrator's accuracy).
     """
     truth = scenario.truth
     builder = DiagramBuilder()
     flight = add_flight_plant(builder, scenario)
     plant, ball = flight.plant, flight.ball
-    drag = None
-    if truth.drag:
+    drag = block_drag = witness_box = None
+    continuous = scenario.simulation.flight_model == "continuous"
+    if truth.drag and continuous:
+        block_drag = _add_continuous_drag(builder, scenario, plant, ball, flight.ball_body,
+                                          flight.ball_radius, flight.ball_state,
+                                          continuous_plant=True)
+    elif truth.drag:
         drag = _add_drag(builder, scenario, plant, ball, flight.ball_body, flight.ball_radius,
                          flight.ball_state)
+    if continuous:
+        witness_box = plate_box(plant, flight.scene_graph, flight.plate_body)
     noise, monitor, lateral_noise = _add_monitor(
         builder, scenario, plant, ball, flight.ball_body, flight.plate_body, flight.ball_radius,
-        flight.ball_state)
+        flight.ball_state, period=scenario.simulation.sample_period, witness_box=witness_box)
     period = scenario.simulation.sample_period
     visualizer, ball_log = add_recording(builder, flight.scene_graph, meshcat,
                                          plant.get_state_output_port(ball), publish_period=period,
@@ -231,12 +279,4 @@ def build_flight_diagram(scenario: Scenario, *, meshcat: Meshcat | None = None) 
     diagram.set_name("ball_flight")
     return FlightDiagram(diagram=diagram, flight=flight, drag=drag, camera_noise=noise,
                          monitor=monitor, lateral_noise=lateral_noise,
-                         meshcat_visualizer=visualizer, ball_log=ball_log)
-
-
-
-
-
-
-
-
+                         meshcat_visualizer=visualizer, ball_log=ball_log, block_drag=block_drag)

@@ -422,11 +422,17 @@ class FastPath(_Path):
     def flight_simulator(self, flight_context, start: float):
         """A Simulator of the flight diagram on flight_context with the scenario's
         ``simulation.flight`` (a SimulatorConfig) applied, starting at start [s]
-        (ApplySimulatorConfig sets the Context's time to the config's start_time)."""
+        (ApplySimulatorConfig sets the Context's time to the config's start_time); for the
+        continuous flight model the Context's accuracy too, which the plate's witness
+        functions are isolated to."""
         flight, _ = self.flight_parts()
         simulator = Simulator(flight.diagram, flight_context)
-        ApplySimulatorConfig(SimulatorConfig(
-            **{**config_values(self.scenario.simulation.flight), "start_time": start}), simulator)
+        config = self.scenario.simulation.flight
+        ApplySimulatorConfig(SimulatorConfig(**{**config_values(config), "start_time": start}),
+                             simulator)
+        if self.scenario.simulation.flight_model == "continuous":
+            # The witnesses' isolation reads the Context's accuracy (to 1 % of it, in seconds).
+            flight_context.SetAccuracy(config.accuracy)
         return simulator
 
     def _ball_path(self, context, flight_context=None):

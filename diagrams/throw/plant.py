@@ -77,18 +77,24 @@ def _add_ball_and_plate(plant, scene_graph, parser, scenario: Scenario, bodies: 
     return ball, ball_body, plate_body, float(ball_radius)
 
 
-def plate_span(plant, scene_graph, plate_body) -> tuple[float, float]:
-    """(bottom, top) of the plate's collision box in the world, z [m], from its geometry."""
+def plate_box(plant, scene_graph, plate_body) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The plate's collision box in the world, from its geometry: (centre [m], rotation,
+    half-extents [m])."""
     inspector = scene_graph.model_inspector()
     context = plant.CreateDefaultContext()
     X_WB = plate_body.EvalPoseInWorld(context)
-    zs = []
-    for gid in plant.GetCollisionGeometriesForBody(plate_body):
-        box = inspector.GetShape(gid)
-        X_WG = X_WB.multiply(inspector.GetPoseInFrame(gid))
-        half = np.array([box.width(), box.depth(), box.height()]) / 2
-        for corner in itertools.product(*[(-h, h) for h in half]):
-            zs.append(float(X_WG.multiply(np.array(corner))[2]))
+    (gid,) = plant.GetCollisionGeometriesForBody(plate_body)
+    box = inspector.GetShape(gid)
+    X_WG = X_WB.multiply(inspector.GetPoseInFrame(gid))
+    half = np.array([box.width(), box.depth(), box.height()]) / 2
+    return X_WG.translation().copy(), X_WG.rotation().matrix().copy(), half
+
+
+def plate_span(plant, scene_graph, plate_body) -> tuple[float, float]:
+    """(bottom, top) of the plate's collision box in the world, z [m], from its geometry."""
+    center, rotation, half = plate_box(plant, scene_graph, plate_body)
+    zs = [float((center + rotation @ np.array(corner))[2])
+          for corner in itertools.product(*[(-h, h) for h in half])]
     return min(zs), max(zs)
 
 

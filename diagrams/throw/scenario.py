@@ -129,6 +129,16 @@ class Simulation:
     # over; then the ball alone (ball, plate, drag, monitor) on a continuous plant with an
     # error-controlled integrator. tests/throw/test_fast_path.py proves one against the other.
     path: str
+    # The flight's drag and plate sensors. "sampled": the drag held for sample_period, the
+    # force sensor and camera sampled every sample_period (the camera's last free frame
+    # carried to the plate's plane). "continuous": the drag a Drake block the plant
+    # evaluates at every step (every plant step on the reference path, every integrator
+    # stage on the fast path's flight); the hit read where the ball reaches the plate, by a
+    # witness function on the ball–plate distance on the fast path's flight, by the monitor
+    # sampled every plant step on the reference path. diagrams/scenarios/continuous.yaml
+    # gives it with a flight config that lets RK3 take the steps the smooth flight allows;
+    # tests/throw/test_continuous_flight.py proves it.
+    flight_model: str
 
     @property
     def time_step(self) -> float:
@@ -150,7 +160,8 @@ class Simulation:
 
     def _key(self):
         return (config_values(self.plant), config_values(self.flight), self.sample_period,
-                self.settle_time, self.max_flight_time, self.yaw_time_step, self.path)
+                self.settle_time, self.max_flight_time, self.yaw_time_step, self.path,
+                self.flight_model)
 
     def __eq__(self, other):
         return isinstance(other, Simulation) and self._key() == other._key()
@@ -159,7 +170,8 @@ class Simulation:
         return Simulation(plant=_with(self.plant), flight=_with(self.flight),
                           sample_period=self.sample_period, settle_time=self.settle_time,
                           max_flight_time=self.max_flight_time,
-                          yaw_time_step=self.yaw_time_step, path=self.path)
+                          yaw_time_step=self.yaw_time_step, path=self.path,
+                          flight_model=self.flight_model)
 
 
 @dataclasses.dataclass
@@ -221,6 +233,7 @@ RANGES = {
 }
 CONTACT_APPROXIMATIONS = ("sap", "similar", "lagged")  # TAMSI is deprecated in Drake 1.51
 PATHS = ("fast", "reference")
+FLIGHT_MODELS = ("sampled", "continuous")
 # The other words of the Drake configs (the SDF models have no hydroelastic properties: a
 # strict "hydroelastic" model could not simulate them).
 CHOICES = {
@@ -229,6 +242,7 @@ CHOICES = {
     "simulation.plant.contact_surface_representation": ("triangle", "polygon"),
     "simulation.flight.integration_scheme": tuple(GetIntegrationSchemes()),
     "simulation.path": PATHS,
+    "simulation.flight_model": FLIGHT_MODELS,
 }
 FLAGS = ("simulation.plant.use_sampled_output_ports",
          "simulation.plant.adjacent_bodies_collision_filters",

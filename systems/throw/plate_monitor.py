@@ -1,4 +1,9 @@
-"""The plate's impact monitor: the force sensor and camera of AI Memo 1006, Sec. 2."""
+"""The plate's impact monitors: the force sensor and camera of AI Memo 1006, Sec. 2.
+
+``PlateImpactMonitor`` samples them every frame (the sampled flight model, and the reference
+path's continuous one at the plant's step); ``PlateContactWitness`` reads them where the
+integrator finds the contact (the fast path's continuous flight). Both keep an ``ImpactState``
+and read it out the same way (``ImpactReadings``)."""
 
 from __future__ import annotations
 
@@ -8,7 +13,12 @@ import numpy as np
 from pydrake.common.containers import namedview
 from pydrake.common.value import AbstractValue
 from pydrake.multibody.plant import ContactResults
-from pydrake.systems.framework import EventStatus, LeafSystem
+from pydrake.systems.framework import (
+    EventStatus,
+    LeafSystem,
+    UnrestrictedUpdateEvent,
+    WitnessFunctionDirection,
+)
 
 from systems.body_state import require_fields
 from systems.contacts import find_contact
@@ -36,7 +46,37 @@ _FRAME_OF_BALL = ("x", "z", "vx", "vz", "y", "vy")
 _FLYING = float(Impact.FLYING)
 
 
-class PlateImpactMonitor(LeafSystem):
+class ImpactReadings:
+    """What both plate monitors read out of their ``ImpactState``: the heights and lateral
+    positions carried to the plane where the ball touches the plate (x = face − r), and
+    ``read``. Needs ``plate_face_x``, ``ball_radius``, ``gravity`` and ``_state``."""
+
+    def touch_height(self, x: float, z: float, vx: float, vz: float) -> float:
+        """Height of the ball's centre where it first touches the plate, from a free-flight frame."""
+        if vx <= 0:
+            return np.nan
+        tau = (self.plate_face_x - self.ball_radius - x) / vx
+        return z + vz * tau - 0.5 * self.gravity * tau**2
+
+    def touch_lateral(self, x: float, y: float, vx: float, vy: float) -> float:
+        """Lateral position of the ball's centre where it first touches the plate."""
+        if vx <= 0:
+            return np.nan
+        return y + vy * (self.plate_face_x - self.ball_radius - x) / vx
+
+    def read(self, context) -> dict:
+        x = ImpactState(context.get_discrete_state(self._state).CopyToVector())
+        crossing_z = np.nan
+        if int(x.status) == Impact.MISSED and np.isfinite(x.t_prev):
+            # Where the missed ball's centre crossed (or would have crossed, had the floor
+            # not stopped it) the plane of a touch, from the camera's last frame.
+            crossing_z = self.touch_height(x.x_prev, x.z_prev, x.vx_prev, x.vz_prev)
+        return dict(status=Impact(int(x.status)), t=x.t_hit, z_true=x.z_true,
+                    z_measured=x.z_measured, contact_z=x.contact_z, y_true=x.y_true,
+                    y_measured=x.y_measured, crossing_z=crossing_z)
+
+
+class PlateImpactMonitor(ImpactReadings, LeafSystem):
     """Detects the ball's first contact with the plate, records its height, and stops.
 
     Every ``period`` seconds (the camera's frame interval) it samples the plant's contact
@@ -102,19 +142,6 @@ class PlateImpactMonitor(LeafSystem):
         self.plate_face_x, self.ball_radius = plate_face_x, ball_radius
         self.camera_sigma, self.gravity, self.floor_z = camera_sigma, gravity, floor_z
 
-    def touch_height(self, x: float, z: float, vx: float, vz: float) -> float:
-        """Height of the ball's centre where it first touches the plate, from a free-flight frame."""
-        if vx <= 0:
-            return np.nan
-        tau = (self.plate_face_x - self.ball_radius - x) / vx
-        return z + vz * tau - 0.5 * self.gravity * tau**2
-
-    def touch_lateral(self, x: float, y: float, vx: float, vy: float) -> float:
-        """Lateral position of the ball's centre where it first touches the plate."""
-        if vx <= 0:
-            return np.nan
-        return y + vy * (self.plate_face_x - self.ball_radius - x) / vx
-
     def _update(self, context, discrete_state):
         s = discrete_state.get_mutable_vector(self._state)
         if s.GetAtIndex(_STATUS) != _FLYING:
@@ -160,13 +187,128 @@ class PlateImpactMonitor(LeafSystem):
         s.SetFromVector(x[:])
         return EventStatus.ReachedTermination(self, "the ball missed the plate")
 
-    def read(self, context) -> dict:
-        x = ImpactState(context.get_discrete_state(self._state).CopyToVector())
-        crossing_z = np.nan
-        if int(x.status) == Impact.MISSED and np.isfinite(x.t_prev):
-            # Where the missed ball's centre crossed (or would have crossed, had the floor
-            # not stopped it) the plane of a touch, from the camera's last frame.
-            crossing_z = self.touch_height(x.x_prev, x.z_prev, x.vx_prev, x.vz_prev)
-        return dict(status=Impact(int(x.status)), t=x.t_hit, z_true=x.z_true,
-                    z_measured=x.z_measured, contact_z=x.contact_z, y_true=x.y_true,
-                    y_measured=x.y_measured, crossing_z=crossing_z)
+
+class PlateContactWitness(ImpactReadings, LeafSystem):
+    """The plate's force sensor and camera read at the contact itself, on a continuous plant.
+
+    Where ``PlateImpactMonitor`` samples every frame, this monitor lets the integrator find
+    the instants (witness functions, each isolated by the Simulator within its accuracy):
+    the ball's first contact with the plate (its signed distance to the plate's collision
+    box, ``plate_box``: the sphere's centre to the box, minus r), the ball's centre past the
+    plate's face (x > face: it passed beside, above or below) and its fall below ``floor_z``.
+    At the first of them it records the outcome in the same ``ImpactState`` as
+    ``PlateImpactMonitor`` (its frame fields the ball's state at that instant) and returns
+    "reached termination" with the same messages. A hit's z_true (and y_true) is the ball's
+    centre carried from that instant to the plane of a touch (x = face − r) under gravity,
+    a few microseconds at most for a hit on the face; contact_z is the plate's point
+    nearest the ball's centre; the camera's noise is added as the sampled monitor adds it.
+    A miss's crossing_z (``read``) is carried from the miss's instant the same way.
+
+    .. pydrake_system::
+
+        name: PlateContactWitness
+        input_ports:
+        - ball_state
+        - camera_noise
+        - lateral_noise (m = 2 only)
+        output_ports:
+        - impact
+
+    ``plate_box`` is (p_WG, R_WG, half): the collision box's centre and orientation in the
+    world and its half-extents [m] (``diagrams.throw.plant.plate_box``).
+    """
+
+    def __init__(self, *, state_view, plate_box, plate_face_x: float, ball_radius: float,
+                 camera_sigma: float, gravity: float = 9.81, floor_z: float = -4.5,
+                 lateral_sigma: float | None = None):
+        super().__init__()
+        require_fields(state_view, ("x", "y", "z", "vx", "vy", "vz"), "PlateContactWitness")
+        fields = state_view.get_fields()
+        self._position = [fields.index(f) for f in ("x", "y", "z")]
+        self._x, self._z = self._position[0], self._position[2]
+        self._frame_of_ball = [fields.index(f) for f in _FRAME_OF_BALL]
+        self.ball_state_port = self.DeclareVectorInputPort("ball_state", len(fields))
+        self.camera_noise_port = self.DeclareVectorInputPort("camera_noise", 1)
+        self.lateral_noise_port = None
+        if lateral_sigma is not None:
+            self.lateral_noise_port = self.DeclareVectorInputPort("lateral_noise", 1)
+        self.lateral_sigma = lateral_sigma
+        initial = ImpactState(np.full(len(ImpactState.get_fields()), np.nan))
+        initial.status = Impact.FLYING
+        self._state = self.DeclareDiscreteState(initial[:])
+        self.impact_port = self.DeclareStateOutputPort("impact", self._state)
+        center, rotation, half = plate_box
+        self._center = np.asarray(center, dtype=float).reshape(3)
+        self._rotation = np.asarray(rotation, dtype=float).reshape(3, 3)
+        self._half = np.asarray(half, dtype=float).reshape(3)
+        self.plate_face_x, self.ball_radius = plate_face_x, ball_radius
+        self.camera_sigma, self.gravity, self.floor_z = camera_sigma, gravity, floor_z
+        down = WitnessFunctionDirection.kPositiveThenNonPositive
+        self._witnesses = [
+            self.MakeWitnessFunction("contact", down, self._distance_of,
+                                     UnrestrictedUpdateEvent(self._ends("contact"))),
+            self.MakeWitnessFunction("past the plate", down, self._before_face,
+                                     UnrestrictedUpdateEvent(self._ends("past"))),
+            self.MakeWitnessFunction("floor", down, self._above_floor,
+                                     UnrestrictedUpdateEvent(self._ends("floor")))]
+
+    def DoGetWitnessFunctions(self, context):
+        return self._witnesses
+
+    def distance(self, p) -> float:
+        """The ball's signed distance to the plate's box [m] (−r with its centre inside)."""
+        q = self._rotation.T @ (np.asarray(p) - self._center)
+        outside = np.maximum(np.abs(q) - self._half, 0.0)
+        return float(np.sqrt(outside.dot(outside))) - self.ball_radius
+
+    def nearest_point(self, p) -> np.ndarray:
+        """The plate's point nearest the ball's centre p, in the world [m]."""
+        q = self._rotation.T @ (np.asarray(p) - self._center)
+        return self._center + self._rotation @ np.clip(q, -self._half, self._half)
+
+    def _distance_of(self, context) -> float:
+        return self.distance(self.ball_state_port.Eval(context)[self._position])
+
+    def _before_face(self, context) -> float:
+        return self.plate_face_x - self.ball_state_port.Eval(context)[self._x]
+
+    def _above_floor(self, context) -> float:
+        return self.ball_state_port.Eval(context)[self._z] - self.floor_z
+
+    def _ends(self, why: str):
+        def callback(context, event, state):
+            return self._end(context, state, why)
+        return callback
+
+    def _end(self, context, state, why: str):
+        s = state.get_mutable_discrete_state().get_mutable_vector(int(self._state))
+        if s.GetAtIndex(_STATUS) != _FLYING:  # another witness of the same instant ended it
+            return EventStatus.ReachedTermination(self, "the throw has ended")
+        ball = self.ball_state_port.Eval(context)
+        t = context.get_time()
+        values = s.CopyToVector()
+        values[_FRAME[0]] = t  # the camera's frame at this instant
+        values[_FRAME[1:]] = ball[self._frame_of_ball]
+        x = ImpactState(values)
+        p = ball[self._position]
+        x.t_hit = t
+        if why != "contact" and self.distance(p) > 0:
+            x.status = Impact.MISSED
+            s.SetFromVector(x[:])
+            return EventStatus.ReachedTermination(self, "the ball missed the plate")
+        touch = self.nearest_point(p)
+        z_true = self.touch_height(x.x_prev, x.z_prev, x.vx_prev, x.vz_prev)
+        if not np.isfinite(z_true):
+            z_true = touch[2]
+        (n,) = self.camera_noise_port.Eval(context)
+        x.status = Impact.HIT
+        x.z_true = z_true
+        x.z_measured = z_true + self.camera_sigma * n
+        x.contact_z = touch[2]
+        y_true = self.touch_lateral(x.x_prev, x.y_prev, x.vx_prev, x.vy_prev)
+        x.y_true = y_true if np.isfinite(y_true) else touch[1]
+        if self.lateral_noise_port is not None:
+            (n_y,) = self.lateral_noise_port.Eval(context)
+            x.y_measured = x.y_true + self.lateral_sigma * n_y
+        s.SetFromVector(x[:])
+        return EventStatus.ReachedTermination(self, "the ball hit the plate")
