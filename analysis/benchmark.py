@@ -27,6 +27,14 @@ warm-up; the tasks and their diagrams are built outside the timing:
   ``scoring`` (the rest of the throw's wall: the task's checks and its ThrowResult); on the
   reference path ``simulate`` in place of swing, hand-off and flight. For an m = 1 task the
   m = 2 throw's phases too (``m2_phases_wall_s``, with its ``yaw`` phase).
+* ``throw_continuous_wall_s``, ``floor_ratio_continuous``, ``phases_wall_s_continuous``: the
+  same throw with the continuous flight model (the scenario with ``simulation.flight_model``
+  and ``simulation.flight`` as ``diagrams/scenarios/continuous.yaml`` gives them: the drag a
+  Drake block, the plate read by a witness function, RK3 stepped by its accuracy), timed in
+  the same interleaving against the same swing plant. ``flight_model`` is the scenario's own
+  (that of ``throw_wall_s``); ``flight_steps`` and ``flight_steps_continuous`` the two
+  flights' integrator steps; ``hit_difference_continuous_m`` the continuous hit minus the
+  scenario's own.
 * ``replay_wall_s``: that bare plant replaying the reference throw from t = 0 for the
   reference's whole simulated time; ``replay_ratio`` = reference_wall_s / replay_wall_s,
   the cost of the LeafSystems and events on top of the same physics.
@@ -209,6 +217,16 @@ def _reference_of(task: ThrowTask) -> ThrowTask:
     return ThrowTask(scenario)
 
 
+def _continuous_of(task: ThrowTask) -> ThrowTask:
+    """The task's robot with the continuous flight model and its flight integrator, as
+    diagrams/scenarios/continuous.yaml gives them."""
+    scenario = copy.deepcopy(task.scenario)
+    numerics = load_scenario("continuous").simulation
+    scenario.simulation.flight_model = numerics.flight_model
+    scenario.simulation.flight = numerics.flight
+    return ThrowTask(scenario)
+
+
 def _m2_of(task: ThrowTask):
     """The m = 2 robot of an m = 1 task's scenario (aiming M2_LATERAL beside), and its c₀."""
     scenario = copy.deepcopy(task.scenario)
@@ -221,11 +239,15 @@ def measure(task: ThrowTask, c: float, repeats: int) -> dict:
     """Times the reference throw, the task's throw, the swing plant and the replay (and, for an
     m = 1 task, the m = 2 robot's throw), interleaved."""
     reference = _reference_of(task)
+    continuous = _continuous_of(task)
     m2, c2 = _m2_of(task) if task.m == 1 else (None, None)
     if m2 is not None:
         m2.throw(c2)  # warm-up (and its settle)
     ref_result, ref_context = reference.simulate(c)  # warm-up; the reference's length
     result, context = task.simulate(c)  # warm-up (and the fast path's one-off settle)
+    steps_own = getattr(task.path, "last_flight_steps", None)
+    result_continuous, _ = continuous.simulate(c)  # warm-up (its settle, its flight diagram)
+    steps_continuous = getattr(continuous.path, "last_flight_steps", None)
     for r, ctx in [(ref_result, ref_context), (result, context)]:
         if ctx is None or not ctx.get_time() > 0:
             raise ValueError(f"the throw at c = {c * 1e3:.3f} ms simulated no time "
@@ -240,8 +262,8 @@ def measure(task: ThrowTask, c: float, repeats: int) -> dict:
     end = plant.run(sim_time)  # warm-up
     replay_ball_x = float(plant.ball_position(end)[0])
     plant.run(handoff, settled)  # warm-up
-    times = {k: [] for k in ("reference", "throw", "swing", "replay", "m2")}
-    phases = {k: [] for k in ("throw", "m2")}
+    times = {k: [] for k in ("reference", "throw", "continuous", "swing", "replay", "m2")}
+    phases = {k: [] for k in ("throw", "continuous", "m2")}
     for _ in range(repeats):
         ended = []
         _timed(lambda ended=ended: ended.append(reference.simulate(c)[1]), times["reference"])
@@ -250,6 +272,8 @@ def measure(task: ThrowTask, c: float, repeats: int) -> dict:
         if [x.get_time() for x in ended] != [sim_time, handoff]:
             raise RuntimeError(f"the throws are not deterministic: they ended at {sim_time} "
                                f"and {handoff} s, then at {[x.get_time() for x in ended]} s")
+        _timed(lambda: continuous.simulate(c), times["continuous"], phases["continuous"],
+               continuous.path)
         _timed(lambda: plant.run(handoff, settled), times["swing"])
         _timed(lambda: plant.run(sim_time), times["replay"])
         if m2 is not None:
@@ -289,6 +313,15 @@ def measure(task: ThrowTask, c: float, repeats: int) -> dict:
                           is None else result.hit_height_true - ref_result.hit_height_true),
         replay_ball_x_m=replay_ball_x,
         drake_version=drake_version(),
+        flight_model=task.scenario.simulation.flight_model,
+        flight_steps=steps_own,
+        throw_continuous_wall_s=wall["continuous"],
+        floor_ratio_continuous=wall["continuous"] / wall["swing"],
+        phases_wall_s_continuous=_median_phases(phases["continuous"]),
+        flight_steps_continuous=steps_continuous,
+        hit_difference_continuous_m=(
+            None if result.hit_height_true is None or result_continuous.hit_height_true is None
+            else result_continuous.hit_height_true - result.hit_height_true),
         m2_throw_wall_s=wall.get("m2"),
         m2_phases_wall_s=_median_phases(phases["m2"]) if phases["m2"] else None,
         m2_ratio=wall["m2"] / wall["throw"] if "m2" in wall else None,
@@ -335,10 +368,19 @@ def format_table(r: dict) -> str:
                         f"{r['swing_s'][0]:.3f}–{r['swing_s'][1]:.3f} s)"),
         ("replay plant", f"{r['replay_wall_s'] * 1e3:9.1f} ms  (bare plant, the whole reference)"),
         ("speedup", f"{r['speedup']:.2f}  (goal ≥ {r['target_speedup']:g})"),
-        ("floor ratio", f"{r['floor_ratio']:.2f}  (goal ≤ {r['target_floor_ratio']:g})"),
+        ("floor ratio", f"{r['floor_ratio']:.2f}  (goal ≤ {r['target_floor_ratio']:g}; "
+                        f"flight model {r['flight_model']})"),
         ("replay ratio", f"{r['replay_ratio']:.2f}"),
     ]
     rows += [_phase_row("where it went", r["phases_wall_s"])]
+    cdiff = ("—" if r["hit_difference_continuous_m"] is None
+             else f"{r['hit_difference_continuous_m'] * 1e3:+.2f} mm")
+    rows += [("throw (continuous)", f"{r['throw_continuous_wall_s'] * 1e3:9.1f} ms  (hit moves by "
+                                    f"{cdiff}; flight steps {r['flight_steps_continuous']}, "
+                                    f"the scenario's {r['flight_steps']})"),
+             ("floor ratio (cont.)", f"{r['floor_ratio_continuous']:.2f}  "
+                                     f"(goal ≤ {r['target_floor_ratio']:g})"),
+             _phase_row("continuous went", r["phases_wall_s_continuous"])]
     if r.get("swing_floor_ratio") is not None:
         rows += [("swing ÷ floor", f"{r['swing_floor_ratio']:.2f}  (the swing in the throw's "
                                    "diagram ÷ the swing plant)")]

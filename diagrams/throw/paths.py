@@ -256,6 +256,7 @@ class FastPath(_Path):
         self._flight: FlightDiagram | None = None
         self._flight_context = None
         self.last_handoff: Handoff | None = None
+        self.last_flight_steps: int | None = None  # the last flight's integrator steps
 
     def settled_context(self):
         """The prepared Context simulated through the settle, once: before t0 nothing
@@ -417,7 +418,9 @@ class FastPath(_Path):
                                        handoff.drag_force)
         simulator = self.flight_simulator(fc, handoff.time)
         simulator.Initialize()
-        return _status_message(simulator.AdvanceTo(end)), fc
+        status = simulator.AdvanceTo(end)
+        self.last_flight_steps = simulator.get_num_steps_taken()
+        return _status_message(status), fc
 
     def flight_simulator(self, flight_context, start: float):
         """A Simulator of the flight diagram on flight_context with the scenario's
