@@ -256,6 +256,7 @@ class FastPath(_Path):
         self._flight: FlightDiagram | None = None
         self._flight_context = None
         self.last_handoff: Handoff | None = None
+        self.last_flight_steps: int | None = None  # the last flight's integrator steps
 
     def settled_context(self):
         """The prepared Context simulated through the settle, once: before t0 nothing
@@ -417,16 +418,24 @@ class FastPath(_Path):
                                        handoff.drag_force)
         simulator = self.flight_simulator(fc, handoff.time)
         simulator.Initialize()
-        return _status_message(simulator.AdvanceTo(end)), fc
+        status = simulator.AdvanceTo(end)
+        self.last_flight_steps = simulator.get_num_steps_taken()
+        return _status_message(status), fc
 
     def flight_simulator(self, flight_context, start: float):
         """A Simulator of the flight diagram on flight_context with the scenario's
         ``simulation.flight`` (a SimulatorConfig) applied, starting at start [s]
-        (ApplySimulatorConfig sets the Context's time to the config's start_time)."""
+        (ApplySimulatorConfig sets the Context's time to the config's start_time); for the
+        continuous flight model the Context's accuracy too, which the plate's witness
+        functions are isolated to."""
         flight, _ = self.flight_parts()
         simulator = Simulator(flight.diagram, flight_context)
-        ApplySimulatorConfig(SimulatorConfig(
-            **{**config_values(self.scenario.simulation.flight), "start_time": start}), simulator)
+        config = self.scenario.simulation.flight
+        ApplySimulatorConfig(SimulatorConfig(**{**config_values(config), "start_time": start}),
+                             simulator)
+        if self.scenario.simulation.flight_model == "continuous":
+            # The witnesses' isolation reads the Context's accuracy (to 1 % of it, in seconds).
+            flight_context.SetAccuracy(config.accuracy)
         return simulator
 
     def _ball_path(self, context, flight_context=None):
