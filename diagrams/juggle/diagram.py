@@ -160,8 +160,17 @@ def simulator_config(scenario: JuggleScenario) -> SimulatorConfig:
 def make_juggle_simulator(juggle: JuggleDiagram, scenario: JuggleScenario) -> Simulator:
     """A Simulator of the diagram with the scenario's integrator (``ApplySimulatorConfig``)."""
     simulator = Simulator(juggle.diagram)
-    ApplySimulatorConfig(simulator_config(scenario), simulator)
+    fresh_integrator(simulator, scenario)
     return simulator
+
+
+def fresh_integrator(simulator: Simulator, scenario: JuggleScenario) -> None:
+    """Gives the simulator a new integrator of the scenario's (``ApplySimulatorConfig`` builds
+    one). An error-controlled integrator carries its next step's size from its last step, also
+    across ``Simulator.Initialize``, so a juggle begun on a used simulator would step (and end,
+    at round-off, 1e-15 m in the first incoming ball) otherwise than on a new one: a session's
+    numbers would depend on the sessions run before it in the same process."""
+    ApplySimulatorConfig(simulator_config(scenario), simulator)
 
 
 def set_juggle_initial_state(juggle: JuggleDiagram, plant_context, scenario: JuggleScenario) -> None:

@@ -21,7 +21,12 @@ from pydrake.geometry import Meshcat
 from pydrake.systems.analysis import SimulatorStatus
 from pydrake.trajectories import PiecewisePolynomial
 
-from diagrams.juggle.diagram import build_juggle_diagram, make_juggle_simulator, set_juggle_initial_state
+from diagrams.juggle.diagram import (
+    build_juggle_diagram,
+    fresh_integrator,
+    make_juggle_simulator,
+    set_juggle_initial_state,
+)
 from diagrams.juggle.results import JuggleResult
 from diagrams.juggle.scenario import JuggleScenario, load_juggle_scenario
 from diagrams.seeds import check_seed, seed_stream
@@ -151,6 +156,7 @@ class JuggleTask:
         self._plan = _hold(np.zeros(3))
         set_plan(self.juggle.servo, self._plan)
         self._seed_camera(seed)
+        fresh_integrator(self.simulator, self.scenario)  # a session is a function of its seed
         self.simulator.Initialize()
         fall = np.sqrt(2 * sim.drop_height / GRAVITY)
         # Plan with the last 0.2 s of the fall left (at least 5 frames seen).

@@ -222,3 +222,23 @@ def test_the_local_model_takes_a_negative_tilt(juggle_task):
     assert session.result.stop_reason == "budget", session.result.message
     assert all(r.status == "hit" for r in session.attempts)
     assert min(float(np.min(r.command[1:])) for r in session.attempts[1:]) < 0.0
+
+
+def test_a_juggle_is_a_function_of_its_seed_not_of_the_juggles_before_it():
+    # The juggle's integrator controls its error, so it carries its next step's size from one
+    # step to the next, also across Simulator.Initialize: a juggle begun on a used task stepped
+    # otherwise than on a new one (the first incoming ball 2.7e-15 m/s apart after a refined
+    # session from 14000, and a local juggle from 1000 that kept its ball for 200 hits on a new
+    # task lost it at hit 6 in the peers study's worker). begin() gives it a new integrator.
+    def juggle(task, seed, hits=3):
+        s = learn(task, "local", seed=seed, max_attempts=hits, stop_rule="never",
+                  stall_window=0, divergence_window=0)
+        return [(tuple(a.command), a.apex_true, tuple(a.p)) for a in s.attempts]
+
+    fresh = juggle(JuggleTask(), 1000)
+    used = JuggleTask()
+    learn(used, "refined", seed=14000, max_attempts=12, stop_rule="never", stall_window=0,
+          divergence_window=0)
+    first = used.begin(seed=1000)
+    np.testing.assert_array_equal(first, JuggleTask().begin(seed=1000))
+    assert juggle(used, 1000) == fresh  # bit for bit
