@@ -228,8 +228,8 @@ def test_a_juggle_is_a_function_of_its_seed_not_of_the_juggles_before_it():
     # The juggle's integrator controls its error, so it carries its next step's size from one
     # step to the next, also across Simulator.Initialize: a juggle begun on a used task stepped
     # otherwise than on a new one (the first incoming ball 2.7e-15 m/s apart after a refined
-    # session from 14000, and a local juggle from 1000 that kept its ball for 200 hits on a new
-    # task lost it at hit 6 in the peers study's worker). begin() gives it a new integrator.
+    # session from 14000; a local juggle from 1000, which on a new task loses its ball at hit 5,
+    # kept it for 200 hits in one peers run's worker). begin() gives it a new integrator.
     def juggle(task, seed, hits=3):
         s = learn(task, "local", seed=seed, max_attempts=hits, stop_rule="never",
                   stall_window=0, divergence_window=0)
