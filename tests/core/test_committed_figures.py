@@ -158,9 +158,11 @@ def test_transfer_logs_every_throw_it_made():
 
 
 # The SHA-256 of the committed juggle hits log's records, one JSON line each (json.dumps), as
-# the study wrote them (main at 93e86b8, every field of every hit): the log is stored leaner
-# (analysis.juggle_hits.lean_hit), and its reader gives back these records, bit for bit.
-JUGGLE_HITS_RECORDS_SHA256 = "9e38ddc44d4d619696a342edc04761f91611d579f8073d00a48acd1e0b0a88f5"
+# its reader gives them back: the log is stored leaner (analysis.juggle_hits.lean_hit). At
+# 93e86b8 this was checked against the study's own records (every field of every hit); the
+# log was re-run on 2026-12-22 (the juggle's integrator new at every begin, the planned learner
+# among the methods: 27 836 records, 180 runs), and this pins what its reader gives back.
+JUGGLE_HITS_RECORDS_SHA256 = "45566617f1e2f5e361a68ae0338029ab732c23d5ba908f0f7cbc04fb01e4b3c8"
 
 
 def test_the_juggle_hits_log_gives_back_every_record_the_study_wrote():
@@ -171,7 +173,7 @@ def test_the_juggle_hits_log_gives_back_every_record_the_study_wrote():
     path = figure_log_path(FIGURES, "juggle_hits", "hits")
     records = juggle_hits.read_hits(path)
     text = "".join(json.dumps(r) + "\n" for r in records)
-    assert len(records) == 23836
+    assert len(records) == 27836
     assert hashlib.sha256(text.encode("utf-8")).hexdigest() == JUGGLE_HITS_RECORDS_SHA256
     # and the committed lines are the lean ones: written again, the same lines
     lines, previous = [], {}
@@ -183,7 +185,7 @@ def test_the_juggle_hits_log_gives_back_every_record_the_study_wrote():
     assert not any("e" in k for k in kept)  # e = p − p_d, bit for bit, on every line
     # a hit's context begins with its landing (x, y), p's; a lost ball's is None, kept
     assert [r["status"] == "hit" for r in records] == ["context" not in k for k in kept]
-    assert sum("incoming" in k for k in kept) == sum("p_d" in k for k in kept) == 160  # the runs' first
+    assert sum("incoming" in k for k in kept) == sum("p_d" in k for k in kept) == 180  # the runs' first
 
 
 # The SHA-256 of the committed noise_filtering JSON's text (json_text) as the study wrote it
