@@ -47,9 +47,46 @@ _FLYING = float(Impact.FLYING)
 
 
 class ImpactReadings:
-    """What both plate monitors read out of their ``ImpactState``: the heights and lateral
+    """What both plate monitors share: their sensors' ports and ``ImpactState``
+    (``_declare_sensors``), a hit's readings (``_record_hit``), the heights and lateral
     positions carried to the plane where the ball touches the plate (x = face − r), and
-    ``read``. Needs ``plate_face_x``, ``ball_radius``, ``gravity`` and ``_state``."""
+    ``read``. Needs ``plate_face_x``, ``ball_radius``, ``gravity``, ``camera_sigma`` and
+    ``lateral_sigma``."""
+
+    def _declare_sensors(self, num_fields: int) -> None:
+        """The ``ball_state`` and ``camera_noise`` inputs (and ``lateral_noise`` where
+        ``lateral_sigma`` is given), the ``ImpactState`` (flying, its frame NaN) and its
+        ``impact`` output."""
+        self.ball_state_port = self.DeclareVectorInputPort("ball_state", num_fields)
+        self.camera_noise_port = self.DeclareVectorInputPort("camera_noise", 1)
+        self.lateral_noise_port = None
+        if self.lateral_sigma is not None:
+            self.lateral_noise_port = self.DeclareVectorInputPort("lateral_noise", 1)
+        initial = ImpactState(np.full(len(ImpactState.get_fields()), np.nan))
+        initial.status = Impact.FLYING
+        self._state = self.DeclareDiscreteState(initial[:])
+        self.impact_port = self.DeclareStateOutputPort("impact", self._state)
+
+    def _record_hit(self, context, x, touch) -> None:
+        """x (an ``ImpactState``) a hit whose contact point is ``touch`` (world, m): z_true and
+        y_true carried from the last frame to the plane of a touch (the contact point's where
+        there is no frame, or it cannot be carried), contact_z, and the camera's readings with
+        its noise."""
+        z_true = y_true = np.nan
+        if np.isfinite(x.t_prev):
+            z_true = self.touch_height(x.x_prev, x.z_prev, x.vx_prev, x.vz_prev)
+            y_true = self.touch_lateral(x.x_prev, x.y_prev, x.vx_prev, x.vy_prev)
+        if not np.isfinite(z_true):
+            z_true = touch[2]
+        (n,) = self.camera_noise_port.Eval(context)
+        x.status = Impact.HIT
+        x.z_true = z_true
+        x.z_measured = z_true + self.camera_sigma * n
+        x.contact_z = touch[2]
+        x.y_true = y_true if np.isfinite(y_true) else touch[1]
+        if self.lateral_noise_port is not None:
+            (n_y,) = self.lateral_noise_port.Eval(context)
+            x.y_measured = x.y_true + self.lateral_sigma * n_y
 
     def touch_height(self, x: float, z: float, vx: float, vz: float) -> float:
         """Height of the ball's centre where it first touches the plate, from a free-flight frame."""
@@ -120,23 +157,13 @@ class PlateImpactMonitor(ImpactReadings, LeafSystem):
                  period: float = 1e-3, floor_z: float = -4.5, lateral_sigma: float | None = None):
         super().__init__()
         require_fields(state_view, ("x", "y", "z", "vx", "vy", "vz"), "PlateImpactMonitor")
-        self._view = state_view
         fields = state_view.get_fields()
         self._x, self._z = fields.index("x"), fields.index("z")
         self._frame_of_ball = [fields.index(f) for f in _FRAME_OF_BALL]
         self.contact_results_port = self.DeclareAbstractInputPort(
             "contact_results", AbstractValue.Make(ContactResults()))
-        self.ball_state_port = self.DeclareVectorInputPort(
-            "ball_state", len(state_view.get_fields()))
-        self.camera_noise_port = self.DeclareVectorInputPort("camera_noise", 1)
-        self.lateral_noise_port = None
-        if lateral_sigma is not None:
-            self.lateral_noise_port = self.DeclareVectorInputPort("lateral_noise", 1)
         self.lateral_sigma = lateral_sigma
-        initial = ImpactState(np.full(len(ImpactState.get_fields()), np.nan))
-        initial.status = Impact.FLYING
-        self._state = self.DeclareDiscreteState(initial[:])
-        self.impact_port = self.DeclareStateOutputPort("impact", self._state)
+        self._declare_sensors(len(fields))
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
         self._ball, self._plate = ball_body, plate_body
         self.plate_face_x, self.ball_radius = plate_face_x, ball_radius
@@ -159,27 +186,8 @@ class PlateImpactMonitor(ImpactReadings, LeafSystem):
             return EventStatus.Succeeded()
         x = ImpactState(s.CopyToVector())
         if contact is not None:
-            z_true = np.nan
-            if np.isfinite(x.t_prev):
-                z_true = self.touch_height(x.x_prev, x.z_prev, x.vx_prev, x.vz_prev)
-            contact_z = contact.contact_point()[2]
-            if not np.isfinite(z_true):
-                z_true = contact_z
-            (n,) = self.camera_noise_port.Eval(context)
-            x.status = Impact.HIT
             x.t_hit = t
-            x.z_true = z_true
-            x.z_measured = z_true + self.camera_sigma * n
-            x.contact_z = contact_z
-            y_true = np.nan
-            if np.isfinite(x.t_prev):
-                y_true = self.touch_lateral(x.x_prev, x.y_prev, x.vx_prev, x.vy_prev)
-            if not np.isfinite(y_true):
-                y_true = contact.contact_point()[1]
-            x.y_true = y_true
-            if self.lateral_noise_port is not None:
-                (n_y,) = self.lateral_noise_port.Eval(context)
-                x.y_measured = y_true + self.lateral_sigma * n_y
+            self._record_hit(context, x, contact.contact_point())
             s.SetFromVector(x[:])
             return EventStatus.ReachedTermination(self, "the ball hit the plate")
         x.status = Impact.MISSED
@@ -227,16 +235,8 @@ class PlateContactWitness(ImpactReadings, LeafSystem):
         self._position = [fields.index(f) for f in ("x", "y", "z")]
         self._x, self._z = self._position[0], self._position[2]
         self._frame_of_ball = [fields.index(f) for f in _FRAME_OF_BALL]
-        self.ball_state_port = self.DeclareVectorInputPort("ball_state", len(fields))
-        self.camera_noise_port = self.DeclareVectorInputPort("camera_noise", 1)
-        self.lateral_noise_port = None
-        if lateral_sigma is not None:
-            self.lateral_noise_port = self.DeclareVectorInputPort("lateral_noise", 1)
         self.lateral_sigma = lateral_sigma
-        initial = ImpactState(np.full(len(ImpactState.get_fields()), np.nan))
-        initial.status = Impact.FLYING
-        self._state = self.DeclareDiscreteState(initial[:])
-        self.impact_port = self.DeclareStateOutputPort("impact", self._state)
+        self._declare_sensors(len(fields))
         center, rotation, half = plate_box
         self._center = np.asarray(center, dtype=float).reshape(3)
         self._rotation = np.asarray(rotation, dtype=float).reshape(3, 3)
@@ -296,19 +296,6 @@ class PlateContactWitness(ImpactReadings, LeafSystem):
             x.status = Impact.MISSED
             s.SetFromVector(x[:])
             return EventStatus.ReachedTermination(self, "the ball missed the plate")
-        touch = self.nearest_point(p)
-        z_true = self.touch_height(x.x_prev, x.z_prev, x.vx_prev, x.vz_prev)
-        if not np.isfinite(z_true):
-            z_true = touch[2]
-        (n,) = self.camera_noise_port.Eval(context)
-        x.status = Impact.HIT
-        x.z_true = z_true
-        x.z_measured = z_true + self.camera_sigma * n
-        x.contact_z = touch[2]
-        y_true = self.touch_lateral(x.x_prev, x.y_prev, x.vx_prev, x.vy_prev)
-        x.y_true = y_true if np.isfinite(y_true) else touch[1]
-        if self.lateral_noise_port is not None:
-            (n_y,) = self.lateral_noise_port.Eval(context)
-            x.y_measured = x.y_true + self.lateral_sigma * n_y
+        self._record_hit(context, x, self.nearest_point(p))  # its frame is this instant's
         s.SetFromVector(x[:])
         return EventStatus.ReachedTermination(self, "the ball hit the plate")
