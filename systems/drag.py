@@ -15,13 +15,19 @@ from pydrake.systems.primitives import SymbolicVectorSystem
 from systems.body_state import require_fields
 
 
+def drag_constant(*, air_density: float, drag_coefficient: float, radius: float) -> float:
+    """k = −½·ρ·Cd·A (A = π r²) of F = k·|u|·u [kg/m]: ``drag_force``'s and both drag
+    systems' one product, so that they give the same bits."""
+    return -0.5 * air_density * drag_coefficient * (np.pi * radius**2)
+
+
 def drag_force(v: np.ndarray, *, air_density: float, drag_coefficient: float,
                radius: float, wind=None) -> np.ndarray:
     """F = −½·ρ·Cd·A·|u|·u, u = v − w the velocity relative to the air (w the wind), with
     A = π r² the ball's frontal area [N]."""
-    area = np.pi * radius**2
     u = np.asarray(v) if wind is None or not np.any(wind) else np.asarray(v) - np.asarray(wind)
-    return -0.5 * air_density * drag_coefficient * area * np.linalg.norm(u) * u
+    k = drag_constant(air_density=air_density, drag_coefficient=drag_coefficient, radius=radius)
+    return k * np.linalg.norm(u) * u
 
 
 class QuadraticDrag(LeafSystem):
@@ -52,7 +58,6 @@ class QuadraticDrag(LeafSystem):
                  wind=(0.0, 0.0, 0.0)):
         super().__init__()
         require_fields(state_view, ("vx", "vy", "vz"), "QuadraticDrag")
-        self._view = state_view
         self.ball_state_port = self.DeclareVectorInputPort(
             "ball_state", len(state_view.get_fields()))
         self._forces = self.DeclareAbstractState(
@@ -62,8 +67,8 @@ class QuadraticDrag(LeafSystem):
         self.body_index = body_index
         self.coefficients = dict(air_density=air_density, drag_coefficient=drag_coefficient,
                                  radius=radius)
-        # −½ρ·Cd·A, multiplied in drag_force's order, so that both give the same bits.
-        self._k = -0.5 * air_density * drag_coefficient * (np.pi * radius**2)
+        self._k = drag_constant(air_density=air_density, drag_coefficient=drag_coefficient,
+                                radius=radius)
         self._state_index = int(self._forces)
         # The velocity's places in the ball's state (read by name once: the update runs at
         # 1 kHz, and a namedview per sample costs more than the force).
@@ -122,7 +127,7 @@ def continuous_drag(*, state_view, velocity_start: int, num_velocities: int, air
     w = np.asarray(wind, dtype=float).reshape(3)
     u = [x[fields.index(n)] - w_i if w_i else x[fields.index(n)]
          for n, w_i in zip(("vx", "vy", "vz"), w)]
-    k = -0.5 * air_density * drag_coefficient * (np.pi * radius**2)  # QuadraticDrag's order
+    k = drag_constant(air_density=air_density, drag_coefficient=drag_coefficient, radius=radius)
     speed = sqrt(u[0] * u[0] + u[1] * u[1] + u[2] * u[2])
     zero = 0.0 * x[0]
     output = [zero] * num_velocities
