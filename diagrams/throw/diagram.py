@@ -94,6 +94,18 @@ def _add_continuous_drag(builder, scenario: Scenario, plant, ball, ball_body, ra
     return drag
 
 
+def _add_drags(builder, scenario: Scenario, plant, ball, ball_body, radius, state_view, *,
+               continuous_plant: bool):
+    """The truth's drag (if any) of the scenario's flight model: (the sampled model's
+    ``QuadraticDrag`` or None, the continuous model's block or None)."""
+    if not scenario.truth.drag:
+        return None, None
+    if scenario.simulation.flight_model == "continuous":
+        return None, _add_continuous_drag(builder, scenario, plant, ball, ball_body, radius,
+                                          state_view, continuous_plant=continuous_plant)
+    return _add_drag(builder, scenario, plant, ball, ball_body, radius, state_view), None
+
+
 def _add_monitor(builder, scenario: Scenario, plant, ball, ball_body, plate_body, radius,
                  state_view, *, period: float, witness_box=None):
     """The plate monitor and its camera noise sources (the lateral one only for m = 2): a
@@ -177,15 +189,8 @@ def build_diagram(scenario: Scenario, *, meshcat: Meshcat | None = None,
     builder.Connect(arm_state, motor.GetInputPort("arm_state"))
     builder.Connect(motor.GetOutputPort("torque"), shoulder_actuation)
 
-    drag = block_drag = None
-    continuous = sim.flight_model == "continuous"
-    if truth.drag and continuous:
-        block_drag = _add_continuous_drag(builder, scenario, plant, ball, robot.ball_body,
-                                          robot.ball_radius, robot.ball_state,
-                                          continuous_plant=False)
-    elif truth.drag:
-        drag = _add_drag(builder, scenario, plant, ball, robot.ball_body, robot.ball_radius,
-                         robot.ball_state)
+    drag, block_drag = _add_drags(builder, scenario, plant, ball, robot.ball_body,
+                                  robot.ball_radius, robot.ball_state, continuous_plant=False)
 
     release = builder.AddNamedSystem("release_detector", ReleaseDetector(
         ball_body=robot.ball_body.index(), link_body=robot.link_body.index(),
@@ -199,6 +204,7 @@ def build_diagram(scenario: Scenario, *, meshcat: Meshcat | None = None,
 
     # The continuous model's reference path reads the plate at every plant step; the fast
     # path's throw diagram hands the ball over before the plate, at its frames as before.
+    continuous = sim.flight_model == "continuous"
     monitor_period = sim.time_step if continuous and sim.path == "reference" else sim.sample_period
     noise, monitor, lateral_noise = _add_monitor(
         builder, scenario, plant, ball, robot.ball_body, robot.plate_body, robot.ball_radius,
@@ -253,25 +259,18 @@ def build_flight_diagram(scenario: Scenario, *, meshcat: Meshcat | None = None) 
     integrator's steps, and the numbers, stay those of the flight without (the continuous
     model's steps are then at most a frame, its numbers within the integrator's accuracy).
     """
-    truth = scenario.truth
     builder = DiagramBuilder()
     flight = add_flight_plant(builder, scenario)
     plant, ball = flight.plant, flight.ball
-    drag = block_drag = witness_box = None
-    continuous = scenario.simulation.flight_model == "continuous"
-    if truth.drag and continuous:
-        block_drag = _add_continuous_drag(builder, scenario, plant, ball, flight.ball_body,
-                                          flight.ball_radius, flight.ball_state,
-                                          continuous_plant=True)
-    elif truth.drag:
-        drag = _add_drag(builder, scenario, plant, ball, flight.ball_body, flight.ball_radius,
-                         flight.ball_state)
-    if continuous:
+    drag, block_drag = _add_drags(builder, scenario, plant, ball, flight.ball_body,
+                                  flight.ball_radius, flight.ball_state, continuous_plant=True)
+    witness_box = None
+    if scenario.simulation.flight_model == "continuous":
         witness_box = plate_box(plant, flight.scene_graph, flight.plate_body)
+    period = scenario.simulation.sample_period
     noise, monitor, lateral_noise = _add_monitor(
         builder, scenario, plant, ball, flight.ball_body, flight.plate_body, flight.ball_radius,
-        flight.ball_state, period=scenario.simulation.sample_period, witness_box=witness_box)
-    period = scenario.simulation.sample_period
+        flight.ball_state, period=period, witness_box=witness_box)
     visualizer, ball_log = add_recording(builder, flight.scene_graph, meshcat,
                                          plant.get_state_output_port(ball), publish_period=period,
                                          log_period=period, keep_scene=True)
