@@ -42,7 +42,14 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from analysis.shared.measures import cm, first_within, percentile_or_none
-from analysis.shared.runner import command_line, expect_throws, figure_parser, run_figure, save_png
+from analysis.shared.runner import (
+    add_seeds_option,
+    command_line,
+    expect_throws,
+    figure_parser,
+    run_figure,
+    save_png,
+)
 from diagrams.batch import run_many, unlogged
 from diagrams.cli import int_in
 from diagrams.learn import TOLERANCE, check_seeds, learn, make_learner, session_defaults, task_spec
@@ -479,8 +486,7 @@ def make_arg_parser(case: str) -> argparse.ArgumentParser:
                       seed_help="base seed of the first session", workers=True)
     p.add_argument("--case", choices=list(CASES), default="throw",
                    help="throw (m = 1), aim (m = 2) or juggle (default throw)")
-    p.add_argument("--seeds", type=int_in(1, 100), default=None,
-                   help=f"sessions per method (default {SEEDS}; --quick {QUICK_SEEDS})")
+    add_seeds_option(p, per="method", default=SEEDS, quick=QUICK_SEEDS, high=100)
     p.add_argument("--methods", default=None,
                    help="comma-separated learners and peers (default: every one that takes the "
                         "case's m: " + ", ".join(LEARNERS) + " and diagrams.peers' own)")

@@ -177,9 +177,9 @@ def scenario_input(files: RunFiles, name_or_path: str | None, option: str = "--s
 
 
 def add_seeds_option(p: argparse.ArgumentParser, *, per: str, default: int,
-                     quick: int) -> None:
-    """--seeds K: sessions per `per` (None in args: the script's default, or quick's)."""
-    p.add_argument("--seeds", type=int_in(1, 1000), default=None,
+                     quick: int, high: int = 1000) -> None:
+    """--seeds K, 1 … high: sessions per `per` (None in args: the script's default, or quick's)."""
+    p.add_argument("--seeds", type=int_in(1, high), default=None,
                    help=f"sessions per {per} (default {default}; --quick {quick})")
 
 
