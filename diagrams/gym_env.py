@@ -87,8 +87,8 @@ class AttemptEnv(gymnasium.Env):
     finite reward of an attempt that measured nothing; ``fresh_task``: each episode after the
     first builds the task anew (``make_task``), so that an episode is a function of its seed and
     action alone, as a session's attempt 0 on a new task is (False: one task for all episodes,
-    faster; a task whose simulator carries state from one ``begin`` to the next, the juggle's
-    error-controlled integrator its step size, then repeats an episode to about 1e-8 only);
+    faster, and the same episodes for a task whose ``begin`` starts it anew, as the juggle's
+    does: it gives its simulator a new integrator);
     ``continue_session``: each ``reset`` without a seed continues the session the last episode
     was in, as ``diagrams.learn.learn`` numbers it (attempt n of the session begun from seed s is
     ``attempt(c, seed=s + n)``, observing the context the last attempt's outcome gave), until an
