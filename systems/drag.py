@@ -70,6 +70,7 @@ class QuadraticDrag(LeafSystem):
         self._k = drag_constant(air_density=air_density, drag_coefficient=drag_coefficient,
                                 radius=radius)
         self._state_index = int(self._forces)
+        self.state_index = self._state_index  # the held force's abstract state
         # The velocity's places in the ball's state (read by name once: the update runs at
         # 1 kHz, and a namedview per sample costs more than the force).
         self._velocity = [state_view.get_fields().index(f) for f in ("vx", "vy", "vz")]

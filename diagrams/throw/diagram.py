@@ -139,11 +139,46 @@ def _add_monitor(builder, scenario: Scenario, plant, ball, ball_body, plate_body
     return noise, monitor, lateral_noise
 
 
+def _add_sensors(builder, scenario: Scenario, robot: RobotPlant, arm_state):
+    """The throw diagram's Python LeafSystems: the truth's drag, the release detector, the
+    camera's noise sources and the plate monitor. (drag, block drag, release, camera noise,
+    monitor, lateral noise)."""
+    sim = scenario.simulation
+    plant, ball = robot.plant, robot.ball
+    drag, block_drag = _add_drags(builder, scenario, plant, ball, robot.ball_body,
+                                  robot.ball_radius, robot.ball_state, continuous_plant=False)
+
+    release = builder.AddNamedSystem("release_detector", ReleaseDetector(
+        ball_body=robot.ball_body.index(), link_body=robot.link_body.index(),
+        seat_in_link=robot.seat_in_link, swing_axis_in_link=robot.swing_axis_in_link,
+        period=sim.sample_period))
+    builder.Connect(plant.get_contact_results_output_port(), release.contact_results_port)
+    builder.Connect(arm_state, release.arm_state_port)
+    builder.Connect(plant.get_body_poses_output_port(), release.body_poses_port)
+    builder.Connect(plant.get_body_spatial_velocities_output_port(),
+                    release.body_spatial_velocities_port)
+
+    # The continuous model's reference path reads the plate at every plant step; the fast
+    # path's throw diagram hands the ball over before the plate, at its frames as before.
+    continuous = sim.flight_model == "continuous"
+    monitor_period = sim.time_step if continuous and sim.path == "reference" else sim.sample_period
+    noise, monitor, lateral_noise = _add_monitor(
+        builder, scenario, plant, ball, robot.ball_body, robot.plate_body, robot.ball_radius,
+        robot.ball_state, period=monitor_period)
+    return drag, block_drag, release, noise, monitor, lateral_noise
+
+
 def build_diagram(scenario: Scenario, *, meshcat: Meshcat | None = None,
-                  keep_scene: bool = False) -> ThrowDiagram:
+                  keep_scene: bool = False, sensors: bool = True) -> ThrowDiagram:
     """Wires the throwing robot of the scenario (and a Meshcat visualizer, if given; with
-    ``keep_scene`` it draws into the scene another diagram made, as ``add_recording`` says)."""
-    truth, sim = scenario.truth, scenario.simulation
+    ``keep_scene`` it draws into the scene another diagram made, as ``add_recording`` says).
+
+    With ``sensors=False`` the diagram has none of the systems that are Python LeafSystems:
+    no drag, release detector, camera noise or plate monitor (their fields None, the plant's
+    applied-force port free). ``diagrams.throw.sensor_loop`` steps such a diagram with a
+    full diagram's sensors evaluated between its steps; every other system, port and period
+    is the same."""
+    truth = scenario.truth
     builder = DiagramBuilder()
     robot = add_robot_plant(builder, scenario)
     plant, arm, ball = robot.plant, robot.arm, robot.ball
@@ -189,26 +224,10 @@ def build_diagram(scenario: Scenario, *, meshcat: Meshcat | None = None,
     builder.Connect(arm_state, motor.GetInputPort("arm_state"))
     builder.Connect(motor.GetOutputPort("torque"), shoulder_actuation)
 
-    drag, block_drag = _add_drags(builder, scenario, plant, ball, robot.ball_body,
-                                  robot.ball_radius, robot.ball_state, continuous_plant=False)
-
-    release = builder.AddNamedSystem("release_detector", ReleaseDetector(
-        ball_body=robot.ball_body.index(), link_body=robot.link_body.index(),
-        seat_in_link=robot.seat_in_link, swing_axis_in_link=robot.swing_axis_in_link,
-        period=sim.sample_period))
-    builder.Connect(plant.get_contact_results_output_port(), release.contact_results_port)
-    builder.Connect(arm_state, release.arm_state_port)
-    builder.Connect(plant.get_body_poses_output_port(), release.body_poses_port)
-    builder.Connect(plant.get_body_spatial_velocities_output_port(),
-                    release.body_spatial_velocities_port)
-
-    # The continuous model's reference path reads the plate at every plant step; the fast
-    # path's throw diagram hands the ball over before the plate, at its frames as before.
-    continuous = sim.flight_model == "continuous"
-    monitor_period = sim.time_step if continuous and sim.path == "reference" else sim.sample_period
-    noise, monitor, lateral_noise = _add_monitor(
-        builder, scenario, plant, ball, robot.ball_body, robot.plate_body, robot.ball_radius,
-        robot.ball_state, period=monitor_period)
+    drag = block_drag = release = noise = monitor = lateral_noise = None
+    if sensors:
+        drag, block_drag, release, noise, monitor, lateral_noise = _add_sensors(
+            builder, scenario, robot, arm_state)
 
     arm_log = LogVectorOutput(arm_state, builder, LOG_PERIOD)
     arm_log.set_name("arm_log")

@@ -1,0 +1,96 @@
+"""The swing stepped on the sensor-free diagram with the sensors evaluated between its steps
+(``diagrams.throw.sensor_loop``) is the full diagram's swing, bit for bit; the throws it cannot
+run it hands back untouched."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from pydrake.systems.framework import Diagram
+
+from diagrams.throw.diagram import build_diagram
+from diagrams.throw.sensor_loop import FALLBACK, SensorLoop
+from diagrams.throw.task import ThrowTask
+from tests.helpers import scenario_from_yaml
+
+PYTHON_SYSTEMS = {"drag", "release_detector", "plate_monitor", "camera_noise"}
+
+
+@pytest.fixture(scope="module")
+def loop(task):
+    return SensorLoop(task.parts, task.scenario)
+
+
+def _states(context):
+    return np.concatenate([context.get_discrete_state(i).value()
+                           for i in range(context.num_discrete_state_groups())])
+
+
+def _swing(task, c, runner):
+    path = task.path
+    context = path.start(c, None, 3)
+    message = runner(context, path.swing_start + c + path.handoff_after_swing, path.end_time(c))
+    return context, message
+
+
+def test_the_sensor_free_diagram_is_the_full_one_without_its_python_systems(task):
+    lean = build_diagram(task.scenario, sensors=False)
+    full_names = {s.get_name() for s in task.parts.diagram.GetSystems()}
+    lean_names = {s.get_name() for s in lean.diagram.GetSystems()}
+    assert full_names - lean_names == PYTHON_SYSTEMS
+    assert lean_names < full_names
+    assert lean.drag is lean.release is lean.monitor is lean.camera_noise is None
+    # Nothing left in it is a Python LeafSystem: every leaf is Drake's (its Diagrams, as the
+    # servo's, compose Drake's blocks).
+    def leaves(system):
+        if isinstance(system, Diagram):
+            return [leaf for child in system.GetSystems() for leaf in leaves(child)]
+        return [system]
+    for leaf in leaves(lean.diagram):
+        assert type(leaf).__module__.startswith("pydrake"), leaf.get_name()
+    assert any(not type(leaf).__module__.startswith("pydrake") for leaf in leaves(
+        task.parts.diagram))
+
+
+@pytest.mark.parametrize("c", [0.130, 0.1379, 0.170])
+def test_the_loop_swing_is_the_full_diagrams_bit_for_bit(task, loop, c):
+    path = task.path
+    full, message_full = _swing(task, c, path.swing)
+    lean, message_lean = _swing(task, c, lambda ctx, h, e: loop.run(ctx, h, e,
+                                                                   path.HANDOFF_MESSAGE))
+    assert message_full is None and message_lean is None  # both handed the ball over
+    assert lean.get_time() == full.get_time()
+    # Every discrete state: the plant's q and v, the servo, the release, the monitor, ...
+    assert np.array_equal(_states(lean), _states(full), equal_nan=True)
+    p = task.parts
+    assert p.drag.held_force(p.drag.GetMyContextFromRoot(lean)).tolist() == \
+        p.drag.held_force(p.drag.GetMyContextFromRoot(full)).tolist()
+    for sink in (p.arm_log, p.desired_log, p.torque_log):
+        a, b = sink.FindLog(full), sink.FindLog(lean)
+        assert np.array_equal(a.sample_times(), b.sample_times())
+        assert np.array_equal(a.data(), b.data())
+    # And so the hand-off, and the throw from it, are the same.
+    a, b = path.handoff(full, [0.3]), path.handoff(lean, [0.3])
+    assert a.time == b.time
+    for field in ("ball_q", "ball_v", "monitor_state", "drag_force"):
+        assert np.array_equal(getattr(a, field), getattr(b, field), equal_nan=True), field
+
+
+def test_a_swing_the_loop_cannot_finish_is_handed_back_untouched(task, loop):
+    path = task.path
+    c = 0.150
+    context = path.start(c, None, 3)
+    before = _states(context), context.get_time()
+    # An end before the hand-off: the full diagram must say how the swing ended.
+    assert loop.run(context, path.swing_start + c + path.handoff_after_swing,
+                    path.swing_start + c / 2, path.HANDOFF_MESSAGE) == FALLBACK
+    assert np.array_equal(_states(context), before[0], equal_nan=True)
+    assert context.get_time() == before[1]
+
+
+def test_the_loop_refuses_what_it_does_not_step(m2_task):
+    with pytest.raises(ValueError, match="m = 1"):
+        SensorLoop(m2_task.parts, m2_task.scenario)
+    continuous = ThrowTask(scenario_from_yaml("simulation:\n  flight_model: continuous\n"))
+    with pytest.raises(ValueError, match="sampled"):
+        SensorLoop(continuous.parts, continuous.scenario)
