@@ -70,7 +70,6 @@ class QuadraticDrag(LeafSystem):
         self._k = drag_constant(air_density=air_density, drag_coefficient=drag_coefficient,
                                 radius=radius)
         self._state_index = int(self._forces)
-        self.state_index = self._state_index  # the held force's abstract state
         # The velocity's places in the ball's state (read by name once: the update runs at
         # 1 kHz, and a namedview per sample costs more than the force).
         self._velocity = [state_view.get_fields().index(f) for f in ("vx", "vy", "vz")]
@@ -86,6 +85,10 @@ class QuadraticDrag(LeafSystem):
         applied.F_Bq_W = SpatialForce(np.zeros(3), force)
         return applied
 
+    def applied_forces(self, force) -> list:
+        """The ``spatial_forces`` output's value for a held force [N] in the world."""
+        return [self._applied(self.body_index, np.asarray(force, dtype=float))]
+
     def held_force(self, context) -> np.ndarray:
         """The force held since the last sample [N], in the world frame."""
         (applied,) = context.get_abstract_state(int(self._forces)).get_value()
@@ -94,10 +97,15 @@ class QuadraticDrag(LeafSystem):
     def set_held_force(self, context, force) -> None:
         """Holds force [N] until the next sample (e.g. to continue another diagram's throw)."""
         context.get_mutable_abstract_state(int(self._forces)).set_value(
-            [self._applied(self.body_index, np.asarray(force, dtype=float))])
+            self.applied_forces(force))
 
     def calc_force(self, context) -> np.ndarray:
-        v = self.ball_state_port.Eval(context)[self._velocity]  # a new contiguous [vx, vy, vz]
+        return self.force_of(self.ball_state_port.Eval(context))
+
+    def force_of(self, ball_state) -> np.ndarray:
+        """The drag [N] on a ball in the state ``ball_state`` (the ``ball_state`` input's
+        layout)."""
+        v = ball_state[self._velocity]  # a new contiguous [vx, vy, vz]
         if self.wind is not None:
             v = v - self.wind
         return self._k * np.sqrt(v.dot(v)) * v  # np.linalg.norm's own sum, without its checks

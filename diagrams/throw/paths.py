@@ -37,6 +37,7 @@ from diagrams.throw.diagram import FlightDiagram, ThrowDiagram, build_diagram, b
 from diagrams.throw.noise import camera_draws, lateral_seed
 from diagrams.throw.records import Handoff, RunRecord, arm_logs
 from diagrams.throw.scenario import Scenario, config_values
+from diagrams.throw.sensor_loop import SensorLoop
 from diagrams.throw.settle_cache import SETTLE_CACHE_SIZE, SettleCache
 from systems.throw.release_detector import Release
 
@@ -253,6 +254,7 @@ class FastPath(_Path):
         self._settle_key = None if parts.meshcat_visualizer is not None else repr(scenario)
         self.settle_carried = False  # whether the settle came from another task's
         self._yaw_phase: YawPhase | None = None  # m = 2, built at the first throw
+        self._sensor_loop: SensorLoop | None = None  # built at the first swing it can step
         self._flight: FlightDiagram | None = None
         self._flight_context = None
         self.last_handoff: Handoff | None = None
@@ -339,12 +341,28 @@ class FastPath(_Path):
         finally:
             self._lap("flight", tic)
 
+    def sensor_loop(self) -> SensorLoop | None:
+        """The swing stepped with no Python LeafSystem in the plant's loop
+        (``diagrams.throw.sensor_loop``): the m = 1 robot of the sampled flight model without
+        a Meshcat; None for the others."""
+        p, sim = self.parts, self.scenario.simulation
+        if p.yaw_servo is not None or p.meshcat_visualizer is not None or (
+                sim.flight_model != "sampled"):
+            return None
+        if self._sensor_loop is None:
+            self._sensor_loop = SensorLoop(p, self.scenario)
+        return self._sensor_loop
+
     def swing(self, context, handoff: float, end: float) -> str | None:
         """Steps the throw diagram until its monitor sees the release final at or after the
-        time handoff.
+        time handoff: on the sensor loop where it can (bit for bit the same), else, or for a
+        throw that ends in the swing, on the throw diagram itself.
 
         Returns None when the ball is to be handed over, or the message of a throw that ended
         in this diagram (hit, missed, never released, or still seated at end)."""
+        loop = self.sensor_loop()
+        if loop is not None and loop.run(context, handoff, end, self.HANDOFF_MESSAGE) is None:
+            return None
         p = self.parts
         simulator = Simulator(p.diagram, context)
         release_context = p.release.GetMyContextFromRoot(context)

@@ -74,6 +74,26 @@ def _carry_context(mine, theirs) -> None:
         theirs.get_mutable_numeric_parameter(i).SetFrom(mine.get_numeric_parameter(i))
 
 
+class _PlantReadings:
+    """The release detector's inputs read from the plant's output ports, each when asked."""
+
+    def __init__(self, robot, plant_context, arm_state_port):
+        self.plant, self.plant_context = robot.plant, plant_context
+        self.arm_state_port = arm_state_port
+
+    def contact_results(self):
+        return self.plant.get_contact_results_output_port().Eval(self.plant_context)
+
+    def arm_state(self):
+        return self.arm_state_port.Eval(self.plant_context)
+
+    def body_poses(self):
+        return self.plant.get_body_poses_output_port().Eval(self.plant_context)
+
+    def body_spatial_velocities(self):
+        return self.plant.get_body_spatial_velocities_output_port().Eval(self.plant_context)
+
+
 class SensorLoop:
     """The swing of a full throw diagram (``parts``) stepped on its sensor-free twin, its
     drag, release detector and plate monitor evaluated between the steps (module doc)."""
@@ -87,101 +107,70 @@ class SensorLoop:
         self.lean = build_diagram(scenario, sensors=False)
         self.period = scenario.simulation.sample_period
         self._lean_context = self.lean.diagram.CreateDefaultContext()
-        self._plant_context = self.lean.robot.plant.GetMyMutableContextFromRoot(
-            self._lean_context)
-        # The sensors' own Contexts, their inputs fixed from the lean plant at each sample.
-        self._sensors = [s for s in (parts.drag, parts.release, parts.monitor) if s is not None]
-        self._contexts = {s.get_name(): s.CreateDefaultContext() for s in self._sensors}
+        robot = self.lean.robot
+        self._plant_context = robot.plant.GetMyMutableContextFromRoot(self._lean_context)
+        self._ball_state_port = robot.plant.get_state_output_port(robot.ball)
+        self._force_port = robot.plant.get_applied_spatial_force_input_port()
+        self._readings = _PlantReadings(robot, self._plant_context,
+                                        robot.plant.get_state_output_port(robot.arm))
+        # The sensors' states, as plain vectors, while the loop runs.
+        self._release = self._monitor = self._force = self._draws = None
+        self._deadline = np.inf
 
     # -- the states in and out -------------------------------------------------------------
 
     def _load(self, context) -> None:
         """The full diagram's throw (its Context, at the swing's start) into the loop's."""
-        carry_by_name(self.full, context, self.lean, self._lean_context)
-        for s in self._sensors:
-            _carry_context(s.GetMyContextFromRoot(context), self._contexts[s.get_name()])
-        drag = self.full.drag
-        if drag is not None:
-            drag.set_held_force(self._contexts[drag.get_name()],
-                                drag.held_force(drag.GetMyContextFromRoot(context)))
-            self._fix_force()
-        # The camera's draws (the monitor reads them at a hit).
-        monitor = self.full.monitor
-        for port, source in ((monitor.camera_noise_port, self.full.camera_noise),
-                             (monitor.lateral_noise_port, self.full.lateral_noise)):
-            if port is not None:
-                port.FixValue(self._contexts[monitor.get_name()],
-                              source.GetMyContextFromRoot(context).get_discrete_state_vector(
-                                  ).CopyToVector())
+        p = self.full
+        carry_by_name(p, context, self.lean, self._lean_context)
+        release = p.release.GetMyContextFromRoot(context)
+        self._release = release.get_discrete_state_vector().CopyToVector()
+        self._deadline = p.release.deadline(release)
+        self._monitor = p.monitor.GetMyContextFromRoot(
+            context).get_discrete_state_vector().CopyToVector()
+        self._draws = p.monitor.camera_draws(p.monitor.GetMyContextFromRoot(context))
+        if p.drag is not None:
+            self._hold(p.drag.held_force(p.drag.GetMyContextFromRoot(context)))
         for sink in (self.lean.arm_log, self.lean.desired_log, self.lean.torque_log):
             sink.FindMutableLog(self._lean_context).Clear()
 
     def _store(self, context) -> None:
         """The loop's throw back into the full diagram's Context: states, held force, logs."""
-        carry_by_name(self.lean, self._lean_context, self.full, context)
-        for s in self._sensors:
-            _carry_context(self._contexts[s.get_name()],
-                           s.GetMyMutableContextFromRoot(context))
-        drag = self.full.drag
-        if drag is not None:
-            drag.set_held_force(drag.GetMyMutableContextFromRoot(context),
-                                drag.held_force(self._contexts[drag.get_name()]))
-        join_logs(self.lean, self._lean_context, self.full, context, before=np.inf)
+        p = self.full
+        carry_by_name(self.lean, self._lean_context, p, context)
+        p.release.GetMyMutableContextFromRoot(context).get_mutable_discrete_state_vector(
+            ).SetFromVector(self._release)
+        p.monitor.GetMyMutableContextFromRoot(context).get_mutable_discrete_state_vector(
+            ).SetFromVector(self._monitor)
+        if p.drag is not None:
+            p.drag.set_held_force(p.drag.GetMyMutableContextFromRoot(context), self._force)
+        join_logs(self.lean, self._lean_context, p, context, before=np.inf)
 
-    def _fix_force(self) -> None:
-        drag = self.full.drag
-        held = self._contexts[drag.get_name()].get_abstract_state(drag.state_index)
-        self.lean.robot.plant.get_applied_spatial_force_input_port().FixValue(
-            self._plant_context, held)
+    def _hold(self, force) -> None:
+        """The drag's force [N] held on the plant until the next sample."""
+        self._force = force
+        self._force_port.FixValue(self._plant_context, self.full.drag.applied_forces(force))
 
     # -- one sample ----------------------------------------------------------------------
 
     def _drag_force(self):
-        """The drag's next held force, from the ball's state at the loop's time (None: no
-        drag)."""
-        drag = self.full.drag
-        if drag is None:
+        """The drag's next force, from the ball's state now (None: no drag)."""
+        if self.full.drag is None:
             return None
-        robot = self.lean.robot
-        dc = self._contexts[drag.get_name()]
-        dc.SetTime(self._lean_context.get_time())
-        drag.ball_state_port.FixValue(
-            dc, robot.plant.get_state_output_port(robot.ball).Eval(self._plant_context))
-        return drag.calc_force(dc)
+        return self.full.drag.force_of(self._ball_state_port.Eval(self._plant_context))
 
-    def _hold(self, force) -> None:
-        drag = self.full.drag
-        if drag is not None:
-            drag.set_held_force(self._contexts[drag.get_name()], force)
-            self._fix_force()
-
-    def _sense(self) -> bool:
-        """The release detector's and the monitor's updates at the loop's time, from the
-        plant's (sampled) output ports; False if one ends the throw."""
-        robot, pc = self.lean.robot, self._plant_context
-        plant = robot.plant
-        t = self._lean_context.get_time()
-        contacts = plant.get_contact_results_output_port().Eval(pc)
-        release = self.full.release
-        rc = self._contexts[release.get_name()]
-        rc.SetTime(t)
-        release.contact_results_port.FixValue(rc, contacts)
-        release.arm_state_port.FixValue(rc, plant.get_state_output_port(robot.arm).Eval(pc))
-        release.body_poses_port.FixValue(rc, plant.get_body_poses_output_port().Eval(pc))
-        release.body_spatial_velocities_port.FixValue(
-            rc, plant.get_body_spatial_velocities_output_port().Eval(pc))
-        monitor = self.full.monitor
-        mc = self._contexts[monitor.get_name()]
-        mc.SetTime(t)
-        monitor.contact_results_port.FixValue(mc, contacts)
-        monitor.ball_state_port.FixValue(
-            mc, plant.get_state_output_port(robot.ball).Eval(pc))
-        ended = _ended(release._update(rc, rc.get_mutable_discrete_state()))
-        return not (_ended(monitor._update(mc, mc.get_mutable_discrete_state())) or ended)
+    def _sense(self, t: float) -> bool:
+        """The release detector's and the monitor's samples at t, from the plant's (sampled)
+        output ports; False if one ends the throw."""
+        p, readings = self.full, self._readings
+        ended = p.release.sample(self._release, t, self._deadline, readings)
+        message = p.monitor.sample(self._monitor, t,
+                                   self._ball_state_port.Eval(self._plant_context),
+                                   readings.contact_results(), lambda: self._draws)
+        return not (ended or message is not None)
 
     def released(self) -> bool:
-        rc = self._contexts[self.full.release.get_name()]
-        return rc.get_discrete_state_vector().GetAtIndex(0) == float(Release.RELEASED)
+        return self._release[0] == float(Release.RELEASED)
 
     # -- the swing -------------------------------------------------------------------------
 
@@ -208,6 +197,7 @@ class SensorLoop:
                 return EventStatus.ReachedTermination(self.lean.diagram, message)
             return EventStatus.Succeeded()
 
+        step = self.full.robot.plant.time_step()
         watching = False
         while True:
             t_k = k * self.period
@@ -226,10 +216,11 @@ class SensorLoop:
             simulator.AdvanceTo(t_k)
             if handed:
                 break
-            if not self._sense():
+            if not self._sense(t_k):
                 return FALLBACK
-            self._hold(force)
-            if not watching and (k + 1) * self.period >= handoff - self.full.robot.plant.time_step():
+            if force is not None:
+                self._hold(force)
+            if not watching and (k + 1) * self.period >= handoff - step:
                 simulator.set_monitor(monitor)
                 watching = True
             k += 1

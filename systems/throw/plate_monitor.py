@@ -67,25 +67,32 @@ class ImpactReadings:
         self._state = self.DeclareDiscreteState(initial[:])
         self.impact_port = self.DeclareStateOutputPort("impact", self._state)
 
-    def _record_hit(self, context, x, touch) -> None:
+    def camera_draws(self, context) -> tuple[float, float | None]:
+        """The camera's unit draws on the noise inputs (the lateral one None for m = 1)."""
+        (n,) = self.camera_noise_port.Eval(context)
+        n_y = None
+        if self.lateral_noise_port is not None:
+            (n_y,) = self.lateral_noise_port.Eval(context)
+        return n, n_y
+
+    def _record_hit(self, draws, x, touch) -> None:
         """x (an ``ImpactState``) a hit whose contact point is ``touch`` (world, m): z_true and
         y_true carried from the last frame to the plane of a touch (the contact point's where
         there is no frame, or it cannot be carried), contact_z, and the camera's readings with
-        its noise."""
+        its noise (``draws``: a callable giving the unit draws, ``camera_draws``'s pair)."""
         z_true = y_true = np.nan
         if np.isfinite(x.t_prev):
             z_true = self.touch_height(x.x_prev, x.z_prev, x.vx_prev, x.vz_prev)
             y_true = self.touch_lateral(x.x_prev, x.y_prev, x.vx_prev, x.vy_prev)
         if not np.isfinite(z_true):
             z_true = touch[2]
-        (n,) = self.camera_noise_port.Eval(context)
+        n, n_y = draws()
         x.status = Impact.HIT
         x.z_true = z_true
         x.z_measured = z_true + self.camera_sigma * n
         x.contact_z = touch[2]
         x.y_true = y_true if np.isfinite(y_true) else touch[1]
         if self.lateral_noise_port is not None:
-            (n_y,) = self.lateral_noise_port.Eval(context)
             x.y_measured = x.y_true + self.lateral_sigma * n_y
 
     def touch_height(self, x: float, z: float, vx: float, vz: float) -> float:
@@ -170,30 +177,40 @@ class PlateImpactMonitor(ImpactReadings, LeafSystem):
         self.camera_sigma, self.gravity, self.floor_z = camera_sigma, gravity, floor_z
 
     def _update(self, context, discrete_state):
-        s = discrete_state.get_mutable_vector(self._state)
-        if s.GetAtIndex(_STATUS) != _FLYING:
-            return EventStatus.ReachedTermination(self, "the throw has ended")
-        state = self.ball_state_port.Eval(context)
-        t = context.get_time()
-        contact = find_contact(self.contact_results_port.Eval(context), self._ball, self._plate)
-        if contact is None and not (state[self._x] > self.plate_face_x
-                                    or state[self._z] < self.floor_z):
+        state = discrete_state.get_mutable_vector(self._state).get_mutable_value()
+        ended = self.sample(state, context.get_time(), self.ball_state_port.Eval(context),
+                            self.contact_results_port.Eval(context),
+                            lambda: self.camera_draws(context))
+        if ended is None:
+            return EventStatus.Succeeded()
+        return EventStatus.ReachedTermination(self, ended)
+
+    def sample(self, state: np.ndarray, t: float, ball_state, contact_results,
+               draws) -> str | None:
+        """One frame at time t [s]: updates ``state`` (an ``ImpactState`` vector) in place
+        from the ball's state and the plant's contact results (``draws``: a callable giving
+        the camera's unit draws, read at a hit). None while the ball flies, else the message
+        of the throw's end (the simulation ends)."""
+        if state[_STATUS] != _FLYING:
+            return "the throw has ended"
+        contact = find_contact(contact_results, self._ball, self._plate)
+        if contact is None and not (ball_state[self._x] > self.plate_face_x
+                                    or ball_state[self._z] < self.floor_z):
             # In flight (the common case, every frame): keep this frame for the camera, its
             # fields read by their places (a namedview per frame costs more than the rest).
-            frame = s.get_mutable_value()
-            frame[_FRAME[0]] = t
-            frame[_FRAME[1:]] = state[self._frame_of_ball]
-            return EventStatus.Succeeded()
-        x = ImpactState(s.CopyToVector())
+            state[_FRAME[0]] = t
+            state[_FRAME[1:]] = ball_state[self._frame_of_ball]
+            return None
+        x = ImpactState(state.copy())
         if contact is not None:
             x.t_hit = t
-            self._record_hit(context, x, contact.contact_point())
-            s.SetFromVector(x[:])
-            return EventStatus.ReachedTermination(self, "the ball hit the plate")
+            self._record_hit(draws, x, contact.contact_point())
+            state[:] = x[:]
+            return "the ball hit the plate"
         x.status = Impact.MISSED
         x.t_hit = t
-        s.SetFromVector(x[:])
-        return EventStatus.ReachedTermination(self, "the ball missed the plate")
+        state[:] = x[:]
+        return "the ball missed the plate"
 
 
 class PlateContactWitness(ImpactReadings, LeafSystem):
@@ -296,6 +313,7 @@ class PlateContactWitness(ImpactReadings, LeafSystem):
             x.status = Impact.MISSED
             s.SetFromVector(x[:])
             return EventStatus.ReachedTermination(self, "the ball missed the plate")
-        self._record_hit(context, x, self.nearest_point(p))  # its frame is this instant's
+        # Its frame is this instant's.
+        self._record_hit(lambda: self.camera_draws(context), x, self.nearest_point(p))
         s.SetFromVector(x[:])
         return EventStatus.ReachedTermination(self, "the ball hit the plate")

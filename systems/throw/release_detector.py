@@ -31,7 +31,19 @@ ReleaseState = namedview("ReleaseState",
 
 
 _PHASE = ReleaseState.get_fields().index("phase")
+NEVER_RELEASED = "the ball never left the arm"
 _FINAL = (float(Release.RELEASED), float(Release.NEVER))
+
+
+class PortReadings:
+    """A sensor's inputs read from its input ports in a Context, each when asked for."""
+
+    def __init__(self, system, context):
+        self._system, self._context = system, context
+
+    def __getattr__(self, name: str):
+        port = getattr(self._system, f"{name}_port")
+        return lambda: port.Eval(self._context)
 
 
 class ReleaseDetector(LeafSystem):
@@ -96,44 +108,62 @@ class ReleaseDetector(LeafSystem):
 
     def seat_distance(self, context) -> float:
         """|p_WBall − p_WSeat| [m]: the ball's distance from its seat on the link, as posed."""
-        poses = self.body_poses_port.Eval(context)
+        return self._seat_distance(self.body_poses_port.Eval(context))
+
+    def _seat_distance(self, poses) -> float:
         seat = poses[int(self._link)].multiply(self.seat_in_link)
         return float(np.linalg.norm(poses[int(self._ball)].translation() - seat))
 
     def flight_angle(self, context, v: np.ndarray) -> float:
         """The direction of v above the horizontal in the swing plane [rad]."""
-        axis = self.body_poses_port.Eval(context)[int(self._link)].rotation().multiply(
-            self.swing_axis_in_link)
+        return self._flight_angle(self.body_poses_port.Eval(context), v)
+
+    def _flight_angle(self, poses, v: np.ndarray) -> float:
+        axis = poses[int(self._link)].rotation().multiply(self.swing_axis_in_link)
         horizontal = np.cross(_UP, axis)
         horizontal = horizontal / np.linalg.norm(horizontal)
         return float(np.arctan2(v[2], horizontal @ v))
 
     def _update(self, context, discrete_state):
-        s = discrete_state.get_mutable_vector(self._state)
-        if s.GetAtIndex(_PHASE) in _FINAL:
-            return EventStatus.Succeeded()
-        x = ReleaseState(s.CopyToVector())
-        touching = find_contact(self.contact_results_port.Eval(context), self._ball, self._link)
+        state = discrete_state.get_mutable_vector(self._state).get_mutable_value()
+        deadline = context.get_numeric_parameter(self._deadline).GetAtIndex(0)
+        if self.sample(state, context.get_time(), deadline, PortReadings(self, context)):
+            return EventStatus.ReachedTermination(self, NEVER_RELEASED)
+        return EventStatus.Succeeded()
+
+    def sample(self, state: np.ndarray, t: float, deadline: float, readings) -> bool:
+        """One sample at time t [s]: updates ``state`` (a ``ReleaseState`` vector) in place
+        from ``readings`` (``contact_results()``, ``arm_state()``, ``body_poses()``,
+        ``body_spatial_velocities()``, each read only if needed: the plant's output ports, as
+        ``PortReadings`` gives them). True if the ball never left the arm by the deadline
+        (the simulation ends)."""
+        if state[_PHASE] in _FINAL:
+            return False
+        x = ReleaseState(state.copy())
+        touching = find_contact(readings.contact_results(), self._ball, self._link)
         if touching is not None:
             x.phase, x.had_contact = Release.SEATED, 1.0
         elif x.had_contact and x.phase == Release.SEATED:
-            q, _ = self.arm_state_port.Eval(context)
-            v = self.body_spatial_velocities_port.Eval(context)[int(self._ball)].translational()
+            q, _ = readings.arm_state()
+            v = readings.body_spatial_velocities()[int(self._ball)].translational()
             x.phase = Release.LEAVING
-            x.t, x.angle = context.get_time(), q
+            x.t, x.angle = t, q
             x.speed = np.linalg.norm(v)
-            x.flight_angle = self.flight_angle(context, v)
-        if x.phase == Release.LEAVING and self.seat_distance(context) > self.release_distance:
+            x.flight_angle = self._flight_angle(readings.body_poses(), v)
+        if x.phase == Release.LEAVING and (self._seat_distance(readings.body_poses())
+                                           > self.release_distance):
             x.phase = Release.RELEASED
-        status = EventStatus.Succeeded()
-        deadline = context.get_numeric_parameter(self._deadline).GetAtIndex(0)
-        if x.phase == Release.LEAVING and context.get_time() > deadline:
+        ended = False
+        if x.phase == Release.LEAVING and t > deadline:
             x.phase = Release.RELEASED  # out of contact, though still near its seat
-        if x.phase == Release.SEATED and context.get_time() > deadline:
+        if x.phase == Release.SEATED and t > deadline:
             x.phase = Release.NEVER
-            status = EventStatus.ReachedTermination(self, "the ball never left the arm")
-        s.SetFromVector(x[:])
-        return status
+            ended = True
+        state[:] = x[:]
+        return ended
+
+    def deadline(self, context) -> float:
+        return context.get_numeric_parameter(self._deadline).GetAtIndex(0)
 
     def read(self, context) -> dict:
         x = ReleaseState(context.get_discrete_state(self._state).CopyToVector())

@@ -179,14 +179,16 @@ def test_a_bad_seed_is_one_line_and_exit_2(capsys, value):
 
 
 class _FailingSimulator:
-    """Stands in for Drake's Simulator on the throw's own diagrams: AdvanceTo raises the given
-    error (any other system, e.g. the camera's noise sampler, gets a real Simulator)."""
+    """Stands in for Drake's Simulator on the throw's own diagrams (the throw's, its sensor
+    loop's and the flight's): AdvanceTo raises the given error (any other system, e.g. the
+    camera's noise sampler, gets a real Simulator)."""
 
     def __init__(self, task, error):
         self.task, self.error = task, error
 
     def __call__(self, system, context):
-        if system is self.task.diagram or system.get_name() == "ball_flight":
+        if system is self.task.diagram or system.get_name() in ("ball_throwing_robot",
+                                                                "ball_flight"):
             self.context = context
             return self
         return Simulator(system, context)
@@ -207,13 +209,18 @@ class _FailingSimulator:
 @pytest.mark.parametrize("path", ["fast", "reference"])
 def test_only_a_solver_failure_is_an_arm_failure_and_a_bug_propagates(monkeypatch, path):
     import diagrams.throw.paths as paths_module
+    import diagrams.throw.sensor_loop as loop_module
     task = ThrowTask(scenario_from_yaml(f"simulation:\n  path: {path}\n"))
     task.throw(0.150)  # the fast path's settle, computed once, with the real Simulator
-    monkeypatch.setattr(paths_module, "Simulator",
-                        _FailingSimulator(task, RuntimeError("SapSolver failed to converge")))
+
+    def fail_with(error):
+        for module in (paths_module, loop_module):
+            monkeypatch.setattr(module, "Simulator", _FailingSimulator(task, error))
+
+    fail_with(RuntimeError("SapSolver failed to converge"))
     r = task.throw(0.150)
     assert r.status == "arm_failure" and "SapSolver" in r.message and r.p is None
-    monkeypatch.setattr(paths_module, "Simulator", _FailingSimulator(task, RuntimeError("a bug")))
+    fail_with(RuntimeError("a bug"))
     with pytest.raises(RuntimeError, match="a bug"):
         task.throw(0.150)
 
