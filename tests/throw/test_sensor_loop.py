@@ -94,3 +94,30 @@ def test_the_loop_refuses_what_it_does_not_step(m2_task):
     continuous = ThrowTask(scenario_from_yaml("simulation:\n  flight_model: continuous\n"))
     with pytest.raises(ValueError, match="sampled"):
         SensorLoop(continuous.parts, continuous.scenario)
+
+
+@pytest.fixture(scope="module")
+def without_loops():
+    """The default robot's task whose fast path runs the full diagrams (no loops)."""
+    task = ThrowTask()
+    task.path.sensor_loop = lambda: None
+    task.path.flight_loop = lambda: None
+    return task
+
+
+# The eleven commands of tests/throw/test_fast_path.py and c0, short and long non-hits.
+COMMANDS = [0.030, 0.130, 0.134, 0.138, 0.1379355, 0.142, 0.146, 0.150, 0.154, 0.158, 0.162,
+            0.166, 0.170, 0.250]
+
+
+@pytest.mark.parametrize("c", COMMANDS)
+def test_a_throw_on_the_loops_is_the_throw_on_the_full_diagrams(task, without_loops, c):
+    assert task.path.sensor_loop() is not None and task.path.flight_loop() is not None
+    mine, context = task.simulate(c, seed=5)
+    theirs, full_context = without_loops.simulate(c, seed=5)
+    assert mine.to_json() == theirs.to_json()  # every reading, the outcome, bit for bit
+    assert context.get_time() == full_context.get_time()
+    a, b = task.path.last_handoff, without_loops.path.last_handoff
+    assert (a is None) == (b is None)
+    if a is not None:
+        assert a.time == b.time and np.array_equal(a.ball_v, b.ball_v)
