@@ -26,11 +26,9 @@ from __future__ import annotations
 import dataclasses
 
 from pydrake.common import RandomDistribution
-from pydrake.common.value import AbstractValue
 from pydrake.geometry import Meshcat
-from pydrake.multibody.plant import ExternallyAppliedSpatialForce
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import LogVectorOutput, MatrixGain, Multiplexer, RandomSource, ZeroOrderHold
+from pydrake.systems.primitives import LogVectorOutput, MatrixGain, Multiplexer, RandomSource
 
 from diagrams.replay_page import add_recording
 from diagrams.throw.plant import FlightPlant, RobotPlant, add_flight_plant, add_robot_plant, plate_box
@@ -265,11 +263,9 @@ class FlightDiagram:
     meshcat_visualizer: object = None
     ball_log: object = None  # VectorLogSink of the ball's state, only with a Meshcat (a replay)
     block_drag: object = None  # the continuous flight model's drag (a SymbolicVectorSystem)
-    drag_hold: object = None  # without sensors: the drag's held force (a ZeroOrderHold)
 
 
-def build_flight_diagram(scenario: Scenario, *, meshcat: Meshcat | None = None,
-                         sensors: bool = True) -> FlightDiagram:
+def build_flight_diagram(scenario: Scenario, *, meshcat: Meshcat | None = None) -> FlightDiagram:
     """The ball (free), the plate, drag and the plate monitor with its camera noise.
 
     The same LeafSystems as the throw's diagram, wired the same way, on a continuous plant:
@@ -281,29 +277,10 @@ def build_flight_diagram(scenario: Scenario, *, meshcat: Meshcat | None = None,
     ball's path; both sample at the sensors' instants, so for the sampled model the
     integrator's steps, and the numbers, stay those of the flight without (the continuous
     model's steps are then at most a frame, its numbers within the integrator's accuracy).
-
-    With ``sensors=False`` (the sampled flight model) it is the plant alone, its applied-force
-    port free: ``diagrams.throw.sensor_loop.FlightLoop`` flies it with this diagram's drag
-    and monitor evaluated between its steps.
     """
     builder = DiagramBuilder()
     flight = add_flight_plant(builder, scenario)
     plant, ball = flight.plant, flight.ball
-    if not sensors:
-        if scenario.simulation.flight_model != "sampled" or meshcat is not None:
-            raise ValueError("a flight without sensors is the sampled model's, without a Meshcat")
-        # The drag's held force: a Drake ZeroOrderHold of the spatial forces, sampled when the
-        # drag samples (its update unrestricted, as the drag's), its input set by the loop.
-        hold = None
-        if scenario.truth.drag:
-            hold = builder.AddNamedSystem("drag_hold", ZeroOrderHold(
-                scenario.simulation.sample_period,
-                AbstractValue.Make([ExternallyAppliedSpatialForce()])))
-            builder.Connect(hold.get_output_port(), plant.get_applied_spatial_force_input_port())
-        diagram = builder.Build()
-        diagram.set_name("ball_flight")
-        return FlightDiagram(diagram=diagram, flight=flight, drag=None, camera_noise=None,
-                             monitor=None, drag_hold=hold)
     drag, block_drag = _add_drags(builder, scenario, plant, ball, flight.ball_body,
                                   flight.ball_radius, flight.ball_state, continuous_plant=True)
     witness_box = None

@@ -37,7 +37,7 @@ from diagrams.throw.diagram import FlightDiagram, ThrowDiagram, build_diagram, b
 from diagrams.throw.noise import camera_draws, lateral_seed
 from diagrams.throw.records import Handoff, RunRecord, arm_logs
 from diagrams.throw.scenario import Scenario, config_values
-from diagrams.throw.sensor_loop import FlightLoop, SensorLoop
+from diagrams.throw.sensor_loop import SensorLoop
 from diagrams.throw.settle_cache import SETTLE_CACHE_SIZE, SettleCache
 from systems.throw.release_detector import Release
 
@@ -255,7 +255,6 @@ class FastPath(_Path):
         self.settle_carried = False  # whether the settle came from another task's
         self._yaw_phase: YawPhase | None = None  # m = 2, built at the first throw
         self._sensor_loop: SensorLoop | None = None  # built at the first swing it can step
-        self._flight_loop: FlightLoop | None = None  # built at the first flight it can fly
         self._flight: FlightDiagram | None = None
         self._flight_context = None
         self.last_handoff: Handoff | None = None
@@ -435,30 +434,11 @@ class FastPath(_Path):
         if flight.drag is not None:
             flight.drag.set_held_force(flight.drag.GetMyMutableContextFromRoot(fc),
                                        handoff.drag_force)
-        steps = 0
-        loop = self.flight_loop()
-        if loop is not None:
-            reached_end, steps = loop.run(fc, end)
-            if reached_end:
-                self.last_flight_steps = steps
-                return "", fc
-        # The flight's end (its last sample, from the loop) or the whole flight.
-        simulator = self.flight_simulator(fc, fc.get_time())
+        simulator = self.flight_simulator(fc, handoff.time)
         simulator.Initialize()
         status = simulator.AdvanceTo(end)
-        self.last_flight_steps = steps + simulator.get_num_steps_taken()
+        self.last_flight_steps = simulator.get_num_steps_taken()
         return _status_message(status), fc
-
-    def flight_loop(self) -> FlightLoop | None:
-        """The sampled flight flown with no Python LeafSystem in the integrator's loop
-        (``diagrams.throw.sensor_loop.FlightLoop``), without a Meshcat; None otherwise."""
-        flight, _ = self.flight_parts()
-        if self.scenario.simulation.flight_model != "sampled" or (
-                flight.meshcat_visualizer is not None):
-            return None
-        if self._flight_loop is None:
-            self._flight_loop = FlightLoop(flight, self.scenario)
-        return self._flight_loop
 
     def flight_simulator(self, flight_context, start: float):
         """A Simulator of the flight diagram on flight_context with the scenario's

@@ -33,12 +33,12 @@ Contexts, two AdvanceTo calls) takes back most of it: 502 ms against the full di
 from __future__ import annotations
 
 import numpy as np
-from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
+from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import EventStatus
 
 from diagrams.throw.carry import join_logs
-from diagrams.throw.diagram import FlightDiagram, ThrowDiagram, build_diagram, build_flight_diagram
-from diagrams.throw.scenario import Scenario, config_values
+from diagrams.throw.diagram import ThrowDiagram, build_diagram
+from diagrams.throw.scenario import Scenario
 from systems.throw.release_detector import Release
 
 FALLBACK = "fallback"  # run's answer for a throw whose swing the full diagram must run
@@ -67,11 +67,7 @@ def carry_by_name(src: ThrowDiagram, src_context, dst: ThrowDiagram, dst_context
 
 
 def _carry_context(mine, theirs) -> None:
-    """A leaf Context's continuous state, discrete state groups and numeric parameters, one
-    into another."""
-    if mine.num_continuous_states():
-        theirs.get_mutable_continuous_state_vector().SetFromVector(
-            mine.get_continuous_state_vector().CopyToVector())
+    """A leaf Context's discrete state groups and numeric parameters, one into another."""
     for i in range(mine.num_discrete_state_groups()):
         theirs.get_mutable_discrete_state(i).SetFrom(mine.get_discrete_state(i))
     for i in range(mine.num_numeric_parameter_groups()):
@@ -231,99 +227,3 @@ class SensorLoop:
         self._store(context)
         return None
 
-
-class FlightLoop:
-    """The sampled flight model's flight (``build_flight_diagram``'s ``flight``) flown on the
-    flight diagram built without its Python LeafSystems (the plant alone), its drag and plate
-    monitor evaluated between the integrator's steps at their samples t_k = k·period.
-
-    In the full flight diagram both sensors update at t_k (the drag's unrestricted update,
-    the monitor's discrete one) from the state there, and the integrator, stopped at t_k by
-    their events, goes on from it with the new force. Here ``AdvanceTo(t_k)`` stops the same
-    integrator (the same SimulatorConfig) at t_k as a boundary; the monitor's sample and the
-    drag's force are taken there, the force fixed on the plant's applied-force port. A sample
-    that ends the throw (a hit or a miss) ends the flight there, as the monitor's termination
-    does (``tests/throw/test_sensor_loop.py`` holds the two to the bit)."""
-
-    def __init__(self, flight: FlightDiagram, scenario: Scenario):
-        if scenario.simulation.flight_model != "sampled" or flight.meshcat_visualizer is not None:
-            raise ValueError("the flight loop flies the sampled flight model without a Meshcat")
-        self.full = flight
-        self.lean = build_flight_diagram(scenario, sensors=False)
-        self.period = scenario.simulation.sample_period
-        self.config = scenario.simulation.flight
-        f = self.lean.flight
-        self._context = self.lean.diagram.CreateDefaultContext()
-        self._plant_context = f.plant.GetMyMutableContextFromRoot(self._context)
-        self._ball_state_port = f.plant.get_state_output_port(f.ball)
-        self._contacts_port = f.plant.get_contact_results_output_port()
-        self._hold_context = None
-        if self.lean.drag_hold is not None:
-            self._hold_context = self.lean.drag_hold.GetMyMutableContextFromRoot(self._context)
-
-    def _hold(self, force) -> None:
-        """The drag's force [N] from the sample due now: the hold's input, which its update
-        there (unrestricted, as the drag's) takes."""
-        self._force = force
-        self.lean.drag_hold.get_input_port().FixValue(self._hold_context,
-                                                      self.full.drag.applied_forces(force))
-
-    def run(self, flight_context, end: float) -> tuple[bool, int]:
-        """Flies the prepared full flight Context (a hand-off set in it) and sets the Context
-        to where it stopped: at end, or at the sample that ends the throw, its events still
-        pending, for the full diagram's Simulator to make (its monitor's end, message and
-        all). (whether the flight reached end, the integrator's steps)."""
-        full, lean = self.full, self.lean
-        # The plant's state and parameters (the truth's mass), the time.
-        _carry_context(full.flight.plant.GetMyContextFromRoot(flight_context),
-                       self._plant_context)
-        self._context.SetTime(flight_context.get_time())
-        monitor_state = full.monitor.GetMyContextFromRoot(
-            flight_context).get_discrete_state_vector().CopyToVector()
-        draws = full.monitor.camera_draws(full.monitor.GetMyContextFromRoot(flight_context))
-        drag = full.drag
-        self._force = None
-        if drag is not None:
-            held = drag.held_force(drag.GetMyContextFromRoot(flight_context))
-            self._hold(held)
-            self._hold_context.get_mutable_abstract_state(0).set_value(
-                drag.applied_forces(held))
-        simulator = Simulator(lean.diagram, self._context)
-        ApplySimulatorConfig(SimulatorConfig(**{**config_values(self.config),
-                                                "start_time": self._context.get_time()}),
-                             simulator)
-        simulator.Initialize()
-        start = self._context.get_time()
-        k = int(round(start / self.period))
-        while k * self.period < start:
-            k += 1
-        while k > 0 and (k - 1) * self.period >= start:
-            k -= 1
-        reached_end = False
-        while True:
-            t_k = k * self.period
-            if t_k >= end:  # a sample at end itself is not taken (AdvanceTo leaves it due)
-                simulator.AdvanceTo(end)
-                reached_end = True
-                break
-            if t_k > self._context.get_time():
-                simulator.AdvanceTo(t_k)
-            ball_state = self._ball_state_port.Eval(self._plant_context)
-            frame = monitor_state.copy()
-            if full.monitor.sample(frame, t_k, ball_state,
-                                   self._contacts_port.Eval(self._plant_context),
-                                   lambda: draws) is not None:
-                break  # the full diagram takes this sample
-            monitor_state = frame
-            if drag is not None:
-                self._hold(drag.force_of(ball_state))
-            k += 1
-        # Back into the full flight's Context.
-        _carry_context(self._plant_context,
-                       full.flight.plant.GetMyMutableContextFromRoot(flight_context))
-        flight_context.SetTime(self._context.get_time())
-        full.monitor.GetMyMutableContextFromRoot(
-            flight_context).get_mutable_discrete_state_vector().SetFromVector(monitor_state)
-        if drag is not None:
-            drag.set_held_force(drag.GetMyMutableContextFromRoot(flight_context), self._force)
-        return reached_end, simulator.get_num_steps_taken()
