@@ -66,6 +66,7 @@ class ThrowDiagram:
     lateral_noise: RandomSource | None = None  # m = 2 only: the lateral reading's unit Gaussian
     yaw_log: object = None  # m = 2 only: VectorLogSink of the yaw's true [ψ, ψ̇]
     block_drag: object = None  # the continuous flight model's drag (a SymbolicVectorSystem)
+    arm_state: object = None  # the OutputPort of the shoulder's [θ, θ̇] (the plant's, m = 1)
 
 
 def _add_drag(builder, scenario: Scenario, plant, ball, ball_body, radius, state_view):
@@ -139,12 +140,21 @@ def _add_monitor(builder, scenario: Scenario, plant, ball, ball_body, plate_body
     return noise, monitor, lateral_noise
 
 
-def _add_sensors(builder, scenario: Scenario, robot: RobotPlant, arm_state):
-    """The throw diagram's Python LeafSystems: the truth's drag, the release detector, the
-    camera's noise sources and the plate monitor. (drag, block drag, release, camera noise,
-    monitor, lateral noise)."""
+def _add_sensors(builder, scenario: Scenario, robot: RobotPlant, arm_state, *,
+                 python: bool = True):
+    """The throw diagram's sensors: the truth's drag, the release detector, the camera's noise
+    sources and the plate monitor: (drag, block drag, release, camera noise, monitor, lateral
+    noise). Without ``python`` only the continuous flight model's drag, a Drake block: the
+    others are Python LeafSystems (or, the noise sources, read only by one)."""
     sim = scenario.simulation
     plant, ball = robot.plant, robot.ball
+    if not python:
+        block_drag = None
+        if scenario.truth.drag and sim.flight_model == "continuous":
+            block_drag = _add_continuous_drag(builder, scenario, plant, ball, robot.ball_body,
+                                              robot.ball_radius, robot.ball_state,
+                                              continuous_plant=False)
+        return None, block_drag, None, None, None, None
     drag, block_drag = _add_drags(builder, scenario, plant, ball, robot.ball_body,
                                   robot.ball_radius, robot.ball_state, continuous_plant=False)
 
@@ -174,8 +184,9 @@ def build_diagram(scenario: Scenario, *, meshcat: Meshcat | None = None,
     ``keep_scene`` it draws into the scene another diagram made, as ``add_recording`` says).
 
     With ``sensors=False`` the diagram has none of the systems that are Python LeafSystems:
-    no drag, release detector, camera noise or plate monitor (their fields None, the plant's
-    applied-force port free). ``diagrams.throw.sensor_loop`` steps such a diagram with a
+    no sampled drag, release detector, camera noise or plate monitor (their fields None, the
+    plant's applied spatial force port free; the continuous flight model's drag, a Drake
+    block, stays). ``diagrams.throw.sensor_loop`` steps such a diagram with a
     full diagram's sensors evaluated between its steps; every other system, port and period
     is the same."""
     truth = scenario.truth
@@ -224,10 +235,8 @@ def build_diagram(scenario: Scenario, *, meshcat: Meshcat | None = None,
     builder.Connect(arm_state, motor.GetInputPort("arm_state"))
     builder.Connect(motor.GetOutputPort("torque"), shoulder_actuation)
 
-    drag = block_drag = release = noise = monitor = lateral_noise = None
-    if sensors:
-        drag, block_drag, release, noise, monitor, lateral_noise = _add_sensors(
-            builder, scenario, robot, arm_state)
+    drag, block_drag, release, noise, monitor, lateral_noise = _add_sensors(
+        builder, scenario, robot, arm_state, python=sensors)
 
     arm_log = LogVectorOutput(arm_state, builder, LOG_PERIOD)
     arm_log.set_name("arm_log")
@@ -247,7 +256,7 @@ def build_diagram(scenario: Scenario, *, meshcat: Meshcat | None = None,
                         monitor=monitor, arm_log=arm_log, desired_log=desired_log,
                         torque_log=torque_log, drag=drag, meshcat_visualizer=visualizer,
                         ball_log=ball_log, yaw_servo=yaw_servo, lateral_noise=lateral_noise,
-                        yaw_log=yaw_log, block_drag=block_drag)
+                        yaw_log=yaw_log, block_drag=block_drag, arm_state=arm_state)
 
 
 @dataclasses.dataclass

@@ -86,14 +86,18 @@ class YawPhase:
         self.throw = parts
         self.parts = build_diagram(coarse, meshcat=meshcat, keep_scene=True)
         self._context = self.parts.diagram.CreateDefaultContext()
+        # Without a Meshcat, stepped with no Python LeafSystem in the plant's loop.
+        self._loop = None if meshcat is not None else SensorLoop(self.parts, coarse)
 
     def run(self, context, end: float) -> str | None:
         """Simulates the throw's context from its time to end [s] on the coarser plant, and
         sets context to the result. None, or the message of a throw that ended in the phase."""
         phase = self._context.Clone()
         carry_state(self.throw, context, self.parts, phase)
-        simulator = Simulator(self.parts.diagram, phase)
         try:
+            if self._loop is not None and self._loop.run(phase, None, end) is None:
+                return None
+            simulator = Simulator(self.parts.diagram, phase)
             simulator.Initialize()
             status = simulator.AdvanceTo(end)
         finally:  # a failed phase too: the record reads where it stopped
@@ -343,14 +347,12 @@ class FastPath(_Path):
 
     def sensor_loop(self) -> SensorLoop | None:
         """The swing stepped with no Python LeafSystem in the plant's loop
-        (``diagrams.throw.sensor_loop``): the m = 1 robot of the sampled flight model without
-        a Meshcat; None for the others."""
-        p, sim = self.parts, self.scenario.simulation
-        if p.yaw_servo is not None or p.meshcat_visualizer is not None or (
-                sim.flight_model != "sampled"):
+        (``diagrams.throw.sensor_loop``); None with a Meshcat (a replay draws the diagram the
+        numbers come from)."""
+        if self.parts.meshcat_visualizer is not None:
             return None
         if self._sensor_loop is None:
-            self._sensor_loop = SensorLoop(p, self.scenario)
+            self._sensor_loop = SensorLoop(self.parts, self.scenario)
         return self._sensor_loop
 
     def swing(self, context, handoff: float, end: float) -> str | None:

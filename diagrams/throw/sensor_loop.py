@@ -36,7 +36,7 @@ import numpy as np
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import EventStatus
 
-from diagrams.throw.carry import join_logs
+from diagrams.throw.carry import join_logs, log_sinks
 from diagrams.throw.diagram import ThrowDiagram, build_diagram
 from diagrams.throw.scenario import Scenario
 from systems.throw.release_detector import Release
@@ -64,6 +64,8 @@ def carry_by_name(src: ThrowDiagram, src_context, dst: ThrowDiagram, dst_context
             src_context)
         _carry_context(mine, theirs)
     dst.trajectory.set_command(*src.trajectory.command(), context=dst_context)
+    if src.yaw_servo is not None:
+        dst.yaw_servo.set_command(*src.yaw_servo.command(), context=dst_context)
 
 
 def _carry_context(mine, theirs) -> None:
@@ -75,17 +77,20 @@ def _carry_context(mine, theirs) -> None:
 
 
 class _PlantReadings:
-    """The release detector's inputs read from the plant's output ports, each when asked."""
+    """The release detector's inputs read from the plant's output ports (and the shoulder's
+    state from the diagram's ``arm_state`` port), each when asked."""
 
-    def __init__(self, robot, plant_context, arm_state_port):
-        self.plant, self.plant_context = robot.plant, plant_context
-        self.arm_state_port = arm_state_port
+    def __init__(self, parts: ThrowDiagram, context):
+        self.plant = parts.robot.plant
+        self.plant_context = self.plant.GetMyContextFromRoot(context)
+        self.arm_state_port = parts.arm_state
+        self.arm_state_context = parts.arm_state.get_system().GetMyContextFromRoot(context)
 
     def contact_results(self):
         return self.plant.get_contact_results_output_port().Eval(self.plant_context)
 
     def arm_state(self):
-        return self.arm_state_port.Eval(self.plant_context)
+        return self.arm_state_port.Eval(self.arm_state_context)
 
     def body_poses(self):
         return self.plant.get_body_poses_output_port().Eval(self.plant_context)
@@ -99,10 +104,8 @@ class SensorLoop:
     drag, release detector and plate monitor evaluated between the steps (module doc)."""
 
     def __init__(self, parts: ThrowDiagram, scenario: Scenario):
-        if parts.yaw_servo is not None or parts.meshcat_visualizer is not None:
-            raise ValueError("the sensor loop steps the m = 1 robot without a Meshcat")
-        if scenario.simulation.flight_model != "sampled":
-            raise ValueError("the sensor loop steps the sampled flight model's sensors")
+        if parts.meshcat_visualizer is not None:
+            raise ValueError("the sensor loop steps a throw diagram without a Meshcat")
         self.full = parts
         self.lean = build_diagram(scenario, sensors=False)
         self.period = scenario.simulation.sample_period
@@ -111,8 +114,7 @@ class SensorLoop:
         self._plant_context = robot.plant.GetMyMutableContextFromRoot(self._lean_context)
         self._ball_state_port = robot.plant.get_state_output_port(robot.ball)
         self._force_port = robot.plant.get_applied_spatial_force_input_port()
-        self._readings = _PlantReadings(robot, self._plant_context,
-                                        robot.plant.get_state_output_port(robot.arm))
+        self._readings = _PlantReadings(self.lean, self._lean_context)
         # The sensors' states, as plain vectors, while the loop runs.
         self._release = self._monitor = self._force = self._draws = None
         self._deadline = np.inf
@@ -131,7 +133,7 @@ class SensorLoop:
         self._draws = p.monitor.camera_draws(p.monitor.GetMyContextFromRoot(context))
         if p.drag is not None:
             self._hold(p.drag.held_force(p.drag.GetMyContextFromRoot(context)))
-        for sink in (self.lean.arm_log, self.lean.desired_log, self.lean.torque_log):
+        for sink in log_sinks(self.lean):
             sink.FindMutableLog(self._lean_context).Clear()
 
     def _store(self, context) -> None:
@@ -174,9 +176,10 @@ class SensorLoop:
 
     # -- the swing -------------------------------------------------------------------------
 
-    def run(self, context, handoff: float, end: float, message: str) -> str | None:
+    def run(self, context, handoff: float | None, end: float, message: str = "") -> str | None:
         """The swing from the full diagram's Context to the hand-off: the first plant step at
-        or after the time handoff at which the release is final (as ``FastPath.swing``).
+        or after the time handoff at which the release is final (as ``FastPath.swing``); with
+        no handoff, to the time end, as ``Simulator.AdvanceTo(end)`` (the m = 2 yaw phase).
         Sets context to the result and returns None; or returns FALLBACK, context untouched,
         for a throw whose swing the full diagram must run."""
         self._load(context)
@@ -201,6 +204,9 @@ class SensorLoop:
         watching = False
         while True:
             t_k = k * self.period
+            if handoff is None and t_k >= end:  # a sample at end is left due, as AdvanceTo does
+                simulator.AdvanceTo(end)
+                break
             if t_k > end:
                 return FALLBACK
             # AdvanceTo(t) stops at t with the events due there pending; called again at t it
@@ -220,7 +226,8 @@ class SensorLoop:
                 return FALLBACK
             if force is not None:
                 self._hold(force)
-            if not watching and (k + 1) * self.period >= handoff - step:
+            if not watching and handoff is not None and (
+                    (k + 1) * self.period >= handoff - step):
                 simulator.set_monitor(monitor)
                 watching = True
             k += 1

@@ -9,9 +9,9 @@ import pytest
 from pydrake.systems.framework import Diagram
 
 from diagrams.throw.diagram import build_diagram
+from diagrams.throw.scenario import load_scenario
 from diagrams.throw.sensor_loop import FALLBACK, SensorLoop
 from diagrams.throw.task import ThrowTask
-from tests.helpers import scenario_from_yaml
 
 PYTHON_SYSTEMS = {"drag", "release_detector", "plate_monitor", "camera_noise"}
 
@@ -88,20 +88,27 @@ def test_a_swing_the_loop_cannot_finish_is_handed_back_untouched(task, loop):
     assert context.get_time() == before[1]
 
 
-def test_the_loop_refuses_what_it_does_not_step(m2_task):
-    with pytest.raises(ValueError, match="m = 1"):
-        SensorLoop(m2_task.parts, m2_task.scenario)
-    continuous = ThrowTask(scenario_from_yaml("simulation:\n  flight_model: continuous\n"))
-    with pytest.raises(ValueError, match="sampled"):
-        SensorLoop(continuous.parts, continuous.scenario)
+def test_the_loop_refuses_a_diagram_with_a_meshcat():
+    from pydrake.geometry import Meshcat
+    watched = ThrowTask(meshcat=Meshcat())
+    with pytest.raises(ValueError, match="Meshcat"):
+        SensorLoop(watched.parts, watched.scenario)
+    assert watched.path.sensor_loop() is None
+
+
+def _without_loops(task: ThrowTask) -> ThrowTask:
+    """The task's fast path made to run the full diagrams (no sensor loop)."""
+    task.path.sensor_loop = lambda: None
+    phase = task.path.yaw_phase()
+    if phase is not None:
+        phase._loop = None
+    return task
 
 
 @pytest.fixture(scope="module")
 def without_loops():
     """The default robot's task whose fast path runs the full diagrams (no loops)."""
-    task = ThrowTask()
-    task.path.sensor_loop = lambda: None
-    return task
+    return _without_loops(ThrowTask())
 
 
 # The eleven commands of tests/throw/test_fast_path.py and c0, short and long non-hits.
@@ -109,14 +116,38 @@ COMMANDS = [0.030, 0.130, 0.134, 0.138, 0.1379355, 0.142, 0.146, 0.150, 0.154, 0
             0.166, 0.170, 0.250]
 
 
-@pytest.mark.parametrize("c", COMMANDS)
-def test_a_throw_on_the_loops_is_the_throw_on_the_full_diagrams(task, without_loops, c):
-    assert task.path.sensor_loop() is not None
-    mine, context = task.simulate(c, seed=5)
-    theirs, full_context = without_loops.simulate(c, seed=5)
+def _same_throw(task, full, c, seed):
+    mine, context = task.simulate(c, seed=seed)
+    theirs, full_context = full.simulate(c, seed=seed)
     assert mine.to_json() == theirs.to_json()  # every reading, the outcome, bit for bit
     assert context.get_time() == full_context.get_time()
-    a, b = task.path.last_handoff, without_loops.path.last_handoff
+    a, b = task.path.last_handoff, full.path.last_handoff
     assert (a is None) == (b is None)
     if a is not None:
         assert a.time == b.time and np.array_equal(a.ball_v, b.ball_v)
+    mine_logs, their_logs = task.arm_logs(context), full.arm_logs(full_context)
+    for x, y in zip(mine_logs, their_logs):
+        for u, v in zip(x, y):
+            assert np.array_equal(u, v)
+
+
+@pytest.mark.parametrize("c", COMMANDS)
+def test_a_throw_on_the_loops_is_the_throw_on_the_full_diagrams(task, without_loops, c):
+    assert task.path.sensor_loop() is not None
+    _same_throw(task, without_loops, c, 5)
+
+
+@pytest.mark.parametrize("command", [(0.1379, 0.0), (0.150, 0.25), (0.134, -0.3), (0.030, 0.1)])
+def test_the_m2_yaw_phase_and_swing_on_the_loops_are_the_full_diagrams(m2_task, command):
+    full = _without_loops(ThrowTask(m2_task.scenario))
+    assert m2_task.path.sensor_loop() is not None
+    assert m2_task.path.yaw_phase()._loop is not None
+    _same_throw(m2_task, full, np.array(command), 7)
+
+
+@pytest.mark.parametrize("c", [0.1379355, 0.150, 0.250])
+def test_the_continuous_flight_models_swing_on_the_loop_is_its_full_diagrams(c):
+    scenario = load_scenario("continuous")
+    task, full = ThrowTask(scenario), _without_loops(ThrowTask(scenario))
+    assert task.parts.block_drag is not None and task.path.sensor_loop().lean.block_drag is not None
+    _same_throw(task, full, c, 5)
