@@ -86,18 +86,14 @@ class YawPhase:
         self.throw = parts
         self.parts = build_diagram(coarse, meshcat=meshcat, keep_scene=True)
         self._context = self.parts.diagram.CreateDefaultContext()
-        # Without a Meshcat, stepped with no Python LeafSystem in the plant's loop.
-        self._loop = None if meshcat is not None else SensorLoop(self.parts, coarse)
 
     def run(self, context, end: float) -> str | None:
         """Simulates the throw's context from its time to end [s] on the coarser plant, and
         sets context to the result. None, or the message of a throw that ended in the phase."""
         phase = self._context.Clone()
         carry_state(self.throw, context, self.parts, phase)
+        simulator = Simulator(self.parts.diagram, phase)
         try:
-            if self._loop is not None and self._loop.run(phase, None, end) is None:
-                return None
-            simulator = Simulator(self.parts.diagram, phase)
             simulator.Initialize()
             status = simulator.AdvanceTo(end)
         finally:  # a failed phase too: the record reads where it stopped

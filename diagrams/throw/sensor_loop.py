@@ -18,16 +18,21 @@ own, between its steps, at each sample t_k = k·period (Drake's periodic times):
    there, as their discrete updates at t_k do in the full diagram; then the drag's new
    force is fixed on the plant's applied-force port.
 
-So the swing is the full diagram's, bit for bit: every discrete state, the held force and
-the loggers' samples (``tests/throw/test_sensor_loop.py``, three commands). A sensor that
-would end the throw in the swing (never released, a hit or miss before the hand-off) or a
-swing that reaches its end without a hand-off makes ``run`` return ``FALLBACK`` with the
-Context untouched, for the full diagram to run.
+So the swing is the full diagram's, bit for bit: every discrete state, the held force, the
+loggers' samples and so every throw's record (``tests/throw/test_sensor_loop.py``: 14 m = 1
+commands from 30 to 250 ms, 4 m = 2 throws, 3 on the continuous flight model). A sensor
+that would end the throw in the swing (never released, a hit or miss before the hand-off) or
+a swing that reaches its end without a hand-off makes ``run`` return ``FALLBACK`` with the
+Context untouched, and the fast path runs that swing on the full diagram. The sensors are
+read as plain values (``ReleaseDetector.sample``, ``PlateImpactMonitor.sample``,
+``QuadraticDrag.force_of``: what their LeafSystems' updates call), without Contexts.
 
-Not used by the fast path yet: measured on c₀ (docs/numerics.md, "The sensors out of the
-plant's loop"), the sensor-free diagram's swing costs its bare plant (445 against 437 ms), but
-the loop's Python (≈ 0.36 ms a sample: seven FixValues, the systems' updates on their
-Contexts, two AdvanceTo calls) takes back most of it: 502 ms against the full diagram's 530.
+The fast path's swing runs on it whenever there is no Meshcat (a replay draws the diagram the
+numbers come from). Measured (docs/numerics.md, "The sensors out of the plant's loop"): the
+sensor-free diagram's swing costs its bare plant (1.02–1.06), the loop's Python ≈ 0.1 ms a
+sample, the swing 1.13 of its floor where the full diagram's is 1.26. Not used where a sample
+has few plant steps: the m = 2 yaw phase (0.5 ms steps, two a sample) costs the same either
+way (its Python systems' tax is per step, the loop's per sample).
 """
 
 from __future__ import annotations
@@ -174,39 +179,13 @@ class SensorLoop:
     def released(self) -> bool:
         return self._release[0] == float(Release.RELEASED)
 
-    # -- the swing -------------------------------------------------------------------------
-
-    def run(self, context, handoff: float | None, end: float, message: str = "") -> str | None:
-        """The swing from the full diagram's Context to the hand-off: the first plant step at
-        or after the time handoff at which the release is final (as ``FastPath.swing``); with
-        no handoff, to the time end, as ``Simulator.AdvanceTo(end)`` (the m = 2 yaw phase).
-        Sets context to the result and returns None; or returns FALLBACK, context untouched,
-        for a throw whose swing the full diagram must run."""
-        self._load(context)
-        simulator = Simulator(self.lean.diagram, self._lean_context)
-        simulator.Initialize()
-        # The first sample at or after the start: k·period, as Drake's periodic events' times.
-        start = self._lean_context.get_time()
-        k = int(round(start / self.period))
-        while k * self.period < start:
-            k += 1
-        while k > 0 and (k - 1) * self.period >= start:
-            k -= 1
-        handed = []
-
-        def monitor(root_context):
-            if root_context.get_time() >= handoff and self.released():
-                handed.append(root_context.get_time())
-                return EventStatus.ReachedTermination(self.lean.diagram, message)
-            return EventStatus.Succeeded()
-
+    def _step(self, simulator, k: int, handoff, end: float, monitor, handed: list):
+        """The samples from the k-th on, until the hand-off (``handed`` filled by the
+        Simulator monitor); FALLBACK if the full diagram must finish the swing."""
         step = self.full.robot.plant.time_step()
         watching = False
         while True:
             t_k = k * self.period
-            if handoff is None and t_k >= end:  # a sample at end is left due, as AdvanceTo does
-                simulator.AdvanceTo(end)
-                break
             if t_k > end:
                 return FALLBACK
             # AdvanceTo(t) stops at t with the events due there pending; called again at t it
@@ -226,11 +205,45 @@ class SensorLoop:
                 return FALLBACK
             if force is not None:
                 self._hold(force)
-            if not watching and handoff is not None and (
-                    (k + 1) * self.period >= handoff - step):
+            if not watching and (k + 1) * self.period >= handoff - step:
                 simulator.set_monitor(monitor)
                 watching = True
             k += 1
+        return None
+
+    # -- the swing -------------------------------------------------------------------------
+
+    def run(self, context, handoff: float, end: float, message: str) -> str | None:
+        """The swing from the full diagram's Context to the hand-off: the first plant step at
+        or after the time handoff at which the release is final (as ``FastPath.swing``).
+        Sets context to the result and returns None; or returns FALLBACK, context untouched,
+        for a throw whose swing the full diagram must run. A solver's failure (a RuntimeError)
+        propagates with context set to where it stopped, as the full diagram's Simulator leaves
+        its Context."""
+        self._load(context)
+        simulator = Simulator(self.lean.diagram, self._lean_context)
+        simulator.Initialize()
+        # The first sample at or after the start: k·period, as Drake's periodic events' times.
+        start = self._lean_context.get_time()
+        k = int(round(start / self.period))
+        while k * self.period < start:
+            k += 1
+        while k > 0 and (k - 1) * self.period >= start:
+            k -= 1
+        handed = []
+
+        def monitor(root_context):
+            if root_context.get_time() >= handoff and self.released():
+                handed.append(root_context.get_time())
+                return EventStatus.ReachedTermination(self.lean.diagram, message)
+            return EventStatus.Succeeded()
+
+        try:
+            if self._step(simulator, k, handoff, end, monitor, handed) is FALLBACK:
+                return FALLBACK
+        except RuntimeError:  # a solver's failure: the record reads where it stopped
+            self._store(context)
+            raise
         self._store(context)
         return None
 

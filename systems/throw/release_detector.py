@@ -31,6 +31,8 @@ ReleaseState = namedview("ReleaseState",
 
 
 _PHASE = ReleaseState.get_fields().index("phase")
+_HAD_CONTACT = ReleaseState.get_fields().index("had_contact")
+_SEATED = float(Release.SEATED)
 NEVER_RELEASED = "the ball never left the arm"
 _FINAL = (float(Release.RELEASED), float(Release.NEVER))
 
@@ -139,8 +141,11 @@ class ReleaseDetector(LeafSystem):
         (the simulation ends)."""
         if state[_PHASE] in _FINAL:
             return False
-        x = ReleaseState(state.copy())
         touching = find_contact(readings.contact_results(), self._ball, self._link)
+        if touching is not None and state[_PHASE] == _SEATED and state[_HAD_CONTACT] == 1.0 \
+                and not t > deadline:
+            return False  # seated and touched, as before: nothing changes (most samples)
+        x = ReleaseState(state.copy())
         if touching is not None:
             x.phase, x.had_contact = Release.SEATED, 1.0
         elif x.had_contact and x.phase == Release.SEATED:

@@ -99,9 +99,6 @@ def test_the_loop_refuses_a_diagram_with_a_meshcat():
 def _without_loops(task: ThrowTask) -> ThrowTask:
     """The task's fast path made to run the full diagrams (no sensor loop)."""
     task.path.sensor_loop = lambda: None
-    phase = task.path.yaw_phase()
-    if phase is not None:
-        phase._loop = None
     return task
 
 
@@ -138,10 +135,9 @@ def test_a_throw_on_the_loops_is_the_throw_on_the_full_diagrams(task, without_lo
 
 
 @pytest.mark.parametrize("command", [(0.1379, 0.0), (0.150, 0.25), (0.134, -0.3), (0.030, 0.1)])
-def test_the_m2_yaw_phase_and_swing_on_the_loops_are_the_full_diagrams(m2_task, command):
+def test_the_m2_swing_on_the_loop_is_the_full_diagrams(m2_task, command):
     full = _without_loops(ThrowTask(m2_task.scenario))
     assert m2_task.path.sensor_loop() is not None
-    assert m2_task.path.yaw_phase()._loop is not None
     _same_throw(m2_task, full, np.array(command), 7)
 
 
