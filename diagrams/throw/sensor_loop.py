@@ -6,8 +6,8 @@ state, on the throw's plant: 29.7 → 39.8 µs a step; 22.8 → 23.7 µs with li
 a second one ≈ 1 µs more). The throw's diagram has three (the drag, the release detector,
 the plate monitor). ``SensorLoop`` steps the swing on the same diagram built without them
 (``build_diagram(sensors=False)``: every other system, port and period the same) and
-evaluates those three systems, the very objects of the full diagram on Contexts of their
-own, between its steps, at each sample t_k = k·period (Drake's periodic times):
+evaluates those three systems (the very objects of the full diagram, their samples read as
+plain values) between its steps, at each sample t_k = k·period (Drake's periodic times):
 
 1. ``Simulator.AdvanceTo(t_k)`` stops at t_k with the events due there pending;
 2. the drag's next force is computed from the state there (in the full diagram the drag's
