@@ -1,7 +1,8 @@
 """The throw: one arm link throws a ball at a plate 5.75 m away (MIT AI Memo 1006).
 
 Its modules: ``scenario`` (the truth apart from the model's beliefs), ``plant`` (the arm, ball
-and plate), ``diagram`` (the block diagram), ``paths`` (how a throw is simulated), ``records``
+and plate), ``diagram`` (the block diagram), ``paths`` (how a throw is simulated), ``sensor_loop``
+(the fast path's swing without Python LeafSystems in the plant's loop), ``records``
 (what a simulated throw leaves: ``RunRecord``), ``carry`` (a throw's state carried across
 diagrams), ``noise`` (the camera's draws of a seed), ``settle_cache`` (the settles kept by
 scenario), ``task`` (``ThrowTask``, S(c)), ``results`` (``ThrowResult``), ``checks`` (what the
