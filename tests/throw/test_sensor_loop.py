@@ -147,3 +147,19 @@ def test_the_continuous_flight_models_swing_on_the_loop_is_its_full_diagrams(c):
     task, full = ThrowTask(scenario), _without_loops(ThrowTask(scenario))
     assert task.parts.block_drag is not None and task.path.sensor_loop().lean.block_drag is not None
     _same_throw(task, full, c, 5)
+
+
+def test_a_swing_the_loop_hands_back_is_the_full_diagrams(task, without_loops):
+    # A swing that reaches its end before the hand-off: the loop hands it back and the fast
+    # path runs it on the full diagram, as the path without the loop does.
+    c = 0.150
+    results = []
+    for t in (task, without_loops):
+        path = t.path
+        context = path.start(c, None, 3)
+        message = path.swing(context, path.swing_start + c + path.handoff_after_swing,
+                             path.swing_start + c / 2)
+        results.append((message, context.get_time(), _states(context)))
+    (m1, t1, x1), (m2, t2, x2) = results
+    assert m1 == m2 and t1 == t2 == pytest.approx(task.path.swing_start + c / 2)
+    assert np.array_equal(x1, x2, equal_nan=True)
