@@ -150,10 +150,9 @@ def _add_sensors(builder, scenario: Scenario, robot: RobotPlant, arm_state, *,
     plant, ball = robot.plant, robot.ball
     if not python:
         block_drag = None
-        if scenario.truth.drag and sim.flight_model == "continuous":
-            block_drag = _add_continuous_drag(builder, scenario, plant, ball, robot.ball_body,
-                                              robot.ball_radius, robot.ball_state,
-                                              continuous_plant=False)
+        if sim.flight_model == "continuous":
+            _, block_drag = _add_drags(builder, scenario, plant, ball, robot.ball_body,
+                                       robot.ball_radius, robot.ball_state, continuous_plant=False)
         return None, block_drag, None, None, None, None
     drag, block_drag = _add_drags(builder, scenario, plant, ball, robot.ball_body,
                                   robot.ball_radius, robot.ball_state, continuous_plant=False)

@@ -30,14 +30,13 @@ from pydrake.common import RandomGenerator
 from pydrake.geometry import Meshcat
 from pydrake.multibody.tree import SpatialInertia
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
-from pydrake.systems.framework import EventStatus
 
 from diagrams.throw.carry import add_samples, carry_state, join_logs, log_sinks
 from diagrams.throw.diagram import FlightDiagram, ThrowDiagram, build_diagram, build_flight_diagram
 from diagrams.throw.noise import camera_draws, lateral_seed
 from diagrams.throw.records import Handoff, RunRecord, arm_logs
 from diagrams.throw.scenario import Scenario, config_values
-from diagrams.throw.sensor_loop import SensorLoop
+from diagrams.throw.sensor_loop import SensorLoop, handoff_monitor
 from diagrams.throw.settle_cache import SETTLE_CACHE_SIZE, SettleCache
 from systems.throw.release_detector import Release
 
@@ -366,13 +365,10 @@ class FastPath(_Path):
         release_context = p.release.GetMyContextFromRoot(context)
         released = float(Release.RELEASED)
         handed = []
-
-        def monitor(root_context):
-            if root_context.get_time() >= handoff and (
-                    release_context.get_discrete_state_vector().GetAtIndex(0) == released):
-                handed.append(root_context.get_time())
-                return EventStatus.ReachedTermination(p.diagram, self.HANDOFF_MESSAGE)
-            return EventStatus.Succeeded()
+        monitor = handoff_monitor(
+            p.diagram, handoff,
+            lambda: release_context.get_discrete_state_vector().GetAtIndex(0) == released,
+            self.HANDOFF_MESSAGE, handed)
 
         simulator.Initialize()
         # Until a step before the hand-off's earliest time nothing can be handed over: no

@@ -1,4 +1,4 @@
-"""The throw's swing with no Python LeafSystem in the plant's loop (issue 26, item 1).
+"""The throw's swing with no Python LeafSystem in the plant's loop.
 
 A Python LeafSystem in a diagram whose MultibodyPlant has sampled output ports costs each
 plant step ≈ 10 µs whether or not it does anything (measured: an idle one, no ports and no
@@ -41,7 +41,7 @@ import numpy as np
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import EventStatus
 
-from diagrams.throw.carry import join_logs, log_sinks
+from diagrams.throw.carry import carry_by_name, join_logs, log_sinks
 from diagrams.throw.diagram import ThrowDiagram, build_diagram
 from diagrams.throw.scenario import Scenario
 from systems.throw.release_detector import Release
@@ -53,32 +53,15 @@ def _ended(status) -> bool:
     return status.severity() == EventStatus.Severity.kReachedTermination
 
 
-def carry_by_name(src: ThrowDiagram, src_context, dst: ThrowDiagram, dst_context) -> None:
-    """Sets the time, and every discrete state and numeric parameter of each system that the
-    two throw diagrams share by name (the plant's q and v, the servo's held torque, ...),
-    from src_context into dst_context; the trajectory's command too. The scene graph's
-    geometry is each diagram's own and not carried (nor the plant's step memory, which its
-    next step does not read: carrying two full diagrams so gives bit-identical throws)."""
-    dst_context.SetTime(src_context.get_time())
-    shared = {system.get_name() for system in src.diagram.GetSystems()}
-    for system in dst.diagram.GetSystems():
-        if system is dst.robot.scene_graph or system.get_name() not in shared:
-            continue
-        theirs = system.GetMyMutableContextFromRoot(dst_context)
-        mine = src.diagram.GetSubsystemByName(system.get_name()).GetMyContextFromRoot(
-            src_context)
-        _carry_context(mine, theirs)
-    dst.trajectory.set_command(*src.trajectory.command(), context=dst_context)
-    if src.yaw_servo is not None:
-        dst.yaw_servo.set_command(*src.yaw_servo.command(), context=dst_context)
-
-
-def _carry_context(mine, theirs) -> None:
-    """A leaf Context's discrete state groups and numeric parameters, one into another."""
-    for i in range(mine.num_discrete_state_groups()):
-        theirs.get_mutable_discrete_state(i).SetFrom(mine.get_discrete_state(i))
-    for i in range(mine.num_numeric_parameter_groups()):
-        theirs.get_mutable_numeric_parameter(i).SetFrom(mine.get_numeric_parameter(i))
+def handoff_monitor(diagram, handoff: float, released, message: str, handed: list):
+    """The Simulator monitor that ends a swing at its first step at or after the time handoff
+    [s] at which ``released()`` holds (the release final), appending that time to ``handed``."""
+    def monitor(root_context):
+        if root_context.get_time() >= handoff and released():
+            handed.append(root_context.get_time())
+            return EventStatus.ReachedTermination(diagram, message)
+        return EventStatus.Succeeded()
+    return monitor
 
 
 class _PlantReadings:
@@ -231,13 +214,7 @@ class SensorLoop:
         while k > 0 and (k - 1) * self.period >= start:
             k -= 1
         handed = []
-
-        def monitor(root_context):
-            if root_context.get_time() >= handoff and self.released():
-                handed.append(root_context.get_time())
-                return EventStatus.ReachedTermination(self.lean.diagram, message)
-            return EventStatus.Succeeded()
-
+        monitor = handoff_monitor(self.lean.diagram, handoff, self.released, message, handed)
         try:
             if self._step(simulator, k, handoff, end, monitor, handed) is FALLBACK:
                 return FALLBACK

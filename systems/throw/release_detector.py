@@ -128,8 +128,8 @@ class ReleaseDetector(LeafSystem):
 
     def _update(self, context, discrete_state):
         state = discrete_state.get_mutable_vector(self._state).get_mutable_value()
-        deadline = context.get_numeric_parameter(self._deadline).GetAtIndex(0)
-        if self.sample(state, context.get_time(), deadline, PortReadings(self, context)):
+        if self.sample(state, context.get_time(), self.deadline(context),
+                       PortReadings(self, context)):
             return EventStatus.ReachedTermination(self, NEVER_RELEASED)
         return EventStatus.Succeeded()
 
@@ -168,6 +168,7 @@ class ReleaseDetector(LeafSystem):
         return ended
 
     def deadline(self, context) -> float:
+        """The deadline parameter [s]: a ball still seated then is never released."""
         return context.get_numeric_parameter(self._deadline).GetAtIndex(0)
 
     def read(self, context) -> dict:
