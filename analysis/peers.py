@@ -370,7 +370,9 @@ def measure(args, scenario, log) -> dict:
     return dict(
         figure="the memo's learners against today's peers, on the same attempts",
         case=args.case, task=case["task"], m=case["m"] if args.case != "aim" else 2,
-        scenario=scenario.name, command=command_line(PROG, args) + f" --case {args.case}"
+        scenario=scenario.name,
+        **({"flight_model": scenario.simulation.flight_model} if case["task"] == "throw" else {}),
+        command=command_line(PROG, args) + f" --case {args.case}"
         + (f" --rl-episodes {args.rl_episodes}" if args.rl_episodes else "")
         + (f" --methods {','.join(args.methods)}" if args.methods_given else ""),
         quick=bool(args.quick), budget=s["budget"], tolerance_cm=TOLERANCE * 100, seeds=s["bases"],

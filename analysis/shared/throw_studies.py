@@ -29,7 +29,7 @@ def provenance(args, scenario: Scenario) -> dict:
     """What every figure's JSON records about the run that made it."""
     return dict(scenario=scenario.name, scenario_arg=args.scenario, seed=args.seed,
                 quick=args.quick, time_step_s=scenario.simulation.time_step,
-                path=scenario.simulation.path)
+                path=scenario.simulation.path, flight_model=scenario.simulation.flight_model)
 
 
 def reach(*scenarios: Scenario) -> None:

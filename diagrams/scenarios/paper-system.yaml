@@ -53,11 +53,13 @@ simulation:
     sap_near_rigid_threshold: 1.0
     contact_surface_representation: polygon
     adjacent_bodies_collision_filters: true
-  # The fast path's flight: Drake's SimulatorConfig (applied by ApplySimulatorConfig).
+  # The fast path's flight: Drake's SimulatorConfig (applied by ApplySimulatorConfig). RK3
+  # steps by its accuracy, at most 10 ms a step (at 0.1 s a step can cross the plate and back
+  # unseen); diagrams/scenarios/sampled.yaml gives the sampled flight's 1 ms and 1e-6.
   flight:
     integration_scheme: runge_kutta3
-    max_step_size: 0.001
-    accuracy: 1.0e-06
+    max_step_size: 0.01
+    accuracy: 1.0e-03
     use_error_control: true
     start_time: 0.0
     target_realtime_rate: 0.0

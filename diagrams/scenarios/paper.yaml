@@ -56,11 +56,13 @@ simulation:
     sap_near_rigid_threshold: 1.0
     contact_surface_representation: polygon
     adjacent_bodies_collision_filters: true
-  # The fast path's flight: Drake's SimulatorConfig (applied by ApplySimulatorConfig).
+  # The fast path's flight: Drake's SimulatorConfig (applied by ApplySimulatorConfig). RK3
+  # steps by its accuracy, at most 10 ms a step (at 0.1 s a step can cross the plate and back
+  # unseen); diagrams/scenarios/sampled.yaml gives the sampled flight's 1 ms and 1e-6.
   flight:
     integration_scheme: runge_kutta3
-    max_step_size: 0.001
-    accuracy: 1.0e-06
+    max_step_size: 0.01
+    accuracy: 1.0e-03
     use_error_control: true
     start_time: 0.0
     target_realtime_rate: 0.0
@@ -73,6 +75,9 @@ simulation:
   # (tests/test_yaw_arm.py: the phase moves a hit by at most 0.25 mm in the studies' cases).
   yaw_time_step: 5.0e-4
   path: fast
-  # The flight's drag and plate sensors: sampled (held and sampled every sample_period) or
-  # continuous (diagrams/scenarios/continuous.yaml; docs/numerics.md, "Item 2 as an option").
-  flight_model: sampled
+  # The flight's drag and plate sensors: continuous (the drag a Drake block the plant
+  # evaluates at every step, the plate read at the contact itself: a witness function on the
+  # fast path's flight, the monitor at every plant step on the reference path; the default
+  # since 2026-12-22) or sampled (held and sampled every sample_period: the robot before,
+  # diagrams/scenarios/sampled.yaml; docs/numerics.md, "The continuous flight, the default").
+  flight_model: continuous
