@@ -27,14 +27,14 @@ warm-up; the tasks and their diagrams are built outside the timing:
   ``scoring`` (the rest of the throw's wall: the task's checks and its ThrowResult); on the
   reference path ``simulate`` in place of swing, hand-off and flight. For an m = 1 task the
   m = 2 throw's phases too (``m2_phases_wall_s``, with its ``yaw`` phase).
-* ``throw_continuous_wall_s``, ``floor_ratio_continuous``, ``phases_wall_s_continuous``: the
-  same throw with the continuous flight model (the scenario with ``simulation.flight_model``
-  and ``simulation.flight`` as ``diagrams/scenarios/continuous.yaml`` gives them: the drag a
-  Drake block, the plate read by a witness function, RK3 stepped by its accuracy), timed in
-  the same interleaving against the same swing plant. ``flight_model`` is the scenario's own
-  (that of ``throw_wall_s``); ``flight_steps`` and ``flight_steps_continuous`` the two
-  flights' integrator steps; ``hit_difference_continuous_m`` the continuous hit minus the
-  scenario's own.
+* ``throw_other_wall_s``, ``floor_ratio_other``, ``phases_wall_s_other``: the same throw
+  with the other flight model, ``flight_model_other`` (the scenario with
+  ``simulation.flight_model`` and ``simulation.flight`` as that model's scenario gives them:
+  ``diagrams/scenarios/sampled.yaml``, the robot before 2026-12-22, for the continuous
+  default; ``paper.yaml``'s for a sampled scenario), timed in the same interleaving against
+  the same swing plant. ``flight_model`` is the scenario's own (that of ``throw_wall_s``);
+  ``flight_steps`` and ``flight_steps_other`` the two flights' integrator steps;
+  ``hit_difference_other_m`` the other model's hit minus the scenario's own.
 * ``replay_wall_s``: that bare plant replaying the reference throw from t = 0 for the
   reference's whole simulated time; ``replay_ratio`` = reference_wall_s / replay_wall_s,
   the cost of the LeafSystems and events on top of the same physics.
@@ -217,11 +217,12 @@ def _reference_of(task: ThrowTask) -> ThrowTask:
     return ThrowTask(scenario)
 
 
-def _continuous_of(task: ThrowTask) -> ThrowTask:
-    """The task's robot with the continuous flight model and its flight integrator, as
-    diagrams/scenarios/continuous.yaml gives them."""
+def _other_flight_of(task: ThrowTask) -> ThrowTask:
+    """The task's robot with the other flight model and its flight integrator: the sampled
+    one as diagrams/scenarios/sampled.yaml gives them, or the continuous default's."""
     scenario = copy.deepcopy(task.scenario)
-    numerics = load_scenario("continuous").simulation
+    sampled = task.scenario.simulation.flight_model == "sampled"
+    numerics = load_scenario(None if sampled else "sampled").simulation
     scenario.simulation.flight_model = numerics.flight_model
     scenario.simulation.flight = numerics.flight
     return ThrowTask(scenario)
@@ -239,15 +240,15 @@ def measure(task: ThrowTask, c: float, repeats: int) -> dict:
     """Times the reference throw, the task's throw, the swing plant and the replay (and, for an
     m = 1 task, the m = 2 robot's throw), interleaved."""
     reference = _reference_of(task)
-    continuous = _continuous_of(task)
+    other = _other_flight_of(task)
     m2, c2 = _m2_of(task) if task.m == 1 else (None, None)
     if m2 is not None:
         m2.throw(c2)  # warm-up (and its settle)
     ref_result, ref_context = reference.simulate(c)  # warm-up; the reference's length
     result, context = task.simulate(c)  # warm-up (and the fast path's one-off settle)
     steps_own = getattr(task.path, "last_flight_steps", None)
-    result_continuous, _ = continuous.simulate(c)  # warm-up (its settle, its flight diagram)
-    steps_continuous = getattr(continuous.path, "last_flight_steps", None)
+    result_other, _ = other.simulate(c)  # warm-up (its settle, its flight diagram)
+    steps_other = getattr(other.path, "last_flight_steps", None)
     for r, ctx in [(ref_result, ref_context), (result, context)]:
         if ctx is None or not ctx.get_time() > 0:
             raise ValueError(f"the throw at c = {c * 1e3:.3f} ms simulated no time "
@@ -262,8 +263,8 @@ def measure(task: ThrowTask, c: float, repeats: int) -> dict:
     end = plant.run(sim_time)  # warm-up
     replay_ball_x = float(plant.ball_position(end)[0])
     plant.run(handoff, settled)  # warm-up
-    times = {k: [] for k in ("reference", "throw", "continuous", "swing", "replay", "m2")}
-    phases = {k: [] for k in ("throw", "continuous", "m2")}
+    times = {k: [] for k in ("reference", "throw", "other", "swing", "replay", "m2")}
+    phases = {k: [] for k in ("throw", "other", "m2")}
     for _ in range(repeats):
         ended = []
         _timed(lambda ended=ended: ended.append(reference.simulate(c)[1]), times["reference"])
@@ -272,8 +273,7 @@ def measure(task: ThrowTask, c: float, repeats: int) -> dict:
         if [x.get_time() for x in ended] != [sim_time, handoff]:
             raise RuntimeError(f"the throws are not deterministic: they ended at {sim_time} "
                                f"and {handoff} s, then at {[x.get_time() for x in ended]} s")
-        _timed(lambda: continuous.simulate(c), times["continuous"], phases["continuous"],
-               continuous.path)
+        _timed(lambda: other.simulate(c), times["other"], phases["other"], other.path)
         _timed(lambda: plant.run(handoff, settled), times["swing"])
         _timed(lambda: plant.run(sim_time), times["replay"])
         if m2 is not None:
@@ -315,13 +315,14 @@ def measure(task: ThrowTask, c: float, repeats: int) -> dict:
         drake_version=drake_version(),
         flight_model=task.scenario.simulation.flight_model,
         flight_steps=steps_own,
-        throw_continuous_wall_s=wall["continuous"],
-        floor_ratio_continuous=wall["continuous"] / wall["swing"],
-        phases_wall_s_continuous=_median_phases(phases["continuous"]),
-        flight_steps_continuous=steps_continuous,
-        hit_difference_continuous_m=(
-            None if result.hit_height_true is None or result_continuous.hit_height_true is None
-            else result_continuous.hit_height_true - result.hit_height_true),
+        flight_model_other=other.scenario.simulation.flight_model,
+        throw_other_wall_s=wall["other"],
+        floor_ratio_other=wall["other"] / wall["swing"],
+        phases_wall_s_other=_median_phases(phases["other"]),
+        flight_steps_other=steps_other,
+        hit_difference_other_m=(
+            None if result.hit_height_true is None or result_other.hit_height_true is None
+            else result_other.hit_height_true - result.hit_height_true),
         m2_throw_wall_s=wall.get("m2"),
         m2_phases_wall_s=_median_phases(phases["m2"]) if phases["m2"] else None,
         m2_ratio=wall["m2"] / wall["throw"] if "m2" in wall else None,
@@ -373,14 +374,14 @@ def format_table(r: dict) -> str:
         ("replay ratio", f"{r['replay_ratio']:.2f}"),
     ]
     rows += [_phase_row("where it went", r["phases_wall_s"])]
-    cdiff = ("—" if r["hit_difference_continuous_m"] is None
-             else f"{r['hit_difference_continuous_m'] * 1e3:+.2f} mm")
-    rows += [("throw (continuous)", f"{r['throw_continuous_wall_s'] * 1e3:9.1f} ms  (hit moves by "
-                                    f"{cdiff}; flight steps {r['flight_steps_continuous']}, "
-                                    f"the scenario's {r['flight_steps']})"),
-             ("floor ratio (cont.)", f"{r['floor_ratio_continuous']:.2f}  "
-                                     f"(goal ≤ {r['target_floor_ratio']:g})"),
-             _phase_row("continuous went", r["phases_wall_s_continuous"])]
+    other = r["flight_model_other"]
+    odiff = ("—" if r["hit_difference_other_m"] is None
+             else f"{r['hit_difference_other_m'] * 1e3:+.2f} mm")
+    rows += [(f"throw ({other})", f"{r['throw_other_wall_s'] * 1e3:9.1f} ms  (hit moves by "
+                                  f"{odiff}; flight steps {r['flight_steps_other']}, "
+                                  f"the scenario's {r['flight_steps']})"),
+             (f"floor ratio ({other})", f"{r['floor_ratio_other']:.2f}"),
+             _phase_row(f"{other} went", r["phases_wall_s_other"])]
     if r.get("swing_floor_ratio") is not None:
         rows += [("swing ÷ floor", f"{r['swing_floor_ratio']:.2f}  (the swing in the throw's "
                                    "diagram ÷ the swing plant)")]

@@ -156,7 +156,7 @@ class SensorLoop:
         ended = p.release.sample(self._release, t, self._deadline, readings)
         message = p.monitor.sample(self._monitor, t,
                                    self._ball_state_port.Eval(self._plant_context),
-                                   readings.contact_results(), lambda: self._draws)
+                                   readings.contact_results, lambda: self._draws)
         return not (ended or message is not None)
 
     def released(self) -> bool:

@@ -44,6 +44,12 @@ _FRAME = [_FIELDS.index(f) for f in ("t_prev", "x_prev", "z_prev", "vx_prev", "v
                                      "y_prev", "vy_prev")]
 _FRAME_OF_BALL = ("x", "z", "vx", "vz", "y", "vy")
 _FLYING = float(Impact.FLYING)
+# How far short of the plate's face [m] the ball's leading point must be for the plate's
+# contact to be impossible: the monitor then does not read the contact results (on the
+# continuous model's reference path it samples at every 50 µs plant step, where reading them
+# cost ≈ 40 % of its time). A centimetre is ≈ 30 steps of the ball's flight at 7 m/s, and
+# far beyond any contact margin (a point contact needs the geometries to overlap).
+CONTACT_GATE = 0.01
 
 
 class ImpactReadings:
@@ -179,7 +185,7 @@ class PlateImpactMonitor(ImpactReadings, LeafSystem):
     def _update(self, context, discrete_state):
         state = discrete_state.get_mutable_vector(self._state).get_mutable_value()
         ended = self.sample(state, context.get_time(), self.ball_state_port.Eval(context),
-                            self.contact_results_port.Eval(context),
+                            lambda: self.contact_results_port.Eval(context),
                             lambda: self.camera_draws(context))
         if ended is None:
             return EventStatus.Succeeded()
@@ -188,12 +194,14 @@ class PlateImpactMonitor(ImpactReadings, LeafSystem):
     def sample(self, state: np.ndarray, t: float, ball_state, contact_results,
                draws) -> str | None:
         """One frame at time t [s]: updates ``state`` (an ``ImpactState`` vector) in place
-        from the ball's state and the plant's contact results (``draws``: a callable giving
-        the camera's unit draws, read at a hit). None while the ball flies, else the message
-        of the throw's end (the simulation ends)."""
+        from the ball's state and the plant's contact results (``contact_results``: a callable
+        giving them, read only where the ball is within ``CONTACT_GATE`` of the plate's face;
+        ``draws``: a callable giving the camera's unit draws, read at a hit). None while the
+        ball flies, else the message of the throw's end (the simulation ends)."""
         if state[_STATUS] != _FLYING:
             return "the throw has ended"
-        contact = find_contact(contact_results, self._ball, self._plate)
+        far = ball_state[self._x] + self.ball_radius < self.plate_face_x - CONTACT_GATE
+        contact = None if far else find_contact(contact_results(), self._ball, self._plate)
         if contact is None and not (ball_state[self._x] > self.plate_face_x
                                     or ball_state[self._z] < self.floor_z):
             # In flight (the common case, every frame): keep this frame for the camera, its

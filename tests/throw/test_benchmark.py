@@ -91,17 +91,17 @@ def test_json_run_reports_every_field_consistently(capsys):
     assert abs(r["command_ms"] - 138.0) < 1.0
     # The replayed ball flies toward the plate, as the throw's did.
     assert r["replay_ball_x_m"] > 1.0
-    # The continuous flight model's throw, against the same floor: its phases are the fast
-    # path's, its flight takes far fewer steps, and it hits within 1 mm of the sampled one
-    # (tests/throw/test_continuous_flight.py).
-    assert r["flight_model"] == "sampled"
-    assert r["floor_ratio_continuous"] == pytest.approx(
-        r["throw_continuous_wall_s"] / r["swing_plant_wall_s"], rel=1e-9)
-    continuous = r["phases_wall_s_continuous"]
-    assert list(continuous) == list(phases)
-    assert sum(continuous.values()) == pytest.approx(r["throw_continuous_wall_s"], rel=1e-9)
-    assert r["flight_steps_continuous"] < 400 < 1000 < r["flight_steps"]
-    assert 0 < r["hit_difference_continuous_m"] < 1e-3
+    # The sampled flight model's throw (the robot before), against the same floor: its phases
+    # are the fast path's, its flight takes far more steps (the 1 kHz events), and it hits
+    # ≈ 0.7 mm below the continuous default (tests/throw/test_continuous_flight.py).
+    assert r["flight_model"] == "continuous" and r["flight_model_other"] == "sampled"
+    assert r["floor_ratio_other"] == pytest.approx(
+        r["throw_other_wall_s"] / r["swing_plant_wall_s"], rel=1e-9)
+    sampled = r["phases_wall_s_other"]
+    assert list(sampled) == list(phases)
+    assert sum(sampled.values()) == pytest.approx(r["throw_other_wall_s"], rel=1e-9)
+    assert r["flight_steps"] < 400 < 1000 < r["flight_steps_other"]
+    assert -1e-3 < r["hit_difference_other_m"] < 0
     # The batch: 2 throws on 2 workers, the same results as serially (the program checks).
     assert r["batch_throws"] == 2 and r["batch_workers"] == 2
     assert r["target_batch_speedup"] == 1.7

@@ -1,11 +1,12 @@
-"""The continuous flight model (``simulation.flight_model: continuous``,
-diagrams/scenarios/continuous.yaml) proven: against the drag's ODE, against its own reference
-path, against today's sampled robot, and on the outcomes that are not hits.
+"""The continuous flight model (``simulation.flight_model: continuous``, the default robot's
+since 2026-12-22) proven: against the drag's ODE, against its own reference path, against the
+sampled robot it replaced (diagrams/scenarios/sampled.yaml), and on the outcomes that are not
+hits.
 
 The continuous model evaluates the drag at every plant step (a Drake block on the plant's
 applied generalized force) and reads the plate where the ball reaches it (a witness function
 on the fast path's flight; the monitor at every plant step on the reference path). The
-default stays ``sampled``, bit for bit (tests/throw/test_fast_path.py, on the default).
+sampled model recomputes the drag every 1 ms and holds it, and samples the plate at 1 kHz.
 Camera noise is off where heights are compared, so they are the camera's readings.
 """
 
@@ -33,12 +34,13 @@ G = 9.81
 def scenario(model: str, path: str = "fast", *, truth: dict | None = None,
              target: dict | None = None):
     """The default robot, camera noise off unless truth says, with the flight model
-    (continuous: the numerics of diagrams/scenarios/continuous.yaml) on the path."""
+    (sampled: the numerics of diagrams/scenarios/sampled.yaml; continuous: the default's) on
+    the path."""
     text = yaml.safe_dump(dict(truth={"camera_noise_sigma": 0.0, **(truth or {})},
                                target=target or {}))
     s = load_scenario(data=text)
-    s.simulation = copy.deepcopy(load_scenario("continuous" if model == "continuous"
-                                               else None).simulation)
+    s.simulation = copy.deepcopy(load_scenario(None if model == "continuous"
+                                               else "sampled").simulation)
     s.simulation.path = path
     return s
 
@@ -65,9 +67,14 @@ def sweep(tasks):
     return rows
 
 
-def test_the_default_is_sampled_and_a_bad_flight_model_is_one_line_and_exit_2(capsys, tmp_path):
-    assert load_scenario(None).simulation.flight_model == "sampled"
-    assert load_scenario("continuous").simulation.flight_model == "continuous"
+def test_the_default_is_continuous_and_a_bad_flight_model_is_one_line_and_exit_2(capsys, tmp_path):
+    default, sampled = load_scenario(None).simulation, load_scenario("sampled").simulation
+    assert default.flight_model == load_scenario("paper-system").simulation.flight_model \
+        == "continuous" and sampled.flight_model == "sampled"
+    # Each model with its flight integrator: RK3 by its accuracy (10 ms at most), or capped at
+    # the 1 kHz events' 1 ms with the accuracy the sampled robot had.
+    assert (default.flight.max_step_size, default.flight.accuracy) == (0.01, 1e-3)
+    assert (sampled.flight.max_step_size, sampled.flight.accuracy) == (0.001, 1e-6)
     bad = tmp_path / "bad.yaml"
     bad.write_text("simulation:\n  flight_model: smooth\n")
     err = refused(capsys, throw_main, ["--scenario", str(bad)])
@@ -93,7 +100,7 @@ def test_the_continuous_flight_hits_where_its_reference_does(sweep):
     assert np.ptp(d) < 2e-4, d * 1e3
 
 
-def test_the_continuous_robot_hits_within_1_mm_of_todays(sweep):
+def test_the_continuous_robot_hits_within_1_mm_of_the_sampled_robot(sweep):
     # The continuous drag (not held for 1 ms) lifts every hit by a steady ≈ 0.7 mm; the
     # camera at the contact instead of its last frame moves it by less than a micrometre.
     d = np.array([row["continuous"].hit_height_true - row["sampled"].hit_height_true
@@ -246,7 +253,7 @@ def test_the_witness_reads_what_the_sampled_monitor_reads(still_air, case):
 
 
 @pytest.mark.parametrize("c,status", [(0.030, "arm_failure"), (0.250, "missed_plate")])
-def test_the_outcomes_that_are_not_hits_are_todays(tasks, c, status):
+def test_the_outcomes_that_are_not_hits_are_the_sampled_robots(tasks, c, status):
     # 250 ms falls short, to the floor; 30 ms throws the ball backwards (it falls to the floor
     # too, and the arm's tracking makes the throw an arm failure). The same monitor fields,
     # the same end, within a camera frame.
@@ -298,3 +305,36 @@ def test_the_m2_robot_reads_its_lateral_hit_in_a_cross_wind():
         assert (c.hit_lateral - c.hit_lateral_true) == pytest.approx(
             other.hit_lateral - other.hit_lateral_true, abs=1e-15)
     assert (c.hit_lateral - c.hit_lateral_true) != 0.0
+
+
+# -- the monitor's gate ------------------------------------------------------------------------
+def _impact_of(task, c):
+    record = task.path.run(c, None, 0)
+    return task.throw(c).to_json(), {k: (None if isinstance(v, float) and math.isnan(v) else v)
+                                     for k, v in record.impact.items()}
+
+
+def test_the_monitor_reads_the_contact_only_near_the_plate_and_ends_every_throw_the_same(
+        tasks, monkeypatch):
+    # The monitor skips the contact results while the ball's leading point is CONTACT_GATE
+    # short of the plate's face: the face is the plate's collision box's nearest side (from
+    # its SDF), so no contact can exist there. With the gate off (the contact results read at
+    # every frame) the same throws end the same, to the bit: the sampled flight's monitor
+    # (1 kHz) on a hit, a floor miss and a throw backwards, and the continuous reference's
+    # (every 50 µs plant step) on a hit.
+    import itertools
+
+    from diagrams.throw.plant import plate_box
+    from systems.throw import plate_monitor
+
+    robot = tasks["sampled", "fast"].parts.robot
+    center, rotation, half = plate_box(robot.plant, robot.scene_graph, robot.plate_body)
+    xs = [float((center + rotation @ np.array(k))[0]) for k in itertools.product(
+        *[(-h, h) for h in half])]
+    assert min(xs) == pytest.approx(tasks["sampled", "fast"].scenario.target.plate_x, abs=1e-12)
+    cases = [("sampled", "fast", c) for c in (0.1379, 0.250, 0.030)] + [
+        ("continuous", "reference", 0.1379)]
+    gated = {case: _impact_of(tasks[case[:2]], case[2]) for case in cases}
+    monkeypatch.setattr(plate_monitor, "CONTACT_GATE", math.inf)  # never far
+    for case in cases:
+        assert _impact_of(tasks[case[:2]], case[2]) == gated[case], case

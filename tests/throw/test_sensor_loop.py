@@ -142,10 +142,12 @@ def test_the_m2_swing_on_the_loop_is_the_full_diagrams(m2_task, command):
 
 
 @pytest.mark.parametrize("c", [0.1379355, 0.150, 0.250])
-def test_the_continuous_flight_models_swing_on_the_loop_is_its_full_diagrams(c):
-    scenario = load_scenario("continuous")
+def test_the_sampled_flight_models_swing_on_the_loop_is_its_full_diagrams(c):
+    # The robot before (diagrams/scenarios/sampled.yaml): its drag a Python system the loop
+    # samples, where the continuous default's is a Drake block the sensor-free diagram keeps.
+    scenario = load_scenario("sampled")
     task, full = ThrowTask(scenario), _without_loops(ThrowTask(scenario))
-    assert task.parts.block_drag is not None and task.path.sensor_loop().lean.block_drag is not None
+    assert task.parts.block_drag is None and task.path.sensor_loop().lean.block_drag is None
     _same_throw(task, full, c, 5)
 
 
