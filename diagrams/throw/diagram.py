@@ -14,11 +14,12 @@ lateral reading, in both diagrams. The m = 1 diagram has none of these. The rele
 is the same on both arms: it reads the plant's body poses and velocities, so the seat and the
 swing plane turn with the link whatever the joints above it.
 
-The scenario's ``simulation.flight_model`` picks the drag and the plate's sensors: ``sampled``
-(``QuadraticDrag`` held between samples, ``PlateImpactMonitor`` every sample period) or
-``continuous`` (``systems.drag.continuous_drag``, a Drake block, on the plant's applied
-generalized force; in the flight diagram a ``PlateContactWitness``, in the reference path's
-throw diagram the monitor at every plant step).
+The scenario's ``simulation.flight_model`` picks the drag and the plate's sensors:
+``continuous``, the default (``systems.drag.continuous_drag``, a Drake block, on the plant's
+applied generalized force; in the flight diagram a ``PlateContactWitness``, in the reference
+path's throw diagram the monitor at every plant step), or ``sampled``, the robot before
+2026-12-22 (``QuadraticDrag`` held between samples, ``PlateImpactMonitor`` every sample
+period; ``diagrams/scenarios/sampled.yaml``).
 """
 
 from __future__ import annotations

@@ -20,7 +20,7 @@ plain values) between its steps, at each sample t_k = k·period (Drake's periodi
 
 So the swing is the full diagram's, bit for bit: every discrete state, the held force, the
 loggers' samples and so every throw's record (``tests/throw/test_sensor_loop.py``: 14 m = 1
-commands from 30 to 250 ms, 4 m = 2 throws, 3 on the continuous flight model). A sensor
+commands from 30 to 250 ms, 4 m = 2 throws, 3 on the sampled flight model). A sensor
 that would end the throw in the swing (never released, a hit or miss before the hand-off) or
 a swing that reaches its end without a hand-off makes ``run`` return ``FALLBACK`` with the
 Context untouched, and the fast path runs that swing on the full diagram. The sensors are

@@ -194,7 +194,7 @@ def still_air():
 def test_a_drag_free_flight_reaches_the_plane_on_its_parabola(still_air):
     # From x = 5 m, z = −0.9 m at 6 m/s level: the plane is at x = face − r = 5.73 m, reached
     # after τ = 0.73/6 s, at z = −0.9 − ½·9.81·τ² = −0.97261 m. (At a 0.1 s step the ball
-    # crossed into the plate and back unseen: continuous.yaml's max step is 10 ms.)
+    # crossed into the plate and back unseen: the default's max step is 10 ms.)
     task = still_air["continuous"]
     assert isinstance(task.path.flight_parts()[0].monitor, PlateContactWitness)
     tau = 0.73 / 6.0
