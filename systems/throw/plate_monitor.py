@@ -47,8 +47,8 @@ _FLYING = float(Impact.FLYING)
 # How far short of the plate's face [m] the ball's leading point must be for the plate's
 # contact to be impossible: the monitor then does not read the contact results (on the
 # continuous model's reference path it samples at every 50 µs plant step, where reading them
-# cost ≈ 40 % of its time). A centimetre is ≈ 30 steps of the ball's flight at 7 m/s, and
-# far beyond any contact margin (a point contact needs the geometries to overlap).
+# cost ≈ 0.3 s of a 3.7 s throw). A centimetre is ≈ 30 steps of the ball's flight at 7 m/s,
+# and far beyond any contact margin (a point contact needs the geometries to overlap).
 CONTACT_GATE = 0.01
 
 
