@@ -106,8 +106,10 @@ M1_WIRES = {
     (("controller", "torque"), ("motor", "torque_command")),
     (("plant", "arm_state"), ("motor", "arm_state")),
     (("motor", "torque"), ("plant", "arm_actuation")),
-    (("plant", "ball_state"), ("drag", "ball_state")),
-    (("drag", "spatial_forces"), ("plant", "applied_spatial_force")),
+    # The drag (the continuous flight model's, the default: a SymbolicVectorSystem of the
+    # ball's velocity on the plant's applied generalized force; the sampled model's below).
+    (("plant", "ball_state"), ("drag", "u0")),
+    (("drag", "y0"), ("plant", "applied_generalized_force")),
     (("plant", "contact_results"), ("release_detector", "contact_results")),
     (("plant", "arm_state"), ("release_detector", "arm_state")),
     (("plant", "body_poses"), ("release_detector", "body_poses")),
@@ -121,6 +123,12 @@ M1_WIRES = {
     (("plant", "arm_state"), ("arm_log", "data")),
     (("trajectory", "desired"), ("desired_log", "data")),
     (("controller", "torque"), ("torque_log", "data")),
+}
+# The sampled flight model's drag (diagrams/scenarios/sampled.yaml): QuadraticDrag, held for
+# 1 ms, on the plant's applied spatial force.
+SAMPLED_DRAG_WIRES = {
+    (("plant", "ball_state"), ("drag", "ball_state")),
+    (("drag", "spatial_forces"), ("plant", "applied_spatial_force")),
 }
 DESIGN_CARD = {"trajectory", "controller", "plant", "release_detector", "plate_monitor", "drag",
                "camera_noise"}
@@ -148,9 +156,19 @@ def test_the_m1_diagram_has_the_design_cards_systems_and_wires(tmp_path):
     _check_drawing(systems, wires)
     # the plant's inputs and outputs, only those in use
     assert sorted(systems["plant"].values()) == sorted([
-        "geometry_query", "applied_spatial_force", "arm_actuation", "geometry_pose",
+        "geometry_query", "applied_generalized_force", "arm_actuation", "geometry_pose",
         "deformable_body_configuration", "contact_results", "arm_state", "ball_state",
         "body_poses", "body_spatial_velocities"])
+
+
+def test_the_sampled_models_drag_is_the_quadratic_drag_on_the_spatial_force(tmp_path):
+    _, systems, wires, parts = _export(tmp_path, "simulation: {flight_model: sampled}\n")
+    assert set(systems) == DESIGN_CARD | {"scene_graph", "motor", "arm_log", "desired_log",
+                                          "torque_log"}
+    drag = {w for w in M1_WIRES if "drag" in (w[0][0], w[1][0])}
+    assert set(wires) == (M1_WIRES - drag) | SAMPLED_DRAG_WIRES
+    assert type(parts.drag).__name__ == "QuadraticDrag" and parts.block_drag is None
+    _check_drawing(systems, wires)
 
 
 def test_without_drag_there_is_no_drag_block(tmp_path):

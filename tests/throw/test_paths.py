@@ -43,7 +43,14 @@ def test_a_meshcat_records_the_fast_path_the_numbers_come_from(task, meshcat):
     watched = ThrowTask(meshcat=meshcat)
     assert isinstance(watched.path, FastPath)  # a Meshcat no longer switches to the reference
     result = watched.throw(0.150, seed=3)
-    assert result.to_json() == task.throw(0.150, seed=3).to_json()  # bit for bit
+    # The same throw: bit for bit up to the hand-off; in the flight the visualizer's frames end
+    # steps of the error-controlled RK3 too (the continuous flight model has no 1 kHz events
+    # they would fall on), so the hit agrees to nanometres (measured 8.5e-9 m, 7.8e-8 s).
+    a, b = result.to_json(), task.throw(0.150, seed=3).to_json()
+    near = {"hit_height_true_m", "hit_height_m", "error_m", "flight_time_s"}
+    assert list(a) == list(b) and {k: a[k] for k in a if k not in near} == \
+        {k: b[k] for k in b if k not in near}
+    assert all(abs(a[k] - b[k]) < 1e-6 for k in near), {k: a[k] - b[k] for k in near}
     # The ball's path: the swing diagram's logger, then the flight diagram's, to the plate.
     path = watched.last_ball_path
     assert path.shape[0] == 3 and path.shape[1] > 1000
@@ -104,16 +111,35 @@ def test_the_hand_off_is_plain_numbers_and_carries_all_the_flight_needs(task):
     record = task.path.run(0.150, None, 7)
     h = record.handoff
     assert isinstance(h, Handoff) and dataclasses.is_dataclass(h)
-    assert h.ball_q.shape == (7,) and h.ball_v.shape == (6,) and h.drag_force.shape == (3,)
+    # The continuous flight model's drag holds no force (the sampled model's: a 3-vector,
+    # test_the_sampled_models_hand_off_carries_the_drags_held_force).
+    assert h.ball_q.shape == (7,) and h.ball_v.shape == (6,) and h.drag_force is None
     assert list(h.noise_draws) == [unit_gaussian_draws(7)[1]]
     assert h.monitor_state[0] == 0.0 and math.isfinite(h.time)
     # Rebuilt from plain lists, the hand-off alone flies the same flight, to the bit.
-    plain = Handoff(**{k: (v if np.isscalar(v) else np.array(list(v)))
+    plain = Handoff(**{k: (v if np.isscalar(v) or v is None else np.array(list(v)))
                        for k, v in dataclasses.asdict(h).items()})
     _, flight_context = task.path.fly(plain, task.path.end_time(0.150))
     monitor = task.path.flight_parts()[0].monitor
     impact = monitor.read(monitor.GetMyContextFromRoot(flight_context))
     assert impact["status"] == record.impact["status"]
+    assert impact["z_true"] == record.impact["z_true"] and impact["t"] == record.impact["t"]
+
+
+def test_the_sampled_models_hand_off_carries_the_drags_held_force():
+    # The robot before (diagrams/scenarios/sampled.yaml): the drag held for 1 ms crosses the
+    # hand-off as its force (3), and the hand-off alone, from plain lists, flies the same
+    # flight to the bit.
+    from diagrams.throw.scenario import load_scenario
+    sampled = ThrowTask(load_scenario("sampled"))
+    record = sampled.path.run(0.150, None, 7)
+    h = record.handoff
+    assert h.drag_force.shape == (3,) and np.all(np.isfinite(h.drag_force)) and h.drag_force[0] < 0
+    plain = Handoff(**{k: (v if np.isscalar(v) or v is None else np.array(list(v)))
+                       for k, v in dataclasses.asdict(h).items()})
+    _, flight_context = sampled.path.fly(plain, sampled.path.end_time(0.150))
+    monitor = sampled.path.flight_parts()[0].monitor
+    impact = monitor.read(monitor.GetMyContextFromRoot(flight_context))
     assert impact["z_true"] == record.impact["z_true"] and impact["t"] == record.impact["t"]
 
 

@@ -62,8 +62,10 @@ def test_the_plant_and_the_flight_are_drakes_configs_in_the_scenario():
     sim = default_scenario().simulation
     assert isinstance(sim.plant, MultibodyPlantConfig) and isinstance(sim.flight, SimulatorConfig)
     assert sim.plant.time_step == 5e-5 and sim.plant.discrete_contact_approximation == "lagged"
-    assert sim.flight.integration_scheme == "runge_kutta3" and sim.flight.accuracy == 1e-6
-    assert sim.flight.max_step_size == 1e-3 and sim.flight.use_error_control
+    # RK3 by its accuracy, at most 10 ms a step (the continuous flight model's: no 1 kHz event
+    # bounds it; the sampled robot's 1e-6 and 1 ms are diagrams/scenarios/sampled.yaml's).
+    assert sim.flight.integration_scheme == "runge_kutta3" and sim.flight.accuracy == 1e-3
+    assert sim.flight.max_step_size == 1e-2 and sim.flight.use_error_control
 
 
 def test_the_short_yaml_keys_still_load_into_the_plant_config():

@@ -21,6 +21,16 @@ def loop(task):
     return SensorLoop(task.parts, task.scenario)
 
 
+@pytest.fixture(scope="module")
+def models(task, loop):
+    """Each flight model's task and loop: the continuous default's (its drag a Drake block the
+    sensor-free diagram keeps) and the sampled robot's (its drag a Python system the loop
+    samples, its held force carried)."""
+    sampled = ThrowTask(load_scenario("sampled"))
+    return {"continuous": (task, loop),
+            "sampled": (sampled, SensorLoop(sampled.parts, sampled.scenario))}
+
+
 def _states(context):
     return np.concatenate([context.get_discrete_state(i).value()
                            for i in range(context.num_discrete_state_groups())])
@@ -33,13 +43,19 @@ def _swing(task, c, runner):
     return context, message
 
 
-def test_the_sensor_free_diagram_is_the_full_one_without_its_python_systems(task):
+@pytest.mark.parametrize("model", ["continuous", "sampled"])
+def test_the_sensor_free_diagram_is_the_full_one_without_its_python_systems(models, model):
+    task = models[model][0]
     lean = build_diagram(task.scenario, sensors=False)
     full_names = {s.get_name() for s in task.parts.diagram.GetSystems()}
     lean_names = {s.get_name() for s in lean.diagram.GetSystems()}
-    assert full_names - lean_names == PYTHON_SYSTEMS
+    # The continuous model's drag is a Drake block: the sensor-free diagram keeps it.
+    kept = {"drag"} if model == "continuous" else set()
+    assert full_names - lean_names == PYTHON_SYSTEMS - kept
     assert lean_names < full_names
     assert lean.drag is lean.release is lean.monitor is lean.camera_noise is None
+    assert (lean.block_drag is not None) == (model == "continuous") == \
+        (task.parts.block_drag is not None) == (task.parts.drag is None)
     # Nothing left in it is a Python LeafSystem: every leaf is Drake's (its Diagrams, as the
     # servo's, compose Drake's blocks).
     def leaves(system):
@@ -52,8 +68,10 @@ def test_the_sensor_free_diagram_is_the_full_one_without_its_python_systems(task
         task.parts.diagram))
 
 
+@pytest.mark.parametrize("model", ["continuous", "sampled"])
 @pytest.mark.parametrize("c", [0.130, 0.1379, 0.170])
-def test_the_loop_swing_is_the_full_diagrams_bit_for_bit(task, loop, c):
+def test_the_loop_swing_is_the_full_diagrams_bit_for_bit(models, model, c):
+    task, loop = models[model]
     path = task.path
     full, message_full = _swing(task, c, path.swing)
     lean, message_lean = _swing(task, c, lambda ctx, h, e: loop.run(ctx, h, e,
@@ -63,8 +81,9 @@ def test_the_loop_swing_is_the_full_diagrams_bit_for_bit(task, loop, c):
     # Every discrete state: the plant's q and v, the servo, the release, the monitor, ...
     assert np.array_equal(_states(lean), _states(full), equal_nan=True)
     p = task.parts
-    assert p.drag.held_force(p.drag.GetMyContextFromRoot(lean)).tolist() == \
-        p.drag.held_force(p.drag.GetMyContextFromRoot(full)).tolist()
+    if model == "sampled":  # the drag's held force (the continuous drag holds none)
+        assert p.drag.held_force(p.drag.GetMyContextFromRoot(lean)).tolist() == \
+            p.drag.held_force(p.drag.GetMyContextFromRoot(full)).tolist()
     for sink in (p.arm_log, p.desired_log, p.torque_log):
         a, b = sink.FindLog(full), sink.FindLog(lean)
         assert np.array_equal(a.sample_times(), b.sample_times())
@@ -73,7 +92,9 @@ def test_the_loop_swing_is_the_full_diagrams_bit_for_bit(task, loop, c):
     a, b = path.handoff(full, [0.3]), path.handoff(lean, [0.3])
     assert a.time == b.time
     for field in ("ball_q", "ball_v", "monitor_state", "drag_force"):
-        assert np.array_equal(getattr(a, field), getattr(b, field), equal_nan=True), field
+        x, y = getattr(a, field), getattr(b, field)
+        assert (x is None and y is None) if field == "drag_force" and model == "continuous" \
+            else np.array_equal(x, y, equal_nan=True), field
 
 
 def test_a_swing_the_loop_cannot_finish_is_handed_back_untouched(task, loop):
