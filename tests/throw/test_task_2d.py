@@ -20,9 +20,9 @@ def task(text="", path="fast"):
 @pytest.mark.parametrize("path, tolerance", [("reference", 1e-9), ("fast", 1e-6)])
 def test_the_yaw_joint_at_zero_throws_as_the_m1_arm(path, tolerance):
     # The same swing start: m = 1 settles 0.5 s; m = 2 settles 0, moves its yaw 0.3 s, holds
-    # it 0.2 s. The reference path agrees to ~1e-14 m; the fast path's error-controlled
-    # flight integrator (accuracy 1e-6) to ~5e-8 m, its release to ~1e-8 rad (the m = 1
-    # task's cached settle restarts its Simulator at 0.5 s, the m = 2 one's at 0). The m = 2
+    # it 0.2 s. The reference path agrees to ~1e-14 m; the fast path to ~5e-8 m (measured
+    # 4.8e-8 m on the continuous flight, as on the sampled one), its release to ~1e-8 rad (the
+    # m = 1 task's cached settle restarts its Simulator at 0.5 s, the m = 2 one's at 0). The m = 2
     # fast path's yaw phase at the plant's own step here (its 1 ms default moves this hit by
     # 1.3 µm: tests/throw/test_yaw_arm.py bounds that phase against the reference).
     m1 = ThrowTask(load_scenario(data=f"simulation: {{path: {path}, settle_time: 0.5}}"))
