@@ -104,6 +104,11 @@ def test_the_json_is_compact_and_the_log_agrees_with_it(name):
     if "throws_made" in data:
         assert len(log) <= data["throws_made"]
     assert data["quick"] is False  # the committed figures are full runs
+    # Made by the robot the scenario now is: a figure of another flight model (the sampled
+    # robot's, before 2026-12-22) would not be the default's.
+    from diagrams.throw.scenario import load_scenario
+    assert data.get("flight_model") == load_scenario(data["scenario"]).simulation.flight_model \
+        == "continuous", (name, data.get("flight_model"))
 
 
 def test_the_m2_log_holds_every_throw_of_its_sessions_and_jacobians():
