@@ -193,10 +193,15 @@ def test_the_juggle_hits_log_gives_back_every_record_the_study_wrote():
     assert sum("incoming" in k for k in kept) == sum("p_d" in k for k in kept) == 180  # the runs' first
 
 
-# The SHA-256 of the committed noise_filtering JSON's text (json_text) as the study wrote it
-# (main at 93e86b8: every session's throws in it): the JSON is stored without the sessions'
-# per-throw arrays, which analysis.noise_filtering.read_figure gives back from the log.
-NOISE_FILTERING_JSON_SHA256 = "b03f73e9711b68a076dbd8a2cc8d4f499e46b5f33f1eb00b6d3f58a4dfaaf877"
+# The SHA-256 of the committed noise_filtering JSON's whole text (json_text), every session's
+# throws in it: the JSON is stored without the sessions' per-throw arrays, which
+# analysis.noise_filtering.read_figure gives back from the log. Pinned as read back when the
+# study was rerun on the continuous flight default (2026-12-22; the study writes only the
+# stored form, so this pins the committed pair against change; that a run's read-back
+# sessions are its logged throws is tests/throw/test_noise_filtering.py's). Before, on the
+# sampled robot, the study's own text
+# (main at 93e86b8): b03f73e9711b68a076dbd8a2cc8d4f499e46b5f33f1eb00b6d3f58a4dfaaf877.
+NOISE_FILTERING_JSON_SHA256 = "9baedd4133846c69fae1fcfa22fddf5216e5f5273eaee60048959f265eefe8cf"
 
 
 def test_the_noise_filtering_json_gives_back_every_session_throw_from_its_log():
@@ -209,4 +214,4 @@ def test_the_noise_filtering_json_gives_back_every_session_throw_from_its_log():
     full = nf.read_figure(FIGURES)
     assert hashlib.sha256(json_text(full).encode("utf-8")).hexdigest() == NOISE_FILTERING_JSON_SHA256
     assert nf.stored(full) == written
-    assert sum(len(r["command_ms"]) for r in full["sessions"]) == full["throws_made"] == 24084
+    assert sum(len(r["command_ms"]) for r in full["sessions"]) == full["throws_made"] == 24072
