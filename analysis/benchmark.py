@@ -30,8 +30,8 @@ warm-up; the tasks and their diagrams are built outside the timing:
 * ``throw_other_wall_s``, ``floor_ratio_other``, ``phases_wall_s_other``: the same throw
   with the other flight model, ``flight_model_other`` (the scenario with
   ``simulation.flight_model`` and ``simulation.flight`` as that model's scenario gives them:
-  ``diagrams/scenarios/sampled.yaml``, the robot before 2026-12-22, for the continuous
-  default; ``paper.yaml``'s for a sampled scenario), timed in the same interleaving against
+  ``diagrams/scenarios/sampled.yaml``'s for the continuous default, ``paper.yaml``'s for a
+  sampled scenario), timed in the same interleaving against
   the same swing plant. ``flight_model`` is the scenario's own (that of ``throw_wall_s``);
   ``flight_steps`` and ``flight_steps_other`` the two flights' integrator steps;
   ``hit_difference_other_m`` the other model's hit minus the scenario's own.

@@ -77,7 +77,7 @@ simulation:
   path: fast
   # The flight's drag and plate sensors: continuous (the drag a Drake block the plant
   # evaluates at every step, the plate read at the contact itself: a witness function on the
-  # fast path's flight, the monitor at every plant step on the reference path; the default
-  # since 2026-12-22) or sampled (held and sampled every sample_period: the robot before,
-  # diagrams/scenarios/sampled.yaml; docs/numerics.md, "The continuous flight, the default").
+  # fast path's flight, the monitor at every plant step on the reference path) or sampled
+  # (held and sampled every sample_period: diagrams/scenarios/sampled.yaml; docs/numerics.md,
+  # "The continuous flight, the default").
   flight_model: continuous

@@ -17,9 +17,9 @@ swing plane turn with the link whatever the joints above it.
 The scenario's ``simulation.flight_model`` picks the drag and the plate's sensors:
 ``continuous``, the default (``systems.drag.continuous_drag``, a Drake block, on the plant's
 applied generalized force; in the flight diagram a ``PlateContactWitness``, in the reference
-path's throw diagram the monitor at every plant step), or ``sampled``, the robot before
-2026-12-22 (``QuadraticDrag`` held between samples, ``PlateImpactMonitor`` every sample
-period; ``diagrams/scenarios/sampled.yaml``).
+path's throw diagram the monitor at every plant step), or ``sampled``
+(``QuadraticDrag`` held between samples, ``PlateImpactMonitor`` every sample period;
+``diagrams/scenarios/sampled.yaml``).
 """
 
 from __future__ import annotations

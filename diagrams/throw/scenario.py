@@ -129,16 +129,15 @@ class Simulation:
     # over; then the ball alone (ball, plate, drag, monitor) on a continuous plant with an
     # error-controlled integrator. tests/throw/test_fast_path.py proves one against the other.
     path: str
-    # The flight's drag and plate sensors. "sampled" (the robot before 2026-12-22,
-    # diagrams/scenarios/sampled.yaml): the drag held for sample_period, the force sensor
-    # and camera sampled every sample_period (the camera's last free frame carried to the
-    # plate's plane). "continuous" (the default): the drag a Drake block the plant
-    # evaluates at every step (every plant step on the reference path, every integrator
-    # stage on the fast path's flight); the hit read where the ball reaches the plate, by a
-    # witness function on the ball–plate distance on the fast path's flight, by the monitor
-    # sampled every plant step on the reference path. paper.yaml gives it with a flight
-    # config that lets RK3 take the steps the smooth flight allows;
-    # tests/throw/test_continuous_flight.py proves it.
+    # The flight's drag and plate sensors. "sampled" (diagrams/scenarios/sampled.yaml): the
+    # drag held for sample_period, the force sensor and camera sampled every sample_period
+    # (the camera's last free frame carried to the plate's plane). "continuous" (the
+    # default): the drag a Drake block the plant evaluates at every step (every plant step on
+    # the reference path, every integrator stage on the fast path's flight); the hit read
+    # where the ball reaches the plate, by a witness function on the ball–plate distance on
+    # the fast path's flight, by the monitor sampled every plant step on the reference path.
+    # paper.yaml gives it with a flight config that lets RK3 take the steps the smooth flight
+    # allows; tests/throw/test_continuous_flight.py proves it.
     flight_model: str
 
     @property
