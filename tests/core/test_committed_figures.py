@@ -14,6 +14,7 @@ import pytest
 from analysis.shared.runner import XZ_JSON, figure_json_path, figure_log_path, read_figure_json
 from diagrams.logs import attempt_log_lines, json_text, read_attempt_log
 from diagrams.throw.results import STATUSES
+from diagrams.throw.scenario import load_scenario
 
 FIGURES = pathlib.Path(__file__).resolve().parents[2] / "docs" / "figures"
 NAMES = sorted({p.name.split(".")[0] for p in FIGURES.glob("*.json*")})
@@ -105,8 +106,7 @@ def test_the_json_is_compact_and_the_log_agrees_with_it(name):
         assert len(log) <= data["throws_made"]
     assert data["quick"] is False  # the committed figures are full runs
     # Made by the robot the scenario now is: a figure of another flight model (the sampled
-    # robot's, before 2026-12-22) would not be the default's.
-    from diagrams.throw.scenario import load_scenario
+    # one) would not be the default's.
     assert data.get("flight_model") == load_scenario(data["scenario"]).simulation.flight_model \
         == "continuous", (name, data.get("flight_model"))
 

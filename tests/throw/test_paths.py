@@ -117,13 +117,18 @@ def test_the_hand_off_is_plain_numbers_and_carries_all_the_flight_needs(task):
     assert list(h.noise_draws) == [unit_gaussian_draws(7)[1]]
     assert h.monitor_state[0] == 0.0 and math.isfinite(h.time)
     # Rebuilt from plain lists, the hand-off alone flies the same flight, to the bit.
-    plain = Handoff(**{k: (v if np.isscalar(v) or v is None else np.array(list(v)))
-                       for k, v in dataclasses.asdict(h).items()})
-    _, flight_context = task.path.fly(plain, task.path.end_time(0.150))
-    monitor = task.path.flight_parts()[0].monitor
-    impact = monitor.read(monitor.GetMyContextFromRoot(flight_context))
+    impact = _flown_from_plain_lists(task, h, 0.150)
     assert impact["status"] == record.impact["status"]
     assert impact["z_true"] == record.impact["z_true"] and impact["t"] == record.impact["t"]
+
+
+def _flown_from_plain_lists(task, h: Handoff, c: float) -> dict:
+    """The impact of the flight from the hand-off h rebuilt from plain lists and numbers."""
+    plain = Handoff(**{k: (v if np.isscalar(v) or v is None else np.array(list(v)))
+                       for k, v in dataclasses.asdict(h).items()})
+    _, flight_context = task.path.fly(plain, task.path.end_time(c))
+    monitor = task.path.flight_parts()[0].monitor
+    return monitor.read(monitor.GetMyContextFromRoot(flight_context))
 
 
 def test_the_sampled_models_hand_off_carries_the_drags_held_force():
@@ -135,11 +140,7 @@ def test_the_sampled_models_hand_off_carries_the_drags_held_force():
     record = sampled.path.run(0.150, None, 7)
     h = record.handoff
     assert h.drag_force.shape == (3,) and np.all(np.isfinite(h.drag_force)) and h.drag_force[0] < 0
-    plain = Handoff(**{k: (v if np.isscalar(v) or v is None else np.array(list(v)))
-                       for k, v in dataclasses.asdict(h).items()})
-    _, flight_context = sampled.path.fly(plain, sampled.path.end_time(0.150))
-    monitor = sampled.path.flight_parts()[0].monitor
-    impact = monitor.read(monitor.GetMyContextFromRoot(flight_context))
+    impact = _flown_from_plain_lists(sampled, h, 0.150)
     assert impact["z_true"] == record.impact["z_true"] and impact["t"] == record.impact["t"]
 
 
