@@ -182,8 +182,9 @@ def test_the_fast_paths_coarser_yaw_phase_moves_a_hit_by_a_fraction_of_a_millime
     # The fast path steps the yaw's move and hold (ball seated) at yaw_time_step = 0.5 ms; the
     # reference steps them at the plant's 50 µs, as the fast path does given yaw_time_step =
     # time_step (tests/throw/test_task_2d.py compares the fast path with the reference path).
-    # The phase's error is first order in its step: the servo's new torque reaches the plant
-    # one plant step after the servo's sample. Measured against the phase at 50 µs: 4 / 10 µm
+    # The phase's error is first order in its step (not the servos' one-step delay: a phase
+    # whose servos' torque feeds the same step moved the scale case more, docs/numerics.md,
+    # "The yaw phase's options"). Measured against the phase at 50 µs: 4 / 10 µm
     # at k = 1 (the yaw settled by the swing), 0.10 / 0.24 mm (height / lateral) in the
     # scale case (1 ms gave 0.22 / 0.53 mm, 0.25 ms 0.04 / 0.10 mm).
     # the default truth's coarse throw is the module's (default_throw, the same command and seed)
