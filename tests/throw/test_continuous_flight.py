@@ -1,7 +1,8 @@
 """The continuous flight model (``simulation.flight_model: continuous``, the default robot's
-since 2026-12-22) proven: against the drag's ODE, against its own reference path, against the
-sampled robot it replaced (diagrams/scenarios/sampled.yaml), and on the outcomes that are not
-hits.
+since 2026-12-22) proven: against the drag's ODE, against the sampled robot it replaced
+(diagrams/scenarios/sampled.yaml), and on the outcomes that are not hits. Against its own
+reference path it is proven where the default's fast path is (tests/throw/test_fast_path.py:
+within 0.5 mm over the same commands as here).
 
 The continuous model evaluates the drag at every plant step (a Drake block on the plant's
 applied generalized force) and reads the plate where the ball reaches it (a witness function
@@ -54,17 +55,11 @@ def tasks():
 @pytest.fixture(scope="module")
 def sweep(tasks):
     """The twelve baseline throws (test_fast_path's commands and c₀) on both models' fast
-    paths, and test_fast_path's eleven on the continuous model's reference path."""
+    paths."""
     fast, sampled = tasks["continuous", "fast"], tasks["sampled", "fast"]
-    reference = tasks["continuous", "reference"]
-    rows = {}
-    for c in [ms * 1e-3 for ms in COMMANDS_MS] + [fast.c0]:
-        row = dict(continuous=fast.throw(c), sampled=sampled.throw(c),
-                   steps=fast.path.last_flight_steps)
-        if c != fast.c0:
-            row["reference"] = reference.throw(c)
-        rows[c] = row
-    return rows
+    return {c: dict(continuous=fast.throw(c), sampled=sampled.throw(c),
+                    steps=fast.path.last_flight_steps)
+            for c in [ms * 1e-3 for ms in COMMANDS_MS] + [fast.c0]}
 
 
 def test_the_default_is_continuous_and_a_bad_flight_model_is_one_line_and_exit_2(capsys, tmp_path):
@@ -79,25 +74,6 @@ def test_the_default_is_continuous_and_a_bad_flight_model_is_one_line_and_exit_2
     bad.write_text("simulation:\n  flight_model: smooth\n")
     err = refused(capsys, throw_main, ["--scenario", str(bad)])
     assert "simulation.flight_model must be one of sampled, continuous" in err
-
-
-def test_the_continuous_flight_hits_where_its_reference_does(sweep):
-    # Both continuous: the fast path's flight (RK3 at 1e-3, the witness) against the one
-    # diagram at 50 µs (the drag read at every step, the plate at every step). The reference's
-    # own step error is ≈ 0.35 mm (test_fast_path's), steady over the commands.
-    d = []
-    for row in sweep.values():
-        if "reference" not in row:
-            continue
-        fast, ref = row["continuous"], row["reference"]
-        assert ref.status == fast.status == "hit"
-        # Before the hand-off the same simulation, to the bit.
-        assert fast.release_angle == ref.release_angle and fast.release_speed == ref.release_speed
-        d.append(fast.hit_height_true - ref.hit_height_true)
-    d = np.array(d)
-    assert len(d) == len(COMMANDS_MS)
-    assert np.all(np.abs(d) < 5e-4), d * 1e3
-    assert np.ptp(d) < 2e-4, d * 1e3
 
 
 def test_the_continuous_robot_hits_within_1_mm_of_the_sampled_robot(sweep):
