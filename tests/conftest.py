@@ -32,7 +32,7 @@ HEAVY = [
     "test_benchmark.py", "test_paths.py", "test_yaw_arm.py", "test_stop_rule_rate.py",
     # issue 25's, placed by their -n 0 times on a loaded host (70, 45 and 40 s), not yet ranked
     "test_peers_throw.py", "test_peers_juggle.py", "test_peers.py",
-    "test_continuous_flight.py",  # issue 26 item 2's option: ≈ 100 s -n 0 on a loaded host
+    "test_continuous_flight.py",  # ≈ 100 s -n 0 on a loaded host
     "test_layout.py", "aim_2d_seed_study", "test_miss_bound.py", "test_transfer.py",
     "test_outputs.py", "test_learning_cli.py", "test_gym_env.py", "test_numerics.py",
     "test_timestep.py", "test_convergence.py", "test_task_contract.py",

@@ -195,12 +195,10 @@ def test_the_juggle_hits_log_gives_back_every_record_the_study_wrote():
 
 # The SHA-256 of the committed noise_filtering JSON's whole text (json_text), every session's
 # throws in it: the JSON is stored without the sessions' per-throw arrays, which
-# analysis.noise_filtering.read_figure gives back from the log. Pinned as read back when the
-# study was rerun on the continuous flight default (2026-12-22; the study writes only the
-# stored form, so this pins the committed pair against change; that a run's read-back
-# sessions are its logged throws is tests/throw/test_noise_filtering.py's). Before, on the
-# sampled robot, the study's own text
-# (main at 93e86b8): b03f73e9711b68a076dbd8a2cc8d4f499e46b5f33f1eb00b6d3f58a4dfaaf877.
+# analysis.noise_filtering.read_figure gives back from the log. The hash is of the committed
+# pair's read-back (the study writes only the stored form), so it pins the pair against
+# change; that a run's read-back sessions are its logged throws is
+# tests/throw/test_noise_filtering.py's.
 NOISE_FILTERING_JSON_SHA256 = "9baedd4133846c69fae1fcfa22fddf5216e5f5273eaee60048959f265eefe8cf"
 
 

@@ -1,6 +1,6 @@
-"""The continuous flight model (``simulation.flight_model: continuous``, the default robot's
-since 2026-12-22) proven: against the drag's ODE, against the sampled robot it replaced
-(diagrams/scenarios/sampled.yaml), and on the outcomes that are not hits. Against its own
+"""The continuous flight model (``simulation.flight_model: continuous``, the default robot's)
+proven: against the drag's ODE, against the sampled robot (diagrams/scenarios/sampled.yaml),
+and on the outcomes that are not hits. Against its own
 reference path it is proven where the default's fast path is (tests/throw/test_fast_path.py:
 within 0.5 mm over the same commands as here).
 
@@ -48,8 +48,9 @@ def scenario(model: str, path: str = "fast", *, truth: dict | None = None,
 
 @pytest.fixture(scope="module")
 def tasks():
-    return {(m, p): ThrowTask(scenario(m, p)) for m in ("sampled", "continuous")
-            for p in ("fast", "reference")}
+    """Both models' fast paths and the continuous model's reference (the tests' three)."""
+    return {key: ThrowTask(scenario(*key))
+            for key in [("sampled", "fast"), ("continuous", "fast"), ("continuous", "reference")]}
 
 
 @pytest.fixture(scope="module")

@@ -44,10 +44,10 @@ def test_the_fast_path_hits_where_the_reference_does(sweep, c):
 def test_the_flight_differs_only_by_the_reference_steps_own_error(sweep):
     # The proof of the default's flight (the continuous model, RK3 at 1e-3 and a witness at
     # the plate) against its reference (the one diagram at 50 µs, the drag and the plate read
-    # at every step): within 0.5 mm over these commands, the bound issue 26 set for a change
-    # of the flight's numerics. The reference's 50 µs step loses ≈ 0.35 mm over the 1.2 s
-    # flight (helper survey: −7 mm per ms of step): a small, steady offset (measured
-    # +0.33 to +0.35 mm, 2026-12-22).
+    # at every step): within 0.5 mm over these commands, the bound a change of the flight's
+    # numerics is held to. The reference's 50 µs step loses ≈ 0.35 mm over the 1.2 s flight
+    # (helper survey: −7 mm per ms of step): a small, steady offset (measured +0.33 to
+    # +0.35 mm).
     d = np.array([sweep[c][1].hit_height - sweep[c][0].hit_height for c in COMMANDS_MS])
     assert np.all(np.abs(d) < 5e-4) and np.ptp(d) < 2e-4, d * 1e3
 
